@@ -1,0 +1,21 @@
+"""The one place where numba compilation flags are set.
+
+Every kernel in :mod:`core` is decorated with :func:`jit` from this module so
+that caching and floating-point semantics are uniform.  ``fastmath`` is enabled
+only for the flags that do not change the meaning of NaN or infinity
+(``nnan``/``ninf`` are *not* set, so non-finite states are still detected) and
+that do not reassociate sums (``reassoc`` is not set, so results do not depend
+on vectorisation choices).
+"""
+import numba
+
+FASTMATH = {"nsz", "arcp", "contract"}
+
+
+def jit(func=None, **kwargs):
+    """``numba.njit`` with the project's flags (nopython, cache, limited fastmath)."""
+    opts = dict(cache=True, fastmath=FASTMATH, nogil=True)
+    opts.update(kwargs)
+    if func is None:
+        return lambda f: numba.njit(**opts)(f)
+    return numba.njit(**opts)(func)

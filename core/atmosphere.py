@@ -1,0 +1,82 @@
+"""U.S. Standard Atmosphere 1976, 0-86 km (thesis Section 2.5, eqs 2.38-2.55).
+
+The thesis prints the layer equations in terms of altitude ``h``; they are the
+1976 model's equations in *geopotential* altitude ``H``, so the geometric
+altitude is converted first, ``H = r0 h / (r0 + h)`` with the model's
+``r0 = 6 356 766 m`` (NOAA-S/T 76-1562, eq 18).  Corrections to the print:
+
+* eq 2.38 is ``a = sqrt(gamma R T)`` (the root is lost in the print);
+* eq 2.52 is ``T = 356.65 - 0.002 H`` (the print has ``+``);
+* eq 2.53's base temperature is 214.65 K (the print has 228.65 K);
+* Table 2.3's ``rho0`` is in kg/m^3.
+
+Each layer is written as the 1976 model writes it (base geopotential height,
+base temperature, lapse rate and base pressure), which is algebraically the
+thesis's equations 2.40-2.53 after those corrections.  Density is zero above
+86 km geometric altitude (``H = 84 852 m``), as in the thesis.
+"""
+import math
+
+from ._jit import jit
+
+R_AIR = 287.053  # J/(kg K), Table 2.3 (8314.32 / 28.9644)
+GAMMA = 1.4
+G0_ATM = 9.80665  # m/s^2, the model's own standard gravity
+R0_GEOPOT = 6356766.0  # m, NOAA-S/T 76-1562
+H_TOP = 84852.0  # m geopotential = 86 km geometric
+
+# layer bases: geopotential height (m), temperature (K), lapse (K/m), pressure (Pa)
+_HB = (0.0, 11000.0, 20000.0, 32000.0, 47000.0, 51000.0, 71000.0)
+_TB = (288.15, 216.65, 216.65, 228.65, 270.65, 270.65, 214.65)
+_LB = (-0.0065, 0.0, 0.001, 0.0028, 0.0, -0.0028, -0.002)
+_PB = (101325.0, 22632.06, 5474.889, 868.0187, 110.9063, 66.93887, 3.956420)
+T_TOP = 186.946  # K at 84 852 m geopotential (eq 2.54)
+
+
+@jit
+def geopotential(h):
+    """Geopotential altitude, m, of geometric altitude ``h`` (m)."""
+    return R0_GEOPOT * h / (R0_GEOPOT + h)
+
+
+@jit
+def atmosphere(h):
+    """Temperature, pressure and density of the 1976 standard atmosphere.
+
+    Parameters
+    ----------
+    h : float
+        Geometric altitude above the spherical Earth, m.  Values below zero
+        are evaluated in the lowest layer (extrapolated).
+
+    Returns
+    -------
+    T : float
+        Temperature, K.  Held at 186.946 K above 86 km.
+    p : float
+        Pressure, Pa (0 above 86 km).
+    rho : float
+        Density, kg/m^3 (0 above 86 km), ``rho = p / (R T)`` (eq 2.39).
+    """
+    H = geopotential(h)
+    if H >= H_TOP:
+        return T_TOP, 0.0, 0.0
+    i = 0
+    for k in range(1, 7):
+        if H >= _HB[k]:
+            i = k
+    dh = H - _HB[i]
+    lapse = _LB[i]
+    if lapse == 0.0:
+        T = _TB[i]
+        p = _PB[i] * math.exp(-G0_ATM * dh / (R_AIR * T))
+    else:
+        T = _TB[i] + lapse * dh
+        p = _PB[i] * (T / _TB[i]) ** (-G0_ATM / (R_AIR * lapse))
+    return T, p, p / (R_AIR * T)
+
+
+@jit
+def speed_of_sound(T):
+    """Speed of sound, m/s, at temperature ``T`` (K): ``sqrt(gamma R T)`` (eq 2.38 corrected)."""
+    return math.sqrt(GAMMA * R_AIR * T)

@@ -1,0 +1,298 @@
+"""Iterative Guidance Mode, 3-D spherical Earth (thesis Section 3.3.2), re-derived.
+
+Derivation (what is implemented, with the thesis's equations it follows or corrects)
+------------------------------------------------------------------------------------
+Time ``s`` is measured from the current guidance solution; ``T`` is the time to
+go.  In the target frame klm (eq 3.57, rotated by ``Gamma`` about z so that the
+predicted insertion point lies on l) the motion is approximated with an average
+gravity ``gbar = (g_i + g_f) / 2`` (eqs 3.61, 3.62), where ``g_f`` is gravity at
+the target point ``(0, r_f, 0)``.
+
+Thrust direction (small-angle, linear form of eq 3.52, applied to both planes,
+instead of the printed tan form of eqs 3.63/3.64 whose K equations are derived
+for the small-angle form)::
+
+    gamma_p(s) = gamma_p0 - K1 + K2 s
+    gamma_y(s) = gamma_y0 - K3 + K4 s
+    u = (cos gp cos gy, sin gp cos gy, sin gy)
+
+Thrust integrals (Table 3.1, corrected; see :func:`core.propulsion.thrust_integrals`)
+over the stage sequence with coasts counted as zero thrust::
+
+    L = int a ds,  J = int a s ds,  S = T L - J,  Q = T J - int a s^2 ds
+
+*Velocity-only solution* (eqs 3.45, 3.46, 3.49 corrected): the velocity to be
+gained ``dV = v_f - v - gbar T`` (a 3-vector; the print is garbled) fixes the
+direction ``u0 = dV / |dV|`` -- ``tan gp0 = dV_l / dV_k`` (eq 3.49 with its signs
+corrected and the ``g_k`` term kept) and ``sin gy0 = dV_m / |dV|`` -- and the
+time to go from ``L(T) = |dV|`` (eq 3.46 generalised to the stage sequence).
+
+*Position constraints* (eqs 3.65-3.68 corrected).  Linearising ``u`` about
+``u0`` with ``e_p = du/dgp`` and ``e_y = du/dgy``, the velocity gained is
+``L u0 + e_p (-K1 L + K2 J) + e_y (-K3 L + K4 J)``; keeping it equal to ``dV``
+gives ``K1 = K2 J / L`` and ``K3 = K4 J / L`` (the print has ``Vex`` for ``L``:
+with it the 270 km case misses by about 100 m/s).  The position gained is
+``S u0 + e_p (-K1 S + K2 Q) + e_y (-K3 S + K4 Q)``; requiring the l and m
+components at ``T`` to equal the target's gives, with ``D = Q - J S / L``
+(which shrinks like ``T^3``)::
+
+    dr   = r_f - (r + v T + gbar T^2 / 2 + S u0)
+    K4 D = dr_m / e_y,m
+    K2 D = (dr_l - e_y,l K4 D) / e_p,l
+
+(eq 3.66's ``S sin gamma0`` is ``S sin gp0``, and eq 3.68 has K1, K2 where K3,
+K4 belong; with yaw the terms couple through ``e_y,l = -sin gp0 sin gy0``).
+
+*Iteration*: Gamma, T and gbar are iterated together; the predicted insertion
+point includes the displacement of the K terms, and ``Gamma`` is moved by the
+angle of that point from the l axis.  The loop returns a converged flag and its
+iteration count instead of raising (QuantEcon style).
+"""
+import math
+
+from ._jit import jit
+from .gravity import gravity
+from .propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals
+
+# layout of the steering-law array produced by a solution
+SL_GAMMA = 0  # Gamma of the klm frame, rad
+SL_TS = 1  # time of the solution, s from ignition
+SL_P0 = 2  # gamma_p0 - K1, rad
+SL_P1 = 3  # K2, rad/s
+SL_Y0 = 4  # gamma_y0 - K3, rad
+SL_Y1 = 5  # K4, rad/s
+SL_TGO = 6  # time to go at the solution, s
+NSL = 7
+
+
+@jit
+def guidance_mass(t, m0, ph, nph, jett_at_end):
+    """Mass (kg) the guidance believes the vehicle has at time ``t`` from ignition.
+
+    Open-loop from its own knowledge: ``m0`` minus the mass flow of each burn
+    phase over its elapsed part, minus the jettison mass of every burn phase
+    already over (``jett_at_end[k]`` for phase ``k``).
+    """
+    m = m0
+    for k in range(nph):
+        t0 = ph[k, PH_T0]
+        t1 = ph[k, PH_T1]
+        if t <= t0:
+            break
+        te = t if t < t1 else t1
+        m -= ph[k, PH_MDOT] * (te - t0)
+        if t >= t1:
+            m -= jett_at_end[k]
+    return m
+
+
+@jit
+def _burn_profile(t, m0, ph, nph, jett_at_end, seg):
+    """Future burn segments from ``t``: rows (s0, s1, tau, vex), times from now.
+
+    Coasts are skipped (zero thrust).  Returns the number of rows.
+    """
+    n = 0
+    for k in range(nph):
+        t1 = ph[k, PH_T1]
+        if t1 <= t:
+            continue
+        mdot = ph[k, PH_MDOT]
+        if mdot <= 0.0:
+            continue
+        ts = ph[k, PH_T0] if ph[k, PH_T0] > t else t
+        m = guidance_mass(ts, m0, ph, nph, jett_at_end)
+        seg[n, 0] = ts - t
+        seg[n, 1] = t1 - t
+        seg[n, 2] = m / mdot
+        seg[n, 3] = ph[k, PH_VEX]
+        n += 1
+    return n
+
+
+@jit
+def _tgo_from_dv(dv, seg, nseg):
+    """Time to go ``T`` with ``L(T) = dv`` over the burn segments (eq 3.46 generalised)."""
+    lcum = 0.0
+    for k in range(nseg):
+        s0 = seg[k, 0]
+        s1 = seg[k, 1]
+        tau = seg[k, 2]
+        vex = seg[k, 3]
+        d = s1 - s0
+        if k < nseg - 1 and d < tau:
+            lk = vex * math.log(tau / (tau - d))
+            if lcum + lk < dv:
+                lcum += lk
+                continue
+        return s0 + tau * (1.0 - math.exp(-(dv - lcum) / vex))
+    return math.nan
+
+
+@jit
+def _integrals(T, seg, nseg):
+    """Thrust integrals L, J, S, Q over ``[0, T]`` of the burn segments."""
+    L = 0.0
+    J = 0.0
+    P = 0.0
+    for k in range(nseg):
+        s0 = seg[k, 0]
+        if s0 >= T:
+            break
+        s1 = seg[k, 1] if seg[k, 1] < T else T
+        l, j, p = thrust_integrals(seg[k, 3], seg[k, 2], s1 - s0, s0)
+        L += l
+        J += j
+        P += p
+    return L, J, T * L - J, T * J - P
+
+
+@jit
+def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
+              gam_guess, tgo_guess, use_k, maxit, tol, seg, law):
+    """One IGM solution: iterate Gamma, T and gbar; return the steering law.
+
+    Parameters
+    ----------
+    t : float
+        Time of the solution from ignition, s.
+    r, v : ndarray (3,)
+        Position (m) and velocity (m/s) in xyz.
+    m0 : float
+        Guidance's mass at ignition, kg.
+    ph : ndarray (nph, NPH)
+        Guidance's stage sequence (:func:`core.propulsion.stage_phases`).
+    nph : int
+    jett_at_end : ndarray (nph,)
+        Guidance's jettison mass at the end of each phase, kg.
+    mu : float
+        Gravitational parameter, m^3/s^2.
+    tgt_r, tgt_v, tgt_fpa : float
+        Target radius (m), speed (m/s) and flight-path angle (rad).
+    gam_guess, tgo_guess : float
+        Starting values (previous solution, or ``nan`` for none), rad and s.
+    use_k : bool
+        Include the position constraints (K1..K4); False gives velocity-only steering.
+    maxit : int
+        Iteration limit.
+    tol : float
+        Convergence tolerance on T, s (Gamma to ``1e-3 m / tgt_r``).
+    seg : ndarray (>= nph, 4)
+        Work array.
+    law : ndarray (NSL,)
+        Filled with the steering law on return.
+
+    Returns
+    -------
+    converged : bool
+    iterations : int
+    """
+    nseg = _burn_profile(t, m0, ph, nph, jett_at_end, seg)
+    if nseg == 0:
+        return False, 0
+    gi_x, gi_y, gi_z = gravity(r[0], r[1], r[2], mu)
+    gf = -mu / (tgt_r * tgt_r)
+    vfk = tgt_v * math.cos(tgt_fpa)
+    vfl = tgt_v * math.sin(tgt_fpa)
+    gam = gam_guess
+    if not math.isfinite(gam):
+        gam = math.atan2(r[0], r[1])
+    T = tgo_guess
+    if not (T > 0.0):
+        # first guess: no gravity loss
+        dx = vfk - v[0]
+        T = _tgo_from_dv(math.sqrt(dx * dx + v[1] * v[1] + v[2] * v[2]), seg, nseg)
+    gtol = 1e-3 / tgt_r
+    gam_used = gam
+    p0 = 0.0
+    p1 = 0.0
+    y0 = 0.0
+    y1 = 0.0
+    for it in range(1, maxit + 1):
+        c = math.cos(gam)
+        s = math.sin(gam)
+        rk = c * r[0] - s * r[1]
+        rl = s * r[0] + c * r[1]
+        rm = r[2]
+        vk = c * v[0] - s * v[1]
+        vl = s * v[0] + c * v[1]
+        vm = v[2]
+        gbk = 0.5 * (c * gi_x - s * gi_y)
+        gbl = 0.5 * (s * gi_x + c * gi_y + gf)
+        gbm = 0.5 * gi_z
+        dvk = vfk - vk - gbk * T
+        dvl = vfl - vl - gbl * T
+        dvm = -vm - gbm * T
+        dv = math.sqrt(dvk * dvk + dvl * dvl + dvm * dvm)
+        Tn = _tgo_from_dv(dv, seg, nseg)
+        if not (Tn > 0.0) or not math.isfinite(Tn):
+            return False, it
+        # re-evaluate dV at the new T for a consistent direction
+        dvk = vfk - vk - gbk * Tn
+        dvl = vfl - vl - gbl * Tn
+        dvm = -vm - gbm * Tn
+        dv = math.sqrt(dvk * dvk + dvl * dvl + dvm * dvm)
+        gp0 = math.atan2(dvl, dvk)
+        gy0 = math.asin(max(-1.0, min(1.0, dvm / dv)))
+        L, J, S, Q = _integrals(Tn, seg, nseg)
+        cp = math.cos(gp0)
+        sp = math.sin(gp0)
+        cy = math.cos(gy0)
+        sy = math.sin(gy0)
+        u0k = cp * cy
+        u0l = sp * cy
+        u0m = sy
+        half = 0.5 * Tn * Tn
+        # position reached with velocity-only steering
+        xk = rk + vk * Tn + gbk * half + S * u0k
+        xl = rl + vl * Tn + gbl * half + S * u0l
+        xm = rm + vm * Tn + gbm * half + S * u0m
+        K1 = 0.0
+        K2 = 0.0
+        K3 = 0.0
+        K4 = 0.0
+        if use_k:
+            D = Q - J * S / L
+            epk = -sp * cy
+            epl = cp * cy
+            eyk = -cp * sy
+            eyl = -sp * sy
+            eym = cy
+            Dy = (0.0 - xm) / eym
+            Dp = ((tgt_r - xl) - eyl * Dy) / epl
+            K2 = Dp / D
+            K4 = Dy / D
+            K1 = K2 * J / L
+            K3 = K4 * J / L
+            # displacement of the K terms: e_p (-K1 S + K2 Q) + e_y (-K3 S + K4 Q) = e_p Dp + e_y Dy
+            xk += epk * Dp + eyk * Dy
+            xl += epl * Dp + eyl * Dy
+            xm += eym * Dy
+        dgam = math.atan2(xk, xl)
+        ok = abs(Tn - T) < tol and abs(dgam) < gtol
+        gam_used = gam
+        gam = gam + dgam
+        T = Tn
+        p0 = gp0 - K1
+        p1 = K2
+        y0 = gy0 - K3
+        y1 = K4
+        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(y0) and math.isfinite(y1)):
+            return False, it
+        if ok:
+            law[0] = gam_used
+            law[1] = t
+            law[2] = p0
+            law[3] = p1
+            law[4] = y0
+            law[5] = y1
+            law[6] = T
+            return True, it
+    law[0] = gam_used
+    law[1] = t
+    law[2] = p0
+    law[3] = p1
+    law[4] = y0
+    law[5] = y1
+    law[6] = T
+    return False, maxit

@@ -1,0 +1,171 @@
+"""Record layouts of one run's inputs and outputs.
+
+A run is described by one record of :data:`RUN_DTYPE` (a numpy structured
+dtype, which numba compiles against and caches).  It holds three separate
+groups of inputs:
+
+* the *true* vehicle and environment that the simulation integrates;
+* the guidance's *knowledge* of the vehicle (``g_*`` fields), which the
+  guidance law uses to predict thrust and which a campaign may disperse
+  independently of the truth;
+* guidance and integrator settings.
+
+All values are SI: metres, seconds, kilograms, radians, m/s, m^3/s^2.
+Stage arrays have :data:`MAX_STAGES` slots; only the first ``n_stages`` are
+used.  An open-ended burn (the last stage, cut off by guidance) has
+``burn_time = inf``.
+
+The outputs of one run are one record of :data:`OUT_DTYPE`.  Status codes are
+in :data:`STATUS`.  This module holds layouts only: no I/O, no validation (the
+validating layer is :mod:`mc.scenario`).
+"""
+import numpy as np
+
+MAX_STAGES = 4
+MAX_CD = 32
+
+#: guidance law identifiers (field ``law``)
+LAW_IGM_THESIS = 0
+LAW_IGM_FLIGHT = 1
+LAWS = {"igm-thesis": LAW_IGM_THESIS, "igm-flight": LAW_IGM_FLIGHT}
+
+RUN_DTYPE = np.dtype(
+    [
+        # --- true vehicle -------------------------------------------------
+        ("m0", "f8"),  # mass at release, kg (payload included)
+        ("n_stages", "i8"),
+        ("st_isp", "f8", (MAX_STAGES,)),  # specific impulse, s
+        ("st_mdot", "f8", (MAX_STAGES,)),  # propellant mass flow, kg/s
+        ("st_burn", "f8", (MAX_STAGES,)),  # planned burn time, s (inf: until cut-off)
+        ("st_prop", "f8", (MAX_STAGES,)),  # loaded propellant, kg
+        ("st_jett", "f8", (MAX_STAGES,)),  # mass dropped at this stage's burnout, kg
+        ("st_coast", "f8", (MAX_STAGES,)),  # coast after this stage's burnout, s
+        ("area", "f8"),  # aerodynamic reference area, m^2
+        ("n_cd", "i8"),
+        ("cd_mach", "f8", (MAX_CD,)),  # Mach breakpoints (increasing)
+        ("cd_val", "f8", (MAX_CD,)),  # drag coefficient at the breakpoints
+        ("cd_scale", "f8"),  # multiplier on the Cd table (dispersible)
+        # --- environment ----------------------------------------------------
+        ("mu", "f8"),  # gravitational parameter, m^3/s^2
+        ("re", "f8"),  # Earth radius, m
+        ("g0", "f8"),  # standard gravity for Isp -> exhaust velocity, m/s^2
+        ("atmo_on", "i8"),  # 1: US 1976 atmosphere, 0: vacuum
+        ("rho_scale", "f8"),  # multiplier on density (dispersible)
+        ("rot_on", "i8"),  # 1: rotating Earth (air-relative drag)
+        ("omega", "f8", (3,)),  # Earth rotation vector in xyz, rad/s
+        ("lat", "f8"),  # ignition-point latitude, rad
+        ("lon", "f8"),  # ignition-point longitude, rad
+        ("azimuth", "f8"),  # azimuth of the x axis (downrange) from north, rad
+        # --- release / initial state (xyz frame) ------------------------------
+        ("r0", "f8", (3,)),  # position at release, m (y = Re + altitude)
+        ("v0", "f8", (3,)),  # inertial velocity at release, m/s
+        ("drop", "f8"),  # unpowered free fall before ignition, s
+        # --- target -----------------------------------------------------------
+        ("tgt_r", "f8"),  # target radius, m
+        ("tgt_v", "f8"),  # target speed, m/s
+        ("tgt_fpa", "f8"),  # target flight-path angle, rad
+        # --- guidance knowledge of the vehicle -------------------------------
+        ("g_m0", "f8"),  # mass at ignition assumed by guidance, kg
+        ("g_n_stages", "i8"),
+        ("g_isp", "f8", (MAX_STAGES,)),
+        ("g_mdot", "f8", (MAX_STAGES,)),
+        ("g_burn", "f8", (MAX_STAGES,)),
+        ("g_jett", "f8", (MAX_STAGES,)),
+        ("g_coast", "f8", (MAX_STAGES,)),
+        # --- guidance settings -------------------------------------------------
+        ("law", "i8"),
+        ("upd", "f8"),  # guidance cycle period, s
+        ("hold", "f8"),  # stop re-solving when time to go < hold, s
+        ("arm", "f8"),  # arm the cut-off test when time to go < arm, s
+        ("maxit", "i8"),  # iteration limit of the Tgo/Gamma loop
+        ("tol", "f8"),  # convergence tolerance on Tgo, s
+        # flight-style IGM (law 1)
+        ("blend", "f8"),  # blend nominal tau into sensed tau over this time after ignition, s
+        ("kdrop", "f8"),  # drop position constraints when Tgo < kdrop, s
+        ("acc_bias", "f8", (3,)),  # accelerometer bias (body = xyz), m/s^2
+        ("acc_scale", "f8"),  # accelerometer scale-factor error (fraction)
+        ("acc_noise", "f8"),  # accelerometer white noise, m/s^2 per sample (1 sigma)
+        ("seed", "i8"),  # per-run seed of the sensor noise
+        # --- integrator ----------------------------------------------------------
+        ("dt", "f8"),  # RK4 step, s
+        ("tmax", "f8"),  # give up after this time from ignition, s
+        ("rec_every", "i8"),  # record every n-th step in the time history
+    ]
+)
+
+#: status codes (field ``status`` of :data:`OUT_DTYPE`)
+STATUS_OK = 0
+STATUS_NOT_CONVERGED = 1
+STATUS_DEPLETED = 2
+STATUS_GROUND = 3
+STATUS_NONFINITE = 4
+STATUS_TIMEOUT = 5
+STATUS_ERROR = 6  # set by the Python layer (exception around the kernel)
+STATUS = {
+    STATUS_OK: "ok",
+    STATUS_NOT_CONVERGED: "guidance_not_converged",
+    STATUS_DEPLETED: "propellant_depleted",
+    STATUS_GROUND: "ground_impact",
+    STATUS_NONFINITE: "non_finite_state",
+    STATUS_TIMEOUT: "time_limit",
+    STATUS_ERROR: "exception",
+}
+
+#: (name, unit, description) of every per-run output, in record order.
+OUTPUTS = [
+    ("status", "-", "termination status code (see STATUS)"),
+    ("t_event", "s", "time from ignition of the terminating event (cut-off or failure)"),
+    ("time_of_flight", "s", "time from ignition to cut-off"),
+    ("propellant_used", "kg", "propellant burned from ignition to the end of the run"),
+    ("total_impulse", "N s", "integral of thrust over the run"),
+    ("final_mass", "kg", "vehicle mass at the end of the run"),
+    ("eps_rl", "m", "radial position error in the klm frame at insertion"),
+    ("eps_rm", "m", "out-of-plane position error in the klm frame"),
+    ("eps_vk", "m/s", "horizontal (downrange) velocity error in the klm frame"),
+    ("eps_vl", "m/s", "radial velocity error in the klm frame"),
+    ("eps_vm", "m/s", "out-of-plane velocity error in the klm frame"),
+    ("eps_rk_guidance", "m", "downrange miss of the guidance's predicted insertion point"),
+    ("sma", "m", "semi-major axis of the osculating orbit at the end"),
+    ("ecc", "-", "eccentricity"),
+    ("inc", "rad", "inclination to the equator (from launch latitude and azimuth)"),
+    ("inc_target", "rad", "angle between the orbit plane and the target (xy) plane"),
+    ("raan", "rad", "right ascension of the ascending node (ECI at ignition)"),
+    ("argp", "rad", "argument of perigee"),
+    ("true_anomaly", "rad", "true anomaly at the end"),
+    ("perigee_alt", "m", "perigee altitude above the spherical Earth"),
+    ("apogee_alt", "m", "apogee altitude (inf if hyperbolic)"),
+    ("max_q", "Pa", "maximum dynamic pressure"),
+    ("max_accel", "m/s^2", "maximum non-gravitational (sensed) acceleration"),
+    ("n_updates", "-", "number of guidance solutions"),
+    ("iter_max", "-", "largest iteration count of any guidance solution"),
+    ("iter_last", "-", "iteration count of the last guidance solution"),
+    ("gamma", "rad", "range angle Gamma of the last guidance solution"),
+    ("tgo_last", "s", "time to go predicted by the last guidance solution"),
+    ("cutoff_iter", "-", "iterations used to locate the cut-off inside its step"),
+    ("n_steps", "-", "integrator steps taken"),
+    ("rx", "m", "final position x (xyz frame)"),
+    ("ry", "m", "final position y"),
+    ("rz", "m", "final position z"),
+    ("vx", "m/s", "final velocity x"),
+    ("vy", "m/s", "final velocity y"),
+    ("vz", "m/s", "final velocity z"),
+    ("altitude", "m", "final altitude"),
+]
+
+OUT_DTYPE = np.dtype(
+    [(n, "i4" if n == "status" else "f8") for n, _, _ in OUTPUTS]
+)
+
+#: columns of a recorded time history (kernel output array, one row per sample)
+TRAJ_COLUMNS = [
+    ("t", "s"), ("x", "m"), ("y", "m"), ("z", "m"),
+    ("vx", "m/s"), ("vy", "m/s"), ("vz", "m/s"), ("mass", "kg"),
+    ("pitch", "rad"), ("yaw", "rad"), ("altitude", "m"), ("mach", "-"),
+    ("q", "Pa"), ("thrust", "N"), ("stage", "-"),
+]
+NTRAJ = len(TRAJ_COLUMNS)
+
+
+def empty_runs(n):
+    """Return ``n`` zeroed run records (the caller fills every field)."""
+    return np.zeros(n, dtype=RUN_DTYPE)

@@ -1,0 +1,119 @@
+"""Propulsion and stage sequence (thesis eqs 2.29, 2.35, 2.36).
+
+Thrust ``F = mdot g0 Isp`` (eqs 2.35, 2.36); ``dm/dt = -mdot`` while a stage
+burns (eq 2.29).  A stage burns from its ignition until its planned burn time
+or until its loaded propellant is gone, whichever is first; then it drops its
+jettison mass and the vehicle coasts for the stage's coast time before the next
+ignition.  The last stage burns until guidance cut-off.
+
+The sequence is laid out in advance as *phases* on the time axis from ignition,
+so that every staging event falls on an integration step boundary.
+"""
+import math
+
+from ._jit import jit
+
+# phase table columns
+PH_T0 = 0  # start time from ignition, s
+PH_T1 = 1  # end time, s (inf for the open last burn)
+PH_MDOT = 2  # mass flow, kg/s (0 in a coast)
+PH_VEX = 3  # exhaust velocity, m/s
+PH_STAGE = 4  # stage index (0-based)
+PH_DEPLETE = 5  # 1 if the phase ends by propellant depletion of the last stage
+NPH = 6
+
+
+@jit
+def stage_phases(n_stages, isp, mdot, burn, prop, coast, g0, out):
+    """Fill ``out`` (rows: phases) with the burn/coast sequence from ignition.
+
+    Parameters
+    ----------
+    n_stages : int
+        Number of stages.
+    isp, mdot, burn, prop, coast : ndarray
+        Per stage: specific impulse (s), mass flow (kg/s), planned burn time
+        (s, inf = until cut-off), loaded propellant (kg, inf = unlimited),
+        coast after burnout (s).
+    g0 : float
+        Standard gravity used to turn Isp into exhaust velocity, m/s^2.
+    out : ndarray, shape (>= 2 n_stages, NPH)
+        Filled in place.
+
+    Returns
+    -------
+    int
+        Number of phases written.
+    """
+    t = 0.0
+    k = 0
+    for s in range(n_stages):
+        tb = burn[s]
+        dep = 0.0
+        if mdot[s] > 0.0:
+            td = prop[s] / mdot[s]
+            if td <= tb:
+                tb = td
+                dep = 1.0 if s == n_stages - 1 else 0.0
+        out[k, PH_T0] = t
+        out[k, PH_T1] = t + tb
+        out[k, PH_MDOT] = mdot[s]
+        out[k, PH_VEX] = isp[s] * g0
+        out[k, PH_STAGE] = s
+        out[k, PH_DEPLETE] = dep
+        k += 1
+        t = t + tb
+        if s < n_stages - 1 and coast[s] > 0.0:
+            out[k, PH_T0] = t
+            out[k, PH_T1] = t + coast[s]
+            out[k, PH_MDOT] = 0.0
+            out[k, PH_VEX] = 0.0
+            out[k, PH_STAGE] = s
+            out[k, PH_DEPLETE] = 0.0
+            k += 1
+            t = t + coast[s]
+    return k
+
+
+@jit
+def thrust_integrals(vex, tau, d, s0):
+    """Thrust integrals of one burn of constant mass flow (thesis Table 3.1, corrected).
+
+    With the thrust acceleration ``a(u) = vex / (tau - u)`` for local time
+    ``u`` in ``[0, d]`` and the burn starting at time ``s0`` from now:
+
+    * ``L = int a du = vex ln(tau / (tau - d))`` (velocity gained);
+    * ``J = int a u du = tau L - vex d``;
+    * ``P = int a u^2 du = tau J - vex d^2 / 2``.
+
+    Parameters
+    ----------
+    vex : float
+        Exhaust velocity, m/s.
+    tau : float
+        Time to burn the whole current mass at the current mass flow,
+        ``m / mdot``, s (must exceed ``d``).
+    d : float
+        Burn duration, s.
+    s0 : float
+        Start of the burn measured from now, s.
+
+    Returns
+    -------
+    L, J, P : float
+        The burn's contributions to ``int a ds``, ``int a s ds`` and
+        ``int a s^2 ds`` over global time ``s`` (m/s, m, m s).
+
+    Notes
+    -----
+    Over a sequence of burns and coasts ending at ``T``, the double integrals
+    follow by integrating by parts: ``S = T L - J`` (thesis's S, position
+    gained) and ``Q = T J - P`` (thesis's Q).  For a single burn from now
+    these reduce to ``S = T L - J`` and ``Q = tau S - vex T^2 / 2``.
+    """
+    if d <= 0.0:
+        return 0.0, 0.0, 0.0
+    l = vex * math.log(tau / (tau - d))
+    j = tau * l - vex * d
+    p = tau * j - 0.5 * vex * d * d
+    return l, s0 * l + j, s0 * s0 * l + 2.0 * s0 * j + p

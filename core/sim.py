@@ -1,0 +1,606 @@
+"""One ascent from release to orbit insertion: fixed-step RK4 with exact events.
+
+Equations of motion (thesis eqs 2.27-2.29) in the inertial xyz frame::
+
+    dr/dt = v
+    dv/dt = -mu r / |r|^3 + (F / m) u_T + D / m
+    dm/dt = -mdot
+
+Events are never smeared by the step:
+
+* staging (burnout, coast end) and guidance cycles are scheduled times; the
+  step is shortened so that each lands on a step boundary, and the stage phase
+  (thrust on/off, mass flow) is held constant over every step;
+* cut-off (thesis eq 4.4: the velocity-error magnitude stops decreasing) is
+  located inside the step: when ``|eps_v|^2`` grows, its minimum is bracketed
+  by the last three step ends and found by Brent's method on the length of a
+  single RK4 step from the first of them.
+
+Failures end the run with a status code (never an exception): guidance not
+converged, propellant depleted, ground impact, non-finite state, time limit.
+"""
+import math
+
+import numpy as np
+
+from ._jit import jit
+from .aero import cd_lookup
+from .atmosphere import atmosphere, speed_of_sound, H_TOP, geopotential
+from .frames import from_klm, rv2coe, site_axes, to_klm
+from .gravity import gravity
+from .igm import NSL, SL_GAMMA, SL_TGO, SL_TS, igm_solve
+from .params import (
+    LAW_IGM_FLIGHT, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND,
+    STATUS_NONFINITE, STATUS_NOT_CONVERGED, STATUS_OK, STATUS_TIMEOUT,
+)
+from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
+
+H_ATMO_TOP = 86000.0  # m geometric: density is zero above
+
+
+@jit
+def thrust_direction(t, law):
+    """Unit thrust vector (xyz) of the steering law at time ``t`` and its klm angles.
+
+    ``gamma_p = p0 + p1 (t - ts)``, ``gamma_y = y0 + y1 (t - ts)``,
+    ``u_klm = (cos gp cos gy, sin gp cos gy, sin gy)`` (eqs 3.56, 3.52).
+    """
+    s = t - law[SL_TS]
+    gp = law[2] + law[3] * s
+    gy = law[4] + law[5] * s
+    cy = math.cos(gy)
+    ux, uy, uz = from_klm(law[SL_GAMMA], math.cos(gp) * cy, math.sin(gp) * cy, math.sin(gy))
+    return ux, uy, uz, gp, gy
+
+
+@jit
+def aero_force(rec, x, y, z, vx, vy, vz):
+    """Drag force (N) and dynamic pressure (Pa), Mach (-) at a state.
+
+    Drag ``D = 1/2 rho |v_a|^2 S Cd(M)`` against the air-relative velocity
+    ``v_a = v - omega x r`` (``omega = 0`` on the non-rotating Earth; eqs 2.31, 2.32).
+    """
+    r = math.sqrt(x * x + y * y + z * z)
+    h = r - rec.re
+    if rec.atmo_on == 0 or h >= H_ATMO_TOP:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    if rec.rot_on != 0:
+        w = rec.omega
+        vax = vx - (w[1] * z - w[2] * y)
+        vay = vy - (w[2] * x - w[0] * z)
+        vaz = vz - (w[0] * y - w[1] * x)
+    else:
+        vax = vx
+        vay = vy
+        vaz = vz
+    T, p, rho = atmosphere(h)
+    rho *= rec.rho_scale
+    V = math.sqrt(vax * vax + vay * vay + vaz * vaz)
+    mach = V / speed_of_sound(T)
+    q = 0.5 * rho * V * V
+    if V == 0.0:
+        return 0.0, 0.0, 0.0, q, mach
+    cd = cd_lookup(mach, rec.cd_mach, rec.cd_val, rec.n_cd) * rec.cd_scale
+    k = -q * rec.area * cd / V
+    return k * vax, k * vay, k * vaz, q, mach
+
+
+@jit
+def _rhs(rec, t, s, F, mdot, law, thrusting, ds):
+    x = s[0]
+    y = s[1]
+    z = s[2]
+    vx = s[3]
+    vy = s[4]
+    vz = s[5]
+    m = s[6]
+    gx, gy, gz = gravity(x, y, z, rec.mu)
+    dx, dy, dz, q, mach = aero_force(rec, x, y, z, vx, vy, vz)
+    ax = gx + dx / m
+    ay = gy + dy / m
+    az = gz + dz / m
+    if thrusting:
+        ux, uy, uz, gp, gyw = thrust_direction(t, law)
+        f = F / m
+        ax += f * ux
+        ay += f * uy
+        az += f * uz
+    ds[0] = vx
+    ds[1] = vy
+    ds[2] = vz
+    ds[3] = ax
+    ds[4] = ay
+    ds[5] = az
+    ds[6] = -mdot if thrusting else 0.0
+
+
+@jit
+def rk4_step(rec, t, s, h, F, mdot, law, thrusting, k, tmp, out):
+    """Classical RK4 step of length ``h`` from ``(t, s)`` into ``out`` (phase held over the step)."""
+    n = s.shape[0]
+    _rhs(rec, t, s, F, mdot, law, thrusting, k[0])
+    for j in range(n):
+        tmp[j] = s[j] + 0.5 * h * k[0, j]
+    _rhs(rec, t + 0.5 * h, tmp, F, mdot, law, thrusting, k[1])
+    for j in range(n):
+        tmp[j] = s[j] + 0.5 * h * k[1, j]
+    _rhs(rec, t + 0.5 * h, tmp, F, mdot, law, thrusting, k[2])
+    for j in range(n):
+        tmp[j] = s[j] + h * k[2, j]
+    _rhs(rec, t + h, tmp, F, mdot, law, thrusting, k[3])
+    for j in range(n):
+        out[j] = s[j] + h / 6.0 * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
+
+
+@jit
+def velocity_error(rec, s):
+    """klm velocity error (eq 4.2, with eq 4.2c corrected) at the state's own insertion frame.
+
+    The klm frame is placed at the current position (Gamma = range angle of
+    ``r``), so ``l`` is radial and ``k`` horizontal in the target plane.
+
+    Returns
+    -------
+    evk, evl, evm : float
+        Velocity error components, m/s.
+    """
+    gam = math.atan2(s[0], s[1])
+    vk, vl, vm = to_klm(gam, s[3], s[4], s[5])
+    return (vk - rec.tgt_v * math.cos(rec.tgt_fpa),
+            vl - rec.tgt_v * math.sin(rec.tgt_fpa),
+            vm)
+
+
+@jit
+def _ev2(rec, s):
+    a, b, c = velocity_error(rec, s)
+    return a * a + b * b + c * c
+
+
+@jit
+def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, k, tmp, out):
+    """Minimise ``|eps_v|^2`` over a single RK4 step of length ``h`` in ``[0, hmax]``.
+
+    Brent's method (golden section with parabolic steps; Press et al.,
+    *Numerical Recipes*, 10.3).  Leaves the state at the minimum in ``out``.
+
+    Returns
+    -------
+    h : float
+        Step length to the minimum, s.
+    iterations : int
+    """
+    cg = 0.3819660112501051
+    a = 0.0
+    b = hmax
+    xx = a + cg * (b - a)
+    w = xx
+    v = xx
+    rk4_step(rec, t0, s0, xx, F, mdot, law, True, k, tmp, out)
+    fx = _ev2(rec, out)
+    fw = fx
+    fv = fx
+    d = 0.0
+    e = 0.0
+    it = 0
+    for it in range(1, 101):
+        xm = 0.5 * (a + b)
+        tol1 = 1e-10 + 1e-9 * abs(xx)
+        tol2 = 2.0 * tol1
+        if abs(xx - xm) <= tol2 - 0.5 * (b - a):
+            break
+        if abs(e) > tol1:
+            r = (xx - w) * (fx - fv)
+            q = (xx - v) * (fx - fw)
+            p = (xx - v) * q - (xx - w) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            etemp = e
+            e = d
+            if abs(p) >= abs(0.5 * q * etemp) or p <= q * (a - xx) or p >= q * (b - xx):
+                e = (a - xx) if xx >= xm else (b - xx)
+                d = cg * e
+            else:
+                d = p / q
+                u = xx + d
+                if u - a < tol2 or b - u < tol2:
+                    d = tol1 if xm - xx >= 0.0 else -tol1
+        else:
+            e = (a - xx) if xx >= xm else (b - xx)
+            d = cg * e
+        if abs(d) >= tol1:
+            u = xx + d
+        else:
+            u = xx + (tol1 if d >= 0.0 else -tol1)
+        rk4_step(rec, t0, s0, u, F, mdot, law, True, k, tmp, out)
+        fu = _ev2(rec, out)
+        if fu <= fx:
+            if u >= xx:
+                a = xx
+            else:
+                b = xx
+            v = w
+            w = xx
+            xx = u
+            fv = fw
+            fw = fx
+            fx = fu
+        else:
+            if u < xx:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == xx:
+                v = w
+                w = u
+                fv = fw
+                fw = fu
+            elif fu <= fv or v == xx or v == w:
+                v = u
+                fv = fu
+    rk4_step(rec, t0, s0, xx, F, mdot, law, True, k, tmp, out)
+    return xx, it
+
+
+@jit
+def _record(traj, n, t, s, law, thrusting, F, stage, rec):
+    if n >= traj.shape[0]:
+        return n
+    for j in range(7):
+        traj[n, 1 + j] = s[j]
+    traj[n, 0] = t
+    if thrusting:
+        ux, uy, uz, gp, gy = thrust_direction(t, law)
+        traj[n, 8] = gp
+        traj[n, 9] = gy
+        traj[n, 13] = F
+    else:
+        traj[n, 8] = math.nan
+        traj[n, 9] = math.nan
+        traj[n, 13] = 0.0
+    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    traj[n, 10] = r - rec.re
+    dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
+    traj[n, 11] = mach
+    traj[n, 12] = q
+    traj[n, 14] = stage
+    return n + 1
+
+
+@jit
+def _sensed_accel(rec, t, s, F, law, thrusting):
+    """Non-gravitational acceleration magnitude (thrust + drag), m/s^2, and q (Pa)."""
+    dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
+    m = s[6]
+    ax = dx / m
+    ay = dy / m
+    az = dz / m
+    if thrusting:
+        ux, uy, uz, gp, gy = thrust_direction(t, law)
+        ax += F / m * ux
+        ay += F / m * uy
+        az += F / m * uz
+    return math.sqrt(ax * ax + ay * ay + az * az), q
+
+
+@jit
+def _finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
+            nupd, itmax, itlast, law, cut_it, nsteps, tcut):
+    out[i].status = status
+    out[i].t_event = t
+    out[i].time_of_flight = tcut
+    out[i].propellant_used = m_ign - s[6] - jettisoned
+    out[i].total_impulse = impulse
+    out[i].final_mass = s[6]
+    gam = math.atan2(s[0], s[1])
+    rk, rl, rm = to_klm(gam, s[0], s[1], s[2])
+    vk, vl, vm = to_klm(gam, s[3], s[4], s[5])
+    out[i].eps_rl = rl - rec.tgt_r
+    out[i].eps_rm = rm
+    out[i].eps_vk = vk - rec.tgt_v * math.cos(rec.tgt_fpa)
+    out[i].eps_vl = vl - rec.tgt_v * math.sin(rec.tgt_fpa)
+    out[i].eps_vm = vm
+    gk, gl, gm = to_klm(law[SL_GAMMA], s[0], s[1], s[2])
+    out[i].eps_rk_guidance = gk
+    a, e, inc_t, raan_t, argp_t, nu_t = rv2coe(s[0], s[1], s[2], s[3], s[4], s[5], rec.mu)
+    ax = np.empty((3, 3))
+    site_axes(rec.lat, rec.lon, rec.azimuth, ax)
+    re_ = np.empty(3)
+    ve_ = np.empty(3)
+    for j in range(3):
+        re_[j] = ax[0, j] * s[0] + ax[1, j] * s[1] + ax[2, j] * s[2]
+        ve_[j] = ax[0, j] * s[3] + ax[1, j] * s[4] + ax[2, j] * s[5]
+    a2, e2, inc, raan, argp, nu = rv2coe(re_[0], re_[1], re_[2], ve_[0], ve_[1], ve_[2], rec.mu)
+    out[i].sma = a
+    out[i].ecc = e
+    out[i].inc = inc
+    out[i].inc_target = min(inc_t, math.pi - inc_t)
+    out[i].raan = raan
+    out[i].argp = argp
+    out[i].true_anomaly = nu
+    if a > 0.0:
+        out[i].perigee_alt = a * (1.0 - e) - rec.re
+        out[i].apogee_alt = a * (1.0 + e) - rec.re
+    else:
+        hx = s[1] * s[5] - s[2] * s[4]
+        hy = s[2] * s[3] - s[0] * s[5]
+        hz = s[0] * s[4] - s[1] * s[3]
+        h2 = hx * hx + hy * hy + hz * hz
+        out[i].perigee_alt = h2 / (rec.mu * (1.0 + e)) - rec.re
+        out[i].apogee_alt = math.inf
+    out[i].max_q = maxq
+    out[i].max_accel = maxa
+    out[i].n_updates = nupd
+    out[i].iter_max = itmax
+    out[i].iter_last = itlast
+    out[i].gamma = law[SL_GAMMA]
+    out[i].tgo_last = law[SL_TGO]
+    out[i].cutoff_iter = cut_it
+    out[i].n_steps = nsteps
+    out[i].rx = s[0]
+    out[i].ry = s[1]
+    out[i].rz = s[2]
+    out[i].vx = s[3]
+    out[i].vy = s[4]
+    out[i].vz = s[5]
+    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    out[i].altitude = r - rec.re
+
+
+@jit
+def _run(recs, i, out, traj, do_rec):
+    """Simulate run ``i`` of ``recs`` into ``out[i]``; return the number of trajectory rows."""
+    rec = recs[i]
+    nst = rec.n_stages
+    big = 2 * MAX_STAGES + 1
+    # true stage sequence
+    ph = np.zeros((big, NPH))
+    nph = stage_phases(nst, rec.st_isp, rec.st_mdot, rec.st_burn, rec.st_prop,
+                       rec.st_coast, rec.g0, ph)
+    jett = np.zeros(big)
+    for kk in range(nph):
+        if ph[kk, PH_MDOT] > 0.0:
+            jett[kk] = rec.st_jett[int(ph[kk, PH_STAGE])]
+    last_burn = nph - 1
+    # guidance's knowledge of the sequence (it does not model depletion)
+    gph = np.zeros((big, NPH))
+    ginf = np.full(MAX_STAGES, np.inf)
+    gnph = stage_phases(rec.g_n_stages, rec.g_isp, rec.g_mdot, rec.g_burn, ginf,
+                        rec.g_coast, rec.g0, gph)
+    gjett = np.zeros(big)
+    for kk in range(gnph):
+        if gph[kk, PH_MDOT] > 0.0:
+            gjett[kk] = rec.g_jett[int(gph[kk, PH_STAGE])]
+    seg = np.zeros((big, 4))
+    law = np.zeros(NSL)
+    law_try = np.zeros(NSL)
+    s = np.empty(7)
+    s_new = np.empty(7)
+    s_a = np.empty(7)
+    s_b = np.empty(7)
+    kwork = np.empty((4, 7))
+    tmp = np.empty(7)
+    for j in range(3):
+        s[j] = rec.r0[j]
+        s[3 + j] = rec.v0[j]
+    s[6] = rec.m0
+    dt = rec.dt
+    nrec = 0
+    nsteps = 0
+    maxq = 0.0
+    maxa = 0.0
+    eps_t = 1e-9
+    # ---- release drop (unpowered) -------------------------------------------
+    t = -rec.drop
+    if do_rec:
+        nrec = _record(traj, nrec, t, s, law, False, 0.0, -1.0, rec)
+    while t < -eps_t:
+        h = dt
+        tn = t + h
+        if tn > -eps_t * 10.0 or -t <= dt * (1.0 + 1e-9):
+            h = -t
+            tn = 0.0
+        rk4_step(rec, t, s, h, 0.0, 0.0, law, False, kwork, tmp, s_new)
+        s[:] = s_new
+        t = tn
+        nsteps += 1
+        aa, qq = _sensed_accel(rec, t, s, 0.0, law, False)
+        maxq = max(maxq, qq)
+        maxa = max(maxa, aa)
+        if do_rec:
+            nrec = _record(traj, nrec, t, s, law, False, 0.0, -1.0, rec)
+        r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        if r < rec.re:
+            _finish(rec, out, i, STATUS_GROUND, t, s, rec.m0, 0.0, 0.0, maxq, maxa,
+                    0, 0, 0, law, 0, nsteps, math.nan)
+            return nrec
+    t = 0.0
+    m_ign = s[6]
+    # ---- powered flight ---------------------------------------------------------
+    kph = 0
+    jettisoned = 0.0
+    impulse = 0.0
+    nupd = 0
+    itmax = 0
+    itlast = 0
+    next_guid = 0.0
+    armed = 0  # number of armed step ends seen (for the bracket)
+    fa = 0.0
+    fb = 0.0
+    ta = 0.0
+    tb = 0.0
+    upd = rec.upd
+    while True:
+        # staging events that are due
+        while kph < nph and t >= ph[kph, PH_T1] - eps_t:
+            if ph[kph, PH_MDOT] > 0.0:
+                s[6] -= jett[kph]
+                jettisoned += jett[kph]
+            kph += 1
+            armed = 0
+        if kph >= nph:
+            _finish(rec, out, i, STATUS_DEPLETED, t, s, m_ign, jettisoned, impulse, maxq,
+                    maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan)
+            return nrec
+        mdot = ph[kph, PH_MDOT]
+        thrusting = mdot > 0.0
+        F = mdot * ph[kph, PH_VEX]
+        # guidance cycle
+        if t >= next_guid - eps_t:
+            tgo_est = law[SL_TGO] - (t - law[SL_TS])
+            if nupd == 0 or tgo_est >= rec.hold:
+                gam_guess = law[SL_GAMMA] if nupd > 0 else math.nan
+                tgo_guess = tgo_est if nupd > 0 else math.nan
+                use_k = True
+                if rec.law == LAW_IGM_FLIGHT and nupd > 0 and tgo_est < rec.kdrop:
+                    use_k = False
+                ok, nit = igm_solve(t, s[0:3], s[3:6], rec.g_m0, gph, gnph, gjett, rec.mu,
+                                    rec.tgt_r, rec.tgt_v, rec.tgt_fpa, gam_guess, tgo_guess,
+                                    use_k, rec.maxit, rec.tol, seg, law_try)
+                nupd += 1
+                itlast = nit
+                itmax = max(itmax, nit)
+                if not ok:
+                    law[:] = law_try
+                    _finish(rec, out, i, STATUS_NOT_CONVERGED, t, s, m_ign, jettisoned,
+                            impulse, maxq, maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan)
+                    return nrec
+                law[:] = law_try
+            while next_guid <= t + eps_t:
+                next_guid += upd
+        if t >= rec.tmax - eps_t:
+            _finish(rec, out, i, STATUS_TIMEOUT, t, s, m_ign, jettisoned, impulse, maxq, maxa,
+                    nupd, itmax, itlast, law, 0, nsteps, math.nan)
+            return nrec
+        # next step, shortened to land on the next event
+        t_ev = ph[kph, PH_T1]
+        if next_guid < t_ev:
+            t_ev = next_guid
+        if rec.tmax < t_ev:
+            t_ev = rec.tmax
+        if t_ev - t <= dt * (1.0 + 1e-9):
+            h = t_ev - t
+            tn = t_ev
+        else:
+            h = dt
+            tn = t + dt
+        if armed >= 1:
+            s_a[:] = s_b
+            ta = tb
+            fa = fb
+        s_b[:] = s
+        tb = t
+        fb = _ev2(rec, s)
+        rk4_step(rec, t, s, h, F, mdot, law, thrusting, kwork, tmp, s_new)
+        nsteps += 1
+        finite = True
+        for j in range(7):
+            if not math.isfinite(s_new[j]):
+                finite = False
+        if not finite:
+            _finish(rec, out, i, STATUS_NONFINITE, t, s, m_ign, jettisoned, impulse, maxq,
+                    maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan)
+            return nrec
+        # cut-off: armed in the last burn when the predicted time to go is short
+        tgo_now = law[SL_TGO] - (tn - law[SL_TS])
+        if thrusting and kph == last_burn and tgo_now < rec.arm:
+            armed += 1
+            fc = _ev2(rec, s_new)
+            if armed >= 2 and fc > fb:
+                # minimum bracketed in [ta, tn] (or [tb, tn] on the first armed pair)
+                if armed >= 3:
+                    t0 = ta
+                    s_b[:] = s_a
+                else:
+                    t0 = tb
+                hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, kwork, tmp, s_new)
+                tcut = t0 + hc
+                impulse += F * (tcut - t)
+                s[:] = s_new
+                aa, qq = _sensed_accel(rec, tcut, s, F, law, True)
+                maxa = max(maxa, aa)
+                if do_rec:
+                    nrec = _record(traj, nrec, tcut, s, law, True, F, ph[kph, PH_STAGE], rec)
+                _finish(rec, out, i, STATUS_OK, tcut, s, m_ign, jettisoned, impulse, maxq,
+                        maxa, nupd, itmax, itlast, law, cit, nsteps, tcut)
+                return nrec
+        else:
+            armed = 0
+        impulse += F * h
+        s[:] = s_new
+        t = tn
+        aa, qq = _sensed_accel(rec, t, s, F, law, thrusting)
+        maxq = max(maxq, qq)
+        maxa = max(maxa, aa)
+        if do_rec and (nsteps % rec.rec_every == 0 or abs(t - t_ev) < eps_t):
+            nrec = _record(traj, nrec, t, s, law, thrusting, F, ph[kph, PH_STAGE], rec)
+        r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        if r < rec.re:
+            _finish(rec, out, i, STATUS_GROUND, t, s, m_ign, jettisoned, impulse, maxq, maxa,
+                    nupd, itmax, itlast, law, 0, nsteps, math.nan)
+            return nrec
+
+
+@jit
+def _batch(recs, out):
+    dummy = np.zeros((1, NTRAJ))
+    for i in range(recs.shape[0]):
+        _run(recs, i, out, dummy, False)
+
+
+def _check(recs):
+    from .params import RUN_DTYPE
+    recs = np.ascontiguousarray(recs)
+    if recs.dtype != RUN_DTYPE:
+        raise TypeError("records must have dtype core.params.RUN_DTYPE")
+    if recs.ndim != 1:
+        recs = recs.reshape(-1)
+    return recs
+
+
+def simulate_batch(recs):
+    """Simulate every run record (one compiled call).
+
+    Parameters
+    ----------
+    recs : ndarray of :data:`core.params.RUN_DTYPE`, shape (n,)
+
+    Returns
+    -------
+    ndarray of :data:`core.params.OUT_DTYPE`, shape (n,)
+    """
+    recs = _check(recs)
+    out = np.zeros(recs.shape[0], dtype=OUT_DTYPE)
+    _batch(recs, out)
+    return out
+
+
+def simulate_one(rec, trajectory=False):
+    """Simulate one run; optionally return its time history.
+
+    Parameters
+    ----------
+    rec : record or ndarray of shape (1,) of :data:`core.params.RUN_DTYPE`
+    trajectory : bool
+        Record a time history (every ``rec_every``-th step and every event).
+
+    Returns
+    -------
+    out : ndarray of :data:`core.params.OUT_DTYPE`, shape (1,)
+    traj : ndarray (n, NTRAJ) or None
+        Columns :data:`core.params.TRAJ_COLUMNS`.
+    """
+    recs = _check(np.atleast_1d(rec))[:1]
+    out = np.zeros(1, dtype=OUT_DTYPE)
+    if trajectory:
+        r = recs[0]
+        nmax = int((r["tmax"] + r["drop"]) / r["dt"] / max(1, r["rec_every"])) + 64
+        nmax += int((r["tmax"] + 1.0) / r["upd"]) + 4 * MAX_STAGES
+        traj = np.zeros((nmax, NTRAJ))
+        n = _run(recs, 0, out, traj, True)
+        return out, traj[:n].copy()
+    dummy = np.zeros((1, NTRAJ))
+    _run(recs, 0, out, dummy, False)
+    return out, None

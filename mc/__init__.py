@@ -1,0 +1,9 @@
+"""Campaign engine: scenario and campaign files, sampling, fan-out, datasets, statistics, reports.
+
+The engine knows no physics: it builds run records through :mod:`mc.scenario`
+and hands them to :func:`core.sim.simulate_batch`.
+"""
+__version__ = "0.1.0"
+
+from .errors import InputError  # noqa: F401
+from .scenario import load_scenario  # noqa: F401

@@ -1,0 +1,488 @@
+"""Scenario files: strict TOML validation and the map to run records.
+
+A scenario describes one nominal ascent: environment, vehicle (true), release
+condition, target, guidance (settings and, optionally, knowledge that differs
+from the true vehicle) and integrator settings.  Units are in the key names.
+Every key is checked: unknown keys, wrong types, missing keys and impossible
+values raise :class:`mc.errors.InputError` naming the file and the key.
+
+Parameters (for dispersions) are named by their path in the file:
+
+* ``vehicle.liftoff_mass_kg``, ``vehicle.diameter_m``, ``vehicle.cd_scale``
+* ``vehicle.stage[N].isp_s`` / ``.mass_flow_kg_s`` / ``.burn_time_s`` /
+  ``.propellant_kg`` / ``.jettison_mass_kg`` / ``.coast_after_s``
+  (``N`` counts stages from 1, as the thesis does)
+* ``environment.density_scale``
+* ``release.altitude_m``, ``release.x_m``, ``release.z_m``, ``release.drop_s``,
+  and either ``release.velocity_m_s.x`` / ``.y`` / ``.z`` or
+  ``release.speed_m_s`` / ``release.flight_path_angle_deg`` /
+  ``release.heading_deg`` -- whichever form the scenario uses
+* ``target.altitude_m`` (the circular speed follows unless ``target.speed_m_s``
+  is given), ``target.speed_m_s``, ``target.flight_path_angle_deg``
+* ``sensor.bias_m_s2.x`` / ``.y`` / ``.z``, ``sensor.scale_factor``,
+  ``sensor.noise_m_s2`` (accelerometer, used by the flight-style IGM)
+
+The guidance knows the vehicle parameters (``vehicle.liftoff_mass_kg`` and the
+stage ``isp_s``, ``mass_flow_kg_s``, ``burn_time_s``, ``jettison_mass_kg``,
+``coast_after_s``); navigation is perfect, so it knows the state exactly.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from core.params import LAWS, MAX_CD, MAX_STAGES, RUN_DTYPE
+
+from .errors import InputError
+
+SCHEMA_VERSION = 1
+EARTH_OMEGA = 7.2921159e-5  # rad/s
+
+_NUM = (int, float)
+
+# key -> (types, required, default, check); check(value) returns an error text or None
+_pos = lambda v: None if v > 0 else "must be > 0"  # noqa: E731
+_nonneg = lambda v: None if v >= 0 else "must be >= 0"  # noqa: E731
+_any = lambda v: None  # noqa: E731
+
+
+def _finite(check):
+    def f(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return "must be a finite number"
+        return check(v)
+    return f
+
+
+SECTIONS = {
+    "environment": {
+        "mu_m3_s2": (_NUM, False, 3.986004418e14, _finite(_pos)),
+        "earth_radius_m": (_NUM, False, 6378137.0, _finite(_pos)),
+        "g0_m_s2": (_NUM, False, 9.80665, _finite(_pos)),
+        "atmosphere": (str, False, "us1976", lambda v: None if v in ("us1976", "none") else "must be 'us1976' or 'none'"),
+        "density_scale": (_NUM, False, 1.0, _finite(_nonneg)),
+        "earth_rotation": (bool, False, False, _any),
+        "latitude_deg": (_NUM, False, 42.3, _finite(lambda v: None if -90 <= v <= 90 else "must be in [-90, 90]")),
+        "longitude_deg": (_NUM, False, 29.5, _finite(_any)),
+        "azimuth_deg": (_NUM, False, 90.0, _finite(_any)),
+    },
+    "vehicle": {
+        "liftoff_mass_kg": (_NUM, True, None, _finite(_pos)),
+        "payload_mass_kg": (_NUM, False, 0.0, _finite(_nonneg)),
+        "diameter_m": (_NUM, True, None, _finite(_pos)),
+        "cd_mach": (list, True, None, None),
+        "cd": (list, True, None, None),
+        "cd_scale": (_NUM, False, 1.0, _finite(_nonneg)),
+        "stage": (list, True, None, None),
+    },
+    "stage": {
+        "isp_s": (_NUM, True, None, _finite(_pos)),
+        "mass_flow_kg_s": (_NUM, True, None, _finite(_pos)),
+        "burn_time_s": (_NUM, False, math.inf, _pos),
+        "propellant_kg": (_NUM, True, None, _finite(_pos)),
+        "jettison_mass_kg": (_NUM, False, 0.0, _finite(_nonneg)),
+        "coast_after_s": (_NUM, False, 0.0, _finite(_nonneg)),
+    },
+    "release": {
+        "altitude_m": (_NUM, True, None, _finite(_nonneg)),
+        "x_m": (_NUM, False, 0.0, _finite(_any)),
+        "z_m": (_NUM, False, 0.0, _finite(_any)),
+        "speed_m_s": (_NUM, False, None, _finite(_nonneg)),
+        "flight_path_angle_deg": (_NUM, False, None, _finite(lambda v: None if -90 <= v <= 90 else "must be in [-90, 90]")),
+        "heading_deg": (_NUM, False, None, _finite(_any)),
+        "velocity_m_s": (dict, False, None, None),
+        "drop_s": (_NUM, False, 0.0, _finite(_nonneg)),
+    },
+    "target": {
+        "altitude_m": (_NUM, True, None, _finite(_pos)),
+        "speed_m_s": (_NUM, False, None, _finite(_pos)),
+        "flight_path_angle_deg": (_NUM, False, 0.0, _finite(lambda v: None if -90 < v < 90 else "must be in (-90, 90)")),
+    },
+    "guidance": {
+        "law": (str, False, "igm-thesis", lambda v: None if v in LAWS else f"must be one of {sorted(LAWS)}"),
+        "update_period_s": (_NUM, False, 5.0, _finite(_pos)),
+        "hold_time_to_go_s": (_NUM, False, 3.0, _finite(_nonneg)),
+        "cutoff_arm_time_to_go_s": (_NUM, False, 20.0, _finite(_pos)),
+        "max_iterations": (int, False, 100, lambda v: None if v >= 1 else "must be >= 1"),
+        "tolerance_s": (_NUM, False, 1e-6, _finite(_pos)),
+        "tau_blend_s": (_NUM, False, 10.0, _finite(_nonneg)),
+        "drop_position_constraints_s": (_NUM, False, 30.0, _finite(_nonneg)),
+        "knowledge": (dict, False, None, None),
+    },
+    "knowledge": {
+        "liftoff_mass_kg": (_NUM, False, None, _finite(_pos)),
+        "stage": (list, False, None, None),
+    },
+    "knowledge_stage": {
+        "isp_s": (_NUM, False, None, _finite(_pos)),
+        "mass_flow_kg_s": (_NUM, False, None, _finite(_pos)),
+        "burn_time_s": (_NUM, False, None, _pos),
+        "jettison_mass_kg": (_NUM, False, None, _finite(_nonneg)),
+        "coast_after_s": (_NUM, False, None, _finite(_nonneg)),
+    },
+    "sensor": {
+        "bias_m_s2": (dict, False, None, None),
+        "scale_factor": (_NUM, False, 0.0, _finite(lambda v: None if v > -1 else "must be > -1")),
+        "noise_m_s2": (_NUM, False, 0.0, _finite(_nonneg)),
+    },
+    "simulation": {
+        "step_s": (_NUM, False, 0.1, _finite(_pos)),
+        "max_time_s": (_NUM, False, 1000.0, _finite(_pos)),
+        "record_every": (int, False, 1, lambda v: None if v >= 1 else "must be >= 1"),
+    },
+}
+TOP = {"schema_version", "name", "description", "environment", "vehicle", "release", "target",
+       "guidance", "sensor", "simulation"}
+REQUIRED_TOP = {"schema_version", "vehicle", "release", "target"}
+XYZ = ("x", "y", "z")
+
+#: parameters the guidance has knowledge of (stage fields appear as stage[N].field)
+KNOWLEDGE_FIELDS = ("isp_s", "mass_flow_kg_s", "burn_time_s", "jettison_mass_kg", "coast_after_s")
+
+
+def _type_name(t):
+    if t is _NUM:
+        return "a number"
+    return {str: "a string", bool: "true or false", int: "an integer", list: "an array",
+            dict: "a table"}[t]
+
+
+def _check_section(file, prefix, table, spec):
+    if not isinstance(table, dict):
+        raise InputError(file, prefix, "must be a table")
+    out = {}
+    for key in table:
+        if key not in spec:
+            raise InputError(file, f"{prefix}.{key}", f"unknown key (allowed: {', '.join(sorted(spec))})")
+    for key, (types, required, default, check) in spec.items():
+        full = f"{prefix}.{key}"
+        if key not in table:
+            if required:
+                raise InputError(file, full, "missing required key")
+            out[key] = copy.deepcopy(default)
+            continue
+        v = table[key]
+        ok = isinstance(v, types) and not (types is _NUM and isinstance(v, bool)) and not (
+            types is int and isinstance(v, bool))
+        if not ok:
+            raise InputError(file, full, f"must be {_type_name(types)}, got {type(v).__name__} {v!r}")
+        if types is _NUM:
+            v = float(v)
+        if check is not None:
+            msg = check(v)
+            if msg:
+                raise InputError(file, full, f"{msg} (got {v!r})")
+        out[key] = v
+    return out
+
+
+def _xyz(file, key, table, default=0.0, required=False):
+    if table is None:
+        return [default] * 3
+    if not isinstance(table, dict):
+        raise InputError(file, key, "must be a table {x = ..., y = ..., z = ...}")
+    for k in table:
+        if k not in XYZ:
+            raise InputError(file, f"{key}.{k}", "unknown key (allowed: x, y, z)")
+    out = []
+    for k in XYZ:
+        if k not in table:
+            if required:
+                raise InputError(file, f"{key}.{k}", "missing required key")
+            out.append(default)
+            continue
+        v = table[k]
+        if not isinstance(v, _NUM) or isinstance(v, bool) or not math.isfinite(float(v)):
+            raise InputError(file, f"{key}.{k}", f"must be a finite number, got {v!r}")
+        out.append(float(v))
+    return out
+
+
+def validate(data, file="<scenario>"):
+    """Validate a parsed scenario (dict) and return it with defaults filled in."""
+    if not isinstance(data, dict):
+        raise InputError(file, "", "a scenario must be a TOML table")
+    for key in data:
+        if key not in TOP:
+            raise InputError(file, key, f"unknown key (allowed: {', '.join(sorted(TOP))})")
+    for key in sorted(REQUIRED_TOP):
+        if key not in data:
+            raise InputError(file, key, "missing required section" if key != "schema_version" else "missing required key")
+    sv = data["schema_version"]
+    if not isinstance(sv, int) or isinstance(sv, bool) or sv != SCHEMA_VERSION:
+        raise InputError(file, "schema_version", f"must be {SCHEMA_VERSION}, got {sv!r}")
+    out = {"schema_version": sv, "name": data.get("name", Path(str(file)).stem),
+           "description": data.get("description", "")}
+    for k in ("name", "description"):
+        if not isinstance(out[k], str):
+            raise InputError(file, k, "must be a string")
+    for sec in ("environment", "vehicle", "release", "target", "guidance", "sensor", "simulation"):
+        out[sec] = _check_section(file, sec, data.get(sec, {}), SECTIONS[sec])
+    veh = out["vehicle"]
+    # drag table
+    for k in ("cd_mach", "cd"):
+        arr = veh[k]
+        if not all(isinstance(x, _NUM) and not isinstance(x, bool) for x in arr) or not arr:
+            raise InputError(file, f"vehicle.{k}", "must be a non-empty array of numbers")
+        veh[k] = [float(x) for x in arr]
+    if len(veh["cd_mach"]) != len(veh["cd"]):
+        raise InputError(file, "vehicle.cd", f"has {len(veh['cd'])} values but vehicle.cd_mach has {len(veh['cd_mach'])}")
+    if len(veh["cd"]) > MAX_CD:
+        raise InputError(file, "vehicle.cd", f"at most {MAX_CD} breakpoints")
+    if any(b <= a for a, b in zip(veh["cd_mach"], veh["cd_mach"][1:])):
+        raise InputError(file, "vehicle.cd_mach", "must be strictly increasing")
+    if any(c < 0 for c in veh["cd"]) or veh["cd_mach"][0] < 0:
+        raise InputError(file, "vehicle.cd", "values must be >= 0")
+    stages = veh["stage"]
+    if not (1 <= len(stages) <= MAX_STAGES):
+        raise InputError(file, "vehicle.stage", f"needs 1 to {MAX_STAGES} [[vehicle.stage]] tables, got {len(stages)}")
+    veh["stage"] = [_check_section(file, f"vehicle.stage[{n + 1}]", st, SECTIONS["stage"])
+                    for n, st in enumerate(stages)]
+    for n, st in enumerate(veh["stage"][:-1]):
+        if not math.isfinite(st["burn_time_s"]) and not math.isfinite(st["propellant_kg"] / st["mass_flow_kg_s"]):
+            raise InputError(file, f"vehicle.stage[{n + 1}].burn_time_s", "only the last stage may burn until cut-off")
+    prop = sum(st["propellant_kg"] for st in veh["stage"]) + sum(st["jettison_mass_kg"] for st in veh["stage"])
+    if prop >= veh["liftoff_mass_kg"]:
+        raise InputError(file, "vehicle.liftoff_mass_kg",
+                         f"must exceed the loaded propellant plus jettisoned masses ({prop:g} kg)")
+    # release velocity: exactly one form
+    rel = out["release"]
+    polar = [rel[k] is not None for k in ("speed_m_s", "flight_path_angle_deg", "heading_deg")]
+    if rel["velocity_m_s"] is not None and any(polar):
+        raise InputError(file, "release.velocity_m_s", "give either velocity_m_s or speed_m_s/flight_path_angle_deg/heading_deg, not both")
+    if rel["velocity_m_s"] is None:
+        if not polar[0]:
+            raise InputError(file, "release.speed_m_s", "missing required key (or give release.velocity_m_s)")
+        rel["flight_path_angle_deg"] = rel["flight_path_angle_deg"] or 0.0
+        rel["heading_deg"] = rel["heading_deg"] or 0.0
+    else:
+        rel["velocity_m_s"] = _xyz(file, "release.velocity_m_s", rel["velocity_m_s"], required=True)
+    if out["target"]["altitude_m"] <= rel["altitude_m"]:
+        raise InputError(file, "target.altitude_m",
+                         f"target altitude {out['target']['altitude_m']:g} m must be above the release altitude {rel['altitude_m']:g} m")
+    sen = out["sensor"]
+    sen["bias_m_s2"] = _xyz(file, "sensor.bias_m_s2", sen["bias_m_s2"])
+    # guidance knowledge overrides
+    g = out["guidance"]
+    kn = g["knowledge"] or {}
+    kn = _check_section(file, "guidance.knowledge", kn, SECTIONS["knowledge"])
+    kst = kn["stage"] or []
+    if len(kst) > len(veh["stage"]):
+        raise InputError(file, "guidance.knowledge.stage", f"has {len(kst)} stages, the vehicle {len(veh['stage'])}")
+    kn["stage"] = [_check_section(file, f"guidance.knowledge.stage[{n + 1}]", st, SECTIONS["knowledge_stage"])
+                   for n, st in enumerate(kst)]
+    g["knowledge"] = kn
+    return out
+
+
+def load_scenario(path):
+    """Read and validate a scenario TOML file; return a :class:`Scenario`."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise InputError(path, "", f"cannot read file ({e.strerror or e})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(path, "", f"not valid TOML ({e})") from None
+    return Scenario(validate(data, str(path)), str(path), text)
+
+
+_STAGE_RE = re.compile(r"^vehicle\.stage\[(\d+)\]\.(\w+)$")
+
+
+class Scenario:
+    """A validated scenario and the map from its parameters to run records.
+
+    Attributes
+    ----------
+    data : dict
+        The validated scenario with defaults filled in.
+    file : str
+        Where it came from (used in error messages).
+    text : str
+        The file's text (stored in campaign manifests).
+    """
+
+    def __init__(self, data, file="<scenario>", text=""):
+        self.data = data
+        self.file = file
+        self.text = text
+
+    @property
+    def name(self):
+        return self.data["name"]
+
+    # ---- parameters -----------------------------------------------------------
+    def parameters(self):
+        """Ordered dict of every dispersible truth parameter (path -> nominal value)."""
+        d = self.data
+        p = {}
+        v = d["vehicle"]
+        p["vehicle.liftoff_mass_kg"] = v["liftoff_mass_kg"]
+        p["vehicle.diameter_m"] = v["diameter_m"]
+        p["vehicle.cd_scale"] = v["cd_scale"]
+        for n, st in enumerate(v["stage"], start=1):
+            for k in SECTIONS["stage"]:
+                p[f"vehicle.stage[{n}].{k}"] = st[k]
+        p["environment.density_scale"] = d["environment"]["density_scale"]
+        r = d["release"]
+        for k in ("altitude_m", "x_m", "z_m", "drop_s"):
+            p[f"release.{k}"] = r[k]
+        if r["velocity_m_s"] is not None:
+            for c, val in zip(XYZ, r["velocity_m_s"]):
+                p[f"release.velocity_m_s.{c}"] = val
+        else:
+            for k in ("speed_m_s", "flight_path_angle_deg", "heading_deg"):
+                p[f"release.{k}"] = r[k]
+        t = d["target"]
+        p["target.altitude_m"] = t["altitude_m"]
+        p["target.speed_m_s"] = t["speed_m_s"] if t["speed_m_s"] is not None else math.nan
+        p["target.flight_path_angle_deg"] = t["flight_path_angle_deg"]
+        s = d["sensor"]
+        for c, val in zip(XYZ, s["bias_m_s2"]):
+            p[f"sensor.bias_m_s2.{c}"] = val
+        p["sensor.scale_factor"] = s["scale_factor"]
+        p["sensor.noise_m_s2"] = s["noise_m_s2"]
+        return p
+
+    def knowledge(self):
+        """Ordered dict of the guidance's knowledge (path -> nominal value).
+
+        Defaults to the true vehicle's nominal values; ``[guidance.knowledge]``
+        overrides them.
+        """
+        v = self.data["vehicle"]
+        kn = self.data["guidance"]["knowledge"]
+        p = {"vehicle.liftoff_mass_kg": kn["liftoff_mass_kg"] if kn["liftoff_mass_kg"] is not None
+             else v["liftoff_mass_kg"]}
+        for n, st in enumerate(v["stage"], start=1):
+            over = kn["stage"][n - 1] if n - 1 < len(kn["stage"]) else {}
+            for k in KNOWLEDGE_FIELDS:
+                val = over.get(k)
+                p[f"vehicle.stage[{n}].{k}"] = val if val is not None else st[k]
+        return p
+
+    def check_parameter(self, path, applies_to, file, key):
+        """Raise :class:`InputError` unless ``path`` can be dispersed for ``applies_to``."""
+        if applies_to in ("truth", "both") and path not in self.parameters():
+            raise InputError(file, key, f"unknown parameter path {path!r} for this scenario "
+                                        f"(known: {', '.join(self.parameters())})")
+        if applies_to in ("guidance", "both") and path not in self.knowledge():
+            raise InputError(file, key, f"the guidance has no knowledge of {path!r} "
+                                        f"(it knows: {', '.join(self.knowledge())})")
+
+    # ---- records -------------------------------------------------------------------
+    def records(self, n=1, truth=None, knowledge=None, seeds=None):
+        """Build ``n`` run records.
+
+        Parameters
+        ----------
+        n : int
+            Number of runs.
+        truth, knowledge : dict of path -> array (n,), optional
+            Values replacing the nominal truth / guidance-knowledge parameters
+            (others keep their nominal values).
+        seeds : array of int (n,), optional
+            Per-run seeds of the sensor noise (default 0).
+
+        Returns
+        -------
+        ndarray of :data:`core.params.RUN_DTYPE`
+        """
+        P = {k: np.full(n, v, dtype=float) for k, v in self.parameters().items()}
+        K = {k: np.full(n, v, dtype=float) for k, v in self.knowledge().items()}
+        for src, dst, what in ((truth, P, "truth"), (knowledge, K, "guidance knowledge")):
+            for k, arr in (src or {}).items():
+                if k not in dst:
+                    raise KeyError(f"{k!r} is not a {what} parameter of this scenario")
+                dst[k] = np.broadcast_to(np.asarray(arr, dtype=float), (n,)).copy()
+        d = self.data
+        env = d["environment"]
+        veh = d["vehicle"]
+        nst = len(veh["stage"])
+        R = np.zeros(n, dtype=RUN_DTYPE)
+        R["m0"] = P["vehicle.liftoff_mass_kg"]
+        R["n_stages"] = nst
+        R["g_m0"] = K["vehicle.liftoff_mass_kg"]
+        R["g_n_stages"] = nst
+        fields = {"isp_s": ("st_isp", "g_isp"), "mass_flow_kg_s": ("st_mdot", "g_mdot"),
+                  "burn_time_s": ("st_burn", "g_burn"), "propellant_kg": ("st_prop", None),
+                  "jettison_mass_kg": ("st_jett", "g_jett"), "coast_after_s": ("st_coast", "g_coast")}
+        for s in range(nst):
+            for k, (tf, gf) in fields.items():
+                R[tf][:, s] = P[f"vehicle.stage[{s + 1}].{k}"]
+                if gf:
+                    R[gf][:, s] = K[f"vehicle.stage[{s + 1}].{k}"]
+        R["area"] = math.pi * 0.25 * P["vehicle.diameter_m"] ** 2
+        ncd = len(veh["cd"])
+        R["n_cd"] = ncd
+        R["cd_mach"][:, :ncd] = veh["cd_mach"]
+        R["cd_val"][:, :ncd] = veh["cd"]
+        R["cd_scale"] = P["vehicle.cd_scale"]
+        re_ = env["earth_radius_m"]
+        R["mu"] = env["mu_m3_s2"]
+        R["re"] = re_
+        R["g0"] = env["g0_m_s2"]
+        R["atmo_on"] = 1 if env["atmosphere"] == "us1976" else 0
+        R["rho_scale"] = P["environment.density_scale"]
+        lat = math.radians(env["latitude_deg"])
+        lon = math.radians(env["longitude_deg"])
+        az = math.radians(env["azimuth_deg"])
+        R["lat"] = lat
+        R["lon"] = lon
+        R["azimuth"] = az
+        from core.frames import axes_eci
+        ax = axes_eci(lat, lon, az)
+        w = EARTH_OMEGA * ax[:, 2]  # (0, 0, Omega) in ECI resolved on the xyz axes
+        rot = bool(env["earth_rotation"])
+        R["rot_on"] = 1 if rot else 0
+        R["omega"] = w if rot else 0.0
+        # release state
+        rel = d["release"]
+        R["r0"][:, 0] = P["release.x_m"]
+        R["r0"][:, 1] = re_ + P["release.altitude_m"]
+        R["r0"][:, 2] = P["release.z_m"]
+        if rel["velocity_m_s"] is not None:
+            vel = np.stack([P[f"release.velocity_m_s.{c}"] for c in XYZ], axis=1)
+        else:
+            V = P["release.speed_m_s"]
+            fpa = np.radians(P["release.flight_path_angle_deg"])
+            hdg = np.radians(P["release.heading_deg"])
+            vel = np.stack([V * np.cos(fpa) * np.cos(hdg), V * np.sin(fpa),
+                            V * np.cos(fpa) * np.sin(hdg)], axis=1)
+        if rot:
+            # release velocity is given relative to the Earth (the carrier's); add omega x r
+            r0 = R["r0"]
+            vel = vel + np.cross(np.broadcast_to(w, r0.shape), r0)
+        R["v0"] = vel
+        R["drop"] = P["release.drop_s"]
+        tr = re_ + P["target.altitude_m"]
+        R["tgt_r"] = tr
+        tv = P["target.speed_m_s"]
+        R["tgt_v"] = np.where(np.isnan(tv), np.sqrt(env["mu_m3_s2"] / tr), tv)
+        R["tgt_fpa"] = np.radians(P["target.flight_path_angle_deg"])
+        g = d["guidance"]
+        R["law"] = LAWS[g["law"]]
+        R["upd"] = g["update_period_s"]
+        R["hold"] = g["hold_time_to_go_s"]
+        R["arm"] = g["cutoff_arm_time_to_go_s"]
+        R["maxit"] = g["max_iterations"]
+        R["tol"] = g["tolerance_s"]
+        R["blend"] = g["tau_blend_s"]
+        R["kdrop"] = g["drop_position_constraints_s"]
+        R["acc_bias"] = np.stack([P[f"sensor.bias_m_s2.{c}"] for c in XYZ], axis=1)
+        R["acc_scale"] = P["sensor.scale_factor"]
+        R["acc_noise"] = P["sensor.noise_m_s2"]
+        R["seed"] = 0 if seeds is None else np.asarray(seeds, dtype=np.int64)
+        sim = d["simulation"]
+        R["dt"] = sim["step_s"]
+        R["tmax"] = sim["max_time_s"]
+        R["rec_every"] = sim["record_every"]
+        return R

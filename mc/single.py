@@ -1,0 +1,79 @@
+"""Single runs: outputs as dicts, reasons in words, time histories to Parquet."""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from core.params import OUTPUTS, STATUS, TRAJ_COLUMNS
+from core.sim import simulate_one
+
+
+def reason(row):
+    """A sentence saying why a run ended (from its output record)."""
+    code = int(row["status"])
+    t = float(row["t_event"])
+    if code == 0:
+        return ""
+    if code == 1:
+        return f"guidance did not converge at t = {t:.2f} s after {int(row['iter_last'])} iterations"
+    if code == 2:
+        return f"last stage ran out of propellant at t = {t:.2f} s before cut-off"
+    if code == 3:
+        return f"vehicle fell below the ground at t = {t:.2f} s"
+    if code == 4:
+        return f"state became non-finite at t = {t:.2f} s"
+    if code == 5:
+        return f"time limit reached at t = {t:.2f} s without cut-off"
+    return STATUS.get(code, "unknown")
+
+
+def outputs_dict(row):
+    """The per-run outputs as a plain dict: stable keys, SI units (see :data:`core.params.OUTPUTS`)."""
+    d = {}
+    for name, _, _ in OUTPUTS:
+        v = row[name]
+        if name == "status":
+            d["status"] = STATUS[int(v)]
+            d["status_code"] = int(v)
+            d["reason"] = reason(row)
+        else:
+            v = float(v)
+            d[name] = v if math.isfinite(v) else None
+    for k in ("n_updates", "iter_max", "iter_last", "cutoff_iter", "n_steps"):
+        if d[k] is not None:
+            d[k] = int(d[k])
+    return d
+
+
+def simulate_scenario(scenario, trajectory=False):
+    """Fly a scenario's nominal; return its output record and (optionally) time history."""
+    out, traj = simulate_one(scenario.records(1), trajectory=trajectory)
+    return out[0], traj
+
+
+def trajectory_table(traj, run_id=0):
+    """A pyarrow table of a time history, with a ``run_id`` column and units in the metadata."""
+    import pyarrow as pa
+
+    cols = {"run_id": pa.array(np.full(traj.shape[0], run_id, dtype=np.int64))}
+    for j, (name, _) in enumerate(TRAJ_COLUMNS):
+        cols[name] = pa.array(traj[:, j])
+    meta = {f"unit.{n}": u for n, u in TRAJ_COLUMNS}
+    return pa.table(cols).replace_schema_metadata(meta)
+
+
+def write_trajectory(traj, path, run_id=0):
+    """Write a time history to Parquet atomically (temporary file, then rename)."""
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        pq.write_table(trajectory_table(traj, run_id), tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
