@@ -11,11 +11,15 @@ writing nothing.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
 
 from .errors import InputError
+
+#: modules that add sub-commands: each has ``register(subparsers)`` and sets ``func``
+PLUGINS = ("mc.cli_campaign", "mc.cli_report")
 
 
 def _fmt_outputs(name, row):
@@ -82,6 +86,14 @@ def build_parser():
     s.add_argument("--json", action="store_true", help="print one JSON object of the outputs (SI units)")
     s.add_argument("--trajectory", metavar="OUT.parquet", help="write the time history to a Parquet file")
     s.set_defaults(func=cmd_simulate)
+    for modname in PLUGINS:
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as e:
+            if e.name != modname:
+                raise
+            continue
+        mod.register(sub)
     return p
 
 
