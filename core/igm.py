@@ -62,7 +62,10 @@ SL_P1 = 3  # K2, rad/s
 SL_Y0 = 4  # gamma_y0 - K3, rad
 SL_Y1 = 5  # K4, rad/s
 SL_TGO = 6  # time to go at the solution, s
-NSL = 7
+SL_CG = 7  # cos Gamma
+SL_SG = 8  # sin Gamma
+SL_TAU = 9  # tau of the burning stage used by the solution, s
+NSL = 10
 
 
 @jit
@@ -149,7 +152,7 @@ def _integrals(T, seg, nseg):
 
 @jit
 def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
-              gam_guess, tgo_guess, use_k, maxit, tol, seg, law):
+              gam_guess, tgo_guess, use_k, maxit, tol, seg, law, tau_now):
     """One IGM solution: iterate Gamma, T and gbar; return the steering law.
 
     Parameters
@@ -181,6 +184,10 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         Work array.
     law : ndarray (NSL,)
         Filled with the steering law on return.
+    tau_now : float
+        If finite, the burning stage's ``tau`` (s) to use instead of the one
+        from the guidance's mass model (the flight-style law passes the value
+        estimated from sensed acceleration); ``nan`` otherwise.
 
     Returns
     -------
@@ -190,6 +197,8 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
     nseg = _burn_profile(t, m0, ph, nph, jett_at_end, seg)
     if nseg == 0:
         return False, 0
+    if math.isfinite(tau_now) and seg[0, 0] <= 0.0:
+        seg[0, 2] = tau_now
     gi_x, gi_y, gi_z = gravity(r[0], r[1], r[2], mu)
     gf = -mu / (tgt_r * tgt_r)
     vfk = tgt_v * math.cos(tgt_fpa)
@@ -280,19 +289,21 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(y0) and math.isfinite(y1)):
             return False, it
         if ok:
-            law[0] = gam_used
-            law[1] = t
-            law[2] = p0
-            law[3] = p1
-            law[4] = y0
-            law[5] = y1
-            law[6] = T
+            _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2])
             return True, it
-    law[0] = gam_used
-    law[1] = t
-    law[2] = p0
-    law[3] = p1
-    law[4] = y0
-    law[5] = y1
-    law[6] = T
+    _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2])
     return False, maxit
+
+
+@jit
+def _store(law, gam, t, p0, p1, y0, y1, T, tau):
+    law[SL_GAMMA] = gam
+    law[SL_TS] = t
+    law[SL_P0] = p0
+    law[SL_P1] = p1
+    law[SL_Y0] = y0
+    law[SL_Y1] = y1
+    law[SL_TGO] = T
+    law[SL_CG] = math.cos(gam)
+    law[SL_SG] = math.sin(gam)
+    law[SL_TAU] = tau

@@ -28,6 +28,10 @@ MAX_CD = 32
 LAW_IGM_THESIS = 0
 LAW_IGM_FLIGHT = 1
 LAWS = {"igm-thesis": LAW_IGM_THESIS, "igm-flight": LAW_IGM_FLIGHT}
+#: cut-off modes (field ``cut_mode``)
+CUT_MINIMUM = 0
+CUT_PREDICTED = 1
+CUTOFFS = {"minimum": CUT_MINIMUM, "predicted": CUT_PREDICTED}
 
 RUN_DTYPE = np.dtype(
     [
@@ -79,6 +83,7 @@ RUN_DTYPE = np.dtype(
         ("arm", "f8"),  # arm the cut-off test when time to go < arm, s
         ("maxit", "i8"),  # iteration limit of the Tgo/Gamma loop
         ("tol", "f8"),  # convergence tolerance on Tgo, s
+        ("cut_mode", "i8"),  # 0: minimum of |eps_v| located in the step (eq 4.4); 1: predicted from sensed acceleration
         # flight-style IGM (law 1)
         ("blend", "f8"),  # blend nominal tau into sensed tau over this time after ignition, s
         ("kdrop", "f8"),  # drop position constraints when Tgo < kdrop, s
@@ -150,6 +155,8 @@ OUTPUTS = [
     ("vy", "m/s", "final velocity y"),
     ("vz", "m/s", "final velocity z"),
     ("altitude", "m", "final altitude"),
+    ("tau_guidance", "s", "tau (m / mdot) of the burning stage used by the last guidance solution"),
+    ("tau_true", "s", "true m / mdot of the vehicle at the last guidance solution"),
 ]
 
 OUT_DTYPE = np.dtype(

@@ -28,7 +28,8 @@ from .aero import cd_lookup
 from .atmosphere import atmosphere, speed_of_sound, H_TOP, geopotential
 from .frames import from_klm, rv2coe, site_axes, to_klm
 from .gravity import gravity
-from .igm import NSL, SL_GAMMA, SL_TGO, SL_TS, igm_solve
+from .igm import NSL, SL_CG, SL_GAMMA, SL_P0, SL_P1, SL_SG, SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve
+from .rng import normal
 from .params import (
     LAW_IGM_FLIGHT, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND,
     STATUS_NONFINITE, STATUS_NOT_CONVERGED, STATUS_OK, STATUS_TIMEOUT,
@@ -43,14 +44,23 @@ def thrust_direction(t, law):
     """Unit thrust vector (xyz) of the steering law at time ``t`` and its klm angles.
 
     ``gamma_p = p0 + p1 (t - ts)``, ``gamma_y = y0 + y1 (t - ts)``,
-    ``u_klm = (cos gp cos gy, sin gp cos gy, sin gy)`` (eqs 3.56, 3.52).
+    ``u_klm = (cos gp cos gy, sin gp cos gy, sin gy)`` (eqs 3.56, 3.52),
+    resolved in xyz with ``C^T`` (eq 3.58b).
     """
     s = t - law[SL_TS]
-    gp = law[2] + law[3] * s
-    gy = law[4] + law[5] * s
-    cy = math.cos(gy)
-    ux, uy, uz = from_klm(law[SL_GAMMA], math.cos(gp) * cy, math.sin(gp) * cy, math.sin(gy))
-    return ux, uy, uz, gp, gy
+    gp = law[SL_P0] + law[SL_P1] * s
+    gy = law[SL_Y0] + law[SL_Y1] * s
+    if gy == 0.0:
+        cy = 1.0
+        sy = 0.0
+    else:
+        cy = math.cos(gy)
+        sy = math.sin(gy)
+    uk = math.cos(gp) * cy
+    ul = math.sin(gp) * cy
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    return c * uk + sg * ul, -sg * uk + c * ul, sy, gp, gy
 
 
 @jit
@@ -112,6 +122,13 @@ def _rhs(rec, t, s, F, mdot, law, thrusting, ds):
     ds[4] = ay
     ds[5] = az
     ds[6] = -mdot if thrusting else 0.0
+    # accelerometer velocity counter: integral of the non-gravitational acceleration
+    ds[7] = ax - gx
+    ds[8] = ay - gy
+    ds[9] = az - gz
+    # dynamic pressure rides along as a dummy state, so that k1 of every step
+    # gives q and the sensed acceleration at the step start for free
+    ds[10] = q
 
 
 @jit
@@ -287,7 +304,7 @@ def _sensed_accel(rec, t, s, F, law, thrusting):
 
 @jit
 def _finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
-            nupd, itmax, itlast, law, cut_it, nsteps, tcut):
+            nupd, itmax, itlast, law, cut_it, nsteps, tcut, tau_true):
     out[i].status = status
     out[i].t_event = t
     out[i].time_of_flight = tcut
@@ -347,6 +364,82 @@ def _finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
     out[i].vz = s[5]
     r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
     out[i].altitude = r - rec.re
+    out[i].tau_guidance = law[SL_TAU]
+    out[i].tau_true = tau_true
+
+
+@jit
+def sensed_mean_accel(rec, dvx, dvy, dvz, window, counter):
+    """Accelerometer reading: mean non-gravitational acceleration over a window.
+
+    ``a_m = (1 + k) dv / window + b + sigma n`` per axis, with scale-factor
+    error ``k`` (``acc_scale``), bias ``b`` (``acc_bias``, m/s^2) and white
+    noise of standard deviation ``sigma`` (``acc_noise``, m/s^2 per reading)
+    drawn from the run's seed and the reading's counter (:mod:`core.rng`).
+
+    Returns
+    -------
+    float
+        Magnitude of the sensed mean acceleration, m/s^2.
+    """
+    k = 1.0 + rec.acc_scale
+    ax = k * dvx / window + rec.acc_bias[0]
+    ay = k * dvy / window + rec.acc_bias[1]
+    az = k * dvz / window + rec.acc_bias[2]
+    if rec.acc_noise > 0.0:
+        ax += rec.acc_noise * normal(rec.seed, 3 * counter)
+        ay += rec.acc_noise * normal(rec.seed, 3 * counter + 1)
+        az += rec.acc_noise * normal(rec.seed, 3 * counter + 2)
+    return math.sqrt(ax * ax + ay * ay + az * az)
+
+
+@jit
+def tau_from_dv(dv, window, vex):
+    """Time constant ``tau = m / mdot`` (s) at the end of a window from its velocity gain.
+
+    With constant mass flow, ``dv = vex ln((tau + window) / tau)`` over the
+    window, so ``tau = window / (exp(dv / vex) - 1)`` -- the exact form of
+    flight IGM's ``tau = vex / a`` for a finite sampling window.
+    """
+    x = dv / vex
+    if x <= 0.0:
+        return math.inf
+    return window / math.expm1(x)
+
+
+@jit
+def predict_cutoff(rec, s, tau, vex):
+    """Time (s) until the velocity error reaches zero, from the current state.
+
+    Velocity to be gained ``dV = v_f(r_c) - v - g dt`` where ``v_f`` is the
+    target velocity at the predicted insertion point ``r_c = r + v dt``; the
+    burn gains ``vex ln(tau / (tau - dt))``, so ``dt = tau (1 - exp(-|dV| / vex))``
+    (fixed point, three passes).
+    """
+    gx, gy, gz = gravity(s[0], s[1], s[2], rec.mu)
+    vfk = rec.tgt_v * math.cos(rec.tgt_fpa)
+    vfl = rec.tgt_v * math.sin(rec.tgt_fpa)
+    dtc = 0.0
+    for _ in range(3):
+        gam = math.atan2(s[0] + s[3] * dtc, s[1] + s[4] * dtc)
+        fx, fy, fz = from_klm(gam, vfk, vfl, 0.0)
+        dx = fx - s[3] - gx * dtc
+        dy = fy - s[4] - gy * dtc
+        dz = fz - s[5] - gz * dtc
+        dv = math.sqrt(dx * dx + dy * dy + dz * dz)
+        dtc = tau * (1.0 - math.exp(-dv / vex))
+    return dtc
+
+
+@jit
+def _guidance_phase(gph, gnph, t):
+    for k in range(gnph):
+        if t < gph[k, PH_T1] - 1e-9:
+            return k
+    return gnph - 1
+
+
+NS = 11  # state: r (3), v (3), m, accelerometer velocity counter (3), integral of q (unused)
 
 
 @jit
@@ -355,6 +448,7 @@ def _run(recs, i, out, traj, do_rec):
     rec = recs[i]
     nst = rec.n_stages
     big = 2 * MAX_STAGES + 1
+    flight = rec.law == LAW_IGM_FLIGHT
     # true stage sequence
     ph = np.zeros((big, NPH))
     nph = stage_phases(nst, rec.st_isp, rec.st_mdot, rec.st_burn, rec.st_prop,
@@ -375,13 +469,14 @@ def _run(recs, i, out, traj, do_rec):
             gjett[kk] = rec.g_jett[int(gph[kk, PH_STAGE])]
     seg = np.zeros((big, 4))
     law = np.zeros(NSL)
+    law[SL_CG] = 1.0
     law_try = np.zeros(NSL)
-    s = np.empty(7)
-    s_new = np.empty(7)
-    s_a = np.empty(7)
-    s_b = np.empty(7)
-    kwork = np.empty((4, 7))
-    tmp = np.empty(7)
+    s = np.zeros(NS)
+    s_new = np.zeros(NS)
+    s_a = np.zeros(NS)
+    s_b = np.zeros(NS)
+    kwork = np.empty((4, NS))
+    tmp = np.empty(NS)
     for j in range(3):
         s[j] = rec.r0[j]
         s[3 + j] = rec.v0[j]
@@ -392,16 +487,18 @@ def _run(recs, i, out, traj, do_rec):
     maxq = 0.0
     maxa = 0.0
     eps_t = 1e-9
+    tau_true = math.nan
     # ---- release drop (unpowered) -------------------------------------------
     t = -rec.drop
     if do_rec:
         nrec = _record(traj, nrec, t, s, law, False, 0.0, -1.0, rec)
     while t < -eps_t:
-        h = dt
-        tn = t + h
-        if tn > -eps_t * 10.0 or -t <= dt * (1.0 + 1e-9):
+        if -t <= dt * (1.0 + 1e-9):
             h = -t
             tn = 0.0
+        else:
+            h = dt
+            tn = t + dt
         rk4_step(rec, t, s, h, 0.0, 0.0, law, False, kwork, tmp, s_new)
         s[:] = s_new
         t = tn
@@ -414,7 +511,7 @@ def _run(recs, i, out, traj, do_rec):
         r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
         if r < rec.re:
             _finish(rec, out, i, STATUS_GROUND, t, s, rec.m0, 0.0, 0.0, maxq, maxa,
-                    0, 0, 0, law, 0, nsteps, math.nan)
+                    0, 0, 0, law, 0, nsteps, math.nan, tau_true)
             return nrec
     t = 0.0
     m_ign = s[6]
@@ -429,9 +526,13 @@ def _run(recs, i, out, traj, do_rec):
     armed = 0  # number of armed step ends seen (for the bracket)
     fa = 0.0
     fb = 0.0
+    fc = 0.0
     ta = 0.0
     tb = 0.0
     upd = rec.upd
+    t_cyc = 0.0  # time of the previous guidance cycle
+    c_cyc = np.zeros(3)  # accelerometer counter at the previous guidance cycle
+    t_cut = math.inf  # predicted cut-off time (flight-style law)
     while True:
         # staging events that are due
         while kph < nph and t >= ph[kph, PH_T1] - eps_t:
@@ -442,37 +543,69 @@ def _run(recs, i, out, traj, do_rec):
             armed = 0
         if kph >= nph:
             _finish(rec, out, i, STATUS_DEPLETED, t, s, m_ign, jettisoned, impulse, maxq,
-                    maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan)
+                    maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan, tau_true)
             return nrec
         mdot = ph[kph, PH_MDOT]
         thrusting = mdot > 0.0
         F = mdot * ph[kph, PH_VEX]
+        # predicted cut-off reached (flight-style law)
+        if t >= t_cut - eps_t:
+            aa, qq = _sensed_accel(rec, t, s, F, law, True)
+            maxa = max(maxa, aa)
+            if do_rec:
+                nrec = _record(traj, nrec, t, s, law, True, F, ph[kph, PH_STAGE], rec)
+            _finish(rec, out, i, STATUS_OK, t, s, m_ign, jettisoned, impulse, maxq,
+                    maxa, nupd, itmax, itlast, law, 0, nsteps, t, tau_true)
+            return nrec
         # guidance cycle
         if t >= next_guid - eps_t:
             tgo_est = law[SL_TGO] - (t - law[SL_TS])
+            tau_now = math.nan
+            if flight and nupd > 0:
+                gk = _guidance_phase(gph, gnph, t)
+                gmdot = gph[gk, PH_MDOT]
+                window = t - t_cyc
+                if gmdot > 0.0 and window > eps_t:
+                    vexg = gph[gk, PH_VEX]
+                    tau_nom = guidance_mass(t, rec.g_m0, gph, gnph, gjett) / gmdot
+                    t_ign = gph[gk, PH_T0]
+                    tau_now = tau_nom
+                    if t - window >= t_ign - eps_t:
+                        a_m = sensed_mean_accel(rec, s[7] - c_cyc[0], s[8] - c_cyc[1],
+                                                s[9] - c_cyc[2], window, nupd)
+                        tau_s = tau_from_dv(a_m * window, window, vexg)
+                        w = 0.0
+                        if rec.blend > 0.0:
+                            w = min(1.0, max(0.0, 1.0 - (t - t_ign) / rec.blend))
+                        tau_now = w * tau_nom + (1.0 - w) * tau_s
+            t_cyc = t
+            c_cyc[0] = s[7]
+            c_cyc[1] = s[8]
+            c_cyc[2] = s[9]
             if nupd == 0 or tgo_est >= rec.hold:
                 gam_guess = law[SL_GAMMA] if nupd > 0 else math.nan
                 tgo_guess = tgo_est if nupd > 0 else math.nan
                 use_k = True
-                if rec.law == LAW_IGM_FLIGHT and nupd > 0 and tgo_est < rec.kdrop:
+                if flight and nupd > 0 and tgo_est < rec.kdrop:
                     use_k = False
                 ok, nit = igm_solve(t, s[0:3], s[3:6], rec.g_m0, gph, gnph, gjett, rec.mu,
                                     rec.tgt_r, rec.tgt_v, rec.tgt_fpa, gam_guess, tgo_guess,
-                                    use_k, rec.maxit, rec.tol, seg, law_try)
+                                    use_k, rec.maxit, rec.tol, seg, law_try, tau_now)
                 nupd += 1
                 itlast = nit
                 itmax = max(itmax, nit)
-                if not ok:
-                    law[:] = law_try
-                    _finish(rec, out, i, STATUS_NOT_CONVERGED, t, s, m_ign, jettisoned,
-                            impulse, maxq, maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan)
-                    return nrec
                 law[:] = law_try
+                tau_true = s[6] / mdot if thrusting else math.nan
+                if not ok:
+                    _finish(rec, out, i, STATUS_NOT_CONVERGED, t, s, m_ign, jettisoned,
+                            impulse, maxq, maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan,
+                            tau_true)
+                    return nrec
             while next_guid <= t + eps_t:
                 next_guid += upd
         if t >= rec.tmax - eps_t:
             _finish(rec, out, i, STATUS_TIMEOUT, t, s, m_ign, jettisoned, impulse, maxq, maxa,
-                    nupd, itmax, itlast, law, 0, nsteps, math.nan)
+                    nupd, itmax, itlast, law, 0, nsteps, math.nan, tau_true)
             return nrec
         # next step, shortened to land on the next event
         t_ev = ph[kph, PH_T1]
@@ -480,6 +613,8 @@ def _run(recs, i, out, traj, do_rec):
             t_ev = next_guid
         if rec.tmax < t_ev:
             t_ev = rec.tmax
+        if t_cut < t_ev:
+            t_ev = t_cut
         if t_ev - t <= dt * (1.0 + 1e-9):
             h = t_ev - t
             tn = t_ev
@@ -492,24 +627,31 @@ def _run(recs, i, out, traj, do_rec):
             fa = fb
         s_b[:] = s
         tb = t
-        fb = _ev2(rec, s)
+        if armed >= 1:
+            fb = fc
         rk4_step(rec, t, s, h, F, mdot, law, thrusting, kwork, tmp, s_new)
         nsteps += 1
+        # q and sensed acceleration at the step start (from k1)
+        maxq = max(maxq, kwork[0, 10])
+        maxa = max(maxa, math.sqrt(kwork[0, 7] ** 2 + kwork[0, 8] ** 2 + kwork[0, 9] ** 2))
         finite = True
         for j in range(7):
             if not math.isfinite(s_new[j]):
                 finite = False
         if not finite:
             _finish(rec, out, i, STATUS_NONFINITE, t, s, m_ign, jettisoned, impulse, maxq,
-                    maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan)
+                    maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan, tau_true)
             return nrec
         # cut-off: armed in the last burn when the predicted time to go is short
         tgo_now = law[SL_TGO] - (tn - law[SL_TS])
-        if thrusting and kph == last_burn and tgo_now < rec.arm:
+        if thrusting and kph == last_burn and tgo_now < rec.arm and rec.cut_mode == 0:
             armed += 1
+            if armed == 1:
+                fb = _ev2(rec, s)
             fc = _ev2(rec, s_new)
             if armed >= 2 and fc > fb:
-                # minimum bracketed in [ta, tn] (or [tb, tn] on the first armed pair)
+                # thesis eq 4.4: the minimum of |eps_v| is bracketed in [ta, tn]
+                # (or [tb, tn] on the first armed pair); locate it inside the step
                 if armed >= 3:
                     t0 = ta
                     s_b[:] = s_a
@@ -524,22 +666,30 @@ def _run(recs, i, out, traj, do_rec):
                 if do_rec:
                     nrec = _record(traj, nrec, tcut, s, law, True, F, ph[kph, PH_STAGE], rec)
                 _finish(rec, out, i, STATUS_OK, tcut, s, m_ign, jettisoned, impulse, maxq,
-                        maxa, nupd, itmax, itlast, law, cit, nsteps, tcut)
+                        maxa, nupd, itmax, itlast, law, cit, nsteps, tcut, tau_true)
                 return nrec
         else:
             armed = 0
+        if rec.cut_mode == 1 and thrusting and h > eps_t and math.isinf(t_cut):
+            gk = _guidance_phase(gph, gnph, tn)
+            if gk == gnph - 1 and tgo_now < rec.arm:
+                # minor loop: time the cut-off from the sensed acceleration of this step
+                vexg = gph[gk, PH_VEX]
+                a_m = sensed_mean_accel(rec, s_new[7] - s[7], s_new[8] - s[8], s_new[9] - s[9],
+                                        h, 1000000000 + nsteps)
+                tau_e = tau_from_dv(a_m * h, h, vexg)
+                dtc = predict_cutoff(rec, s_new, tau_e, vexg)
+                if dtc <= dt:
+                    t_cut = tn + dtc
         impulse += F * h
         s[:] = s_new
         t = tn
-        aa, qq = _sensed_accel(rec, t, s, F, law, thrusting)
-        maxq = max(maxq, qq)
-        maxa = max(maxa, aa)
         if do_rec and (nsteps % rec.rec_every == 0 or abs(t - t_ev) < eps_t):
             nrec = _record(traj, nrec, t, s, law, thrusting, F, ph[kph, PH_STAGE], rec)
         r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
         if r < rec.re:
             _finish(rec, out, i, STATUS_GROUND, t, s, m_ign, jettisoned, impulse, maxq, maxa,
-                    nupd, itmax, itlast, law, 0, nsteps, math.nan)
+                    nupd, itmax, itlast, law, 0, nsteps, math.nan, tau_true)
             return nrec
 
 

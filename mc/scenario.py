@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.params import LAWS, MAX_CD, MAX_STAGES, RUN_DTYPE
+from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, RUN_DTYPE
 
 from .errors import InputError
 
@@ -110,8 +110,9 @@ SECTIONS = {
         "cutoff_arm_time_to_go_s": (_NUM, False, 20.0, _finite(_pos)),
         "max_iterations": (int, False, 100, lambda v: None if v >= 1 else "must be >= 1"),
         "tolerance_s": (_NUM, False, 1e-6, _finite(_pos)),
+        "cutoff": (str, False, None, lambda v: None if v in CUTOFFS else f"must be one of {sorted(CUTOFFS)}"),
         "tau_blend_s": (_NUM, False, 10.0, _finite(_nonneg)),
-        "drop_position_constraints_s": (_NUM, False, 30.0, _finite(_nonneg)),
+        "drop_position_constraints_s": (_NUM, False, 0.0, _finite(_nonneg)),
         "knowledge": (dict, False, None, None),
     },
     "knowledge": {
@@ -131,7 +132,7 @@ SECTIONS = {
         "noise_m_s2": (_NUM, False, 0.0, _finite(_nonneg)),
     },
     "simulation": {
-        "step_s": (_NUM, False, 0.1, _finite(_pos)),
+        "step_s": (_NUM, False, 0.2, _finite(_pos)),
         "max_time_s": (_NUM, False, 1000.0, _finite(_pos)),
         "record_every": (int, False, 1, lambda v: None if v >= 1 else "must be >= 1"),
     },
@@ -470,6 +471,8 @@ class Scenario:
         R["tgt_fpa"] = np.radians(P["target.flight_path_angle_deg"])
         g = d["guidance"]
         R["law"] = LAWS[g["law"]]
+        cut = g["cutoff"] or ("predicted" if g["law"] == "igm-flight" else "minimum")
+        R["cut_mode"] = CUTOFFS[cut]
         R["upd"] = g["update_period_s"]
         R["hold"] = g["hold_time_to_go_s"]
         R["arm"] = g["cutoff_arm_time_to_go_s"]
