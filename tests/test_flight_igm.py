@@ -41,12 +41,16 @@ def test_sensed_tau_converges_to_the_true_vehicle():
     # little shorter than the path length (relative deficit ~ (turn angle)^2 / 24)
     assert np.allclose(o["tau_guidance"], o["tau_true"], rtol=5e-4)
     # with a wrong exhaust velocity it estimates the tau that reproduces the sensed
-    # acceleration with its own vex: tau_g = tau_true * vex_g / vex_true
+    # velocity gain over its window w with its own vex:
+    # tau_g = w / expm1((vex_true / vex_g) ln(1 + w / tau_true))  (~ tau_true vex_g / vex_true)
     isp = np.array([410.0, 395.0, 400.0])
     truth["vehicle.stage[2].isp_s"] = isp
     o = simulate_batch(sc.records(3, truth=truth))
     assert (o["status"] == 0).all()
-    assert np.allclose(o["tau_guidance"], o["tau_true"] * 400.0 / isp, rtol=5e-4)
+    w = 2.0
+    expect = w / np.expm1(isp / 400.0 * np.log1p(w / o["tau_true"]))
+    assert np.allclose(o["tau_guidance"], expect, rtol=5e-4)
+    assert not np.allclose(o["tau_guidance"][:2], o["tau_true"][:2], rtol=1e-2)
     # the thesis-style law keeps its nominal tau, which is wrong for the dispersed runs
     R = sc.records(3, truth=truth)
     R["law"] = LAW_IGM_THESIS
