@@ -1,0 +1,55 @@
+"""``python -m mc report DATASET [--out DIR] [--compare OTHER_DATASET]``: the statistical review as HTML."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import InputError
+
+
+def _fraction(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise InputError("command line", "--coverage/--confidence", f"{text!r} is not a number") from None
+    if v > 1:
+        v /= 100.0  # given in percent
+    if not 0 < v < 1:
+        raise InputError("command line", "--coverage/--confidence", f"{text!r} must be in (0, 1) or (0, 100) %")
+    return v
+
+
+def _check_dataset(path, key):
+    p = Path(path)
+    if not p.is_dir():
+        raise InputError("command line", key, f"dataset directory {str(p)!r} does not exist")
+    if not (p / "manifest.json").is_file() and not (p / "runs").is_dir():
+        raise InputError("command line", key, f"{str(p)!r} is not a dataset (no manifest.json, no runs/)")
+    return p
+
+
+def cmd_report(args):
+    from .report import write_report
+
+    ds = _check_dataset(args.dataset, "DATASET")
+    other = _check_dataset(args.compare, "--compare") if args.compare else None
+    out = Path(args.out) if args.out else ds / "report"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError("command line", "--out", f"cannot create {str(out)!r} ({e.strerror or e})") from None
+    outputs = [o.strip() for o in args.outputs.split(",") if o.strip()] if args.outputs else None
+    path = write_report(ds, out, compare=other, outputs=outputs, coverage=_fraction(args.coverage),
+                        confidence=_fraction(args.confidence))
+    print(f"wrote {path}")
+    return 0
+
+
+def register(subparsers):
+    s = subparsers.add_parser("report", help="statistical review of a campaign dataset: report.html, PNGs, tables")
+    s.add_argument("dataset", metavar="DATASET", help="dataset directory (manifest.json, runs/)")
+    s.add_argument("--out", metavar="DIR", help="output directory (default DATASET/report)")
+    s.add_argument("--compare", metavar="OTHER_DATASET", help="a second dataset to compare with (e.g. another guidance law)")
+    s.add_argument("--outputs", metavar="A,B", help="outputs to add to the correlation matrices (comma-separated)")
+    s.add_argument("--coverage", default="0.9973", help="coverage of the tolerance bounds (default 0.9973)")
+    s.add_argument("--confidence", default="0.95", help="confidence of the tolerance bounds (default 0.95)")
+    s.set_defaults(func=cmd_report)
