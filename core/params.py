@@ -68,6 +68,7 @@ RUN_DTYPE = np.dtype(
         ("tgt_r", "f8"),  # target radius, m
         ("tgt_v", "f8"),  # target speed, m/s
         ("tgt_fpa", "f8"),  # target flight-path angle, rad
+        ("min_perigee", "f8"),  # a cut-off below this perigee altitude missed the orbit, m
         # --- guidance knowledge of the vehicle -------------------------------
         ("g_m0", "f8"),  # mass at ignition assumed by guidance, kg
         ("g_n_stages", "i8"),
@@ -106,6 +107,7 @@ STATUS_GROUND = 3
 STATUS_NONFINITE = 4
 STATUS_TIMEOUT = 5
 STATUS_ERROR = 6  # set by the Python layer (exception around the kernel)
+STATUS_MISSED = 7  # cut off, but the perigee is below the floor: no orbit
 STATUS = {
     STATUS_OK: "ok",
     STATUS_NOT_CONVERGED: "guidance_not_converged",
@@ -114,6 +116,7 @@ STATUS = {
     STATUS_NONFINITE: "non_finite_state",
     STATUS_TIMEOUT: "time_limit",
     STATUS_ERROR: "exception",
+    STATUS_MISSED: "missed_orbit",
 }
 
 #: (name, unit, description) of every per-run output, in record order.

@@ -31,7 +31,7 @@ from .gravity import gravity
 from .igm import NSL, SL_CG, SL_GAMMA, SL_P0, SL_P1, SL_SG, SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve
 from .rng import normal
 from .params import (
-    LAW_IGM_FLIGHT, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND,
+    LAW_IGM_FLIGHT, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND, STATUS_MISSED,
     STATUS_NONFINITE, STATUS_NOT_CONVERGED, STATUS_OK, STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
@@ -347,6 +347,8 @@ def _finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
         h2 = hx * hx + hy * hy + hz * hz
         out[i].perigee_alt = h2 / (rec.mu * (1.0 + e)) - rec.re
         out[i].apogee_alt = math.inf
+    if status == STATUS_OK and out[i].perigee_alt < rec.min_perigee:
+        out[i].status = STATUS_MISSED
     out[i].max_q = maxq
     out[i].max_accel = maxa
     out[i].n_updates = nupd

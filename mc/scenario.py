@@ -102,6 +102,7 @@ SECTIONS = {
         "altitude_m": (_NUM, True, None, _finite(_pos)),
         "speed_m_s": (_NUM, False, None, _finite(_pos)),
         "flight_path_angle_deg": (_NUM, False, 0.0, _finite(lambda v: None if -90 < v < 90 else "must be in (-90, 90)")),
+        "min_perigee_altitude_m": (_NUM, False, 100000.0, _finite(_any)),
     },
     "guidance": {
         "law": (str, False, "igm-thesis", lambda v: None if v in LAWS else f"must be one of {sorted(LAWS)}"),
@@ -469,6 +470,7 @@ class Scenario:
         tv = P["target.speed_m_s"]
         R["tgt_v"] = np.where(np.isnan(tv), np.sqrt(env["mu_m3_s2"] / tr), tv)
         R["tgt_fpa"] = np.radians(P["target.flight_path_angle_deg"])
+        R["min_perigee"] = d["target"]["min_perigee_altitude_m"]
         g = d["guidance"]
         R["law"] = LAWS[g["law"]]
         cut = g["cutoff"] or ("predicted" if g["law"] == "igm-flight" else "minimum")

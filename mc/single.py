@@ -27,6 +27,9 @@ def reason(row):
         return f"state became non-finite at t = {t:.2f} s"
     if code == 5:
         return f"time limit reached at t = {t:.2f} s without cut-off"
+    if code == 7:
+        return (f"cut off at t = {t:.2f} s on an orbit whose perigee is {row['perigee_alt'] / 1e3:.1f} km"
+                " (below the scenario's floor): orbit not reached")
     return STATUS.get(code, "unknown")
 
 
