@@ -25,7 +25,7 @@ def test_vehicle_unknown_to_guidance_ends_with_a_status():
     out = simulate_batch(recs)
     for c, o in zip(cases, out):
         code = int(o["status"])
-        assert code in STATUS and code != 6, f"{c}: status {code}"
+        assert code in STATUS and STATUS[code] != "exception", f"{c}: status {code}"
         assert math.isfinite(o["t_event"]), c
         assert np.isfinite([o["rx"], o["ry"], o["rz"], o["vx"], o["vy"], o["vz"], o["final_mass"]]).all(), c
         if code == STATUS_OK:

@@ -131,6 +131,40 @@ def test_staging_on_step_boundaries():
         assert np.min(np.abs(t - tg)) < 1e-9, f"no step ends at the guidance cycle {tg} s"
 
 
+def test_time_history_ends_at_cutoff():
+    """No recorded sample after the cut-off: time increases to the cut-off and stops there."""
+    bad = []
+    for dt in (0.1, 0.2, 0.5):
+        rec = scenario_records("thesis-comparison", dt=dt)
+        out, traj = simulate_one(rec, trajectory=True)
+        tcut = out["time_of_flight"][0]
+        t = traj[:, 0]
+        assert t[-1] == pytest.approx(tcut, abs=1e-9)
+        late = t[t > tcut + 1e-9]
+        if late.size or not np.all(np.diff(t) > 0):
+            bad.append(f"dt={dt}: rows at t={late} after the cut-off at {tcut:.4f} s")
+    assert not bad, (
+        "BUG core/sim.py _run (cut_mode 0): the minimum of |eps_v| is bracketed over two steps "
+        "[ta, tn], but the step end tb, already past the cut-off, was recorded in the time history "
+        "(time goes back at the last row): " + "; ".join(bad))
+
+
+def test_max_accel_is_at_cutoff():
+    """Above the atmosphere the sensed acceleration F/m grows until cut-off: its maximum is F/m there."""
+    recs = np.concatenate([scenario_records(n, dt=dt) for n in THESIS_CASES for dt in (0.1, 0.2, 0.5)])
+    out = simulate_batch(recs)
+    bad = []
+    for rec, o in zip(recs, out):
+        F = rec["st_mdot"][1] * rec["st_isp"][1] * rec["g0"]
+        a_cut = F / o["final_mass"]
+        if abs(o["max_accel"] / a_cut - 1) > 1e-6:
+            bad.append(f"dt={rec['dt']}: {o['max_accel']:.3f} vs {a_cut:.3f}")
+    assert not bad, (
+        "BUG core/sim.py _run: max_accel exceeds F/m at cut-off (m/s^2) -- maxa is updated from k1 "
+        "of the step that starts at tb, a step end past the cut-off when the bracket [ta, tn] "
+        "spans two steps: " + "; ".join(bad))
+
+
 # ---------------------------------------------------------------- Earth rotation
 def _rotating_records(name, n=1):
     import tomllib
