@@ -1,0 +1,473 @@
+"""Campaign files: strict TOML validation, the sample table, and run records.
+
+A campaign file (``schema_version = 1``) names a nominal scenario, the number
+of runs, a seed, a sampling method and its dispersions::
+
+    schema_version = 1
+    name = "my-campaign"                 # optional (default: the file name)
+    description = "..."                  # optional
+    scenario = "thesis-mc-nominal.toml"  # a path relative to this file, or an
+                                         # inline [scenario] table (a scenario file's keys)
+    runs = 500                           # > 0
+    seed = 20240501                      # integer >= 0
+    sampling = "random"                  # "random" | "lhs" | "sobol" (see mc.sampling)
+    chunk_size = 50                      # optional: runs per chunk / part file
+
+    [[dispersion]]
+    name = "isp"                         # optional (default: the first path); [A-Za-z0-9_.-]
+    paths = ["vehicle.stage[1].isp_s", "vehicle.stage[2].isp_s"]  # or path = "..."
+    applies_to = "truth"                 # "truth" (default) | "guidance" | "both"
+    distribution = { dist = "normal", mean = 405.0, sigma = 5.0 }
+
+    [correlation]                        # optional: Gaussian copula over named dispersions
+    names = ["isp", "mdot"]
+    matrix = [[1.0, 0.5], [0.5, 1.0]]
+
+    [output]                             # optional: time histories
+    trajectories = "none"                # "none" | "decimated" (all runs) | "selected"
+    every = 10                           # decimated: keep every n-th integrator step
+    runs = [0, 1]                        # selected: full histories of these run ids
+
+    [[requirement]]                      # optional, evaluated by the statistics code
+    name = "horizontal velocity error"
+    output = "eps_vk"                    # a name of core.params.OUTPUTS
+    abs = true                           # apply min/max to |value| (default false)
+    max = 5.0                            # and/or min
+    coverage = 0.9973                    # 0 < c < 1 (default 0.9973)
+    confidence = 0.95                    # 0 < c < 1 (default 0.95)
+
+Parameter paths are those of :mod:`mc.scenario` (``Scenario.parameters()`` for
+the truth, ``Scenario.knowledge()`` for the guidance's knowledge).  One draw of a
+dispersion is applied to every path it lists (e.g. one engine type's Isp on
+both stages).  Drawn values replace the nominal (they are not offsets), in the
+parameter's units.  ``applies_to = "both"`` gives the truth and the guidance the
+same drawn value (the guidance knows it exactly).
+
+In the dataset each (path, target) pair is one column: the truth parameter is
+named by its path (``vehicle.stage[1].isp_s``), the guidance's knowledge by
+``knowledge.`` + path.  The manifest's ``inputs`` list gives for each column its
+dispersion name, so the columns of one shared draw can be grouped.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+SCHEMA_VERSION = 1
+TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
+       "dispersion", "correlation", "output", "requirement"}
+REQUIRED = ("schema_version", "scenario", "runs", "seed", "sampling", "dispersion")
+APPLIES = ("truth", "guidance", "both")
+TRAJ_MODES = ("none", "decimated", "selected")
+DEFAULT_CHUNK = 50
+_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-\[\]]*$")
+
+
+def unit_of(path):
+    """The unit of a parameter, read from its path's key name (``release.velocity_m_s.x`` -> m/s)."""
+    key = path.rsplit(".", 2)
+    leaf = path.split(".")[-1]
+    if leaf in ("x", "y", "z") and len(key) > 1:
+        leaf = path.split(".")[-2]
+    for suffix, unit in (("_m3_s2", "m^3/s^2"), ("_m_s2", "m/s^2"), ("_kg_s", "kg/s"), ("_m_s", "m/s"),
+                         ("_kg", "kg"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
+        if leaf.endswith(suffix):
+            return unit
+    return "-"
+
+
+@dataclass
+class Dispersion:
+    name: str
+    paths: list
+    applies_to: str
+    spec: dict
+    dist: object = field(repr=False)
+
+    def columns(self):
+        """(column, path, target) of every dataset column this dispersion fills."""
+        out = []
+        if self.applies_to in ("truth", "both"):
+            out += [(p, p, "truth") for p in self.paths]
+        if self.applies_to in ("guidance", "both"):
+            out += [("knowledge." + p, p, "guidance") for p in self.paths]
+        return out
+
+
+@dataclass
+class Campaign:
+    """A validated campaign (see the module docstring for the file format)."""
+
+    file: str
+    text: str
+    sha256: str
+    name: str
+    description: str
+    scenario: object  # mc.scenario.Scenario
+    scenario_file: str
+    scenario_text: str
+    scenario_inline: bool
+    runs: int
+    seed: int
+    sampling: str
+    chunk_size: int
+    dispersions: list
+    corr_names: list
+    corr_matrix: list
+    requirements: list
+    output: dict
+
+    @property
+    def n_chunks(self):
+        return -(-self.runs // self.chunk_size)
+
+    def chunk_ids(self, k):
+        """Run ids of chunk ``k``: ``[k * chunk_size, (k + 1) * chunk_size)`` within the campaign."""
+        return np.arange(k * self.chunk_size, min(self.runs, (k + 1) * self.chunk_size), dtype=np.int64)
+
+    def inputs(self):
+        """One dict per sampled-input column, in dataset order (the manifest's ``inputs``)."""
+        out = []
+        for d in self.dispersions:
+            for col, path, target in d.columns():
+                out.append({"column": col, "path": path, "applies_to": d.applies_to, "target": target,
+                            "dispersion": d.name, "distribution": d.spec, "unit": unit_of(path)})
+        return out
+
+    def sample(self):
+        """Draw every input of every run up front.
+
+        Returns
+        -------
+        values : dict column -> float64 array (runs,)
+        seeds : int64 array (runs,), the per-run sensor-noise seeds
+        """
+        from .sampling import gaussian_copula, run_seeds, unit_cube
+
+        names = [d.name for d in self.dispersions]
+        U = unit_cube(self.sampling, self.seed, names, self.runs)
+        if self.corr_names:
+            U = gaussian_copula(U, [names.index(n) for n in self.corr_names], self.corr_matrix)
+        values = {}
+        for j, d in enumerate(self.dispersions):
+            x = np.asarray(d.dist.ppf(U[:, j]), dtype=np.float64)
+            for col, _, _ in d.columns():
+                values[col] = x
+        seeds = run_seeds(self.seed, np.arange(self.runs, dtype=np.uint64))
+        return values, seeds
+
+    def manifest_fields(self):
+        return {
+            "campaign_name": self.name,
+            "campaign_file": self.file,
+            "campaign_text": self.text,
+            "campaign_sha256": self.sha256,
+            "scenario_file": self.scenario_file,
+            "scenario_text": self.scenario_text,
+            "scenario_inline": self.scenario_inline,
+            "seed": self.seed,
+            "sampling": self.sampling,
+            "n_runs": self.runs,
+            "chunk_size": self.chunk_size,
+            "guidance_law": self.scenario.data["guidance"]["law"],
+            "inputs": self.inputs(),
+            "correlation": {"names": self.corr_names, "matrix": self.corr_matrix} if self.corr_names else None,
+            "requirements": self.requirements,
+            "output": self.output,
+        }
+
+
+def records(scenario, inputs, values, seeds):
+    """Run records of a scenario with sampled inputs (shared by the engine and ``rerun``).
+
+    Parameters
+    ----------
+    scenario : mc.scenario.Scenario
+    inputs : list of dict
+        The manifest's ``inputs`` (``column``, ``path`` and ``target`` or ``applies_to``).
+    values : dict column -> array (n,)
+    seeds : array (n,)
+    """
+    seeds = np.asarray(seeds, dtype=np.int64)
+    truth, know = {}, {}
+    for inp in inputs:
+        target = inp.get("target") or ("guidance" if inp["column"].startswith("knowledge.") else "truth")
+        (know if target == "guidance" else truth)[inp["path"]] = values[inp["column"]]
+    return scenario.records(len(seeds), truth=truth, knowledge=know, seeds=seeds)
+
+
+# ---- validation ------------------------------------------------------------------------------
+def _int(file, key, v, low=None):
+    if not isinstance(v, int) or isinstance(v, bool):
+        raise InputError(file, key, f"must be an integer, got {type(v).__name__} {v!r}")
+    if low is not None and v < low:
+        raise InputError(file, key, f"must be >= {low} (got {v})" if low != 1 else f"must be > 0 (got {v})")
+    return v
+
+
+def _str(file, key, v, choices=None):
+    if not isinstance(v, str):
+        raise InputError(file, key, f"must be a string, got {type(v).__name__} {v!r}")
+    if choices is not None and v not in choices:
+        raise InputError(file, key, f"must be one of {', '.join(repr(c) for c in choices)} (got {v!r})")
+    return v
+
+
+def _load_scenario(file, data):
+    from .scenario import Scenario, load_scenario, validate
+
+    sc = data["scenario"]
+    if isinstance(sc, str):
+        p = Path(sc)
+        if not p.is_absolute():
+            p = Path(file).parent / p
+        if not p.is_file():
+            raise InputError(file, "scenario", f"scenario file {str(p)!r} not found")
+        s = load_scenario(p)
+        return s, str(p), s.text, False
+    if isinstance(sc, dict):
+        try:
+            v = validate(sc, file)
+        except InputError as e:
+            raise InputError(file, f"scenario.{e.key}" if e.key else "scenario", e.message) from None
+        return Scenario(v, file, ""), str(file), "", True
+    raise InputError(file, "scenario", f"must be a path (string) or an inline table, got {type(sc).__name__}")
+
+
+def _dispersions(file, data, scenario):
+    from .distributions import make_distribution
+
+    lst = data["dispersion"]
+    if not isinstance(lst, list) or not all(isinstance(d, dict) for d in lst):
+        raise InputError(file, "dispersion", "must be an array of tables ([[dispersion]])")
+    if not lst:
+        raise InputError(file, "dispersion", "needs at least one [[dispersion]]")
+    allowed = {"name", "path", "paths", "applies_to", "distribution", "description"}
+    names, seen = set(), {}
+    out = []
+    truth_nom, know_nom = scenario.parameters(), scenario.knowledge()
+    for i, d in enumerate(lst, start=1):
+        key = f"dispersion[{i}]"
+        for k in d:
+            if k not in allowed:
+                raise InputError(file, f"{key}.{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        if ("path" in d) == ("paths" in d):
+            raise InputError(file, f"{key}.path", "give exactly one of path = \"...\" or paths = [...]")
+        if "path" in d:
+            paths = [_str(file, f"{key}.path", d["path"])]
+        else:
+            paths = d["paths"]
+            if not isinstance(paths, list) or not paths or not all(isinstance(p, str) for p in paths):
+                raise InputError(file, f"{key}.paths", "must be a non-empty array of parameter paths")
+            if len(set(paths)) != len(paths):
+                raise InputError(file, f"{key}.paths", "lists a path twice")
+        applies = _str(file, f"{key}.applies_to", d.get("applies_to", "truth"), APPLIES)
+        for p in paths:
+            scenario.check_parameter(p, applies, file, f"{key}.path" if "path" in d else f"{key}.paths")
+        name = _str(file, f"{key}.name", d.get("name", paths[0]))
+        if not _NAME_RE.match(name):
+            raise InputError(file, f"{key}.name", f"must be letters, digits, _ . - [ ] (got {name!r})")
+        if name in names:
+            raise InputError(file, f"{key}.name", f"dispersion name {name!r} used twice")
+        names.add(name)
+        if "description" in d:
+            _str(file, f"{key}.description", d["description"])
+        tmp = Dispersion(name, list(paths), applies, {}, None)
+        for col, p, target in tmp.columns():
+            if col in seen:
+                raise InputError(file, f"{key}.path", f"{target} parameter {p!r} is already dispersed by "
+                                                      f"dispersion {seen[col]!r}")
+            seen[col] = name
+        noms = set()
+        for _, p, target in tmp.columns():
+            noms.add((truth_nom if target == "truth" else know_nom)[p])
+        nominal = noms.pop() if len(noms) == 1 else None
+        if "distribution" not in d:
+            raise InputError(file, f"{key}.distribution", "missing required key")
+        spec = d["distribution"]
+        dist = make_distribution(spec, nominal, file, f"{key}.distribution")
+        out.append(Dispersion(name, list(paths), applies, dict(spec), dist))
+    return out
+
+
+def _correlation(file, data, dispersions):
+    c = data.get("correlation")
+    if c is None:
+        return [], []
+    if not isinstance(c, dict):
+        raise InputError(file, "correlation", "must be a table with names and matrix")
+    for k in c:
+        if k not in ("names", "matrix"):
+            raise InputError(file, f"correlation.{k}", "unknown key (allowed: matrix, names)")
+    for k in ("names", "matrix"):
+        if k not in c:
+            raise InputError(file, f"correlation.{k}", "missing required key")
+    names = c["names"]
+    known = [d.name for d in dispersions]
+    if not isinstance(names, list) or len(names) < 2 or not all(isinstance(n, str) for n in names):
+        raise InputError(file, "correlation.names", "must be an array of at least two dispersion names")
+    for n in names:
+        if n not in known:
+            raise InputError(file, "correlation.names", f"{n!r} is not a dispersion name (known: {', '.join(known)})")
+    if len(set(names)) != len(names):
+        raise InputError(file, "correlation.names", "lists a name twice")
+    m = c["matrix"]
+    k = len(names)
+    if (not isinstance(m, list) or len(m) != k
+            or not all(isinstance(r, list) and len(r) == k for r in m)
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                       for r in m for x in r)):
+        raise InputError(file, "correlation.matrix", f"must be a {k} x {k} array of numbers (one row per name)")
+    M = np.array(m, dtype=float)
+    if not np.array_equal(M, M.T):
+        raise InputError(file, "correlation.matrix", "is not symmetric")
+    if not np.all(np.diag(M) == 1.0):
+        raise InputError(file, "correlation.matrix", "diagonal must be 1")
+    if np.any(np.abs(M) > 1):
+        raise InputError(file, "correlation.matrix", "entries must be in [-1, 1]")
+    try:
+        np.linalg.cholesky(M)
+        ok = np.linalg.eigvalsh(M).min() > 1e-12
+    except np.linalg.LinAlgError:
+        ok = False
+    if not ok:
+        raise InputError(file, "correlation.matrix", "is not positive definite (not a valid correlation matrix)")
+    return list(names), M.tolist()
+
+
+def _output(file, data, runs):
+    o = data.get("output", {})
+    if not isinstance(o, dict):
+        raise InputError(file, "output", "must be a table")
+    for k in o:
+        if k not in ("trajectories", "every", "runs"):
+            raise InputError(file, f"output.{k}", "unknown key (allowed: every, runs, trajectories)")
+    mode = _str(file, "output.trajectories", o.get("trajectories", "none"), TRAJ_MODES)
+    every = _int(file, "output.every", o.get("every", 10), 1)
+    ids = o.get("runs", [])
+    if not isinstance(ids, list) or not all(isinstance(i, int) and not isinstance(i, bool) for i in ids):
+        raise InputError(file, "output.runs", "must be an array of run ids")
+    for i in ids:
+        if not 0 <= i < runs:
+            raise InputError(file, "output.runs", f"run id {i} is not in [0, {runs})")
+    if mode == "selected" and not ids:
+        raise InputError(file, "output.runs", "trajectories = \"selected\" needs the run ids")
+    if mode != "selected" and ids:
+        raise InputError(file, "output.runs", "only used with trajectories = \"selected\"")
+    return {"trajectories": mode, "every": every if mode == "decimated" else 1, "runs": sorted(set(ids))}
+
+
+def _requirements(file, data):
+    from core.params import OUTPUTS
+
+    lst = data.get("requirement", [])
+    if not isinstance(lst, list) or not all(isinstance(r, dict) for r in lst):
+        raise InputError(file, "requirement", "must be an array of tables ([[requirement]])")
+    outputs = [n for n, _, _ in OUTPUTS if n != "status"]
+    allowed = ("name", "output", "abs", "min", "max", "coverage", "confidence")
+    out, names = [], set()
+    for i, r in enumerate(lst, start=1):
+        key = f"requirement[{i}]"
+        for k in r:
+            if k not in allowed:
+                raise InputError(file, f"{key}.{k}", f"unknown key (allowed: {', '.join(allowed)})")
+        for k in ("name", "output"):
+            if k not in r:
+                raise InputError(file, f"{key}.{k}", "missing required key")
+        name = _str(file, f"{key}.name", r["name"])
+        if name in names:
+            raise InputError(file, f"{key}.name", f"requirement name {name!r} used twice")
+        names.add(name)
+        output = _str(file, f"{key}.output", r["output"])
+        if output not in outputs:
+            raise InputError(file, f"{key}.output", f"unknown output {output!r} (known: {', '.join(outputs)})")
+        ab = r.get("abs", False)
+        if not isinstance(ab, bool):
+            raise InputError(file, f"{key}.abs", f"must be true or false, got {ab!r}")
+        lim = {}
+        for k in ("min", "max"):
+            if k in r:
+                v = r[k]
+                if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                    raise InputError(file, f"{key}.{k}", f"must be a finite number, got {v!r}")
+                lim[k] = float(v)
+        if not lim:
+            raise InputError(file, f"{key}.max", "missing: a requirement needs min and/or max")
+        if "min" in lim and "max" in lim and not lim["min"] < lim["max"]:
+            raise InputError(file, f"{key}.min", f"must be < max (min = {lim['min']}, max = {lim['max']})")
+        prob = {}
+        for k, default in (("coverage", 0.9973), ("confidence", 0.95)):
+            v = r.get(k, default)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0 < v < 1:
+                raise InputError(file, f"{key}.{k}", f"must be a number with 0 < {k} < 1, got {v!r}")
+            prob[k] = float(v)
+        out.append({"name": name, "output": output, "abs": ab, "min": lim.get("min"), "max": lim.get("max"),
+                    **prob})
+    return out
+
+
+def parse_campaign(text, file="<campaign>", runs=None, seed=None):
+    """Validate a campaign's TOML text; ``runs``/``seed`` override the file (command line)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(file, "", f"not valid TOML ({e})") from None
+    for k in data:
+        if k not in TOP:
+            raise InputError(file, k, f"unknown key (allowed: {', '.join(sorted(TOP))})")
+    for k in REQUIRED:
+        if k not in data:
+            raise InputError(file, k, "missing required key" if k != "dispersion"
+                             else "missing required section [[dispersion]]")
+    sv = data["schema_version"]
+    if not isinstance(sv, int) or isinstance(sv, bool) or sv != SCHEMA_VERSION:
+        raise InputError(file, "schema_version", f"must be {SCHEMA_VERSION}, got {sv!r}")
+    name = _str(file, "name", data.get("name", Path(str(file)).stem))
+    desc = _str(file, "description", data.get("description", ""))
+    n = _int(file, "runs", data["runs"], 1)
+    s = _int(file, "seed", data["seed"], 0)
+    if runs is not None:
+        n = _int("command line", "--runs", runs, 1)
+    if seed is not None:
+        s = _int("command line", "--seed", seed, 0)
+    if s >= 2 ** 63:
+        raise InputError(file, "seed", "must be < 2^63")
+    sampling = _str(file, "sampling", data["sampling"], ("random", "lhs", "sobol"))
+    chunk = _int(file, "chunk_size", data.get("chunk_size", DEFAULT_CHUNK), 1)
+    scenario, sfile, stext, inline = _load_scenario(file, data)
+    disp = _dispersions(file, data, scenario)
+    cn, cm = _correlation(file, data, disp)
+    output = _output(file, data, n)
+    reqs = _requirements(file, data)
+    sha = hashlib.sha256(text.encode()).hexdigest()
+    return Campaign(str(file), text, sha, name, desc, scenario, sfile, stext, inline, n, s, sampling,
+                    chunk, disp, cn, cm, reqs, output)
+
+
+def load_campaign(path, runs=None, seed=None):
+    """Read and validate a campaign file; return a :class:`Campaign`."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(path, "", f"cannot read file ({getattr(e, 'strerror', None) or e})") from None
+    return parse_campaign(text, str(path), runs=runs, seed=seed)
+
+
+def scenario_from_manifest(man):
+    """Rebuild the nominal scenario from a dataset manifest (its stored text, not the file)."""
+    from .scenario import Scenario, validate
+
+    if man.get("scenario_inline"):
+        data = tomllib.loads(man["campaign_text"])["scenario"]
+        return Scenario(validate(data, man["campaign_file"]), man["campaign_file"], "")
+    data = tomllib.loads(man["scenario_text"])
+    return Scenario(validate(data, man["scenario_file"]), man["scenario_file"], man["scenario_text"])

@@ -1,0 +1,130 @@
+"""Sub-commands ``run`` and ``rerun`` of ``python -m mc`` (a plugin of :mod:`mc.cli`).
+
+run CAMPAIGN.toml --out DIR [--runs N] [--jobs N] [--seed S] [--resume] [--quiet]
+    Run a campaign into a dataset directory (see :mod:`mc.dataset`).  Prints a
+    summary line: runs, failures by status, where the dataset is.  Exit status
+    0 when the dataset is complete (failed runs are data, not errors), 2 for bad
+    input (nothing created), 130 when interrupted and 1 when a worker died (the
+    finished chunks are kept: ``--resume`` completes the dataset).
+
+rerun DATASET --run ID [--json] [--trajectory OUT.parquet]
+    Re-simulate one run from the inputs stored in the dataset and check that it
+    reproduces the stored outputs exactly (exit status 1 if not).
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+
+def register(sub):
+    r = sub.add_parser("run", help="run a Monte Carlo campaign file into a Parquet dataset")
+    r.add_argument("campaign", help="campaign TOML file")
+    r.add_argument("--out", required=True, metavar="DIR", help="dataset directory (created)")
+    r.add_argument("--runs", type=int, metavar="N", help="number of runs (overrides the file)")
+    r.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1; -1: all cores)")
+    r.add_argument("--seed", type=int, metavar="S", help="campaign seed (overrides the file)")
+    r.add_argument("--resume", action="store_true", help="finish an interrupted dataset in DIR")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_run)
+
+    q = sub.add_parser("rerun", help="re-simulate one run of a dataset from its stored inputs")
+    q.add_argument("dataset", metavar="DATASET", help="dataset directory")
+    q.add_argument("--run", type=int, required=True, metavar="ID", help="run id")
+    q.add_argument("--json", action="store_true", help="print the run's outputs as one JSON object")
+    q.add_argument("--trajectory", metavar="OUT.parquet", help="write the run's full time history")
+    q.set_defaults(func=cmd_rerun)
+
+
+def cmd_run(args):
+    from .engine import CampaignInterrupted, run_campaign
+
+    try:
+        res = run_campaign(args.campaign, args.out, runs=args.runs, jobs=args.jobs, seed=args.seed,
+                           resume=args.resume, quiet=args.quiet)
+    except CampaignInterrupted as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 130 if str(e).startswith("interrupted") else 1
+    print(res.summary())
+    return 0 if res.complete else 1
+
+
+def rerun(dataset, run_id, trajectory=False):
+    """Re-simulate one stored run.
+
+    Returns ``(stored_row, out_record, traj, mismatches)``; ``mismatches`` lists
+    the outputs whose re-simulated value differs from the stored one (bitwise;
+    NaN equals NaN).
+    """
+    from pathlib import Path
+
+    import numpy as np
+
+    from core.sim import simulate_batch, simulate_one
+
+    from . import dataset as ds
+    from .campaign import records, scenario_from_manifest
+    from .errors import InputError
+
+    d = Path(dataset)
+    if not (d / ds.MANIFEST).is_file():
+        raise InputError("command line", "DATASET", f"{str(d)!r} holds no campaign dataset (no manifest.json)")
+    man = ds.read_manifest(d)
+    n = man["n_runs"]
+    if not 0 <= run_id < n:
+        raise InputError("command line", "--run", f"run id {run_id} is not in [0, {n})")
+    row = ds.read_run(d, run_id, man["chunk_size"])
+    if row is None:
+        raise InputError("command line", "--run", f"run {run_id} is not in the dataset yet (incomplete: --resume)")
+    sc = scenario_from_manifest(man)
+    inputs = man["inputs"]
+    values = {i["column"]: np.array([row[i["column"]]], dtype=np.float64) for i in inputs}
+    rec = records(sc, inputs, values, np.array([row["seed"]], dtype=np.int64))
+    out = simulate_batch(rec)[0]  # the engine's code path: one batch call
+    traj = None
+    if trajectory:
+        r = rec.copy()
+        r["rec_every"] = 1
+        o2, traj = simulate_one(r, trajectory=True)
+    mism = []
+    if int(out["status"]) != int(row["status_code"]):
+        mism.append("status")
+    for name, _, _ in ds.OUTPUT_COLUMNS:
+        a, b = float(out[name]), row[name]
+        b = math.nan if b is None else float(b)
+        if not (np.float64(a).tobytes() == np.float64(b).tobytes() or (math.isnan(a) and math.isnan(b))):
+            mism.append(name)
+    if trajectory:
+        for name, _, _ in ds.OUTPUT_COLUMNS:
+            a, b = float(o2[0][name]), float(out[name])
+            if not (a == b or (math.isnan(a) and math.isnan(b))):
+                mism.append(f"{name} (trajectory run)")
+    return row, out, traj, mism
+
+
+def cmd_rerun(args):
+    from .cli import _check_writable
+    from .single import outputs_dict, write_trajectory
+
+    if args.trajectory:
+        _check_writable(args.trajectory)
+    row, out, traj, mism = rerun(args.dataset, args.run, trajectory=bool(args.trajectory))
+    if args.trajectory:
+        write_trajectory(traj, args.trajectory, run_id=args.run)
+    d = outputs_dict(out)
+    if args.json:
+        print(json.dumps({"run_id": args.run, **d, "reproduced": not mism}))
+    else:
+        print(f"run {args.run}: {d['status']}" + (f" ({d['reason']})" if d["reason"] else ""))
+        for k in ("time_of_flight", "eps_rl", "eps_vk", "eps_vl", "perigee_alt", "apogee_alt", "final_mass"):
+            v = d[k]
+            print(f"  {k:16s} {'-' if v is None else f'{v:.6g}'}")
+        if args.trajectory:
+            print(f"  time history ({len(traj)} samples) -> {args.trajectory}")
+    if mism:
+        print(f"error: run {args.run} did not reproduce its stored outputs: {', '.join(mism)}", file=sys.stderr)
+        return 1
+    if not args.json:
+        print(f"  reproduces the stored row exactly ({len(d) - 3 + 1} values)")
+    return 0

@@ -1,0 +1,266 @@
+"""The campaign dataset on disk: schema, atomic part files, manifest, reading.
+
+Layout of a dataset directory ``DIR``::
+
+    DIR/manifest.json            campaign text and hash, seed, versions, times, counts
+    DIR/samples.parquet          every sampled input of every run, drawn up front
+    DIR/runs/part-00000.parquet  chunk k = run ids [k * chunk_size, (k + 1) * chunk_size)
+    DIR/runs/part-00001.parquet  ...
+    DIR/trajectories/run_id=N/part-0.parquet   (optional) time histories
+
+``pandas.read_parquet(DIR / "runs")`` (or :func:`load_dataset`) reads all parts
+as one table, one row per run, columns in this order (the schema is
+:func:`runs_schema`; every field's unit and description are in its metadata):
+
+* ``run_id`` (int64), ``status`` (string, a name of ``core.params.STATUS``),
+  ``reason`` (string: why the run failed; the traceback for ``exception``),
+  ``status_code`` (int32);
+* one float64 column per sampled input: the truth parameter's path (e.g.
+  ``vehicle.stage[1].mass_flow_kg_s``), or ``knowledge.`` + path for the
+  guidance's knowledge; units are the scenario's (kg, s, kg/s, m, m/s, deg);
+* ``seed`` (int64): the run's sensor-noise seed;
+* every output of ``core.params.OUTPUTS`` except ``status`` (float64, SI units:
+  see ``manifest.json["outputs"]``).  Outputs that a failed run never reached
+  are NaN; ``exception`` rows have NaN outputs.
+
+Every file is written to a temporary name in the same directory and renamed
+into place (``os.replace``), so a part file either exists complete or not at
+all; an interrupted campaign keeps every finished chunk.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+
+from core.params import OUTPUTS, STATUS, TRAJ_COLUMNS
+
+DATASET_VERSION = 1
+MANIFEST = "manifest.json"
+SAMPLES = "samples.parquet"
+RUNS = "runs"
+TRAJ = "trajectories"
+_PART_RE = re.compile(r"^part-(\d{5,})\.parquet$")
+
+#: output columns of the runs table (all of OUTPUTS but the status code)
+OUTPUT_COLUMNS = [(n, u, d) for n, u, d in OUTPUTS if n != "status"]
+HEAD = [
+    ("run_id", "int64", "-", "run id: 0 .. n_runs - 1"),
+    ("status", "string", "-", "termination status: " + ", ".join(STATUS.values())),
+    ("reason", "string", "-", "why the run ended when it is not ok (traceback text for exceptions)"),
+    ("status_code", "int32", "-", "numeric status code (core.params.STATUS)"),
+]
+
+
+def _field(name, typ, unit, desc):
+    import pyarrow as pa
+
+    t = {"int64": pa.int64(), "int32": pa.int32(), "string": pa.string(), "float64": pa.float64()}[typ]
+    return pa.field(name, t, nullable=typ == "string", metadata={"unit": unit, "description": desc})
+
+
+def runs_schema(inputs):
+    """The pyarrow schema of the runs table for a campaign's ``inputs`` (manifest list)."""
+    import pyarrow as pa
+
+    fields = [_field(*h) for h in HEAD]
+    for inp in inputs:
+        who = "guidance knowledge of" if inp["column"].startswith("knowledge.") else "true"
+        fields.append(_field(inp["column"], "float64", inp["unit"],
+                             f"sampled {who} {inp['path']} (dispersion {inp.get('dispersion', inp['path'])!r})"))
+    fields.append(_field("seed", "int64", "-", "per-run seed of the sensor noise"))
+    fields += [_field(n, "float64", u, d) for n, u, d in OUTPUT_COLUMNS]
+    return pa.schema(fields, metadata={"dataset_version": str(DATASET_VERSION)})
+
+
+def samples_schema(inputs):
+    import pyarrow as pa
+
+    s = runs_schema(inputs)
+    keep = ["run_id"] + [i["column"] for i in inputs] + ["seed"]
+    return pa.schema([s.field(n) for n in keep], metadata=s.metadata)
+
+
+def num_array(x, dtype=np.float64):
+    """A pyarrow array over a numpy array's buffer (no copy; keeps pandas unimported)."""
+    import pyarrow as pa
+
+    x = np.ascontiguousarray(x, dtype=dtype)
+    typ = {np.dtype(np.float64): pa.float64(), np.dtype(np.int64): pa.int64(),
+           np.dtype(np.int32): pa.int32()}[x.dtype]
+    return pa.Array.from_buffers(typ, len(x), [None, pa.py_buffer(x)])
+
+
+def str_array(strings):
+    """A pyarrow string array built from its buffers (``pa.array`` would import pandas)."""
+    import pyarrow as pa
+
+    b = [s.encode() for s in strings]
+    offsets = np.zeros(len(b) + 1, dtype=np.int32)
+    np.cumsum([len(x) for x in b], out=offsets[1:])
+    return pa.Array.from_buffers(pa.string(), len(b), [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(b))])
+
+
+def runs_table(inputs, run_ids, values, seeds, out, reasons):
+    """Build one chunk's table.
+
+    Parameters
+    ----------
+    inputs : manifest ``inputs`` list
+    run_ids : int64 array (n,)
+    values : dict column -> float64 array (n,), the chunk's sampled inputs
+    seeds : int64 array (n,)
+    out : ndarray of core.params.OUT_DTYPE (n,)
+    reasons : list of str (n,)
+    """
+    import pyarrow as pa
+
+    codes = out["status"].astype(np.int32)
+    cols = [num_array(run_ids, np.int64),
+            str_array([STATUS.get(int(c), "unknown") for c in codes]),
+            str_array(reasons),
+            num_array(codes, np.int32)]
+    cols += [num_array(values[i["column"]]) for i in inputs]
+    cols.append(num_array(seeds, np.int64))
+    cols += [num_array(out[n]) for n, _, _ in OUTPUT_COLUMNS]
+    return pa.Table.from_arrays(cols, schema=runs_schema(inputs))
+
+
+def _atomic(path, write):
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_table(table, path):
+    """Write a pyarrow table to Parquet atomically (temporary file in the same directory, rename)."""
+    import pyarrow.parquet as pq
+
+    _atomic(path, lambda t: pq.write_table(table, t, compression="snappy"))
+
+
+def part_path(d, k):
+    return Path(d) / RUNS / f"part-{k:05d}.parquet"
+
+
+def done_chunks(d):
+    """Chunk numbers whose part file exists (complete by construction: parts appear by rename)."""
+    p = Path(d) / RUNS
+    if not p.is_dir():
+        return set()
+    out = set()
+    for f in p.iterdir():
+        m = _PART_RE.match(f.name)
+        if m:
+            out.add(int(m.group(1)))
+    return out
+
+
+def remove_temporaries(d):
+    """Delete temporary files left by a killed writer (they never count as results)."""
+    for sub in (Path(d), Path(d) / RUNS):
+        if sub.is_dir():
+            for f in sub.iterdir():
+                if f.name.startswith(".") and ".tmp-" in f.name and f.is_file():
+                    f.unlink()
+    t = Path(d) / TRAJ
+    if t.is_dir():
+        for f in t.rglob(".*.tmp-*"):
+            f.unlink()
+
+
+def write_manifest(d, man):
+    """Write ``manifest.json`` atomically."""
+    text = json.dumps(man, indent=1, allow_nan=False, default=_json_default)
+    _atomic(Path(d) / MANIFEST, lambda t: Path(t).write_text(text + "\n"))
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def read_manifest(d):
+    return json.loads((Path(d) / MANIFEST).read_text())
+
+
+def write_trajectory(d, run_id, traj):
+    """Write one run's time history to ``DIR/trajectories/run_id=N/part-0.parquet`` atomically."""
+    import pyarrow as pa
+
+    p = Path(d) / TRAJ / f"run_id={int(run_id)}"
+    p.mkdir(parents=True, exist_ok=True)
+    fields = [pa.field(n, pa.float64(), nullable=False, metadata={"unit": u}) for n, u in TRAJ_COLUMNS]
+    table = pa.Table.from_arrays([num_array(traj[:, j]) for j in range(len(fields))],
+                                 schema=pa.schema(fields))
+    write_table(table, p / "part-0.parquet")
+
+
+def load_dataset(d, columns=None):
+    """Read a campaign dataset's runs table as one :class:`pandas.DataFrame`, sorted by ``run_id``.
+
+    Parameters
+    ----------
+    d : path of the dataset directory (``--out DIR``)
+    columns : list of str, optional
+        Read only these columns.
+    """
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    p = Path(d) / RUNS
+    if not p.is_dir():
+        raise FileNotFoundError(f"{str(d)!r} holds no campaign dataset (no {RUNS}/ directory)")
+    parts = sorted(p.glob("part-*.parquet"))
+    if not parts:
+        return runs_schema(read_manifest(d)["inputs"]).empty_table().to_pandas()
+    df = pq.ParquetDataset(parts).read(columns=columns).to_pandas() if columns else pd.read_parquet(p)
+    if "run_id" in df:
+        df = df.sort_values("run_id", kind="stable").reset_index(drop=True)
+    return df
+
+
+def load_trajectories(d, run_ids=None):
+    """Read stored time histories as one DataFrame (``run_id`` int64 first, then TRAJ_COLUMNS)."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    base = Path(d) / TRAJ
+    if run_ids is None:
+        dirs = sorted(base.glob("run_id=*"), key=lambda q: int(q.name.split("=")[1])) if base.is_dir() else []
+    else:
+        dirs = [base / f"run_id={int(i)}" for i in run_ids]
+    frames = []
+    for q in dirs:
+        f = q / "part-0.parquet"
+        if not f.exists():
+            raise FileNotFoundError(f"no stored time history for {q.name}")
+        t = pq.read_table(f).to_pandas()
+        t.insert(0, "run_id", np.int64(int(q.name.split("=")[1])))
+        frames.append(t)
+    cols = ["run_id"] + [n for n, _ in TRAJ_COLUMNS]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=cols)
+
+
+def read_run(d, run_id, chunk_size):
+    """The stored row of one run (dict), read from its part file only."""
+    import pyarrow.parquet as pq
+
+    f = part_path(d, int(run_id) // int(chunk_size))
+    if not f.exists():
+        return None
+    t = pq.read_table(f)
+    ids = t.column("run_id").to_numpy()
+    i = np.nonzero(ids == int(run_id))[0]
+    if not len(i):
+        return None
+    return {k: v[0] for k, v in t.slice(int(i[0]), 1).to_pydict().items()}
