@@ -126,5 +126,5 @@ def cmd_rerun(args):
         print(f"error: run {args.run} did not reproduce its stored outputs: {', '.join(mism)}", file=sys.stderr)
         return 1
     if not args.json:
-        print(f"  reproduces the stored row exactly ({len(d) - 3 + 1} values)")
+        print("  reproduces the stored row exactly (status and every output, bit for bit)")
     return 0

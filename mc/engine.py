@@ -330,7 +330,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         values, seeds = camp.sample()
         fresh = True
     t_sample = time.perf_counter() - t0
-    from core.params import STATUS
+    from core.params import OUTPUTS, STATUS
     from core.sim import simulate_batch
     from .single import outputs_dict, reason
 
@@ -346,7 +346,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         ds.remove_temporaries(out)
     else:
         man = {"dataset_version": ds.DATASET_VERSION, **camp.manifest_fields(),
-               "outputs": [{"name": n, "unit": u, "description": d} for n, u, d in ds.OUTPUT_COLUMNS],
+               "outputs": [{"name": n, "unit": u, "description": d} for n, u, d in OUTPUTS],
                "status_names": {str(c): s for c, s in STATUS.items()},
                "nominal": nominal, "versions": versions(), "started": _now(), "finished": None,
                "resumed": [], "status_counts": {}, "complete": False, "timing": {}}
