@@ -157,7 +157,7 @@ def failures(data, max_inputs=9):
         fig, ax = plt.subplots(figsize=(5, 3))
         _empty(ax, "the dataset has no runs")
         return fig
-    inputs = ds.inputs[:max_inputs]
+    inputs = ds.distinct_inputs[:max_inputs]
     fig, axes = _grid(1 + len(inputs), ncols=4, w=4.0, h=3.0)
     ax = axes[0]
     counts = ds.runs["status"].value_counts()

@@ -52,7 +52,7 @@ table{border-collapse:collapse;font-size:12.5px;margin:.6em 0} th,td{border:1px 
 th{background:#f3f3f3} td:first-child,th:first-child{text-align:left}
 .glance{display:flex;gap:1em;flex-wrap:wrap} .card{border:1px solid #ccc;border-radius:6px;padding:.6em 1em;min-width:11em}
 .card .v{font-size:1.5em;font-weight:bold}
-.PASS{background:#d9f2d9} .FAIL{background:#f8d0d0} .INSUFFICIENT{background:#fde9c4} .NOT{background:#eee}
+.PASS{background:#d9f2d9} .FAIL{background:#f8d0d0} .INSUFFICIENT{background:#fde9c4} .NOT{background:#fde9c4}
 .warn{background:#fff4d6;border-left:4px solid #e0a800;padding:.5em .8em;margin:.5em 0}
 .err{background:#fde0e0;border-left:4px solid #c00;padding:.5em .8em;margin:.5em 0;white-space:pre-wrap;font-family:monospace;font-size:12px}
 .note{color:#555;font-size:.92em} img{max-width:100%;border:1px solid #eee;margin:.4em 0}
@@ -75,7 +75,7 @@ def _table(df, index=True, verdict_col=None):
     d = df.copy()
     h = d.to_html(index=index, na_rep="n/a", float_format=_fmt, border=0, escape=True)
     if verdict_col is not None and verdict_col in d.columns:
-        for v in ("PASS", "FAIL", "INSUFFICIENT RUNS", "NOT EVALUATED"):
+        for v in ("PASS", "FAIL", "INSUFFICIENT RUNS", "NOT DEMONSTRATED", "NOT EVALUATED"):
             h = h.replace(f"<td>{v}</td>", f'<td class="{v.split()[0]}"><b>{v}</b></td>')
     return h
 
@@ -118,9 +118,11 @@ class _Report:
     def warn(self, text):
         self.add(f'<div class="warn">{html.escape(text)}</div>')
 
-    def table(self, df, name=None, index=True, verdict_col=None):
-        if name is not None and df is not None:
-            d = _flat(df) if len(df.columns) else pd.DataFrame({"empty": []})
+    def table(self, df, name=None, index=True, verdict_col=None, save=None):
+        """Show ``df``; write ``save`` (default ``df``) as ``tables/NAME.csv`` and ``.parquet``."""
+        keep = save if save is not None else df
+        if name is not None and keep is not None:
+            d = _flat(keep) if len(keep.columns) else pd.DataFrame({"empty": []})
             d.to_csv(self.out / "tables" / f"{name}.csv", index=False)
             d.to_parquet(self.out / "tables" / f"{name}.parquet", index=False)
             self.files += [f"tables/{name}.csv", f"tables/{name}.parquet"]
@@ -214,19 +216,23 @@ def _sec_requirements(r, ds, reqs):
         r.p("The campaign declares no requirement. (A campaign file may declare requirements on outputs, e.g. "
             "<code>|eps_vk| &lt;= 5 m/s</code>, with a coverage and a confidence.)")
         return
-    show = reqs[["name", "requirement", "coverage", "confidence", "n_runs", "n_failed", "n_violations",
-                 "allowed_violations", "rank", "bound", "bound_kind", "p_lower", "runs_needed", "verdict"]]
-    r.table(show, "requirements", index=False, verdict_col="verdict")
+    show = reqs[["name", "requirement", "coverage", "confidence", "n_runs", "n_failed", "n_violations_ok",
+                 "n_violations", "allowed_violations", "rank", "bound", "bound_kind", "p_lower", "p_upper",
+                 "runs_needed", "verdict"]]
+    r.table(show, "requirements", index=False, verdict_col="verdict", save=reqs)
     r.add("<ul>" + "".join(f"<li><b>{html.escape(str(a))}</b>: {html.escape(str(b))}</li>"
                            for a, b in zip(reqs["name"], reqs["explanation"])) + "</ul>")
     r.p("A requirement passes when, counting every failed run as a violation, the exact binomial "
         "calculation shows that at least the stated coverage of all flights meets it with the stated confidence: "
-        "<code>P[Binom(n, coverage) &le; n - v - 1] &ge; confidence</code> with <i>v</i> violations. "
+        "<code>P[Binom(n, coverage) &le; n - v - 1] &ge; confidence</code> with <i>v</i> violations "
+        "(<code>n_violations</code>; <code>n_violations_ok</code> of them are successful runs outside the limit). "
         "Equivalently the order statistic <code>X(n - allowed)</code> of the checked quantity (failed runs "
-        "placed beyond the limit) is inside the limit; <code>p_lower</code> is the one-sided Clopper-Pearson "
-        "lower bound on the probability of meeting the requirement. <code>runs_needed</code> is the campaign "
-        "size that could show it with no violation at all. INSUFFICIENT RUNS means the campaign is too small "
-        "to demonstrate the claim whatever its results.", "note")
+        "placed beyond the limit) is inside the limit, and the one-sided Clopper-Pearson lower bound "
+        "<code>p_lower</code> on the probability of meeting the requirement is at least the coverage. "
+        "FAIL means the requirement is shown violated (the upper bound <code>p_upper</code> is below the "
+        "coverage). NOT DEMONSTRATED: too many violations to show it met, too few to show it violated. "
+        "INSUFFICIENT RUNS: the campaign is too small to demonstrate the claim whatever its results "
+        "(<code>runs_needed</code> runs would be needed with no violation at all). Only PASS is a pass.", "note")
 
 
 def _sec_failures(r, ds, fr):
@@ -262,6 +268,13 @@ def _sec_summary(r, ds, outputs, coverage, confidence):
     elif n < need2:
         r.warn(f"With {n} successful runs a one-sided bound exists but a two-sided {coverage * 100:g} % interval "
                f"needs {need2} runs.")
+    if n >= 2:
+        c1, c2 = stats.max_coverage(n, confidence, "one"), stats.max_coverage(n, confidence, "two")
+        r.p(f"What {n} successful runs can support: the sample extremes bound at most {c1 * 100:.2f} % coverage "
+            f"one-sided and {c2 * 100:.2f} % two-sided, at {confidence * 100:g} % confidence.")
+    if n < need2 and (coverage, confidence) != (0.95, 0.95) and n >= stats.runs_needed(0.95, 0.95, "one"):
+        r.h(3, "The same bounds at 95 % coverage, 95 % confidence (what this campaign can support)")
+        r.table(stats.tolerance_table(ds, outputs, 0.95, 0.95).drop(columns=["statement"]), "tolerance_bounds_95_95")
     r.p("These bounds are conditional on a successful ascent (failed runs excluded). The planning table gives "
         "the runs a bound needs when it is the sample extreme (no run beyond it):", "note")
     r.table(stats.planning_table(), "planning", index=False)
@@ -276,8 +289,13 @@ def _sec_correlations(r, ds, cols):
     r.p(f"Over the {nok} successful runs (pandas <code>DataFrame.corr</code>). "
         + (f"With {nok} runs, |r| below {rc:.2f} is not distinguishable from zero (5 % two-sided test)."
            if np.isfinite(rc) else ""), "note")
+    rep = ds.repeated_inputs
+    if rep:
+        r.p("Inputs that repeat another input in every run (one draw applied to several paths) are shown once: "
+            + ", ".join(f"<code>{html.escape(c)}</code> = <code>{html.escape(e)}</code>" for c, e in rep.items())
+            + ".", "note")
     for method in ("pearson", "spearman"):
-        m = stats.correlation_matrix(ds, ds.inputs, cols, method)
+        m = stats.correlation_matrix(ds, ds.distinct_inputs, cols, method)
         r.h(3, f"Inputs x outputs, {method.capitalize()}")
         r.table(m, f"corr_inputs_outputs_{method}")
         r.figure(plots.heatmap(m, f"{ds.name}: inputs x outputs ({method})"), f"heatmap_inputs_outputs_{method}")
@@ -298,7 +316,7 @@ def _sec_figures(r, ds, outputs):
 
 
 def _sec_thesis(r, ds):
-    matched, amb = match_inputs(ds.inputs)
+    matched, amb = match_inputs(ds.distinct_inputs)
     if not matched:
         r.p("None of the thesis's dispersed inputs (m0, Isp, mdot, release position and velocity) is dispersed "
             "in this campaign: no Table 4.11 comparison.")

@@ -150,6 +150,24 @@ class Dataset:
     def unit(self, col):
         return self.units.get(col, "")
 
+    @property
+    def distinct_inputs(self):
+        """The inputs without the columns that repeat an earlier one exactly (one draw applied to several paths)."""
+        return [c for c in self.inputs if c not in self.repeated_inputs]
+
+    @property
+    def repeated_inputs(self):
+        """``{column: earlier column it repeats}`` for inputs identical in every run to an earlier input."""
+        out = {}
+        if len(self.runs) == 0:
+            return out
+        for j, c in enumerate(self.inputs):
+            for e in self.inputs[:j]:
+                if e not in out and self.runs[c].equals(self.runs[e]):
+                    out[c] = e
+                    break
+        return out
+
 
 def load(path):
     """Read a dataset directory into a :class:`Dataset` (inputs, outputs and units resolved)."""
@@ -354,6 +372,26 @@ def runs_needed(coverage=COVERAGE, confidence=CONFIDENCE, sided="one", beyond=0)
     return int(lo)
 
 
+def max_coverage(n, confidence=CONFIDENCE, sided="one"):
+    """The largest coverage the sample extreme(s) of ``n`` runs bound at ``confidence``.
+
+    One-sided: ``(1 - confidence) ** (1 / n)``; two-sided: the ``p`` solving
+    ``1 - p^n - n (1 - p) p^(n-1) = confidence``.  NaN if there are too few runs.
+    """
+    from scipy.optimize import brentq
+
+    n = int(n)
+    if sided in ("one", "upper", "lower"):
+        return float((1 - confidence) ** (1.0 / n)) if n >= 1 else np.nan
+    if n < 2:
+        return np.nan
+    def f(p):
+        return sst.binom.cdf(n - 2, n, p) - confidence
+    if f(1e-12) < 0:
+        return np.nan
+    return float(brentq(f, 1e-12, 1 - 1e-15, xtol=1e-14))
+
+
 def tolerance_bound(values, coverage=COVERAGE, confidence=CONFIDENCE, sided="upper"):
     """A distribution-free tolerance bound of ``values`` (NaN dropped).
 
@@ -525,6 +563,13 @@ def requirement_margin(req, runs):
 
 
 def evaluate_requirement(req, data, coverage=None, confidence=None):
+    """Pass/fail of one requirement (see :func:`_evaluate`); ``passed`` is True only for PASS."""
+    r = _evaluate(req, data, coverage, confidence)
+    r["passed"] = r["verdict"] == "PASS"
+    return r
+
+
+def _evaluate(req, data, coverage=None, confidence=None):
     """Pass/fail of one requirement, failed runs counted as violations.
 
     The claim tested is "the requirement holds for at least ``coverage`` of
@@ -538,10 +583,15 @@ def evaluate_requirement(req, data, coverage=None, confidence=None):
     Returns
     -------
     dict
-        ``verdict``: ``"PASS"``, ``"FAIL"`` (more violations than allowed),
+        ``verdict``: ``"PASS"`` (shown met), ``"FAIL"`` (shown violated:
+        ``P[Binom(n, coverage) <= n - v] < 1 - confidence``, i.e. the
+        one-sided Clopper-Pearson upper bound ``p_upper`` on the probability
+        of meeting it is below ``coverage``), ``"NOT DEMONSTRATED"`` (more
+        violations than allowed, but not enough to show it violated),
         ``"INSUFFICIENT RUNS"`` (too few runs to show it even with no
-        violation) or ``"NOT EVALUATED"`` (output missing); plus the counts,
-        the order statistic used and its value, and the explanation.
+        violation, and not shown violated) or ``"NOT EVALUATED"`` (output
+        missing); only PASS is a pass (``passed``).  Plus the counts, the
+        order statistic used and its value, and the explanation.
     """
     ds = _ds(data)
     runs = ds.runs
@@ -556,7 +606,7 @@ def evaluate_requirement(req, data, coverage=None, confidence=None):
     r["n_failed"] = int((~okmask).sum())
     if o not in runs.columns or (req.get("min") is None and req.get("max") is None):
         r.update(n_violations=np.nan, n_violations_ok=np.nan, allowed_violations=np.nan, rank=None,
-                 bound=np.nan, bound_kind="", achieved_confidence=np.nan, p_lower=np.nan,
+                 bound=np.nan, bound_kind="", achieved_confidence=np.nan, p_lower=np.nan, p_upper=np.nan,
                  runs_needed=runs_needed(p, g, "one"), verdict="NOT EVALUATED",
                  explanation=(f"output {o!r} is not in the dataset" if o not in runs.columns
                               else "the requirement gives neither min nor max"))
@@ -585,12 +635,21 @@ def evaluate_requirement(req, data, coverage=None, confidence=None):
         else:
             q, kind = (-x).where(okmask & np.isfinite(x), np.inf).to_numpy(), "lower bound"
         qs = np.sort(q)
+    # shown violated: the one-sided Clopper-Pearson upper bound on P(meet) is below the coverage
+    r["p_upper"] = float(sst.beta.ppf(g, s + 1, v)) if v > 0 else 1.0
+    shown_violated = v > 0 and float(sst.binom.cdf(s, n, p)) < 1 - g
+    counted = f"{v} of {n} runs violate it ({r['n_failed']} failed runs counted, {r['n_violations_ok']} successful runs outside the limit)"
+    cp = (f"P(meet) in [{r['p_lower'] * 100:.3f} %, {r['p_upper'] * 100:.3f} %] "
+          f"(one-sided Clopper-Pearson bounds at {g * 100:g} % each)")
     if ku is None:
-        r.update(rank=None, bound=np.nan, bound_kind=kind, achieved_confidence=np.nan,
-                 verdict="INSUFFICIENT RUNS",
-                 explanation=(f"{n} runs cannot show {p * 100:g} % with {g * 100:g} % confidence even with no "
-                              f"violation: {r['runs_needed']} runs are needed; {v} of {n} runs violate it "
-                              f"({r['n_failed']} failed runs counted)"))
+        r.update(rank=None, bound=np.nan, bound_kind=kind, achieved_confidence=np.nan)
+        if shown_violated:
+            r["verdict"] = "FAIL"
+            r["explanation"] = f"{counted}: shown violated, {cp}; (showing it would need >= {r['runs_needed']} runs)"
+        else:
+            r["verdict"] = "INSUFFICIENT RUNS"
+            r["explanation"] = (f"{n} runs cannot show {p * 100:g} % with {g * 100:g} % confidence even with no "
+                                f"violation: {r['runs_needed']} runs are needed; {counted}")
         return r
     b = qs[ku - 1]
     if kind == "lower bound":
@@ -600,16 +659,17 @@ def evaluate_requirement(req, data, coverage=None, confidence=None):
         rank_txt = f"X({ku})"
     r.update(rank=rank_txt, bound=float(b), bound_kind=kind,
              achieved_confidence=upper_bound_confidence(n, ku, p))
+    osx = f"{rank_txt} = {b:.6g} ({kind}, failed runs placed beyond the limit)"
     if v <= allowed:
         r["verdict"] = "PASS"
-        r["explanation"] = (f"{v} of {n} runs violate it ({r['n_failed']} failed runs counted), at most {allowed} "
-                            f"allowed; {rank_txt} = {b:.6g} ({kind}); P(meet) >= {r['p_lower'] * 100:.3f} % "
-                            f"with {g * 100:g} % confidence")
-    else:
+        r["explanation"] = f"{counted}, at most {allowed} allowed; {osx}; {cp}"
+    elif shown_violated:
         r["verdict"] = "FAIL"
-        r["explanation"] = (f"{v} of {n} runs violate it ({r['n_failed']} failed runs counted, "
-                            f"{r['n_violations_ok']} successful runs outside the limit), at most {allowed} "
-                            f"allowed; {rank_txt} = {b:.6g} ({kind}); P(meet) >= {r['p_lower'] * 100:.3f} % only")
+        r["explanation"] = f"{counted}, at most {allowed} allowed; {osx}; shown violated: {cp}"
+    else:
+        r["verdict"] = "NOT DEMONSTRATED"
+        r["explanation"] = (f"{counted}, at most {allowed} allowed; {osx}; neither shown met nor shown "
+                            f"violated: {cp}")
     return r
 
 
@@ -620,7 +680,7 @@ def evaluate_requirements(data, requirements=None, coverage=None, confidence=Non
     rows = [evaluate_requirement(q, ds, coverage, confidence) for q in reqs]
     cols = ["name", "output", "requirement", "coverage", "confidence", "n_runs", "n_failed", "n_violations",
             "n_violations_ok", "allowed_violations", "rank", "bound", "bound_kind", "achieved_confidence",
-            "p_lower", "runs_needed", "verdict", "explanation"]
+            "p_lower", "p_upper", "runs_needed", "verdict", "passed", "explanation"]
     if not rows:
         return pd.DataFrame(columns=cols)
     return pd.DataFrame(rows)[cols]
@@ -637,7 +697,7 @@ def correlation_matrix(data, rows=None, cols=None, method="pearson", min_periods
     successful runs gives NaN.
     """
     ds = _ds(data)
-    rows = list(rows) if rows is not None else list(ds.inputs)
+    rows = list(rows) if rows is not None else list(ds.distinct_inputs)
     cols = list(cols) if cols is not None else [c for c in KLM_OUTPUTS if c in ds.outputs]
     ok = ds.ok
     names = list(dict.fromkeys(rows + cols))
@@ -647,7 +707,7 @@ def correlation_matrix(data, rows=None, cols=None, method="pearson", min_periods
         frame = ok[present].astype(float).replace([np.inf, -np.inf], np.nan)
         c = frame.corr(method=method, min_periods=min_periods)
     c = c.reindex(index=rows, columns=cols)
-    c.index.name, c.columns.name = "input" if rows == list(ds.inputs) else "", "output"
+    c.index.name, c.columns.name = "input" if set(rows) <= set(ds.inputs) else "", "output"
     return c
 
 
@@ -689,7 +749,7 @@ def thesis_correlation_comparison(data, method="pearson"):
 
     ds = _ds(data)
     ref = table_4_11(project_names=True)
-    matched, _ = match_inputs(ds.inputs)
+    matched, _ = match_inputs(ds.distinct_inputs)
     outs = [c for c in ref.columns]
     cols_here = [c for c in outs if c in ds.outputs]
     mine = correlation_matrix(ds, list(matched.values()), cols_here, method) if matched else pd.DataFrame()

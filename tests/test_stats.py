@@ -126,6 +126,15 @@ def test_too_few_runs_says_so_with_the_number_needed():
     assert not stats.tolerance_bound([], 0.9, 0.9)["sufficient"]
 
 
+def test_max_coverage_inverts_runs_needed():
+    for n in (59, 192, 500, 1109):
+        c1, c2 = stats.max_coverage(n, 0.95, "one"), stats.max_coverage(n, 0.95, "two")
+        assert 1 - c1 ** n == pytest.approx(0.95)
+        assert sst.binom.cdf(n - 2, n, c2) == pytest.approx(0.95)
+        assert stats.runs_needed(c1 - 1e-9, 0.95, "one") <= n < stats.runs_needed(c1 + 1e-6, 0.95, "one")
+    assert stats.max_coverage(500, 0.95) < 0.9973 < stats.max_coverage(1109, 0.95)
+
+
 # ----------------------------------------------------------------------------- failures
 
 
@@ -204,7 +213,12 @@ def brute_requirement(df, out, lo, hi, use_abs, p, g):
     P, G = Fraction(p).limit_denominator(100000), Fraction(g).limit_denominator(100000)
     shown = exact_cdf(n - v - 1, n, P) >= G
     possible = exact_cdf(n - 1, n, P) >= G
-    return v, ("PASS" if shown else "FAIL") if possible else "INSUFFICIENT RUNS"
+    violated = v > 0 and exact_cdf(n - v, n, P) < 1 - G
+    if shown:
+        return v, "PASS"
+    if violated:
+        return v, "FAIL"
+    return v, "NOT DEMONSTRATED" if possible else "INSUFFICIENT RUNS"
 
 
 @pytest.mark.parametrize("req", [
@@ -213,6 +227,8 @@ def brute_requirement(df, out, lo, hi, use_abs, p, g):
     {"name": "c", "output": "perigee_alt", "min": 218e3, "coverage": 0.9, "confidence": 0.95},
     {"name": "d", "output": "perigee_alt", "min": 200e3, "coverage": 0.9973, "confidence": 0.95},
     {"name": "e", "output": "eps_rm", "min": -0.15, "max": 0.2, "coverage": 0.8, "confidence": 0.95},
+    {"name": "f", "output": "eps_vk", "abs": True, "max": 30.0, "coverage": 0.96, "confidence": 0.9},
+    {"name": "g", "output": "eps_rm", "max": 0.1, "coverage": 0.9973, "confidence": 0.95},
 ])
 def test_requirements_against_exact_binomial_with_failures_counted(req):
     df = S.make_runs(250, fail_every=25)
@@ -222,7 +238,9 @@ def test_requirements_against_exact_binomial_with_failures_counted(req):
                                    req["coverage"], req["confidence"])
     assert r["n_violations"] == v and r["verdict"] == verdict
     assert r["n_failed"] == 10 and r["n_violations"] >= 10
-    if verdict != "INSUFFICIENT RUNS":
+    needed = stats.runs_needed(req["coverage"], req["confidence"])
+    assert r["runs_needed"] == needed
+    if len(df) >= needed:
         # the order statistic used agrees with the count: inside the limit iff PASS
         if "max" in req and "min" not in req:
             assert (r["bound"] <= req["max"]) == (verdict == "PASS")
@@ -230,10 +248,12 @@ def test_requirements_against_exact_binomial_with_failures_counted(req):
             assert (r["bound"] >= req["min"]) == (verdict == "PASS")
         else:
             assert (r["bound"] <= 0) == (verdict == "PASS")
-        # and the one-sided Clopper-Pearson lower bound on P(meet) agrees too
-        assert (r["p_lower"] >= req["coverage"]) == (verdict == "PASS")
     else:
-        assert r["runs_needed"] == stats.runs_needed(req["coverage"], req["confidence"])
+        assert r["rank"] is None and np.isnan(r["bound"])
+    # and the one-sided Clopper-Pearson bounds on P(meet) agree with the exact sums
+    assert (r["p_lower"] >= req["coverage"]) == (verdict == "PASS")
+    assert (r["p_upper"] < req["coverage"]) == (verdict == "FAIL")
+    assert r["passed"] == (verdict == "PASS")
 
 
 def test_failed_runs_turn_a_pass_into_a_fail():
@@ -241,6 +261,10 @@ def test_failed_runs_turn_a_pass_into_a_fail():
     req = {"name": "vk", "output": "eps_vk", "abs": True, "max": 1e6, "coverage": 0.99, "confidence": 0.9}
     ds = stats.from_frame(df, S.manifest_for(df))
     assert stats.evaluate_requirement(req, ds)["verdict"] == "PASS"
+    # 400 clean runs cannot show 99.73 % / 95 % (1,109 needed) -- and nothing is shown violated
+    r = stats.evaluate_requirement(dict(req, coverage=0.9973, confidence=0.95), ds)
+    assert r["verdict"] == "INSUFFICIENT RUNS" and not r["passed"] and r["runs_needed"] == 1109
+    assert "1109 runs are needed" in r["explanation"]
     df.loc[df.index[:8], "status"] = "propellant_depleted"  # outputs still tiny: the state at failure
     df.loc[df.index[:8], "eps_vk"] = 0.0
     r = stats.evaluate_requirement(req, stats.from_frame(df, S.manifest_for(df)))
