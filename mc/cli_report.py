@@ -28,6 +28,9 @@ def _check_dataset(path, key):
 
 
 def cmd_report(args):
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no display needed
     from .report import write_report
 
     ds = _check_dataset(args.dataset, "DATASET")

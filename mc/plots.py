@@ -4,14 +4,13 @@ Histograms and scatter plots are of the successful runs (the outputs of a
 failed run are the state at the failure, not an insertion); the number of
 failed runs is written on every such figure, and :func:`failures` shows them:
 how many of each reason and where in the dispersed inputs they come from.
+
+The backend is left alone (inline in a notebook); the command line selects Agg.
 """
 from __future__ import annotations
 
 import math
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402

@@ -805,12 +805,13 @@ def worst_runs(data, outputs=None, k=3):
         if o not in ok.columns or ok.empty:
             continue
         idx = ok[o].abs().sort_values(ascending=False).index[:k]
-        t = ok.loc[idx, ["run_id", o] + ds.inputs].copy() if "run_id" in ok.columns else ok.loc[idx, [o] + ds.inputs].copy()
+        ins = ds.distinct_inputs
+        t = ok.loc[idx, ["run_id", o] + ins].copy() if "run_id" in ok.columns else ok.loc[idx, [o] + ins].copy()
         t.insert(0, "by", o)
         t = t.rename(columns={o: "value"})
         parts.append(t)
     if not parts:
-        return pd.DataFrame(columns=["by", "run_id", "value"] + ds.inputs)
+        return pd.DataFrame(columns=["by", "run_id", "value"] + ds.distinct_inputs)
     return pd.concat(parts, ignore_index=True)
 
 
