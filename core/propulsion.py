@@ -52,7 +52,7 @@ def stage_phases(n_stages, isp, mdot, burn, prop, coast, g0, out):
         dep = 0.0
         if mdot[s] > 0.0:
             td = prop[s] / mdot[s]
-            if td <= tb:
+            if td <= tb and math.isfinite(td):
                 tb = td
                 dep = 1.0 if s == n_stages - 1 else 0.0
         out[k, PH_T0] = t

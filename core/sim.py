@@ -96,7 +96,8 @@ def aero_force(rec, x, y, z, vx, vy, vz):
 
 
 @jit
-def _rhs(rec, t, s, F, mdot, law, thrusting, ds):
+def _rhs(rec, s, F, mdot, ux, uy, uz, thrusting, ds):
+    """Derivatives of the state ``s`` (length :data:`NS`) with thrust ``F`` along ``u``."""
     x = s[0]
     y = s[1]
     z = s[2]
@@ -104,13 +105,20 @@ def _rhs(rec, t, s, F, mdot, law, thrusting, ds):
     vy = s[4]
     vz = s[5]
     m = s[6]
-    gx, gy, gz = gravity(x, y, z, rec.mu)
-    dx, dy, dz, q, mach = aero_force(rec, x, y, z, vx, vy, vz)
+    r2 = x * x + y * y + z * z
+    r = math.sqrt(r2)
+    kg = -rec.mu / (r2 * r)  # inverse-square gravity (eq 2.37), inlined to share |r|
+    gx = kg * x
+    gy = kg * y
+    gz = kg * z
+    if rec.atmo_on != 0 and r - rec.re < H_ATMO_TOP:
+        dx, dy, dz, q, mach = aero_force(rec, x, y, z, vx, vy, vz)
+    else:
+        dx = dy = dz = q = 0.0
     ax = gx + dx / m
     ay = gy + dy / m
     az = gz + dz / m
     if thrusting:
-        ux, uy, uz, gp, gyw = thrust_direction(t, law)
         f = F / m
         ax += f * ux
         ay += f * uy
@@ -133,18 +141,28 @@ def _rhs(rec, t, s, F, mdot, law, thrusting, ds):
 
 @jit
 def rk4_step(rec, t, s, h, F, mdot, law, thrusting, k, tmp, out):
-    """Classical RK4 step of length ``h`` from ``(t, s)`` into ``out`` (phase held over the step)."""
+    """Classical RK4 step of length ``h`` from ``(t, s)`` into ``out`` (phase held over the step).
+
+    ``s``, ``tmp``, ``out`` have length :data:`NS` and ``k`` shape ``(4, NS)``
+    (the right-hand side writes all ``NS`` derivatives).  The thrust direction
+    is evaluated once per distinct stage time (t, t + h/2, t + h).
+    """
     n = s.shape[0]
-    _rhs(rec, t, s, F, mdot, law, thrusting, k[0])
+    ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
+    if thrusting:
+        ux0, uy0, uz0, gp, gy = thrust_direction(t, law)
+        ux1, uy1, uz1, gp, gy = thrust_direction(t + 0.5 * h, law)
+        ux2, uy2, uz2, gp, gy = thrust_direction(t + h, law)
+    _rhs(rec, s, F, mdot, ux0, uy0, uz0, thrusting, k[0])
     for j in range(n):
         tmp[j] = s[j] + 0.5 * h * k[0, j]
-    _rhs(rec, t + 0.5 * h, tmp, F, mdot, law, thrusting, k[1])
+    _rhs(rec, tmp, F, mdot, ux1, uy1, uz1, thrusting, k[1])
     for j in range(n):
         tmp[j] = s[j] + 0.5 * h * k[1, j]
-    _rhs(rec, t + 0.5 * h, tmp, F, mdot, law, thrusting, k[2])
+    _rhs(rec, tmp, F, mdot, ux1, uy1, uz1, thrusting, k[2])
     for j in range(n):
         tmp[j] = s[j] + h * k[2, j]
-    _rhs(rec, t + h, tmp, F, mdot, law, thrusting, k[3])
+    _rhs(rec, tmp, F, mdot, ux2, uy2, uz2, thrusting, k[3])
     for j in range(n):
         out[j] = s[j] + h / 6.0 * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
 
@@ -529,6 +547,8 @@ def _run(recs, i, out, traj, do_rec):
     fa = 0.0
     fb = 0.0
     fc = 0.0
+    maxq_prev = 0.0
+    maxa_prev = 0.0
     ta = 0.0
     tb = 0.0
     upd = rec.upd
@@ -633,7 +653,10 @@ def _run(recs, i, out, traj, do_rec):
             fb = fc
         rk4_step(rec, t, s, h, F, mdot, law, thrusting, kwork, tmp, s_new)
         nsteps += 1
-        # q and sensed acceleration at the step start (from k1)
+        # q and sensed acceleration at the step start (from k1); the values before
+        # this step are kept in case the cut-off turns out to lie before its start
+        maxq_prev = maxq
+        maxa_prev = maxa
         maxq = max(maxq, kwork[0, 10])
         maxa = max(maxa, math.sqrt(kwork[0, 7] ** 2 + kwork[0, 8] ** 2 + kwork[0, 9] ** 2))
         finite = True
@@ -661,7 +684,13 @@ def _run(recs, i, out, traj, do_rec):
                     t0 = tb
                 hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, kwork, tmp, s_new)
                 tcut = t0 + hc
-                impulse += F * (tcut - t)
+                impulse += F * (tcut - t)  # negative when the cut-off is before t
+                if tcut < t:
+                    # the step end at t was never reached: forget it
+                    maxq = maxq_prev
+                    maxa = maxa_prev
+                    while do_rec and nrec > 0 and traj[nrec - 1, 0] > tcut:
+                        nrec -= 1
                 s[:] = s_new
                 aa, qq = _sensed_accel(rec, tcut, s, F, law, True)
                 maxa = max(maxa, aa)
