@@ -10,6 +10,7 @@ The backend is left alone (inline in a notebook); the command line selects Agg.
 from __future__ import annotations
 
 import math
+import warnings
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -115,8 +116,10 @@ def heatmap(matrix, title="", annot=True):
     h = 0.45 * m.shape[0] + 1.6
     w = 1.15 * m.shape[1] + 3.2
     fig, ax = plt.subplots(figsize=(w, h))
-    sns.heatmap(m, vmin=-1, vmax=1, center=0, cmap="RdBu_r", annot=annot, fmt=".2f", linewidths=0.5,
-                cbar_kws={"label": "correlation"}, ax=ax, annot_kws={"fontsize": 8})
+    with warnings.catch_warnings():  # seaborn 0.13 calls a colormap method matplotlib 3.11 deprecates
+        warnings.simplefilter("ignore", PendingDeprecationWarning)
+        sns.heatmap(m, vmin=-1, vmax=1, center=0, cmap="RdBu_r", annot=annot, fmt=".2f", linewidths=0.5,
+                    cbar_kws={"label": "correlation"}, ax=ax, annot_kws={"fontsize": 8})
     if m.isna().any().any():
         for i, j in zip(*np.nonzero(m.isna().to_numpy())):
             ax.text(j + 0.5, i + 0.5, "n/a", ha="center", va="center", fontsize=7, color="0.5")

@@ -21,6 +21,7 @@ import datetime as _dt
 import html
 import io
 import traceback
+import warnings
 from pathlib import Path
 
 import matplotlib.pyplot as plt  # noqa: E402
@@ -216,6 +217,7 @@ def _sec_requirements(r, ds, reqs):
     show = reqs[["name", "requirement", "coverage", "confidence", "n_runs", "n_failed", "n_violations_ok",
                  "n_violations", "allowed_violations", "rank", "bound", "bound_kind", "p_lower", "p_upper",
                  "runs_needed", "verdict"]]
+    show = show.assign(rank=[x if isinstance(x, str) and x else "-" for x in show["rank"]])
     r.table(show, "requirements", index=False, verdict_col="verdict", save=reqs)
     r.add("<ul>" + "".join(f"<li><b>{html.escape(str(a))}</b>: {html.escape(str(b))}</li>"
                            for a, b in zip(reqs["name"], reqs["explanation"])) + "</ul>")
@@ -334,8 +336,10 @@ def _sec_thesis(r, ds):
         import seaborn as sns
         for ax, (m, t) in zip(axes, [(mine, f"this campaign ({len(ds.ok)} successful runs)"),
                                      (table_4_11(True), f"thesis Table 4.11 ({THESIS_RUNS} runs)")]):
-            sns.heatmap(m.astype(float), vmin=-1, vmax=1, center=0, cmap="RdBu_r", annot=True, fmt=".2f",
-                        ax=ax, cbar=False, annot_kws={"fontsize": 8}, linewidths=0.5)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", PendingDeprecationWarning)
+                sns.heatmap(m.astype(float), vmin=-1, vmax=1, center=0, cmap="RdBu_r", annot=True, fmt=".2f",
+                            ax=ax, cbar=False, annot_kws={"fontsize": 8}, linewidths=0.5)
             ax.set_title(t, fontsize=10)
             ax.set_xlabel("")
             ax.set_ylabel("")
