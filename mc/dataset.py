@@ -62,8 +62,18 @@ def _field(name, typ, unit, desc):
     return pa.field(name, t, nullable=typ == "string", metadata={"unit": unit, "description": desc})
 
 
+_SCHEMAS = {}
+
+
 def runs_schema(inputs):
     """The pyarrow schema of the runs table for a campaign's ``inputs`` (manifest list)."""
+    key = json.dumps(inputs, sort_keys=True)
+    if key not in _SCHEMAS:
+        _SCHEMAS[key] = _runs_schema(inputs)
+    return _SCHEMAS[key]
+
+
+def _runs_schema(inputs):
     import pyarrow as pa
 
     fields = [_field(*h) for h in HEAD]
@@ -144,7 +154,9 @@ def write_table(table, path):
     """Write a pyarrow table to Parquet atomically (temporary file in the same directory, rename)."""
     import pyarrow.parquet as pq
 
-    _atomic(path, lambda t: pq.write_table(table, t, compression="snappy"))
+    # statistics only where they help filtering; no dictionaries (floats, a few short strings)
+    _atomic(path, lambda t: pq.write_table(table, t, compression="snappy", use_dictionary=False,
+                                           write_statistics=["run_id", "status_code"]))
 
 
 def part_path(d, k):

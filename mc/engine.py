@@ -337,6 +337,8 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     nominal = outputs_dict(simulate_batch(camp.scenario.records(1))[0])
 
     inputs = camp.inputs()
+    import pyarrow.parquet  # noqa: F401  (a fixed cost, paid before the timed fan-out)
+
     (out / ds.RUNS).mkdir(parents=True, exist_ok=True)
     if mode == "resume":
         man = ds.read_manifest(out)
@@ -380,9 +382,15 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     failures = 0
     bar = _progress(camp.runs, n_done_runs, quiet)
 
-    def handle(res):
-        nonlocal kernel_s, write_s, failures
-        k, outrec, errors, kt, trajs = res
+    # Parquet parts are written by one background thread while the next chunk flies (the
+    # kernel releases the GIL): the writing overlaps the kernel instead of adding to it
+    from concurrent.futures import ThreadPoolExecutor
+
+    writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mc-writer")
+    pending = []
+
+    def write(k, outrec, errors, trajs):
+        nonlocal write_s
         tw = time.perf_counter()
         ids = camp.chunk_ids(k)
         reasons = [errors[i] if i in errors else reason(outrec[i]) for i in range(len(ids))]
@@ -390,11 +398,18 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
             ds.write_trajectory(out, ids[i], tr)
         table = ds.runs_table(inputs, ids, {c: v[ids] for c, v in values.items()}, seeds[ids], outrec, reasons)
         ds.write_table(table, ds.part_path(out, k))
+        write_s += time.perf_counter() - tw
+
+    def handle(res):
+        nonlocal kernel_s, failures
+        k, outrec, errors, kt, trajs = res
         kernel_s += kt
         failures += int(np.count_nonzero(outrec["status"] != 0))
         codes[k] = outrec["status"].astype(np.int64)
-        write_s += time.perf_counter() - tw
-        bar.update(len(ids))
+        pending.append(writer.submit(write, k, outrec, errors, trajs))
+        while pending and pending[0].done():
+            pending.pop(0).result()  # re-raise a failed write here
+        bar.update(len(outrec))
         bar.set_postfix(failed=failures, refresh=False)
 
     def tasks():
@@ -437,14 +452,17 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
                     handle(failed_now.pop())
             while failed_now:
                 handle(failed_now.pop())
+        for f in pending:
+            f.result()
     except KeyboardInterrupt:
+        _drain(writer, pending)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, "interrupted")) from None
-    except InputError:
-        raise
     except Exception as e:  # a dead worker (loky TerminatedWorkerError), a full disk, ...
+        _drain(writer, pending)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, f"stopped by {type(e).__name__}: {e}")) from e
+    writer.shutdown()
     bar.close()
     t_fan = time.perf_counter() - t_fan
 
@@ -463,6 +481,16 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     man["timing"] = timing
     ds.write_manifest(out, man)
     return CampaignResult(out, camp.name, camp.runs, counts, complete, len(todo), reused, timing)
+
+
+def _drain(writer, pending):
+    """Keep every finished chunk: let the queued part writes complete."""
+    for f in pending:
+        try:
+            f.result()
+        except Exception:
+            pass
+    writer.shutdown(wait=True)
 
 
 def _stopped(out, camp, why):
