@@ -65,7 +65,13 @@ SL_TGO = 6  # time to go at the solution, s
 SL_CG = 7  # cos Gamma
 SL_SG = 8  # sin Gamma
 SL_TAU = 9  # tau of the burning stage used by the solution, s
-NSL = 10
+# cache of the integrator (core.sim.step_directions): half step and the rotations it makes
+SL_HC = 10  # half step the cache is for, s (nan: empty)
+SL_CDP = 11  # cos of the pitch change over a half step
+SL_SDP = 12  # sin of the pitch change over a half step
+SL_CDY = 13  # cos of the yaw change over a half step
+SL_SDY = 14  # sin of the yaw change over a half step
+NSL = 15
 
 
 @jit
@@ -307,3 +313,4 @@ def _store(law, gam, t, p0, p1, y0, y1, T, tau):
     law[SL_CG] = math.cos(gam)
     law[SL_SG] = math.sin(gam)
     law[SL_TAU] = tau
+    law[SL_HC] = math.nan

@@ -28,7 +28,8 @@ from .aero import cd_lookup
 from .atmosphere import atmosphere, speed_of_sound, H_TOP, geopotential
 from .frames import from_klm, rv2coe, site_axes, to_klm
 from .gravity import gravity
-from .igm import NSL, SL_CG, SL_GAMMA, SL_P0, SL_P1, SL_SG, SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve
+from .igm import (NSL, SL_CDP, SL_CDY, SL_CG, SL_GAMMA, SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG,
+                  SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve)
 from .rng import normal
 from .params import (
     LAW_IGM_FLIGHT, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND, STATUS_MISSED,
@@ -64,6 +65,59 @@ def thrust_direction(t, law):
 
 
 @jit
+def step_directions(t, h, law):
+    """Thrust directions (xyz) at ``t``, ``t + h/2`` and ``t + h`` for one RK4 step.
+
+    The same law as :func:`thrust_direction`; because the angles are linear in
+    time, the directions at the half and full step are the one at ``t``
+    rotated by ``p1 h / 2`` (pitch) and ``y1 h / 2`` (yaw), whose cosines and
+    sines are cached in the law array for the current step length: two
+    trigonometric pairs per step instead of six.
+    """
+    s = t - law[SL_TS]
+    gp = law[SL_P0] + law[SL_P1] * s
+    gy = law[SL_Y0] + law[SL_Y1] * s
+    hh = 0.5 * h
+    if law[SL_HC] != hh:
+        law[SL_HC] = hh
+        law[SL_CDP] = math.cos(law[SL_P1] * hh)
+        law[SL_SDP] = math.sin(law[SL_P1] * hh)
+        law[SL_CDY] = math.cos(law[SL_Y1] * hh)
+        law[SL_SDY] = math.sin(law[SL_Y1] * hh)
+    cd = law[SL_CDP]
+    sd = law[SL_SDP]
+    cp0 = math.cos(gp)
+    sp0 = math.sin(gp)
+    cp1 = cp0 * cd - sp0 * sd
+    sp1 = sp0 * cd + cp0 * sd
+    cp2 = cp1 * cd - sp1 * sd
+    sp2 = sp1 * cd + cp1 * sd
+    if gy == 0.0 and law[SL_Y1] == 0.0:
+        cy0 = cy1 = cy2 = 1.0
+        sy0 = sy1 = sy2 = 0.0
+    else:
+        cdy = law[SL_CDY]
+        sdy = law[SL_SDY]
+        cy0 = math.cos(gy)
+        sy0 = math.sin(gy)
+        cy1 = cy0 * cdy - sy0 * sdy
+        sy1 = sy0 * cdy + cy0 * sdy
+        cy2 = cy1 * cdy - sy1 * sdy
+        sy2 = sy1 * cdy + cy1 * sdy
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    k0 = cp0 * cy0
+    l0 = sp0 * cy0
+    k1 = cp1 * cy1
+    l1 = sp1 * cy1
+    k2 = cp2 * cy2
+    l2 = sp2 * cy2
+    return (c * k0 + sg * l0, -sg * k0 + c * l0, sy0,
+            c * k1 + sg * l1, -sg * k1 + c * l1, sy1,
+            c * k2 + sg * l2, -sg * k2 + c * l2, sy2)
+
+
+@jit
 def aero_force(rec, x, y, z, vx, vy, vz):
     """Drag force (N) and dynamic pressure (Pa), Mach (-) at a state.
 
@@ -96,8 +150,54 @@ def aero_force(rec, x, y, z, vx, vy, vz):
 
 
 @jit
-def _rhs(rec, s, F, mdot, ux, uy, uz, thrusting, ds):
-    """Derivatives of the state ``s`` (length :data:`NS`) with thrust ``F`` along ``u``."""
+def _rhs(rec, x, y, z, vx, vy, vz, m, F, ux, uy, uz, thrusting):
+    """Derivatives at one state (eqs 2.27-2.29) with thrust ``F`` along ``u``.
+
+    Returns
+    -------
+    tuple
+        ``(dx, dy, dz, dvx, dvy, dvz, ax, ay, az, q)``: velocity, total
+        acceleration, non-gravitational (sensed) acceleration and dynamic
+        pressure.  The mass rate is ``-mdot`` while thrusting (held by the caller).
+    """
+    r2 = x * x + y * y + z * z
+    r = math.sqrt(r2)
+    kg = -rec.mu / (r2 * r)  # inverse-square gravity (eq 2.37), inlined to share |r|
+    im = 1.0 / m
+    if rec.atmo_on != 0 and r - rec.re < H_ATMO_TOP:
+        dx, dy, dz, q, mach = aero_force(rec, x, y, z, vx, vy, vz)
+        ax = dx * im
+        ay = dy * im
+        az = dz * im
+    else:
+        ax = ay = az = q = 0.0
+    if thrusting:
+        f = F * im
+        ax += f * ux
+        ay += f * uy
+        az += f * uz
+    return vx, vy, vz, ax + kg * x, ay + kg * y, az + kg * z, ax, ay, az, q
+
+
+@jit
+def rk4_step(rec, t, s, h, F, mdot, law, thrusting, out):
+    """Classical RK4 step of length ``h`` from ``(t, s)`` into ``out`` (phase held over the step).
+
+    The state ``s`` / ``out`` has :data:`NS` entries: position (3), velocity (3),
+    mass, the accelerometer's velocity counter (3, the integral of the sensed
+    acceleration) and the integral of the dynamic pressure (unused).  The mass
+    is integrated exactly (constant mass flow).  The thrust direction is
+    evaluated once per distinct stage time (:func:`step_directions`).  Written
+    with scalars only: array views per stage cost about three times as much.
+
+    Returns
+    -------
+    ax, ay, az, q : float
+        Sensed acceleration (m/s^2) and dynamic pressure (Pa) at the step start.
+    """
+    ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
+    if thrusting:
+        ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = step_directions(t, h, law)
     x = s[0]
     y = s[1]
     z = s[2]
@@ -105,66 +205,32 @@ def _rhs(rec, s, F, mdot, ux, uy, uz, thrusting, ds):
     vy = s[4]
     vz = s[5]
     m = s[6]
-    r2 = x * x + y * y + z * z
-    r = math.sqrt(r2)
-    kg = -rec.mu / (r2 * r)  # inverse-square gravity (eq 2.37), inlined to share |r|
-    gx = kg * x
-    gy = kg * y
-    gz = kg * z
-    if rec.atmo_on != 0 and r - rec.re < H_ATMO_TOP:
-        dx, dy, dz, q, mach = aero_force(rec, x, y, z, vx, vy, vz)
-    else:
-        dx = dy = dz = q = 0.0
-    ax = gx + dx / m
-    ay = gy + dy / m
-    az = gz + dz / m
-    if thrusting:
-        f = F / m
-        ax += f * ux
-        ay += f * uy
-        az += f * uz
-    ds[0] = vx
-    ds[1] = vy
-    ds[2] = vz
-    ds[3] = ax
-    ds[4] = ay
-    ds[5] = az
-    ds[6] = -mdot if thrusting else 0.0
-    # accelerometer velocity counter: integral of the non-gravitational acceleration
-    ds[7] = ax - gx
-    ds[8] = ay - gy
-    ds[9] = az - gz
-    # dynamic pressure rides along as a dummy state, so that k1 of every step
-    # gives q and the sensed acceleration at the step start for free
-    ds[10] = q
-
-
-@jit
-def rk4_step(rec, t, s, h, F, mdot, law, thrusting, k, tmp, out):
-    """Classical RK4 step of length ``h`` from ``(t, s)`` into ``out`` (phase held over the step).
-
-    ``s``, ``tmp``, ``out`` have length :data:`NS` and ``k`` shape ``(4, NS)``
-    (the right-hand side writes all ``NS`` derivatives).  The thrust direction
-    is evaluated once per distinct stage time (t, t + h/2, t + h).
-    """
-    n = s.shape[0]
-    ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
-    if thrusting:
-        ux0, uy0, uz0, gp, gy = thrust_direction(t, law)
-        ux1, uy1, uz1, gp, gy = thrust_direction(t + 0.5 * h, law)
-        ux2, uy2, uz2, gp, gy = thrust_direction(t + h, law)
-    _rhs(rec, s, F, mdot, ux0, uy0, uz0, thrusting, k[0])
-    for j in range(n):
-        tmp[j] = s[j] + 0.5 * h * k[0, j]
-    _rhs(rec, tmp, F, mdot, ux1, uy1, uz1, thrusting, k[1])
-    for j in range(n):
-        tmp[j] = s[j] + 0.5 * h * k[1, j]
-    _rhs(rec, tmp, F, mdot, ux1, uy1, uz1, thrusting, k[2])
-    for j in range(n):
-        tmp[j] = s[j] + h * k[2, j]
-    _rhs(rec, tmp, F, mdot, ux2, uy2, uz2, thrusting, k[3])
-    for j in range(n):
-        out[j] = s[j] + h / 6.0 * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
+    md = -mdot if thrusting else 0.0
+    h2 = 0.5 * h
+    mh = m + h2 * md
+    a1, b1, c1, d1, e1, f1, g1, i1, j1, q1 = _rhs(rec, x, y, z, vx, vy, vz, m, F, ux0, uy0, uz0, thrusting)
+    a2, b2, c2, d2, e2, f2, g2, i2, j2, q2 = _rhs(
+        rec, x + h2 * a1, y + h2 * b1, z + h2 * c1, vx + h2 * d1, vy + h2 * e1, vz + h2 * f1, mh,
+        F, ux1, uy1, uz1, thrusting)
+    a3, b3, c3, d3, e3, f3, g3, i3, j3, q3 = _rhs(
+        rec, x + h2 * a2, y + h2 * b2, z + h2 * c2, vx + h2 * d2, vy + h2 * e2, vz + h2 * f2, mh,
+        F, ux1, uy1, uz1, thrusting)
+    a4, b4, c4, d4, e4, f4, g4, i4, j4, q4 = _rhs(
+        rec, x + h * a3, y + h * b3, z + h * c3, vx + h * d3, vy + h * e3, vz + h * f3, m + h * md,
+        F, ux2, uy2, uz2, thrusting)
+    w = h / 6.0
+    out[0] = x + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    out[1] = y + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    out[2] = z + w * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    out[3] = vx + w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+    out[4] = vy + w * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+    out[5] = vz + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
+    out[6] = m + h * md
+    out[7] = s[7] + w * (g1 + 2.0 * g2 + 2.0 * g3 + g4)
+    out[8] = s[8] + w * (i1 + 2.0 * i2 + 2.0 * i3 + i4)
+    out[9] = s[9] + w * (j1 + 2.0 * j2 + 2.0 * j3 + j4)
+    out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
+    return g1, i1, j1, q1
 
 
 @jit
@@ -193,7 +259,7 @@ def _ev2(rec, s):
 
 
 @jit
-def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, k, tmp, out):
+def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
     """Minimise ``|eps_v|^2`` over a single RK4 step of length ``h`` in ``[0, hmax]``.
 
     Brent's method (golden section with parabolic steps; Press et al.,
@@ -211,7 +277,7 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, k, tmp, out):
     xx = a + cg * (b - a)
     w = xx
     v = xx
-    rk4_step(rec, t0, s0, xx, F, mdot, law, True, k, tmp, out)
+    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out)
     fx = _ev2(rec, out)
     fw = fx
     fv = fx
@@ -249,7 +315,7 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, k, tmp, out):
             u = xx + d
         else:
             u = xx + (tol1 if d >= 0.0 else -tol1)
-        rk4_step(rec, t0, s0, u, F, mdot, law, True, k, tmp, out)
+        rk4_step(rec, t0, s0, u, F, mdot, law, True, out)
         fu = _ev2(rec, out)
         if fu <= fx:
             if u >= xx:
@@ -275,7 +341,7 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, k, tmp, out):
             elif fu <= fv or v == xx or v == w:
                 v = u
                 fv = fu
-    rk4_step(rec, t0, s0, xx, F, mdot, law, True, k, tmp, out)
+    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out)
     return xx, it
 
 
@@ -495,8 +561,6 @@ def _run(recs, i, out, traj, do_rec):
     s_new = np.zeros(NS)
     s_a = np.zeros(NS)
     s_b = np.zeros(NS)
-    kwork = np.empty((4, NS))
-    tmp = np.empty(NS)
     for j in range(3):
         s[j] = rec.r0[j]
         s[3 + j] = rec.v0[j]
@@ -519,7 +583,7 @@ def _run(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        rk4_step(rec, t, s, h, 0.0, 0.0, law, False, kwork, tmp, s_new)
+        rk4_step(rec, t, s, h, 0.0, 0.0, law, False, s_new)
         s[:] = s_new
         t = tn
         nsteps += 1
@@ -651,19 +715,16 @@ def _run(recs, i, out, traj, do_rec):
         tb = t
         if armed >= 1:
             fb = fc
-        rk4_step(rec, t, s, h, F, mdot, law, thrusting, kwork, tmp, s_new)
+        sax, say, saz, sq = rk4_step(rec, t, s, h, F, mdot, law, thrusting, s_new)
         nsteps += 1
         # q and sensed acceleration at the step start (from k1); the values before
         # this step are kept in case the cut-off turns out to lie before its start
         maxq_prev = maxq
         maxa_prev = maxa
-        maxq = max(maxq, kwork[0, 10])
-        maxa = max(maxa, math.sqrt(kwork[0, 7] ** 2 + kwork[0, 8] ** 2 + kwork[0, 9] ** 2))
-        finite = True
-        for j in range(7):
-            if not math.isfinite(s_new[j]):
-                finite = False
-        if not finite:
+        maxq = max(maxq, sq)
+        maxa = max(maxa, math.sqrt(sax * sax + say * say + saz * saz))
+        # one test for the whole state: a NaN or inf anywhere makes the sum non-finite
+        if not math.isfinite(s_new[0] + s_new[1] + s_new[2] + s_new[3] + s_new[4] + s_new[5] + s_new[6]):
             _finish(rec, out, i, STATUS_NONFINITE, t, s, m_ign, jettisoned, impulse, maxq,
                     maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan, tau_true)
             return nrec
@@ -682,7 +743,7 @@ def _run(recs, i, out, traj, do_rec):
                     s_b[:] = s_a
                 else:
                     t0 = tb
-                hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, kwork, tmp, s_new)
+                hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new)
                 tcut = t0 + hc
                 impulse += F * (tcut - t)  # negative when the cut-off is before t
                 if tcut < t:

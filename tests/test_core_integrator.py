@@ -79,13 +79,11 @@ def _elliptic_state(e_boost=1.08, fpa=0.05, incl=0.4):
 def _rk4_coast(rec, r0, v0, h, t_end):
     s = _state(r0, v0, 1000.0)
     out = np.empty(NS)
-    k = np.empty((4, NS))
-    tmp = np.empty(NS)
     law = _law()
     t = 0.0
     n = int(round(t_end / h))
     for _ in range(n):
-        rk4_step(rec, t, s, h, 0.0, 0.0, law, False, k, tmp, out)
+        rk4_step(rec, t, s, h, 0.0, 0.0, law, False, out)
         s[:] = out
         t += h
     return s
@@ -128,7 +126,7 @@ def test_rk4_drag_free_mass_flow_is_exact():
     out = np.empty(NS)
     law = _law()
     law[igm.SL_P0] = 0.3  # some pitch
-    rk4_step(rec, 0.0, s, 0.7, 30.0 * 3922.66, 30.0, law, True, np.empty((4, NS)), np.empty(NS), out)
+    rk4_step(rec, 0.0, s, 0.7, 30.0 * 3922.66, 30.0, law, True, out)
     assert out[6] == pytest.approx(5000.0 - 30.0 * 0.7, rel=1e-15)
 
 
