@@ -6,9 +6,12 @@ Prints, in one run:
   (best of several repeats, one thread);
 * compile time (a subprocess with a fresh, empty ``NUMBA_CACHE_DIR``) and cached-load time
   (a second subprocess with the same cache dir): import and first call;
-* the same model in plain numpy + scipy.integrate.solve_ivp (bench/scipy_baseline.py):
-  ms per run, its insertion errors and the kernel's, their distance to a tight-tolerance
-  solve_ivp reference, and the speed ratio.
+* the same model in plain numpy + scipy.integrate.solve_ivp (bench/scipy_baseline.py) with
+  RK45 and DOP853 at rtol 1e-6 .. 1e-12: ms per run, insertion errors, and the distance of
+  each insertion state to a DOP853 rtol 1e-13 reference; the kernel likewise at dt 0.1, the
+  scenario's step and 0.5 s;
+* the speed ratio at equal or better accuracy: for each kernel step, the fastest solve_ivp run
+  whose insertion state is at least as close to the reference.
 
 Usage::
 
@@ -93,62 +96,79 @@ def main():
     print(f"cached load (same cache dir):    import {warm['imp']:.2f} s + first call {warm['first']:.3f} s"
           f" (process wall {warm['wall']:.2f} s)")
 
-    # ---- numba: ms per run
+    # ---- numba: ms per run at the scenario's step and at other steps
     simulate_batch(rec1)  # load / compile in this process
-    recs = sc.records(a.runs)
-    best = math.inf
-    for _ in range(a.repeats):
-        t0 = time.perf_counter()
-        out = simulate_batch(recs)
-        best = min(best, time.perf_counter() - t0)
-    assert np.all(out["status"] == out["status"][0])
-    ms_numba = best / a.runs * 1e3
-    o = out[0]
-    nb = {k: float(o[k]) for k in ("eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm", "time_of_flight")}
-    nb_r = np.array([o["rx"], o["ry"], o["rz"]])
-    nb_v = np.array([o["vx"], o["vy"], o["vz"]])
-    print(f"numba:  {ms_numba:.4f} ms per run  (best of {a.repeats} x {a.runs} runs; "
-          f"{int(o['n_steps'])} RK4 steps per run)")
-
-    # ---- scipy baseline
-    times = []
-    for _ in range(a.scipy_runs):
-        t0 = time.perf_counter()
-        sp = simulate_scipy(rec1)
-        times.append(time.perf_counter() - t0)
-    ms_scipy = min(times) * 1e3
-    print(f"scipy:  {ms_scipy:.1f} ms per run  (best of {a.scipy_runs}; solve_ivp DOP853 rtol 1e-10, "
-          f"{sp['nrhs']} RHS evaluations, pure-Python IGM)")
     ref = simulate_scipy(rec1, rtol=1e-13, atol=1e-9)
-    t0 = time.perf_counter()
-    rk45 = simulate_scipy(rec1, method="RK45")
-    ms_rk45 = (time.perf_counter() - t0) * 1e3
-    print(f"        (for information: RK45 rtol 1e-10 {ms_rk45:.0f} ms per run, {rk45['nrhs']} RHS evaluations;"
-          f" the targets below use the faster DOP853 baseline)")
+
+    def numba_at(dt):
+        recs = sc.records(a.runs)
+        recs["dt"] = dt
+        best = math.inf
+        for _ in range(a.repeats):
+            t0 = time.perf_counter()
+            out = simulate_batch(recs)
+            best = min(best, time.perf_counter() - t0)
+        assert np.all(out["status"] == out["status"][0])
+        o = out[0]
+        d = {k: float(o[k]) for k in ("eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm", "time_of_flight")}
+        d["ms"] = best / a.runs * 1e3
+        d["steps"] = int(o["n_steps"])
+        d["dr"] = float(np.linalg.norm(np.array([o["rx"], o["ry"], o["rz"]]) - ref["r"]))
+        d["dv"] = float(np.linalg.norm(np.array([o["vx"], o["vy"], o["vz"]]) - ref["v"]))
+        return d
+
+    dt0 = float(rec1["dt"][0])
+    nbs = {dt: numba_at(dt) for dt in sorted({0.1, dt0, 0.5})}
+    nb = nbs[dt0]
+    ms_numba = nb["ms"]
+    print(f"numba:  {ms_numba:.4f} ms per run at dt {dt0} s (best of {a.repeats} x {a.runs} runs;"
+          f" {nb['steps']} RK4 steps per run)")
+
+    # ---- scipy baseline at several methods and tolerances (best of a.scipy_runs each)
+    sps = {}
+    for method in ("RK45", "DOP853"):
+        for rtol in (1e-6, 1e-8, 1e-10, 1e-11, 1e-12):
+            times = []
+            for _ in range(a.scipy_runs):
+                t0 = time.perf_counter()
+                sp = simulate_scipy(rec1, method=method, rtol=rtol, atol=rtol * 1e3)
+                times.append(time.perf_counter() - t0)
+            sp["ms"] = min(times) * 1e3
+            sp["method"] = method
+            sp["rtol"] = rtol
+            sp["dr"] = float(np.linalg.norm(sp["r"] - ref["r"]))
+            sp["dv"] = float(np.linalg.norm(sp["v"] - ref["v"]))
+            sps[(method, rtol)] = sp
 
     fmt = "eps_rl {:+.5f} m  eps_rm {:+.5f} m  eps_vk {:+.6f}  eps_vl {:+.6f}  eps_vm {:+.6f} m/s"
-    print("insertion errors (klm):")
-    print("  numba         " + fmt.format(*errs(nb)) + f"  tof {nb['time_of_flight']:.6f} s")
-    print("  scipy 1e-10   " + fmt.format(*errs(sp)) + f"  tof {sp['time_of_flight']:.6f} s")
-    print("  scipy 1e-13   " + fmt.format(*errs(ref)) + f"  tof {ref['time_of_flight']:.6f} s")
-    print("  scipy RK45    " + fmt.format(*errs(rk45)) + f"  tof {rk45['time_of_flight']:.6f} s")
-    dn_r = np.linalg.norm(nb_r - ref["r"])
-    dn_v = np.linalg.norm(nb_v - ref["v"])
-    ds_r = np.linalg.norm(sp["r"] - ref["r"])
-    ds_v = np.linalg.norm(sp["v"] - ref["v"])
-    print(f"insertion state vs scipy rtol 1e-13: numba {dn_r * 1e3:.2f} mm {dn_v * 1e3:.3f} mm/s;"
-          f"  scipy rtol 1e-10 {ds_r * 1e3:.2f} mm {ds_v * 1e3:.3f} mm/s")
+    print("insertion errors (klm) and distance of the insertion state to solve_ivp DOP853 rtol 1e-13:")
+    print("  scipy DOP853 1e-13      " + fmt.format(*errs(ref)) + f"  tof {ref['time_of_flight']:.6f} s")
+    for dt, d in nbs.items():
+        print(f"  numba dt {dt:<5}          " + fmt.format(*errs(d)) + f"  state {d['dr'] * 1e3:8.3f} mm"
+              f" {d['dv'] * 1e3:.4f} mm/s  {d['ms']:.4f} ms/run")
+    for (method, rtol), sp in sps.items():
+        print(f"  scipy {method:6} {rtol:.0e}   " + fmt.format(*errs(sp)) + f"  state {sp['dr'] * 1e3:8.3f} mm"
+              f" {sp['dv'] * 1e3:.4f} mm/s  {sp['ms']:.1f} ms/run ({sp['nrhs']} RHS)")
+
+    print("speed ratio at equal or better insertion accuracy (the fastest scipy run whose insertion state is"
+          " at least as close to the reference as the numba run's):")
+    ratios = {}
+    for dt, d in nbs.items():
+        ok = [sp for sp in sps.values() if sp["dr"] <= max(d["dr"], 1e-4) and sp["dv"] <= max(d["dv"], 1e-7)]
+        if not ok:
+            print(f"  numba dt {dt}: no scipy run in the sweep is as accurate")
+            continue
+        fast = min(ok, key=lambda x: x["ms"])
+        ratios[dt] = fast["ms"] / d["ms"]
+        print(f"  numba dt {dt}: {ratios[dt]:.0f}x  (scipy {fast['method']} rtol {fast['rtol']:.0e},"
+              f" {fast['ms']:.1f} ms vs {d['ms']:.4f} ms)")
+    ratio = ratios.get(dt0, float("nan"))
     ev_nb = math.sqrt(nb["eps_vk"] ** 2 + nb["eps_vl"] ** 2 + nb["eps_vm"] ** 2)
-    ev_sp = math.sqrt(sp["eps_vk"] ** 2 + sp["eps_vl"] ** 2 + sp["eps_vm"] ** 2)
-    ratio = ms_scipy / ms_numba
-    print(f"speed ratio scipy / numba: {ratio:.0f}x")
-    equal_acc = abs(nb["eps_rl"]) <= abs(sp["eps_rl"]) + 0.01 and ev_nb <= ev_sp + 1e-3
-    print("targets:")
-    print(f"  numba <= 0.5 ms per run:           {'MET' if ms_numba <= 0.5 else 'NOT MET'} ({ms_numba:.4f} ms)")
-    print(f"  >= 500x the scipy baseline:        {'MET' if ratio >= 500 else 'NOT MET'} ({ratio:.0f}x)")
-    print(f"  equal or better insertion accuracy: {'MET' if equal_acc else 'NOT MET'} "
-          f"(|eps_v| numba {ev_nb:.2e} vs scipy {ev_sp:.2e} m/s; |eps_rl| {abs(nb['eps_rl']):.4f} vs "
-          f"{abs(sp['eps_rl']):.4f} m)")
+    print("targets (at the scenario's step, the project default):")
+    print(f"  numba <= 0.5 ms per run:                      {'MET' if ms_numba <= 0.5 else 'NOT MET'}"
+          f" ({ms_numba:.4f} ms)")
+    print(f"  >= 500x the scipy baseline at equal accuracy: {'MET' if ratio >= 500 else 'NOT MET'} ({ratio:.0f}x)")
+    print(f"  insertion accuracy: numba state {nb['dr'] * 1e3:.2f} mm from the reference, |eps_v| {ev_nb:.2e} m/s")
 
 
 if __name__ == "__main__":
