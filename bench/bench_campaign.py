@@ -1,11 +1,12 @@
 """Benchmark: the thesis 500-run campaign end to end from the command line, --jobs 1 and 2.
 
-    python bench/bench_campaign.py [--repeat 3] [--campaign campaigns/thesis-monte-carlo.toml]
+    python bench/bench_campaign.py [--repeat 5] [--campaign campaigns/thesis-monte-carlo.toml]
 
 Each measurement is a fresh ``python -m mc run ... --quiet`` process: interpreter
 start, imports, numba kernels loaded from the cache, sampling, fan-out, Parquet
 parts and manifest written.  One warm-up run first fills numba's cache.  The
-best of ``--repeat`` runs is reported (the machine may be shared).
+best and the median of ``--repeat`` runs are reported (the machine may be shared;
+jobs 1 and 2 are interleaved so a burst of load from elsewhere hits both).
 
 Reported:
 
@@ -51,44 +52,69 @@ def one(campaign, jobs, tmp, runs=None):
     return wall, man["timing"], man["status_counts"], p.stdout.strip()
 
 
+def _stats(xs):
+    xs = sorted(xs)
+    return xs[0], xs[len(xs) // 2] if len(xs) % 2 else 0.5 * (xs[len(xs) // 2 - 1] + xs[len(xs) // 2])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--campaign", default=str(ROOT / "campaigns" / "thesis-monte-carlo.toml"))
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--runs", type=int, default=None, help="override the campaign's run count")
     a = ap.parse_args(argv)
+    load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         one(a.campaign, 1, tmp, a.runs)  # fills numba's cache if needed
-        res = {}
-        for jobs in (1, 2):
-            best = None
-            for _ in range(a.repeat):
-                r = one(a.campaign, jobs, tmp, a.runs)
-                if best is None or r[0] < best[0]:
-                    best = r
-            res[jobs] = best
-    w1, t1, counts, summary = res[1]
-    w2, t2, _, _ = res[2]
-    n = t1["runs_simulated"]
-    k_run = t1["kernel_s"] / n
-    over = (t1["fanout_s"] - t1["kernel_s"] + t1["sample_s"]) / n
-    fixed1 = w1 - t1["fanout_s"] - t1["sample_s"]
-    eff_fan = t1["fanout_s"] / (2 * t2["fanout_s"])
-    eff_wall = w1 / (2 * w2)
-    print(f"campaign            {a.campaign} ({n} runs), best of {a.repeat}, {os.cpu_count()} cores")
+        res = {1: [], 2: []}
+        for _ in range(a.repeat):  # interleaved: a burst of load from elsewhere hits both
+            for jobs in (1, 2):
+                res[jobs].append(one(a.campaign, jobs, tmp, a.runs))
+    t1s = [r[1] for r in res[1]]
+    t2s = [r[1] for r in res[2]]
+    n = t1s[0]["runs_simulated"]
+    counts, summary = res[1][0][2], res[1][0][3]
+    w1 = _stats([r[0] for r in res[1]])
+    w2 = _stats([r[0] for r in res[2]])
+    kern1 = _stats([t["kernel_s"] for t in t1s])
+    kern2 = _stats([t["kernel_s"] for t in t2s])
+    # engine overhead per run (one job): the fan-out window minus the kernel's own time, plus sampling
+    over = _stats([(t["fanout_s"] - t["kernel_s"] + t["sample_s"]) / t["kernel_s"] for t in t1s])
+    over_ms = _stats([(t["fanout_s"] - t["kernel_s"] + t["sample_s"]) / n * 1e3 for t in t1s])
+    fan1 = _stats([t["fanout_s"] for t in t1s])
+    fan2 = _stats([t["fanout_s"] for t in t2s])
+    eff_best = fan1[0] / (2 * fan2[0])
+    eff_med = fan1[1] / (2 * fan2[1])
+    tail = _stats([t["fanout_s"] - t.get("last_task_end_s", t["fanout_s"]) for t in t2s])
+    idle = _stats([t.get("tail_idle_s", 0.0) for t in t2s])
+    ok = lambda c: "ok" if c else "MISSED"  # noqa: E731
+    print(f"campaign            {a.campaign} ({n} runs), {a.repeat} repeats (best / median), {os.cpu_count()} cores, "
+          f"load average {load0[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end")
     print(f"result              {summary}")
-    print(f"wall, --jobs 1      {w1:6.2f} s   (target --jobs 2 <= 3 s)")
-    print(f"wall, --jobs 2      {w2:6.2f} s   {'ok' if w2 <= 3 else 'MISSED'}")
-    print(f"kernel time         {t1['kernel_s']:6.3f} s  = {1e3 * k_run:.3f} ms/run (jobs 1); "
-          f"{t2['kernel_s']:.3f} s summed over 2 workers")
-    print(f"engine overhead     {1e3 * over:.4f} ms/run = {100 * over / k_run:.1f} % of the kernel's time "
-          f"(target <= 5 %) {'ok' if over / k_run <= 0.05 else 'MISSED'}")
-    print(f"  of which writing  {1e3 * t1['write_s'] / n:.4f} ms/run (Parquet parts)")
-    print(f"fixed start-up      {fixed1:6.2f} s   (interpreter, imports, kernel cache load, manifest), jobs 1")
-    print(f"  jobs 2            warm-up wait for workers {t2['worker_wait_s']:.2f} s, parse {t2['parse_s']:.2f} s")
-    print(f"fan-out             {t1['fanout_s']:.3f} s (jobs 1), {t2['fanout_s']:.3f} s (jobs 2)")
-    print(f"parallel efficiency fan-out {100 * eff_fan:5.1f} %  (target >= 90 %) "
-          f"{'ok' if eff_fan >= 0.9 else 'MISSED'};  whole command {100 * eff_wall:5.1f} %")
+    print(f"wall, --jobs 1      {w1[0]:6.2f} s / {w1[1]:.2f} s")
+    print(f"wall, --jobs 2      {w2[0]:6.2f} s / {w2[1]:.2f} s   (target <= 3 s) {ok(w2[0] <= 3)}")
+    print(f"kernel time         {1e3 * kern1[0]:6.1f} ms / {1e3 * kern1[1]:.1f} ms = {1e3 * kern1[0] / n:.3f} ms/run (jobs 1); "
+          f"{1e3 * kern2[0]:.1f} / {1e3 * kern2[1]:.1f} ms summed over the 2 workers "
+          f"(kernel alone in 2 processes: {100 * kern1[0] / kern2[0]:.0f} % as fast)")
+    print(f"engine overhead     {over_ms[0]:.4f} / {over_ms[1]:.4f} ms/run = {100 * over[0]:.1f} % / {100 * over[1]:.1f} % "
+          f"of the kernel's time (target <= 5 %) {ok(over[0] <= 0.05)}")
+    print(f"  defined as        (fan-out wall - kernel + sampling) / runs, jobs 1; fan-out = records, kernel, "
+          f"Parquet parts on disk")
+    print(f"  engine CPU        {1e3 * _stats([t['write_s'] for t in t1s])[0] / n:.4f} ms/run writing parts "
+          f"(overlapped with the kernel by a helper thread)")
+    print(f"fixed start-up      {_stats([r[0] - r[1]['fanout_s'] - r[1]['sample_s'] for r in res[1]])[0]:6.2f} s   "
+          f"(interpreter, imports, kernel cache load, samples, manifest), jobs 1")
+    print(f"  jobs 2            warm-up wait for workers {_stats([t['worker_wait_s'] for t in t2s])[0]:.2f} s")
+    print(f"fan-out             {1e3 * fan1[0]:.1f} / {1e3 * fan1[1]:.1f} ms (jobs 1), "
+          f"{1e3 * fan2[0]:.1f} / {1e3 * fan2[1]:.1f} ms (jobs 2, {t2s[0].get('tasks', '?')} tasks)")
+    w = t2s[0].get("workers", {})
+    print(f"  load balance      tasks per worker {sorted(d['tasks'] for d in w.values())}; first worker done waits "
+          f"{1e3 * idle[0]:.1f} / {1e3 * idle[1]:.1f} ms for the last; last part written "
+          f"{1e3 * tail[0]:.1f} / {1e3 * tail[1]:.1f} ms after the last task")
+    print(f"parallel efficiency {100 * eff_best:5.1f} % / {100 * eff_med:.1f} %  (target >= 90 %) {ok(eff_best >= 0.9)}")
+    print(f"  defined as        T_fanout(jobs 1) / (2 x T_fanout(jobs 2)): kernel + engine time with one job "
+          f"over twice the fan-out wall with two")
+    print(f"  whole command     {100 * w1[0] / (2 * w2[0]):5.1f} %")
     print(f"status counts       {json.dumps({k: v for k, v in counts.items() if v})}")
 
 

@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .sampling import gaussian_copula, run_seeds, unit_cube
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
@@ -150,8 +151,6 @@ class Campaign:
         values : dict column -> float64 array (runs,)
         seeds : int64 array (runs,), the per-run sensor-noise seeds
         """
-        from .sampling import gaussian_copula, run_seeds, unit_cube
-
         names = [d.name for d in self.dispersions]
         U = unit_cube(self.sampling, self.seed, names, self.runs)
         if self.corr_names:
@@ -183,6 +182,26 @@ class Campaign:
             "requirements": self.requirements,
             "output": self.output,
         }
+
+
+class RecordBuilder:
+    """Builds the run records of some runs from their sampled values (picklable: shipped to workers).
+
+    The engine sends each worker a compact ``(n, n_columns)`` float64 matrix of
+    sampled values (columns in :meth:`Campaign.inputs` order) instead of the
+    ~1.3 kB-per-run record arrays; the worker builds the records with the same
+    :func:`records` that ``rerun`` uses.
+    """
+
+    def __init__(self, scenario, inputs):
+        from .scenario import Scenario
+
+        self.scenario = Scenario(scenario.data, scenario.file, "")  # the text is not needed to fly
+        self.inputs = [{"column": i["column"], "path": i["path"], "target": i.get("target")} for i in inputs]
+
+    def __call__(self, X, seeds):
+        values = {inp["column"]: X[:, j] for j, inp in enumerate(self.inputs)}
+        return records(self.scenario, self.inputs, values, seeds)
 
 
 def records(scenario, inputs, values, seeds):

@@ -25,6 +25,12 @@ with its own parameter names (shape parameters, ``loc``, ``scale``), e.g.
 
 Every value is mapped from the unit interval through the law's ``ppf``, so any
 sampling method (random, LHS, Sobol) works with any distribution.
+
+``normal`` and ``uniform`` (the thesis's laws) are :class:`LocScaleLaw` objects:
+their ``ppf`` is the exact arithmetic of scipy's (``ndtri(q) * scale + loc``,
+``q * scale + loc``; bit-identical, tested) without scipy.stats' per-call
+argument handling and without importing scipy.stats (0.4-0.8 s) at all; every
+other attribute (``mean``, ``var``, ``rvs``...) is the frozen scipy.stats law's.
 """
 from __future__ import annotations
 
@@ -42,6 +48,51 @@ SHORTHANDS = {
     "triangular": ("low", "mode", "high"),
     "lognormal": ("median", "sigma_log", "mean", "sigma"),
 }
+
+
+class LocScaleLaw:
+    """A normal or uniform law with a lean ``ppf`` (bit-identical to scipy.stats'); see the module docstring."""
+
+    def __init__(self, kind, loc, scale):
+        self.kind, self.loc, self.scale = kind, float(loc), float(scale)
+        self._frozen = None
+        if kind == "normal":
+            import scipy.special  # noqa: F401  (a fixed cost of loading the campaign, not of sampling)
+
+    def ppf(self, q):
+        import numpy as np
+
+        q = np.asarray(q, dtype=np.float64)
+        if self.kind == "normal":
+            from scipy.special import ndtri
+
+            z = ndtri(q)
+        else:
+            z = q.copy()
+        out = z * self.scale + self.loc
+        # scipy's conventions outside (0, 1): the support's ends at 0 and 1, NaN elsewhere
+        bad = ~((q > 0) & (q < 1))
+        if np.any(bad):
+            lo, hi = (-np.inf, np.inf) if self.kind == "normal" else (self.loc, self.loc + self.scale)
+            out[bad] = np.where(q[bad] == 0, lo, np.where(q[bad] == 1, hi, np.nan))
+        return out
+
+    @property
+    def frozen(self):
+        """The equivalent frozen scipy.stats law."""
+        if self._frozen is None:
+            from scipy import stats
+
+            self._frozen = (stats.norm if self.kind == "normal" else stats.uniform)(loc=self.loc, scale=self.scale)
+        return self._frozen
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self.frozen, name)
+
+    def __repr__(self):
+        return f"LocScaleLaw({self.kind!r}, loc={self.loc!r}, scale={self.scale!r})"
 
 
 def _num(file, key, spec, name, required=False, default=None):
@@ -73,8 +124,6 @@ def make_distribution(spec, nominal, file="<campaign>", key="distribution"):
     file, key : str
         Where the spec is, for error messages.
     """
-    from scipy import stats
-
     if not isinstance(spec, dict):
         raise InputError(file, key, "must be a table, e.g. { dist = \"normal\", mean = 0.0, sigma = 1.0 }")
     has_dist, has_scipy = "dist" in spec, "scipy" in spec
@@ -89,6 +138,8 @@ def make_distribution(spec, nominal, file="<campaign>", key="distribution"):
         return nominal
 
     if has_scipy:
+        from scipy import stats
+
         name = spec["scipy"]
         if not isinstance(name, str):
             raise InputError(file, f"{key}.scipy", f"must be a string, got {name!r}")
@@ -136,7 +187,7 @@ def make_distribution(spec, nominal, file="<campaign>", key="distribution"):
         sigma = g("sigma", required=True)
         _positive(file, key, "sigma", sigma)
         mean = g("mean") if "mean" in spec else need_nominal("mean")
-        return stats.norm(loc=mean, scale=sigma)
+        return LocScaleLaw("normal", mean, sigma)
 
     if kind == "uniform":
         form_lh = "low" in spec or "high" in spec
@@ -152,7 +203,9 @@ def make_distribution(spec, nominal, file="<campaign>", key="distribution"):
             _positive(file, key, "half_width", hw)
             c = g("nominal") if "nominal" in spec else need_nominal("nominal")
             low, high = c - hw, c + hw
-        return stats.uniform(loc=low, scale=high - low)
+        return LocScaleLaw("uniform", low, high - low)
+
+    from scipy import stats
 
     if kind == "truncated_normal":
         sigma = g("sigma", required=True)

@@ -1,9 +1,21 @@
 """Run a campaign: draw every input, fan chunks of runs out with joblib, write the dataset.
 
 Flow (one way): campaign file -> :class:`mc.campaign.Campaign` -> sample table
-(all inputs drawn up front, stored in ``samples.parquet``) -> chunks of run
-records -> workers (one :func:`core.sim.simulate_batch` call per chunk) ->
-``runs/part-NNNNN.parquet`` written by the parent as chunks finish.
+(all inputs drawn up front, stored in ``samples.parquet``) -> tasks (a few runs
+of one part each: their sampled values as one compact float matrix) -> workers
+(build the records with :class:`mc.campaign.RecordBuilder`, one
+:func:`core.sim.simulate_batch` call per task) -> ``runs/part-NNNNN.parquet``
+written by a helper thread of the parent as soon as a part's tasks are back.
+
+* Load balance: with several jobs a part is flown as several tasks (about
+  ``TASKS_PER_WORKER`` per worker over the campaign), so the last tasks are
+  short and no worker idles long while another finishes; a part is still
+  written whole, from the same rows, so the dataset does not depend on the
+  tasks.  With one job the helper thread builds the next task's records and
+  writes the finished parts while the kernel flies (it releases the GIL).
+* ``timing`` in the manifest: per worker the tasks flown, busy seconds and when
+  its last task ended, ``tail_idle_s`` (the first worker done waiting for the
+  last) -- ``bench/bench_campaign.py`` reports them.
 
 * Chunk ``k`` always holds run ids ``[k * chunk_size, (k + 1) * chunk_size)``;
   the chunk size belongs to the campaign, not to the number of jobs, so the
@@ -12,7 +24,7 @@ records -> workers (one :func:`core.sim.simulate_batch` call per chunk) ->
   flying the nominal before any worker starts, so workers only load the cache
   and never race to write it.  Workers run with one numba/BLAS/OpenMP thread
   (joblib ``inner_max_num_threads=1``): ``jobs`` processes, ``jobs`` threads.
-* Workers receive plain record arrays and return plain output arrays.
+* Workers receive plain float arrays and return plain output arrays.
 * A run that fails in flight is a row with its status and reason.  A Python
   exception around the kernel (in the chunk's code) makes the chunk retry run
   by run; the runs that still raise become ``exception`` rows holding the
@@ -35,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .campaign import Campaign, load_campaign, parse_campaign, records
+from .campaign import Campaign, RecordBuilder, load_campaign, parse_campaign
 from .errors import InputError
 from . import dataset as ds
 
@@ -104,12 +116,27 @@ def _kernel(recs):
     return simulate_batch(recs)
 
 
-def warm_kernels():
-    """Compile the chunk kernel, or load it from numba's cache (zero runs: types only)."""
+def warm_kernels(in_worker=False):
+    """Compile the chunk kernel, or load it from numba's cache (zero runs: types only).
+
+    Also imports what a worker needs to build records (:mod:`mc.scenario`), so
+    the first task of a worker pays no import.
+    """
     from core.params import RUN_DTYPE
     from core.sim import simulate_batch
+    from . import scenario  # noqa: F401
+    from core import frames
 
     simulate_batch(np.zeros(0, dtype=RUN_DTYPE))
+    frames.axes_eci(0.7, 0.5, 1.5)
+    if in_worker:
+        # loky runs a full gc.collect() after a worker's first task and then every second or so;
+        # with numba loaded that takes ~20 ms, during which the worker takes no task.  What is
+        # loaded by now lives as long as the worker: move it out of the collector's sight.
+        import gc
+
+        gc.collect()
+        gc.freeze()
     return os.getpid()
 
 
@@ -155,6 +182,62 @@ def simulate_chunk(k, recs, traj_rows=(), traj_every=1):
             r["rec_every"] = traj_every
             trajs.append((i, simulate_one(r, trajectory=True)[1]))
     return k, out, errors, kt, trajs
+
+
+def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
+    """Build the records of some runs of part ``k`` from their sampled values and fly them (in a worker).
+
+    ``X`` is the ``(n, n_columns)`` float64 matrix of the runs' sampled inputs
+    and ``seeds`` their noise seeds; ``build`` a :class:`mc.campaign.RecordBuilder`.
+    Returns ``(k, lo, out, errors, kernel_seconds, trajectories, (pid, start, end))``
+    (``time.perf_counter`` stamps: one clock for every process on Linux).
+    """
+    t0 = time.perf_counter()
+    try:
+        recs = build(X, seeds)
+    except Exception:
+        # the records could not be built: every run of the task is an exception row
+        tb = traceback.format_exc()
+        n = len(seeds)
+        return k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [], (os.getpid(), t0, time.perf_counter())
+    _, out, errors, kt, trajs = simulate_chunk(k, recs, traj_rows, traj_every)
+    return k, lo, out, errors, kt, trajs, (os.getpid(), t0, time.perf_counter())
+
+
+#: with several jobs, parts are flown as about this many tasks per worker (load balance at the end)
+TASKS_PER_WORKER = 8
+#: with one job, the runs of the first (short) task
+LEAD_RUNS = 8
+
+
+def plan_tasks(camp, todo, jobs, task_runs=None):
+    """Split the parts to run into tasks ``(k, lo, hi)``: run ids ``[lo, hi)`` of part ``k``.
+
+    A task never spans two parts, so a part's rows are the same whichever tasks
+    flew them (each run's outputs depend on its own record only): the dataset is
+    identical for any ``jobs``.  One task per part with one job; with several,
+    about ``TASKS_PER_WORKER`` tasks per worker so that no worker is left with a
+    long last task while the others idle.
+    """
+    parts = [(k, camp.chunk_ids(k)) for k in todo]
+    lead = None
+    if task_runs is None and jobs == 1 and parts and len(parts[0][1]) > 4 * LEAD_RUNS:
+        # one job: the first task is short, so the records of the rest are built while it flies
+        lead = int(parts[0][1][0]) + LEAD_RUNS
+    if task_runs is None:
+        total = sum(len(ids) for _, ids in parts)
+        task_runs = camp.chunk_size if jobs == 1 else max(1, -(-total // (jobs * TASKS_PER_WORKER)))
+    task_runs = max(1, min(int(task_runs), camp.chunk_size))
+    out = []
+    for k, ids in parts:
+        lo0, hi0 = int(ids[0]), int(ids[-1]) + 1
+        m = -(-(hi0 - lo0) // task_runs)
+        edges = [lo0 + (hi0 - lo0) * i // m for i in range(m + 1)]  # m nearly equal tasks
+        out += [(k, a, b) for a, b in zip(edges, edges[1:])]
+    if lead is not None:
+        k, a, b = out[0]
+        out[0:1] = [(k, a, lead), (k, lead, b)]
+    return out
 
 
 # ---- parent side ----------------------------------------------------------------------------
@@ -262,7 +345,7 @@ def _resolve_jobs(jobs):
     return (os.cpu_count() or 1) if jobs == -1 else jobs
 
 
-def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quiet=True):
+def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quiet=True, task_runs=None):
     """Run (or resume) a campaign and write its dataset.
 
     Parameters
@@ -277,6 +360,9 @@ def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quie
         Finish an interrupted dataset of the same campaign in ``out``.
     quiet : bool
         No progress bar (it is also off when stderr is not a terminal).
+    task_runs : int, optional
+        Runs per fan-out task (default: a whole part with one job, about
+        ``TASKS_PER_WORKER`` tasks per worker otherwise); never changes the dataset.
 
     Returns
     -------
@@ -306,11 +392,11 @@ def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quie
             stack.enter_context(parallel_config(backend="loky", inner_max_num_threads=1))
             par = stack.enter_context(Parallel(n_jobs=jobs, return_as="generator_unordered",
                                                max_nbytes=None, batch_size=1, pre_dispatch="2*n_jobs"))
-            warm = par(delayed(warm_kernels)() for _ in range(jobs))
-        return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm)
+            warm = par(delayed(warm_kernels)(True) for _ in range(jobs))
+        return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs)
 
 
-def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm):
+def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs):
     t0 = time.perf_counter()
     if isinstance(campaign, Campaign):
         camp = campaign if runs is None and seed is None else parse_campaign(
@@ -332,7 +418,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     t_sample = time.perf_counter() - t0
     from core.params import OUTPUTS, STATUS
     from core.sim import simulate_batch
-    from .single import outputs_dict, reason
+    from .single import outputs_dict, reasons as single_reasons
 
     nominal = outputs_dict(simulate_batch(camp.scenario.records(1))[0])
 
@@ -371,29 +457,42 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
             return [i for i, r in enumerate(ids) if int(r) in traj_sel]
         return []
 
-    def prepare(k):
-        ids = camp.chunk_ids(k)
-        vals = {c: v[ids] for c, v in values.items()}
-        return ids, vals, records(camp.scenario, inputs, vals, seeds[ids])
+    build = RecordBuilder(camp.scenario, inputs)
+    cols = [i["column"] for i in inputs]
+    X = np.column_stack([values[c] for c in cols]) if cols else np.zeros((camp.runs, 0))
+    tasks = plan_tasks(camp, todo, jobs, task_runs)
+    n_tasks_of = {}
+    for k, _, _ in tasks:
+        n_tasks_of[k] = n_tasks_of.get(k, 0) + 1
+
+    def task_args(t):
+        k, lo, hi = t
+        return (k, lo, build, X[lo:hi], seeds[lo:hi], traj_rows(np.arange(lo, hi)), traj_every)
 
     kernel_s = 0.0
     write_s = 0.0
     codes = {}
     failures = 0
+    stamps = []  # (pid, start, end) of every task
+    pieces = {}  # part k -> [(lo, out, errors, trajs)] while its tasks come back
     bar = _progress(camp.runs, n_done_runs, quiet)
 
-    # Parquet parts are written by one background thread while the next chunk flies (the
-    # kernel releases the GIL): the writing overlaps the kernel instead of adding to it
+    # One helper thread builds the next records (one job) and writes the Parquet parts while the
+    # kernel flies (it releases the GIL): that work overlaps the kernel instead of adding to it.
+    # The main thread hands work over right before it enters the kernel, so the helper's Python
+    # never holds the GIL when the kernel returns.
     from concurrent.futures import ThreadPoolExecutor
 
-    writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mc-writer")
+    helper = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mc-writer")
     pending = []
 
     def write(k, outrec, errors, trajs):
         nonlocal write_s
         tw = time.perf_counter()
         ids = camp.chunk_ids(k)
-        reasons = [errors[i] if i in errors else reason(outrec[i]) for i in range(len(ids))]
+        reasons = single_reasons(outrec)
+        for i, tb in errors.items():
+            reasons[i] = tb
         for i, tr in trajs:
             ds.write_trajectory(out, ids[i], tr)
         table = ds.runs_table(inputs, ids, {c: v[ids] for c, v in values.items()}, seeds[ids], outrec, reasons)
@@ -402,67 +501,71 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
 
     def handle(res):
         nonlocal kernel_s, failures
-        k, outrec, errors, kt, trajs = res
+        k, lo, outrec, errors, kt, trajs, stamp = res
         kernel_s += kt
+        stamps.append(stamp)
         failures += int(np.count_nonzero(outrec["status"] != 0))
-        codes[k] = outrec["status"].astype(np.int64)
-        pending.append(writer.submit(write, k, outrec, errors, trajs))
-        while pending and pending[0].done():
-            pending.pop(0).result()  # re-raise a failed write here
         bar.update(len(outrec))
         bar.set_postfix(failed=failures, refresh=False)
+        got = pieces.setdefault(k, [])
+        got.append((lo, outrec, errors, trajs))
+        if len(got) < n_tasks_of[k]:
+            return
+        del pieces[k]
+        got.sort(key=lambda g: g[0])
+        base = int(camp.chunk_ids(k)[0])
+        outk = got[0][1] if len(got) == 1 else np.concatenate([g[1] for g in got])
+        errk = {g[0] - base + i: tb for g in got for i, tb in g[2].items()}
+        trk = [(g[0] - base + i, tr) for g in got for i, tr in g[3]]
+        codes[k] = outk["status"].astype(np.int64)
+        while pending and pending[0].done():
+            pending.pop(0).result()  # re-raise a failed write here
+        pending.append(helper.submit(write, k, outk, errk, trk))
 
-    def tasks():
-        for k in todo:
-            try:
-                ids, vals, recs = prepare(k)
-            except Exception:
-                # the records of this chunk could not be built: every run is an exception row
-                tb = traceback.format_exc()
-                ids = camp.chunk_ids(k)
-                yield None, (k, _failed_out(len(ids)), {i: tb for i in range(len(ids))}, 0.0, [])
-                continue
-            yield (k, recs, traj_rows(ids), traj_every), None
+    def build_or_fail(t):
+        k, lo, hi = t
+        try:
+            return build(X[lo:hi], seeds[lo:hi]), None
+        except Exception:
+            tb = traceback.format_exc()
+            return None, tb
 
     worker_pids = []
     t0 = time.perf_counter()
     if par is not None:
         worker_pids = sorted(set(warm))  # the workers have loaded the kernels
     t_wait = time.perf_counter() - t0
-    t_fan = time.perf_counter()
+    t_fan = t_fan0 = time.perf_counter()
     try:
         if par is None:
-            for task, failed in tasks():
-                handle(failed if task is None else simulate_chunk(*task))
+            nxt = helper.submit(build_or_fail, tasks[0]) if tasks else None
+            for j, t in enumerate(tasks):
+                k, lo, hi = t
+                recs, tb = nxt.result()
+                nxt = helper.submit(build_or_fail, tasks[j + 1]) if j + 1 < len(tasks) else None
+                ts = time.perf_counter()
+                if recs is None:
+                    n = hi - lo
+                    res = (k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [])
+                else:
+                    res = (k, lo) + simulate_chunk(k, recs, traj_rows(np.arange(lo, hi)), traj_every)[1:]
+                handle(res + ((os.getpid(), ts, time.perf_counter()),))
         else:
             from joblib import delayed
 
-            failed_now = []
-
-            def dispatch():
-                for task, failed in tasks():
-                    if task is None:
-                        failed_now.append(failed)
-                    else:
-                        yield delayed(simulate_chunk)(*task)
-
-            for res in par(dispatch()):
+            for res in par(delayed(simulate_task)(*task_args(t)) for t in tasks):
                 handle(res)
-                while failed_now:
-                    handle(failed_now.pop())
-            while failed_now:
-                handle(failed_now.pop())
         for f in pending:
             f.result()
     except KeyboardInterrupt:
-        _drain(writer, pending)
+        _drain(helper, pending)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, "interrupted")) from None
     except Exception as e:  # a dead worker (loky TerminatedWorkerError), a full disk, ...
-        _drain(writer, pending)
+        _drain(helper, pending)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, f"stopped by {type(e).__name__}: {e}")) from e
-    writer.shutdown()
+    helper.shutdown()
     bar.close()
     t_fan = time.perf_counter() - t_fan
 
@@ -474,13 +577,32 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     complete = len(ds.done_chunks(out) & set(range(camp.n_chunks))) == camp.n_chunks
     timing = {"total_s": time.perf_counter() - t_begin, "parse_s": t_parse, "sample_s": t_sample, "warm_s": t_warm,
               "worker_wait_s": t_wait, "fanout_s": t_fan, "kernel_s": kernel_s, "write_s": write_s, "finalize_s": time.perf_counter() - t0, "jobs": jobs,
-              "workers_warmed": len(worker_pids), "runs_simulated": int(sum(len(camp.chunk_ids(k)) for k in todo))}
+              "workers_warmed": len(worker_pids), "runs_simulated": int(sum(len(camp.chunk_ids(k)) for k in todo)),
+              "tasks": len(tasks), **_balance(stamps, t_fan0)}
     man["status_counts"] = counts
     man["complete"] = complete
     man["finished"] = _now() if complete else None
     man["timing"] = timing
     ds.write_manifest(out, man)
     return CampaignResult(out, camp.name, camp.runs, counts, complete, len(todo), reused, timing)
+
+
+def _balance(stamps, t0):
+    """Load balance of the fan-out from the tasks' (pid, start, end) stamps.
+
+    ``workers``: per process, tasks flown, busy seconds (building records +
+    kernel) and when its last task ended (from the fan-out start);
+    ``tail_idle_s``: how long the first worker to finish waited for the last one.
+    """
+    w = {}
+    for pid, a, b in stamps:
+        d = w.setdefault(str(pid), {"tasks": 0, "busy_s": 0.0, "last_end_s": 0.0})
+        d["tasks"] += 1
+        d["busy_s"] += b - a
+        d["last_end_s"] = max(d["last_end_s"], b - t0)
+    ends = [d["last_end_s"] for d in w.values()]
+    return {"workers": w, "tail_idle_s": (max(ends) - min(ends)) if ends else 0.0,
+            "last_task_end_s": max(ends) if ends else 0.0}
 
 
 def _drain(writer, pending):

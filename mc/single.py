@@ -33,6 +33,36 @@ def reason(row):
     return STATUS.get(code, "unknown")
 
 
+_REASON_FMT = {
+    1: "guidance did not converge at t = {t:.2f} s after {it} iterations",
+    2: "last stage ran out of propellant at t = {t:.2f} s before cut-off",
+    3: "vehicle fell below the ground at t = {t:.2f} s",
+    4: "state became non-finite at t = {t:.2f} s",
+    5: "time limit reached at t = {t:.2f} s without cut-off",
+    7: ("cut off at t = {t:.2f} s on an orbit whose perigee is {p:.1f} km"
+        " (below the scenario's floor): orbit not reached"),
+}
+
+
+def reasons(out):
+    """:func:`reason` of every row of an output array (the same strings; columns read once)."""
+    codes = out["status"].tolist()
+    if not any(codes):
+        return [""] * len(codes)
+    t = out["t_event"].tolist()
+    it = out["iter_last"].tolist()
+    per = (out["perigee_alt"] / 1e3).tolist()
+    res = []
+    for c, ti, ii, pi in zip(codes, t, it, per):
+        if c == 0:
+            res.append("")
+        elif c in _REASON_FMT:
+            res.append(_REASON_FMT[c].format(t=ti, it=int(ii), p=pi))
+        else:
+            res.append(STATUS.get(c, "unknown"))
+    return res
+
+
 def outputs_dict(row):
     """The per-run outputs as a plain dict: stable keys, SI units (see :data:`core.params.OUTPUTS`)."""
     d = {}

@@ -311,3 +311,20 @@ def test_correlated_lhs_knowledge_example_campaign(tmp_path):
     from scipy import stats
     rho = stats.spearmanr(df["vehicle.stage[1].isp_s"], df["vehicle.stage[1].mass_flow_kg_s"])[0]
     assert rho > 0.4
+
+
+def test_task_split_never_changes_the_dataset(tmp_path):
+    # parts flown as several tasks (any size, one or two jobs) are byte-identical to one task per part
+    from mc.campaign import load_campaign
+    from mc.engine import plan_tasks
+    camp = write_campaign(tmp_path, runs=40, chunk=10)
+    c = load_campaign(camp)
+    tasks = plan_tasks(c, range(c.n_chunks), 2, task_runs=3)
+    assert all(lo // 10 == k and (hi - 1) // 10 == k for k, lo, hi in tasks)  # a task never spans two parts
+    assert sorted(r for _, lo, hi in tasks for r in range(lo, hi)) == list(range(40))
+    mc.run_campaign(camp, tmp_path / "whole", jobs=1, task_runs=10)
+    mc.run_campaign(camp, tmp_path / "split1", jobs=1, task_runs=3)
+    r2 = mc.run_campaign(camp, tmp_path / "split2", jobs=2, task_runs=4)
+    assert r2.timing["tasks"] == 12 and sum(w["tasks"] for w in r2.timing["workers"].values()) == 12
+    ref = part_bytes(tmp_path / "whole")
+    assert part_bytes(tmp_path / "split1") == ref and part_bytes(tmp_path / "split2") == ref

@@ -147,3 +147,14 @@ def test_bad_distributions(spec, key, text):
     with pytest.raises(InputError) as e:
         make_distribution(spec, 1.0, "f.toml", "d")
     assert e.value.key == key and text in e.value.message
+
+
+def test_lean_normal_uniform_ppf_is_bit_identical_to_scipy():
+    from scipy import stats
+    q = np.concatenate([uniforms(9, "q", np.arange(50_000, dtype=np.uint64)), [0.0, 1.0, 0.5, -0.1, 1.1, np.nan]])
+    for spec, ref in [({"dist": "normal", "mean": 405.0, "sigma": 5.0}, stats.norm(loc=405.0, scale=5.0)),
+                      ({"dist": "uniform", "nominal": 30.0, "half_width": 2.0}, stats.uniform(loc=28.0, scale=4.0)),
+                      ({"dist": "uniform", "low": -1e-3, "high": 7.0}, stats.uniform(loc=-1e-3, scale=7.0 + 1e-3))]:
+        d = make_distribution(spec, 0.0)
+        assert d.ppf(q).tobytes() == ref.ppf(q).tobytes()
+        assert d.mean() == ref.mean() and d.var() == ref.var()
