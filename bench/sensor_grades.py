@@ -35,7 +35,7 @@ CAMPAIGN = ROOT / "campaigns" / "flight-igm-sensor-errors.toml"
 
 
 def grade_text(text, bias, sf, noise):
-    """The campaign text with the accelerometer dispersions set to one grade."""
+    """The campaign text with the accelerometer dispersions and the noise override set to one grade."""
     def sub(name, dist):
         pat = re.compile(r'(name = "%s"\npath = "[^"]+"\n)distribution = \{[^}]*\}' % re.escape(name))
         out, n = pat.subn(lambda m: m.group(1) + "distribution = " + dist, text_box[0])
@@ -47,8 +47,10 @@ def grade_text(text, bias, sf, noise):
     for ax in "xyz":
         sub(f"acc_bias_{ax}", "{ dist = \"normal\", mean = 0.0, sigma = %r }" % max(bias, tiny))
     sub("acc_scale", "{ dist = \"normal\", mean = 0.0, sigma = %r }" % max(sf, tiny))
-    sub("acc_noise", "{ dist = \"uniform\", low = %r, high = %r }" % (noise, noise + max(noise * 1e-6, tiny)))
-    return text_box[0]
+    # the grade's white noise is a fixed scenario value: the campaign's override
+    out, n = re.subn(r'(?m)^"sensor\.noise_m_s2" = [^\n#]*', '"sensor.noise_m_s2" = %r ' % float(noise), text_box[0])
+    assert n == 1, "sensor.noise_m_s2 override"
+    return out
 
 
 def main():

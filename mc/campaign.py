@@ -13,6 +13,11 @@ of runs, a seed, a sampling method and its dispersions::
     sampling = "random"                  # "random" | "lhs" | "sobol" (see mc.sampling)
     chunk_size = 50                      # optional: runs per chunk / part file
 
+    [overrides]                          # optional: fixed scenario values (see below)
+    "guidance.law" = "igm-flight"
+    "sensor.noise_m_s2" = 0.0049
+    "vehicle.stage[2].propellant_kg" = 1600.0
+
     [[dispersion]]
     name = "isp"                         # optional (default: the first path); [A-Za-z0-9_.-]
     paths = ["vehicle.stage[1].isp_s", "vehicle.stage[2].isp_s"]  # or path = "..."
@@ -43,6 +48,19 @@ both stages).  Drawn values replace the nominal (they are not offsets), in the
 parameter's units.  ``applies_to = "both"`` gives the truth and the guidance the
 same drawn value (the guidance knows it exactly).
 
+``[overrides]`` sets scenario values for this campaign without copying the
+scenario file -- e.g. the guidance law of issue 5, selectable per scenario (its
+``[guidance] law``) and per campaign (``"guidance.law"`` here).  Each key is a
+*quoted* dotted key of the scenario file (``"section.key"``, ``"sensor.bias_m_s2.x"``,
+``"vehicle.stage[N].field"`` with ``N`` counting stages from 1 as in the
+parameter paths; missing tables such as ``[sensor]`` are created).  The
+overrides are applied to the scenario's parsed TOML before the scenario's own
+strict validation, so any scenario key and value rule applies; an unknown key
+or a bad value is reported against the campaign file as ``overrides."KEY"``.
+Dispersions then start from the overridden nominal.  The manifest stores the
+overrides (``overrides``) next to the scenario's text, and ``rerun`` applies
+them again.
+
 In the dataset each (path, target) pair is one column: the truth parameter is
 named by its path (``vehicle.stage[1].isp_s``), the guidance's knowledge by
 ``knowledge.`` + path.  The manifest's ``inputs`` list gives for each column its
@@ -64,7 +82,7 @@ from .sampling import gaussian_copula, run_seeds, unit_cube
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
-       "dispersion", "correlation", "output", "requirement"}
+       "overrides", "dispersion", "correlation", "output", "requirement"}
 REQUIRED = ("schema_version", "scenario", "runs", "seed", "sampling", "dispersion")
 APPLIES = ("truth", "guidance", "both")
 TRAJ_MODES = ("none", "decimated", "selected")
@@ -125,6 +143,7 @@ class Campaign:
     corr_matrix: list
     requirements: list
     output: dict
+    overrides: dict = field(default_factory=dict)
 
     @property
     def n_chunks(self):
@@ -176,6 +195,7 @@ class Campaign:
             "sampling": self.sampling,
             "n_runs": self.runs,
             "chunk_size": self.chunk_size,
+            "overrides": self.overrides,
             "guidance_law": self.scenario.data["guidance"]["law"],
             "inputs": self.inputs(),
             "correlation": {"names": self.corr_names, "matrix": self.corr_matrix} if self.corr_names else None,
@@ -240,9 +260,85 @@ def _str(file, key, v, choices=None):
     return v
 
 
-def _load_scenario(file, data):
-    from .scenario import Scenario, load_scenario, validate
+_OVR_SEG = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
+
+def check_overrides(file, ov):
+    """Validate the ``[overrides]`` table's form (its values are checked by the scenario's validation)."""
+    if ov is None:
+        return {}
+    if not isinstance(ov, dict):
+        raise InputError(file, "overrides", "must be a table of quoted dotted scenario keys, "
+                                            "e.g. \"guidance.law\" = \"igm-flight\"")
+    for k, v in ov.items():
+        segs = k.split(".")
+        if len(segs) < 2 or not all(_OVR_SEG.match(x) for x in segs):
+            hint = (f" (write the dotted key in quotes: \"{k}.KEY\" = ...)" if isinstance(v, dict) else "")
+            raise InputError(file, f"overrides.{k}" if "." not in k else f'overrides."{k}"',
+                             "must be a quoted dotted scenario key such as \"guidance.law\" or "
+                             "\"vehicle.stage[2].propellant_kg\"" + hint)
+    return dict(ov)
+
+
+def apply_overrides(data, overrides, file="<campaign>"):
+    """A copy of a parsed scenario (dict) with the campaign's overrides set (see the module docstring)."""
+    import copy
+
+    data = copy.deepcopy(data)
+    for key, value in overrides.items():
+        where = f'overrides."{key}"'
+        node = data
+        segs = key.split(".")
+        for n, seg in enumerate(segs):
+            name, idx = _OVR_SEG.match(seg).groups()
+            last = n == len(segs) - 1
+            done = ".".join(segs[:n]) or "the scenario"
+            if not isinstance(node, dict):
+                raise InputError(file, where, f"{done} is not a table, so it has no key {seg!r}")
+            if idx is not None:
+                lst = node.get(name)
+                i = int(idx)
+                if not isinstance(lst, list):
+                    raise InputError(file, where, f"the scenario has no array of tables {'.'.join(segs[:n] + [name])!r}")
+                if not 1 <= i <= len(lst):
+                    raise InputError(file, where, f"index {i} is not in 1 .. {len(lst)} (counted from 1)")
+                if last:
+                    lst[i - 1] = copy.deepcopy(value)
+                else:
+                    node = lst[i - 1]
+                continue
+            if last:
+                node[name] = copy.deepcopy(value)
+            else:
+                if name not in node:
+                    node[name] = {}
+                node = node[name]
+    return data
+
+
+def _validate_with_overrides(file, raw, sfile, overrides):
+    """Validate a parsed scenario, then with the overrides; errors of the latter name the campaign file."""
+    from .scenario import validate
+
+    base = validate(raw, sfile)  # the scenario's own errors name the scenario
+    if not overrides:
+        return base
+    data = apply_overrides(raw, overrides, file)
+    try:
+        return validate(data, sfile)
+    except InputError as e:
+        k = e.key or ""
+        hit = [o for o in overrides if o == k or o.startswith(k + ".") or k.startswith(o + ".")
+               or k.startswith(o + "[")] if k else []
+        if hit:
+            raise InputError(file, f'overrides."{hit[0]}"', e.message) from None
+        raise InputError(file, "overrides", f"{k or 'the scenario'}: {e.message}") from None
+
+
+def _load_scenario(file, data, overrides=None):
+    from .scenario import Scenario
+
+    overrides = overrides or {}
     sc = data["scenario"]
     if isinstance(sc, str):
         p = Path(sc)
@@ -250,12 +346,22 @@ def _load_scenario(file, data):
             p = Path(file).parent / p
         if not p.is_file():
             raise InputError(file, "scenario", f"scenario file {str(p)!r} not found")
-        s = load_scenario(p)
-        return s, str(p), s.text, False
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as e:
+            raise InputError(p, "", f"cannot read file ({getattr(e, 'strerror', None) or e})") from None
+        try:
+            raw = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise InputError(p, "", f"not valid TOML ({e})") from None
+        v = _validate_with_overrides(file, raw, str(p), overrides)
+        return Scenario(v, str(p), text), str(p), text, False
     if isinstance(sc, dict):
         try:
-            v = validate(sc, file)
+            v = _validate_with_overrides(file, sc, file, overrides)
         except InputError as e:
+            if e.key.startswith("overrides"):
+                raise
             raise InputError(file, f"scenario.{e.key}" if e.key else "scenario", e.message) from None
         return Scenario(v, file, ""), str(file), "", True
     raise InputError(file, "scenario", f"must be a path (string) or an inline table, got {type(sc).__name__}")
@@ -461,14 +567,15 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
         raise InputError(file, "seed", "must be < 2^63")
     sampling = _str(file, "sampling", data["sampling"], ("random", "lhs", "sobol"))
     chunk = _int(file, "chunk_size", data.get("chunk_size", DEFAULT_CHUNK), 1)
-    scenario, sfile, stext, inline = _load_scenario(file, data)
+    overrides = check_overrides(file, data.get("overrides"))
+    scenario, sfile, stext, inline = _load_scenario(file, data, overrides)
     disp = _dispersions(file, data, scenario)
     cn, cm = _correlation(file, data, disp)
     output = _output(file, data, n)
     reqs = _requirements(file, data)
     sha = hashlib.sha256(text.encode()).hexdigest()
     return Campaign(str(file), text, sha, name, desc, scenario, sfile, stext, inline, n, s, sampling,
-                    chunk, disp, cn, cm, reqs, output)
+                    chunk, disp, cn, cm, reqs, output, overrides)
 
 
 def load_campaign(path, runs=None, seed=None):
@@ -482,11 +589,12 @@ def load_campaign(path, runs=None, seed=None):
 
 
 def scenario_from_manifest(man):
-    """Rebuild the nominal scenario from a dataset manifest (its stored text, not the file)."""
+    """Rebuild the nominal scenario from a dataset manifest (its stored text, not the file, and overrides)."""
     from .scenario import Scenario, validate
 
+    ov = man.get("overrides") or {}
     if man.get("scenario_inline"):
-        data = tomllib.loads(man["campaign_text"])["scenario"]
+        data = apply_overrides(tomllib.loads(man["campaign_text"])["scenario"], ov, man["campaign_file"])
         return Scenario(validate(data, man["campaign_file"]), man["campaign_file"], "")
-    data = tomllib.loads(man["scenario_text"])
+    data = apply_overrides(tomllib.loads(man["scenario_text"]), ov, man["campaign_file"])
     return Scenario(validate(data, man["scenario_file"]), man["scenario_file"], man["scenario_text"])

@@ -28,6 +28,7 @@ path = "vehicle.stage[1].mass_flow_kg_s"
 distribution = {{ dist = "uniform", low = 28.0, high = 32.0 }}
 """
 
+OVR = "\n[overrides]\n{}\n"
 CORR = "\n[correlation]\nnames = [\"isp\", \"mdot\"]\nmatrix = {m}\n"
 
 CASES = [
@@ -72,6 +73,27 @@ CASES = [
      "requirement[1].max", "min and/or max"),
     ("requirement-coverage", lambda t: t + '\n[[requirement]]\nname = "r"\noutput = "eps_vk"\nmax = 1.0\n'
                                            'coverage = 1.0\n', "requirement[1].coverage", "0 < coverage < 1"),
+    # [overrides]: applied to the scenario before its validation; errors name the CAMPAIGN file
+    ("override-unknown-key", lambda t: t + OVR.format('"guidance.lawx" = "igm-flight"'),
+     'overrides."guidance.lawx"', "unknown key"),
+    ("override-unknown-section", lambda t: t + OVR.format('"guidnce.law" = "igm-flight"'),
+     'overrides."guidnce.law"', "unknown key"),
+    ("override-bad-law", lambda t: t + OVR.format('"guidance.law" = "pid"'),
+     'overrides."guidance.law"', "must be one of"),
+    ("override-bad-type", lambda t: t + OVR.format('"sensor.noise_m_s2" = "loud"'),
+     'overrides."sensor.noise_m_s2"', "must be a number"),
+    ("override-negative", lambda t: t + OVR.format('"sensor.noise_m_s2" = -0.1'),
+     'overrides."sensor.noise_m_s2"', "must be >= 0"),
+    ("override-bias-axis", lambda t: t + OVR.format('"sensor.bias_m_s2.w" = 0.0'),
+     'overrides."sensor.bias_m_s2.w"', "unknown key (allowed: x, y, z)"),
+    ("override-stage-index", lambda t: t + OVR.format('"vehicle.stage[3].isp_s" = 400.0'),
+     'overrides."vehicle.stage[3].isp_s"', "index 3 is not in 1 .. 2"),
+    ("override-not-a-table", lambda t: t + OVR.format('"guidance.law.x" = 1.0'),
+     'overrides."guidance.law.x"', "guidance.law is not a table"),
+    ("override-unquoted", lambda t: t + OVR.format('guidance.law = "igm-flight"'),
+     "overrides.guidance", "quoted dotted scenario key"),
+    ("override-breaks-scenario", lambda t: t + OVR.format('"vehicle.stage[2].propellant_kg" = 6000.0'),
+     "overrides", "vehicle.liftoff_mass_kg: must exceed the loaded propellant"),
     ("inline-scenario", lambda t: t.replace(f'scenario = "{NOMINAL}"\n', "").replace(
         "[[dispersion]]", '[scenario]\nschema_version = 1\n[scenario.vehicle]\nliftoff_mass_kg = -1.0\n\n'
         "[[dispersion]]", 1), "scenario.release", "missing required section"),
