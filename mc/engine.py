@@ -564,7 +564,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     except Exception as e:  # a dead worker (loky TerminatedWorkerError), a full disk, ...
         _drain(helper, pending)
         bar.close()
-        raise CampaignInterrupted(_stopped(out, camp, f"stopped by {type(e).__name__}: {e}")) from e
+        raise CampaignInterrupted(_stopped(out, camp, _why(e))) from e
     helper.shutdown()
     bar.close()
     t_fan = time.perf_counter() - t_fan
@@ -613,6 +613,17 @@ def _drain(writer, pending):
         except Exception:
             pass
     writer.shutdown(wait=True)
+
+
+def _why(e):
+    """One line saying why the fan-out stopped (loky's dead-worker message spans several lines)."""
+    if type(e).__name__ == "TerminatedWorkerError":
+        import re
+
+        codes = re.search(r"exit codes of the workers are (\{[^}]*\})", str(e))
+        return "stopped: a worker process died" + (f" (exit codes {codes.group(1)})" if codes else "")
+    first = next((ln.strip() for ln in str(e).splitlines() if ln.strip()), "")
+    return f"stopped by {type(e).__name__}" + (f": {first}" if first else "")
 
 
 def _stopped(out, camp, why):
