@@ -14,6 +14,10 @@ Each layer is written as the 1976 model writes it (base geopotential height,
 base temperature, lapse rate and base pressure), which is algebraically the
 thesis's equations 2.40-2.53 after those corrections.  Density is zero above
 86 km geometric altitude (``H = 84 852 m``), as in the thesis.
+
+:func:`atmosphere` evaluates the equations; the run loop reads
+:func:`density_sound`, a 25 m table of the same equations built at import
+(linear interpolation, within 1e-5 in density and 1e-6 in speed of sound).
 """
 import math
 
@@ -80,3 +84,65 @@ def atmosphere(h):
 def speed_of_sound(T):
     """Speed of sound, m/s, at temperature ``T`` (K): ``sqrt(gamma R T)`` (eq 2.38 corrected)."""
     return math.sqrt(GAMMA * R_AIR * T)
+
+
+# ---------------------------------------------------------------------------------------------
+# Tabulated evaluation for the integrator.  The exact layer equations above cost a `pow` or an
+# `exp` per call; the run loop calls the atmosphere four times per RK4 step for the first ~117 s
+# of flight.  `density_sound` interpolates density and speed of sound linearly in a table of the
+# exact equations at TAB_STEP of geopotential altitude, with every layer base on a node, so the
+# interpolation error is second order within smooth layers: below 1e-5 relative in density and
+# 1e-7 in speed of sound (tests/test_core_atmosphere.py checks it against `atmosphere`).
+TAB_STEP = 25.0  # m of geopotential altitude (every layer base is a multiple)
+
+
+def _build_table():
+    import numpy as np
+
+    n = int(H_TOP // TAB_STEP) + 2  # one node past the top
+    rho = np.empty(n)
+    snd = np.empty(n)
+    for i in range(n):
+        H = i * TAB_STEP
+        h = R0_GEOPOT * H / (R0_GEOPOT - H)  # geometric altitude of geopotential H
+        # evaluate the layer equations at H (the node just past H_TOP extends the last layer)
+        k = 0
+        for j in range(1, 7):
+            if H >= _HB[j]:
+                k = j
+        dh = H - _HB[k]
+        if _LB[k] == 0.0:
+            T = _TB[k]
+            p = _PB[k] * math.exp(-G0_ATM * dh / (R_AIR * T))
+        else:
+            T = _TB[k] + _LB[k] * dh
+            p = _PB[k] * (T / _TB[k]) ** (-G0_ATM / (R_AIR * _LB[k]))
+        del h
+        rho[i] = p / (R_AIR * T)
+        snd[i] = math.sqrt(GAMMA * R_AIR * T)
+    return rho, snd
+
+
+_RHO_TAB, _SND_TAB = _build_table()
+_INV_STEP = 1.0 / TAB_STEP
+
+
+@jit
+def density_sound(h):
+    """Density (kg/m^3) and speed of sound (m/s) at geometric altitude ``h`` (m), tabulated.
+
+    Linear interpolation in geopotential altitude of the exact 1976 equations
+    (:func:`atmosphere`) on a 25 m grid whose nodes include every layer base.
+    Density is zero at and above 86 km geometric altitude; below 0 m the first
+    table interval is extrapolated.
+    """
+    H = R0_GEOPOT * h / (R0_GEOPOT + h)
+    if H >= H_TOP:
+        return 0.0, math.sqrt(GAMMA * R_AIR * T_TOP)
+    x = H * _INV_STEP
+    i = int(x)
+    if i < 0:
+        i = 0
+    w = x - i
+    return (_RHO_TAB[i] + w * (_RHO_TAB[i + 1] - _RHO_TAB[i]),
+            _SND_TAB[i] + w * (_SND_TAB[i + 1] - _SND_TAB[i]))

@@ -247,13 +247,13 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         dvl = vfl - vl - gbl * Tn
         dvm = -vm - gbm * Tn
         dv = math.sqrt(dvk * dvk + dvl * dvl + dvm * dvm)
-        gp0 = math.atan2(dvl, dvk)
-        gy0 = math.asin(max(-1.0, min(1.0, dvm / dv)))
+        # direction of dV: cos/sin of gp0 (eq 3.49) and gy0 from its components, no trigonometry
+        dkl = math.sqrt(dvk * dvk + dvl * dvl)
+        cp = dvk / dkl
+        sp = dvl / dkl
+        cy = dkl / dv
+        sy = dvm / dv
         L, J, S, Q = _integrals(Tn, seg, nseg)
-        cp = math.cos(gp0)
-        sp = math.sin(gp0)
-        cy = math.cos(gy0)
-        sy = math.sin(gy0)
         u0k = cp * cy
         u0l = sp * cy
         u0m = sy
@@ -288,12 +288,14 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         gam_used = gam
         gam = gam + dgam
         T = Tn
-        p0 = gp0 - K1
-        p1 = K2
-        y0 = gy0 - K3
-        y1 = K4
-        if not (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(y0) and math.isfinite(y1)):
+        if not (math.isfinite(K1) and math.isfinite(K2) and math.isfinite(K3) and math.isfinite(K4)
+                and math.isfinite(dkl) and dkl > 0.0):
             return False, it
+        if ok or it == maxit:
+            p0 = math.atan2(dvl, dvk) - K1
+            p1 = K2
+            y0 = math.atan2(dvm, dkl) - K3
+            y1 = K4
         if ok:
             _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2])
             return True, it

@@ -25,7 +25,7 @@ import numpy as np
 
 from ._jit import jit
 from .aero import cd_lookup
-from .atmosphere import atmosphere, speed_of_sound, H_TOP, geopotential
+from .atmosphere import density_sound
 from .frames import from_klm, rv2coe, site_axes, to_klm
 from .gravity import gravity
 from .igm import (NSL, SL_CDP, SL_CDY, SL_CG, SL_GAMMA, SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG,
@@ -124,7 +124,12 @@ def aero_force(rec, x, y, z, vx, vy, vz):
     Drag ``D = 1/2 rho |v_a|^2 S Cd(M)`` against the air-relative velocity
     ``v_a = v - omega x r`` (``omega = 0`` on the non-rotating Earth; eqs 2.31, 2.32).
     """
-    r = math.sqrt(x * x + y * y + z * z)
+    return _aero(rec, math.sqrt(x * x + y * y + z * z), x, y, z, vx, vy, vz)
+
+
+@jit
+def _aero(rec, r, x, y, z, vx, vy, vz):
+    """:func:`aero_force` with the radius ``|r|`` (m) already known."""
     h = r - rec.re
     if rec.atmo_on == 0 or h >= H_ATMO_TOP:
         return 0.0, 0.0, 0.0, 0.0, 0.0
@@ -137,16 +142,14 @@ def aero_force(rec, x, y, z, vx, vy, vz):
         vax = vx
         vay = vy
         vaz = vz
-    T, p, rho = atmosphere(h)
+    rho, snd = density_sound(h)
     rho *= rec.rho_scale
     V = math.sqrt(vax * vax + vay * vay + vaz * vaz)
-    mach = V / speed_of_sound(T)
-    q = 0.5 * rho * V * V
-    if V == 0.0:
-        return 0.0, 0.0, 0.0, q, mach
+    mach = V / snd
+    hv = 0.5 * rho * V  # q / V
     cd = cd_lookup(mach, rec.cd_mach, rec.cd_val, rec.n_cd) * rec.cd_scale
-    k = -q * rec.area * cd / V
-    return k * vax, k * vay, k * vaz, q, mach
+    k = -hv * rec.area * cd  # D / |v_a|, so that D = k v_a without dividing by |v_a|
+    return k * vax, k * vay, k * vaz, hv * V, mach
 
 
 @jit
@@ -165,7 +168,7 @@ def _rhs(rec, x, y, z, vx, vy, vz, m, F, ux, uy, uz, thrusting):
     kg = -rec.mu / (r2 * r)  # inverse-square gravity (eq 2.37), inlined to share |r|
     im = 1.0 / m
     if rec.atmo_on != 0 and r - rec.re < H_ATMO_TOP:
-        dx, dy, dz, q, mach = aero_force(rec, x, y, z, vx, vy, vz)
+        dx, dy, dz, q, mach = _aero(rec, r, x, y, z, vx, vy, vz)
         ax = dx * im
         ay = dy * im
         az = dz * im
@@ -608,13 +611,11 @@ def _run(recs, i, out, traj, do_rec):
     itlast = 0
     next_guid = 0.0
     armed = 0  # number of armed step ends seen (for the bracket)
-    fa = 0.0
     fb = 0.0
     fc = 0.0
     maxq_prev = 0.0
     maxa_prev = 0.0
     ta = 0.0
-    tb = 0.0
     upd = rec.upd
     t_cyc = 0.0  # time of the previous guidance cycle
     c_cyc = np.zeros(3)  # accelerometer counter at the previous guidance cycle
@@ -707,14 +708,6 @@ def _run(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        if armed >= 1:
-            s_a[:] = s_b
-            ta = tb
-            fa = fb
-        s_b[:] = s
-        tb = t
-        if armed >= 1:
-            fb = fc
         sax, say, saz, sq = rk4_step(rec, t, s, h, F, mdot, law, thrusting, s_new)
         nsteps += 1
         # q and sensed acceleration at the step start (from k1); the values before
@@ -736,13 +729,15 @@ def _run(recs, i, out, traj, do_rec):
                 fb = _ev2(rec, s)
             fc = _ev2(rec, s_new)
             if armed >= 2 and fc > fb:
-                # thesis eq 4.4: the minimum of |eps_v| is bracketed in [ta, tn]
-                # (or [tb, tn] on the first armed pair); locate it inside the step
+                # thesis eq 4.4: the minimum of |eps_v| is bracketed in [ta, tn] by the
+                # last three step ends (or in [t, tn] on the first armed pair); locate it
+                # inside the step
                 if armed >= 3:
                     t0 = ta
                     s_b[:] = s_a
                 else:
-                    t0 = tb
+                    t0 = t
+                    s_b[:] = s
                 hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new)
                 tcut = t0 + hc
                 impulse += F * (tcut - t)  # negative when the cut-off is before t
@@ -760,6 +755,10 @@ def _run(recs, i, out, traj, do_rec):
                 _finish(rec, out, i, STATUS_OK, tcut, s, m_ign, jettisoned, impulse, maxq,
                         maxa, nupd, itmax, itlast, law, cit, nsteps, tcut, tau_true)
                 return nrec
+            # still decreasing: this step's start becomes the bracket's first point
+            s_a[:] = s
+            ta = t
+            fb = fc
         else:
             armed = 0
         if rec.cut_mode == 1 and thrusting and h > eps_t and math.isinf(t_cut):
@@ -774,7 +773,7 @@ def _run(recs, i, out, traj, do_rec):
                 if dtc <= dt:
                     t_cut = tn + dtc
         impulse += F * h
-        s[:] = s_new
+        s, s_new = s_new, s
         t = tn
         if do_rec and (nsteps % rec.rec_every == 0 or abs(t - t_ev) < eps_t):
             nrec = _record(traj, nrec, t, s, law, thrusting, F, ph[kph, PH_STAGE], rec)

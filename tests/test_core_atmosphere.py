@@ -110,3 +110,23 @@ def test_speed_of_sound():
     # Table I speed of sound: 11 km 295.15 m/s, 20 km 295.07 m/s, 50 km 329.80 m/s
     for z, a_ref in ((11000.0, 295.15), (20000.0, 295.07), (50000.0, 329.80)):
         assert speed_of_sound(atmosphere(z)[0]) == pytest.approx(a_ref, abs=0.05)
+
+
+def test_tabulated_atmosphere_matches_the_exact_equations():
+    """The run loop's table (core.atmosphere.density_sound) against the exact layer equations."""
+    from core.atmosphere import atmosphere, density_sound, speed_of_sound
+
+    hs = np.concatenate([np.linspace(0.0, 85_999.0, 43_001), [11_000.0, 20_000.0, 32_000.0, 47_000.0]])
+    rho_t = np.empty_like(hs)
+    a_t = np.empty_like(hs)
+    rho_x = np.empty_like(hs)
+    a_x = np.empty_like(hs)
+    for k, h in enumerate(hs):
+        T, p, rho = atmosphere(h)
+        rho_x[k] = rho
+        a_x[k] = speed_of_sound(T)
+        rho_t[k], a_t[k] = density_sound(h)
+    assert np.max(np.abs(rho_t / rho_x - 1.0)) < 1e-5
+    assert np.max(np.abs(a_t / a_x - 1.0)) < 1e-6
+    for h in (86_000.0, 86_000.5, 120_000.0):
+        assert density_sound(h)[0] == 0.0

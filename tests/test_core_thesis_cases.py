@@ -212,7 +212,8 @@ def test_earth_rotation_air_relative_drag():
     un = np.linalg.norm(u)
     M = un / math.sqrt(1.4 * 287.053 * T)
     cd = np.interp(M, rec["cd_mach"][: rec["n_cd"]], rec["cd_val"][: rec["n_cd"]]) * rec["cd_scale"]
-    np.testing.assert_allclose(D, -0.5 * rho * un * u * rec["area"] * cd, rtol=1e-12)
+    # (the run loop reads the tabulated atmosphere, within 1e-5 of the exact equations)
+    np.testing.assert_allclose(D, -0.5 * rho * un * u * rec["area"] * cd, rtol=1e-5)
     # the same inertial velocity on the non-rotating Earth sees the full inertial airspeed
     rec0 = scenario_records("thesis-comparison")[0]
     D0 = np.array(aero_force(rec0, *r, *(v + u))[:3])
