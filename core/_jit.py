@@ -9,6 +9,10 @@ on vectorisation choices).  ``error_model="numpy"``: a division by zero gives
 inf/nan (caught by the run loop's finiteness check and recorded as a status)
 instead of raising out of the kernel -- and saves a branch per division.
 """
+import hashlib
+import os
+from pathlib import Path
+
 import numba
 
 FASTMATH = {"nsz", "arcp", "contract"}
@@ -21,3 +25,39 @@ def jit(func=None, **kwargs):
     if func is None:
         return lambda f: numba.njit(**opts)(f)
     return numba.njit(**opts)(func)
+
+
+def _drop_stale_cache():
+    """Delete numba's cache of ``core`` when any ``core`` source file changed.
+
+    numba keys a cached function on its own file only: a kernel that calls a
+    jitted function of another module keeps its stale machine code after that
+    module is edited (numba issues 1833, 8396).  A hash of every source file of
+    the package, stamped next to the cache, catches that.  Only the default
+    cache location (``__pycache__`` beside the sources) is managed; a missing
+    or read-only directory is left alone.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    here = Path(__file__).resolve().parent
+    cache = here / "__pycache__"
+    try:
+        digest = hashlib.sha256()
+        for f in sorted(here.glob("*.py")):
+            digest.update(f.name.encode())
+            digest.update(f.read_bytes())
+        h = digest.hexdigest()
+        stamp = cache / "numba-sources.sha256"
+        if stamp.is_file() and stamp.read_text() == h:
+            return
+        cache.mkdir(exist_ok=True)
+        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+            f.unlink(missing_ok=True)
+        tmp = cache / f".numba-sources.{os.getpid()}"
+        tmp.write_text(h)
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+
+
+_drop_stale_cache()

@@ -16,8 +16,8 @@ thesis's equations 2.40-2.53 after those corrections.  Density is zero above
 86 km geometric altitude (``H = 84 852 m``), as in the thesis.
 
 :func:`atmosphere` evaluates the equations; the run loop reads
-:func:`density_sound`, a 25 m table of the same equations built at import
-(linear interpolation, within 1e-5 in density and 1e-6 in speed of sound).
+:func:`density_sound`, a 5 m table of the same equations built at import
+(linear interpolation, within 1e-7 in density and 1e-8 in speed of sound).
 """
 import math
 
@@ -91,36 +91,29 @@ def speed_of_sound(T):
 # `exp` per call; the run loop calls the atmosphere four times per RK4 step for the first ~117 s
 # of flight.  `density_sound` interpolates density and speed of sound linearly in a table of the
 # exact equations at TAB_STEP of geopotential altitude, with every layer base on a node, so the
-# interpolation error is second order within smooth layers: below 1e-5 relative in density and
-# 1e-7 in speed of sound (tests/test_core_atmosphere.py checks it against `atmosphere`).
-TAB_STEP = 25.0  # m of geopotential altitude (every layer base is a multiple)
+# interpolation error is second order within smooth layers: below 1e-7 relative in density and
+# 1e-8 in speed of sound (tests/test_core_atmosphere.py checks it against `atmosphere`).
+TAB_STEP = 5.0  # m of geopotential altitude (every layer base is a multiple)
 
 
 def _build_table():
+    """Density and speed of sound at every TAB_STEP of geopotential altitude (exact equations)."""
     import numpy as np
 
-    n = int(H_TOP // TAB_STEP) + 2  # one node past the top
-    rho = np.empty(n)
-    snd = np.empty(n)
-    for i in range(n):
-        H = i * TAB_STEP
-        h = R0_GEOPOT * H / (R0_GEOPOT - H)  # geometric altitude of geopotential H
-        # evaluate the layer equations at H (the node just past H_TOP extends the last layer)
-        k = 0
-        for j in range(1, 7):
-            if H >= _HB[j]:
-                k = j
-        dh = H - _HB[k]
-        if _LB[k] == 0.0:
-            T = _TB[k]
-            p = _PB[k] * math.exp(-G0_ATM * dh / (R_AIR * T))
-        else:
-            T = _TB[k] + _LB[k] * dh
-            p = _PB[k] * (T / _TB[k]) ** (-G0_ATM / (R_AIR * _LB[k]))
-        del h
-        rho[i] = p / (R_AIR * T)
-        snd[i] = math.sqrt(GAMMA * R_AIR * T)
-    return rho, snd
+    n = int(H_TOP // TAB_STEP) + 2  # one node past the top (the last layer extended)
+    H = np.arange(n) * TAB_STEP
+    k = np.searchsorted(np.array(_HB), H, side="right") - 1
+    hb = np.array(_HB)[k]
+    tb = np.array(_TB)[k]
+    lb = np.array(_LB)[k]
+    pb = np.array(_PB)[k]
+    dh = H - hb
+    iso = lb == 0.0
+    T = np.where(iso, tb, tb + lb * dh)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.where(iso, pb * np.exp(-G0_ATM * dh / (R_AIR * tb)),
+                     pb * (T / tb) ** (-G0_ATM / (R_AIR * np.where(iso, 1.0, lb))))
+    return p / (R_AIR * T), np.sqrt(GAMMA * R_AIR * T)
 
 
 _RHO_TAB, _SND_TAB = _build_table()
@@ -132,7 +125,7 @@ def density_sound(h):
     """Density (kg/m^3) and speed of sound (m/s) at geometric altitude ``h`` (m), tabulated.
 
     Linear interpolation in geopotential altitude of the exact 1976 equations
-    (:func:`atmosphere`) on a 25 m grid whose nodes include every layer base.
+    (:func:`atmosphere`) on a 5 m grid whose nodes include every layer base.
     Density is zero at and above 86 km geometric altitude; below 0 m the first
     table interval is extrapolated.
     """
