@@ -192,7 +192,7 @@ def simulate_scipy(rec, method="DOP853", rtol=1e-10, atol=1e-7):
     for k in range(gnph):
         if gph[k, prop.PH_MDOT] > 0.0:
             gjett[k] = rec["g_jett"][int(gph[k, prop.PH_STAGE])]
-    seg = np.zeros((big, 4))
+    seg = np.zeros((big, igm.SEG_COLS))
     law = np.zeros(igm.NSL)
     law_try = np.zeros(igm.NSL)
     y = np.concatenate([rec["r0"], rec["v0"], [rec["m0"]]]).astype(float)

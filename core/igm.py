@@ -72,6 +72,7 @@ SL_SDP = 12  # sin of the pitch change over a half step
 SL_CDY = 13  # cos of the yaw change over a half step
 SL_SDY = 14  # sin of the yaw change over a half step
 NSL = 15
+SEG_COLS = 7  # columns of the burn-segment work array (see _burn_profile)
 
 
 @jit
@@ -97,9 +98,12 @@ def guidance_mass(t, m0, ph, nph, jett_at_end):
 
 @jit
 def _burn_profile(t, m0, ph, nph, jett_at_end, seg):
-    """Future burn segments from ``t``: rows (s0, s1, tau, vex), times from now.
+    """Future burn segments from ``t``: rows (s0, s1, tau, vex, L, J, P), times from now.
 
-    Coasts are skipped (zero thrust).  Returns the number of rows.
+    Coasts are skipped (zero thrust).  Columns 4-6 hold the whole segment's
+    thrust integrals (:func:`_segment_totals`), which do not change while the
+    time to go is iterated.  ``seg`` needs :data:`SEG_COLS` columns.  Returns
+    the number of rows.
     """
     n = 0
     for k in range(nph):
@@ -116,7 +120,22 @@ def _burn_profile(t, m0, ph, nph, jett_at_end, seg):
         seg[n, 2] = m / mdot
         seg[n, 3] = ph[k, PH_VEX]
         n += 1
+    _segment_totals(seg, n)
     return n
+
+
+@jit
+def _segment_totals(seg, n):
+    """Columns 4-6 of ``seg``: L, J, P of each whole segment (nan for an open-ended one)."""
+    for k in range(n):
+        d = seg[k, 1] - seg[k, 0]
+        if math.isfinite(d) and d < seg[k, 2]:
+            l, j, p = thrust_integrals(seg[k, 3], seg[k, 2], d, seg[k, 0])
+        else:
+            l = j = p = math.nan
+        seg[k, 4] = l
+        seg[k, 5] = j
+        seg[k, 6] = p
 
 
 @jit
@@ -130,7 +149,7 @@ def _tgo_from_dv(dv, seg, nseg):
         vex = seg[k, 3]
         d = s1 - s0
         if k < nseg - 1 and d < tau:
-            lk = vex * math.log(tau / (tau - d))
+            lk = seg[k, 4]
             if lcum + lk < dv:
                 lcum += lk
                 continue
@@ -148,8 +167,12 @@ def _integrals(T, seg, nseg):
         s0 = seg[k, 0]
         if s0 >= T:
             break
-        s1 = seg[k, 1] if seg[k, 1] < T else T
-        l, j, p = thrust_integrals(seg[k, 3], seg[k, 2], s1 - s0, s0)
+        if seg[k, 1] <= T:
+            l = seg[k, 4]
+            j = seg[k, 5]
+            p = seg[k, 6]
+        else:
+            l, j, p = thrust_integrals(seg[k, 3], seg[k, 2], T - s0, s0)
         L += l
         J += j
         P += p
@@ -186,7 +209,7 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         Iteration limit.
     tol : float
         Convergence tolerance on T, s (Gamma to ``1e-3 m / tgt_r``).
-    seg : ndarray (>= nph, 4)
+    seg : ndarray (>= nph, SEG_COLS)
         Work array.
     law : ndarray (NSL,)
         Filled with the steering law on return.
@@ -205,6 +228,7 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         return False, 0
     if math.isfinite(tau_now) and seg[0, 0] <= 0.0:
         seg[0, 2] = tau_now
+        _segment_totals(seg, nseg)
     gi_x, gi_y, gi_z = gravity(r[0], r[1], r[2], mu)
     gf = -mu / (tgt_r * tgt_r)
     vfk = tgt_v * math.cos(tgt_fpa)

@@ -28,7 +28,7 @@ from .aero import cd_lookup
 from .atmosphere import density_sound
 from .frames import from_klm, rv2coe, site_axes, to_klm
 from .gravity import gravity
-from .igm import (NSL, SL_CDP, SL_CDY, SL_CG, SL_GAMMA, SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG,
+from .igm import (NSL, SEG_COLS, SL_CDP, SL_CDY, SL_CG, SL_GAMMA, SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG,
                   SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve)
 from .rng import normal
 from .params import (
@@ -556,7 +556,7 @@ def _run(recs, i, out, traj, do_rec):
     for kk in range(gnph):
         if gph[kk, PH_MDOT] > 0.0:
             gjett[kk] = rec.g_jett[int(gph[kk, PH_STAGE])]
-    seg = np.zeros((big, 4))
+    seg = np.zeros((big, SEG_COLS))
     law = np.zeros(NSL)
     law[SL_CG] = 1.0
     law_try = np.zeros(NSL)

@@ -9,7 +9,7 @@ from scipy import integrate
 from core.aero import cd_lookup
 from core.frames import from_klm, rv2coe, site_axes, to_klm
 from core.gravity import gravity
-from core.igm import _burn_profile, _integrals, _tgo_from_dv, guidance_mass
+from core.igm import SEG_COLS, _burn_profile, _integrals, _tgo_from_dv, guidance_mass
 from core.propulsion import (NPH, PH_DEPLETE, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX,
                              stage_phases, thrust_integrals)
 
@@ -287,7 +287,7 @@ def test_integrals_burn_coast_burn_vs_quadrature(t_now):
     # guidance knows no depletion: open last burn
     ph[-1, PH_T1] = np.inf
     jett = np.array([150.0, 0.0, 0.0])
-    seg = np.zeros((9, 4))
+    seg = np.zeros((9, SEG_COLS))
     n = _burn_profile(t_now, m0, ph, ph.shape[0], jett, seg)
     # independent segment table (times from now): tau = mass at segment start / mdot
     m2 = m0 - 4800 - 150
@@ -295,7 +295,7 @@ def test_integrals_burn_coast_burn_vs_quadrature(t_now):
     if t_now < 160:
         ref.insert(0, (0.0, 160 - t_now, (m0 - 30 * t_now) / 30, 400 * G0))
     assert n == len(ref)
-    np.testing.assert_allclose(seg[:n], np.array(ref), rtol=1e-14)
+    np.testing.assert_allclose(seg[:n, :4], np.array(ref), rtol=1e-14)
     for T in (165 - t_now + 30.0, 165 - t_now + 45.0, 160 - t_now - 1.0 if t_now < 150 else 2.0,
               165 - t_now - 2.0):
         L, J, S, Q = _integrals(T, seg, n)
@@ -309,7 +309,7 @@ def test_integrals_burn_coast_burn_vs_quadrature(t_now):
 def test_tgo_from_dv_inverts_L():
     m0 = 6500.0
     ph = _phases([400, 400], [30, 30], [160, np.inf], [4800, np.inf], [5, 0])
-    seg = np.zeros((9, 4))
+    seg = np.zeros((9, SEG_COLS))
     n = _burn_profile(0.0, m0, ph, ph.shape[0], np.zeros(9), seg)
     for T in (50.0, 159.0, 170.0, 200.0):
         L = _integrals(T, seg, n)[0]
