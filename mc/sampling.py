@@ -110,8 +110,12 @@ def unit_cube(method, seed, names, n):
     if d == 0:
         return np.zeros((n, 0))
     if method == "random":
-        ids = np.arange(n, dtype=np.uint64)
-        return np.stack([uniforms(seed, nm, ids) for nm in names], axis=1)
+        # uniforms(seed, name, ids) of every name, in one pass over the (n, d) matrix (the same bits)
+        keys = np.array([stream_key(seed, nm) for nm in names], dtype=np.uint64)  # (d, 2)
+        i = np.arange(n, dtype=np.uint64)[:, None]
+        with np.errstate(over="ignore"):
+            b = _mix(_mix(i * _GOLDEN + keys[:, 0]) ^ keys[:, 1])
+        return ((b >> np.uint64(11)).astype(np.float64) + 0.5) * _U53
     from scipy.stats import qmc
 
     if method == "lhs":
