@@ -139,9 +139,13 @@ def runs_table(inputs, run_ids, values, seeds, out, reasons):
     return pa.Table.from_arrays(cols, schema=runs_schema(inputs))
 
 
+def _tmp(path):
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
+
+
 def _atomic(path, write):
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = _tmp(path)
     try:
         write(tmp)
         os.replace(tmp, path)
@@ -150,13 +154,50 @@ def _atomic(path, write):
             tmp.unlink()
 
 
+#: Parquet options of every file: statistics only where they help filtering; no dictionaries
+#: (floats, a few short strings)
+PARQUET_OPTIONS = dict(compression="snappy", use_dictionary=False, write_statistics=["run_id", "status_code"])
+
+
 def write_table(table, path):
     """Write a pyarrow table to Parquet atomically (temporary file in the same directory, rename)."""
     import pyarrow.parquet as pq
 
-    # statistics only where they help filtering; no dictionaries (floats, a few short strings)
-    _atomic(path, lambda t: pq.write_table(table, t, compression="snappy", use_dictionary=False,
-                                           write_statistics=["run_id", "status_code"]))
+    _atomic(path, lambda t: pq.write_table(table, t, **PARQUET_OPTIONS))
+
+
+class PartWriter:
+    """A Parquet file opened before its rows exist; :meth:`finish` writes them and renames it into place.
+
+    Opening the writer (schema, metadata, file) is half the cost of writing a
+    part; the engine opens the next part's writer while the kernel flies.  The
+    file is the same, byte for byte, as :func:`write_table`'s: the same
+    temporary name, options and rename.
+    """
+
+    def __init__(self, path, schema):
+        import pyarrow.parquet as pq
+
+        self.path = Path(path)
+        self.tmp = _tmp(self.path)
+        self._writer = pq.ParquetWriter(self.tmp, schema, **PARQUET_OPTIONS)
+
+    def finish(self, table):
+        try:
+            self._writer.write_table(table)
+            self._writer.close()
+            os.replace(self.tmp, self.path)
+        finally:
+            if self.tmp.exists():
+                self.tmp.unlink()
+
+    def discard(self):
+        """Close and delete the temporary file (nothing is renamed into place)."""
+        try:
+            self._writer.close()
+        finally:
+            if self.tmp.exists():
+                self.tmp.unlink()
 
 
 def part_path(d, k):

@@ -11,8 +11,12 @@ written by a helper thread of the parent as soon as a part's tasks are back.
   ``TASKS_PER_WORKER`` per worker over the campaign), so the last tasks are
   short and no worker idles long while another finishes; a part is still
   written whole, from the same rows, so the dataset does not depend on the
-  tasks.  With one job the helper thread builds the next task's records and
-  writes the finished parts while the kernel flies (it releases the GIL).
+  tasks.  With one job the records of every run are built once, in one
+  vectorised call (per block of ``BLOCK_RUNS``), and sliced per task; the
+  helper thread writes the finished parts (the next part's file opened ahead)
+  while the kernel flies (it releases the GIL), and is handed work only right
+  before the kernel starts.
+* A ``resume`` with nothing left to run starts no worker processes.
 * ``timing`` in the manifest: per worker the tasks flown, busy seconds and when
   its last task ended, ``tail_idle_s`` (the first worker done waiting for the
   last) -- ``bench/bench_campaign.py`` reports them.
@@ -206,8 +210,8 @@ def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
 
 #: with several jobs, parts are flown as about this many tasks per worker (load balance at the end)
 TASKS_PER_WORKER = 8
-#: with one job, the runs of the first (short) task
-LEAD_RUNS = 8
+#: with one job, the records of this many runs (at most; at least one task) are built in one call
+BLOCK_RUNS = 4096
 
 
 def plan_tasks(camp, todo, jobs, task_runs=None):
@@ -220,10 +224,6 @@ def plan_tasks(camp, todo, jobs, task_runs=None):
     long last task while the others idle.
     """
     parts = [(k, camp.chunk_ids(k)) for k in todo]
-    lead = None
-    if task_runs is None and jobs == 1 and parts and len(parts[0][1]) > 4 * LEAD_RUNS:
-        # one job: the first task is short, so the records of the rest are built while it flies
-        lead = int(parts[0][1][0]) + LEAD_RUNS
     if task_runs is None:
         total = sum(len(ids) for _, ids in parts)
         task_runs = camp.chunk_size if jobs == 1 else max(1, -(-total // (jobs * TASKS_PER_WORKER)))
@@ -234,9 +234,19 @@ def plan_tasks(camp, todo, jobs, task_runs=None):
         m = -(-(hi0 - lo0) // task_runs)
         edges = [lo0 + (hi0 - lo0) * i // m for i in range(m + 1)]  # m nearly equal tasks
         out += [(k, a, b) for a, b in zip(edges, edges[1:])]
-    if lead is not None:
-        k, a, b = out[0]
-        out[0:1] = [(k, a, lead), (k, lead, b)]
+    return out
+
+
+def block_tasks(tasks, block_runs=BLOCK_RUNS):
+    """Group consecutive tasks into blocks of at most ``block_runs`` runs (at least one task each)."""
+    out, n = [], 0
+    for t in tasks:
+        m = t[2] - t[1]
+        if not out or n + m > block_runs:
+            out.append([])
+            n = 0
+        out[-1].append(t)
+        n += m
     return out
 
 
@@ -384,7 +394,17 @@ def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quie
         warm_kernels()
         t_warm = time.perf_counter() - t0
         par = warm = None
-        if jobs > 1:
+        if jobs > 1 and resume:
+            # a resume with nothing left to run starts no workers (nor tasks to cancel)
+            campaign = _load(campaign, runs, seed)
+            runs = seed = None
+            if check_out_dir(out, campaign, resume) == "resume" and _complete(out, campaign):
+                jobs_started = 0
+            else:
+                jobs_started = jobs
+        else:
+            jobs_started = jobs
+        if jobs_started > 1:
             # start the workers now: they load the cached kernels while this process validates
             # the campaign and draws the inputs
             from joblib import Parallel, delayed, parallel_config
@@ -393,16 +413,40 @@ def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quie
             par = stack.enter_context(Parallel(n_jobs=jobs, return_as="generator_unordered",
                                                max_nbytes=None, batch_size=1, pre_dispatch="2*n_jobs"))
             warm = par(delayed(warm_kernels)(True) for _ in range(jobs))
-        return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs)
+        try:
+            return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs)
+        except BaseException:
+            if warm is not None:
+                _close_quietly(warm)  # stopped before the fan-out (bad input): the warm-up is moot
+            raise
+
+
+def _load(campaign, runs, seed):
+    if isinstance(campaign, Campaign):
+        return campaign if runs is None and seed is None else parse_campaign(
+            campaign.text, campaign.file, runs=runs, seed=seed)
+    return load_campaign(campaign, runs=runs, seed=seed)
+
+
+def _complete(out, camp):
+    """Every part of the campaign is in ``out`` (and its samples): nothing to run."""
+    return (Path(out, ds.SAMPLES).is_file()
+            and len(ds.done_chunks(out) & set(range(camp.n_chunks))) == camp.n_chunks)
+
+
+def _close_quietly(gen):
+    """Close a joblib result generator without its "tasks ... have been cancelled" warning."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r".*(have been cancelled|executed +but not used)",
+                                category=UserWarning)
+        gen.close()
 
 
 def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs):
     t0 = time.perf_counter()
-    if isinstance(campaign, Campaign):
-        camp = campaign if runs is None and seed is None else parse_campaign(
-            campaign.text, campaign.file, runs=runs, seed=seed)
-    else:
-        camp = load_campaign(campaign, runs=runs, seed=seed)
+    camp = _load(campaign, runs, seed)
     out = Path(out)
     mode = check_out_dir(out, camp, resume)
     t_parse = time.perf_counter() - t0
@@ -477,14 +521,26 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     pieces = {}  # part k -> [(lo, out, errors, trajs)] while its tasks come back
     bar = _progress(camp.runs, n_done_runs, quiet)
 
-    # One helper thread builds the next records (one job) and writes the Parquet parts while the
-    # kernel flies (it releases the GIL): that work overlaps the kernel instead of adding to it.
-    # The main thread hands work over right before it enters the kernel, so the helper's Python
-    # never holds the GIL when the kernel returns.
+    # One helper thread writes the Parquet parts (and, with one job, builds the next block of
+    # records) while the kernel flies (it releases the GIL): that work overlaps the kernel instead of
+    # adding to it.  With one job the main thread hands work over right before it enters the kernel
+    # (never between a kernel's return and the next kernel), so the helper's Python never holds
+    # the GIL when the main thread needs it.
     from concurrent.futures import ThreadPoolExecutor
 
     helper = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mc-writer")
+    helper.submit(int).result()  # the thread started now (a fixed cost): it idles on its queue until needed
     pending = []
+    schema = ds.runs_schema(inputs)
+    writers = {}  # part k -> its ds.PartWriter, opened ahead (used by the helper thread only)
+    after = dict(zip(todo, todo[1:]))  # the part expected after part k
+
+    def open_ahead(k):
+        nonlocal write_s
+        tw = time.perf_counter()
+        if k is not None and k not in writers and k not in codes:
+            writers[k] = ds.PartWriter(ds.part_path(out, k), schema)
+        write_s += time.perf_counter() - tw
 
     def write(k, outrec, errors, trajs):
         nonlocal write_s
@@ -496,21 +552,30 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         for i, tr in trajs:
             ds.write_trajectory(out, ids[i], tr)
         table = ds.runs_table(inputs, ids, {c: v[ids] for c, v in values.items()}, seeds[ids], outrec, reasons)
-        ds.write_table(table, ds.part_path(out, k))
+        w = writers.pop(k, None) or ds.PartWriter(ds.part_path(out, k), schema)
+        w.finish(table)
         write_s += time.perf_counter() - tw
+        open_ahead(after.get(k))  # the next part's file, opened while its runs fly
+
+    def hand_over(job):
+        while pending and pending[0].done():
+            pending.pop(0).result()  # re-raise a failed write here
+        pending.append(helper.submit(write, *job))
 
     def handle(res):
+        """Book a task's results; return the write of its part once the part is complete (else None)."""
         nonlocal kernel_s, failures
         k, lo, outrec, errors, kt, trajs, stamp = res
         kernel_s += kt
         stamps.append(stamp)
-        failures += int(np.count_nonzero(outrec["status"] != 0))
-        bar.update(len(outrec))
-        bar.set_postfix(failed=failures, refresh=False)
+        if not bar.disable:
+            failures += int(np.count_nonzero(outrec["status"] != 0))
+            bar.update(len(outrec))
+            bar.set_postfix(failed=failures, refresh=False)
         got = pieces.setdefault(k, [])
         got.append((lo, outrec, errors, trajs))
         if len(got) < n_tasks_of[k]:
-            return
+            return None
         del pieces[k]
         got.sort(key=lambda g: g[0])
         base = int(camp.chunk_ids(k)[0])
@@ -518,9 +583,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         errk = {g[0] - base + i: tb for g in got for i, tb in g[2].items()}
         trk = [(g[0] - base + i, tr) for g in got for i, tr in g[3]]
         codes[k] = outk["status"].astype(np.int64)
-        while pending and pending[0].done():
-            pending.pop(0).result()  # re-raise a failed write here
-        pending.append(helper.submit(write, k, outk, errk, trk))
+        return k, outk, errk, trk
 
     def build_or_fail(t):
         k, lo, hi = t
@@ -530,6 +593,21 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
             tb = traceback.format_exc()
             return None, tb
 
+    def build_block(group):
+        """The records of a block of tasks in one call, as one ``(records, traceback)`` per task."""
+        lo0, hi0 = group[0][1], group[-1][2]
+        ids = (slice(lo0, hi0) if sum(hi - lo for _, lo, hi in group) == hi0 - lo0
+               else np.concatenate([np.arange(lo, hi) for _, lo, hi in group]))
+        try:
+            recs = build(X[ids], seeds[ids])
+        except Exception:
+            return [build_or_fail(t) for t in group]  # per task: the failing ones become exception rows
+        got, a = [], 0
+        for _, lo, hi in group:
+            got.append((recs[a:a + hi - lo], None))
+            a += hi - lo
+        return got
+
     worker_pids = []
     t0 = time.perf_counter()
     if par is not None:
@@ -537,35 +615,54 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     t_wait = time.perf_counter() - t0
     t_fan = t_fan0 = time.perf_counter()
     try:
+        if todo and par is not None:
+            pending.append(helper.submit(open_ahead, todo[0]))
         if par is None:
-            nxt = helper.submit(build_or_fail, tasks[0]) if tasks else None
-            for j, t in enumerate(tasks):
-                k, lo, hi = t
-                recs, tb = nxt.result()
-                nxt = helper.submit(build_or_fail, tasks[j + 1]) if j + 1 < len(tasks) else None
-                ts = time.perf_counter()
-                if recs is None:
-                    n = hi - lo
-                    res = (k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [])
-                else:
-                    res = (k, lo) + simulate_chunk(k, recs, traj_rows(np.arange(lo, hi)), traj_every)[1:]
-                handle(res + ((os.getpid(), ts, time.perf_counter()),))
+            # every record built once per block (one vectorised call: the whole campaign unless it
+            # is huge), sliced per task; the next block is built by the helper while this one flies
+            blocks = block_tasks(tasks)
+            nxt = None
+            job = None  # the finished part to write, handed over right before the next kernel
+            first = bool(todo)  # the first part's file is opened while the first task flies
+            for b, group in enumerate(blocks):
+                built = build_block(group) if nxt is None else nxt.result()
+                nxt = helper.submit(build_block, blocks[b + 1]) if b + 1 < len(blocks) else None
+                for t, (recs, tb) in zip(group, built):
+                    k, lo, hi = t
+                    rows = traj_rows(np.arange(lo, hi))
+                    if job is not None:
+                        hand_over(job)
+                    elif first:
+                        pending.append(helper.submit(open_ahead, todo[0]))
+                    first = False
+                    ts = time.perf_counter()
+                    if recs is None:
+                        n = hi - lo
+                        res = (k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [])
+                    else:
+                        res = (k, lo) + simulate_chunk(k, recs, rows, traj_every)[1:]
+                    job = handle(res + ((os.getpid(), ts, time.perf_counter()),))
+            if job is not None:
+                hand_over(job)
         else:
             from joblib import delayed
 
             for res in par(delayed(simulate_task)(*task_args(t)) for t in tasks):
-                handle(res)
+                job = handle(res)
+                if job is not None:
+                    hand_over(job)
         for f in pending:
             f.result()
     except KeyboardInterrupt:
-        _drain(helper, pending)
+        _drain(helper, pending, writers)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, "interrupted")) from None
     except Exception as e:  # a dead worker (loky TerminatedWorkerError), a full disk, ...
-        _drain(helper, pending)
+        _drain(helper, pending, writers)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, _why(e))) from e
     helper.shutdown()
+    _discard(writers)
     bar.close()
     t_fan = time.perf_counter() - t_fan
 
@@ -605,14 +702,24 @@ def _balance(stamps, t0):
             "last_task_end_s": max(ends) if ends else 0.0}
 
 
-def _drain(writer, pending):
-    """Keep every finished chunk: let the queued part writes complete."""
+def _drain(writer, pending, writers):
+    """Keep every finished chunk: let the queued part writes complete; delete the files opened ahead."""
     for f in pending:
         try:
             f.result()
         except Exception:
             pass
     writer.shutdown(wait=True)
+    _discard(writers)
+
+
+def _discard(writers):
+    for w in writers.values():
+        try:
+            w.discard()
+        except Exception:
+            pass
+    writers.clear()
 
 
 def _why(e):

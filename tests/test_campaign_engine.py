@@ -328,3 +328,23 @@ def test_task_split_never_changes_the_dataset(tmp_path):
     assert r2.timing["tasks"] == 12 and sum(w["tasks"] for w in r2.timing["workers"].values()) == 12
     ref = part_bytes(tmp_path / "whole")
     assert part_bytes(tmp_path / "split1") == ref and part_bytes(tmp_path / "split2") == ref
+
+
+def test_resume_of_a_complete_dataset_starts_no_workers_and_keeps_stderr_clean(tmp_path):
+    # nothing to run: no worker pool, no task started then cancelled (joblib's "tasks ... have been
+    # cancelled" UserWarning), the same summary; a refused directory prints its one error line only
+    camp = write_campaign(tmp_path, runs=16, chunk=8)
+    d = tmp_path / "out"
+    mc.run_campaign(camp, d, jobs=2)
+    before = part_bytes(d)
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--jobs", "2", "--quiet"]
+    p = subprocess.run(cmd + ["--resume"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    assert "resumed: 2 chunks kept, 0 run" in p.stdout
+    assert part_bytes(d) == before
+    p = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.strip().splitlines() == [p.stderr.strip()], p.stderr
+    assert "already holds a complete dataset" in p.stderr and "Warning" not in p.stderr
+    r = mc.run_campaign(camp, d, resume=True, jobs=2)
+    assert r.chunks_run == 0 and r.complete and r.timing["workers_warmed"] == 0
