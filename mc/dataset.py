@@ -135,8 +135,23 @@ def runs_table(inputs, run_ids, values, seeds, out, reasons):
             num_array(codes, np.int32)]
     cols += [num_array(values[i["column"]]) for i in inputs]
     cols.append(num_array(seeds, np.int64))
-    cols += [num_array(out[n]) for n, _, _ in OUTPUT_COLUMNS]
+    cols += _output_arrays(out)
     return pa.Table.from_arrays(cols, schema=runs_schema(inputs))
+
+
+def _output_arrays(out):
+    """The float64 output columns of an OUT_DTYPE array: one copy of the packed block, not one per field."""
+    import pyarrow as pa
+
+    names = [n for n, _, _ in OUTPUT_COLUMNS]
+    dt = out.dtype
+    o0 = dt.fields[names[0]][1]
+    packed = all(dt.fields[n][0] == np.float64 and dt.fields[n][1] == o0 + 8 * j for j, n in enumerate(names))
+    if not (packed and len(out) and out.ndim == 1 and out.flags.c_contiguous):
+        return [num_array(out[n]) for n in names]
+    M = np.ndarray((len(out), len(names)), np.float64, buffer=out, offset=o0, strides=(dt.itemsize, 8)).T.copy()
+    f64 = pa.float64()
+    return [pa.Array.from_buffers(f64, len(out), [None, pa.py_buffer(M[j])]) for j in range(len(names))]
 
 
 def _tmp(path):
