@@ -98,8 +98,8 @@ def main(argv=None):
           f"(kernel alone in 2 processes: {100 * kern1[0] / kern2[0]:.0f} % as fast)")
     print(f"engine overhead     {over_ms[0]:.4f} / {over_ms[1]:.4f} ms/run = {100 * over[0]:.1f} % / {100 * over[1]:.1f} % "
           f"of the kernel's time (target <= 5 %) {ok(over[0] <= 0.05)}")
-    print(f"  defined as        (fan-out wall - kernel + sampling) / runs, jobs 1; fan-out = records, kernel, "
-          f"Parquet parts on disk")
+    print("  defined as        (fan-out wall - kernel + sampling) / runs, jobs 1; fan-out = records, kernel, "
+          "Parquet parts on disk")
     print(f"  engine CPU        {1e3 * _stats([t['write_s'] for t in t1s])[0] / n:.4f} ms/run writing parts "
           f"(overlapped with the kernel by a helper thread)")
     print(f"fixed start-up      {_stats([r[0] - r[1]['fanout_s'] - r[1]['sample_s'] for r in res[1]])[0]:6.2f} s   "
@@ -112,8 +112,8 @@ def main(argv=None):
           f"{1e3 * idle[0]:.1f} / {1e3 * idle[1]:.1f} ms for the last; last part written "
           f"{1e3 * tail[0]:.1f} / {1e3 * tail[1]:.1f} ms after the last task")
     print(f"parallel efficiency {100 * eff_best:5.1f} % / {100 * eff_med:.1f} %  (target >= 90 %) {ok(eff_best >= 0.9)}")
-    print(f"  defined as        T_fanout(jobs 1) / (2 x T_fanout(jobs 2)): kernel + engine time with one job "
-          f"over twice the fan-out wall with two")
+    print("  defined as        T_fanout(jobs 1) / (2 x T_fanout(jobs 2)): kernel + engine time with one job "
+          "over twice the fan-out wall with two")
     print(f"  whole command     {100 * w1[0] / (2 * w2[0]):5.1f} %")
     print(f"status counts       {json.dumps({k: v for k, v in counts.items() if v})}")
 

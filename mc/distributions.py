@@ -219,7 +219,7 @@ def make_distribution(spec, nominal, file="<campaign>", key="distribution"):
         a = -math.inf if low is None else (low - mean) / sigma
         b = math.inf if high is None else (high - mean) / sigma
         if a > 30 or b < -30:
-            raise InputError(file, key, f"the bounds leave no probability (more than 30 sigma from the mean)")
+            raise InputError(file, key, "the bounds leave no probability (more than 30 sigma from the mean)")
         return stats.truncnorm(a, b, loc=mean, scale=sigma)
 
     if kind == "triangular":

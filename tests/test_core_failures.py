@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from core.params import (STATUS, STATUS_DEPLETED, STATUS_GROUND, STATUS_NOT_CONVERGED, STATUS_OK,
+from core.params import (STATUS, STATUS_GROUND, STATUS_NOT_CONVERGED, STATUS_OK,
                          STATUS_TIMEOUT)
 from core.sim import simulate_batch
 
