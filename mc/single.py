@@ -11,28 +11,6 @@ from core.params import OUTPUTS, STATUS, TRAJ_COLUMNS
 from core.sim import simulate_one
 
 
-def reason(row):
-    """A sentence saying why a run ended (from its output record)."""
-    code = int(row["status"])
-    t = float(row["t_event"])
-    if code == 0:
-        return ""
-    if code == 1:
-        return f"guidance did not converge at t = {t:.2f} s after {int(row['iter_last'])} iterations"
-    if code == 2:
-        return f"last stage ran out of propellant at t = {t:.2f} s before cut-off"
-    if code == 3:
-        return f"vehicle fell below the ground at t = {t:.2f} s"
-    if code == 4:
-        return f"state became non-finite at t = {t:.2f} s"
-    if code == 5:
-        return f"time limit reached at t = {t:.2f} s without cut-off"
-    if code == 7:
-        return (f"cut off at t = {t:.2f} s on an orbit whose perigee is {row['perigee_alt'] / 1e3:.1f} km"
-                " (below the scenario's floor): orbit not reached")
-    return STATUS.get(code, "unknown")
-
-
 _REASON_FMT = {
     1: "guidance did not converge at t = {t:.2f} s after {it} iterations",
     2: "last stage ran out of propellant at t = {t:.2f} s before cut-off",
@@ -42,6 +20,18 @@ _REASON_FMT = {
     7: ("cut off at t = {t:.2f} s on an orbit whose perigee is {p:.1f} km"
         " (below the scenario's floor): orbit not reached"),
 }
+
+
+def reason(row):
+    """A sentence saying why a run ended (from its output record)."""
+    code = int(row["status"])
+    if code == 0:
+        return ""
+    fmt = _REASON_FMT.get(code)
+    if fmt is None:
+        return STATUS.get(code, "unknown")
+    return fmt.format(t=float(row["t_event"]), it=int(row["iter_last"]) if code == 1 else 0,
+                      p=float(row["perigee_alt"]) / 1e3)
 
 
 def reasons(out):
