@@ -272,8 +272,7 @@ def check_out_dir(out, camp, resume):
     if out.exists():
         if not out.is_dir():
             raise InputError("command line", key, f"{str(out)!r} exists and is not a directory")
-        entries = [e for e in out.iterdir()]
-        if not entries:
+        if not any(out.iterdir()):
             if not os.access(out, os.W_OK | os.X_OK):
                 raise InputError("command line", key, f"directory {str(out)!r} is not writable")
             return "new"
@@ -667,11 +666,12 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     t_fan = time.perf_counter() - t_fan
 
     t0 = time.perf_counter()
-    for k in ds.done_chunks(out) & set(range(camp.n_chunks)):
+    finished = ds.done_chunks(out) & set(range(camp.n_chunks))
+    for k in finished:
         if k not in codes:
             codes[k] = _chunk_codes(out, k)
     counts = _count(codes)
-    complete = len(ds.done_chunks(out) & set(range(camp.n_chunks))) == camp.n_chunks
+    complete = len(finished) == camp.n_chunks
     timing = {"total_s": time.perf_counter() - t_begin, "parse_s": t_parse, "sample_s": t_sample, "warm_s": t_warm,
               "worker_wait_s": t_wait, "fanout_s": t_fan, "kernel_s": kernel_s, "write_s": write_s, "finalize_s": time.perf_counter() - t0, "jobs": jobs,
               "workers_warmed": len(worker_pids), "runs_simulated": int(sum(len(camp.chunk_ids(k)) for k in todo)),

@@ -373,12 +373,12 @@ class Scenario:
 
     def check_parameter(self, path, applies_to, file, key):
         """Raise :class:`InputError` unless ``path`` can be dispersed for ``applies_to``."""
-        if applies_to in ("truth", "both") and path not in self.parameters():
+        if applies_to in ("truth", "both") and path not in (known := self.parameters()):
             raise InputError(file, key, f"unknown parameter path {path!r} for this scenario "
-                                        f"(known: {', '.join(self.parameters())})")
-        if applies_to in ("guidance", "both") and path not in self.knowledge():
+                                        f"(known: {', '.join(known)})")
+        if applies_to in ("guidance", "both") and path not in (known := self.knowledge()):
             raise InputError(file, key, f"the guidance has no knowledge of {path!r} "
-                                        f"(it knows: {', '.join(self.knowledge())})")
+                                        f"(it knows: {', '.join(known)})")
 
     # ---- records -------------------------------------------------------------------
     def records(self, n=1, truth=None, knowledge=None, seeds=None):
