@@ -65,6 +65,18 @@ def thrust_direction(t, law):
 
 
 @jit
+def _half_step_rotations(a, cd, sd):
+    """cos/sin of ``a``, ``a + d`` and ``a + 2 d`` from ``cos d = cd``, ``sin d = sd`` (angle addition)."""
+    c0 = math.cos(a)
+    s0 = math.sin(a)
+    c1 = c0 * cd - s0 * sd
+    s1 = s0 * cd + c0 * sd
+    c2 = c1 * cd - s1 * sd
+    s2 = s1 * cd + c1 * sd
+    return c0, s0, c1, s1, c2, s2
+
+
+@jit
 def step_directions(t, h, law):
     """Thrust directions (xyz) at ``t``, ``t + h/2`` and ``t + h`` for one RK4 step.
 
@@ -84,26 +96,12 @@ def step_directions(t, h, law):
         law[SL_SDP] = math.sin(law[SL_P1] * hh)
         law[SL_CDY] = math.cos(law[SL_Y1] * hh)
         law[SL_SDY] = math.sin(law[SL_Y1] * hh)
-    cd = law[SL_CDP]
-    sd = law[SL_SDP]
-    cp0 = math.cos(gp)
-    sp0 = math.sin(gp)
-    cp1 = cp0 * cd - sp0 * sd
-    sp1 = sp0 * cd + cp0 * sd
-    cp2 = cp1 * cd - sp1 * sd
-    sp2 = sp1 * cd + cp1 * sd
+    cp0, sp0, cp1, sp1, cp2, sp2 = _half_step_rotations(gp, law[SL_CDP], law[SL_SDP])
     if gy == 0.0 and law[SL_Y1] == 0.0:
         cy0 = cy1 = cy2 = 1.0
         sy0 = sy1 = sy2 = 0.0
     else:
-        cdy = law[SL_CDY]
-        sdy = law[SL_SDY]
-        cy0 = math.cos(gy)
-        sy0 = math.sin(gy)
-        cy1 = cy0 * cdy - sy0 * sdy
-        sy1 = sy0 * cdy + cy0 * sdy
-        cy2 = cy1 * cdy - sy1 * sdy
-        sy2 = sy1 * cdy + cy1 * sdy
+        cy0, sy0, cy1, sy1, cy2, sy2 = _half_step_rotations(gy, law[SL_CDY], law[SL_SDY])
     c = law[SL_CG]
     sg = law[SL_SG]
     k0 = cp0 * cy0
