@@ -1,0 +1,842 @@
+"""Optimal reference ascent: minimum-propellant steering by direct multiple shooting (CasADi + Ipopt).
+
+The one module of :mod:`core` that is not numba: it is not in the hot path
+(one solve per scenario), and it imports CasADi only inside its functions, so
+``import core`` does not need CasADi.
+
+Problem (thesis Section 4.1.3, eqs 3.6, 3.7)
+--------------------------------------------
+From the ignition state (the release drop is flown first, as the simulator
+flies it), fly the stage sequence of :func:`core.propulsion.stage_phases` --
+for the thesis's vehicle *stage 1 burn* (160 s), *coast* (5 s), *stage 2 burn*
+-- with the thrust direction as the control, and reach the target orbit with
+the least propellant.  The burns of all but the last stage and the coasts have
+their durations fixed by the vehicle (burn time or depletion); the last burn's
+duration ``T`` is free, so at fixed thrust and mass flow the minimum
+propellant ``J = int mdot dt`` (eq 3.6) is the minimum time ``T`` (eq 3.7),
+which is what is minimised.  ``T`` is bounded by the last stage's propellant.
+
+Dynamics: the simulator's (:func:`core.sim._rhs`, thesis eqs 2.27-2.29):
+inverse-square gravity (eq 2.37), drag ``D = -1/2 rho |v_a| S Cd(M) v_a``
+against the air-relative velocity (eqs 2.31, 2.32, rotating Earth if the
+record says so), the 1976 standard atmosphere (:mod:`core.atmosphere`, eqs
+2.38-2.55 corrected) written symbolically with the same layer equations
+(:func:`atmosphere_casadi`; the simulator interpolates a 5 m table of them,
+within 1e-7 relative), the same piecewise-linear ``Cd(Mach)`` table clamped at
+its ends (:func:`cd_casadi`), the same ``rho_scale``/``cd_scale``, thrust
+``F = mdot g0 Isp`` and exactly linear mass (eq 2.29), jettison masses at
+burnout.
+
+Control: pitch ``gp`` and yaw ``gy`` of the thrust direction in the xyz frame,
+``u = (cos gp cos gy, sin gp cos gy, sin gy)`` (eq 3.52 with ``Gamma = 0``),
+continuous and piecewise linear in time within each burn (values at the
+nodes are the unknowns; they may jump between burns).  That is exactly a
+sequence of the simulator's own steering laws (linear angles over an
+interval), so the solution can be flown by :func:`core.sim.rk4_step`
+unchanged (:func:`core.replay.replay`).
+
+Terminal constraints: the insertion conditions the simulator's IGM targets,
+in the klm frame placed at the final position (:func:`core.sim.velocity_error`,
+eq 4.2 with 4.2c corrected): radius in the target plane ``sqrt(x^2 + y^2) =
+r_f``, out-of-plane position ``z = 0``, horizontal and radial velocity
+``v_k = v_f cos fpa_f``, ``v_l = v_f sin fpa_f``, out-of-plane velocity
+``v_z = 0``.  Five conditions (radius, speed, flight-path angle, orbit plane);
+the downrange position is free, as for IGM.
+
+Transcription: direct multiple shooting.  The flight is cut into
+``n_intervals`` intervals spread over the phases in proportion to their
+durations; across each interval the state (position, velocity; scaled by
+100 km and 1 km/s) is propagated by classical RK4 steps of the same form as
+the simulator's (:func:`core.sim.rk4_step`: mass exact, angles evaluated at the
+step's start, middle and end), at most ``step`` long (default: the scenario's
+``dt``); continuity at the nodes is a constraint.  The last burn's intervals
+scale with ``T``.  Ipopt (bundled with CasADi) solves the NLP with exact
+second derivatives, from a warm start on the IGM trajectory of the same
+record (:func:`core.sim.simulate_one`).
+
+The thesis used FALCON.m (direct collocation) with Ipopt, three phases, and
+reports only the cost (Table 4.5: 6200.3 kg, 24.330 MN s) and the
+trajectories (Figs 4.7-4.10).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .atmosphere import G0_ATM, GAMMA, H_TOP, R0_GEOPOT, R_AIR, T_TOP, _HB, _LB, _PB, _TB
+from .frames import to_klm
+from .gravity import gravity
+from .params import MAX_STAGES
+from .propulsion import PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
+from .replay import _one, ignition_state, replay
+
+L_SCALE = 1.0e5  # m, position scale of the NLP variables
+V_SCALE = 1.0e3  # m/s, velocity scale
+RESIDUALS = ("eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm")
+
+
+def _ca():
+    try:
+        import casadi
+    except ImportError as e:  # pragma: no cover - casadi is a declared dependency
+        raise ImportError("core.optimal needs CasADi (pip install 'casadi>=3.6')") from e
+    return casadi
+
+
+# ---------------------------------------------------------------------------------------------
+# Symbolic models (the simulator's equations, in CasADi)
+# ---------------------------------------------------------------------------------------------
+def atmosphere_casadi(h):
+    """Density (kg/m^3) and speed of sound (m/s) of the 1976 atmosphere, CasADi-symbolic.
+
+    The layer equations of :func:`core.atmosphere.atmosphere` (thesis eqs
+    2.38-2.55 corrected; NOAA-S/T 76-1562) in geopotential altitude
+    ``H = r0 h / (r0 + h)``, selected by ``if_else``; density zero at and above
+    ``H = 84 852 m`` (86 km geometric).  Each layer's formula is evaluated at
+    ``H`` clamped into its own layer, so that the branches not selected stay
+    finite (``if_else`` evaluates both, and so do their derivatives).  Below
+    0 m the lowest layer is extrapolated, as in the numba model.
+
+    Parameters
+    ----------
+    h : casadi.SX, casadi.MX, casadi.DM or float
+        Geometric altitude, m.
+
+    Returns
+    -------
+    rho, a : same type as ``h``
+        Density (kg/m^3) and speed of sound ``sqrt(gamma R T)`` (m/s, eq 2.38).
+    """
+    ca = _ca()
+    H = R0_GEOPOT * h / (R0_GEOPOT + h)
+    n = len(_HB)
+    rho_l = []
+    T_l = []
+    for i in range(n):
+        hi = _HB[i + 1] if i + 1 < n else H_TOP
+        Hc = ca.fmin(H, hi) if i == 0 else ca.fmin(ca.fmax(H, _HB[i]), hi)
+        dh = Hc - _HB[i]
+        if _LB[i] == 0.0:
+            T = _TB[i] + 0.0 * dh
+            p = _PB[i] * ca.exp(-G0_ATM * dh / (R_AIR * _TB[i]))
+        else:
+            T = _TB[i] + _LB[i] * dh
+            p = _PB[i] * (T / _TB[i]) ** (-G0_ATM / (R_AIR * _LB[i]))
+        rho_l.append(p / (R_AIR * T))
+        T_l.append(T)
+    above = H >= H_TOP
+    rho = ca.if_else(above, 0.0, rho_l[-1])
+    T = ca.if_else(above, T_TOP, T_l[-1])
+    for i in range(n - 2, -1, -1):
+        below = H < _HB[i + 1]
+        rho = ca.if_else(below, rho_l[i], rho)
+        T = ca.if_else(below, T_l[i], T)
+    return rho, ca.sqrt(GAMMA * R_AIR * T)
+
+
+def cd_casadi(mach, mach_tab, cd_tab):
+    """Linear interpolation of a Cd table clamped at both ends, CasADi-symbolic.
+
+    The same function as :func:`core.aero.cd_lookup`, written as a sum of
+    clamped ramps ``Cd = Cd_0 + sum_i s_i clamp(M - M_i, 0, M_{i+1} - M_i)``.
+
+    Parameters
+    ----------
+    mach : casadi expression
+        Mach number, -.
+    mach_tab, cd_tab : sequence of float
+        Increasing Mach breakpoints and the drag coefficients at them.
+    """
+    ca = _ca()
+    cd = cd_tab[0] + 0.0 * mach
+    for i in range(len(mach_tab) - 1):
+        dm = mach_tab[i + 1] - mach_tab[i]
+        slope = (cd_tab[i + 1] - cd_tab[i]) / dm
+        if slope != 0.0:
+            cd = cd + slope * ca.fmin(ca.fmax(mach - mach_tab[i], 0.0), dm)
+    return cd
+
+
+def drag_casadi(rec, r, v):
+    """Drag force (N), dynamic pressure (Pa) and Mach number (-), CasADi-symbolic.
+
+    :func:`core.sim.aero_force` in CasADi: ``D = -1/2 rho |v_a| S Cd(M) v_a``
+    with ``v_a = v - omega x r`` (eqs 2.31, 2.32), ``rho`` and ``Cd`` scaled by
+    the record's ``rho_scale`` and ``cd_scale``; zero when the record has no
+    atmosphere.
+
+    Parameters
+    ----------
+    rec : record of :data:`core.params.RUN_DTYPE`
+    r, v : casadi 3-vectors
+        Position (m) and inertial velocity (m/s) in xyz.
+    """
+    ca = _ca()
+    if int(rec["atmo_on"]) == 0:
+        return 0.0 * r, 0.0 * r[0], 0.0 * r[0]
+    va = v
+    if int(rec["rot_on"]) != 0:
+        va = v - ca.cross(ca.DM(np.asarray(rec["omega"], dtype=float)), r)
+    h = ca.norm_2(r) - float(rec["re"])
+    rho, snd = atmosphere_casadi(h)
+    rho = rho * float(rec["rho_scale"])
+    V = ca.norm_2(va)
+    mach = V / snd
+    n = int(rec["n_cd"])
+    cd = cd_casadi(mach, [float(x) for x in rec["cd_mach"][:n]],
+                   [float(x) for x in rec["cd_val"][:n]]) * float(rec["cd_scale"])
+    hv = 0.5 * rho * V
+    return -hv * float(rec["area"]) * cd * va, hv * V, mach
+
+
+# ---------------------------------------------------------------------------------------------
+# Result objects
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class Replay:
+    """Re-flight of a steering history with the simulator's integrator (:func:`core.replay.replay`).
+
+    Attributes
+    ----------
+    refine : int
+        RK4 steps per NLP step (1: the NLP's own steps).
+    step : float
+        Longest RK4 step, s.
+    final : ndarray (7,)
+        Final position (m), velocity (m/s), mass (kg).
+    total_impulse : float
+        N s.
+    propellant_used : float
+        kg.
+    residuals : dict
+        Insertion errors ``eps_rl, eps_rm`` (m), ``eps_vk, eps_vl, eps_vm`` (m/s).
+    position_diff, velocity_diff : float
+        ``|r - r_opt|`` (m) and ``|v - v_opt|`` (m/s) at the end, against the
+        NLP's final state.
+    traj : ndarray (n, 15)
+        Time history, columns :data:`core.params.TRAJ_COLUMNS` (every RK4 step;
+        pitch and yaw in the xyz frame).
+    """
+
+    refine: int
+    step: float
+    final: np.ndarray
+    total_impulse: float
+    propellant_used: float
+    residuals: dict
+    position_diff: float
+    velocity_diff: float
+    traj: np.ndarray = field(repr=False)
+
+
+@dataclass
+class OptimalResult:
+    """Solution of the optimal reference problem (:func:`solve_optimal`).
+
+    Attributes
+    ----------
+    converged : bool
+        Ipopt reported success.
+    status : str
+        Ipopt's return status.
+    iterations : int
+        Ipopt iterations.
+    solve_time, build_time : float
+        Wall time of the Ipopt solve and of building the NLP, s.
+    time_of_flight : float
+        Ignition to insertion, s.
+    last_burn : float
+        Duration of the last (free) burn, s.
+    propellant_used, final_mass : float
+        kg (the propellant excludes jettisoned masses).
+    total_impulse : float
+        Integral of thrust, N s.
+    residuals : dict
+        Insertion errors of the NLP's final state in the klm frame (as
+        :func:`core.sim` reports them): ``eps_rl, eps_rm`` (m), ``eps_vk,
+        eps_vl, eps_vm`` (m/s).
+    t, position, velocity, mass, pitch, yaw, phase : ndarray
+        Node histories of the NLP: time from ignition (s), xyz position (m,
+        (n, 3)), velocity (m/s, (n, 3)), mass (kg), thrust pitch and yaw in the
+        xyz frame (rad, nan in coasts), phase index.  A node shared by two
+        phases appears twice (its controls and mass may differ across the
+        boundary).
+    intervals : dict of ndarray
+        The steering history in the form :func:`core.replay.replay` flies.
+    n_intervals : int
+        Shooting intervals (all phases).
+    step : float
+        Longest RK4 step of the transcription, s.
+    phases : ndarray (nph, 6)
+        The stage sequence (:func:`core.propulsion.stage_phases`), last burn
+        end set to the solution's cut-off.
+    insertion_range_angle : float
+        The range angle the insertion point was held at, rad (nan: free).
+    final_range_angle : float
+        Range angle ``atan2(x, y)`` of the final position, rad.
+    warm_start : dict
+        The IGM run used as the initial guess: ``time_of_flight`` (s),
+        ``propellant_used`` (kg), ``status`` (code).
+    replay : Replay
+        The same-step re-flight with :func:`core.sim.rk4_step`.
+    """
+
+    converged: bool
+    status: str
+    iterations: int
+    solve_time: float
+    build_time: float
+    time_of_flight: float
+    last_burn: float
+    propellant_used: float
+    final_mass: float
+    total_impulse: float
+    residuals: dict
+    t: np.ndarray = field(repr=False)
+    position: np.ndarray = field(repr=False)
+    velocity: np.ndarray = field(repr=False)
+    mass: np.ndarray = field(repr=False)
+    pitch: np.ndarray = field(repr=False)
+    yaw: np.ndarray = field(repr=False)
+    phase: np.ndarray = field(repr=False)
+    intervals: dict = field(repr=False)
+    n_intervals: int = 0
+    step: float = 0.0
+    phases: np.ndarray = field(default=None, repr=False)
+    insertion_range_angle: float = math.nan
+    final_range_angle: float = math.nan
+    warm_start: dict = field(default_factory=dict)
+    replay: Replay | None = field(default=None, repr=False)
+
+    def trajectory(self):
+        """Time history of the same-step re-flight (:data:`core.params.TRAJ_COLUMNS`)."""
+        return None if self.replay is None else self.replay.traj
+
+    def summary(self):
+        """The figures of a Table 4.5-style row, as a flat dict (SI units).
+
+        Keys: ``converged``, ``status``, ``iterations``, ``solve_time`` (s),
+        ``build_time`` (s), ``time_of_flight`` (s), ``propellant_used`` (kg),
+        ``total_impulse`` (N s), ``final_mass`` (kg), the five residuals
+        ``eps_*`` (m, m/s), ``final_range_angle`` (rad), ``n_intervals``,
+        ``step`` (s), and the same-step re-flight's ``replay_position_diff``
+        (m), ``replay_velocity_diff`` (m/s).
+        """
+        d = {"converged": self.converged, "status": self.status, "iterations": self.iterations,
+             "solve_time": self.solve_time, "build_time": self.build_time,
+             "time_of_flight": self.time_of_flight, "propellant_used": self.propellant_used,
+             "total_impulse": self.total_impulse, "final_mass": self.final_mass}
+        d.update(self.residuals)
+        d.update({"final_range_angle": self.final_range_angle, "n_intervals": self.n_intervals,
+                  "step": self.step})
+        if self.replay is not None:
+            d["replay_position_diff"] = self.replay.position_diff
+            d["replay_velocity_diff"] = self.replay.velocity_diff
+        return d
+
+
+# ---------------------------------------------------------------------------------------------
+# Helpers
+# ---------------------------------------------------------------------------------------------
+def insertion_errors(rec, r, v):
+    """klm insertion errors of a state, as the simulator reports them (``_finish``, eq 4.2).
+
+    Parameters
+    ----------
+    rec : record of :data:`core.params.RUN_DTYPE`
+    r, v : array-like (3,)
+        Position (m) and velocity (m/s) in xyz.
+
+    Returns
+    -------
+    dict
+        ``eps_rl, eps_rm`` (m), ``eps_vk, eps_vl, eps_vm`` (m/s).
+    """
+    gam = math.atan2(r[0], r[1])
+    rk, rl, rm = to_klm(gam, float(r[0]), float(r[1]), float(r[2]))
+    vk, vl, vm = to_klm(gam, float(v[0]), float(v[1]), float(v[2]))
+    V = float(rec["tgt_v"])
+    fpa = float(rec["tgt_fpa"])
+    return {"eps_rl": rl - float(rec["tgt_r"]), "eps_rm": rm,
+            "eps_vk": vk - V * math.cos(fpa), "eps_vl": vl - V * math.sin(fpa), "eps_vm": vm}
+
+
+def steering_angles_xyz(rec, traj):
+    """Thrust pitch and yaw in the xyz frame, estimated from a recorded time history.
+
+    The simulator records the IGM angles in the klm frame of the law in force
+    (whose ``Gamma`` it does not record); this recovers the direction in xyz
+    from the motion itself: over each recorded powered step, the mean
+    acceleration ``(v_{k+1} - v_k) / dt`` minus gravity and drag per unit mass
+    at the step's midpoint is the thrust acceleration, whose direction gives
+    ``gp = atan2(a_y, a_x)``, ``gy = asin(a_z / |a|)``.  With one row per RK4
+    step (``rec_every = 1``) the error is second order in the step (below
+    1e-4 rad at 0.2 s on the thesis case).
+
+    Parameters
+    ----------
+    rec : record of :data:`core.params.RUN_DTYPE`
+    traj : ndarray (n, 15)
+        Time history, columns :data:`core.params.TRAJ_COLUMNS`.
+
+    Returns
+    -------
+    t, pitch, yaw, stage : ndarray
+        Step midpoints (s), angles (rad), stage index of each powered step.
+    """
+    from .sim import aero_force
+
+    rec = _one(rec)
+    traj = np.asarray(traj, dtype=float)
+    t = traj[:, 0]
+    dt = np.diff(t)
+    keep = np.flatnonzero((traj[1:, 13] > 0.0) & (dt > 1e-9) & (t[:-1] >= -1e-9))
+    k0 = keep
+    k1 = keep + 1
+    dtk = dt[keep][:, None]
+    a = (traj[k1, 4:7] - traj[k0, 4:7]) / dtk
+    rm = 0.5 * (traj[k0, 1:4] + traj[k1, 1:4])
+    vm = 0.5 * (traj[k0, 4:7] + traj[k1, 4:7])
+    mm = 0.5 * (traj[k0, 7] + traj[k1, 7])
+    mu = float(rec["mu"])
+    aT = np.empty_like(a)
+    for j in range(keep.size):
+        gx, gy, gz = gravity(rm[j, 0], rm[j, 1], rm[j, 2], mu)
+        dx, dy, dz, _, _ = aero_force(rec, rm[j, 0], rm[j, 1], rm[j, 2], vm[j, 0], vm[j, 1], vm[j, 2])
+        aT[j, 0] = a[j, 0] - gx - dx / mm[j]
+        aT[j, 1] = a[j, 1] - gy - dy / mm[j]
+        aT[j, 2] = a[j, 2] - gz - dz / mm[j]
+    n = np.linalg.norm(aT, axis=1)
+    pitch = np.arctan2(aT[:, 1], aT[:, 0])
+    yaw = np.arcsin(np.clip(aT[:, 2] / n, -1.0, 1.0))
+    return 0.5 * (t[k0] + t[k1]), pitch, yaw, traj[k1, 14].copy()
+
+
+def _phases(rec):
+    ph = np.zeros((2 * MAX_STAGES + 1, 6))
+    n = stage_phases(int(rec["n_stages"]), rec["st_isp"], rec["st_mdot"], rec["st_burn"],
+                     rec["st_prop"], rec["st_coast"], float(rec["g0"]), ph)
+    return ph[:n].copy()
+
+
+def _allocate(durations, n_total):
+    """Intervals per phase in proportion to the durations (at least one each; largest remainder)."""
+    d = np.asarray(durations, dtype=float)
+    share = d / d.sum() * n_total
+    n = np.maximum(1, np.floor(share).astype(int))
+    while n.sum() < n_total:
+        n[np.argmax(share - n)] += 1
+    while n.sum() > n_total and np.any(n > 1):
+        i = np.argmax(np.where(n > 1, n - share, -np.inf))
+        n[i] -= 1
+    return n
+
+
+# ---------------------------------------------------------------------------------------------
+# The NLP
+# ---------------------------------------------------------------------------------------------
+def _interval_function(rec, nsub, thrusting, cache):
+    """CasADi function: scaled state after one interval of ``nsub`` RK4 steps (rk4_step's form)."""
+    key = (nsub, thrusting)
+    if key in cache:
+        return cache[key]
+    ca = _ca()
+    z0 = ca.SX.sym("z0", 6)
+    m0 = ca.SX.sym("m0")
+    h = ca.SX.sym("h")
+    F = ca.SX.sym("F")
+    mdot = ca.SX.sym("mdot")
+    p0 = ca.SX.sym("p0")
+    p1 = ca.SX.sym("p1")
+    y0 = ca.SX.sym("y0")
+    y1 = ca.SX.sym("y1")
+    mu = float(rec["mu"])
+    xref = ca.DM([0.0, float(rec["re"]), 0.0, 0.0, 0.0, 0.0])
+    sc = ca.DM([L_SCALE] * 3 + [V_SCALE] * 3)
+    x = xref + sc * z0
+
+    def f(x, m, frac):
+        r = x[0:3]
+        v = x[3:6]
+        r2 = ca.sumsqr(r)
+        acc = -mu / (r2 * ca.sqrt(r2)) * r
+        D, _, _ = drag_casadi(rec, r, v)
+        acc = acc + D / m
+        if thrusting:
+            gp = p0 + (p1 - p0) * frac
+            gy = y0 + (y1 - y0) * frac
+            u = ca.vertcat(ca.cos(gp) * ca.cos(gy), ca.sin(gp) * ca.cos(gy), ca.sin(gy))
+            acc = acc + F / m * u
+        return ca.vertcat(v, acc)
+
+    hs = h / nsub
+    md = mdot if thrusting else 0.0
+    m = m0
+    for j in range(nsub):
+        a0 = j / nsub
+        ah = (j + 0.5) / nsub
+        a1 = (j + 1.0) / nsub
+        mh = m - 0.5 * hs * md
+        k1 = f(x, m, a0)
+        k2 = f(x + 0.5 * hs * k1, mh, ah)
+        k3 = f(x + 0.5 * hs * k2, mh, ah)
+        k4 = f(x + hs * k3, m - hs * md, a1)
+        x = x + hs / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        m = m - hs * md
+    z1 = (x - xref) / sc
+    fn = ca.Function(f"iv_{nsub}_{int(thrusting)}", [z0, m0, h, F, mdot, p0, p1, y0, y1], [z1])
+    cache[key] = fn
+    return fn
+
+
+def _warm_start(rec, traj, ph, t_nodes_list, burn):
+    """States and angles of the IGM time history at the node times (linear interpolation)."""
+    powered = traj[:, 0] >= -1e-9
+    tr = traj[powered]
+    t_all = tr[:, 0]
+    # unique times (keep the last row of any repeated time)
+    _, idx = np.unique(t_all[::-1], return_index=True)
+    idx = len(t_all) - 1 - idx
+    tr = tr[np.sort(idx)]
+    tm, gp, gy, st = steering_angles_xyz(rec, traj)
+    gp = np.unwrap(gp)
+    states = []
+    angles = []
+    for k, tn in enumerate(t_nodes_list):
+        states.append(np.stack([np.interp(tn, tr[:, 0], tr[:, 1 + j]) for j in range(6)]))
+        if burn[k]:
+            sel = st == ph[k, PH_STAGE]
+            if not np.any(sel):
+                sel = np.ones_like(st, dtype=bool)
+            angles.append(np.stack([np.interp(tn, tm[sel], gp[sel]), np.interp(tn, tm[sel], gy[sel])]))
+        else:
+            angles.append(None)
+    return states, angles
+
+
+def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None, tol=1e-10,
+                  max_iter=500, print_level=0):
+    """Solve the minimum-propellant ascent of a run record (see the module docstring).
+
+    Parameters
+    ----------
+    rec : record of :data:`core.params.RUN_DTYPE`
+        The true vehicle, environment, release, target (the guidance fields are
+        used only by the IGM warm start).
+    n_intervals : int
+        Shooting intervals over the whole flight from ignition (spread over the
+        phases in proportion to their durations, at least one each; the
+        controls are piecewise linear over them).  Default 105: about 2 s each
+        on the thesis case.
+    step : float, optional
+        Longest RK4 step inside an interval, s (default: ``rec.dt``, the
+        simulator's step).
+    insertion : {"orbit", "igm"} or float
+        ``"orbit"`` (default): the five insertion conditions IGM targets, the
+        downrange position free.  ``"igm"``: also the insertion point -- its
+        range angle ``atan2(x, y)`` fixed at the IGM run's (the warm start's)
+        final one, so the final position and velocity vectors are both fixed
+        (the thesis's "same end conditions" as IGM and E guidance).  A float:
+        that range angle, rad.
+    warm : (out, traj), optional
+        An IGM run of ``rec`` (:func:`core.sim.simulate_one` with
+        ``trajectory=True``, one row per step) to start from; flown here when
+        not given.
+    tol : float
+        Ipopt's convergence tolerance (on the scaled NLP).
+    max_iter : int
+        Ipopt's iteration limit.
+    print_level : int
+        Ipopt's output level (0: silent).
+
+    Returns
+    -------
+    OptimalResult
+        Always returned; ``converged`` says whether Ipopt succeeded.
+
+    Raises
+    ------
+    ValueError, TypeError
+        Bad arguments (not a run record, ``n_intervals`` below the number of
+        phases, ``step`` not positive).
+    """
+    rec = _one(rec)
+    if isinstance(n_intervals, bool) or not isinstance(n_intervals, (int, np.integer)):
+        raise TypeError(f"n_intervals must be an integer, got {n_intervals!r}")
+    step = float(rec["dt"]) if step is None else float(step)
+    if not (step > 0.0 and math.isfinite(step)):
+        raise ValueError(f"step must be a positive number of seconds, got {step!r}")
+    ph = _phases(rec)
+    nph = ph.shape[0]
+    if n_intervals < nph:
+        raise ValueError(f"n_intervals must be at least the number of phases ({nph}), got {n_intervals}")
+    if not ph[-1, PH_MDOT] > 0.0:
+        raise ValueError("the last phase of the stage sequence must be a burn")
+    if isinstance(insertion, str):
+        if insertion not in ("orbit", "igm"):
+            raise ValueError(f"insertion must be 'orbit', 'igm' or a range angle in rad, got {insertion!r}")
+    elif isinstance(insertion, bool) or not isinstance(insertion, (int, float, np.floating)) \
+            or not math.isfinite(float(insertion)):
+        raise ValueError(f"insertion must be 'orbit', 'igm' or a finite range angle in rad, got {insertion!r}")
+    ca = _ca()
+    t_build = time.perf_counter()
+
+    # ---- warm start: the IGM run of the same record ---------------------------------------
+    if warm is None:
+        from .sim import simulate_one
+
+        r1 = np.array([rec]).copy()
+        r1["rec_every"] = 1
+        warm = simulate_one(r1, trajectory=True)
+    wout, wtraj = warm
+    wout = np.atleast_1d(wout)[0]
+    t_last0 = ph[-1, PH_T0]
+    t_dep = ph[-1, PH_T1] - t_last0  # depletion of the last stage (inf if unlimited)
+    T_ref = float(wtraj[-1, 0]) - t_last0
+    if not (T_ref > 1.0):
+        T_ref = 0.5 * t_dep if math.isfinite(t_dep) else 10.0
+    if math.isfinite(t_dep):
+        T_ref = min(T_ref, t_dep)
+    T_max = t_dep if math.isfinite(t_dep) else 20.0 * T_ref
+
+    # ---- grid --------------------------------------------------------------------------------
+    dur = ph[:, PH_T1] - ph[:, PH_T0]
+    dur[-1] = T_ref
+    N = _allocate(dur, int(n_intervals))
+    burn = ph[:, PH_MDOT] > 0.0
+    nsub = np.maximum(1, np.ceil(dur / N / step - 1e-9).astype(int))
+    vex = ph[:, PH_VEX]
+    mdot = ph[:, PH_MDOT]
+    F = mdot * vex
+    jett = np.array([float(rec["st_jett"][int(ph[k, PH_STAGE])]) if burn[k] else 0.0
+                     for k in range(nph)])
+
+    # the simulator's ignition state (the warm start's t = 0 row), else the drop flown here
+    at0 = np.flatnonzero(wtraj[:, 0] == 0.0)
+    s_ign = wtraj[at0[-1], 1:8].copy() if at0.size else ignition_state(rec)
+    xref = np.array([0.0, float(rec["re"]), 0.0, 0.0, 0.0, 0.0])
+    sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
+
+    # ---- decision variables -------------------------------------------------------------------
+    ntot = int(N.sum())
+    Z = ca.MX.sym("Z", 6, ntot + 1)
+    U = [ca.MX.sym(f"U{k}", 2, int(N[k]) + 1) if burn[k] else None for k in range(nph)]
+    tau = ca.MX.sym("tau")
+    T = T_ref * tau
+    g = []
+    cache = {}
+    node0 = 0
+    m_start = s_ign[6]
+    mass_nodes = []  # per phase: list of expressions (numbers or MX) of node masses
+    for k in range(nph):
+        n_k = int(N[k])
+        Dk = T if k == nph - 1 else float(dur[k])
+        h_k = Dk / n_k
+        fn = _interval_function(rec, int(nsub[k]), bool(burn[k]), cache).map(n_k)
+        j = np.arange(n_k)
+        if k == nph - 1:
+            m_iv = m_start - mdot[k] * h_k * ca.DM(j.reshape(1, -1))
+            h_row = ca.repmat(h_k, 1, n_k)
+        else:
+            m_iv = ca.DM((m_start - mdot[k] * h_k * j).reshape(1, -1))
+            h_row = ca.DM(np.full((1, n_k), h_k))
+        if burn[k]:
+            Uk = U[k]
+            args = [Z[:, node0:node0 + n_k], m_iv, h_row, ca.DM(np.full((1, n_k), F[k])),
+                    ca.DM(np.full((1, n_k), mdot[k])), Uk[0, 0:n_k], Uk[0, 1:n_k + 1],
+                    Uk[1, 0:n_k], Uk[1, 1:n_k + 1]]
+        else:
+            zero = ca.DM.zeros(1, n_k)
+            args = [Z[:, node0:node0 + n_k], m_iv, h_row, zero, zero, zero, zero, zero, zero]
+        Zend = fn(*args)
+        g.append(ca.vec(Zend - Z[:, node0 + 1:node0 + n_k + 1]))
+        mass_nodes.append((m_start, h_k))
+        m_start = m_start - mdot[k] * Dk - jett[k]
+        node0 += n_k
+    # terminal conditions at the last node (scaled like the state)
+    zf = Z[:, ntot]
+    rf = xref[0:3] + L_SCALE * zf[0:3]
+    vf = V_SCALE * zf[3:6]
+    rxy = ca.sqrt(rf[0] ** 2 + rf[1] ** 2)
+    vk = (rf[1] * vf[0] - rf[0] * vf[1]) / rxy
+    vl = (rf[0] * vf[0] + rf[1] * vf[1]) / rxy
+    Vt = float(rec["tgt_v"])
+    fpa = float(rec["tgt_fpa"])
+    g.append(ca.vertcat((rxy - float(rec["tgt_r"])) / L_SCALE, rf[2] / L_SCALE,
+                        (vk - Vt * math.cos(fpa)) / V_SCALE, (vl - Vt * math.sin(fpa)) / V_SCALE,
+                        vf[2] / V_SCALE))
+    if insertion == "orbit":
+        gam_f = math.nan
+    else:
+        gam_f = (math.atan2(float(wtraj[-1, 1]), float(wtraj[-1, 2])) if insertion == "igm"
+                 else float(insertion))
+        # downrange position in the klm frame of the fixed insertion point: k = 0 (eq 3.58a)
+        g.append((math.cos(gam_f) * rf[0] - math.sin(gam_f) * rf[1]) / L_SCALE)
+    w = [ca.vec(Z)] + [ca.vec(U[k]) for k in range(nph) if burn[k]] + [tau]
+    wsym = ca.vertcat(*w)
+    gsym = ca.vertcat(*g)
+
+    # ---- bounds and initial guess ---------------------------------------------------------
+    t_nodes = []
+    for k in range(nph):
+        Dk = T_ref if k == nph - 1 else float(dur[k])
+        t_nodes.append(ph[k, PH_T0] + Dk * np.arange(int(N[k]) + 1) / N[k])
+    st_guess, ang_guess = _warm_start(rec, wtraj, ph, t_nodes, burn)
+    Z0 = np.zeros((6, ntot + 1))
+    node0 = 0
+    for k in range(nph):
+        Z0[:, node0:node0 + int(N[k]) + 1] = ((st_guess[k].T - xref) / sc).T
+        node0 += int(N[k])
+    z_ign = (s_ign[:6] - xref) / sc
+    Z0[:, 0] = z_ign
+    lbZ = np.full((6, ntot + 1), -np.inf)
+    ubZ = np.full((6, ntot + 1), np.inf)
+    lbZ[:, 0] = ubZ[:, 0] = z_ign
+    x0 = [Z0.ravel(order="F")]
+    lbx = [lbZ.ravel(order="F")]
+    ubx = [ubZ.ravel(order="F")]
+    for k in range(nph):
+        if burn[k]:
+            a = ang_guess[k]
+            x0.append(a.ravel(order="F"))
+            lb = np.empty_like(a)
+            ub = np.empty_like(a)
+            lb[0] = -2.0 * math.pi
+            ub[0] = 2.0 * math.pi
+            lb[1] = -0.5 * math.pi
+            ub[1] = 0.5 * math.pi
+            lbx.append(lb.ravel(order="F"))
+            ubx.append(ub.ravel(order="F"))
+    x0.append([1.0])
+    lbx.append([1e-3 / T_ref])
+    ubx.append([T_max / T_ref])
+    x0 = np.concatenate(x0)
+    lbx = np.concatenate(lbx)
+    ubx = np.concatenate(ubx)
+
+    nlp = {"x": wsym, "f": tau, "g": gsym}
+    opts = {"ipopt.print_level": int(print_level), "print_time": False, "ipopt.sb": "yes",
+            "ipopt.tol": float(tol), "ipopt.max_iter": int(max_iter)}
+    solver = ca.nlpsol("optimal_ascent", "ipopt", nlp, opts)
+    build_time = time.perf_counter() - t_build
+    t0 = time.perf_counter()
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+    solve_time = time.perf_counter() - t0
+    stats = solver.stats()
+    xs = np.asarray(sol["x"]).ravel()
+
+    # ---- unpack ------------------------------------------------------------------------------
+    nz = 6 * (ntot + 1)
+    Zs = xs[:nz].reshape((6, ntot + 1), order="F")
+    off = nz
+    Us = []
+    for k in range(nph):
+        if burn[k]:
+            n_u = 2 * (int(N[k]) + 1)
+            Us.append(xs[off:off + n_u].reshape((2, int(N[k]) + 1), order="F"))
+            off += n_u
+        else:
+            Us.append(None)
+    T_opt = float(xs[off]) * T_ref
+    X = (Zs.T * sc + xref)
+    rows_t, rows_r, rows_v, rows_m, rows_p, rows_y, rows_k = [], [], [], [], [], [], []
+    iv = {k: [] for k in ("t0", "h", "nsub", "F", "mdot", "p0", "p1", "y0", "y1", "jett", "stage")}
+    node0 = 0
+    m_start = s_ign[6]
+    t_start = 0.0
+    for k in range(nph):
+        n_k = int(N[k])
+        Dk = T_opt if k == nph - 1 else float(dur[k])
+        h_k = Dk / n_k
+        j = np.arange(n_k + 1)
+        rows_t.append(t_start + h_k * j)
+        rows_r.append(X[node0:node0 + n_k + 1, 0:3])
+        rows_v.append(X[node0:node0 + n_k + 1, 3:6])
+        rows_m.append(m_start - mdot[k] * h_k * j)
+        if burn[k]:
+            rows_p.append(Us[k][0])
+            rows_y.append(Us[k][1])
+        else:
+            rows_p.append(np.full(n_k + 1, np.nan))
+            rows_y.append(np.full(n_k + 1, np.nan))
+        rows_k.append(np.full(n_k + 1, k))
+        iv["t0"].append(t_start + h_k * j[:-1])
+        iv["h"].append(np.full(n_k, h_k))
+        iv["nsub"].append(np.full(n_k, int(nsub[k])))
+        iv["F"].append(np.full(n_k, F[k] if burn[k] else 0.0))
+        iv["mdot"].append(np.full(n_k, mdot[k]))
+        iv["p0"].append(rows_p[-1][:-1])
+        iv["p1"].append(rows_p[-1][1:])
+        iv["y0"].append(rows_y[-1][:-1])
+        iv["y1"].append(rows_y[-1][1:])
+        jj = np.zeros(n_k)
+        if k > 0:
+            jj[0] = jett[k - 1]
+        iv["jett"].append(jj)
+        iv["stage"].append(np.full(n_k, ph[k, PH_STAGE]))
+        m_start = m_start - mdot[k] * Dk - jett[k]
+        t_start += Dk
+        node0 += n_k
+    iv = {k: np.concatenate(v) for k, v in iv.items()}
+    m_final = m_start + jett[-1]  # the last burn's jettison happens after insertion
+    rF = X[-1, 0:3]
+    vF = X[-1, 3:6]
+    impulse = float(np.sum(F[burn] * np.where(np.arange(nph)[burn] == nph - 1, T_opt, dur[burn])))
+    propellant = float(np.sum(mdot * np.where(np.arange(nph) == nph - 1, T_opt, dur)))
+    phases_out = ph.copy()
+    phases_out[-1, PH_T1] = phases_out[-1, PH_T0] + T_opt
+    res = OptimalResult(
+        converged=bool(stats.get("success", False)), status=str(stats.get("return_status", "")),
+        iterations=int(stats.get("iter_count", -1)), solve_time=solve_time, build_time=build_time,
+        time_of_flight=float(ph[-1, PH_T0] + T_opt), last_burn=float(T_opt), propellant_used=propellant,
+        final_mass=float(m_final), total_impulse=impulse, residuals=insertion_errors(rec, rF, vF),
+        t=np.concatenate(rows_t), position=np.concatenate(rows_r), velocity=np.concatenate(rows_v),
+        mass=np.concatenate(rows_m), pitch=np.concatenate(rows_p), yaw=np.concatenate(rows_y),
+        phase=np.concatenate(rows_k), intervals=iv, n_intervals=ntot,
+        step=float(np.max(np.where(np.arange(nph) == nph - 1, T_opt, dur) / N / nsub)),
+        phases=phases_out, insertion_range_angle=gam_f,
+        final_range_angle=math.atan2(float(rF[0]), float(rF[1])),
+        warm_start={"time_of_flight": float(wout["time_of_flight"]),
+                    "propellant_used": float(wout["propellant_used"]), "status": int(wout["status"])})
+    res.replay = replay_optimal(rec, res, refine=1)
+    return res
+
+
+def replay_optimal(rec, result, refine=1):
+    """Fly an optimal steering history open-loop with the simulator's integrator.
+
+    Parameters
+    ----------
+    rec : record of :data:`core.params.RUN_DTYPE`
+        The record the solution was computed for.
+    result : OptimalResult
+    refine : int
+        RK4 steps per NLP RK4 step (1: the same steps as the NLP; larger: a
+        finer step on the same steering law, a discretisation check).
+
+    Returns
+    -------
+    Replay
+    """
+    if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 1:
+        raise ValueError(f"refine must be an integer >= 1, got {refine!r}")
+    rec = _one(rec)
+    iv = dict(result.intervals)
+    iv["nsub"] = iv["nsub"] * int(refine)
+    s0 = np.concatenate([result.position[0], result.velocity[0], result.mass[:1]])
+    final, impulse, traj = replay(rec, iv, s0=s0, trajectory=True)
+    m_ign = s0[6]
+    jett = float(np.sum(iv["jett"]))
+    return Replay(refine=int(refine), step=float(np.max(iv["h"] / iv["nsub"])), final=final,
+                  total_impulse=impulse, propellant_used=float(m_ign - final[6] - jett),
+                  residuals=insertion_errors(rec, final[0:3], final[3:6]),
+                  position_diff=float(np.linalg.norm(final[0:3] - result.position[-1])),
+                  velocity_diff=float(np.linalg.norm(final[3:6] - result.velocity[-1])),
+                  traj=traj)
+
+
+__all__ = ["OptimalResult", "Replay", "atmosphere_casadi", "cd_casadi", "drag_casadi",
+           "insertion_errors", "replay_optimal", "solve_optimal", "steering_angles_xyz"]
