@@ -25,13 +25,16 @@ as one table, one row per run, columns in this order (the schema is
 
 Every file is written to a temporary name in the same directory and renamed
 into place (``os.replace``), so a part file either exists complete or not at
-all; an interrupted campaign keeps every finished chunk.
+all; an interrupted campaign keeps every finished chunk.  The temporary name
+is unique per writer (pid and a random suffix), so two hosts writing into a
+shared directory never write the same temporary file.
 """
 from __future__ import annotations
 
 import json
 import os
 import re
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -155,7 +158,8 @@ def _output_arrays(out):
 
 
 def _tmp(path):
-    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    """A temporary name beside ``path``, unique to this writer even among hosts sharing the directory."""
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:12]}")
 
 
 def _atomic(path, write):
@@ -233,16 +237,19 @@ def done_chunks(d):
 
 
 def remove_temporaries(d):
-    """Delete temporary files left by a killed writer (they never count as results)."""
+    """Delete temporary files left by a killed writer, and probe files of an interrupted Dask client.
+
+    Neither ever counts as results (pyarrow and pandas skip names that start with a dot).
+    """
     for sub in (Path(d), Path(d) / RUNS):
         if sub.is_dir():
             for f in sub.iterdir():
-                if f.name.startswith(".") and ".tmp-" in f.name and f.is_file():
-                    f.unlink()
+                if f.name.startswith(".") and (".tmp-" in f.name or f.name.startswith(".mc-probe-")) and f.is_file():
+                    f.unlink(missing_ok=True)
     t = Path(d) / TRAJ
     if t.is_dir():
         for f in t.rglob(".*.tmp-*"):
-            f.unlink()
+            f.unlink(missing_ok=True)
 
 
 def write_manifest(d, man):
