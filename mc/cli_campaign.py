@@ -1,11 +1,16 @@
 """Sub-commands ``run`` and ``rerun`` of ``python -m mc`` (a plugin of :mod:`mc.cli`).
 
 run CAMPAIGN.toml --out DIR [--runs N] [--jobs N] [--seed S] [--resume] [--quiet]
+                  [--backend local|dask] [--scheduler ADDRESS]
     Run a campaign into a dataset directory (see :mod:`mc.dataset`).  Prints a
     summary line: runs, failures by status, where the dataset is.  Exit status
     0 when the dataset is complete (failed runs are data, not errors), 2 for bad
     input (nothing created), 130 when interrupted and 1 when a worker died (the
     finished chunks are kept: ``--resume`` completes the dataset).
+    ``--backend dask`` runs the parts on a dask.distributed cluster: the one at
+    ``--scheduler`` (an address or a scheduler file), else a local cluster of
+    ``--jobs`` single-threaded worker processes (see :mod:`mc.dask_support`;
+    DIR must then be on a filesystem every worker sees at the same path).
 
 rerun DATASET --run ID [--json] [--trajectory OUT.parquet]
     Re-simulate one run from the inputs stored in the dataset and check that it
@@ -23,10 +28,18 @@ def register(sub):
     r.add_argument("campaign", help="campaign TOML file")
     r.add_argument("--out", required=True, metavar="DIR", help="dataset directory (created)")
     r.add_argument("--runs", type=int, metavar="N", help="number of runs (overrides the file)")
-    r.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1; -1: all cores)")
+    r.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="worker processes (default 1; -1: all cores); with --backend dask and no --scheduler, "
+                        "the workers of the local cluster")
     r.add_argument("--seed", type=int, metavar="S", help="campaign seed (overrides the file)")
     r.add_argument("--resume", action="store_true", help="finish an interrupted dataset in DIR")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--backend", default="local", metavar="{local,dask}",
+                   help="where the chunks run: local (joblib processes, the default) or dask (a dask.distributed "
+                        "cluster; needs the 'dask' extra)")
+    r.add_argument("--scheduler", metavar="ADDRESS",
+                   help="with --backend dask: the scheduler's address (tcp://host:8786) or scheduler file; "
+                        "default: a local cluster of --jobs workers")
     r.set_defaults(func=cmd_run)
 
     q = sub.add_parser("rerun", help="re-simulate one run of a dataset from its stored inputs")
@@ -42,7 +55,7 @@ def cmd_run(args):
 
     try:
         res = run_campaign(args.campaign, args.out, runs=args.runs, jobs=args.jobs, seed=args.seed,
-                           resume=args.resume, quiet=args.quiet)
+                           resume=args.resume, quiet=args.quiet, backend=args.backend, scheduler=args.scheduler)
     except CampaignInterrupted as e:
         print(f"error: {e}", file=sys.stderr)
         return 130 if str(e).startswith("interrupted") else 1

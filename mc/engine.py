@@ -208,6 +208,63 @@ def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
     return k, lo, out, errors, kt, trajs, (os.getpid(), t0, time.perf_counter())
 
 
+def write_part(out, k, inputs, ids, values, seeds, outrec, errors, trajs, writer=None):
+    """Write part ``k`` of the dataset in ``out`` (atomically) from its runs' inputs and outputs.
+
+    The one writer of part files, used by the parent's helper thread (local
+    backend) and by the Dask workers, so both write the same bytes.
+
+    Parameters
+    ----------
+    out : dataset directory
+    k : part number
+    inputs : manifest ``inputs`` list
+    ids : int64 array (n,), the part's run ids
+    values : dict column -> float64 array (n,), the part's sampled inputs
+    seeds : int64 array (n,)
+    outrec : ndarray of core.params.OUT_DTYPE (n,)
+    errors : dict row -> traceback text (runs that raised: ``exception`` rows)
+    trajs : list of (row, time history) to store under ``trajectories/``
+    writer : ds.PartWriter, optional
+        The part's file opened ahead (else opened here).
+    """
+    from .single import reasons as single_reasons
+
+    reasons = single_reasons(outrec)
+    for i, tb in errors.items():
+        reasons[i] = tb
+    for i, tr in trajs:
+        ds.write_trajectory(out, ids[i], tr)
+    table = ds.runs_table(inputs, ids, values, seeds, outrec, reasons)
+    w = writer or ds.PartWriter(ds.part_path(out, k), ds.runs_schema(inputs))
+    w.finish(table)
+
+
+class Balance:
+    """Load balance of a fan-out, accumulated task by task (memory: one entry per worker).
+
+    ``add(worker, start, end)`` with the task's clock stamps; :meth:`summary`
+    gives per worker the tasks flown, busy seconds and when its last task ended
+    (from ``t0``), and ``tail_idle_s``: how long the first worker to finish
+    waited for the last one.
+    """
+
+    def __init__(self, t0):
+        self.t0 = t0
+        self.workers = {}
+
+    def add(self, worker, start, end):
+        d = self.workers.setdefault(str(worker), {"tasks": 0, "busy_s": 0.0, "last_end_s": 0.0})
+        d["tasks"] += 1
+        d["busy_s"] += end - start
+        d["last_end_s"] = max(d["last_end_s"], end - self.t0)
+
+    def summary(self):
+        ends = [d["last_end_s"] for d in self.workers.values()]
+        return {"workers": self.workers, "tail_idle_s": (max(ends) - min(ends)) if ends else 0.0,
+                "last_task_end_s": max(ends) if ends else 0.0}
+
+
 #: with several jobs, parts are flown as about this many tasks per worker (load balance at the end)
 TASKS_PER_WORKER = 8
 #: with one job, the records of this many runs (at most; at least one task) are built in one call
@@ -325,19 +382,28 @@ def _read_samples(out, camp):
     return values, t.column("seed").to_numpy()
 
 
-def _chunk_codes(out, k):
-    """Status codes stored in part ``k`` (read back for chunks finished by an earlier process)."""
+def status_counts(codes):
+    """``{status code: runs}`` of an array of status codes (what the parent keeps of a part)."""
+    c, n = np.unique(np.asarray(codes, dtype=np.int64), return_counts=True)
+    return {int(a): int(b) for a, b in zip(c, n)}
+
+
+def _chunk_counts(out, k):
+    """Status counts of part ``k`` read back from its file (chunks finished by an earlier process)."""
     import pyarrow.parquet as pq
 
     t = pq.read_table(ds.part_path(out, k), columns=["status_code"])
-    return np.asarray(t.column(0).combine_chunks().to_numpy(zero_copy_only=False), dtype=np.int64)
+    return status_counts(t.column(0).combine_chunks().to_numpy(zero_copy_only=False))
 
 
-def _count(codes_by_chunk):
+def _count(counts_by_chunk):
     from core.params import STATUS
 
-    allc = np.concatenate(list(codes_by_chunk.values())) if codes_by_chunk else np.zeros(0, np.int64)
-    return {s: int(np.count_nonzero(allc == c)) for c, s in STATUS.items()}
+    tot = {}
+    for cnt in counts_by_chunk.values():
+        for c, n in cnt.items():
+            tot[c] = tot.get(c, 0) + n
+    return {s: int(tot.get(c, 0)) for c, s in STATUS.items()}
 
 
 def _progress(total, initial, quiet):
@@ -354,24 +420,64 @@ def _resolve_jobs(jobs):
     return (os.cpu_count() or 1) if jobs == -1 else jobs
 
 
-def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quiet=True, task_runs=None):
+#: backends of :func:`run_campaign`
+BACKENDS = ("local", "dask")
+#: with one job, the helper thread is handed at most this many part writes before the kernel waits
+#: for the oldest (a slow disk then slows the campaign instead of holding finished parts in memory)
+MAX_PENDING_WRITES = 4
+
+
+def _resolve_backend(backend, scheduler, jobs):
+    """Validate ``backend`` / ``scheduler`` / ``jobs``; for Dask, check that it is importable."""
+    if backend not in BACKENDS:
+        raise InputError("command line", "--backend", f"must be one of {', '.join(map(repr, BACKENDS))} "
+                                                       f"(got {backend!r})")
+    if backend == "local":
+        if scheduler is not None:
+            raise InputError("command line", "--scheduler", "is for --backend dask only")
+        return
+    from . import dask_support
+
+    dask_support.require_dask()
+    if scheduler is not None and jobs is not None:
+        raise InputError("command line", "--jobs", "not used with --scheduler: the cluster's workers run the "
+                                                   "chunks (--jobs sets the size of the local cluster started "
+                                                   "when no scheduler is given)")
+
+
+def run_campaign(campaign, out, runs=None, jobs=None, seed=None, resume=False, quiet=True, task_runs=None,
+                 backend="local", scheduler=None):
     """Run (or resume) a campaign and write its dataset.
 
     Parameters
     ----------
     campaign : path of a campaign TOML file, or a :class:`mc.campaign.Campaign`
-    out : path of the dataset directory (created; see :mod:`mc.dataset`)
+    out : path of the dataset directory (created; see :mod:`mc.dataset`).  With
+        the Dask backend it must be a path that every worker sees as the same
+        directory (a shared POSIX filesystem: local disk for a local cluster,
+        NFS or similar for a cluster; object storage is not supported).
     runs, seed : int, optional
         Override the file's ``runs`` / ``seed`` (part of the dataset's identity).
-    jobs : int
-        Worker processes (1: in this process; -1: all cores).
+    jobs : int, optional
+        Local backend: worker processes (1, the default: in this process; -1:
+        all cores).  Dask backend without ``scheduler``: the number of workers
+        of the local cluster (processes of one thread each; default 1).
     resume : bool
-        Finish an interrupted dataset of the same campaign in ``out``.
+        Finish an interrupted dataset of the same campaign in ``out`` (with any backend).
     quiet : bool
         No progress bar (it is also off when stderr is not a terminal).
     task_runs : int, optional
-        Runs per fan-out task (default: a whole part with one job, about
-        ``TASKS_PER_WORKER`` tasks per worker otherwise); never changes the dataset.
+        Local backend: runs per fan-out task (default: a whole part with one
+        job, about ``TASKS_PER_WORKER`` tasks per worker otherwise); never
+        changes the dataset.  The Dask backend flies one part per task.
+    backend : {"local", "dask"}
+        ``"local"``: joblib (loky) processes on this machine.  ``"dask"``: the
+        parts are tasks on a dask.distributed cluster (see :mod:`mc.dask_support`).
+    scheduler : str or distributed.Client, optional
+        Dask backend: the scheduler's address (``tcp://host:8786``), a scheduler
+        file (JSON, as written by ``dask scheduler --scheduler-file``) or a
+        connected client.  None: a ``LocalCluster`` of ``jobs`` worker processes
+        is started for the campaign and closed after it.
 
     Returns
     -------
@@ -380,19 +486,27 @@ def run_campaign(campaign, out, runs=None, jobs=1, seed=None, resume=False, quie
     Raises
     ------
     InputError
-        Bad campaign or options; nothing has been created.
+        Bad campaign or options (or no Dask scheduler at the address, workers
+        of another version, an output directory the workers cannot see);
+        nothing has been created.
     CampaignInterrupted
-        The fan-out stopped (Ctrl-C or a dead worker); finished chunks are kept,
-        ``resume=True`` completes the dataset.
+        The fan-out stopped (Ctrl-C, a dead local worker, a failed Dask task);
+        finished chunks are kept, ``resume=True`` completes the dataset.
     """
     t_begin = time.perf_counter()
-    jobs = _resolve_jobs(jobs)
+    _resolve_backend(backend, scheduler, jobs)
+    jobs = _resolve_jobs(1 if jobs is None else jobs)
     with contextlib.ExitStack() as stack:
         # kernels compiled / loaded in this process first (numba cache: no race between workers)
         t0 = time.perf_counter()
         warm_kernels()
         t_warm = time.perf_counter() - t0
         par = warm = None
+        if backend == "dask":
+            from .dask_support import DaskPlan
+
+            return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, None, None, task_runs,
+                        DaskPlan(scheduler, jobs))
         if jobs > 1 and resume:
             # a resume with nothing left to run starts no workers (nor tasks to cancel)
             campaign = _load(campaign, runs, seed)
@@ -443,13 +557,30 @@ def _close_quietly(gen):
         gen.close()
 
 
-def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs):
+def _peak_rss_mb():
+    """Peak resident memory of this process so far (MiB; Linux ``ru_maxrss`` is in KiB)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan=None):
     t0 = time.perf_counter()
     camp = _load(campaign, runs, seed)
     out = Path(out)
     mode = check_out_dir(out, camp, resume)
     t_parse = time.perf_counter() - t0
+    if plan is not None and not (mode == "resume" and _complete(out, camp)):
+        plan.start()  # connect to the scheduler / start the local cluster while the inputs are drawn
+    try:
+        return _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan,
+                            mode, t_parse)
+    finally:
+        if plan is not None:
+            plan.close()
 
+
+def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan, mode, t_parse):
     # --- everything drawn up front ------------------------------------------------------------
     t0 = time.perf_counter()
     if mode == "resume" and (out / ds.SAMPLES).is_file():
@@ -461,13 +592,21 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     t_sample = time.perf_counter() - t0
     from core.params import OUTPUTS, STATUS
     from core.sim import simulate_batch
-    from .single import outputs_dict, reasons as single_reasons
+    from .single import outputs_dict
 
     nominal = outputs_dict(simulate_batch(camp.scenario.records(1))[0])
 
     inputs = camp.inputs()
     import pyarrow.parquet  # noqa: F401  (a fixed cost, paid before the timed fan-out)
 
+    session = None
+    t_cluster = 0.0
+    if plan is not None and plan.started:
+        # a scheduler that cannot be reached, or workers of another version: bad input, nothing created
+        t0 = time.perf_counter()
+        session = plan.session()
+        t_cluster = time.perf_counter() - t0
+    created = not out.exists()
     (out / ds.RUNS).mkdir(parents=True, exist_ok=True)
     if mode == "resume":
         man = ds.read_manifest(out)
@@ -484,6 +623,13 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     ds.write_manifest(out, man)
     if fresh:
         ds.write_table(_samples_table(camp, values, seeds), out / ds.SAMPLES)
+    # the inputs are held once, as one (runs, columns) matrix; the per-column arrays are released
+    cols = [i["column"] for i in inputs]
+    X = np.column_stack([values[c] for c in cols]) if cols else np.zeros((camp.runs, 0))
+    del values
+    if session is not None:
+        # every worker must see this directory (a shared filesystem): checked before any task
+        session.check_out_dir(out, remove_on_failure=created if mode == "new" else None)
 
     done = ds.done_chunks(out)
     todo = [k for k in range(camp.n_chunks) if k not in done]
@@ -501,8 +647,83 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         return []
 
     build = RecordBuilder(camp.scenario, inputs)
+    bar = _progress(camp.runs, n_done_runs, quiet)
+    counts = {}  # part k -> {status code: runs}, for the summary (not the runs' rows)
+    stats = {"kernel_s": 0.0, "write_s": 0.0, "failures": 0, "max_in_flight": 0}
+    t_wait = 0.0
+    worker_pids = []
+    t_fan = time.perf_counter()
+    if session is not None:
+        balance = Balance(time.time())  # stamps of tasks on other hosts: wall clock
+        try:
+            for res in session.fly(todo, camp, build, X, seeds, traj_rows, traj_every, str(out.absolute()),
+                                   inputs, stats):
+                k, cnt, n_rows, n_fail, kt, wt, stamp = res
+                counts[k] = cnt
+                stats["kernel_s"] += kt
+                stats["write_s"] += wt
+                balance.add(*stamp)
+                if not bar.disable:
+                    stats["failures"] += n_fail
+                    bar.update(n_rows)
+                    bar.set_postfix(failed=stats["failures"], refresh=False)
+        except KeyboardInterrupt:
+            bar.close()
+            session.cancel()
+            session.remove_probe(out)
+            raise CampaignInterrupted(_stopped(out, camp, "interrupted", set(counts))) from None
+        except Exception as e:  # a task that raised, a task whose workers kept dying, a lost scheduler, ...
+            bar.close()
+            session.cancel()
+            session.remove_probe(out)
+            raise CampaignInterrupted(_stopped(out, camp, _why(e), set(counts))) from e
+        worker_pids = session.workers_warmed
+        tasks = todo
+        extra = {"backend": "dask", "scheduler": session.address, "cluster_s": t_cluster,
+                 "dask_workers": len(session.workers_warmed), "dask_key_prefix": session.prefix}
+    else:
+        balance = Balance(t_fan)
+        tasks, worker_pids, t_wait = _fly_local(
+            camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, seeds, traj_rows, traj_every, bar,
+            counts, stats, balance)
+        extra = {"backend": "local" if plan is None else "dask"}
+    bar.close()
+    t_fan = time.perf_counter() - t_fan
+    if session is not None:
+        session.remove_probe(out)
+        ds.remove_temporaries(out)  # temporaries of workers killed mid-write (their parts were flown again)
+
+    t0 = time.perf_counter()
+    # parts written by this process or its workers are known from their results (a shared filesystem may
+    # list a directory late); the others were finished by an earlier process
+    finished = (ds.done_chunks(out) | set(counts)) & set(range(camp.n_chunks))
+    for k in finished:
+        if k not in counts:
+            counts[k] = _chunk_counts(out, k)
+    total = _count(counts)
+    complete = len(finished) == camp.n_chunks
+    timing = {"total_s": time.perf_counter() - t_begin, "parse_s": t_parse, "sample_s": t_sample, "warm_s": t_warm,
+              "worker_wait_s": t_wait, "fanout_s": t_fan, "kernel_s": stats["kernel_s"], "write_s": stats["write_s"],
+              "finalize_s": time.perf_counter() - t0, "jobs": jobs,
+              "workers_warmed": len(worker_pids), "runs_simulated": int(sum(len(camp.chunk_ids(k)) for k in todo)),
+              "tasks": len(tasks), "max_in_flight": stats["max_in_flight"], **extra, **balance.summary(),
+              "peak_rss_parent_mb": _peak_rss_mb()}
+    man["status_counts"] = total
+    man["complete"] = complete
+    man["finished"] = _now() if complete else None
+    man["timing"] = timing
+    ds.write_manifest(out, man)
+    return CampaignResult(out, camp.name, camp.runs, total, complete, len(todo), reused, timing)
+
+
+def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, seeds, traj_rows, traj_every, bar,
+               counts, stats, balance):
+    """The local fan-out (this process with one job, joblib/loky workers with more).
+
+    Books each part's status counts in ``counts`` and the times in ``stats``
+    and ``balance``; returns ``(tasks, worker_pids, worker_wait_s)``.
+    """
     cols = [i["column"] for i in inputs]
-    X = np.column_stack([values[c] for c in cols]) if cols else np.zeros((camp.runs, 0))
     tasks = plan_tasks(camp, todo, jobs, task_runs)
     n_tasks_of = {}
     for k, _, _ in tasks:
@@ -512,13 +733,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         k, lo, hi = t
         return (k, lo, build, X[lo:hi], seeds[lo:hi], traj_rows(np.arange(lo, hi)), traj_every)
 
-    kernel_s = 0.0
-    write_s = 0.0
-    codes = {}
-    failures = 0
-    stamps = []  # (pid, start, end) of every task
     pieces = {}  # part k -> [(lo, out, errors, trajs)] while its tasks come back
-    bar = _progress(camp.runs, n_done_runs, quiet)
 
     # One helper thread writes the Parquet parts (and, with one job, builds the next block of
     # records) while the kernel flies (it releases the GIL): that work overlaps the kernel instead of
@@ -535,42 +750,35 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     after = dict(zip(todo, todo[1:]))  # the part expected after part k
 
     def open_ahead(k):
-        nonlocal write_s
         tw = time.perf_counter()
-        if k is not None and k not in writers and k not in codes:
+        if k is not None and k not in writers and k not in counts:
             writers[k] = ds.PartWriter(ds.part_path(out, k), schema)
-        write_s += time.perf_counter() - tw
+        stats["write_s"] += time.perf_counter() - tw
 
     def write(k, outrec, errors, trajs):
-        nonlocal write_s
         tw = time.perf_counter()
         ids = camp.chunk_ids(k)
-        reasons = single_reasons(outrec)
-        for i, tb in errors.items():
-            reasons[i] = tb
-        for i, tr in trajs:
-            ds.write_trajectory(out, ids[i], tr)
-        table = ds.runs_table(inputs, ids, {c: v[ids] for c, v in values.items()}, seeds[ids], outrec, reasons)
-        w = writers.pop(k, None) or ds.PartWriter(ds.part_path(out, k), schema)
-        w.finish(table)
-        write_s += time.perf_counter() - tw
+        lo, hi = int(ids[0]), int(ids[-1]) + 1
+        write_part(out, k, inputs, ids, {c: X[lo:hi, j] for j, c in enumerate(cols)}, seeds[lo:hi], outrec,
+                   errors, trajs, writers.pop(k, None))
+        stats["write_s"] += time.perf_counter() - tw
         open_ahead(after.get(k))  # the next part's file, opened while its runs fly
 
     def hand_over(job):
-        while pending and pending[0].done():
-            pending.pop(0).result()  # re-raise a failed write here
+        while pending and (pending[0].done() or len(pending) >= MAX_PENDING_WRITES):
+            pending.pop(0).result()  # re-raise a failed write here; wait if the writer fell behind
         pending.append(helper.submit(write, *job))
+        stats["max_in_flight"] = max(stats["max_in_flight"], len(pending))
 
     def handle(res):
         """Book a task's results; return the write of its part once the part is complete (else None)."""
-        nonlocal kernel_s, failures
         k, lo, outrec, errors, kt, trajs, stamp = res
-        kernel_s += kt
-        stamps.append(stamp)
+        stats["kernel_s"] += kt
+        balance.add(*stamp)
         if not bar.disable:
-            failures += int(np.count_nonzero(outrec["status"] != 0))
+            stats["failures"] += int(np.count_nonzero(outrec["status"] != 0))
             bar.update(len(outrec))
-            bar.set_postfix(failed=failures, refresh=False)
+            bar.set_postfix(failed=stats["failures"], refresh=False)
         got = pieces.setdefault(k, [])
         got.append((lo, outrec, errors, trajs))
         if len(got) < n_tasks_of[k]:
@@ -581,7 +789,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         outk = got[0][1] if len(got) == 1 else np.concatenate([g[1] for g in got])
         errk = {g[0] - base + i: tb for g in got for i, tb in g[2].items()}
         trk = [(g[0] - base + i, tr) for g in got for i, tr in g[3]]
-        codes[k] = outk["status"].astype(np.int64)
+        counts[k] = status_counts(outk["status"])
         return k, outk, errk, trk
 
     def build_or_fail(t):
@@ -612,14 +820,13 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     if par is not None:
         worker_pids = sorted(set(warm))  # the workers have loaded the kernels
     t_wait = time.perf_counter() - t0
-    t_fan = t_fan0 = time.perf_counter()
     try:
         if todo and par is not None:
             pending.append(helper.submit(open_ahead, todo[0]))
         if par is None:
             # every record built once per block (one vectorised call: the whole campaign unless it
             # is huge), sliced per task; the next block is built by the helper while this one flies
-            blocks = block_tasks(tasks)
+            blocks = block_tasks(tasks, BLOCK_RUNS)
             nxt = None
             job = None  # the finished part to write, handed over right before the next kernel
             first = bool(todo)  # the first part's file is opened while the first task flies
@@ -662,44 +869,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
         raise CampaignInterrupted(_stopped(out, camp, _why(e))) from e
     helper.shutdown()
     _discard(writers)
-    bar.close()
-    t_fan = time.perf_counter() - t_fan
-
-    t0 = time.perf_counter()
-    finished = ds.done_chunks(out) & set(range(camp.n_chunks))
-    for k in finished:
-        if k not in codes:
-            codes[k] = _chunk_codes(out, k)
-    counts = _count(codes)
-    complete = len(finished) == camp.n_chunks
-    timing = {"total_s": time.perf_counter() - t_begin, "parse_s": t_parse, "sample_s": t_sample, "warm_s": t_warm,
-              "worker_wait_s": t_wait, "fanout_s": t_fan, "kernel_s": kernel_s, "write_s": write_s, "finalize_s": time.perf_counter() - t0, "jobs": jobs,
-              "workers_warmed": len(worker_pids), "runs_simulated": int(sum(len(camp.chunk_ids(k)) for k in todo)),
-              "tasks": len(tasks), **_balance(stamps, t_fan0)}
-    man["status_counts"] = counts
-    man["complete"] = complete
-    man["finished"] = _now() if complete else None
-    man["timing"] = timing
-    ds.write_manifest(out, man)
-    return CampaignResult(out, camp.name, camp.runs, counts, complete, len(todo), reused, timing)
-
-
-def _balance(stamps, t0):
-    """Load balance of the fan-out from the tasks' (pid, start, end) stamps.
-
-    ``workers``: per process, tasks flown, busy seconds (building records +
-    kernel) and when its last task ended (from the fan-out start);
-    ``tail_idle_s``: how long the first worker to finish waited for the last one.
-    """
-    w = {}
-    for pid, a, b in stamps:
-        d = w.setdefault(str(pid), {"tasks": 0, "busy_s": 0.0, "last_end_s": 0.0})
-        d["tasks"] += 1
-        d["busy_s"] += b - a
-        d["last_end_s"] = max(d["last_end_s"], b - t0)
-    ends = [d["last_end_s"] for d in w.values()]
-    return {"workers": w, "tail_idle_s": (max(ends) - min(ends)) if ends else 0.0,
-            "last_task_end_s": max(ends) if ends else 0.0}
+    return tasks, worker_pids, t_wait
 
 
 def _drain(writer, pending, writers):
@@ -724,16 +894,21 @@ def _discard(writers):
 
 def _why(e):
     """One line saying why the fan-out stopped (loky's dead-worker message spans several lines)."""
-    if type(e).__name__ == "TerminatedWorkerError":
+    name = type(e).__name__
+    if name == "TerminatedWorkerError":
         import re
 
         codes = re.search(r"exit codes of the workers are (\{[^}]*\})", str(e))
         return "stopped: a worker process died" + (f" (exit codes {codes.group(1)})" if codes else "")
+    if name == "KilledWorker":
+        return ("stopped: Dask gave up on a part after the workers running it died "
+                "(distributed.scheduler.allowed-failures times)")
     first = next((ln.strip() for ln in str(e).splitlines() if ln.strip()), "")
-    return f"stopped by {type(e).__name__}" + (f": {first}" if first else "")
+    return f"stopped by {name}" + (f": {first}" if first else "")
 
 
-def _stopped(out, camp, why):
-    n = len(ds.done_chunks(out) & set(range(camp.n_chunks)))
+def _stopped(out, camp, why, written=()):
+    """The interruption message; ``written``: parts known to be written (a shared filesystem may list them late)."""
+    n = len((ds.done_chunks(out) | set(written)) & set(range(camp.n_chunks)))
     return (f"{why}: {n} of {camp.n_chunks} chunks are written in {str(out)!r}; "
             "run the same command with --resume to finish")

@@ -1,0 +1,436 @@
+"""The Dask backend: a campaign's parts as tasks on a dask.distributed cluster.
+
+``mc.run_campaign(..., backend="dask", scheduler=ADDRESS)`` or
+``python -m mc run CAMPAIGN --out DIR --backend dask [--scheduler ADDRESS]``.
+
+What happens
+------------
+* The parent process (the Dask *client*) validates the campaign, draws every
+  input up front (as with the local backend), connects to the scheduler -- or,
+  with no address, starts a ``LocalCluster`` of ``jobs`` worker processes with
+  one thread each -- and writes the manifest and ``samples.parquet``.
+* Every worker loads the compiled kernels once, when it joins
+  (:class:`WarmKernels`, a worker plugin: also run on a worker that replaces a
+  dead one).  A check on every worker compares its versions (Python, numpy,
+  numba, pyarrow, the project and a hash of its ``core/`` and ``mc/`` sources)
+  with the client's; a mismatch is refused before anything is written.
+* Part ``k`` (run ids ``[k * chunk_size, (k + 1) * chunk_size)``) is one task
+  (:func:`fly_part`): it receives the part's sampled values, builds the
+  records, flies them, and **writes the part file itself** into ``DIR/runs``
+  (temporary name, then rename: atomic) with the same
+  :func:`mc.engine.write_part` as the local backend, so the dataset is the same,
+  byte for byte.  Only a few numbers per part go back to the client.
+* At most ``2 x (worker threads)`` parts are in flight: the client submits the
+  next part as one comes back, so neither the client nor the scheduler holds
+  the whole campaign.
+* A worker lost mid-campaign: the scheduler runs its parts again on the other
+  workers (or its replacement); a part is written whole or not at all, so the
+  dataset is complete and identical.  A part whose workers keep dying
+  (``distributed.scheduler.allowed-failures``, default 3) stops the campaign:
+  the finished parts are kept and ``--resume`` (with either backend) finishes it.
+
+Where the results go
+--------------------
+The workers write into the dataset directory themselves: ``DIR`` must be the
+same directory for the client and every worker -- a local path for a local
+cluster, a shared POSIX filesystem (NFS, Lustre, GPFS, CephFS, ...) mounted at
+the same path on every host for a cluster.  This is checked before the first
+task (each worker must read a probe file the client wrote there).  Object
+storage (``s3://``, ``gs://``) is not supported: parts are made atomic by a
+rename, which object stores do not provide.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import socket
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin
+except ImportError as _e:  # dask is an optional dependency: the local backend does not need it
+    WorkerPlugin = object
+    _IMPORT_ERROR = _e
+else:
+    _IMPORT_ERROR = None
+
+#: seconds to wait for a first worker at a scheduler that has none
+WORKER_WAIT_S = 60.0
+#: parts in flight per worker thread (one running, one queued on the worker, the rest on the client)
+IN_FLIGHT_PER_THREAD = 2
+#: versions that must be equal on the client and every worker (the same numbers, bit for bit)
+SAME_VERSIONS = ("python", "numpy", "numba", "pyarrow", "project", "source")
+
+
+def require_dask():
+    """Raise :class:`InputError` (exit status 2 on the command line) if dask.distributed is missing."""
+    if _IMPORT_ERROR is not None:
+        raise InputError("command line", "--backend",
+                         "'dask' needs the dask.distributed package, which is not installed "
+                         f"({_IMPORT_ERROR}): pip install 'airlaunch-mc[dask]' (or 'dask[distributed]')")
+
+
+# ---- worker side ----------------------------------------------------------------------------
+#: in a worker process: how many times the plugin loaded the kernels, and how long the first load took
+WARM = {"loads": 0, "load_s": None}
+
+
+class WarmKernels(WorkerPlugin):
+    """Worker plugin: load the compiled kernels (numba's on-disk cache) once per worker process.
+
+    Dask runs :meth:`setup` on every worker when the plugin is registered and
+    on every worker that joins later (a nanny's replacement for a dead one).
+    ``idempotent``: registering it again (the next campaign on the same
+    cluster) does not run it again.
+    """
+
+    name = "airlaunch-mc-kernels"
+    idempotent = True
+
+    def setup(self, worker):
+        t0 = time.perf_counter()
+        import pyarrow.parquet  # noqa: F401  (the part writer's imports, paid before the first task)
+
+        from . import single  # noqa: F401
+        from .engine import warm_kernels
+
+        warm_kernels()
+        WARM["loads"] += 1
+        if WARM["load_s"] is None:
+            WARM["load_s"] = time.perf_counter() - t0
+
+
+def kernel_loads():
+    """``(pid, loads, first load s)`` of this worker process (``client.run(kernel_loads)``: one per worker)."""
+    return os.getpid(), WARM["loads"], WARM["load_s"]
+
+
+def source_hash():
+    """sha256 of the project's sources (``core/*.py`` and ``mc/*.py``): the code that makes the numbers."""
+    import core
+
+    h = hashlib.sha256()
+    for pkg in (Path(core.__file__).parent, Path(__file__).parent):
+        for f in sorted(pkg.glob("*.py")):
+            h.update(f"{pkg.name}/{f.name}".encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def project_info():
+    """Python (major.minor), project version and source hash of this process (the scheduler checks these)."""
+    from . import __version__
+
+    return {"python": ".".join(sys.version.split()[0].split(".")[:2]), "project": __version__,
+            "source": source_hash()}
+
+
+def worker_info():
+    """What must match between the client and a worker (:data:`SAME_VERSIONS`), and where the worker is."""
+    from core import sim
+
+    from .engine import versions
+
+    v = versions()
+    try:
+        from llvmlite import binding
+
+        cpu = binding.get_host_cpu_name()
+    except Exception:  # pragma: no cover - llvmlite comes with numba
+        cpu = "?"
+    return {**{k: v.get(k) for k in ("numpy", "numba", "pyarrow")}, **project_info(), "cpu": cpu,
+            "host": socket.gethostname(), "pid": os.getpid(),
+            "kernels_loaded": bool(getattr(getattr(sim, "_batch", None), "signatures", None))}
+
+
+_SEEN = set()  # probe tokens this worker process has checked
+
+
+def probe_name(token):
+    return f".mc-probe-{token}"
+
+
+def check_probe(out, token):
+    """Return "" if ``out`` holds the client's probe file for ``token``, else what is wrong (in a worker)."""
+    p = Path(out) / probe_name(token)
+    try:
+        if p.read_text() == token:
+            _SEEN.add((out, token))
+            return ""
+        return f"{str(p)!r} holds another token"
+    except OSError as e:
+        return f"{type(e).__name__}: {e.strerror or e}"
+
+
+class PartSpec:
+    """What every part task of one campaign shares (pickled with each task: a few kB)."""
+
+    def __init__(self, out, inputs, build, token):
+        self.out = out
+        self.inputs = inputs
+        self.columns = [i["column"] for i in inputs]
+        self.build = build
+        self.token = token
+
+
+def fly_part(spec, k, lo, X, seeds, traj_rows, traj_every):
+    """Fly part ``k`` (run ids ``lo ..``) and write its file into the shared dataset directory (a task).
+
+    Returns ``(k, status counts, runs, failed runs, kernel s, write s, (worker, start, end))``
+    (``time.time`` stamps: hosts share no monotonic clock).
+    """
+    from .engine import simulate_task, status_counts, write_part
+
+    t0 = time.time()
+    if (spec.out, spec.token) not in _SEEN:  # a worker that joined after the client's check
+        why = check_probe(spec.out, spec.token)
+        if why:
+            raise RuntimeError(f"worker {socket.gethostname()}:{os.getpid()} cannot see the dataset directory "
+                               f"{spec.out!r} ({why}); it must be on a filesystem shared by every worker")
+    _, _, out, errors, kt, trajs, _ = simulate_task(k, lo, spec.build, X, seeds, traj_rows, traj_every)
+    tw = time.perf_counter()
+    ids = np.arange(lo, lo + len(seeds), dtype=np.int64)
+    write_part(spec.out, k, spec.inputs, ids, {c: X[:, j] for j, c in enumerate(spec.columns)}, seeds, out,
+               errors, trajs)
+    wt = time.perf_counter() - tw
+    return (k, status_counts(out["status"]), len(out), int(np.count_nonzero(out["status"] != 0)), kt, wt,
+            (f"{socket.gethostname()}:{os.getpid()}", t0, time.time()))
+
+
+# ---- client side ----------------------------------------------------------------------------
+class DaskPlan:
+    """How to reach the cluster; :meth:`start` connects in a thread, :meth:`session` waits for it.
+
+    Parameters
+    ----------
+    scheduler : None, address (``tcp://host:port``), scheduler file path, or a ``distributed.Client``
+    jobs : workers of the local cluster started when ``scheduler`` is None
+    """
+
+    def __init__(self, scheduler, jobs):
+        self.scheduler = scheduler
+        self.jobs = jobs
+        self.started = False
+        self._thread = None
+        self._result = None
+        self._session = None
+
+    def start(self):
+        self.started = True
+        self._thread = threading.Thread(target=self._connect, name="mc-dask-connect", daemon=True)
+        self._thread.start()
+
+    def _connect(self):
+        try:
+            self._result = DaskSession.connect(self.scheduler, self.jobs)
+        except BaseException as e:  # handed to the main thread by session()
+            self._result = e
+
+    def session(self):
+        """The connected, checked session; raises :class:`InputError` if the cluster cannot be used."""
+        self._thread.join()
+        if isinstance(self._result, BaseException):
+            raise self._result
+        self._session = self._result
+        return self._session
+
+    def close(self):
+        if not self.started:
+            return
+        self._thread.join()
+        s = self._result if isinstance(self._result, DaskSession) else None
+        if s is not None:
+            s.close()
+
+
+class DaskSession:
+    """A client connected to a scheduler with warmed workers (and the local cluster it owns, if any)."""
+
+    def __init__(self, client, cluster, owns_client, where):
+        self.client = client
+        self.cluster = cluster
+        self.owns_client = owns_client
+        self.where = where
+        self.address = client.scheduler.address
+        self.workers_warmed = []
+        self.prefix = f"mc-{uuid.uuid4().hex[:8]}"
+        self.token = None
+        self._futures = set()
+
+    @classmethod
+    def connect(cls, scheduler, jobs):
+        from distributed import Client, LocalCluster
+
+        if scheduler is None:
+            # one single-threaded process per worker: no GIL sharing, no numba/BLAS oversubscription
+            one = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                    "NUMBA_NUM_THREADS")}
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR, env=one)
+            s = cls(Client(cluster), cluster, True, "a local cluster")
+        elif isinstance(scheduler, Client):
+            s = cls(scheduler, None, False, f"the scheduler at {scheduler.scheduler.address}")
+        else:
+            where = str(scheduler)
+            try:
+                if os.path.isfile(where):
+                    client = Client(scheduler_file=where)
+                else:
+                    client = Client(where)
+            except (OSError, TimeoutError, ValueError) as e:
+                raise InputError("command line", "--scheduler",
+                                 f"cannot connect to the Dask scheduler at {where!r} "
+                                 f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})") from None
+            s = cls(client, None, True, f"the scheduler at {where}")
+        try:
+            try:
+                s.client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            except TimeoutError:
+                raise InputError("command line", "--scheduler",
+                                 f"no worker joined {s.where} within {WORKER_WAIT_S:.0f} s") from None
+            s.check_versions()  # before any worker loads (or compiles) anything
+            # every worker loads the kernels now, and every worker that joins later when it joins
+            try:
+                s.client.register_plugin(WarmKernels())
+            except Exception as e:
+                first = next((ln for ln in str(e).splitlines() if ln.strip()), "")
+                raise InputError("command line", "--scheduler",
+                                 f"a worker could not load the kernels ({type(e).__name__}: {first})") from None
+            s.workers_warmed = sorted(s.client.nthreads())
+        except BaseException:
+            s.close()
+            raise
+        return s
+
+    def check_versions(self):
+        """Refuse a scheduler or workers whose versions differ from this process's (their numbers could differ).
+
+        The scheduler unpickles the tasks (so it must import this project); the
+        workers fly them (so their numpy, numba and pyarrow must match too).
+        """
+        mine = worker_info()
+        try:
+            sched = self.client.run_on_scheduler(project_info)
+        except Exception as e:
+            first = next((ln for ln in str(e).splitlines() if ln.strip()), "")
+            raise InputError("command line", "--scheduler",
+                             f"the Dask scheduler cannot import this project ({type(e).__name__}: {first}): it "
+                             "unpickles the tasks, so install airlaunch-mc (the same version) where it runs "
+                             "too") from None
+        theirs = {"the scheduler": sched, **{f"worker {w}": i for w, i in sorted(self.client.run(worker_info).items())}}
+        for who, info in theirs.items():
+            diff = [f"{k} {info.get(k)!r} (this process: {mine[k]!r})" for k in SAME_VERSIONS
+                    if k in info and info.get(k) != mine[k]]
+            if diff:
+                raise InputError("command line", "--scheduler",
+                                 f"{who} runs other versions: {'; '.join(diff)[:400]}. Install the same "
+                                 "version of airlaunch-mc and its libraries on the scheduler and every worker")
+        theirs.pop("the scheduler")
+        cpus = sorted({info.get("cpu") for info in theirs.values()} - {mine["cpu"]})
+        if cpus:
+            print(f"warning: workers have other CPUs ({', '.join(map(str, cpus))}) than this process "
+                  f"({mine['cpu']}): numba compiles for each CPU, so the last bits of the results may differ "
+                  "from a run on this machine", file=sys.stderr)
+
+    def check_out_dir(self, out, remove_on_failure=None):
+        """Every worker must see ``out`` as this process does (a probe file); else refuse and clean up.
+
+        ``remove_on_failure``: True -- delete ``out`` (this run created it);
+        False -- delete what this run wrote in it (it existed, empty); None -- a resume: keep it.
+        """
+        out = Path(out).absolute()
+        self.token = uuid.uuid4().hex
+        probe = out / probe_name(self.token)
+        probe.write_text(self.token)
+        got = self.client.run(check_probe, str(out), self.token)
+        bad = {w: why for w, why in got.items() if why}
+        if not bad:
+            return
+        probe.unlink(missing_ok=True)
+        if remove_on_failure is True:
+            shutil.rmtree(out, ignore_errors=True)
+        elif remove_on_failure is False:
+            from . import dataset as ds
+
+            for name in (ds.MANIFEST, ds.SAMPLES):
+                (out / name).unlink(missing_ok=True)
+            shutil.rmtree(out / ds.RUNS, ignore_errors=True)
+        w, why = next(iter(sorted(bad.items())))
+        raise InputError("command line", "--out",
+                         f"the Dask worker {w} cannot see {str(out)!r} ({why}): with --backend dask the "
+                         "dataset directory must be on a filesystem shared by this process and every worker, "
+                         "at the same path (NFS or another shared POSIX filesystem; object storage is not "
+                         "supported)")
+
+    def remove_probe(self, out):
+        if self.token:
+            (Path(out) / probe_name(self.token)).unlink(missing_ok=True)
+
+    def _limit(self):
+        threads = sum(self.client.nthreads().values())
+        return max(2, IN_FLIGHT_PER_THREAD * threads)
+
+    def fly(self, todo, camp, build, X, seeds, traj_rows, traj_every, out, inputs, stats):
+        """Fly the parts ``todo``, at most ``2 x threads`` in flight; yield each part's result as it comes back."""
+        from distributed import as_completed
+
+        spec = PartSpec(out, inputs, build, self.token)
+        it = iter(todo)
+        ac = as_completed()
+
+        def submit_next():
+            k = next(it, None)
+            if k is None:
+                return False
+            ids = camp.chunk_ids(k)
+            lo, hi = int(ids[0]), int(ids[-1]) + 1
+            f = self.client.submit(fly_part, spec, k, lo, X[lo:hi], seeds[lo:hi], traj_rows(ids), traj_every,
+                                   key=f"{self.prefix}-part-{k:05d}", pure=False)
+            self._futures.add(f)
+            ac.add(f)
+            stats["max_in_flight"] = max(stats["max_in_flight"], len(self._futures))
+            return True
+
+        limit = self._limit()
+        for _ in range(limit):
+            if not submit_next():
+                break
+        n_back = 0
+        for f in ac:
+            res = f.result()  # re-raises what the task raised (a KilledWorker if its workers kept dying)
+            self._futures.discard(f)
+            f.release()
+            n_back += 1
+            if n_back % 32 == 0:
+                limit = self._limit()  # workers may have joined or left
+            while len(self._futures) < limit and submit_next():
+                pass
+            yield res
+
+    def cancel(self):
+        try:
+            if self._futures:
+                self.client.cancel(list(self._futures))
+        except Exception:
+            pass
+        self._futures.clear()
+
+    def close(self):
+        """Close the client and the local cluster this session started (not a cluster it was given)."""
+        self.cancel()
+        try:
+            if self.owns_client:
+                self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
