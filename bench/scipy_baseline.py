@@ -1,8 +1,12 @@
 """Plain numpy + scipy.integrate.solve_ivp baseline of one ascent (the model of core/sim.py).
 
 The equations of motion are written here again in numpy/Python, independently of
-:mod:`core`: inverse-square gravity, the U.S. Standard Atmosphere 1976 (0-86 km, own
-implementation from the standard's constants), drag from the Cd table with
+:mod:`core`: inverse-square gravity, the U.S. Standard Atmosphere 1976 (0-86 km; either the
+kernel's model -- the standard's equations tabulated every 5 m of geopotential altitude and
+interpolated linearly, ``atmosphere="table"``, the default, reading the numpy table that
+:mod:`core.atmosphere` builds -- or this file's own implementation of the equations from the
+standard's constants, ``atmosphere="exact"``, a model that differs from the kernel's by up to
+1e-7 in density and moves the insertion point by ~0.1 mm), drag from the Cd table with
 ``np.interp`` (clamped), the air-relative velocity on a rotating Earth, and the stage
 sequence with its coast.  The guidance is the project's IGM run as *pure Python*: the
 ``py_func`` of :func:`core.igm.igm_solve` with every jitted helper it calls replaced by
@@ -35,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+import core.atmosphere as catm  # noqa: E402
 import core.igm as igm  # noqa: E402
 import core.propulsion as prop  # noqa: E402
 from core.params import MAX_STAGES  # noqa: E402
@@ -94,11 +99,32 @@ def atmosphere_1976(z):
     return T, p, p / (_RAIR * T)
 
 
+def atmosphere_table(z):
+    """(rho kg/m^3, speed of sound m/s) at geometric altitude z (m): the kernel's tabulated model
+    (core.atmosphere.density_sound's arithmetic on its numpy table, in plain Python)."""
+    H = catm.R0_GEOPOT * z / (catm.R0_GEOPOT + z)
+    if H >= catm.H_TOP:
+        return 0.0, math.sqrt(catm.GAMMA * catm.R_AIR * catm.T_TOP)
+    x = H / catm.TAB_STEP
+    i = max(int(x), 0)
+    w = x - i
+    rt, st = _RHO_LIST, _SND_LIST
+    return rt[i] + w * (rt[i + 1] - rt[i]), st[i] + w * (st[i + 1] - st[i])
+
+
+# the kernel's tables as Python floats (indexing a numpy array from Python costs ~10x more)
+_RHO_LIST = catm._RHO_TAB.tolist()
+_SND_LIST = catm._SND_TAB.tolist()
+
+
 # ------------------------------------------------------------------ equations of motion
 class Model:
     """Right-hand side for one run record (vehicle, environment, target)."""
 
-    def __init__(self, rec):
+    def __init__(self, rec, atmosphere="table"):
+        if atmosphere not in ("table", "exact"):
+            raise ValueError(f"atmosphere must be 'table' or 'exact', not {atmosphere!r}")
+        self.table = atmosphere == "table"
         self.rec = rec
         self.mu = float(rec["mu"])
         self.re = float(rec["re"])
@@ -127,9 +153,13 @@ class Model:
             va = v - np.cross(self.omega, r)
             V = math.sqrt(va @ va)
             if V > 0.0:
-                T, p, rho = atmosphere_1976(h)
+                if self.table:
+                    rho, snd = atmosphere_table(h)
+                else:
+                    T, p, rho = atmosphere_1976(h)
+                    snd = math.sqrt(1.4 * 287.053 * T)
                 rho *= self.rho_scale
-                cd = np.interp(V / math.sqrt(1.4 * 287.053 * T), self.cd_m, self.cd_v)
+                cd = np.interp(V / snd, self.cd_m, self.cd_v)
                 a = a - (0.5 * rho * V * self.area * cd / m) * va
         if self.F > 0.0:
             law = self.law
@@ -172,10 +202,10 @@ class Model:
         return (vk - self.vkf) * (ak - gdot * vl) + (vl - self.vlf) * (al + gdot * vk) + vz * a[2]
 
 
-def simulate_scipy(rec, method="DOP853", rtol=1e-10, atol=1e-7):
+def simulate_scipy(rec, method="DOP853", rtol=1e-10, atol=1e-7, atmosphere="table"):
     """Fly one run record with solve_ivp; return a dict of outputs like core.sim's."""
     rec = rec if rec.ndim == 0 else rec[0]
-    M = Model(rec)
+    M = Model(rec, atmosphere)
     big = 2 * MAX_STAGES + 1
     nst = int(rec["n_stages"])
     ph = np.zeros((big, prop.NPH))

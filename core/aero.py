@@ -44,5 +44,5 @@ def cd_lookup(mach, mach_tab, cd_tab, n):
             lo = mid
         else:
             hi = mid
-    w = (mach - mach_tab[lo]) / (mach_tab[hi] - mach_tab[lo])
-    return cd_tab[lo] + w * (cd_tab[hi] - cd_tab[lo])
+    # the slope depends on the bracket only, so its division is off the chain through ``mach``
+    return cd_tab[lo] + (mach - mach_tab[lo]) * ((cd_tab[hi] - cd_tab[lo]) / (mach_tab[hi] - mach_tab[lo]))

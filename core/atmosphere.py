@@ -117,6 +117,7 @@ def _build_table():
 
 
 _RHO_TAB, _SND_TAB = _build_table()
+_ISND_TAB = 1.0 / _SND_TAB  # the reciprocal, for Mach numbers without a division (density_isound)
 _INV_STEP = 1.0 / TAB_STEP
 
 
@@ -139,3 +140,26 @@ def density_sound(h):
     w = x - i
     return (_RHO_TAB[i] + w * (_RHO_TAB[i + 1] - _RHO_TAB[i]),
             _SND_TAB[i] + w * (_SND_TAB[i + 1] - _SND_TAB[i]))
+
+
+@jit
+def density_isound(h):
+    """Density (kg/m^3) and the reciprocal of the speed of sound (s/m) at geometric altitude ``h`` (m).
+
+    :func:`density_sound` with the reciprocal ``1/a`` interpolated in its own
+    table (the nodes' exact values), so that the run loop's Mach number
+    ``V / a`` is one multiplication: a division less on the dependency chain
+    of every right-hand side in the atmosphere.  Between nodes ``1/a`` is
+    interpolated linearly instead of ``a``: the two differ by below 1e-10
+    relative (second order in a 5 m cell).
+    """
+    H = R0_GEOPOT * h / (R0_GEOPOT + h)
+    if H >= H_TOP:
+        return 0.0, 1.0 / math.sqrt(GAMMA * R_AIR * T_TOP)
+    x = H * _INV_STEP
+    i = int(x)
+    if i < 0:
+        i = 0
+    w = x - i
+    return (_RHO_TAB[i] + w * (_RHO_TAB[i + 1] - _RHO_TAB[i]),
+            _ISND_TAB[i] + w * (_ISND_TAB[i + 1] - _ISND_TAB[i]))

@@ -141,6 +141,18 @@ def _segment_totals(seg, n):
 @jit
 def _tgo_from_dv(dv, seg, nseg):
     """Time to go ``T`` with ``L(T) = dv`` over the burn segments (eq 3.46 generalised)."""
+    return _tgo_x(dv, seg, nseg)[0]
+
+
+@jit
+def _tgo_x(dv, seg, nseg):
+    """:func:`_tgo_from_dv` and ``x = ln(tau / (tau - d))`` of the segment it ends in.
+
+    In the segment where ``T`` falls, ``T = s0 + tau (1 - exp(-x))`` with
+    ``x = (dv - L_before) / vex``; then ``ln(tau / (tau - (T - s0))) = x``
+    exactly, so the thrust integrals at ``T`` need no logarithm
+    (:func:`_integrals_x`).
+    """
     lcum = 0.0
     for k in range(nseg):
         s0 = seg[k, 0]
@@ -153,8 +165,9 @@ def _tgo_from_dv(dv, seg, nseg):
             if lcum + lk < dv:
                 lcum += lk
                 continue
-        return s0 + tau * (1.0 - math.exp(-(dv - lcum) / vex))
-    return math.nan
+        x = (dv - lcum) / vex
+        return s0 + tau * (1.0 - math.exp(-x)), x
+    return math.nan, math.nan
 
 
 @jit
@@ -177,6 +190,53 @@ def _integrals(T, seg, nseg):
         J += j
         P += p
     return L, J, T * L - J, T * J - P
+
+
+@jit
+def _integrals_x(T, seg, nseg, x):
+    """:func:`_integrals` at a ``T`` from :func:`_tgo_x`, with its ``x`` for the last segment's log."""
+    L = 0.0
+    J = 0.0
+    P = 0.0
+    for k in range(nseg):
+        s0 = seg[k, 0]
+        if s0 >= T:
+            break
+        if seg[k, 1] <= T:
+            l = seg[k, 4]
+            j = seg[k, 5]
+            p = seg[k, 6]
+        else:
+            vex = seg[k, 3]
+            tau = seg[k, 2]
+            d = T - s0
+            l = vex * x  # = vex ln(tau / (tau - d)) (Table 3.1), from the time-to-go solution
+            jj = tau * l - vex * d
+            pp = tau * jj - 0.5 * vex * d * d
+            j = s0 * l + jj
+            p = s0 * s0 * l + 2.0 * s0 * jj + pp
+        L += l
+        J += j
+        P += p
+    return L, J, T * L - J, T * J - P
+
+
+@jit
+def _small_rotation(c, s, d):
+    """cos/sin of ``a + d`` from ``c = cos a``, ``s = sin a`` for a small ``d`` (rad).
+
+    ``cos d`` and ``sin d`` by their series to ``d^4`` and ``d^5`` when
+    ``|d| < 1e-3`` (the next terms are below 2e-21: exact in double
+    precision), by ``cos``/``sin`` otherwise.
+    """
+    if abs(d) < 1e-3:
+        d2 = d * d
+        cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0))
+        sd = d * (1.0 - d2 * ((1.0 / 6.0) - d2 * (1.0 / 120.0)))
+    else:
+        cd = math.cos(d)
+        sd = math.sin(d)
+    return c * cd - s * sd, s * cd + c * sd
 
 
 @jit
@@ -247,9 +307,12 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
     p1 = 0.0
     y0 = 0.0
     y1 = 0.0
+    # cos/sin of Gamma, carried through the iterations by small rotations (_small_rotation)
+    c = math.cos(gam)
+    s = math.sin(gam)
+    c_used = c
+    s_used = s
     for it in range(1, maxit + 1):
-        c = math.cos(gam)
-        s = math.sin(gam)
         rk = c * r[0] - s * r[1]
         rl = s * r[0] + c * r[1]
         rm = r[2]
@@ -263,7 +326,7 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         dvl = vfl - vl - gbl * T
         dvm = -vm - gbm * T
         dv = math.sqrt(dvk * dvk + dvl * dvl + dvm * dvm)
-        Tn = _tgo_from_dv(dv, seg, nseg)
+        Tn, xlog = _tgo_x(dv, seg, nseg)
         if not (Tn > 0.0) or not math.isfinite(Tn):
             return False, it
         # re-evaluate dV at the new T for a consistent direction
@@ -277,7 +340,7 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         sp = dvl / dkl
         cy = dkl / dv
         sy = dvm / dv
-        L, J, S, Q = _integrals(Tn, seg, nseg)
+        L, J, S, Q = _integrals_x(Tn, seg, nseg, xlog)
         u0k = cp * cy
         u0l = sp * cy
         u0m = sy
@@ -307,10 +370,20 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
             xk += epk * Dp + eyk * Dy
             xl += epl * Dp + eyl * Dy
             xm += eym * Dy
-        dgam = math.atan2(xk, xl)
+        # angle of the predicted insertion point from the l axis; atan by its series for the
+        # small angles of a warm start (|z| < 1e-3: the next term is below 2e-22)
+        if xl > 0.0 and abs(xk) < 1e-3 * xl:
+            zz = xk / xl
+            z2 = zz * zz
+            dgam = zz * (1.0 - z2 * ((1.0 / 3.0) - z2 * 0.2))
+        else:
+            dgam = math.atan2(xk, xl)
         ok = abs(Tn - T) < tol and abs(dgam) < gtol
         gam_used = gam
+        c_used = c
+        s_used = s
         gam = gam + dgam
+        c, s = _small_rotation(c, s, dgam)
         T = Tn
         if not (math.isfinite(K1) and math.isfinite(K2) and math.isfinite(K3) and math.isfinite(K4)
                 and math.isfinite(dkl) and dkl > 0.0):
@@ -321,14 +394,14 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
             y0 = math.atan2(dvm, dkl) - K3
             y1 = K4
         if ok:
-            _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2])
+            _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2], c_used, s_used)
             return True, it
-    _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2])
+    _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2], c_used, s_used)
     return False, maxit
 
 
 @jit
-def _store(law, gam, t, p0, p1, y0, y1, T, tau):
+def _store(law, gam, t, p0, p1, y0, y1, T, tau, cg, sg):
     law[SL_GAMMA] = gam
     law[SL_TS] = t
     law[SL_P0] = p0
@@ -336,7 +409,7 @@ def _store(law, gam, t, p0, p1, y0, y1, T, tau):
     law[SL_Y0] = y0
     law[SL_Y1] = y1
     law[SL_TGO] = T
-    law[SL_CG] = math.cos(gam)
-    law[SL_SG] = math.sin(gam)
+    law[SL_CG] = cg  # cos Gamma, sin Gamma as carried by the iteration
+    law[SL_SG] = sg
     law[SL_TAU] = tau
     law[SL_HC] = math.nan

@@ -317,3 +317,33 @@ def test_tgo_from_dv_inverts_L():
     # a dV reached exactly at burnout of stage 1 is reached at 160 s, not in the coast
     L160 = _integrals(160.0, seg, n)[0]
     assert _tgo_from_dv(L160 + 1e-6, seg, n) == pytest.approx(165.0, abs=1e-6)
+
+
+def test_integrals_at_the_time_to_go_need_no_log():
+    """_integrals_x (the last segment's log taken from the time-to-go solution) == _integrals."""
+    from core.igm import _integrals_x, _tgo_x
+
+    m0 = 6500.0
+    ph = _phases([400, 390], [30, 28], [160, np.inf], [4800, 1550], [5, 0])
+    ph[-1, PH_T1] = np.inf
+    for t_now in (0.0, 100.0, 163.0, 180.0):
+        seg = np.zeros((9, SEG_COLS))
+        n = _burn_profile(t_now, m0, ph, ph.shape[0], np.array([150.0, 0, 0, 0, 0, 0, 0, 0, 0]), seg)
+        for dv in (500.0, 3000.0, 5500.0, 7000.0):
+            T, x = _tgo_x(dv, seg, n)
+            if not np.isfinite(T):
+                continue
+            a = _integrals(T, seg, n)
+            b = _integrals_x(T, seg, n, x)
+            assert b[0] == pytest.approx(dv, rel=1e-13)  # L(T) = dV by construction
+            np.testing.assert_allclose(b, a, rtol=1e-11)
+
+
+def test_small_rotation_is_exact_in_double_precision():
+    from core.igm import _small_rotation
+
+    rng = np.random.default_rng(7)
+    for a, d in zip(rng.uniform(-3, 3, 200), np.concatenate([rng.uniform(-1e-3, 1e-3, 100),
+                                                          rng.uniform(-0.5, 0.5, 100)])):
+        c, s = _small_rotation(np.cos(a), np.sin(a), d)
+        assert abs(c - np.cos(a + d)) < 4e-16 and abs(s - np.sin(a + d)) < 4e-16
