@@ -275,7 +275,9 @@ class DaskSession:
             # one single-threaded process per worker: no GIL sharing, no numba/BLAS oversubscription
             one = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                                     "NUMBA_NUM_THREADS")}
+            # no dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port, not 8787
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                    silence_logs=logging.ERROR, env=one)
             s = cls(Client(cluster), cluster, True, "a local cluster")
         elif isinstance(scheduler, Client):
