@@ -224,15 +224,20 @@ class DaskPlan:
         self._thread = None
         self._result = None
         self._session = None
+        self._ready = threading.Event()
 
     def start(self):
         self.started = True
         self._thread = threading.Thread(target=self._connect, name="mc-dask-connect", daemon=True)
         self._thread.start()
 
+    def kernels_ready(self):
+        """This process has compiled or loaded the kernels: the workers may load them from numba's cache."""
+        self._ready.set()
+
     def _connect(self):
         try:
-            self._result = DaskSession.connect(self.scheduler, self.jobs)
+            self._result = DaskSession.connect(self.scheduler, self.jobs, self._ready)
         except BaseException as e:  # handed to the main thread by session()
             self._result = e
 
@@ -268,7 +273,13 @@ class DaskSession:
         self._futures = set()
 
     @classmethod
-    def connect(cls, scheduler, jobs):
+    def connect(cls, scheduler, jobs, kernels_ready=None):
+        """Connect (or start a local cluster), check the versions and warm every worker.
+
+        ``kernels_ready``: a :class:`threading.Event` set once the client has the
+        kernels (compiled into numba's cache if it was empty), waited for before
+        the workers load them, so that no two processes compile at once.
+        """
         from distributed import Client, LocalCluster
 
         if scheduler is None:
@@ -302,6 +313,8 @@ class DaskSession:
                                  f"no worker joined {s.where} within {WORKER_WAIT_S:.0f} s") from None
             s.check_versions()  # before any worker loads (or compiles) anything
             # every worker loads the kernels now, and every worker that joins later when it joins
+            if kernels_ready is not None:
+                kernels_ready.wait()
             try:
                 s.client.register_plugin(WarmKernels())
             except Exception as e:

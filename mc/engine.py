@@ -1,4 +1,4 @@
-"""Run a campaign: draw every input, fan chunks of runs out with joblib, write the dataset.
+"""Run a campaign: draw every input, fan chunks of runs out (joblib, or Dask), write the dataset.
 
 Flow (one way): campaign file -> :class:`mc.campaign.Campaign` -> sample table
 (all inputs drawn up front, stored in ``samples.parquet``) -> tasks (a few runs
@@ -17,6 +17,17 @@ written by a helper thread of the parent as soon as a part's tasks are back.
   while the kernel flies (it releases the GIL), and is handed work only right
   before the kernel starts.
 * A ``resume`` with nothing left to run starts no worker processes.
+* Streaming: memory does not grow with the runs flown.  At most a few tasks
+  are in flight (joblib ``pre_dispatch="2*n_jobs"``; with one job at most
+  ``MAX_PENDING_WRITES`` part writes queued), a part is released once written,
+  and the parent keeps per part only its status counts.  What is held for
+  every run is its sampled inputs: one ``(runs, columns)`` float64 matrix and
+  the seeds, 8 bytes per input column plus 8 per run (96 bytes per run for the
+  thesis campaign: 9.6 MB at 100,000 runs); drawing them (all up front, for
+  ``samples.parquet``) needs up to about 2.5 times that for a moment.
+* ``backend="dask"``: the parts are tasks on a dask.distributed cluster, each
+  flown and written by a worker into the shared dataset directory -- see
+  :mod:`mc.dask_support`.  The same parts, the same rows, the same bytes.
 * ``timing`` in the manifest: per worker the tasks flown, busy seconds and when
   its last task ended, ``tail_idle_s`` (the first worker done waiting for the
   last) -- ``bench/bench_campaign.py`` reports them.
@@ -496,17 +507,18 @@ def run_campaign(campaign, out, runs=None, jobs=None, seed=None, resume=False, q
     t_begin = time.perf_counter()
     _resolve_backend(backend, scheduler, jobs)
     jobs = _resolve_jobs(1 if jobs is None else jobs)
+    if backend == "dask":
+        from .dask_support import DaskPlan
+
+        # the kernels are loaded in _run, while the cluster starts
+        return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, None, None, None, task_runs,
+                    DaskPlan(scheduler, jobs))
     with contextlib.ExitStack() as stack:
         # kernels compiled / loaded in this process first (numba cache: no race between workers)
         t0 = time.perf_counter()
         warm_kernels()
         t_warm = time.perf_counter() - t0
         par = warm = None
-        if backend == "dask":
-            from .dask_support import DaskPlan
-
-            return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, None, None, task_runs,
-                        DaskPlan(scheduler, jobs))
         if jobs > 1 and resume:
             # a resume with nothing left to run starts no workers (nor tasks to cancel)
             campaign = _load(campaign, runs, seed)
@@ -570,9 +582,18 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     out = Path(out)
     mode = check_out_dir(out, camp, resume)
     t_parse = time.perf_counter() - t0
-    if plan is not None and not (mode == "resume" and _complete(out, camp)):
-        plan.start()  # connect to the scheduler / start the local cluster while the inputs are drawn
     try:
+        if plan is not None:
+            if not (mode == "resume" and _complete(out, camp)):
+                # connect to the scheduler / start the local cluster while this process loads the kernels
+                # and draws the inputs; the workers load the kernels once this process has them (cache)
+                plan.start()
+            t0 = time.perf_counter()
+            try:
+                warm_kernels()
+            finally:
+                plan.kernels_ready()
+            t_warm = time.perf_counter() - t0
         return _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan,
                             mode, t_parse)
     finally:
