@@ -27,7 +27,8 @@ MAX_CD = 32
 #: guidance law identifiers (field ``law``)
 LAW_IGM_THESIS = 0
 LAW_IGM_FLIGHT = 1
-LAWS = {"igm-thesis": LAW_IGM_THESIS, "igm-flight": LAW_IGM_FLIGHT}
+LAW_E_GUIDANCE = 2  # varying-thrust E guidance (thesis Section 3.2; core.eguidance, core.sim_eguidance)
+LAWS = {"igm-thesis": LAW_IGM_THESIS, "igm-flight": LAW_IGM_FLIGHT, "e-guidance": LAW_E_GUIDANCE}
 #: cut-off modes (field ``cut_mode``)
 CUT_MINIMUM = 0
 CUT_PREDICTED = 1
@@ -96,6 +97,13 @@ RUN_DTYPE = np.dtype(
         ("dt", "f8"),  # RK4 step, s
         ("tmax", "f8"),  # give up after this time from ignition, s
         ("rec_every", "i8"),  # record every n-th step in the time history
+        # --- engine throttle range (every law) and E guidance (law 2) ---------------
+        ("st_thr_min", "f8", (MAX_STAGES,)),  # lowest thrust the engine delivers, fraction of mdot g0 Isp
+        ("st_thr_max", "f8", (MAX_STAGES,)),  # highest thrust, fraction of mdot g0 Isp (0: not given, no limit)
+        ("eg_coef", "f8", (3,)),  # a0 (m/s^2), a1 (m/s^3), a2 (m/s^4) of y1 (eq 4.5); only their ratios matter
+        ("eg_tf", "f8"),  # final (cut-off) time from ignition, s
+        ("eg_gamma", "f8"),  # range angle of the target insertion point (klm Gamma, eq 3.57), rad
+        ("eg_clip", "i8"),  # 1: the engine clips the commanded thrust to its range; 0: flies it as commanded
     ]
 )
 
@@ -108,6 +116,7 @@ STATUS_NONFINITE = 4
 STATUS_TIMEOUT = 5
 STATUS_ERROR = 6  # set by the Python layer (exception around the kernel)
 STATUS_MISSED = 7  # cut off, but the perigee is below the floor: no orbit
+STATUS_SINGULAR = 8  # E guidance: its matrix F (eqs 3.27-3.30) is singular or non-finite
 STATUS = {
     STATUS_OK: "ok",
     STATUS_NOT_CONVERGED: "guidance_not_converged",
@@ -117,6 +126,7 @@ STATUS = {
     STATUS_TIMEOUT: "time_limit",
     STATUS_ERROR: "exception",
     STATUS_MISSED: "missed_orbit",
+    STATUS_SINGULAR: "guidance_singular",
 }
 
 #: (name, unit, description) of every per-run output, in record order.
@@ -160,6 +170,20 @@ OUTPUTS = [
     ("altitude", "m", "final altitude"),
     ("tau_guidance", "s", "tau (m / mdot) of the burning stage used by the last guidance solution"),
     ("tau_true", "s", "true m / mdot of the vehicle at the last guidance solution"),
+    ("eps_rx", "m", "final position minus the guidance's target insertion point, x (xyz frame, thesis Table 4.4; "
+                    "IGM: the point at the last solution's Gamma)"),
+    ("eps_ry", "m", "final position minus the target insertion point, y (xyz)"),
+    ("eps_rz", "m", "final position minus the target insertion point, z (xyz)"),
+    ("eps_vx", "m/s", "final velocity minus the target insertion velocity, x (xyz)"),
+    ("eps_vy", "m/s", "final velocity minus the target insertion velocity, y (xyz)"),
+    ("eps_vz", "m/s", "final velocity minus the target insertion velocity, z (xyz)"),
+    ("thrust_dv", "m/s", "integral of the thrust acceleration |a_T| over the flight (thesis eq 3.17)"),
+    ("thrust_cmd_min", "N", "lowest thrust commanded while an engine burns (IGM: the burning stages' rated thrust)"),
+    ("thrust_cmd_max", "N", "highest thrust commanded while an engine burns"),
+    ("throttle_cmd_min", "-", "lowest commanded thrust as a fraction of the burning stage's rated mdot g0 Isp"),
+    ("throttle_cmd_max", "-", "highest commanded thrust as a fraction of the burning stage's rated thrust"),
+    ("throttle_out_of_range", "-", "1 if the commanded thrust left the engine's range (min/max_throttle) at any time, else 0"),
+    ("time_out_of_range", "s", "time the commanded thrust spent outside the engine's range"),
 ]
 
 OUT_DTYPE = np.dtype(

@@ -19,6 +19,8 @@ _REASON_FMT = {
     5: "time limit reached at t = {t:.2f} s without cut-off",
     7: ("cut off at t = {t:.2f} s on an orbit whose perigee is {p:.1f} km"
         " (below the scenario's floor): orbit not reached"),
+    8: ("E guidance: its matrix F (eqs 3.27-3.30) was singular or non-finite at t = {t:.2f} s"
+        " (y1 changes sign, or no burn time is left before the final time)"),
 }
 
 
