@@ -45,7 +45,32 @@ def _fmt_outputs(name, row):
         f"guidance          {int(d['n_updates'])} solutions, at most {int(d['iter_max'])} iterations,"
         f" last Tgo {d['tgo_last']:.2f} s",
     ]
+    lines += _thrust_lines(d)
     return "\n".join(lines)
+
+
+def _num(v, fmt):
+    return "-" if v is None else format(v, fmt)
+
+
+def _thrust_lines(d):
+    """Target errors in xyz (thesis Table 4.4), eq 3.17's cost and the commanded thrust range."""
+    if d.get("thrust_cmd_max") is None and d.get("eps_rx") is None:
+        return []
+    out = "left the engine's range for " + _num(d.get("time_out_of_range"), ".2f") + " s" \
+        if d.get("throttle_out_of_range") else "within the engine's range"
+    return [
+        "target errors (xyz, against the guidance's insertion point):",
+        "  eps_rx " + _num(d.get("eps_rx"), "+.4f") + " m   eps_ry " + _num(d.get("eps_ry"), "+.4f")
+        + " m   eps_rz " + _num(d.get("eps_rz"), "+.4f") + " m",
+        "  eps_vx " + _num(d.get("eps_vx"), "+.5f") + " m/s eps_vy " + _num(d.get("eps_vy"), "+.5f")
+        + " m/s eps_vz " + _num(d.get("eps_vz"), "+.5f") + " m/s",
+        "int |a_T| dt      " + _num(d.get("thrust_dv"), ".1f") + " m/s (eq 3.17)",
+        "commanded thrust  " + _num(None if d.get("thrust_cmd_min") is None else d["thrust_cmd_min"] / 1e3, ".2f")
+        + " .. " + _num(None if d.get("thrust_cmd_max") is None else d["thrust_cmd_max"] / 1e3, ".2f")
+        + " kN (throttle " + _num(d.get("throttle_cmd_min"), ".3f") + " .. " + _num(d.get("throttle_cmd_max"), ".3f")
+        + " of rated), " + out,
+    ]
 
 
 def cmd_simulate(args):

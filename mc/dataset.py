@@ -21,7 +21,13 @@ as one table, one row per run, columns in this order (the schema is
 * ``seed`` (int64): the run's sensor-noise seed;
 * every output of ``core.params.OUTPUTS`` except ``status`` (float64, SI units:
   see ``manifest.json["outputs"]``).  Outputs that a failed run never reached
-  are NaN; ``exception`` rows have NaN outputs.
+  are NaN; ``exception`` rows have NaN outputs.  They include, for every law,
+  the errors against the guidance's target insertion state in xyz
+  (``eps_rx`` .. ``eps_vz``, thesis Table 4.4), eq 3.17's ``thrust_dv``, and the
+  commanded thrust range (``thrust_cmd_min``/``_max`` in N,
+  ``throttle_cmd_min``/``_max`` as fractions of the rated thrust) with
+  ``throttle_out_of_range`` (0/1) and ``time_out_of_range`` (s) against the
+  stages' ``min_throttle``/``max_throttle``.
 
 Every file is written to a temporary name in the same directory and renamed
 into place (``os.replace``), so a part file either exists complete or not at

@@ -21,6 +21,23 @@ Parameters (for dispersions) are named by their path in the file:
   is given), ``target.speed_m_s``, ``target.flight_path_angle_deg``
 * ``sensor.bias_m_s2.x`` / ``.y`` / ``.z``, ``sensor.scale_factor``,
   ``sensor.noise_m_s2`` (accelerometer, used by the flight-style IGM)
+* ``vehicle.stage[N].min_throttle`` / ``.max_throttle``: the engine's thrust
+  range as fractions of its rated thrust ``mdot g0 Isp`` (defaults 0 and 1).
+  The runs report the thrust their guidance commanded and whether it left this
+  range; E guidance can clip to it.
+
+E guidance (``guidance.law = "e-guidance"``, thesis Section 3.2, 4.1.2) takes
+its settings from ``[guidance.e_guidance]``: ``coefficients = [a0, a1, a2]`` of
+``y1`` (eq 4.5; default the thesis's Table 4.3), ``time_of_flight_s`` (the
+final time from ignition, s, or ``"from IGM"``: the time of flight of this
+scenario flown with ``igm-thesis``, as the thesis does), ``insertion_range_angle_deg``
+(where along the target orbit to insert: the range angle Gamma of the
+insertion point, or ``"from IGM"``: IGM's insertion point), ``update_period_s``
+(default 1 s, the thesis's 1 Hz), ``hold_time_to_go_s`` (stop re-solving when
+less is left, default 1 s) and ``clip_throttle`` (default false: the engine
+delivers whatever is commanded).  Every stage but the last needs a burn timer
+(``burn_time_s``).  The IGM keys of ``[guidance]`` then only serve the
+``"from IGM"`` reference flight.
 
 The guidance knows the vehicle parameters (``vehicle.liftoff_mass_kg`` and the
 stage ``isp_s``, ``mass_flow_kg_s``, ``burn_time_s``, ``jettison_mass_kg``,
@@ -42,6 +59,10 @@ from .errors import InputError
 
 SCHEMA_VERSION = 1
 EARTH_OMEGA = 7.2921159e-5  # rad/s
+#: thesis Table 4.3: a0, a1, a2 of E guidance's y1 (eq 4.5), found by fminsearch for the Table 4.1 case
+EG_THESIS_COEFFICIENTS = (352.56, -4.02, 0.117)
+#: value of an E-guidance key taken from the scenario flown with igm-thesis
+FROM_IGM = "from IGM"
 
 _NUM = (int, float)
 
@@ -87,6 +108,8 @@ SECTIONS = {
         "propellant_kg": (_NUM, True, None, _finite(_pos)),
         "jettison_mass_kg": (_NUM, False, 0.0, _finite(_nonneg)),
         "coast_after_s": (_NUM, False, 0.0, _finite(_nonneg)),
+        "min_throttle": (_NUM, False, 0.0, _finite(_nonneg)),
+        "max_throttle": (_NUM, False, 1.0, _finite(_pos)),
     },
     "release": {
         "altitude_m": (_NUM, True, None, _finite(_nonneg)),
@@ -115,6 +138,15 @@ SECTIONS = {
         "tau_blend_s": (_NUM, False, 10.0, _finite(_nonneg)),
         "drop_position_constraints_s": (_NUM, False, 0.0, _finite(_nonneg)),
         "knowledge": (dict, False, None, None),
+        "e_guidance": (dict, False, None, None),
+    },
+    "e_guidance": {
+        "coefficients": (list, False, list(EG_THESIS_COEFFICIENTS), None),
+        "time_of_flight_s": ((str, int, float), False, FROM_IGM, None),
+        "insertion_range_angle_deg": ((str, int, float), False, FROM_IGM, None),
+        "update_period_s": (_NUM, False, 1.0, _finite(_pos)),
+        "hold_time_to_go_s": (_NUM, False, 1.0, _finite(_nonneg)),
+        "clip_throttle": (bool, False, False, _any),
     },
     "knowledge": {
         "liftoff_mass_kg": (_NUM, False, None, _finite(_pos)),
@@ -150,6 +182,8 @@ KNOWLEDGE_FIELDS = ("isp_s", "mass_flow_kg_s", "burn_time_s", "jettison_mass_kg"
 def _type_name(t):
     if t is _NUM:
         return "a number"
+    if t == (str, int, float):
+        return f"a number or {FROM_IGM!r}"
     return {str: "a string", bool: "true or false", int: "an integer", list: "an array",
             dict: "a table"}[t]
 
@@ -279,7 +313,44 @@ def validate(data, file="<scenario>"):
     kn["stage"] = [_check_section(file, f"guidance.knowledge.stage[{n + 1}]", st, SECTIONS["knowledge_stage"])
                    for n, st in enumerate(kst)]
     g["knowledge"] = kn
+    g["e_guidance"] = _e_guidance(file, g["e_guidance"], g["law"], veh["stage"])
+    for n, st in enumerate(veh["stage"], start=1):
+        if st["min_throttle"] > st["max_throttle"]:
+            raise InputError(file, f"vehicle.stage[{n}].min_throttle",
+                             f"must not exceed max_throttle ({st['max_throttle']:g}), got {st['min_throttle']:g}")
     return out
+
+
+def _e_guidance(file, table, law, stages):
+    """Validate ``[guidance.e_guidance]`` (defaults filled in)."""
+    eg = _check_section(file, "guidance.e_guidance", table or {}, SECTIONS["e_guidance"])
+    key = "guidance.e_guidance.coefficients"
+    c = eg["coefficients"]
+    if (len(c) != 3 or not all(isinstance(x, _NUM) and not isinstance(x, bool) and math.isfinite(float(x)) for x in c)):
+        raise InputError(file, key, f"must be an array of three finite numbers [a0, a1, a2], got {c!r}")
+    eg["coefficients"] = [float(x) for x in c]
+    if not any(eg["coefficients"]):
+        raise InputError(file, key, "must not be all zero (y1 = 0 has no solution)")
+    for k, check in (("time_of_flight_s", _pos), ("insertion_range_angle_deg", _any)):
+        v = eg[k]
+        if isinstance(v, bool):
+            raise InputError(file, f"guidance.e_guidance.{k}", f"must be a number or {FROM_IGM!r}, got {v!r}")
+        if isinstance(v, str):
+            if v != FROM_IGM:
+                raise InputError(file, f"guidance.e_guidance.{k}", f"must be a number or {FROM_IGM!r}, got {v!r}")
+            continue
+        v = float(v)
+        msg = "must be a finite number" if not math.isfinite(v) else check(v)
+        if msg:
+            raise InputError(file, f"guidance.e_guidance.{k}", f"{msg} (got {v!r})")
+        eg[k] = v
+    if law == "e-guidance":
+        for n, st in enumerate(stages[:-1], start=1):
+            if not math.isfinite(st["burn_time_s"]):
+                raise InputError(file, f"vehicle.stage[{n}].burn_time_s",
+                                 "E guidance needs a burn timer on every stage but the last "
+                                 "(a throttled stage's burnout time is otherwise unknown)")
+    return eg
 
 
 def load_scenario(path):
@@ -380,6 +451,28 @@ class Scenario:
             raise InputError(file, key, f"the guidance has no knowledge of {path!r} "
                                         f"(it knows: {', '.join(known)})")
 
+    # ---- E guidance -------------------------------------------------------------------
+    def e_guidance_target(self):
+        """E guidance's final time from ignition (s) and insertion range angle Gamma (rad).
+
+        Either is the scenario's number or, for ``"from IGM"``, taken from this
+        scenario's nominal flown with ``igm-thesis`` (its time of flight, and
+        the range angle of its insertion point): :func:`mc.eguidance_design.igm_reference`.
+        """
+        eg = self.data["guidance"]["e_guidance"]
+        tf = eg["time_of_flight_s"]
+        gam = eg["insertion_range_angle_deg"]
+        if tf == FROM_IGM or gam == FROM_IGM:
+            from .eguidance_design import igm_reference
+
+            ref = igm_reference(self)
+            if tf == FROM_IGM:
+                tf = ref.time_of_flight
+            gam = ref.range_angle if gam == FROM_IGM else math.radians(gam)
+        else:
+            gam = math.radians(gam)
+        return float(tf), float(gam)
+
     # ---- records -------------------------------------------------------------------
     def records(self, n=1, truth=None, knowledge=None, seeds=None):
         """Build ``n`` run records.
@@ -416,7 +509,8 @@ class Scenario:
         R["g_n_stages"] = nst
         fields = {"isp_s": ("st_isp", "g_isp"), "mass_flow_kg_s": ("st_mdot", "g_mdot"),
                   "burn_time_s": ("st_burn", "g_burn"), "propellant_kg": ("st_prop", None),
-                  "jettison_mass_kg": ("st_jett", "g_jett"), "coast_after_s": ("st_coast", "g_coast")}
+                  "jettison_mass_kg": ("st_jett", "g_jett"), "coast_after_s": ("st_coast", "g_coast"),
+                  "min_throttle": ("st_thr_min", None), "max_throttle": ("st_thr_max", None)}
         for s in range(nst):
             for k, (tf, gf) in fields.items():
                 R[tf][:, s] = P[f"vehicle.stage[{s + 1}].{k}"]
@@ -485,6 +579,15 @@ class Scenario:
         R["acc_bias"] = np.stack([P[f"sensor.bias_m_s2.{c}"] for c in XYZ], axis=1)
         R["acc_scale"] = P["sensor.scale_factor"]
         R["acc_noise"] = P["sensor.noise_m_s2"]
+        if g["law"] == "e-guidance":
+            eg = g["e_guidance"]
+            tf, gam = self.e_guidance_target()
+            R["eg_coef"] = eg["coefficients"]
+            R["eg_tf"] = tf
+            R["eg_gamma"] = gam
+            R["eg_clip"] = 1 if eg["clip_throttle"] else 0
+            R["upd"] = eg["update_period_s"]
+            R["hold"] = eg["hold_time_to_go_s"]
         R["seed"] = 0 if seeds is None else np.asarray(seeds, dtype=np.int64)
         sim = d["simulation"]
         R["dt"] = sim["step_s"]

@@ -67,7 +67,7 @@ CASES = [
     ("schema-version", lambda t: t.replace("schema_version = 1", "schema_version = 2"), "schema_version", "must be 1"),
     ("dup-path", lambda t: t.replace("vehicle.stage[1].mass_flow_kg_s", "vehicle.stage[1].isp_s"),
      "dispersion[2].path", "already dispersed"),
-    ("requirement-output", lambda t: t + '\n[[requirement]]\nname = "r"\noutput = "eps_vz"\nmax = 1.0\n',
+    ("requirement-output", lambda t: t + '\n[[requirement]]\nname = "r"\noutput = "eps_vw"\nmax = 1.0\n',
      "requirement[1].output", "unknown output"),
     ("requirement-limits", lambda t: t + '\n[[requirement]]\nname = "r"\noutput = "eps_vk"\n',
      "requirement[1].max", "min and/or max"),
