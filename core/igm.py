@@ -71,7 +71,17 @@ SL_CDP = 11  # cos of the pitch change over a half step
 SL_SDP = 12  # sin of the pitch change over a half step
 SL_CDY = 13  # cos of the yaw change over a half step
 SL_SDY = 14  # sin of the yaw change over a half step
-NSL = 15
+# cache of the integrator: cos/sin of the pitch and yaw angles at the end of the last step, keyed
+# by the angles themselves (core.sim.step_directions), so that a step starting where the last
+# one ended needs no trigonometry; valid only if SL_AOK == 1 (a zeroed array is empty)
+SL_AOK = 15
+SL_APC = 16  # pitch angle the cache holds, rad
+SL_CPC = 17  # its cosine
+SL_SPC = 18  # its sine
+SL_AYC = 19  # yaw angle the cache holds, rad
+SL_CYC = 20  # its cosine
+SL_SYC = 21  # its sine
+NSL = 22
 SEG_COLS = 7  # columns of the burn-segment work array (see _burn_profile)
 
 
@@ -413,3 +423,4 @@ def _store(law, gam, t, p0, p1, y0, y1, T, tau, cg, sg):
     law[SL_SG] = sg
     law[SL_TAU] = tau
     law[SL_HC] = math.nan
+    law[SL_AOK] = 0.0

@@ -28,7 +28,8 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import from_klm, rv2coe, site_axes, to_klm
 from .gravity import gravity
-from .igm import (NSL, SEG_COLS, SL_CDP, SL_CDY, SL_CG, SL_GAMMA, SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG,
+from .igm import (NSL, SEG_COLS, SL_AOK, SL_APC, SL_AYC, SL_CDP, SL_CDY, SL_CG, SL_CPC, SL_CYC, SL_GAMMA,
+                  SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG, SL_SPC, SL_SYC,
                   SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve)
 from .rng import normal
 from .params import (
@@ -65,15 +66,21 @@ def thrust_direction(t, law):
 
 
 @jit
-def _half_step_rotations(a, cd, sd):
-    """cos/sin of ``a``, ``a + d`` and ``a + 2 d`` from ``cos d = cd``, ``sin d = sd`` (angle addition)."""
-    c0 = math.cos(a)
-    s0 = math.sin(a)
+def _rotate_twice(c0, s0, cd, sd):
+    """cos/sin of ``a + d`` and ``a + 2 d`` from ``cos a``, ``sin a``, ``cos d = cd``, ``sin d = sd``."""
     c1 = c0 * cd - s0 * sd
     s1 = s0 * cd + c0 * sd
     c2 = c1 * cd - s1 * sd
     s2 = s1 * cd + c1 * sd
-    return c0, s0, c1, s1, c2, s2
+    return c1, s1, c2, s2
+
+
+@jit
+def _cos_sin_cached(a, law, ka, kc, ks):
+    """cos/sin of angle ``a`` (rad), from the law array's cache if it holds exactly ``a``."""
+    if law[SL_AOK] == 1.0 and law[ka] == a:
+        return law[kc], law[ks]
+    return math.cos(a), math.sin(a)
 
 
 @jit
@@ -83,8 +90,12 @@ def step_directions(t, h, law):
     The same law as :func:`thrust_direction`; because the angles are linear in
     time, the directions at the half and full step are the one at ``t``
     rotated by ``p1 h / 2`` (pitch) and ``y1 h / 2`` (yaw), whose cosines and
-    sines are cached in the law array for the current step length: two
-    trigonometric pairs per step instead of six.
+    sines are cached in the law array for the current step length.  The
+    cosines and sines at ``t + h`` are cached too, keyed by the angles
+    themselves: the next step, which starts there under the same law, takes
+    them instead of calling cos/sin (any change of the law, or a step from
+    elsewhere, changes the angle and misses the cache).  A step in the middle
+    of a guidance cycle thus needs no trigonometry at all.
     """
     s = t - law[SL_TS]
     gp = law[SL_P0] + law[SL_P1] * s
@@ -96,12 +107,22 @@ def step_directions(t, h, law):
         law[SL_SDP] = math.sin(law[SL_P1] * hh)
         law[SL_CDY] = math.cos(law[SL_Y1] * hh)
         law[SL_SDY] = math.sin(law[SL_Y1] * hh)
-    cp0, sp0, cp1, sp1, cp2, sp2 = _half_step_rotations(gp, law[SL_CDP], law[SL_SDP])
+    cp0, sp0 = _cos_sin_cached(gp, law, SL_APC, SL_CPC, SL_SPC)
+    cp1, sp1, cp2, sp2 = _rotate_twice(cp0, sp0, law[SL_CDP], law[SL_SDP])
+    se = (t + h) - law[SL_TS]
+    law[SL_APC] = law[SL_P0] + law[SL_P1] * se
+    law[SL_CPC] = cp2
+    law[SL_SPC] = sp2
     if gy == 0.0 and law[SL_Y1] == 0.0:
         cy0 = cy1 = cy2 = 1.0
         sy0 = sy1 = sy2 = 0.0
     else:
-        cy0, sy0, cy1, sy1, cy2, sy2 = _half_step_rotations(gy, law[SL_CDY], law[SL_SDY])
+        cy0, sy0 = _cos_sin_cached(gy, law, SL_AYC, SL_CYC, SL_SYC)
+        cy1, sy1, cy2, sy2 = _rotate_twice(cy0, sy0, law[SL_CDY], law[SL_SDY])
+    law[SL_AYC] = law[SL_Y0] + law[SL_Y1] * se
+    law[SL_CYC] = cy2
+    law[SL_SYC] = sy2
+    law[SL_AOK] = 1.0
     c = law[SL_CG]
     sg = law[SL_SG]
     k0 = cp0 * cy0
@@ -1056,12 +1077,7 @@ def simulate_batch(recs):
     """
     recs = _check(recs)
     out = np.zeros(recs.shape[0], dtype=OUT_DTYPE)
-    from . import sim_eguidance as eg  # E guidance and every law's thrust outputs (it imports this module)
-    if (recs["law"] == eg.LAW_E_GUIDANCE).any():
-        eg.batch(recs, out)
-    else:
-        _batch(recs, out)
-        eg.thrust_outputs(recs, out)
+    _batch(recs, out)
     return out
 
 
@@ -1082,17 +1098,13 @@ def simulate_one(rec, trajectory=False):
     """
     recs = _check(np.atleast_1d(rec))[:1]
     out = np.zeros(1, dtype=OUT_DTYPE)
-    from . import sim_eguidance as eg  # E guidance and every law's thrust outputs (it imports this module)
-    run = eg.run_eg if recs[0]["law"] == eg.LAW_E_GUIDANCE else _run
     if trajectory:
         r = recs[0]
         nmax = int((r["tmax"] + r["drop"]) / r["dt"] / max(1, r["rec_every"])) + 64
         nmax += int((r["tmax"] + 1.0) / r["upd"]) + 4 * MAX_STAGES
         traj = np.zeros((nmax, NTRAJ))
-        n = run(recs, 0, out, traj, True)
-        eg.thrust_outputs(recs, out)
+        n = _run(recs, 0, out, traj, True)
         return out, traj[:n].copy()
     dummy = np.zeros((1, NTRAJ))
-    run(recs, 0, out, dummy, False)
-    eg.thrust_outputs(recs, out)
+    _run(recs, 0, out, dummy, False)
     return out, None
