@@ -1077,7 +1077,12 @@ def simulate_batch(recs):
     """
     recs = _check(recs)
     out = np.zeros(recs.shape[0], dtype=OUT_DTYPE)
-    _batch(recs, out)
+    from . import sim_eguidance as eg  # E guidance and every law's thrust outputs (it imports this module)
+    if (recs["law"] == eg.LAW_E_GUIDANCE).any():
+        eg.batch(recs, out)
+    else:
+        _batch(recs, out)
+        eg.thrust_outputs(recs, out)
     return out
 
 
@@ -1098,13 +1103,17 @@ def simulate_one(rec, trajectory=False):
     """
     recs = _check(np.atleast_1d(rec))[:1]
     out = np.zeros(1, dtype=OUT_DTYPE)
+    from . import sim_eguidance as eg  # E guidance and every law's thrust outputs (it imports this module)
+    run = eg.run_eg if recs[0]["law"] == eg.LAW_E_GUIDANCE else _run
     if trajectory:
         r = recs[0]
         nmax = int((r["tmax"] + r["drop"]) / r["dt"] / max(1, r["rec_every"])) + 64
         nmax += int((r["tmax"] + 1.0) / r["upd"]) + 4 * MAX_STAGES
         traj = np.zeros((nmax, NTRAJ))
-        n = _run(recs, 0, out, traj, True)
+        n = run(recs, 0, out, traj, True)
+        eg.thrust_outputs(recs, out)
         return out, traj[:n].copy()
     dummy = np.zeros((1, NTRAJ))
-    _run(recs, 0, out, dummy, False)
+    run(recs, 0, out, dummy, False)
+    eg.thrust_outputs(recs, out)
     return out, None
