@@ -3,7 +3,7 @@
 For each thesis scenario, flies the nominal with RK4 steps from 0.01 s to 1 s and compares
 the insertion state (position, velocity at cut-off), the cut-off time and the insertion
 errors with a dt = 0.005 s reference, and with the solve_ivp baseline (bench/scipy_baseline.py,
-DOP853 rtol 1e-12) as an independent reference.
+DOP853 at rtol 2.5e-14, atol 1e-12, on the kernel's atmosphere table) as an independent reference.
 
 Usage::
 
@@ -49,7 +49,7 @@ def main():
         if not a.no_scipy:
             from bench.scipy_baseline import simulate_scipy
 
-            sp = simulate_scipy(base, rtol=1e-12, atol=1e-8)
+            sp = simulate_scipy(base, rtol=2.5e-14, atol=1e-12, atmosphere="table")
         print(f"\n{name}  (default step {base['dt'][0]} s; reference dt = {DT_REF} s: tof {ref['time_of_flight']:.6f} s)")
         hdr = (f"{'dt s':>6} {'status':>7} {'steps':>6} {'|dr| mm':>9} {'|dv| mm/s':>10} {'dtof ms':>8} "
                f"{'eps_rl m':>9} {'eps_rm m':>9} {'eps_vk m/s':>11} {'eps_vl m/s':>11} {'eps_vm m/s':>11}")
@@ -73,7 +73,7 @@ def main():
                   f"{np.linalg.norm(sp['v'] - v_ref) * 1e3:10.4f} "
                   f"{(sp['time_of_flight'] - ref['time_of_flight']) * 1e3:8.4f} "
                   f"{sp['eps_rl']:+9.4f} {sp['eps_rm']:+9.4f} {sp['eps_vk']:+11.6f} {sp['eps_vl']:+11.6f} "
-                  f"{sp['eps_vm']:+11.6f}   (DOP853 rtol 1e-12)")
+                  f"{sp['eps_vm']:+11.6f}   (DOP853 rtol 2.5e-14 atol 1e-12)")
 
 
 if __name__ == "__main__":

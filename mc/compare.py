@@ -1,0 +1,315 @@
+"""Guidance-method comparison on one scenario (thesis Section 4.1): IGM, E guidance, the optimum.
+
+``python -m mc compare SCENARIO.toml --out DIR`` flies the scenario's nominal
+
+* with the thesis's IGM (``igm-thesis``; the scenario's other guidance settings kept),
+* with varying-thrust E guidance (thesis Section 3.2), its polynomial coefficients
+  chosen by Nelder-Mead on eq 3.17 (:func:`mc.eguidance_design.design_e_guidance`),
+  to IGM's time of flight and insertion point as the thesis did,
+* and computes the minimum-propellant optimal reference (thesis Section 4.1.3,
+  :func:`mc.optimal.solve_optimal_reference`) twice: with the insertion point
+  free, and held at IGM's (the thesis's "same end conditions"),
+
+and writes into ``DIR``:
+
+``comparison.csv`` / ``comparison.parquet``
+    The Table 4.5-style table, one row per method, its first column ``method``:
+    status, time of flight, propellant, total impulse, the klm insertion errors
+    (Table 4.2), the target errors in xyz (Table 4.4, IGM and E guidance), the
+    commanded thrust range and whether it left the engine's, the wall time.
+``trajectories.parquet``
+    Every method's time history (one row per integration step): ``method``, ``t``,
+    position, velocity, mass, altitude, Mach, dynamic pressure, thrust, stage, and
+    the thrust direction in xyz (``pitch_xyz``, ``yaw_xyz``, from the motion itself
+    by :func:`core.optimal.steering_angles_xyz`, the same estimate for every method).
+``position.png``, ``velocity.png``
+    The Figs 4.9 / 4.10 overlays of the x, y, z components.
+``steering.png``, ``thrust.png``
+    Thrust pitch and yaw in xyz, and thrust over time (E guidance throttles).
+``comparison.txt``
+    The table as printed.
+
+The directory is written whole or not at all: everything goes to a temporary
+directory beside it that is renamed into place at the end.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError
+
+METHODS = ("igm", "e-guidance", "optimal")
+#: table columns after ``method``, with units
+COLUMNS = [
+    ("status", ""), ("time_of_flight", "s"), ("propellant_used", "kg"), ("total_impulse", "N s"),
+    ("final_mass", "kg"),
+    ("eps_rl", "m"), ("eps_rm", "m"), ("eps_vk", "m/s"), ("eps_vl", "m/s"), ("eps_vm", "m/s"),
+    ("eps_rx", "m"), ("eps_ry", "m"), ("eps_rz", "m"), ("eps_vx", "m/s"), ("eps_vy", "m/s"), ("eps_vz", "m/s"),
+    ("thrust_min", "N"), ("thrust_max", "N"), ("throttle_min", "-"), ("throttle_max", "-"),
+    ("out_of_engine_range", ""), ("insertion_range_angle", "deg"), ("thrust_dv", "m/s"),
+    ("converged", ""), ("iterations", ""), ("wall_time", "s"), ("note", ""),
+]
+TRAJ_OUT = ["t", "x", "y", "z", "vx", "vy", "vz", "mass", "altitude", "mach", "q", "thrust", "stage"]
+
+
+@dataclass
+class MethodResult:
+    """One row of the comparison and its time history."""
+
+    method: str
+    row: dict
+    traj: np.ndarray | None = field(default=None, repr=False)  # TRAJ_COLUMNS, one row per step
+    rec: object = field(default=None, repr=False)  # the run record flown (for the steering estimate)
+
+
+def _rated_thrust(rec):
+    """Rated thrust of each stage, N (``mdot g0 Isp``)."""
+    n = int(rec["n_stages"])
+    return [float(rec["st_mdot"][k] * rec["g0"] * rec["st_isp"][k]) for k in range(n)]
+
+
+def _from_outputs(method, d, wall, note=""):
+    row = {"method": method}
+    for c, _ in COLUMNS:
+        row[c] = d.get(c)
+    row["thrust_min"] = d.get("thrust_cmd_min")
+    row["thrust_max"] = d.get("thrust_cmd_max")
+    row["throttle_min"] = d.get("throttle_cmd_min")
+    row["throttle_max"] = d.get("throttle_cmd_max")
+    row["out_of_engine_range"] = d.get("throttle_out_of_range")
+    row["insertion_range_angle"] = math.degrees(math.atan2(d["rx"], d["ry"])) if "rx" in d else None
+    row["converged"] = d.get("status") == "ok"
+    row["iterations"] = d.get("iter_max")
+    row["wall_time"] = wall
+    row["note"] = note
+    return row
+
+
+def _fly(scenario):
+    """Fly a scenario's nominal with a time history at every step; (outputs dict, traj, rec)."""
+    from core.sim import simulate_one
+
+    from .single import outputs_dict
+
+    rec = scenario.records(1)
+    rec["rec_every"] = 1
+    out, traj = simulate_one(rec, trajectory=True)
+    return outputs_dict(out[0]), traj, rec[0]
+
+
+def run_igm(scenario):
+    from .eguidance_design import _with_guidance
+
+    t0 = time.perf_counter()
+    sc = _with_guidance(scenario, law="igm-thesis")
+    d, traj, rec = _fly(sc)
+    wall = time.perf_counter() - t0
+    return MethodResult("IGM", _from_outputs("IGM", d, wall, "thesis IGM (igm-thesis)"), traj, rec)
+
+
+def run_e_guidance(scenario, constrain="loads"):
+    from .eguidance_design import design_e_guidance, e_guidance_scenario
+
+    t0 = time.perf_counter()
+    design = design_e_guidance(scenario, constrain=constrain)
+    t1 = time.perf_counter()
+    sc = e_guidance_scenario(scenario, design=design)
+    d, traj, rec = _fly(sc)
+    wall = time.perf_counter() - t0
+    a0, a1, a2 = design.coefficients
+    note = (f"Nelder-Mead on eq 3.17 ({constrain}): {design.evaluations} flights, {t1 - t0:.1f} s; "
+            f"a0 {a0:.6g}, a1 {a1:.6g}, a2 {a2:.6g}; tf {design.time_of_flight:.3f} s"
+            + ("" if design.converged else f"; NOT CONVERGED: {design.message}"))
+    row = _from_outputs("E guidance", d, wall, note)
+    row["converged"] = bool(design.converged) and d.get("status") == "ok"
+    row["iterations"] = design.iterations
+    return MethodResult("E guidance", row, traj, rec)
+
+
+def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None):
+    from .optimal import solve_optimal_reference
+
+    t0 = time.perf_counter()
+    res = solve_optimal_reference(scenario, n_intervals=n_intervals, insertion=insertion, warm=igm_warm)
+    wall = time.perf_counter() - t0
+    s = res.summary()
+    rec = scenario.records(1)[0]
+    rated = _rated_thrust(rec)
+    name = "optimal (insertion free)" if insertion == "orbit" else "optimal (IGM's insertion point)"
+    row = {"method": name}
+    for c, _ in COLUMNS:
+        row[c] = s.get(c)
+    row["status"] = "ok" if res.converged else f"not converged: {res.status}"
+    row["thrust_min"] = min(rated)
+    row["thrust_max"] = max(rated)
+    row["throttle_min"] = 1.0
+    row["throttle_max"] = 1.0
+    row["out_of_engine_range"] = False
+    row["insertion_range_angle"] = math.degrees(s["final_range_angle"])
+    row["converged"] = bool(res.converged)
+    row["iterations"] = res.iterations
+    row["wall_time"] = wall
+    note = (f"CasADi/Ipopt, {s['n_intervals']} intervals, step {s['step']} s; Ipopt {res.solve_time:.1f} s")
+    if "replay_position_diff" in s:
+        note += (f"; re-flown by the simulator's RK4: {s['replay_position_diff'] * 1e3:.2f} mm,"
+                 f" {s['replay_velocity_diff'] * 1e3:.4f} mm/s from the NLP's end state")
+    row["note"] = note
+    return MethodResult(name, row, res.trajectory(), rec)
+
+
+def compare(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, progress=None):
+    """Run the comparison on a validated scenario; return the list of :class:`MethodResult`."""
+    say = progress or (lambda msg: None)
+    results = []
+    say("IGM ...")
+    igm = run_igm(scenario)
+    results.append(igm)
+    if igm.row["status"] != "ok":
+        say(f"IGM ends {igm.row['status']!r}: E guidance and the IGM-point optimum need its flight; skipped")
+    if "e-guidance" in methods and igm.row["status"] == "ok":
+        say("E guidance: Nelder-Mead design on eq 3.17 ...")
+        results.append(run_e_guidance(scenario, constrain=e_constrain))
+    if "optimal" in methods:
+        say("optimal reference, insertion point free ...")
+        results.append(run_optimal(scenario, "orbit", n_intervals))
+        if igm.row["status"] == "ok":
+            say("optimal reference, at IGM's insertion point ...")
+            results.append(run_optimal(scenario, "igm", n_intervals))
+    if "igm" not in methods:
+        results = results[1:]
+    return results
+
+
+def table(results):
+    """The comparison as a DataFrame, one row per method (first column ``method``)."""
+    rows = [r.row for r in results]
+    df = pd.DataFrame(rows, columns=["method"] + [c for c, _ in COLUMNS])
+    return df
+
+
+def trajectories(results):
+    """Every method's time history, long format, with the xyz steering estimate."""
+    from core.optimal import steering_angles_xyz
+
+    frames = []
+    for r in results:
+        if r.traj is None or len(r.traj) == 0:
+            continue
+        tr = np.asarray(r.traj)
+        df = pd.DataFrame(tr[:, [0, 1, 2, 3, 4, 5, 6, 7, 10, 11, 12, 13, 14]], columns=TRAJ_OUT)
+        tm, pitch, yaw, _ = steering_angles_xyz(r.rec, tr)
+        # the estimate is at step midpoints: interpolate onto the rows inside the burns
+        df["pitch_xyz"] = np.interp(df["t"], tm, pitch, left=np.nan, right=np.nan) if len(tm) else np.nan
+        df["yaw_xyz"] = np.interp(df["t"], tm, yaw, left=np.nan, right=np.nan) if len(tm) else np.nan
+        df.loc[df["thrust"] <= 0.0, ["pitch_xyz", "yaw_xyz"]] = np.nan
+        df.insert(0, "method", r.method)
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["method"] + TRAJ_OUT)
+
+
+def format_table(df):
+    """Readable text of the table (the Table 4.5 figures and the errors)."""
+    lines = []
+    hdr = (f"{'method':34} {'status':>8} {'tof s':>9} {'prop kg':>9} {'impulse MNs':>11} "
+           f"{'eps_rl m':>9} {'eps_vk m/s':>10} {'eps_vl m/s':>10} {'eps_vm m/s':>10} "
+           f"{'thrust kN':>15} {'wall s':>7}")
+    lines.append(hdr)
+    for _, r in df.iterrows():
+        def f(v, fmt):
+            return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+        thr = f"{f(r['thrust_min'] / 1e3 if r['thrust_min'] is not None else None, '.1f')}-" \
+              f"{f(r['thrust_max'] / 1e3 if r['thrust_max'] is not None else None, '.1f')}"
+        lines.append(f"{r['method']:34} {str(r['status'])[:8]:>8} {f(r['time_of_flight'], '9.3f')} "
+                     f"{f(r['propellant_used'], '9.2f')} {f(r['total_impulse'] / 1e6 if r['total_impulse'] is not None else None, '11.4f')} "
+                     f"{f(r['eps_rl'], '+9.4f')} {f(r['eps_vk'], '+10.5f')} {f(r['eps_vl'], '+10.5f')} "
+                     f"{f(r['eps_vm'], '+10.5f')} {thr:>15} {f(r['wall_time'], '7.2f')}")
+    for _, r in df.iterrows():
+        if r["note"]:
+            lines.append(f"  {r['method']}: {r['note']}")
+        if r.get("out_of_engine_range"):
+            lines.append(f"  {r['method']}: the commanded thrust LEFT the engine's range")
+    return "\n".join(lines)
+
+
+def plots(tdf, outdir):
+    """Figs 4.9 / 4.10-style overlays, steering and thrust; PNG files in ``outdir``."""
+    import matplotlib.pyplot as plt
+
+    files = []
+    styles = ["-", "--", ":", "-."]
+    methods = list(dict.fromkeys(tdf["method"]))
+
+    def overlay(cols, ylabels, title, name, scale=1.0):
+        fig, axes = plt.subplots(len(cols), 1, figsize=(8, 2.6 * len(cols)), sharex=True)
+        for ax, c, yl in zip(np.atleast_1d(axes), cols, ylabels):
+            for k, m in enumerate(methods):
+                d = tdf[tdf["method"] == m]
+                ax.plot(d["t"], d[c] * scale, styles[k % len(styles)], lw=1.3, label=m)
+            ax.set_ylabel(yl)
+            ax.grid(alpha=0.3)
+        np.atleast_1d(axes)[0].set_title(title)
+        np.atleast_1d(axes)[0].legend(fontsize=8)
+        np.atleast_1d(axes)[-1].set_xlabel("time from ignition [s]")
+        fig.tight_layout()
+        p = outdir / name
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        files.append(p)
+
+    overlay(["x", "y", "z"], ["x [km]", "y [km]", "z [km]"], "position (xyz; thesis Fig 4.9)", "position.png", 1e-3)
+    overlay(["vx", "vy", "vz"], ["vx [m/s]", "vy [m/s]", "vz [m/s]"], "velocity (xyz; thesis Fig 4.10)",
+            "velocity.png")
+    overlay(["pitch_xyz", "yaw_xyz"], ["pitch [deg]", "yaw [deg]"],
+            "thrust direction in xyz (pitch from x toward y; yaw out of the xy plane)", "steering.png",
+            180.0 / math.pi)
+    overlay(["thrust", "mass"], ["thrust [kN]", "mass [kg]"], "thrust and mass", "thrust.png")
+    return files
+
+
+def write(results, out):
+    """Write the comparison into directory ``out`` atomically (temporary directory, then rename)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    out = Path(out)
+    parent = out.parent if str(out.parent) else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+    try:
+        df = table(results)
+        df.to_csv(tmp / "comparison.csv", index=False)
+        df.to_parquet(tmp / "comparison.parquet", index=False)
+        tdf = trajectories(results)
+        tdf.to_parquet(tmp / "trajectories.parquet", index=False)
+        plot_df = tdf.copy()
+        plot_df["thrust"] = plot_df["thrust"] / 1e3
+        plots(plot_df, tmp)
+        text = format_table(df)
+        (tmp / "comparison.txt").write_text(text + "\n")
+        if out.exists():
+            out.rmdir()  # checked empty before the work started
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return df, text
+
+
+def check_out(out):
+    """The output directory must not exist, or be empty; its parent must exist and be writable."""
+    p = Path(out)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError("command line", "--out", f"directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise InputError("command line", "--out", f"directory {str(parent)!r} is not writable")
+    if p.exists() and (not p.is_dir() or any(p.iterdir())):
+        raise InputError("command line", "--out", f"{str(p)!r} exists and is not an empty directory")

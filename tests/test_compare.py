@@ -1,0 +1,94 @@
+"""``python -m mc compare``: IGM, E guidance and the optimal reference on the thesis's Table 4.1 case."""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE = ROOT / "campaigns" / "thesis-comparison.toml"
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "mc", *map(str, args)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=900)
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp") / "thesis-comparison"
+    p = _run("compare", CASE, "--out", out, "--intervals", 42, "--quiet")
+    assert p.returncode == 0, p.stderr
+    return out, p.stdout
+
+
+def test_files_and_table(compared):
+    out, stdout = compared
+    for f in ("comparison.csv", "comparison.parquet", "trajectories.parquet", "position.png", "velocity.png",
+              "steering.png", "thrust.png", "comparison.txt"):
+        assert (out / f).is_file() and (out / f).stat().st_size > 0, f
+    df = pd.read_csv(out / "comparison.csv")
+    assert list(df.columns[:2]) == ["method", "status"]
+    assert list(df["method"]) == ["IGM", "E guidance", "optimal (insertion free)", "optimal (IGM's insertion point)"]
+    assert (df["status"] == "ok").all()
+    pq = pd.read_parquet(out / "comparison.parquet")
+    assert list(pq["method"]) == list(df["method"])
+    assert "IGM" in stdout and "optimal (insertion free)" in stdout
+
+
+def test_expected_shape(compared):
+    """The optimum is no worse than IGM; E guidance saves propellant only by throttling (thesis 4.1)."""
+    out, _ = compared
+    df = pd.read_csv(out / "comparison.csv").set_index("method")
+    igm = df.loc["IGM"]
+    free = df.loc["optimal (insertion free)"]
+    held = df.loc["optimal (IGM's insertion point)"]
+    eg = df.loc["E guidance"]
+    assert free["propellant_used"] <= igm["propellant_used"]
+    assert held["propellant_used"] <= igm["propellant_used"]
+    assert free["propellant_used"] <= held["propellant_used"] + 1e-6  # fewer constraints, no worse
+    # held to IGM's end point the optimum is within a fraction of a percent of IGM (thesis: 0.1 %)
+    assert (igm["propellant_used"] - held["propellant_used"]) / igm["propellant_used"] < 0.005
+    assert held["insertion_range_angle"] == pytest.approx(igm["insertion_range_angle"], abs=1e-6)
+    # E guidance: to IGM's time of flight, cheaper, and its thrust varies (throttles) while IGM's does not
+    assert eg["time_of_flight"] == pytest.approx(igm["time_of_flight"], abs=1e-6)
+    assert eg["propellant_used"] < igm["propellant_used"]
+    assert eg["thrust_max"] > 1.5 * eg["thrust_min"]
+    assert igm["thrust_max"] == pytest.approx(igm["thrust_min"], rel=1e-9)
+    # every method meets the target orbit (klm insertion errors)
+    for m, r in df.iterrows():
+        assert abs(r["eps_rl"]) < 1.0 and abs(r["eps_rm"]) < 1.0, m
+        assert math.hypot(r["eps_vk"], r["eps_vl"]) < 0.1 and abs(r["eps_vm"]) < 0.1, m
+        assert r["wall_time"] > 0.0
+
+
+def test_trajectories(compared):
+    out, _ = compared
+    t = pd.read_parquet(out / "trajectories.parquet")
+    assert set(t["method"]) == {"IGM", "E guidance", "optimal (insertion free)", "optimal (IGM's insertion point)"}
+    for m, d in t.groupby("method"):
+        assert d["t"].is_monotonic_increasing, m
+        burning = d[d["thrust"] > 0]
+        assert burning["pitch_xyz"].notna().mean() > 0.95, m
+        # the last row is the insertion: near the 270 km circular orbit speed for every method
+        v = math.sqrt(d["vx"].iloc[-1] ** 2 + d["vy"].iloc[-1] ** 2 + d["vz"].iloc[-1] ** 2)
+        assert v == pytest.approx(7740.0, rel=0.01), m
+
+
+def test_bad_input_writes_nothing(tmp_path):
+    out = tmp_path / "x"
+    p = _run("compare", CASE, "--out", out, "--methods", "igm,pid")
+    assert p.returncode == 2 and "--methods" in p.stderr and "pid" in p.stderr
+    assert not out.exists()
+    p = _run("compare", tmp_path / "missing.toml", "--out", out)
+    assert p.returncode == 2 and "missing.toml" in p.stderr
+    assert not out.exists()
+    full = tmp_path / "full"
+    full.mkdir()
+    (full / "keep.txt").write_text("x")
+    p = _run("compare", CASE, "--out", full)
+    assert p.returncode == 2 and "--out" in p.stderr
+    assert sorted(x.name for x in full.iterdir()) == ["keep.txt"]
+    assert not [x for x in tmp_path.iterdir() if x.name.startswith(".")]
