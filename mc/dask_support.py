@@ -64,6 +64,8 @@ except ImportError as _e:  # dask is an optional dependency: the local backend d
 else:
     _IMPORT_ERROR = None
 
+#: preload script of the local cluster's worker processes (run in their main thread as they start)
+_IGNORE_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
 #: seconds to wait for a first worker at a scheduler that has none
 WORKER_WAIT_S = 60.0
 #: parts in flight per worker thread (one running, one queued on the worker, the rest on the client)
@@ -271,6 +273,7 @@ class DaskSession:
         self.prefix = f"mc-{uuid.uuid4().hex[:8]}"
         self.token = None
         self._futures = set()
+        self._closed = False
 
     @classmethod
     def connect(cls, scheduler, jobs, kernels_ready=None):
@@ -286,10 +289,12 @@ class DaskSession:
             # one single-threaded process per worker: no GIL sharing, no numba/BLAS oversubscription
             one = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                                     "NUMBA_NUM_THREADS")}
-            # no dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port, not 8787
+            # no dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port, not 8787.
+            # The worker processes ignore Ctrl-C (a terminal sends it to the whole process group): this
+            # process stops the campaign and closes the cluster, with one line, not a traceback per worker.
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
                                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                   silence_logs=logging.ERROR, env=one)
+                                   silence_logs=logging.ERROR, env=one, preload=[_IGNORE_SIGINT])
             s = cls(Client(cluster), cluster, True, "a local cluster")
         elif isinstance(scheduler, Client):
             s = cls(scheduler, None, False, f"the scheduler at {scheduler.scheduler.address}")
@@ -442,6 +447,9 @@ class DaskSession:
 
     def close(self):
         """Close the client and the local cluster this session started (not a cluster it was given)."""
+        if self._closed:
+            return
+        self._closed = True
         self.cancel()
         try:
             if self.owns_client:

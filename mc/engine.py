@@ -690,12 +690,12 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
                     bar.set_postfix(failed=stats["failures"], refresh=False)
         except KeyboardInterrupt:
             bar.close()
-            session.cancel()
+            session.close()  # parts still being written by the local cluster's workers are finished first
             session.remove_probe(out)
             raise CampaignInterrupted(_stopped(out, camp, "interrupted", set(counts))) from None
         except Exception as e:  # a task that raised, a task whose workers kept dying, a lost scheduler, ...
             bar.close()
-            session.cancel()
+            session.close()
             session.remove_probe(out)
             raise CampaignInterrupted(_stopped(out, camp, _why(e), set(counts))) from e
         worker_pids = session.workers_warmed

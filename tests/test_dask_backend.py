@@ -152,6 +152,41 @@ def cluster(tmp_path_factory):
                 p.wait()
 
 
+def test_ctrl_c_in_a_terminal_stops_a_local_cluster_campaign_with_one_line(tmp_path):
+    # a terminal sends SIGINT to the whole process group: the command and its cluster's worker processes
+    camp = slow_campaign(tmp_path, runs=320, chunk=8)
+    d = tmp_path / "dask"
+    p = subprocess.Popen([sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--backend", "dask",
+                          "--jobs", "2", "--quiet"], cwd=tmp_path, env=ENV, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    t0 = time.time()
+    while len(list((d / "runs").glob("part-*.parquet"))) < 3 and time.time() - t0 < 60:
+        assert p.poll() is None, p.communicate()
+        time.sleep(0.002)
+    os.killpg(p.pid, signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=60)
+    assert p.returncode == 130, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: interrupted") and "Traceback" not in stderr, stderr
+    n = int(re.search(r"interrupted: (\d+) of 40 chunks", lines[0]).group(1))
+    assert n == len(parts(d)) and 3 <= n < 40  # counted once the cluster had stopped
+    t0 = time.time()
+    while time.time() - t0 < 10 and [q for q in Path("/proc").iterdir() if q.name.isdigit() and _pgid(q) == p.pid]:
+        time.sleep(0.05)
+    left = [(q.name, (q / "cmdline").read_bytes()[:80]) for q in Path("/proc").iterdir()
+            if q.name.isdigit() and _pgid(q) == p.pid]
+    assert not left, left  # the cluster's processes have exited
+
+
+def _pgid(proc_dir):
+    """Process group of a live process (None for a zombie: it has exited, its parent has not reaped it)."""
+    try:
+        st = (proc_dir / "stat").read_text().rsplit(")", 1)[1].split()
+        return None if st[0] == "Z" else int(st[2])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def test_python_api_on_a_running_cluster_and_kernels_loaded_once_per_worker(cluster, tmp_path):
     from distributed import Client
 
