@@ -17,7 +17,7 @@ thesis's equations 2.40-2.53 after those corrections.  Density is zero above
 
 :func:`atmosphere` evaluates the equations; the run loop reads
 :func:`density_sound`, a 5 m table of the same equations built at import
-(linear interpolation, within 1e-7 in density and 1e-8 in speed of sound).
+(linear interpolation: within 6e-7 in density, the most near 72 km, and 1e-9 in speed of sound).
 """
 import math
 
@@ -91,8 +91,8 @@ def speed_of_sound(T):
 # `exp` per call; the run loop calls the atmosphere four times per RK4 step for the first ~117 s
 # of flight.  `density_sound` interpolates density and speed of sound linearly in a table of the
 # exact equations at TAB_STEP of geopotential altitude, with every layer base on a node, so the
-# interpolation error is second order within smooth layers: below 1e-7 relative in density and
-# 1e-8 in speed of sound (tests/test_core_atmosphere.py checks it against `atmosphere`).
+# interpolation error is second order within smooth layers: below 6e-7 relative in density (the
+# most near 72 km) and 1e-9 in speed of sound (tests/test_core_atmosphere.py checks it against `atmosphere`).
 TAB_STEP = 5.0  # m of geopotential altitude (every layer base is a multiple)
 
 
@@ -150,8 +150,8 @@ def density_isound(h):
     table (the nodes' exact values), so that the run loop's Mach number
     ``V / a`` is one multiplication: a division less on the dependency chain
     of every right-hand side in the atmosphere.  Between nodes ``1/a`` is
-    interpolated linearly instead of ``a``: the two differ by below 1e-10
-    relative (second order in a 5 m cell).
+    interpolated linearly instead of ``a``: within 2e-9 of the exact ``1/a``
+    (second order in a 5 m cell).
     """
     H = R0_GEOPOT * h / (R0_GEOPOT + h)
     if H >= H_TOP:
