@@ -79,10 +79,19 @@ def rss_bytes(pid):
         return 0
 
 
+def busy_cpu_s():
+    """CPU seconds the whole machine has spent busy since boot (``/proc/stat``: all but idle and iowait)."""
+    with open("/proc/stat") as f:
+        v = [int(x) for x in f.readline().split()[1:]]
+    return (sum(v[:8]) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
+
+
 def run_measured(cmd, cwd=ROOT, env=None):
-    """Run ``cmd``; return ``(exit code, wall s, peak tree RSS bytes, largest process peak bytes, procs, stdout, stderr)``."""
+    """Run ``cmd``; return its exit code, wall s, peak tree RSS and largest process peak (bytes),
+    processes, stdout, stderr, and the share of the machine other processes used meanwhile."""
     env = dict(os.environ if env is None else env, PYTHONPATH=str(ROOT))
     with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
+        b0 = busy_cpu_s()
         t0 = time.perf_counter()
         p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=fo, stderr=fe, text=True)
         peak = procs = 0
@@ -95,10 +104,13 @@ def run_measured(cmd, cwd=ROOT, env=None):
             procs = max(procs, len(tree))
             time.sleep(POLL_S)
         wall = time.perf_counter() - t0
+        # CPU time of the command and the descendants it waited for, against what the machine did meanwhile
+        # (this poller's own few ms included in the latter)
+        others = max(0.0, busy_cpu_s() - b0 - ru.ru_utime - ru.ru_stime) / (wall * (os.cpu_count() or 1))
         p.returncode = os.waitstatus_to_exitcode(status)
         fo.seek(0)
         fe.seek(0)
-        return p.returncode, wall, peak, ru.ru_maxrss * 1024, procs, fo.read(), fe.read()
+        return p.returncode, wall, peak, ru.ru_maxrss * 1024, procs, fo.read(), fe.read(), others
 
 
 def campaign(n, jobs, tmp, backend="local"):
@@ -108,13 +120,13 @@ def campaign(n, jobs, tmp, backend="local"):
            "--quiet"]
     if backend != "local":
         cmd += ["--backend", backend]
-    code, wall, peak, largest, procs, so, se = run_measured(cmd)
+    code, wall, peak, largest, procs, so, se, others = run_measured(cmd)
     if code != 0:
         raise SystemExit(f"campaign failed ({code}): {' '.join(cmd)}\n{se}")
     man = json.loads((out / "manifest.json").read_text())
     shutil.rmtree(out)
     return {"wall": wall, "peak": peak, "largest": largest, "procs": procs, "timing": man["timing"],
-            "counts": man["status_counts"], "summary": so.strip()}
+            "counts": man["status_counts"], "summary": so.strip(), "others": others}
 
 
 # ---- the machine ----------------------------------------------------------------------------
@@ -162,7 +174,7 @@ def core_figures(quick):
     res = {"cmd": "python bench/bench_core.py " + " ".join(args)}
     if ms:
         res["ms"], res["dt"] = float(ms.group(1)), ms.group(2)
-        ratio = re.findall(rf"numba dt {re.escape(ms.group(2))}: (\d+)x\s+\(scipy (\S+) rtol (\S+)", out)
+        ratio = re.findall(rf"numba dt {re.escape(ms.group(2))}: (\d+)x\s+\(scipy (\w+) rtol ([0-9.e+-]+)", out)
         if ratio:
             res["ratio"], res["against"] = int(ratio[0][0]), f"solve_ivp {ratio[0][1]} rtol {ratio[0][2]}"
     return res
@@ -197,7 +209,8 @@ def main(argv=None):
     def log(key, r):
         t = r["timing"]
         print(f"  {key[2]:5s} {key[0]:>7d} runs --jobs {key[1]}: wall {r['wall']:6.2f} s, fan-out {t['fanout_s']:6.2f} s,"
-              f" kernel {t['kernel_s']:6.2f} s, tree peak {r['peak'] / 2**20:5.0f} MiB ({r['procs']} processes)",
+              f" kernel {t['kernel_s']:6.2f} s, tree peak {r['peak'] / 2**20:5.0f} MiB ({r['procs']} processes);"
+              f" other processes used {100 * r['others']:3.0f} % of the machine",
               file=sys.stderr, flush=True)
 
     with tempfile.TemporaryDirectory(prefix="bench-suite-") as tmp:
@@ -264,8 +277,13 @@ def main(argv=None):
         row(f"  whole command (cluster start {cs:.2f} s after sampling)",
             f"{wd:.2f} s vs {wl:.2f} s: {100 * (wd / wl - 1):+.1f} %; tree peak {peak / 2**20:.0f} MiB")
 
+    others = sorted(r["others"] for rs in res.values() for r in rs)
     print(f"load average {load1[0]:.2f} / {load1[1]:.2f} / {load1[2]:.2f} at the end; best of {repeat} "
           f"(100,000 runs: {a.repeat_large}); campaign {THESIS.relative_to(ROOT)}")
+    if others:
+        print(f"other processes on the machine during the campaigns: median {100 * others[len(others) // 2]:.0f} %, "
+              f"at most {100 * others[-1]:.0f} % of its {os.cpu_count()} cores (busy CPU time from /proc/stat "
+              "minus the commands' own)")
     if core.get("cmd"):
         print(f"flight core from: {core['cmd']}")
     print()

@@ -704,12 +704,12 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
                  "dask_workers": len(session.workers_warmed), "dask_key_prefix": session.prefix}
     else:
         balance = Balance(t_fan)
-        tasks, worker_pids, t_wait = _fly_local(
+        tasks, worker_pids, t_wait, t_fan = _fly_local(
             camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, seeds, traj_rows, traj_every, bar,
             counts, stats, balance)
         extra = {"backend": "local" if plan is None else "dask"}
     bar.close()
-    t_fan = time.perf_counter() - t_fan
+    t_fan = time.perf_counter() - t_fan  # the fan-out: from the workers ready to the last part written
     if session is not None:
         session.remove_probe(out)
         ds.remove_temporaries(out)  # temporaries of workers killed mid-write (their parts were flown again)
@@ -742,7 +742,8 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
     """The local fan-out (this process with one job, joblib/loky workers with more).
 
     Books each part's status counts in ``counts`` and the times in ``stats``
-    and ``balance``; returns ``(tasks, worker_pids, worker_wait_s)``.
+    and ``balance``; returns ``(tasks, worker_pids, worker_wait_s, fan-out start)``
+    (``time.perf_counter``, once the workers have loaded the kernels).
     """
     cols = [i["column"] for i in inputs]
     tasks = plan_tasks(camp, todo, jobs, task_runs)
@@ -841,6 +842,7 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
     if par is not None:
         worker_pids = sorted(set(warm))  # the workers have loaded the kernels
     t_wait = time.perf_counter() - t0
+    balance.t0 = t_fan0 = time.perf_counter()  # the fan-out starts once the workers are ready
     try:
         if todo and par is not None:
             pending.append(helper.submit(open_ahead, todo[0]))
@@ -890,7 +892,7 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
         raise CampaignInterrupted(_stopped(out, camp, _why(e))) from e
     helper.shutdown()
     _discard(writers)
-    return tasks, worker_pids, t_wait
+    return tasks, worker_pids, t_wait, t_fan0
 
 
 def _drain(writer, pending, writers):
