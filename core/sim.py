@@ -180,7 +180,8 @@ def _rhs(rec, x, y, z, vx, vy, vz, m, F, ux, uy, uz, thrusting, atmo):
     tuple
         ``(dx, dy, dz, dvx, dvy, dvz, ax, ay, az, q, mach)``: velocity, total
         acceleration, non-gravitational (sensed) acceleration, dynamic
-        pressure and Mach number (0 outside the atmosphere).  The mass rate is ``-mdot`` while thrusting (held by the caller).
+        pressure and Mach number (0 outside the atmosphere).  The mass rate
+        is ``-mdot`` while thrusting (held by the caller).
         ``atmo`` False leaves drag out (the caller's flag, for the part of a
         split step beyond the top of the atmosphere: see :func:`_resolve_kinks`).
     """

@@ -228,8 +228,9 @@ def format_table(df):
             return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
         thr = f"{f(r['thrust_min'] / 1e3 if r['thrust_min'] is not None else None, '.1f')}-" \
               f"{f(r['thrust_max'] / 1e3 if r['thrust_max'] is not None else None, '.1f')}"
+        imp = None if r["total_impulse"] is None else r["total_impulse"] / 1e6
         lines.append(f"{r['method']:34} {str(r['status'])[:8]:>8} {f(r['time_of_flight'], '9.3f')} "
-                     f"{f(r['propellant_used'], '9.2f')} {f(r['total_impulse'] / 1e6 if r['total_impulse'] is not None else None, '11.4f')} "
+                     f"{f(r['propellant_used'], '9.2f')} {f(imp, '11.4f')} "
                      f"{f(r['eps_rl'], '+9.4f')} {f(r['eps_vk'], '+10.5f')} {f(r['eps_vl'], '+10.5f')} "
                      f"{f(r['eps_vm'], '+10.5f')} {thr:>15} {f(r['wall_time'], '7.2f')}")
     for _, r in df.iterrows():
