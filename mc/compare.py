@@ -158,7 +158,7 @@ def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None):
     row["converged"] = bool(res.converged)
     row["iterations"] = res.iterations
     row["wall_time"] = wall
-    note = (f"CasADi/Ipopt, {s['n_intervals']} intervals, step {s['step']} s; Ipopt {res.solve_time:.1f} s")
+    note = (f"CasADi/Ipopt, {s['n_intervals']} intervals, RK4 steps <= {s['step']:.4g} s; Ipopt {res.solve_time:.1f} s")
     if "replay_position_diff" in s:
         note += (f"; re-flown by the simulator's RK4: {s['replay_position_diff'] * 1e3:.2f} mm,"
                  f" {s['replay_velocity_diff'] * 1e3:.4f} mm/s from the NLP's end state")
