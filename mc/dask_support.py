@@ -107,6 +107,13 @@ class WarmKernels(WorkerPlugin):
         from .engine import warm_kernels
 
         warm_kernels()
+        # what is loaded by now (numba, the kernels, pyarrow) lives as long as the worker: out of the
+        # cyclic collector's sight, so that its full collections do not pause the tasks (as in the
+        # local backend's workers)
+        import gc
+
+        gc.collect()
+        gc.freeze()
         WARM["loads"] += 1
         if WARM["load_s"] is None:
             WARM["load_s"] = time.perf_counter() - t0
@@ -185,28 +192,99 @@ class PartSpec:
         self.token = token
 
 
-def fly_part(spec, k, lo, X, seeds, traj_rows, traj_every):
-    """Fly part ``k`` (run ids ``lo ..``) and write its file into the shared dataset directory (a task).
+def _fly_part(spec, k, lo, X, seeds, traj_rows, traj_every):
+    """Fly part ``k`` (run ids ``lo ..``) in a worker; return its result and the write still to do (or None).
 
-    Returns ``(k, status counts, runs, failed runs, kernel s, write s, (worker, start, end))``
-    (``time.time`` stamps: hosts share no monotonic clock).
+    A part whose file is already there (written by an earlier attempt of the
+    same task, on a worker that died before reporting it) is read back, not
+    flown again: its file is complete by construction (rename).
     """
-    from .engine import simulate_task, status_counts, write_part
+    from . import dataset as ds
+    from .engine import _chunk_counts, simulate_task, status_counts, write_part
 
     t0 = time.time()
+    me = f"{socket.gethostname()}:{os.getpid()}"
+    if ds.part_path(spec.out, k).is_file():
+        cnt = _chunk_counts(spec.out, k)
+        return [k, cnt, len(seeds), len(seeds) - cnt.get(0, 0), 0.0, 0.0, (me, t0, time.time())], None
+    _, _, out, errors, kt, trajs, _ = simulate_task(k, lo, spec.build, X, seeds, traj_rows, traj_every)
+    res = [k, status_counts(out["status"]), len(out), int(np.count_nonzero(out["status"] != 0)), kt, 0.0,
+           (me, t0, None)]
+
+    def write():
+        tw = time.perf_counter()
+        ids = np.arange(lo, lo + len(seeds), dtype=np.int64)
+        write_part(spec.out, k, spec.inputs, ids, {c: X[:, j] for j, c in enumerate(spec.columns)}, seeds, out,
+                   errors, trajs)
+        res[5] = time.perf_counter() - tw
+        res[6] = (me, t0, time.time())
+
+    return res, write
+
+
+_WRITER = []  # this worker process's part-writer thread (started with its first task)
+
+
+def fly_parts(spec, parts, traj_every):
+    """One task (in a worker): fly and write consecutive parts ``[(k, lo, X, seeds, traj_rows), ...]``.
+
+    Part ``i`` is written by a helper thread of the worker while part ``i + 1``
+    flies (the kernel releases the GIL), as the local backend's parent does;
+    the task returns once every part is on disk, one result per part:
+    ``(k, status counts, runs, failed runs, kernel s, write s, (worker, start, end))``
+    (``time.time`` stamps: hosts share no monotonic clock).
+    """
     if (spec.out, spec.token) not in _SEEN:  # a worker that joined after the client's check
         why = check_probe(spec.out, spec.token)
         if why:
             raise RuntimeError(f"worker {socket.gethostname()}:{os.getpid()} cannot see the dataset directory "
                                f"{spec.out!r} ({why}); it must be on a filesystem shared by every worker")
-    _, _, out, errors, kt, trajs, _ = simulate_task(k, lo, spec.build, X, seeds, traj_rows, traj_every)
-    tw = time.perf_counter()
-    ids = np.arange(lo, lo + len(seeds), dtype=np.int64)
-    write_part(spec.out, k, spec.inputs, ids, {c: X[:, j] for j, c in enumerate(spec.columns)}, seeds, out,
-               errors, trajs)
-    wt = time.perf_counter() - tw
-    return (k, status_counts(out["status"]), len(out), int(np.count_nonzero(out["status"] != 0)), kt, wt,
-            (f"{socket.gethostname()}:{os.getpid()}", t0, time.time()))
+    if not _WRITER:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _WRITER.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="mc-part-writer"))
+    done = []
+    try:
+        for k, lo, X, seeds, rows in parts:
+            res, write = _fly_part(spec, k, lo, X, seeds, rows, traj_every)
+            done.append((res, None if write is None else _WRITER[0].submit(write)))
+    finally:
+        for _, f in done:  # every write finished (or failed) before the task ends
+            if f is not None:
+                f.exception()
+    for _, f in done:
+        if f is not None:
+            f.result()  # re-raise a failed write: the task fails, the part is not reported written
+    return [tuple(res) for res, _ in done]
+
+
+#: guided scheduling: a task takes 1/(GUIDED x threads) of the parts not yet submitted, at most
+#: MAX_PARTS_PER_TASK of them: large tasks (few round trips through the scheduler) while much is
+#: left, single parts at the end (no worker idles long while another finishes its last task)
+GUIDED = 4
+MAX_PARTS_PER_TASK = 16
+
+
+def group_parts(todo, threads):
+    """The parts ``todo`` as tasks of consecutive part numbers, for ``threads`` worker threads.
+
+    Task sizes shrink with what is left (guided scheduling); a gap in ``todo``
+    (parts kept by a resume) starts a new task.  A function of ``todo`` and
+    ``threads`` only; the dataset does not depend on it.
+    """
+    out, i, n = [], 0, len(todo)
+    while i < n:
+        g = max(1, min(MAX_PARTS_PER_TASK, (n - i) // max(1, GUIDED * threads)))
+        group = [todo[i]]
+        while len(group) < g and i + len(group) < n and todo[i + len(group)] == group[-1] + 1:
+            group.append(todo[i + len(group)])
+        out.append(group)
+        i += len(group)
+    return out
+
+
+def task_key(prefix, group):
+    return f"{prefix}-parts-{group[0]:05d}-{group[-1]:05d}"
 
 
 # ---- client side ----------------------------------------------------------------------------
@@ -292,9 +370,15 @@ class DaskSession:
             # no dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port, not 8787.
             # The worker processes ignore Ctrl-C (a terminal sends it to the whole process group): this
             # process stops the campaign and closes the cluster, with one line, not a traceback per worker.
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                   silence_logs=logging.ERROR, env=one, preload=[_IGNORE_SIGINT])
+            # Its logs are silenced (a heartbeat racing the shutdown is logged as an error); failures of
+            # the campaign's tasks reach this process as exceptions.  No statistical profiler in the
+            # workers (it samples every thread every 10 ms; nothing here shows its profiles).
+            import dask
+
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                       silence_logs=logging.CRITICAL, env=one, preload=[_IGNORE_SIGINT])
             s = cls(Client(cluster), cluster, True, "a local cluster")
         elif isinstance(scheduler, Client):
             s = cls(scheduler, None, False, f"the scheduler at {scheduler.scheduler.address}")
@@ -401,33 +485,43 @@ class DaskSession:
         return max(2, IN_FLIGHT_PER_THREAD * threads)
 
     def fly(self, todo, camp, build, X, seeds, traj_rows, traj_every, out, inputs, stats):
-        """Fly the parts ``todo``, at most ``2 x threads`` in flight; yield each part's result as it comes back."""
+        """Fly the parts ``todo``; yield each part's result as its task comes back.
+
+        Consecutive parts are grouped into tasks (:func:`group_parts`); at
+        most ``2 x threads`` tasks are in flight, the next submitted as one
+        comes back.
+        """
         from distributed import as_completed
 
         spec = PartSpec(out, inputs, build, self.token)
-        it = iter(todo)
-        ac = as_completed()
+        threads = sum(self.client.nthreads().values())
+        groups = group_parts(todo, threads)
+        self.threads = threads
+        self.n_tasks = len(groups)
+        it = iter(groups)
+        ac = as_completed(with_results=True)
 
         def submit_next():
-            k = next(it, None)
-            if k is None:
+            group = next(it, None)
+            if group is None:
                 return False
-            ids = camp.chunk_ids(k)
-            lo, hi = int(ids[0]), int(ids[-1]) + 1
-            f = self.client.submit(fly_part, spec, k, lo, X[lo:hi], seeds[lo:hi], traj_rows(ids), traj_every,
-                                   key=f"{self.prefix}-part-{k:05d}", pure=False)
+            parts = []
+            for k in group:
+                ids = camp.chunk_ids(k)
+                lo, hi = int(ids[0]), int(ids[-1]) + 1
+                parts.append((k, lo, X[lo:hi], seeds[lo:hi], traj_rows(ids)))
+            f = self.client.submit(fly_parts, spec, parts, traj_every, key=task_key(self.prefix, group), pure=False)
             self._futures.add(f)
             ac.add(f)
             stats["max_in_flight"] = max(stats["max_in_flight"], len(self._futures))
             return True
 
-        limit = self._limit()
+        limit = max(2, IN_FLIGHT_PER_THREAD * threads)
         for _ in range(limit):
             if not submit_next():
                 break
         n_back = 0
-        for f in ac:
-            res = f.result()  # re-raises what the task raised (a KilledWorker if its workers kept dying)
+        for f, res in ac:  # re-raises what a task raised (a KilledWorker if its workers kept dying)
             self._futures.discard(f)
             f.release()
             n_back += 1
@@ -435,7 +529,7 @@ class DaskSession:
                 limit = self._limit()  # workers may have joined or left
             while len(self._futures) < limit and submit_next():
                 pass
-            yield res
+            yield from res
 
     def cancel(self):
         try:

@@ -699,9 +699,10 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
             session.remove_probe(out)
             raise CampaignInterrupted(_stopped(out, camp, _why(e), set(counts))) from e
         worker_pids = session.workers_warmed
-        tasks = todo
+        tasks = range(getattr(session, "n_tasks", 0))
         extra = {"backend": "dask", "scheduler": session.address, "cluster_s": t_cluster,
-                 "dask_workers": len(session.workers_warmed), "dask_key_prefix": session.prefix}
+                 "dask_workers": len(session.workers_warmed), "dask_key_prefix": session.prefix,
+                 "dask_threads": getattr(session, "threads", 0)}
     else:
         balance = Balance(t_fan)
         tasks, worker_pids, t_wait, t_fan = _fly_local(

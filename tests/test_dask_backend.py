@@ -25,7 +25,7 @@ distributed = pytest.importorskip("distributed")
 import mc  # noqa: E402
 from mc import dataset as ds  # noqa: E402
 from mc.cli import main  # noqa: E402
-from mc.dask_support import kernel_loads  # noqa: E402
+from mc.dask_support import group_parts, kernel_loads, task_key  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
@@ -233,8 +233,9 @@ def test_worker_killed_mid_campaign_its_parts_rerun_dataset_complete_and_identic
         assert p.returncode == 0, stderr
         assert 3 <= n_at_kill < 40 and processing.get(victim_addr), (n_at_kill, processing)
         # the scheduler flew again the parts that were on the dead worker
-        prefix = ds.read_manifest(d)["timing"]["dask_key_prefix"]
-        story = client.story(*[f"{prefix}-part-{k:05d}" for k in range(40)])
+        t = ds.read_manifest(d)["timing"]
+        keys = [task_key(t["dask_key_prefix"], g) for g in group_parts(list(range(40)), t["dask_threads"])]
+        story = client.story(*keys)
         runs_of = {}
         for ev in story:
             if ev[2] == "processing":
@@ -365,3 +366,35 @@ def test_workers_must_see_the_dataset_directory(tmp_path):
     assert check_probe(str(d), "abc") == ""
     (d / probe_name("abd")).write_text("stale")
     assert "holds another token" in check_probe(str(d), "abd")
+
+
+def test_tasks_cover_every_part_once_and_a_written_part_is_not_flown_again(tmp_path):
+    import numpy as np
+
+    from mc.campaign import RecordBuilder, load_campaign
+    from mc.dask_support import PartSpec, check_probe, fly_parts, probe_name
+
+    for todo, threads in ((list(range(800)), 2), (list(range(40)), 2), ([0, 1, 2, 5, 6, 9], 1), ([], 4)):
+        groups = group_parts(todo, threads)
+        assert [k for g in groups for k in g] == todo  # every part once, in order
+        assert all(b == a + 1 for g in groups for a, b in zip(g, g[1:]))  # consecutive parts only
+        sizes = [len(g) for g in groups]
+        if todo == list(range(len(todo))):
+            assert sizes == sorted(sizes, reverse=True)  # no gap: tasks shrink towards the end
+    assert len(group_parts(list(range(800)), 2)) < 100 and group_parts(list(range(800)), 2)[-1] == [799]
+    # a part already on disk (an earlier attempt of the task wrote it, then its worker died) is read back
+    camp = write_campaign(tmp_path, runs=16, chunk=8)
+    ref = tmp_path / "ref"
+    mc.run_campaign(camp, ref)
+    c = load_campaign(camp)
+    values, seeds = c.sample()
+    X = np.column_stack([values[i["column"]] for i in c.inputs()])
+    (ref / probe_name("t")).write_text("t")
+    assert check_probe(str(ref), "t") == ""
+    spec = PartSpec(str(ref), c.inputs(), RecordBuilder(c.scenario, c.inputs()), "t")
+    before = parts(ref)
+    (res,) = fly_parts(spec, [(1, 8, X[8:16], seeds[8:16], [])], 1)
+    k, counts, n, n_failed, kernel_s = res[:5]
+    assert (k, n, kernel_s) == (1, 8, 0.0) and parts(ref) == before
+    assert sum(counts.values()) == 8 and n_failed == 8 - counts.get(0, 0)
+    assert counts == {int(s): int((frame(ref)["status_code"][8:16] == s).sum()) for s in counts}
