@@ -14,18 +14,21 @@ What happens
   dead one).  A check on every worker compares its versions (Python, numpy,
   numba, pyarrow, the project and a hash of its ``core/`` and ``mc/`` sources)
   with the client's; a mismatch is refused before anything is written.
-* Part ``k`` (run ids ``[k * chunk_size, (k + 1) * chunk_size)``) is one task
-  (:func:`fly_part`): it receives the part's sampled values, builds the
-  records, flies them, and **writes the part file itself** into ``DIR/runs``
-  (temporary name, then rename: atomic) with the same
-  :func:`mc.engine.write_part` as the local backend, so the dataset is the same,
-  byte for byte.  Only a few numbers per part go back to the client.
-* At most ``2 x (worker threads)`` parts are in flight: the client submits the
-  next part as one comes back, so neither the client nor the scheduler holds
-  the whole campaign.
-* A worker lost mid-campaign: the scheduler runs its parts again on the other
-  workers (or its replacement); a part is written whole or not at all, so the
-  dataset is complete and identical.  A part whose workers keep dying
+* A task (:func:`fly_parts`) flies a few consecutive parts (part ``k``: run
+  ids ``[k * chunk_size, (k + 1) * chunk_size)``): it receives their sampled
+  values, builds the records, flies them part by part, and **writes each part
+  file itself** into ``DIR/runs`` (temporary name, then rename: atomic) with
+  the same :func:`mc.engine.write_part` as the local backend, so the dataset is
+  the same, byte for byte.  Only a few numbers per part go back to the client.
+  Tasks are large while much is left and single parts at the end
+  (:func:`group_parts`, guided scheduling).
+* At most ``2 x (worker threads)`` tasks are in flight: the client submits the
+  next as one comes back, so neither the client nor the scheduler holds the
+  whole campaign.
+* A worker lost mid-campaign: the scheduler runs its tasks again on the other
+  workers (or its replacement); a part is written whole or not at all (and a
+  part already written is read back, not flown again), so the dataset is
+  complete and identical.  A part whose workers keep dying
   (``distributed.scheduler.allowed-failures``, default 3) stops the campaign:
   the finished parts are kept and ``--resume`` (with either backend) finishes it.
 
