@@ -52,6 +52,7 @@ import socket
 import sys
 import threading
 import time
+import traceback
 import uuid
 from pathlib import Path
 
@@ -69,6 +70,14 @@ else:
 
 #: preload script of the local cluster's worker processes (run in their main thread as they start)
 _IGNORE_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
+#: the local cluster's housekeeping, made rarer: its processes share the cores with the kernels (a
+#: 2-core machine runs 2 workers); nothing here shows the dashboard's profiles or live plots
+_LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,  # the statistical profiler samples every thread every 10 ms
+    "distributed.admin.tick.interval": "1s",  # event-loop health check, 20 ms by default, in every process
+    "distributed.admin.system-monitor.interval": "2s",  # psutil samples for the dashboard, 500 ms
+    "distributed.worker.memory.monitor-interval": "1s",  # the nannies' memory checks, 100 ms
+}
 #: seconds to wait for a first worker at a scheduler that has none
 WORKER_WAIT_S = 60.0
 #: parts in flight per worker thread (one running, one queued on the worker, the rest on the client)
@@ -195,34 +204,23 @@ class PartSpec:
         self.token = token
 
 
-def _fly_part(spec, k, lo, X, seeds, traj_rows, traj_every):
-    """Fly part ``k`` (run ids ``lo ..``) in a worker; return its result and the write still to do (or None).
+def _prepare(spec, k, X, seeds):
+    """Before part ``k`` flies (in a worker): ``("written", counts)`` if its file is already there, else
+    ``("fly", records)`` or ``("failed", traceback)`` if its records could not be built.
 
-    A part whose file is already there (written by an earlier attempt of the
-    same task, on a worker that died before reporting it) is read back, not
-    flown again: its file is complete by construction (rename).
+    A part whose file is already there was written by an earlier attempt of the
+    same task, on a worker that died before reporting it: its file is complete
+    by construction (rename), so it is read back, not flown again.
     """
     from . import dataset as ds
-    from .engine import _chunk_counts, simulate_task, status_counts, write_part
+    from .engine import _chunk_counts
 
-    t0 = time.time()
-    me = f"{socket.gethostname()}:{os.getpid()}"
     if ds.part_path(spec.out, k).is_file():
-        cnt = _chunk_counts(spec.out, k)
-        return [k, cnt, len(seeds), len(seeds) - cnt.get(0, 0), 0.0, 0.0, (me, t0, time.time())], None
-    _, _, out, errors, kt, trajs, _ = simulate_task(k, lo, spec.build, X, seeds, traj_rows, traj_every)
-    res = [k, status_counts(out["status"]), len(out), int(np.count_nonzero(out["status"] != 0)), kt, 0.0,
-           (me, t0, None)]
-
-    def write():
-        tw = time.perf_counter()
-        ids = np.arange(lo, lo + len(seeds), dtype=np.int64)
-        write_part(spec.out, k, spec.inputs, ids, {c: X[:, j] for j, c in enumerate(spec.columns)}, seeds, out,
-                   errors, trajs)
-        res[5] = time.perf_counter() - tw
-        res[6] = (me, t0, time.time())
-
-    return res, write
+        return "written", _chunk_counts(spec.out, k)
+    try:
+        return "fly", spec.build(X, seeds)
+    except Exception:
+        return "failed", traceback.format_exc()
 
 
 _WRITER = []  # this worker process's part-writer thread (started with its first task)
@@ -231,12 +229,16 @@ _WRITER = []  # this worker process's part-writer thread (started with its first
 def fly_parts(spec, parts, traj_every):
     """One task (in a worker): fly and write consecutive parts ``[(k, lo, X, seeds, traj_rows), ...]``.
 
-    Part ``i`` is written by a helper thread of the worker while part ``i + 1``
-    flies (the kernel releases the GIL), as the local backend's parent does;
-    the task returns once every part is on disk, one result per part:
+    As in the local backend with one job, a helper thread of the worker writes
+    part ``i`` while part ``i + 1`` flies (the kernel releases the GIL), and is
+    handed the write only once the next part's records are built (its Python
+    never holds the GIL when this thread needs it).  The task returns once every
+    part is on disk, one result per part:
     ``(k, status counts, runs, failed runs, kernel s, write s, (worker, start, end))``
     (``time.time`` stamps: hosts share no monotonic clock).
     """
+    from .engine import _failed_out, simulate_chunk, status_counts, write_part
+
     if (spec.out, spec.token) not in _SEEN:  # a worker that joined after the client's check
         why = check_probe(spec.out, spec.token)
         if why:
@@ -246,26 +248,54 @@ def fly_parts(spec, parts, traj_every):
         from concurrent.futures import ThreadPoolExecutor
 
         _WRITER.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="mc-part-writer"))
-    done = []
+    me = f"{socket.gethostname()}:{os.getpid()}"
+    results, writes = [], []
+
+    def write(res, k, lo, X, seeds, out, errors, trajs):
+        tw = time.perf_counter()
+        ids = np.arange(lo, lo + len(seeds), dtype=np.int64)
+        write_part(spec.out, k, spec.inputs, ids, {c: X[:, j] for j, c in enumerate(spec.columns)}, seeds, out,
+                   errors, trajs)
+        res[5] = time.perf_counter() - tw
+        res[6] = (res[6][0], res[6][1], time.time())
+
     try:
-        for k, lo, X, seeds, rows in parts:
-            res, write = _fly_part(spec, k, lo, X, seeds, rows, traj_every)
-            done.append((res, None if write is None else _WRITER[0].submit(write)))
+        nxt = _prepare(spec, parts[0][0], parts[0][2], parts[0][3]) if parts else None
+        job = None  # the write of the part just flown, handed over once the next part is prepared
+        for i, (k, lo, X, seeds, rows) in enumerate(parts):
+            t0 = time.time()
+            what, got = nxt
+            n = len(seeds)
+            if what == "written":
+                res = [k, got, n, n - got.get(0, 0), 0.0, 0.0, (me, t0, time.time())]
+                out = None
+            else:
+                if what == "fly":
+                    _, out, errors, kt, trajs = simulate_chunk(k, got, rows, traj_every)
+                else:  # the records could not be built: every run of the part is an exception row
+                    out, errors, kt, trajs = _failed_out(n), {j: got for j in range(n)}, 0.0, []
+                res = [k, status_counts(out["status"]), n, int(np.count_nonzero(out["status"] != 0)), kt, 0.0,
+                       (me, t0, None)]
+            results.append(res)
+            nxt = _prepare(spec, parts[i + 1][0], parts[i + 1][2], parts[i + 1][3]) if i + 1 < len(parts) else None
+            if job is not None:
+                writes.append(_WRITER[0].submit(write, *job))
+            job = None if out is None else (res, k, lo, X, seeds, out, errors, trajs)
+        if job is not None:
+            writes.append(_WRITER[0].submit(write, *job))
     finally:
-        for _, f in done:  # every write finished (or failed) before the task ends
-            if f is not None:
-                f.exception()
-    for _, f in done:
-        if f is not None:
-            f.result()  # re-raise a failed write: the task fails, the part is not reported written
-    return [tuple(res) for res, _ in done]
+        for f in writes:  # every write finished (or failed) before the task ends
+            f.exception()
+    for f in writes:
+        f.result()  # re-raise a failed write: the task fails, the part is not reported written
+    return [tuple(r) for r in results]
 
 
 #: guided scheduling: a task takes 1/(GUIDED x threads) of the parts not yet submitted, at most
 #: MAX_PARTS_PER_TASK of them: large tasks (few round trips through the scheduler) while much is
 #: left, single parts at the end (no worker idles long while another finishes its last task)
-GUIDED = 4
-MAX_PARTS_PER_TASK = 16
+GUIDED = 2
+MAX_PARTS_PER_TASK = 32
 
 
 def group_parts(todo, threads):
@@ -378,7 +408,7 @@ class DaskSession:
             # workers (it samples every thread every 10 ms; nothing here shows its profiles).
             import dask
 
-            with dask.config.set({"distributed.worker.profile.enabled": False}):
+            with dask.config.set(_LOCAL_CLUSTER_CONFIG):
                 cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                        dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                        silence_logs=logging.CRITICAL, env=one, preload=[_IGNORE_SIGINT])
