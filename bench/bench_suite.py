@@ -18,7 +18,8 @@ load average), then one table:
   (``kernel_s(1) / kernel_s(2)``, summed kernel seconds of the workers);
 * **Dask**: the same campaign at 10,000 runs with ``--backend dask --jobs 2`` (a
   ``LocalCluster`` of 2 single-threaded worker processes started by the command) against the
-  local backend with ``--jobs 2``: overhead of the fan-out and of the whole command.
+  local backend with ``--jobs 2``: overhead of the fan-out and of the whole command, as the
+  median over the repeats of the ratio Dask / local (each repeat runs the two back to back).
 
 Memory: the peak of the **sum of the resident set sizes of the whole process tree** (the command,
 its loky workers or Dask nannies and workers), read from ``/proc/PID/statm`` every 50 ms (Linux
@@ -27,8 +28,10 @@ spike shorter than 50 ms can be missed), and the largest single process's peak
 (``ru_maxrss`` from ``wait4``: exact, kept by the kernel).
 
 Runs are interleaved (sizes and jobs alternate in each repeat) so that load from elsewhere on a
-shared machine hits every configuration alike; the best of ``--repeat`` is reported (the 100,000
-run campaigns are run once unless ``--repeat-large``).  ``--quick``: sizes 500 and 10,000, one
+shared machine hits every configuration alike; the best of ``--repeat`` is reported, with the
+median of the walls (the 100,000 run campaigns are run once unless ``--repeat-large``).  The share
+of the machine that other processes used during each campaign is printed (busy CPU time from
+``/proc/stat`` minus the command's own): figures taken while it is high are not the machine's.  ``--quick``: sizes 500 and 10,000, one
 repeat, a short core benchmark (about a minute).
 """
 from __future__ import annotations
@@ -185,6 +188,12 @@ def _best(xs):
     return min(xs) if xs else float("nan")
 
 
+def _median(xs):
+    xs = sorted(xs)
+    n = len(xs)
+    return float("nan") if not n else xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="sizes 500 and 10,000, one repeat, a short core bench")
@@ -256,7 +265,9 @@ def main(argv=None):
         peak = max(max(r["peak"] for r in r1), max(r["peak"] for r in r2))
         largest = max(max(r["largest"] for r in r1), max(r["largest"] for r in r2))
         tgt = "<= 60 s" if n >= 100000 else ""
-        row(f"{n:,} runs: wall, --jobs 1 / --jobs 2", f"{w1:.2f} s / {w2:.2f} s", tgt,
+        mw = "" if len(r1) < 2 else (f" (median {_median([r['wall'] for r in r1]):.2f} / "
+                                     f"{_median([r['wall'] for r in r2]):.2f})")
+        row(f"{n:,} runs: wall, --jobs 1 / --jobs 2", f"{w1:.2f} s / {w2:.2f} s{mw}", tgt,
             ok(w2 <= 60) if n >= 100000 else "")
         row(f"{n:,} runs: kernel per run (jobs 1) / engine overhead per run (jobs 1)",
             f"{1e3 * k1 / n:.4f} ms / {1e3 * over / n:.4f} ms ({100 * over / k1:.1f} % of the kernel)")
@@ -272,10 +283,17 @@ def main(argv=None):
         wl, wd = _best([r["wall"] for r in dl]), _best([r["wall"] for r in dd])
         cs = _best([r["timing"].get("cluster_s", 0.0) for r in dd])
         peak = max(r["peak"] for r in dd)
+        # each repeat flies local then Dask back to back: the median of the paired ratios is the verdict
+        # (a burst of load from elsewhere hits a pair, not one backend)
+        paired = _median([y["timing"]["fanout_s"] / x["timing"]["fanout_s"] for x, y in zip(dl, dd)])
+        paired_w = _median([y["wall"] / x["wall"] for x, y in zip(dl, dd)])
+        mfl, mfd = _median([r["timing"]["fanout_s"] for r in dl]), _median([r["timing"]["fanout_s"] for r in dd])
         row(f"Dask LocalCluster (2 workers) vs local --jobs 2, {a.dask_runs:,} runs: fan-out",
-            f"{fd:.2f} s vs {fl:.2f} s: {100 * (fd / fl - 1):+.1f} %", "<= +10 %", ok(fd <= 1.1 * fl))
+            f"best {fd:.2f} vs {fl:.2f} s, median {mfd:.2f} vs {mfl:.2f} s; paired median {100 * (paired - 1):+.1f} %",
+            "<= +10 %", ok(paired <= 1.1))
         row(f"  whole command (cluster start {cs:.2f} s after sampling)",
-            f"{wd:.2f} s vs {wl:.2f} s: {100 * (wd / wl - 1):+.1f} %; tree peak {peak / 2**20:.0f} MiB")
+            f"best {wd:.2f} vs {wl:.2f} s; paired median {100 * (paired_w - 1):+.1f} %; "
+            f"tree peak {peak / 2**20:.0f} MiB")
 
     others = sorted(r["others"] for rs in res.values() for r in rs)
     print(f"load average {load1[0]:.2f} / {load1[1]:.2f} / {load1[2]:.2f} at the end; best of {repeat} "
