@@ -356,6 +356,47 @@ def test_workers_of_another_version_are_refused_before_anything_is_written(tmp_p
             p.wait(timeout=20)
 
 
+def _can_unshare():
+    try:
+        return subprocess.run(["unshare", "-m", "--propagation", "private", "true"], capture_output=True,
+                              timeout=10).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
+@pytest.mark.skipif(not _can_unshare(), reason="needs unshare -m (a private mount namespace) for the worker")
+def test_a_worker_that_cannot_see_the_dataset_directory_is_refused_and_nothing_is_left(tmp_path, capsys):
+    # the worker runs in its own mount namespace, where an empty tmpfs hides the client's directory:
+    # the same path, another filesystem (as a node that does not mount the shared filesystem)
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    sf = tmp_path / "scheduler.json"
+    common = dict(cwd=tmp_path, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                  start_new_session=True)
+    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(sf)], **common)]
+    try:
+        t0 = time.time()
+        while not sf.is_file() and time.time() - t0 < 60:
+            time.sleep(0.05)
+        worker = (f"mount -t tmpfs none {shared} && exec {sys.executable} -m dask worker --scheduler-file {sf} "
+                  "--nworkers 1 --nthreads 1 --no-dashboard")
+        procs.append(subprocess.Popen(["unshare", "-m", "--propagation", "private", "sh", "-c", worker], **common))
+        camp = write_campaign(tmp_path)
+        out = shared / "out"
+        assert main(["run", str(camp), "--out", str(out), "--backend", "dask", "--scheduler", str(sf)]) == 2
+        err = _one_error_line(capsys)
+        assert "--out: the Dask worker tcp://127.0.0.1:" in err and f"cannot see {str(out)!r}" in err, err
+        assert "FileNotFoundError" in err and "shared by this process and every worker" in err
+        assert "object storage is not supported" in err
+        assert not out.exists() and list(shared.iterdir()) == []  # what the refused run created is gone
+    finally:
+        for p in procs:
+            os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            p.wait(timeout=20)
+
+
 def test_workers_must_see_the_dataset_directory(tmp_path):
     from mc.dask_support import check_probe, probe_name
 
