@@ -327,6 +327,20 @@ def _same_campaign(man, camp):
     for key, mine in (("seed", camp.seed), ("n_runs", camp.runs), ("chunk_size", camp.chunk_size)):
         if man.get(key) != mine:
             diffs.append(f"{key} {man.get(key)!r} (this campaign: {mine!r})")
+    # the same campaign file flown by a version of the code with other per-run outputs: its parts
+    # and new ones would not share a schema
+    from core.params import OUTPUTS
+
+    have = [o.get("name") for o in man.get("outputs", [])]
+    want = [n for n, _, _ in OUTPUTS]
+    if have != want:
+        added = [n for n in want if n not in have]
+        dropped = [n for n in have if n not in want]
+        diffs.append("outputs written by another version of the code ("
+                     + (f"this version adds {', '.join(added)}" if added else "")
+                     + ("; " if added and dropped else "")
+                     + (f"drops {', '.join(dropped)}" if dropped else "")
+                     + ("" if added or dropped else "in another order") + ")")
     return diffs
 
 

@@ -348,3 +348,25 @@ def test_resume_of_a_complete_dataset_starts_no_workers_and_keeps_stderr_clean(t
     assert "already holds a complete dataset" in p.stderr and "Warning" not in p.stderr
     r = mc.run_campaign(camp, d, resume=True, jobs=2)
     assert r.chunks_run == 0 and r.complete and r.timing["workers_warmed"] == 0
+
+
+def test_resume_refuses_a_dataset_with_other_outputs(tmp_path):
+    """A dataset written by a version of the code with other per-run outputs is not resumed into."""
+    import json
+
+    camp = write_campaign(tmp_path, runs=16, chunk=8)
+    d = tmp_path / "out"
+    mc.run_campaign(camp, d, jobs=1)
+    (d / "runs" / "part-00001.parquet").unlink()  # an unfinished dataset
+    man = json.loads((d / "manifest.json").read_text())
+    man["complete"] = False
+    man["outputs"] = [o for o in man["outputs"] if o["name"] != "thrust_dv"]  # as an older version wrote it
+    (d / "manifest.json").write_text(json.dumps(man))
+    before = part_bytes(d)
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    p = subprocess.run([sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--resume", "--quiet"],
+                       cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    assert "another version of the code" in p.stderr and "thrust_dv" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert part_bytes(d) == before
