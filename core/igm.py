@@ -52,7 +52,7 @@ import math
 
 from ._jit import jit
 from .gravity import gravity
-from .propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals
+from .propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals, thrust_integrals_from_l
 
 # layout of the steering-law array produced by a solution
 SL_GAMMA = 0  # Gamma of the klm frame, rad
@@ -183,28 +183,13 @@ def _tgo_x(dv, seg, nseg):
 @jit
 def _integrals(T, seg, nseg):
     """Thrust integrals L, J, S, Q over ``[0, T]`` of the burn segments."""
-    L = 0.0
-    J = 0.0
-    P = 0.0
-    for k in range(nseg):
-        s0 = seg[k, 0]
-        if s0 >= T:
-            break
-        if seg[k, 1] <= T:
-            l = seg[k, 4]
-            j = seg[k, 5]
-            p = seg[k, 6]
-        else:
-            l, j, p = thrust_integrals(seg[k, 3], seg[k, 2], T - s0, s0)
-        L += l
-        J += j
-        P += p
-    return L, J, T * L - J, T * J - P
+    return _integrals_x(T, seg, nseg, math.nan)
 
 
 @jit
 def _integrals_x(T, seg, nseg, x):
-    """:func:`_integrals` at a ``T`` from :func:`_tgo_x`, with its ``x`` for the last segment's log."""
+    """:func:`_integrals`, given ``x = ln(tau / (tau - d))`` of the segment ``T`` ends in (from
+    :func:`_tgo_x`; ``nan``: take the logarithm)."""
     L = 0.0
     J = 0.0
     P = 0.0
@@ -216,15 +201,10 @@ def _integrals_x(T, seg, nseg, x):
             l = seg[k, 4]
             j = seg[k, 5]
             p = seg[k, 6]
+        elif math.isnan(x):
+            l, j, p = thrust_integrals(seg[k, 3], seg[k, 2], T - s0, s0)
         else:
-            vex = seg[k, 3]
-            tau = seg[k, 2]
-            d = T - s0
-            l = vex * x  # = vex ln(tau / (tau - d)) (Table 3.1), from the time-to-go solution
-            jj = tau * l - vex * d
-            pp = tau * jj - 0.5 * vex * d * d
-            j = s0 * l + jj
-            p = s0 * s0 * l + 2.0 * s0 * jj + pp
+            l, j, p = thrust_integrals_from_l(seg[k, 3], seg[k, 2], T - s0, s0, seg[k, 3] * x)
         L += l
         J += j
         P += p

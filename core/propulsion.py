@@ -113,7 +113,17 @@ def thrust_integrals(vex, tau, d, s0):
     """
     if d <= 0.0:
         return 0.0, 0.0, 0.0
-    l = vex * math.log(tau / (tau - d))
+    return thrust_integrals_from_l(vex, tau, d, s0, vex * math.log(tau / (tau - d)))
+
+
+@jit
+def thrust_integrals_from_l(vex, tau, d, s0, l):
+    """:func:`thrust_integrals` with ``L = vex ln(tau / (tau - d))`` already known (m/s).
+
+    The time-to-go solution knows ``ln(tau / (tau - d))`` of the segment it
+    ends in exactly (:func:`core.igm._tgo_x`), so the integrals there need no
+    logarithm.
+    """
     j = tau * l - vex * d
     p = tau * j - 0.5 * vex * d * d
     return l, s0 * l + j, s0 * s0 * l + 2.0 * s0 * j + p

@@ -30,26 +30,8 @@ import numpy as np
 from ._jit import jit
 from .igm import NSL, SL_CG, SL_HC, SL_P0, SL_P1, SL_TS, SL_Y0, SL_Y1
 from .params import NTRAJ, RUN_DTYPE
-from .sim import NS, aero_force, rk4_step
-
-
-@jit
-def _row(traj, n, t, s, gp, gy, F, stage, rec):
-    if n >= traj.shape[0]:
-        return n
-    traj[n, 0] = t
-    for j in range(7):
-        traj[n, 1 + j] = s[j]
-    traj[n, 8] = gp
-    traj[n, 9] = gy
-    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-    traj[n, 10] = r - rec.re
-    dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
-    traj[n, 11] = mach
-    traj[n, 12] = q
-    traj[n, 13] = F
-    traj[n, 14] = stage
-    return n + 1
+from .sim import NS, rk4_step
+from .sim import traj_row as _row
 
 
 @jit

@@ -147,20 +147,21 @@ def aero_force(rec, x, y, z, vx, vy, vz):
 
 
 @jit
+def _air_velocity(rec, x, y, z, vx, vy, vz):
+    """Air-relative velocity ``v - omega x r`` (m/s; ``v`` on the non-rotating Earth)."""
+    if rec.rot_on != 0:
+        w = rec.omega
+        return vx - (w[1] * z - w[2] * y), vy - (w[2] * x - w[0] * z), vz - (w[0] * y - w[1] * x)
+    return vx, vy, vz
+
+
+@jit
 def _aero(rec, r, x, y, z, vx, vy, vz):
     """:func:`aero_force` with the radius ``|r|`` (m) already known."""
     h = r - rec.re
     if rec.atmo_on == 0 or h >= H_ATMO_TOP:
         return 0.0, 0.0, 0.0, 0.0, 0.0
-    if rec.rot_on != 0:
-        w = rec.omega
-        vax = vx - (w[1] * z - w[2] * y)
-        vay = vy - (w[2] * x - w[0] * z)
-        vaz = vz - (w[0] * y - w[1] * x)
-    else:
-        vax = vx
-        vay = vy
-        vaz = vz
+    vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
     rho, isnd = density_isound(h)
     rho *= rec.rho_scale
     V = math.sqrt(vax * vax + vay * vay + vaz * vaz)
@@ -293,19 +294,10 @@ def _radius_rate(s):
 
 @jit
 def mach_at(rec, s):
-    """Mach number (-) of a state: air-relative speed over the speed of sound at its altitude."""
-    x = s[0]
-    y = s[1]
-    z = s[2]
-    vx = s[3]
-    vy = s[4]
-    vz = s[5]
-    if rec.rot_on != 0:
-        w = rec.omega
-        vx = vx - (w[1] * z - w[2] * y)
-        vy = vy - (w[2] * x - w[0] * z)
-        vz = vz - (w[0] * y - w[1] * x)
-    _, isnd = density_isound(math.sqrt(x * x + y * y + z * z) - rec.re)
+    """Mach number (-) of a state: air-relative speed over the speed of sound at its altitude
+    (defined above the top of the atmosphere too, unlike :func:`_aero`'s)."""
+    vx, vy, vz = _air_velocity(rec, s[0], s[1], s[2], s[3], s[4], s[5])
+    _, isnd = density_isound(math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - rec.re)
     return math.sqrt(vx * vx + vy * vy + vz * vz) * isnd
 
 
@@ -597,28 +589,38 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
 
 
 @jit
-def _record(traj, n, t, s, law, thrusting, F, stage, rec):
+def traj_row(traj, n, t, s, gp, gy, F, stage, rec):
+    """Write time-history row ``n`` (columns :data:`core.params.TRAJ_COLUMNS`); return ``n + 1``.
+
+    ``gp``, ``gy``: the thrust's pitch and yaw (rad; ``nan`` unpowered), ``F``
+    its thrust (N), ``stage`` the stage index (-1 before ignition).  Altitude,
+    Mach and dynamic pressure are evaluated from the state.  A full array is
+    left as it is (the row is dropped).
+    """
     if n >= traj.shape[0]:
         return n
+    traj[n, 0] = t
     for j in range(7):
         traj[n, 1 + j] = s[j]
-    traj[n, 0] = t
-    if thrusting:
-        ux, uy, uz, gp, gy = thrust_direction(t, law)
-        traj[n, 8] = gp
-        traj[n, 9] = gy
-        traj[n, 13] = F
-    else:
-        traj[n, 8] = math.nan
-        traj[n, 9] = math.nan
-        traj[n, 13] = 0.0
+    traj[n, 8] = gp
+    traj[n, 9] = gy
     r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
     traj[n, 10] = r - rec.re
-    dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
+    _, _, _, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
     traj[n, 11] = mach
     traj[n, 12] = q
+    traj[n, 13] = F
     traj[n, 14] = stage
     return n + 1
+
+
+@jit
+def _record(traj, n, t, s, law, thrusting, F, stage, rec):
+    """:func:`traj_row` with the IGM law's klm angles at ``t`` while thrusting."""
+    if thrusting:
+        _, _, _, gp, gy = thrust_direction(t, law)
+        return traj_row(traj, n, t, s, gp, gy, F, stage, rec)
+    return traj_row(traj, n, t, s, math.nan, math.nan, 0.0, stage, rec)
 
 
 @jit
@@ -969,11 +971,13 @@ def _run(recs, i, out, traj, do_rec):
             tn = t + dt
         sax, say, saz, sq, m4 = _rk4(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo)
         nsteps += 1
+        r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])  # |r| at the step end
         if atmo and zlo < Z_ATMO_TOP:
-            z1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2]) - rec.re
+            z1 = r1 - rec.re
             if not (zlo <= z1 < zhi and (mlo <= m4 < mhi or z1 >= Z_ATMO_TOP)):
                 nsteps += _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y)
                 zlo, zhi, mlo, mhi = _kink_bounds(rec, s_new)
+                r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
         # q and sensed acceleration at the step start (from k1); the values before
         # this step are kept in case the cut-off turns out to lie before its start
         maxq_prev = maxq
@@ -1041,8 +1045,7 @@ def _run(recs, i, out, traj, do_rec):
         t = tn
         if do_rec and (nsteps % rec.rec_every == 0 or abs(t - t_ev) < eps_t):
             nrec = _record(traj, nrec, t, s, law, thrusting, F, ph[kph, PH_STAGE], rec)
-        r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-        if r < rec.re:
+        if r1 < rec.re:
             _finish(rec, out, i, STATUS_GROUND, t, s, m_ign, jettisoned, impulse, maxq, maxa,
                     nupd, itmax, itlast, law, 0, nsteps, math.nan, tau_true)
             return nrec

@@ -52,7 +52,7 @@ from .params import (
     STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-from .sim import NS, _finish, _run, aero_force, rk4_step
+from .sim import NS, _finish, _run, aero_force, rk4_step, traj_row
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
 RANGE_TOL = 1e-9  # relative: a command within this of a limit is in range
@@ -139,29 +139,17 @@ def _out_of_range(fc, fmin, fmax):
 def _record(traj, n, t, s, law, burning, F, stage, rec, gam):
     """One time-history row (columns of :data:`core.params.TRAJ_COLUMNS`); pitch and yaw of
     the thrust direction in the target's klm frame (eq 3.52's angles)."""
-    if n >= traj.shape[0]:
-        return n
-    for j in range(7):
-        traj[n, 1 + j] = s[j]
-    traj[n, 0] = t
-    traj[n, 8] = math.nan
-    traj[n, 9] = math.nan
-    traj[n, 13] = 0.0
-    if burning:
-        tx, ty, tz = thrust_accel(t, s[0], s[1], s[2], law, rec.mu)
-        uk, ul, um = to_klm(gam, tx, ty, tz)
-        an = math.sqrt(uk * uk + ul * ul + um * um)
-        if an > 0.0:
-            traj[n, 8] = math.atan2(ul, uk)
-            traj[n, 9] = math.asin(max(-1.0, min(1.0, um / an)))
-        traj[n, 13] = F
-    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-    traj[n, 10] = r - rec.re
-    _, _, _, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
-    traj[n, 11] = mach
-    traj[n, 12] = q
-    traj[n, 14] = stage
-    return n + 1
+    gp = math.nan
+    gy = math.nan
+    if not burning:
+        return traj_row(traj, n, t, s, gp, gy, 0.0, stage, rec)
+    tx, ty, tz = thrust_accel(t, s[0], s[1], s[2], law, rec.mu)
+    uk, ul, um = to_klm(gam, tx, ty, tz)
+    an = math.sqrt(uk * uk + ul * ul + um * um)
+    if an > 0.0:
+        gp = math.atan2(ul, uk)
+        gy = math.asin(max(-1.0, min(1.0, um / an)))
+    return traj_row(traj, n, t, s, gp, gy, F, stage, rec)
 
 
 @jit

@@ -79,12 +79,10 @@ def _phases(burns):
     mdot = np.full(4, 30.0)
     burn = np.full(4, np.inf)
     coast = np.zeros(4)
-    t = 0.0
     for k, (b0, b1) in enumerate(burns):
         burn[k] = b1 - b0
         if k + 1 < n:
             coast[k] = burns[k + 1][0] - b1
-        t = b1
     burn[n - 1] = np.inf
     ph = np.zeros((9, NPH))
     nph = stage_phases(n, isp, mdot, burn, np.full(4, np.inf), coast, 9.80665, ph)
