@@ -31,3 +31,47 @@ def nominal_results():
     recs = np.concatenate([scenario_records(n) for n in THESIS_CASES])
     out = simulate_batch(recs)
     return {n: (recs[i], out[i]) for i, n in enumerate(THESIS_CASES)}
+
+
+#: a small dispersed campaign on the Monte Carlo nominal (three dispersions), for the engine tests
+CAMPAIGN_TEXT = """
+schema_version = 1
+name = "{name}"
+scenario = "{scenario}"
+runs = {runs}
+seed = {seed}
+sampling = "{sampling}"
+chunk_size = {chunk}
+
+[[dispersion]]
+name = "m0"
+path = "vehicle.liftoff_mass_kg"
+distribution = {{ dist = "normal", sigma = 10.0 }}
+
+[[dispersion]]
+name = "mdot"
+paths = ["vehicle.stage[1].mass_flow_kg_s", "vehicle.stage[2].mass_flow_kg_s"]
+distribution = {{ dist = "uniform", half_width = 2.0 }}
+
+[[dispersion]]
+name = "vx0"
+path = "release.velocity_m_s.x"
+distribution = {{ dist = "uniform", nominal = 300.0, half_width = 30.0 }}
+
+"""
+#: the requirement block the engine tests add to it
+REQUIREMENT_TEXT = """[[requirement]]
+name = "vk"
+output = "eps_vk"
+abs = true
+max = 5.0
+"""
+
+
+def write_campaign(d, name="c", runs=24, seed=3, sampling="random", chunk=8, extra="",
+                   scenario=CAMPAIGNS / "thesis-mc-nominal.toml", requirement=True):
+    """Write the small test campaign as ``d/name.toml``; return its path."""
+    p = Path(d) / f"{name}.toml"
+    p.write_text(CAMPAIGN_TEXT.format(name=name, scenario=scenario, runs=runs, seed=seed, sampling=sampling,
+                                      chunk=chunk) + (REQUIREMENT_TEXT if requirement else "") + extra)
+    return p

@@ -16,47 +16,10 @@ from mc import dataset as ds
 from mc.cli import main
 from mc.errors import InputError
 
+from conftest import write_campaign
+
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
-
-BASE = """
-schema_version = 1
-name = "{name}"
-scenario = "{scenario}"
-runs = {runs}
-seed = {seed}
-sampling = "{sampling}"
-chunk_size = {chunk}
-
-[[dispersion]]
-name = "m0"
-path = "vehicle.liftoff_mass_kg"
-distribution = {{ dist = "normal", sigma = 10.0 }}
-
-[[dispersion]]
-name = "mdot"
-paths = ["vehicle.stage[1].mass_flow_kg_s", "vehicle.stage[2].mass_flow_kg_s"]
-distribution = {{ dist = "uniform", half_width = 2.0 }}
-
-[[dispersion]]
-name = "vx0"
-path = "release.velocity_m_s.x"
-distribution = {{ dist = "uniform", nominal = 300.0, half_width = 30.0 }}
-
-[[requirement]]
-name = "vk"
-output = "eps_vk"
-abs = true
-max = 5.0
-"""
-
-
-def write_campaign(tmp_path, name="c", runs=24, seed=3, sampling="random", chunk=8, extra="",
-                   scenario=NOMINAL):
-    p = tmp_path / f"{name}.toml"
-    p.write_text(BASE.format(name=name, scenario=scenario, runs=runs, seed=seed, sampling=sampling,
-                             chunk=chunk) + extra)
-    return p
 
 
 def part_bytes(d):

@@ -27,39 +27,16 @@ from mc import dataset as ds  # noqa: E402
 from mc.cli import main  # noqa: E402
 from mc.dask_support import group_parts, kernel_loads, task_key  # noqa: E402
 
+from conftest import write_campaign as _write_campaign  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 
-CAMPAIGN = """schema_version = 1
-name = "{name}"
-scenario = "{scenario}"
-runs = {runs}
-seed = 29
-sampling = "random"
-chunk_size = {chunk}
-
-[[dispersion]]
-name = "m0"
-path = "vehicle.liftoff_mass_kg"
-distribution = {{ dist = "normal", sigma = 10.0 }}
-
-[[dispersion]]
-name = "mdot"
-paths = ["vehicle.stage[1].mass_flow_kg_s", "vehicle.stage[2].mass_flow_kg_s"]
-distribution = {{ dist = "uniform", half_width = 2.0 }}
-
-[[dispersion]]
-name = "vx0"
-path = "release.velocity_m_s.x"
-distribution = {{ dist = "uniform", nominal = 300.0, half_width = 30.0 }}
-"""
-
-
 def write_campaign(d, name="c", runs=40, chunk=8, scenario=NOMINAL, extra=""):
-    p = Path(d) / f"{name}.toml"
-    p.write_text(CAMPAIGN.format(name=name, scenario=scenario, runs=runs, chunk=chunk) + extra)
-    return p
+    """The engine tests' small campaign (conftest), seed 29, without its requirement."""
+    return _write_campaign(d, name=name, runs=runs, seed=29, chunk=chunk, scenario=scenario, extra=extra,
+                           requirement=False)
 
 
 def slow_campaign(d, runs, chunk):
