@@ -13,16 +13,51 @@ correlation matrices and the figures, then the comparison with the thesis
 and (``compare=``) with a second dataset.  A dataset with no successful run,
 a single run, constant columns or missing outputs still gives a report, with
 the problem stated where the numbers would be.
+
+Sections: a small registry
+--------------------------
+The report is the ordered list :data:`SECTIONS` of :class:`Section` entries.
+Each entry has a ``key`` (the HTML anchor ``<h2 id="key">``), a ``title``
+and two callables, both given the :class:`Report` being written and the
+:class:`mc.stats.Dataset`:
+
+* ``applies(r, ds) -> bool`` (optional): whether the section belongs in this
+  report (e.g. only for grid campaigns, only when a second dataset is given);
+  a section that does not apply leaves no heading;
+* ``build(r, ds)``: writes the section's body with ``r.p``, ``r.h(3, ...)``,
+  ``r.warn``, ``r.table(df, name)`` and ``r.figure(fig, name, caption)``.
+
+Both may be given as ``"module:function"`` strings, imported only when a
+report is written (so a feature's report code and its imports cost nothing
+to reports that do not use it, and :mod:`mc.report` imports no feature
+module).  An exception inside a section is shown in its place and the rest of
+the report is still written.  What a section may read from ``r``: ``r.other``
+(the ``--compare`` dataset or ``None``), ``r.coverage``, ``r.confidence``,
+``r.outputs`` (extra outputs asked for), ``r.table_outputs``,
+``r.corr_cols``, ``r.klm``, ``r.requirements`` (evaluated requirements,
+DataFrame), ``r.failure_rate`` (dict), ``r.out`` (the output directory).
+
+To add a section, insert one line in :data:`SECTIONS` where it belongs::
+
+    Section("budget", "Navigation error budget", "mc.budget:report_section",
+            applies="mc.budget:report_applies"),
+
+or, from code that cannot edit this file (a notebook, a plug-in), call
+:func:`register` with ``after=``/``before=`` an existing key.  See
+``docs/report.md``.
 """
 from __future__ import annotations
 
 import base64
 import datetime as _dt
 import html
+import importlib
 import io
 import traceback
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Union
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -94,13 +129,34 @@ def _flat(df):
     return d
 
 
-class _Report:
-    def __init__(self, out_dir):
+class Report:
+    """The report being written: its output directory, its HTML parts and what every section may read.
+
+    Sections write through :meth:`p`, :meth:`h`, :meth:`warn`, :meth:`table`
+    and :meth:`figure`; the attributes set in ``__init__`` are the report's
+    options and the statistics several sections share (computed once).
+    """
+
+    def __init__(self, out_dir, ds=None, other=None, outputs=None, coverage=stats.COVERAGE,
+                 confidence=stats.CONFIDENCE):
         self.out = Path(out_dir)
         (self.out / "figures").mkdir(parents=True, exist_ok=True)
         (self.out / "tables").mkdir(parents=True, exist_ok=True)
         self.parts = []
         self.files = []
+        self.ds = ds
+        self.other = other
+        self.coverage = coverage
+        self.confidence = confidence
+        self.outputs = [c for c in (outputs or []) if c not in stats.KLM_OUTPUTS]
+        if ds is not None:
+            cols = ds.runs.columns
+            self.klm = [c for c in stats.KLM_OUTPUTS if c in cols]
+            self.corr_cols = self.klm + [c for c in self.outputs if c in cols]
+            self.table_outputs = list(dict.fromkeys(list(stats.KLM_OUTPUTS) + self.outputs
+                                                    + [c for c in EXTRA_OUTPUTS if c in cols]))
+            self.requirements = stats.evaluate_requirements(ds)
+            self.failure_rate = stats.failure_rate(ds)
 
     def add(self, s):
         self.parts.append(s)
@@ -139,13 +195,63 @@ class _Report:
 
     def section(self, title, fn, *args, anchor=None):
         """Run one section; an unexpected error is shown in the report, not raised."""
-        self.h(2, title, anchor)
+        if title:
+            self.h(2, title, anchor)
         try:
             fn(self, *args)
         except Exception:  # the rest of the report must still be written
             plt.close("all")
             self.add('<div class="err">This section could not be computed:\n'
                      f"{html.escape(traceback.format_exc())}</div>")
+
+
+#: a builder or predicate: a callable, or ``"package.module:function"`` imported when first used
+Hook = Union[Callable, str]
+
+
+def _resolve(hook):
+    if callable(hook):
+        return hook
+    mod, _, attr = str(hook).partition(":")
+    if not mod or not attr:
+        raise ValueError(f"report section hook {hook!r}: expected a callable or 'module:function'")
+    return getattr(importlib.import_module(mod), attr)
+
+
+@dataclass(frozen=True)
+class Section:
+    """One section of the report (see the module docstring).
+
+    Parameters
+    ----------
+    key : str
+        HTML anchor of the section's ``<h2>`` (lowercase letters), unique in the report.
+    title : str or None
+        The heading; ``None`` for a section without one (its body follows the previous section).
+    build : callable or "module:function"
+        ``build(r, ds)`` writes the body through ``r``.
+    applies : callable or "module:function", optional
+        ``applies(r, ds) -> bool``; default: always.  Evaluated before the
+        heading is written; an error in it is shown as the section's error.
+    """
+
+    key: str
+    title: Union[str, None]
+    build: Hook
+    applies: Union[Hook, None] = None
+
+    def write(self, r, ds):
+        if self.applies is not None:
+            try:
+                if not _resolve(self.applies)(r, ds):
+                    return False
+            except Exception:
+                r.h(2, self.title or self.key, self.key)
+                r.add('<div class="err">Could not decide whether this section applies:\n'
+                      f"{html.escape(traceback.format_exc())}</div>")
+                return True
+        r.section(self.title, lambda rr: _resolve(self.build)(rr, ds), anchor=self.key)
+        return True
 
 
 # ----------------------------------------------------------------------------- sections
@@ -188,7 +294,8 @@ def _problems(ds):
     return out
 
 
-def _sec_glance(r, ds, reqs, fr):
+def _sec_glance(r, ds):
+    reqs, fr = r.requirements, r.failure_rate
     n = len(ds.runs)
     cards = [("runs", f"{n}"), ("successful", f"{len(ds.ok)}")]
     if n:
@@ -209,7 +316,8 @@ def _sec_glance(r, ds, reqs, fr):
     r.p(FAILED_RUNS_POLICY, "note")
 
 
-def _sec_requirements(r, ds, reqs):
+def _sec_requirements(r, ds):
+    reqs = r.requirements
     if len(reqs) == 0:
         r.p("The campaign declares no requirement. (A campaign file may declare requirements on outputs, e.g. "
             "<code>|eps_vk| &lt;= 5 m/s</code>, with a coverage and a confidence.)")
@@ -234,7 +342,8 @@ def _sec_requirements(r, ds, reqs):
         "(<code>runs_needed</code> runs would be needed with no violation at all). Only PASS is a pass.", "note")
 
 
-def _sec_failures(r, ds, fr):
+def _sec_failures(r, ds):
+    fr = r.failure_rate
     if len(ds.runs) == 0:
         r.p("No runs.")
         return
@@ -246,7 +355,8 @@ def _sec_failures(r, ds, fr):
              "the inputs the failures come from.")
 
 
-def _sec_summary(r, ds, outputs, coverage, confidence):
+def _sec_summary(r, ds):
+    outputs, coverage, confidence = r.table_outputs, r.coverage, r.confidence
     sm = stats.summary(ds, outputs)
     r.table(sm, "summary")
     r.p("Over the successful runs. Percentiles are sample estimates (linear interpolation between order "
@@ -279,7 +389,8 @@ def _sec_summary(r, ds, outputs, coverage, confidence):
     r.table(stats.planning_table(), "planning", index=False)
 
 
-def _sec_correlations(r, ds, cols):
+def _sec_correlations(r, ds):
+    cols = r.corr_cols
     nok = len(ds.ok)
     rc = stats.r_critical(nok)
     if nok < 3 or not ds.inputs:
@@ -305,7 +416,8 @@ def _sec_correlations(r, ds, cols):
         r.figure(plots.heatmap(m, f"{ds.name}: outputs x outputs ({method})"), f"heatmap_outputs_outputs_{method}")
 
 
-def _sec_figures(r, ds, outputs):
+def _sec_figures(r, ds):
+    outputs = r.klm or list(stats.KLM_OUTPUTS)
     r.figure(plots.histograms(ds, outputs), "histograms",
              "Successful runs. Dashed black: the nominal (undispersed) run. Dotted grey: the 0.135 % and 99.865 % "
              "sample percentiles. Red: requirement limits. The failed runs are counted on each panel; their "
@@ -353,7 +465,8 @@ def _sec_thesis(r, ds):
     r.table(stats.thesis_ranges_comparison(ds), "thesis_fig_4_15_ranges")
 
 
-def _sec_compare(r, ds, other):
+def _sec_compare(r, ds):
+    other = r.other
     res = stats.compare(ds, other)
     na, nb = res["names"]
     r.p(f"A = <code>{html.escape(ds.path)}</code> ({html.escape(na)}, guidance "
@@ -381,16 +494,68 @@ def _sec_compare(r, ds, other):
     r.figure(plots.compare_histograms(ds, other), "compare_histograms")
 
 
-def _sec_files(r):
+def _sec_files(r, ds):
     r.p("Written beside this report (tables as CSV and Parquet, figures as PNG):")
     r.add("<ul>" + "".join(f"<li><code>{html.escape(f)}</code></li>" for f in r.files) + "</ul>")
+
+
+def _sec_inputs(r, ds):
+    m = ds.manifest
+    r.table(pd.DataFrame([{"column": i.get("column"), "applies_to": i.get("applies_to"), "unit": i.get("unit"),
+                           "distribution": str(i.get("distribution"))} for i in m["inputs"]]), "inputs", index=False)
+
+
+def _sec_campaign_text(r, ds):
+    r.add("<details><summary>campaign file</summary><pre>" + html.escape(ds.manifest["campaign_text"])
+          + "</pre></details>")
+
+
+# ----------------------------------------------------------------------------- the registry
+
+#: the report's sections, in order (see the module docstring); a feature adds one line where it belongs.
+#: "files" lists every file written before it: keep it after every section that writes tables or figures.
+SECTIONS = [
+    Section("glance", "At a glance", _sec_glance),
+    Section("requirements", "Requirements", _sec_requirements),
+    Section("failures", "Failures", _sec_failures),
+    Section("summary", "Output statistics", _sec_summary),
+    Section("correlations", "Correlations", _sec_correlations),
+    Section("figures", "Figures", _sec_figures),
+    Section("thesis", "Comparison with the thesis (Section 4.2.2)", _sec_thesis),
+    Section("compare", "Comparison with a second dataset", _sec_compare, applies=lambda r, ds: r.other is not None),
+    Section("inputs", "Dispersed inputs", _sec_inputs, applies=lambda r, ds: bool(ds.manifest.get("inputs"))),
+    Section("files", "Files", _sec_files),
+    Section("campaign", None, _sec_campaign_text, applies=lambda r, ds: bool(ds.manifest.get("campaign_text"))),
+]
+
+
+def register(section, after=None, before=None, sections=None):
+    """Insert ``section`` into ``sections`` (default :data:`SECTIONS`) after or before the section with that key.
+
+    With neither ``after`` nor ``before`` it goes just before ``"files"``.  A
+    section with the same key is replaced in place.  Returns the list.
+    """
+    lst = SECTIONS if sections is None else sections
+    if not isinstance(section, Section):
+        raise TypeError(f"register: expected a Section, got {type(section).__name__}")
+    if after is not None and before is not None:
+        raise ValueError("register: give after= or before=, not both")
+    keys = [s.key for s in lst]
+    if section.key in keys:
+        lst[keys.index(section.key)] = section
+        return lst
+    ref = after if after is not None else (before if before is not None else "files")
+    if ref not in keys:
+        raise KeyError(f"register: no report section {ref!r} (sections: {', '.join(keys)})")
+    lst.insert(keys.index(ref) + (1 if after is not None else 0), section)
+    return lst
 
 
 # ----------------------------------------------------------------------------- entry point
 
 
 def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=stats.COVERAGE,
-                 confidence=stats.CONFIDENCE):
+                 confidence=stats.CONFIDENCE, sections=None):
     """Write ``report.html``, ``figures/`` and ``tables/`` for a dataset; return the report's path.
 
     Parameters
@@ -402,22 +567,18 @@ def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=sta
     outputs : list of str, optional
         Outputs besides time of flight and the klm errors to put in the
         correlation matrices and the summary.
+    coverage, confidence : float
+        Of the tolerance bounds.
+    sections : list of :class:`Section`, optional
+        The sections to write, in order (default :data:`SECTIONS`).
     """
     ds = dataset if isinstance(dataset, stats.Dataset) else stats.load(dataset)
     out_dir = Path(out_dir) if out_dir is not None else Path(ds.path) / "report"
     other = None
     if compare is not None:
         other = compare if isinstance(compare, stats.Dataset) else stats.load(compare)
-    extra = [c for c in (outputs or []) if c not in stats.KLM_OUTPUTS]
-    klm = [c for c in stats.KLM_OUTPUTS if c in ds.runs.columns]
-    corr_cols = klm + [c for c in extra if c in ds.runs.columns]
-    table_outputs = list(dict.fromkeys(list(stats.KLM_OUTPUTS) + extra
-                                       + [c for c in EXTRA_OUTPUTS if c in ds.runs.columns]))
-    r = _Report(out_dir)
+    r = Report(out_dir, ds, other=other, outputs=outputs, coverage=coverage, confidence=confidence)
     m = ds.manifest
-    reqs = stats.evaluate_requirements(ds)
-    fr = stats.failure_rate(ds)
-
     r.add(f"<h1>Statistical review: {html.escape(str(ds.name))}</h1>")
     meta = [("dataset", ds.path), ("campaign file", m.get("campaign_file")), ("scenario", m.get("scenario_file")),
             ("guidance law", m.get("guidance_law")), ("seed", m.get("seed")), ("sampling", m.get("sampling")),
@@ -425,24 +586,8 @@ def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=sta
             ("campaign sha256", (m.get("campaign_sha256") or "")[:16]), ("started", m.get("started")),
             ("finished", m.get("finished")), ("report written", _dt.datetime.now().isoformat(timespec="seconds"))]
     r.p(" &middot; ".join(f"<b>{html.escape(a)}</b> {html.escape(str(b))}" for a, b in meta if b is not None), "note")
-
-    r.section("At a glance", _sec_glance, ds, reqs, fr, anchor="glance")
-    r.section("Requirements", _sec_requirements, ds, reqs, anchor="requirements")
-    r.section("Failures", _sec_failures, ds, fr, anchor="failures")
-    r.section("Output statistics", _sec_summary, ds, table_outputs, coverage, confidence, anchor="summary")
-    r.section("Correlations", _sec_correlations, ds, corr_cols, anchor="correlations")
-    r.section("Figures", _sec_figures, ds, klm or list(stats.KLM_OUTPUTS), anchor="figures")
-    r.section("Comparison with the thesis (Section 4.2.2)", _sec_thesis, ds, anchor="thesis")
-    if other is not None:
-        r.section("Comparison with a second dataset", _sec_compare, ds, other, anchor="compare")
-    if m.get("inputs"):
-        r.h(2, "Dispersed inputs")
-        r.table(pd.DataFrame([{"column": i.get("column"), "applies_to": i.get("applies_to"), "unit": i.get("unit"),
-                               "distribution": str(i.get("distribution"))} for i in m["inputs"]]), "inputs",
-                index=False)
-    r.section("Files", _sec_files)
-    if m.get("campaign_text"):
-        r.add("<details><summary>campaign file</summary><pre>" + html.escape(m["campaign_text"]) + "</pre></details>")
+    for sec in sections if sections is not None else SECTIONS:
+        sec.write(r, ds)
 
     doc = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\">"
            f"<title>{html.escape(str(ds.name))}: statistical review</title><style>{CSS}</style></head><body>"

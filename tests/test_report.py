@@ -136,3 +136,51 @@ def test_cli_rejects_a_missing_dataset(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["report", str(tmp_path / "empty")]) == 2
     assert main(["report", str(tmp_path / "empty"), "--coverage", "abc"]) == 2
+
+
+# ---- the section registry: features plug their sections in -------------------------------------------------
+
+
+def _plugin(r, ds):
+    r.p(f"plug-in section saw {len(ds.runs)} runs, coverage {r.coverage}")
+    r.table(pd.DataFrame({"x": [1.0, 2.0]}), "plugin_table", index=False)
+
+
+def _broken(r, ds):
+    raise RuntimeError("deliberately broken section")
+
+
+def test_registry_places_applies_and_isolates_sections(tmp_path):
+    from mc.report import SECTIONS, Section, register
+    S.write_dataset(tmp_path / "d", S.make_runs(12))
+    secs = list(SECTIONS)
+    register(Section("plugin", "A plug-in", _plugin), after="failures", sections=secs)
+    register(Section("skipped", "Never shown", _plugin, applies=lambda r, ds: False), sections=secs)
+    register(Section("broken", "Broken", _broken), before="files", sections=secs)
+    # a "module:function" hook is imported when the report is written
+    register(Section("lazy", "Lazily imported", "mc.report:_sec_files", applies="builtins:callable"),
+             before="broken", sections=secs)
+    assert [s.key for s in SECTIONS].count("plugin") == 0  # the default list is left alone
+    html = write_report(tmp_path / "d", tmp_path / "out", sections=secs).read_text()
+    order = sections(html)
+    assert order[order.index("failures") + 1] == "plugin"
+    assert "skipped" not in order and "Never shown" not in html
+    assert order.index("lazy") < order.index("broken") < order.index("files")
+    assert "plug-in section saw 12 runs, coverage 0.9973" in html
+    assert (tmp_path / "out" / "tables" / "plugin_table.csv").is_file()
+    # the broken section says so in its place; the sections after it are still written
+    assert html.count("could not be computed") == 1 and "deliberately broken section" in html
+    assert "tables/plugin_table.csv" in html[html.index('id="files"'):]
+    with pytest.raises(KeyError, match="no report section 'nope'"):
+        register(Section("x", "x", _plugin), after="nope", sections=secs)
+    # registering an existing key replaces it in place
+    n = len(secs)
+    register(Section("plugin", "Replaced", _plugin), sections=secs)
+    assert len(secs) == n and secs[[s.key for s in secs].index("plugin")].title == "Replaced"
+
+
+def test_default_sections_are_unique_and_anchor_safe():
+    from mc.report import SECTIONS
+    keys = [s.key for s in SECTIONS]
+    assert len(keys) == len(set(keys)) and all(re.fullmatch("[a-z]+", k) for k in keys)
+    assert keys[:4] == ["glance", "requirements", "failures", "summary"] and keys[-2:] == ["files", "campaign"]
