@@ -184,6 +184,11 @@ OUTPUTS = [
     ("throttle_cmd_max", "-", "highest commanded thrust as a fraction of the burning stage's rated thrust"),
     ("throttle_out_of_range", "-", "1 if the commanded thrust left the engine's range (min/max_throttle) at any time, else 0"),
     ("time_out_of_range", "s", "time the commanded thrust spent outside the engine's range"),
+    ("propellant_margin", "kg", "propellant left in the stage burning at the end of the run (at cut-off: what "
+                                "the last stage could still burn; 0 if it ran dry; nan if the run ended "
+                                "outside a burn)"),
+    ("dv_margin", "m/s", "delta-v of propellant_margin: Vex ln(m_end / (m_end - propellant_margin)) at the "
+                         "burning stage's exhaust velocity g0 Isp"),
 ]
 
 OUT_DTYPE = np.dtype(

@@ -195,7 +195,10 @@ def thrust_outputs_igm(rec, out, i):
 
     Every burn phase begun before the run's end (``t_event``) contributes its
     rated thrust ``mdot g0 Isp`` and ``int F/m dt = vex ln(m_a / m_b)`` over the
-    part flown; the target errors are taken at the last solution's Gamma.
+    part flown; the target errors are taken at the last solution's Gamma.  The
+    margin (:func:`margin_fields`) is the load of the stage whose burn phase
+    holds ``t_event`` less ``mdot (t_event - t_ignition)`` (the mass flow is
+    constant and integrated exactly).
     """
     big = 2 * MAX_STAGES + 1
     ph = np.zeros((big, NPH))
@@ -235,6 +238,37 @@ def thrust_outputs_igm(rec, out, i):
             tout += dur
     _throttle_fields(out, i, fcmin, fcmax, thmin, thmax, tout, dv)
     target_errors(rec, out, i, out[i].gamma)
+    left = math.nan
+    vex = math.nan
+    for k in range(nph):
+        md = ph[k, PH_MDOT]
+        if md > 0.0 and ph[k, PH_T0] <= t_end <= ph[k, PH_T1] + 1e-9:
+            # the burn phase the run ended in: its stage burned md (t_end - t0) of its load
+            left = rec.st_prop[int(ph[k, PH_STAGE])] - md * (min(t_end, ph[k, PH_T1]) - ph[k, PH_T0])
+            vex = ph[k, PH_VEX]
+            break
+    margin_fields(out, i, left, vex)
+
+
+@jit
+def margin_fields(out, i, left, vex):
+    """Margin outputs: propellant left in the burning stage (kg) and its delta-v (m/s).
+
+    ``propellant_margin = left`` (``max(0, left)``: a stage run dry has none) and
+    ``dv_margin = vex ln(m / (m - left))`` with ``m`` the final mass, i.e. the
+    ideal velocity the stage could still add burning the rest of its load from
+    the end state (Tsiolkovsky, the stage's exhaust velocity ``vex = g0 Isp``).
+    ``nan`` for both when the run did not end in a burn (``left`` is nan).
+    """
+    if not math.isfinite(left):
+        out[i].propellant_margin = math.nan
+        out[i].dv_margin = math.nan
+        return
+    if left < 0.0:
+        left = 0.0
+    m = out[i].final_mass
+    out[i].propellant_margin = left
+    out[i].dv_margin = vex * math.log(m / (m - left)) if m > left else math.inf
 
 
 @jit
@@ -257,11 +291,26 @@ def _deplete(rec, law, t, e, h, vex, fmin, fmax, clip, m_stage0, prop, out):
 
 @jit
 def _end(rec, out, i, status, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps, tcut,
-         fcmin, fcmax, thmin, thmax, tout):
+         fcmin, fcmax, thmin, thmax, tout, left):
+    """Every output of an E-guidance run; ``left``: (propellant left in the burning stage, kg,
+    its exhaust velocity, m/s) from :func:`_stage_left`."""
     _finish(rec, out, i, status, t, e, m_ign, jettisoned, e[7], maxq, maxa, nupd, 0, 0, ilaw, 0,
             nsteps, tcut, math.nan)
     _throttle_fields(out, i, fcmin, fcmax, thmin, thmax, tout, e[8])
     target_errors(rec, out, i, rec.eg_gamma)
+    margin_fields(out, i, left[0], left[1])
+
+
+@jit
+def _stage_left(rec, ph, nph, kph, m_stage0, m):
+    """(propellant left in the stage of phase ``kph``, kg; its exhaust velocity, m/s) for E guidance.
+
+    The stage burned ``m_stage0 - m`` since its ignition (mass ``m_stage0``) at whatever
+    throttle it flew; ``nan`` outside a burn phase (the drop, a coast, after the last phase).
+    """
+    if kph < 0 or kph >= nph or not ph[kph, PH_MDOT] > 0.0:
+        return math.nan, math.nan
+    return rec.st_prop[int(ph[kph, PH_STAGE])] - (m_stage0 - m), ph[kph, PH_VEX]
 
 
 @jit
@@ -333,7 +382,7 @@ def run_eg(recs, i, out, traj, do_rec):
             for j in range(7):
                 e[j] = s[j]
             _end(rec, out, i, STATUS_GROUND, t, e, rec.m0, 0.0, maxq, maxa, 0, ilaw, nsteps, math.nan,
-                 fcmin, fcmax, thmin, thmax, tout)
+                 fcmin, fcmax, thmin, thmax, tout, (math.nan, math.nan))
             return nrec
     t = 0.0
     for j in range(7):
@@ -368,11 +417,11 @@ def run_eg(recs, i, out, traj, do_rec):
             if do_rec:
                 nrec = _record(traj, nrec, t, e, law, False, 0.0, ph[min(kph, nph - 1), PH_STAGE], rec, gam)
             _end(rec, out, i, STATUS_OK, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps, t,
-                 fcmin, fcmax, thmin, thmax, tout)
+                 fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         if kph >= nph:
             _end(rec, out, i, STATUS_DEPLETED, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
-                 math.nan, fcmin, fcmax, thmin, thmax, tout)
+                 math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         mdot = ph[kph, PH_MDOT]
         burning = mdot > 0.0 and not dry
@@ -389,7 +438,8 @@ def run_eg(recs, i, out, traj, do_rec):
                 nupd += 1
                 if code != 0:
                     _end(rec, out, i, STATUS_SINGULAR, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw,
-                         nsteps, math.nan, fcmin, fcmax, thmin, thmax, tout)
+                         nsteps, math.nan, fcmin, fcmax, thmin, thmax, tout,
+                         _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
                     return nrec
                 law[:] = law_try
                 ilaw[SL_TGO] = T
@@ -403,7 +453,7 @@ def run_eg(recs, i, out, traj, do_rec):
         ignited = False
         if t >= rec.tmax - eps_t:
             _end(rec, out, i, STATUS_TIMEOUT, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
-                 math.nan, fcmin, fcmax, thmin, thmax, tout)
+                 math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         # next step, shortened to land on the next event
         t_ev = ph[kph, PH_T1]
@@ -423,7 +473,7 @@ def run_eg(recs, i, out, traj, do_rec):
         nsteps += 1
         if not math.isfinite(e_new[0] + e_new[1] + e_new[2] + e_new[3] + e_new[4] + e_new[5] + e_new[6]):
             _end(rec, out, i, STATUS_NONFINITE, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
-                 math.nan, fcmin, fcmax, thmin, thmax, tout)
+                 math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         flameout = False
         if burning and m_stage0 - e_new[6] > rec.st_prop[stage]:
@@ -453,12 +503,13 @@ def run_eg(recs, i, out, traj, do_rec):
         if flameout:
             if kph == nph - 1 or not math.isfinite(ph[kph, PH_T1]):
                 _end(rec, out, i, STATUS_DEPLETED, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
-                     math.nan, fcmin, fcmax, thmin, thmax, tout)
+                     math.nan, fcmin, fcmax, thmin, thmax, tout,
+                     _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
                 return nrec
             dry = True
         if math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) < rec.re:
             _end(rec, out, i, STATUS_GROUND, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
-                 math.nan, fcmin, fcmax, thmin, thmax, tout)
+                 math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
 
 

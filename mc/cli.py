@@ -33,6 +33,8 @@ def _fmt_outputs(name, row):
         f"propellant used   {d['propellant_used']:.2f} kg",
         f"total impulse     {d['total_impulse'] / 1e6:.4f} MN s",
         f"final mass        {d['final_mass']:.2f} kg",
+        "margin            " + _num(d.get("propellant_margin"), ".2f") + " kg left in the burning stage ("
+        + _num(d.get("dv_margin"), ".1f") + " m/s at its exhaust velocity)",
         "insertion errors (klm frame at the insertion point):",
         f"  eps_rl {d['eps_rl']:+.4f} m     eps_rm {d['eps_rm']:+.4f} m",
         f"  eps_vk {d['eps_vk']:+.5f} m/s   eps_vl {d['eps_vl']:+.5f} m/s   eps_vm {d['eps_vm']:+.5f} m/s",

@@ -27,7 +27,9 @@ as one table, one row per run, columns in this order (the schema is
   commanded thrust range (``thrust_cmd_min``/``_max`` in N,
   ``throttle_cmd_min``/``_max`` as fractions of the rated thrust) with
   ``throttle_out_of_range`` (0/1) and ``time_out_of_range`` (s) against the
-  stages' ``min_throttle``/``max_throttle``.
+  stages' ``min_throttle``/``max_throttle``; and the margin: the propellant
+  left in the stage burning at the end (``propellant_margin``, kg) and its
+  delta-v at that stage's exhaust velocity (``dv_margin``, m/s).
 
 Every file is written to a temporary name in the same directory and renamed
 into place (``os.replace``), so a part file either exists complete or not at
