@@ -23,6 +23,9 @@ import numpy as np
 
 MAX_STAGES = 4
 MAX_CD = 32
+#: sizes of the navigation fields (their layout is core.nav's)
+NAV_NSIG = 10
+NAV_NFIX = 24
 
 #: guidance law identifiers (field ``law``)
 LAW_IGM_THESIS = 0
@@ -104,6 +107,12 @@ RUN_DTYPE = np.dtype(
         ("eg_tf", "f8"),  # final (cut-off) time from ignition, s
         ("eg_gamma", "f8"),  # range angle of the target insertion point (klm Gamma, eq 3.57), rad
         ("eg_clip", "i8"),  # 1: the engine clips the commanded thrust to its range; 0: flies it as commanded
+        # --- navigation (core.nav): the INS the guidance flies on ---------------------------------------
+        ("nav_on", "i8"),  # 1: an INS (guidance on the navigated state); 0: perfect navigation
+        ("nav_draw", "i8"),  # 1: draw the INS's random errors from the run's seed; 0: the fixed values only
+        ("nav_sigma", "f8", (NAV_NSIG,)),  # 1-sigma of the INS's random errors, SI (core.nav SIG_*)
+        ("nav_fixed", "f8", (NAV_NFIX,)),  # fixed INS errors, SI (core.nav FX_*), added to the draws
+        ("nav_mu", "f8"),  # the INS's gravity model: gravitational parameter, m^3/s^2
     ]
 )
 
@@ -189,6 +198,16 @@ OUTPUTS = [
                                 "outside a burn)"),
     ("dv_margin", "m/s", "delta-v of propellant_margin: Vex ln(m_end / (m_end - propellant_margin)) at the "
                          "burning stage's exhaust velocity g0 Isp"),
+    ("nav_err_rk", "m", "navigation error at the end: navigated minus true position, downrange (klm at the true "
+                        "position; 0 with perfect navigation)"),
+    ("nav_err_rl", "m", "navigated minus true position, radial (klm)"),
+    ("nav_err_rm", "m", "navigated minus true position, out of plane (klm)"),
+    ("nav_err_vk", "m/s", "navigated minus true velocity, downrange (klm)"),
+    ("nav_err_vl", "m/s", "navigated minus true velocity, radial (klm)"),
+    ("nav_err_vm", "m/s", "navigated minus true velocity, out of plane (klm)"),
+    ("inc_error", "rad", "inclination (ECI) of the final orbit minus the target plane's"),
+    ("node_error", "rad", "right ascension of the ascending node minus the target plane's, in (-pi, pi] "
+                          "(nan for an equatorial target)"),
 ]
 
 OUT_DTYPE = np.dtype(

@@ -43,3 +43,16 @@ def normal(seed, counter):
     u1 = uniform(seed, 2 * counter)
     u2 = uniform(seed, 2 * counter + 1)
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@jit
+def normal_pair(seed, counter):
+    """Two independent standard normal deviates from ``(seed, counter)`` (both Box-Muller outputs).
+
+    The first equals :func:`normal` ``(seed, counter)``.
+    """
+    u1 = uniform(seed, 2 * counter)
+    u2 = uniform(seed, 2 * counter + 1)
+    r = math.sqrt(-2.0 * math.log(u1))
+    a = 2.0 * math.pi * u2
+    return r * math.cos(a), r * math.sin(a)

@@ -705,6 +705,29 @@ def _finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
     out[i].altitude = r - rec.re
     out[i].tau_guidance = law[SL_TAU]
     out[i].tau_true = tau_true
+    _plane_errors(out, i, ax, inc, raan)
+
+
+@jit
+def _plane_errors(out, i, ax, inc, raan):
+    """Inclination and node errors of the final orbit (ECI ``inc``, ``raan``, rad) against the target plane.
+
+    The target orbit lies in the ``xy`` plane and moves from ``y`` towards ``x``: its
+    angular momentum is along ``-z``, in ECI ``h_t = -ax[2]`` (rows of ``ax``: the xyz
+    axes in ECI, :func:`core.frames.site_axes`); ``i_t = acos(h_tz)``,
+    ``Omega_t = atan2(h_tx, -h_ty)`` (the node vector ``z x h_t``, as in
+    :func:`core.frames.rv2coe`).
+    """
+    hx = -ax[2, 0]
+    hy = -ax[2, 1]
+    hz = -ax[2, 2]
+    out[i].inc_error = inc - math.acos(min(1.0, max(-1.0, hz)))
+    if hx * hx + hy * hy < 1e-18:
+        out[i].node_error = math.nan
+    else:
+        d = raan - math.atan2(hx, -hy)
+        d = (d + math.pi) % (2.0 * math.pi) - math.pi
+        out[i].node_error = math.pi if d == -math.pi else d
 
 
 @jit

@@ -1,0 +1,324 @@
+"""Inertial navigation errors: the INS whose estimate the guidance flies on.
+
+The vehicle is a point mass, so the inertial navigation system is modelled by
+its errors (navigation notes; Titterton & Weston, *Strapdown Inertial
+Navigation Technology*, 2nd ed. 2004, ch. 12; Groves, *Principles of GNSS,
+Inertial, and Multisensor Integrated Navigation Systems*, 2nd ed. 2013,
+ch. 4-5).  Every vector is resolved on the inertial ``xyz`` axes of the
+simulation; the IMU's errors are given on the same axes (a platform-like
+unit: the axes do not turn with the vehicle's pitch).
+
+* **Attitude error** ``phi`` (rad), the small rotation from the true to the
+  navigated frame, measured from the release (``tau = t - t_release``)::
+
+      phi(tau) = phi0 + b_g tau + N_a W_a(tau)
+
+  ``phi0``: the alignment error at release (transfer alignment under the
+  carrier: tilt about the horizontal ``x``, ``z`` axes, heading about the
+  vertical ``y``); ``b_g`` the gyro bias (rad/s); ``N_a`` the angle random walk
+  (rad/sqrt(s)) and ``W_a`` a standard Wiener process per axis.
+* **Convention**: ``x_nav = R(phi)^T x_true ~ (I - [phi x]) x_true``, with
+  ``R(phi)`` the exact rotation of the vector ``phi`` (Rodrigues; :func:`rotation`).
+* **Thrust pointing**: the vehicle steers the thrust along the command in its
+  navigated frame, so ``u_true = R(phi) u_cmd ~ (I + [phi x]) u_cmd``.
+* **Sensed specific force** in the navigated frame::
+
+      f_nav = R(phi)^T A f_true + b_a (+ velocity random walk)
+      A = I + diag(k_a) + M
+
+  ``f_true`` = (thrust + drag) / m, what an accelerometer feels; ``k_a`` the
+  per-axis scale-factor errors, ``M`` the misalignment (off-diagonal, rad),
+  ``b_a`` the bias (m/s^2).  The exact rotation makes ``R^T R = I``: with a
+  tilt alone and perfect sensors ``f_nav`` is the commanded thrust exactly
+  (to rounding), and the guidance believes it is on target while the true
+  velocity is off by about ``phi x dV_sensed``.
+* **Navigated state**: integrated from the hand-over state
+  ``r0 + dr0, v0 + dv0`` with the INS's own inverse-square gravity,
+  ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)``, in the same
+  RK4 stages as the truth (:mod:`core.sim`).
+
+Noise processes: ``W_a`` and the accelerometer's white noise (velocity random
+walk ``N_v`` m/s/sqrt(s): ``delta v = N_v W_v``) are Wiener processes sampled at
+nodes every :data:`NOISE_DT` seconds from the release and linearly
+interpolated between them (a node's value has exactly the variance ``N^2 tau``;
+between nodes the interpolation drops the Brownian bridge, at most
+``N^2 NOISE_DT / 4``).  The velocity random walk enters the INS's outputs in
+closed form (:func:`vrw_terms`): ``+ N_v W_v(tau)`` on the velocity and the
+sensed-velocity counter, ``+ N_v int_0^tau W_v`` on the position (exact for the
+interpolated ``W_v``); the gravity feedback of that position noise (~mm) is left
+out.  Every draw comes from the run's seed through the counter-based generator
+(:mod:`core.rng`), at fixed counters per error component and per node, so a
+run replays bit-identically and one component's draw does not depend on the
+others' sigmas.
+
+Not modelled: gyro scale factor and g-sensitivity (their product with the
+~1 rad of steering over the ascent is a few 1e-4 rad for a tactical unit: add
+it to the tilt sigma), the Earth's rotation in the INS mechanisation (the
+simulation frame is inertial), and errors of the INS's gravity model beyond its
+own ``mu``.
+"""
+import math
+
+import numpy as np
+
+from ._jit import jit
+from .params import NAV_NFIX, NAV_NSIG
+from .rng import normal_pair
+
+#: spacing of the noise processes' nodes, s (from the release)
+NOISE_DT = 1.0
+#: counters of the run's constant draws and of the noise nodes (core.rng: disjoint from the sensor model's)
+CONST_COUNTER = 1 << 39
+NOISE_COUNTER = 1 << 40
+
+# ---- layout of the per-run INS parameter array (``ins``, float64, :data:`NI` entries) -----------
+I_ON = 0  # 1.0: an INS (the guidance flies on the navigated state); 0.0: perfect navigation
+I_PHI0 = 1  # 3: alignment error at release, rotation vector true -> navigated, rad
+I_BG = 4  # 3: gyro bias (drift rate of phi), rad/s
+I_BA = 7  # 3: accelerometer bias, m/s^2
+I_A = 10  # 9: accelerometer matrix A = I + diag(k_a) + M, row-major
+I_ARW = 19  # angle random walk, rad/sqrt(s)
+I_VRW = 20  # velocity random walk, m/s/sqrt(s)
+I_MU = 21  # the INS's gravitational parameter, m^3/s^2
+I_DR0 = 22  # 3: hand-over position error, m
+I_DV0 = 25  # 3: hand-over velocity error, m/s
+I_T0 = 28  # release time, s from ignition (-drop)
+I_NFILL = 29  # noise nodes generated so far
+I_NMAX = 30  # capacity of the node array
+I_NOISE = 31  # 1.0 if either random walk is non-zero
+NI = 32
+
+# ---- layout of the noise node array (``W``, shape (nodes, NW)) ------------------------------------
+W_A = 0  # 3: N_a W_a at the node, rad
+W_V = 3  # 3: N_v W_v at the node, m/s
+W_I = 6  # 3: N_v int_0^tau W_v, m
+NW = 9
+
+# ---- the record's navigation fields -------------------------------------------------------------
+#: ``nav_sigma`` (1-sigma, SI): what each entry scales
+SIG_TILT, SIG_HEADING, SIG_GYRO, SIG_ARW, SIG_ACC_BIAS, SIG_ACC_SCALE, SIG_ACC_MIS, SIG_VRW, SIG_DR0, SIG_DV0 = range(10)
+NSIG = NAV_NSIG
+#: ``nav_fixed`` (SI): phi0 (3), b_g (3), b_a (3), k_a (3), M off-diagonals xy, xz, yx, yz, zx, zy (6), dr0 (3), dv0 (3)
+FX_PHI0, FX_BG, FX_BA, FX_KA, FX_MIS, FX_DR0, FX_DV0 = 0, 3, 6, 9, 12, 18, 21
+NFIX = NAV_NFIX
+#: (row, column) of A for each misalignment entry, in the order of ``nav_fixed[FX_MIS:FX_MIS + 6]``
+MIS_IJ = ((0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1))
+#: the sigma of each of the 24 constant components (index into ``nav_sigma``), in ``nav_fixed`` order
+COMP_SIGMA = (SIG_TILT, SIG_HEADING, SIG_TILT, SIG_GYRO, SIG_GYRO, SIG_GYRO, SIG_ACC_BIAS, SIG_ACC_BIAS,
+              SIG_ACC_BIAS, SIG_ACC_SCALE, SIG_ACC_SCALE, SIG_ACC_SCALE, SIG_ACC_MIS, SIG_ACC_MIS, SIG_ACC_MIS,
+              SIG_ACC_MIS, SIG_ACC_MIS, SIG_ACC_MIS, SIG_DR0, SIG_DR0, SIG_DR0, SIG_DV0, SIG_DV0, SIG_DV0)
+_COMP_SIGMA = np.array(COMP_SIGMA, dtype=np.int64)
+
+
+@jit
+def constant_errors(fixed, sigma, draw, seed, out):
+    """The run's constant INS errors into ``out`` (:data:`NFIX` entries, ``nav_fixed`` order).
+
+    ``out[j] = fixed[j] + sigma[COMP_SIGMA[j]] n_j`` with ``n_j`` the standard
+    normal at counter ``CONST_COUNTER + j // 2`` of the run's seed (the two
+    outputs of one Box-Muller pair serve components ``2p`` and ``2p + 1``); no
+    draw when ``draw`` is 0 (the fixed values alone).
+    """
+    for j in range(NFIX):
+        out[j] = fixed[j]
+    if draw == 0:
+        return
+    for p in range(NFIX // 2):
+        n0, n1 = normal_pair(seed, CONST_COUNTER + p)
+        s0 = sigma[_COMP_SIGMA[2 * p]]
+        s1 = sigma[_COMP_SIGMA[2 * p + 1]]
+        if s0 != 0.0:
+            out[2 * p] += s0 * n0
+        if s1 != 0.0:
+            out[2 * p + 1] += s1 * n1
+
+
+@jit
+def ins_setup(rec, ins):
+    """Fill ``ins`` (:data:`NI`) from a run record; return the noise node array ``W``.
+
+    Perfect navigation (``rec.nav_on == 0``) leaves ``ins[I_ON] = 0`` and does
+    nothing else.
+    """
+    ins[:] = 0.0
+    if rec.nav_on == 0:
+        return np.zeros((1, NW))
+    c = np.empty(NFIX)
+    constant_errors(rec.nav_fixed, rec.nav_sigma, rec.nav_draw, rec.seed, c)
+    ins[I_ON] = 1.0
+    for j in range(3):
+        ins[I_PHI0 + j] = c[FX_PHI0 + j]
+        ins[I_BG + j] = c[FX_BG + j]
+        ins[I_BA + j] = c[FX_BA + j]
+        ins[I_DR0 + j] = c[FX_DR0 + j]
+        ins[I_DV0 + j] = c[FX_DV0 + j]
+        ins[I_A + 4 * j] = 1.0 + c[FX_KA + j]
+    for q in range(6):
+        i, j = MIS_IJ[q]
+        ins[I_A + 3 * i + j] = c[FX_MIS + q]
+    draw = rec.nav_draw != 0
+    ins[I_ARW] = rec.nav_sigma[SIG_ARW] if draw else 0.0
+    ins[I_VRW] = rec.nav_sigma[SIG_VRW] if draw else 0.0
+    ins[I_MU] = rec.nav_mu
+    ins[I_T0] = -rec.drop
+    noisy = ins[I_ARW] != 0.0 or ins[I_VRW] != 0.0
+    ins[I_NOISE] = 1.0 if noisy else 0.0
+    n = int(math.ceil((rec.tmax + rec.drop) / NOISE_DT)) + 3 if noisy else 1
+    W = np.empty((n, NW))
+    for j in range(NW):
+        W[0, j] = 0.0
+    ins[I_NFILL] = 1.0
+    ins[I_NMAX] = n
+    return W
+
+
+@jit
+def _fill(ins, W, seed, k):
+    """Generate the noise nodes up to index ``k`` (at most the array's last)."""
+    nf = int(ins[I_NFILL])
+    if k >= W.shape[0]:
+        k = W.shape[0] - 1
+    sq = math.sqrt(NOISE_DT)
+    na = ins[I_ARW] * sq
+    nv = ins[I_VRW] * sq
+    for j in range(nf, k + 1):
+        c = NOISE_COUNTER + 3 * j
+        a0, a1 = normal_pair(seed, c)
+        a2, v0 = normal_pair(seed, c + 1)
+        v1, v2 = normal_pair(seed, c + 2)
+        W[j, W_A] = W[j - 1, W_A] + na * a0
+        W[j, W_A + 1] = W[j - 1, W_A + 1] + na * a1
+        W[j, W_A + 2] = W[j - 1, W_A + 2] + na * a2
+        W[j, W_V] = W[j - 1, W_V] + nv * v0
+        W[j, W_V + 1] = W[j - 1, W_V + 1] + nv * v1
+        W[j, W_V + 2] = W[j - 1, W_V + 2] + nv * v2
+        for i in range(3):
+            W[j, W_I + i] = W[j - 1, W_I + i] + 0.5 * NOISE_DT * (W[j - 1, W_V + i] + W[j, W_V + i])
+    if k + 1 > nf:
+        ins[I_NFILL] = k + 1
+
+
+@jit
+def _node(ins, W, seed, tau):
+    """Node index ``k`` and fraction ``x`` in [0, 1] of ``tau`` (s from the release), nodes filled.
+
+    Before the release the walks are zero (``k = 0, x = 0``); past the last node
+    they hold its value.
+    """
+    if tau <= 0.0:
+        return 0, 0.0
+    q = tau / NOISE_DT
+    k = int(q)
+    if k + 1 >= W.shape[0]:
+        k = W.shape[0] - 2
+        if k < 0:
+            return 0, 0.0
+        if k + 1 >= int(ins[I_NFILL]):
+            _fill(ins, W, seed, k + 1)
+        return k, 1.0
+    if k + 1 >= int(ins[I_NFILL]):
+        _fill(ins, W, seed, k + 1)
+    return k, q - k
+
+
+@jit
+def attitude_error(ins, W, seed, t):
+    """Attitude error ``phi`` (rad, 3) at time ``t`` (s from ignition): ``phi0 + b_g tau + N_a W_a(tau)``."""
+    tau = t - ins[I_T0]
+    px = ins[I_PHI0] + ins[I_BG] * tau
+    py = ins[I_PHI0 + 1] + ins[I_BG + 1] * tau
+    pz = ins[I_PHI0 + 2] + ins[I_BG + 2] * tau
+    if ins[I_ARW] != 0.0:
+        k, x = _node(ins, W, seed, tau)
+        if x > 0.0:
+            y = 1.0 - x
+            px += y * W[k, W_A] + x * W[k + 1, W_A]
+            py += y * W[k, W_A + 1] + x * W[k + 1, W_A + 1]
+            pz += y * W[k, W_A + 2] + x * W[k + 1, W_A + 2]
+        else:
+            px += W[k, W_A]
+            py += W[k, W_A + 1]
+            pz += W[k, W_A + 2]
+    return px, py, pz
+
+
+@jit
+def vrw_terms(ins, W, seed, t):
+    """Velocity-random-walk terms of the INS's outputs at ``t`` (s from ignition).
+
+    Returns ``(dvx, dvy, dvz, drx, dry, drz)``: ``N_v W_v(tau)`` (m/s, added to the
+    navigated velocity and to the sensed-velocity counter) and its time integral
+    ``N_v int_0^tau W_v`` (m, added to the navigated position), exact for the
+    linearly interpolated ``W_v``.
+    """
+    if ins[I_VRW] == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    tau = t - ins[I_T0]
+    k, x = _node(ins, W, seed, tau)
+    if x == 0.0:
+        return (W[k, W_V], W[k, W_V + 1], W[k, W_V + 2], W[k, W_I], W[k, W_I + 1], W[k, W_I + 2])
+    h = 0.5 * x * NOISE_DT
+    a0 = W[k, W_V]
+    a1 = W[k, W_V + 1]
+    a2 = W[k, W_V + 2]
+    w0 = a0 + x * (W[k + 1, W_V] - a0)
+    w1 = a1 + x * (W[k + 1, W_V + 1] - a1)
+    w2 = a2 + x * (W[k + 1, W_V + 2] - a2)
+    return (w0, w1, w2, W[k, W_I] + h * (a0 + w0), W[k, W_I + 1] + h * (a1 + w1), W[k, W_I + 2] + h * (a2 + w2))
+
+
+@jit
+def rotation(px, py, pz):
+    """Rotation matrix ``R`` (row-major, 9 values) of the rotation vector ``phi`` (rad).
+
+    Rodrigues: ``R = I + a [phi x] + b [phi x]^2``, ``a = sin(th) / th``,
+    ``b = (1 - cos th) / th^2``, ``th = |phi|``; for ``th^2 < 1e-4`` the two
+    series to ``th^4`` (truncation below 3e-16).  ``R ~ I + [phi x]``, and
+    ``R^T R = I`` to rounding.
+    """
+    t2 = px * px + py * py + pz * pz
+    if t2 < 1e-4:
+        a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0)
+        b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0)
+    else:
+        th = math.sqrt(t2)
+        a = math.sin(th) / th
+        b = (1.0 - math.cos(th)) / t2
+    # [phi x]^2 = phi phi^T - th^2 I
+    r00 = 1.0 + b * (px * px - t2)
+    r11 = 1.0 + b * (py * py - t2)
+    r22 = 1.0 + b * (pz * pz - t2)
+    bxy = b * px * py
+    bxz = b * px * pz
+    byz = b * py * pz
+    return (r00, bxy - a * pz, bxz + a * py,
+            bxy + a * pz, r11, byz - a * px,
+            bxz - a * py, byz + a * px, r22)
+
+
+@jit
+def point(R, ux, uy, uz):
+    """True thrust direction ``R u_cmd`` of a command ``u_cmd`` in the navigated frame."""
+    return (R[0] * ux + R[1] * uy + R[2] * uz,
+            R[3] * ux + R[4] * uy + R[5] * uz,
+            R[6] * ux + R[7] * uy + R[8] * uz)
+
+
+@jit
+def sense(ins, R, fx, fy, fz):
+    """Sensed specific force in the navigated frame, ``R^T A f_true + b_a`` (m/s^2, no noise)."""
+    a = ins
+    gx = a[I_A] * fx + a[I_A + 1] * fy + a[I_A + 2] * fz
+    gy = a[I_A + 3] * fx + a[I_A + 4] * fy + a[I_A + 5] * fz
+    gz = a[I_A + 6] * fx + a[I_A + 7] * fy + a[I_A + 8] * fz
+    return (R[0] * gx + R[3] * gy + R[6] * gz + a[I_BA],
+            R[1] * gx + R[4] * gy + R[7] * gz + a[I_BA + 1],
+            R[2] * gx + R[5] * gy + R[8] * gz + a[I_BA + 2])
+
+
+@jit
+def ins_gravity(ins, x, y, z):
+    """The INS's gravity model at its navigated position: ``-mu_ins r / |r|^3`` (m/s^2)."""
+    r2 = x * x + y * y + z * z
+    k = -ins[I_MU] / (r2 * math.sqrt(r2))
+    return k * x, k * y, k * z

@@ -1,0 +1,208 @@
+"""The INS error-model kernels (core.nav) against plain-numpy / scipy re-implementations."""
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from core import nav, rng
+from core.params import RUN_DTYPE
+
+MASK = (1 << 64) - 1
+
+
+# ---- an independent re-implementation of core.rng (Python integers) -------------------------------
+def _splitmix(x):
+    z = (x + 0x9E3779B97F4A7C15) & MASK
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK
+    return z ^ (z >> 31)
+
+
+def _uniform(seed, counter):
+    h = _splitmix((seed & MASK) ^ _splitmix(counter & MASK))
+    return ((h >> 11) + 1) / 9007199254740993.0
+
+
+def _normal_pair(seed, counter):
+    u1, u2 = _uniform(seed, 2 * counter), _uniform(seed, 2 * counter + 1)
+    r = math.sqrt(-2.0 * math.log(u1))
+    return r * math.cos(2 * math.pi * u2), r * math.sin(2 * math.pi * u2)
+
+
+def _skew(p):
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+def _record(sigma=None, fixed=None, draw=1, seed=42, tmax=300.0, drop=0.0, mu=3.986004418e14):
+    r = np.zeros(1, RUN_DTYPE)
+    r["nav_on"] = 1
+    r["nav_draw"] = draw
+    r["nav_sigma"] = np.zeros(nav.NSIG) if sigma is None else sigma
+    r["nav_fixed"] = np.zeros(nav.NFIX) if fixed is None else fixed
+    r["seed"] = seed
+    r["tmax"] = tmax
+    r["drop"] = drop
+    r["nav_mu"] = mu
+    return r
+
+
+def test_normal_pair_matches_the_reference_and_normal():
+    for seed, c in ((0, 0), (123456789, 17), (2 ** 62 + 5, nav.NOISE_COUNTER + 999)):
+        a, b = rng.normal_pair(seed, c)
+        ra, rb = _normal_pair(seed, c)
+        assert a == pytest.approx(ra, rel=1e-14, abs=1e-15) and b == pytest.approx(rb, rel=1e-14, abs=1e-15)
+        assert a == rng.normal(seed, c)
+
+
+@pytest.mark.parametrize("phi", [(1e-3, -2e-3, 5e-4), (3e-3, 4e-3, -6e-3), (0.2, -0.1, 0.3), (0.0, 0.0, 0.0),
+                                 (1.5, 0.0, 0.0)])
+def test_rotation_is_the_rotation_vector_of_scipy(phi):
+    R = np.array(nav.rotation(*phi)).reshape(3, 3)
+    ref = Rotation.from_rotvec(phi).as_matrix()
+    assert np.allclose(R, ref, rtol=0, atol=1e-15)
+    assert np.allclose(R.T @ R, np.eye(3), rtol=0, atol=4e-16)
+    # the small-angle form of the notes: R ~ I + [phi x] to second order
+    th = np.linalg.norm(phi)
+    assert np.abs(R - (np.eye(3) + _skew(phi))).max() <= 0.51 * th ** 2 + 1e-16
+
+
+def test_sensed_force_and_pointing_are_the_matrix_products():
+    r = _record(fixed=np.r_[np.zeros(6), [1e-3, -2e-3, 3e-3], [1e-4, -3e-4, 2e-4], [1e-4, -2e-4, 3e-4, 5e-5, -1e-4, 2e-4],
+                            np.zeros(6)])
+    ins = np.zeros(nav.NI)
+    nav.ins_setup(r[0], ins)
+    k = np.array([1e-4, -3e-4, 2e-4])
+    M = np.zeros((3, 3))
+    for q, (i, j) in enumerate(nav.MIS_IJ):
+        M[i, j] = r["nav_fixed"][0, nav.FX_MIS + q]
+    A = np.eye(3) + np.diag(k) + M
+    phi = np.array([2e-4, -1e-3, 4e-4])
+    R = np.array(nav.rotation(*phi))
+    f = np.array([31.7, -4.2, 0.9])
+    got = np.array(nav.sense(ins, R, *f))
+    Rm = Rotation.from_rotvec(phi).as_matrix()
+    assert np.allclose(got, Rm.T @ (A @ f) + [1e-3, -2e-3, 3e-3], rtol=1e-15, atol=1e-14)
+    u = np.array([0.8, 0.6, 0.0])
+    assert np.allclose(nav.point(R, *u), Rm @ u, atol=1e-16)
+    # the check of signs in the notes: a tilt alone, perfect sensors -> f_nav is the command
+    ins0 = np.zeros(nav.NI)
+    nav.ins_setup(_record()[0], ins0)
+    F = 40.0 * u
+    assert np.allclose(nav.sense(ins0, R, *nav.point(R, *F)), F, rtol=0, atol=1e-14)
+
+
+def test_constant_errors_are_fixed_plus_sigma_times_the_seeded_normals():
+    sigma = np.array([1e-4, 2e-3, 1e-5, 1e-4, 1e-3, 3e-4, 1e-4, 1e-3, 5.0, 0.05])
+    fixed = np.linspace(-1, 1, nav.NFIX) * 1e-3
+    out = np.empty(nav.NFIX)
+    for seed in (1, 987654321):
+        nav.constant_errors(fixed, sigma, 1, seed, out)
+        for j in range(nav.NFIX):
+            n = _normal_pair(seed, nav.CONST_COUNTER + j // 2)[j % 2]
+            assert out[j] == pytest.approx(fixed[j] + sigma[nav.COMP_SIGMA[j]] * n, rel=1e-13, abs=1e-18)
+    nav.constant_errors(fixed, sigma, 0, 1, out)
+    assert np.array_equal(out, fixed)
+    # one source's draws do not depend on the other sources' sigmas
+    s2 = sigma.copy()
+    s2[nav.SIG_GYRO] = 0.0
+    o2 = np.empty(nav.NFIX)
+    nav.constant_errors(fixed, s2, 1, 1, o2)
+    nav.constant_errors(fixed, sigma, 1, 1, out)
+    gyro = slice(nav.FX_BG, nav.FX_BG + 3)
+    keep = np.ones(nav.NFIX, bool)
+    keep[gyro] = False
+    assert np.array_equal(o2[keep], out[keep]) and np.array_equal(o2[gyro], fixed[gyro])
+
+
+def test_ins_setup_maps_the_record():
+    fixed = np.arange(1, nav.NFIX + 1) * 1e-5
+    r = _record(fixed=fixed, draw=0, drop=4.0, mu=3.9e14)
+    ins = np.zeros(nav.NI)
+    W = nav.ins_setup(r[0], ins)
+    assert ins[nav.I_ON] == 1.0 and ins[nav.I_T0] == -4.0 and ins[nav.I_MU] == 3.9e14
+    assert np.array_equal(ins[nav.I_PHI0:nav.I_PHI0 + 3], fixed[0:3])
+    assert np.array_equal(ins[nav.I_BA:nav.I_BA + 3], fixed[6:9])
+    A = ins[nav.I_A:nav.I_A + 9].reshape(3, 3)
+    assert np.array_equal(np.diag(A), 1.0 + fixed[9:12])
+    assert A[0, 1] == fixed[12] and A[2, 1] == fixed[17]
+    assert np.array_equal(ins[nav.I_DR0:nav.I_DR0 + 3], fixed[18:21])
+    assert ins[nav.I_NOISE] == 0.0 and W.shape == (1, nav.NW)
+    # perfect navigation: nothing
+    r["nav_on"] = 0
+    nav.ins_setup(r[0], ins)
+    assert not ins.any()
+
+
+def _walks(seed, arw, vrw, taus, drop=0.0):
+    sigma = np.zeros(nav.NSIG)
+    sigma[nav.SIG_ARW] = arw
+    sigma[nav.SIG_VRW] = vrw
+    r = _record(sigma=sigma, seed=seed, drop=drop)
+    ins = np.zeros(nav.NI)
+    W = nav.ins_setup(r[0], ins)
+    t0 = -drop
+    phi = np.array([nav.attitude_error(ins, W, seed, t0 + tau) for tau in taus])
+    v = np.array([nav.vrw_terms(ins, W, seed, t0 + tau) for tau in taus])
+    return phi, v
+
+
+def test_random_walks_have_the_variance_of_a_wiener_process():
+    arw, vrw = 1e-4, 2e-3  # rad/sqrt(s), m/s/sqrt(s)
+    taus = [50.0, 200.0]
+    n = 3000
+    P = np.empty((n, 2, 3))
+    V = np.empty((n, 2, 6))
+    for s in range(n):
+        P[s], V[s] = _walks(1000 + s, arw, vrw, taus)
+    tol = 5 * math.sqrt(2.0 / (3 * n))  # 5 sigma of a variance estimate from 3n samples
+    for j, tau in enumerate(taus):
+        assert np.var(P[:, j, :]) / (arw ** 2 * tau) == pytest.approx(1.0, abs=tol)
+        assert np.var(V[:, j, :3]) / (vrw ** 2 * tau) == pytest.approx(1.0, abs=tol)
+        # int_0^tau W dt has variance tau^3 / 3 (to the node spacing)
+        assert np.var(V[:, j, 3:]) / (vrw ** 2 * tau ** 3 / 3) == pytest.approx(1.0, abs=tol * 1.5)
+    # the increment over (50, 200) is independent of the value at 50
+    inc = P[:, 1, :] - P[:, 0, :]
+    c = np.corrcoef(inc.ravel(), P[:, 0, :].ravel())[0, 1]
+    assert abs(c) < 5 / math.sqrt(3 * n)
+    # the two walks and the three axes are uncorrelated
+    assert abs(np.corrcoef(P[:, 1, 0], V[:, 1, 0])[0, 1]) < 5 / math.sqrt(n)
+    assert abs(np.corrcoef(P[:, 1, 0], P[:, 1, 1])[0, 1]) < 5 / math.sqrt(n)
+
+
+def test_walks_are_piecewise_linear_and_their_integral_exact():
+    seed = 77
+    drop = 3.5
+    fine = np.linspace(0.0, 12.0, 1201)
+    phi, v = _walks(seed, 1e-4, 2e-3, fine, drop=drop)
+    nodes = np.arange(0.0, 13.0, nav.NOISE_DT)
+    at_nodes = np.array([_walks(seed, 1e-4, 2e-3, [t], drop=drop)[1][0, :3] for t in nodes])
+    # linear interpolation between the nodes
+    for i in range(3):
+        assert np.allclose(v[:, i], np.interp(fine, nodes, at_nodes[:, i]), rtol=0, atol=1e-15)
+    # the position term is the time integral of the velocity term (trapezoid: exact for a polyline)
+    for i in range(3):
+        integ = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(fine) * (v[1:, i] + v[:-1, i]))])
+        assert np.allclose(v[:, 3 + i], integ, rtol=0, atol=1e-14)
+    assert np.array_equal(phi[0], [0.0, 0.0, 0.0]) and np.array_equal(v[0], np.zeros(6))
+    # the same run asked in another order gives the same values (counter-based, lazily generated)
+    phi2, v2 = _walks(seed, 1e-4, 2e-3, fine[::-1], drop=drop)
+    assert np.array_equal(phi2[::-1], phi) and np.array_equal(v2[::-1], v)
+
+
+def test_attitude_error_is_alignment_plus_drift():
+    fixed = np.zeros(nav.NFIX)
+    fixed[0:3] = [1e-4, 2e-3, -3e-4]
+    fixed[3:6] = [1e-5, -2e-5, 5e-6]
+    r = _record(fixed=fixed, drop=5.0)
+    ins = np.zeros(nav.NI)
+    W = nav.ins_setup(r[0], ins)
+    for t in (-5.0, 0.0, 123.4):
+        assert np.allclose(nav.attitude_error(ins, W, 42, t), fixed[0:3] + fixed[3:6] * (t + 5.0), rtol=1e-15)
+
+
+def test_ins_gravity():
+    ins = np.zeros(nav.NI)
+    ins[nav.I_MU] = 3.986004418e14
+    r = np.array([1.0e5, 6.6e6, -2.0e4])
+    assert np.allclose(nav.ins_gravity(ins, *r), -3.986004418e14 * r / np.linalg.norm(r) ** 3, rtol=1e-15)
