@@ -8,9 +8,10 @@ of runs, a seed, a sampling method and its dispersions::
     description = "..."                  # optional
     scenario = "thesis-mc-nominal.toml"  # a path relative to this file, or an
                                          # inline [scenario] table (a scenario file's keys)
-    runs = 500                           # > 0
+    runs = 500                           # > 0 (omitted when the sampling method's design fixes it)
     seed = 20240501                      # integer >= 0
-    sampling = "random"                  # "random" | "lhs" | "sobol" (see mc.sampling)
+    sampling = "random"                  # "random" | "lhs" | "sobol" | "sobol-indices" | "morris"
+                                         # (see mc.sampling.METHODS)
     chunk_size = 50                      # optional: runs per chunk / part file
 
     [overrides]                          # optional: fixed scenario values (see below)
@@ -23,6 +24,11 @@ of runs, a seed, a sampling method and its dispersions::
     paths = ["vehicle.stage[1].isp_s", "vehicle.stage[2].isp_s"]  # or path = "..."
     applies_to = "truth"                 # "truth" (default) | "guidance" | "both"
     distribution = { dist = "normal", mean = 405.0, sigma = 5.0 }
+
+    [sensitivity]                        # sampling = "sobol-indices" or "morris" only (mc.sensitivity)
+    base_samples = 1024                  # sobol-indices: N, a power of two; runs = N (D + 2)
+    second_order = false                 # sobol-indices: true for S2 (runs = N (2D + 2))
+    # trajectories = 20; levels = 4      # morris: r trajectories on a p-level grid; runs = r (D + 1)
 
     [correlation]                        # optional: Gaussian copula over named dispersions
     names = ["isp", "mdot"]
@@ -78,12 +84,14 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .sampling import gaussian_copula, run_seeds, unit_cube
+from .sampling import METHODS, design_seeds, gaussian_copula, unit_cube
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
-       "overrides", "dispersion", "correlation", "output", "requirement"}
-REQUIRED = ("schema_version", "scenario", "runs", "seed", "sampling", "dispersion")
+       "overrides", "dispersion", "correlation", "output", "requirement"} | {
+       m.table for m in METHODS.values() if m.table}
+#: ``runs`` is required unless the sampling method's design fixes it (see mc.sampling.METHODS)
+REQUIRED = ("schema_version", "scenario", "seed", "sampling", "dispersion")
 APPLIES = ("truth", "guidance", "both")
 TRAJ_MODES = ("none", "decimated", "selected")
 DEFAULT_CHUNK = 50
@@ -144,6 +152,8 @@ class Campaign:
     requirements: list
     output: dict
     overrides: dict = field(default_factory=dict)
+    #: the sampling method's validated options (its table, e.g. ``[sensitivity]``); {} for most methods
+    sampling_options: dict = field(default_factory=dict)
 
     @property
     def n_chunks(self):
@@ -171,7 +181,7 @@ class Campaign:
         seeds : int64 array (runs,), the per-run sensor-noise seeds
         """
         names = [d.name for d in self.dispersions]
-        U = unit_cube(self.sampling, self.seed, names, self.runs)
+        U = unit_cube(self.sampling, self.seed, names, self.runs, self.sampling_options)
         if self.corr_names:
             U = gaussian_copula(U, [names.index(n) for n in self.corr_names], self.corr_matrix)
         values = {}
@@ -179,7 +189,7 @@ class Campaign:
             x = np.asarray(d.dist.ppf(U[:, j]), dtype=np.float64)
             for col, _, _ in d.columns():
                 values[col] = x
-        seeds = run_seeds(self.seed, np.arange(self.runs, dtype=np.uint64))
+        seeds = design_seeds(self.sampling, self.seed, names, self.runs, self.sampling_options)
         return values, seeds
 
     def manifest_fields(self):
@@ -193,6 +203,7 @@ class Campaign:
             "scenario_inline": self.scenario_inline,
             "seed": self.seed,
             "sampling": self.sampling,
+            **({"sampling_options": self.sampling_options} if self.sampling_options else {}),
             "n_runs": self.runs,
             "chunk_size": self.chunk_size,
             "overrides": self.overrides,
@@ -557,25 +568,55 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
         raise InputError(file, "schema_version", f"must be {SCHEMA_VERSION}, got {sv!r}")
     name = _str(file, "name", data.get("name", Path(str(file)).stem))
     desc = _str(file, "description", data.get("description", ""))
-    n = _int(file, "runs", data["runs"], 1)
     s = _int(file, "seed", data["seed"], 0)
-    if runs is not None:
-        n = _int("command line", "--runs", runs, 1)
     if seed is not None:
         s = _int("command line", "--seed", seed, 0)
     if s >= 2 ** 63:
         raise InputError(file, "seed", "must be < 2^63")
-    sampling = _str(file, "sampling", data["sampling"], ("random", "lhs", "sobol"))
+    sampling = _str(file, "sampling", data["sampling"], tuple(METHODS))
+    method = METHODS[sampling]
+    for m in METHODS.values():
+        if m.table and m.table in data and m.table != method.table:
+            users = [k for k, v in METHODS.items() if v.table == m.table]
+            raise InputError(file, m.table, f"[{m.table}] is only used with sampling = "
+                             + " or ".join(repr(u) for u in users) + f" (this file has sampling = {sampling!r})")
+    if not method.design:
+        if "runs" not in data:
+            raise InputError(file, "runs", "missing required key")
+        n = _int(file, "runs", data["runs"], 1)
+        if runs is not None:
+            n = _int("command line", "--runs", runs, 1)
     chunk = _int(file, "chunk_size", data.get("chunk_size", DEFAULT_CHUNK), 1)
     overrides = check_overrides(file, data.get("overrides"))
     scenario, sfile, stext, inline = _load_scenario(file, data, overrides)
     disp = _dispersions(file, data, scenario)
+    names = [d.name for d in disp]
+    opts = {}
+    if method.table is not None:
+        if method.table not in data:
+            raise InputError(file, method.table, f"missing: sampling = {sampling!r} takes its options from "
+                                                 f"a [{method.table}] table")
+        opts = method.options(file, data[method.table], names)
+    if method.design:
+        n = method.runs(opts, names)
+        if runs is not None:
+            raise InputError("command line", "--runs", f"not used with sampling = {sampling!r}: its design "
+                                                       f"has {n} runs, set by [{method.table}] in {file}")
+        if "runs" in data:
+            r = _int(file, "runs", data["runs"], 1)
+            if r != n:
+                raise InputError(file, "runs", f"is {r}, but sampling = {sampling!r} with these options and "
+                                               f"{len(names)} dispersions has {n} runs (omit runs: it follows "
+                                               f"from [{method.table}])")
     cn, cm = _correlation(file, data, disp)
+    if cn and method.refuses_correlation:
+        raise InputError(file, "correlation", f"cannot be used with sampling = {sampling!r}: "
+                                              f"{method.refuses_correlation}")
     output = _output(file, data, n)
     reqs = _requirements(file, data)
     sha = hashlib.sha256(text.encode()).hexdigest()
     return Campaign(str(file), text, sha, name, desc, scenario, sfile, stext, inline, n, s, sampling,
-                    chunk, disp, cn, cm, reqs, output, overrides)
+                    chunk, disp, cn, cm, reqs, output, overrides, opts)
 
 
 def load_campaign(path, runs=None, seed=None):

@@ -33,15 +33,24 @@ marginals, close to the rank correlation for others.  The copula mixes the
 correlated coordinates, so LHS stratification / Sobol' balance are kept only for
 uncorrelated dispersions.
 
+Methods that fix their own design (the run count and the per-run noise seeds
+follow from options in the campaign file) are rows of the same table,
+:data:`METHODS`: ``sobol-indices`` (Saltelli's design for Sobol' indices) and
+``morris`` (Morris screening), both in :mod:`mc.sensitivity`.  Each row says
+how its points are drawn, which campaign-file table holds its options, how
+many runs its design has, the noise seeds of its runs, and whether a
+``[correlation]`` block can apply.
+
 No global random state is used anywhere.
 """
 from __future__ import annotations
 
 import hashlib
+import importlib
+from dataclasses import dataclass
+from typing import Callable, Optional
 
 import numpy as np
-
-METHODS = ("random", "lhs", "sobol")
 
 _M64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -104,34 +113,109 @@ def generator(seed, *names):
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=spawn))
 
 
-def unit_cube(method, seed, names, n):
-    """Points of the unit hypercube, shape ``(n, len(names))``, one column per dispersion name."""
-    d = len(names)
-    if d == 0:
-        return np.zeros((n, 0))
-    if method == "random":
-        # uniforms(seed, name, ids) of every name, in one pass over the (n, d) matrix (the same bits)
-        keys = np.array([stream_key(seed, nm) for nm in names], dtype=np.uint64)  # (d, 2)
-        i = np.arange(n, dtype=np.uint64)[:, None]
-        with np.errstate(over="ignore"):
-            b = _mix(_mix(i * _GOLDEN + keys[:, 0]) ^ keys[:, 1])
-        return ((b >> np.uint64(11)).astype(np.float64) + 0.5) * _U53
+def _random(seed, names, n, options=None):
+    # uniforms(seed, name, ids) of every name, in one pass over the (n, d) matrix (the same bits)
+    keys = np.array([stream_key(seed, nm) for nm in names], dtype=np.uint64)  # (d, 2)
+    i = np.arange(n, dtype=np.uint64)[:, None]
+    with np.errstate(over="ignore"):
+        b = _mix(_mix(i * _GOLDEN + keys[:, 0]) ^ keys[:, 1])
+    return ((b >> np.uint64(11)).astype(np.float64) + 0.5) * _U53
+
+
+def _lhs(seed, names, n, options=None):
     from scipy.stats import qmc
 
-    if method == "lhs":
-        cols = [qmc.LatinHypercube(d=1, rng=generator(seed, "lhs", nm)).random(n)[:, 0] for nm in names]
-        U = np.stack(cols, axis=1)
-    elif method == "sobol":
-        import warnings
+    cols = [qmc.LatinHypercube(d=1, rng=generator(seed, "lhs", nm)).random(n)[:, 0] for nm in names]
+    return clip_open(np.stack(cols, axis=1))
 
-        eng = qmc.Sobol(d=d, scramble=True, rng=generator(seed, "sobol"))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # "balance properties ... power of 2": documented above
-            U = eng.random(n)
-    else:
-        raise ValueError(f"unknown sampling method {method!r}")
-    # keep away from the closed ends (Sobol' point 0 may be exactly 0 unscrambled)
+
+def _sobol(seed, names, n, options=None):
+    import warnings
+
+    from scipy.stats import qmc
+
+    eng = qmc.Sobol(d=len(names), scramble=True, rng=generator(seed, "sobol"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "balance properties ... power of 2": documented above
+        U = eng.random(n)
+    return clip_open(U)
+
+
+def clip_open(U):
+    """Keep unit-cube points inside the open interval (0, 1) (Sobol' point 0 may be exactly 0 unscrambled)."""
     return np.clip(U, _U53 * 0.5, 1.0 - _U53 * 0.5)
+
+
+def _lazy(module, attr):
+    """A function of another module, imported on first call (SALib is loaded only by the methods using it)."""
+    def call(*args, **kwargs):
+        return getattr(importlib.import_module(module, __package__), attr)(*args, **kwargs)
+
+    call.__name__ = attr
+    return call
+
+
+@dataclass(frozen=True)
+class Method:
+    """One value of a campaign file's ``sampling`` key (a row of :data:`METHODS`).
+
+    Every function takes ``(seed, names, n, options)``: the campaign seed, the
+    dispersion names in file order, the run count and the method's validated
+    options (``{}`` for a method without a table).
+    """
+
+    name: str
+    #: ``points(seed, names, n, options)`` -> ``(n, len(names))`` points of the open unit hypercube
+    points: Callable
+    #: the campaign-file table holding the method's options (``"sensitivity"``), or None
+    table: Optional[str] = None
+    #: ``options(file, table, names)`` -> dict: validates the table (raises InputError); None: no options
+    options: Optional[Callable] = None
+    #: ``runs(options, names)`` -> the run count the design fixes; None: the file's ``runs``
+    runs: Optional[Callable] = None
+    #: ``seeds(seed, names, n, options)`` -> int64 per-run noise seeds; None: :func:`run_seeds` of the run ids
+    seeds: Optional[Callable] = None
+    #: why a ``[correlation]`` block is refused with this method; None: the Gaussian copula applies
+    refuses_correlation: Optional[str] = None
+
+    @property
+    def design(self):
+        """The method fixes the run count (the file gives its options instead of ``runs``)."""
+        return self.runs is not None
+
+
+_INDEPENDENT = ("Sobol' indices and Morris elementary effects assume independent inputs "
+                "(with correlated inputs the variance cannot be split among them)")
+
+#: the sampling methods, by their name in campaign files
+METHODS = {m.name: m for m in (
+    Method("random", _random),
+    Method("lhs", _lhs),
+    Method("sobol", _sobol),
+    Method("sobol-indices", _lazy(".sensitivity", "saltelli_points"), table="sensitivity",
+           options=_lazy(".sensitivity", "saltelli_options"), runs=_lazy(".sensitivity", "saltelli_runs"),
+           seeds=_lazy(".sensitivity", "saltelli_seeds"), refuses_correlation=_INDEPENDENT),
+    Method("morris", _lazy(".sensitivity", "morris_points"), table="sensitivity",
+           options=_lazy(".sensitivity", "morris_options"), runs=_lazy(".sensitivity", "morris_runs"),
+           seeds=_lazy(".sensitivity", "morris_seeds"), refuses_correlation=_INDEPENDENT),
+)}
+
+
+def unit_cube(method, seed, names, n, options=None):
+    """Points of the unit hypercube, shape ``(n, len(names))``, one column per dispersion name."""
+    if method not in METHODS:
+        raise ValueError(f"unknown sampling method {method!r}")
+    if len(names) == 0:
+        return np.zeros((n, 0))
+    return METHODS[method].points(seed, list(names), n, options or {})
+
+
+def design_seeds(method, seed, names, n, options=None):
+    """Per-run noise seeds of a method's runs (one stream per run id unless the design says otherwise)."""
+    m = METHODS[method]
+    if m.seeds is None:
+        return run_seeds(seed, np.arange(n, dtype=np.uint64))
+    return m.seeds(seed, list(names), n, options or {})
 
 
 def gaussian_copula(U, columns, corr):

@@ -879,3 +879,21 @@ def compare(a, b, outputs=None, rtol=1e-9):
     paired = pd.DataFrame(prow).set_index("output") if prow else pd.DataFrame()
     return {"side_by_side": side, "ks": ks, "status": status, "paired": paired, "pairing": pairing,
             "paired_ids": paired_ids, "names": (A.name, B.name)}
+
+
+# ----------------------------------------------------------------------------- sensitivity
+
+
+def sensitivity(data, outputs=None, conf_level=0.95, num_resamples=1000, failure=True):
+    """Sobol' indices (S1, ST with bootstrap intervals; S2 when designed) or Morris mu*, sigma of a
+    sensitivity campaign's outputs and of its failure indicator.
+
+    The dataset must come from a campaign with ``sampling = "sobol-indices"`` or
+    ``"morris"``; failed runs are handled as :mod:`mc.sensitivity` documents
+    (the failure indicator over the whole design, continuous outputs over the
+    complete blocks, with the counts stated).  Returns a
+    :class:`mc.sensitivity.SensitivityResult`.
+    """
+    from .sensitivity import analyze
+
+    return analyze(data, outputs=outputs, conf_level=conf_level, num_resamples=num_resamples, failure=failure)

@@ -1,0 +1,516 @@
+"""Sensitivity analysis with SALib: the designs (Saltelli, Morris) and their indices.
+
+Two values of a campaign file's ``sampling`` key (rows of
+:data:`mc.sampling.METHODS`) fly a design instead of a plain sample, with
+their options in a ``[sensitivity]`` table::
+
+    sampling = "sobol-indices"     # Saltelli's design for Sobol' indices
+    [sensitivity]
+    base_samples = 4096            # N: a power of two, at least the number of indices estimated
+    second_order = false           # optional (default false); true: S2 as well
+
+    sampling = "morris"            # Morris screening (elementary effects)
+    [sensitivity]
+    trajectories = 20              # r >= 2
+    levels = 4                     # p: even, >= 2
+
+The run count follows from the design (``runs`` may be omitted; if given it
+must agree): ``N (D + 2)`` runs for first-order and total indices, ``N (2D + 2)``
+with second order (Saltelli 2002, Comput. Phys. Commun. 145:280; SALib's
+``sample.sobol``), ``r (D + 1)`` for Morris, ``D`` being the number of
+dispersions.  A dispersion is one factor, whatever the number of paths it
+sets (one draw applied to every path).
+
+Points and distributions
+------------------------
+SALib draws the design in the unit hypercube (bounds [0, 1] for every
+factor); each coordinate is mapped through the dispersion's own ``ppf``, as in
+a plain campaign, so a dispersion means the same thing whatever the sampling.
+SALib's Morris levels ``k / (p - 1)`` (``k = 0 .. p - 1``) include 0 and 1,
+whose quantiles are infinite for unbounded laws; they are mapped to the
+centres of ``p`` equal-probability strata, ``q = (k + 1/2) / p``.  That is an
+affine map of the level grid, so an elementary effect's step (``Delta = p /
+(2 (p - 1))`` of the grid) always moves the input by half of its probability
+range (from the 1/8 to the 5/8 quantile with ``p = 4``).
+
+Noise seeds
+-----------
+A run's sensor-noise seed is part of its inputs.  Saltelli's estimators
+compare runs that share all inputs but one (matrix A and its columns swapped
+from B), so the seed is held fixed with the matrix it belongs to: the runs of
+``A`` and of every ``AB_j`` share block i's A-seed, those of ``B`` and every
+``BA_j`` its B-seed.  The noise is then a factor that is never swapped: its
+share of the variance stays in ``1 - sum(S1)`` and does not inflate any
+``ST_j``.  The points of a Morris trajectory share one seed, so an elementary
+effect does not difference two noise realisations.
+
+Failed runs (:func:`analyze`)
+-----------------------------
+Saltelli's estimators (Saltelli et al. 2010, Comput. Phys. Commun. 181:259, as
+in SALib's ``analyze.sobol``) combine, for every base sample ``i``, the output
+at ``A_i``, ``B_i`` and the cross points ``AB_i^j``: every point of a block is
+needed, and a failed run has no insertion value.  So:
+
+* the **failure indicator** (1 for a run whose status is not ``ok``) is
+  defined at every point: its indices, over the whole design, say what drives
+  the failures;
+* a **continuous output** with every run of the design successful (and
+  finite) gets its indices over the whole design;
+* a continuous output whose design has failed (or non-finite) runs gets its
+  indices from the **complete blocks** only (the base samples ``i`` whose
+  ``D + 2``, or ``2D + 2``, runs all succeeded), and the result says how many
+  runs failed and how many blocks were kept.  When the success region is a
+  product of input ranges (e.g. "the mass flow within some interval"), a block
+  is complete exactly when ``A_i`` and ``B_i`` both succeed, and the kept
+  ``(A_i, B_i)`` pairs are independent draws of the inputs *conditioned on a
+  successful ascent*: the indices are then exactly the Sobol' indices of the
+  output over the successful flights -- the population the correlations and
+  tolerance bounds of :mod:`mc.stats` describe.  ``cross_failures`` counts the
+  blocks whose ``A_i`` and ``B_i`` succeeded but a cross point failed: when it
+  is not zero, success depends on a combination of inputs (the success region
+  is not a product set), the conditioned inputs are no longer independent, and
+  the conditional indices are an approximation (the result says so).
+* Morris: the same with trajectories (an elementary effect needs both its
+  points): complete trajectories only.
+
+Bootstrap confidence intervals are SALib's (``conf_level``, default 95 %,
+``num_resamples`` resamples of the base samples, seeded from the campaign
+seed and the output's name: the same dataset gives the same intervals).  The
+``*_conf`` columns are the half-widths, as SALib reports them.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+
+#: the sampling methods of this module
+METHODS = ("sobol-indices", "morris")
+#: name of the failure indicator in the results (1 for a failed run, 0 for a successful one)
+FAILED = "failed"
+#: fewest complete blocks / trajectories for which indices are computed
+MIN_BLOCKS = 8
+#: bootstrap resamples of the confidence intervals
+NUM_RESAMPLES = 1000
+CONF_LEVEL = 0.95
+
+
+# ---------------------------------------------------------------------------------------- design
+def _key_int(file, key, v, low):
+    if not isinstance(v, int) or isinstance(v, bool):
+        raise InputError(file, key, f"must be an integer, got {type(v).__name__} {v!r}")
+    if v < low:
+        raise InputError(file, key, f"must be >= {low} (got {v})")
+    return v
+
+
+def _table(file, table, allowed, method):
+    if not isinstance(table, dict):
+        raise InputError(file, "sensitivity", "must be a table ([sensitivity])")
+    for k in table:
+        if k not in allowed:
+            raise InputError(file, f"sensitivity.{k}", f"unknown key for sampling = {method!r} "
+                                                        f"(allowed: {', '.join(allowed)})")
+
+
+def n_indices(d, second_order):
+    """Indices a Saltelli design estimates: ``2 D`` (first order and total), ``+ D (D - 1) / 2`` with S2."""
+    return 2 * d + (d * (d - 1) // 2 if second_order else 0)
+
+
+def saltelli_options(file, table, names):
+    """Validate ``[sensitivity]`` for ``sampling = "sobol-indices"``."""
+    _table(file, table, ("base_samples", "second_order"), "sobol-indices")
+    d = len(names)
+    so = table.get("second_order", False)
+    if not isinstance(so, bool):
+        raise InputError(file, "sensitivity.second_order", f"must be true or false, got {so!r}")
+    if so and d < 2:
+        raise InputError(file, "sensitivity.second_order", "second-order indices need at least two dispersions "
+                                                            f"(this campaign has {d})")
+    if "base_samples" not in table:
+        raise InputError(file, "sensitivity.base_samples", "missing required key (N, the base sample size: "
+                                                            "a power of two)")
+    n = _key_int(file, "sensitivity.base_samples", table["base_samples"], 1)
+    k = n_indices(d, so)
+    low = max(k, 2)
+    if n < low:
+        what = f"{2 * d} first-order and total" + (f" and {k - 2 * d} second-order" if so else "")
+        raise InputError(file, "sensitivity.base_samples",
+                         f"{n} is too small: the design estimates {k} indices ({what}) from N base samples, "
+                         f"so N must be at least {low} (use {1 << (low - 1).bit_length()})")
+    if n & (n - 1):
+        lo, hi = 1 << (n.bit_length() - 1), 1 << n.bit_length()
+        raise InputError(file, "sensitivity.base_samples",
+                         f"must be a power of two (Saltelli's design takes the first N points of a Sobol' "
+                         f"sequence, balanced only for powers of two): {n} -> {lo} or {hi}")
+    return {"base_samples": n, "second_order": so}
+
+
+def saltelli_step(d, second_order):
+    """Runs per base sample: ``D + 2``, or ``2 D + 2`` with second order."""
+    return 2 * d + 2 if second_order else d + 2
+
+
+def saltelli_runs(opts, names):
+    return opts["base_samples"] * saltelli_step(len(names), opts["second_order"])
+
+
+def _problem(names):
+    return {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
+
+
+def saltelli_points(seed, names, n, opts):
+    """The Saltelli design in the unit hypercube (SALib ``sample.sobol``, scrambled Sobol' seeded from ``seed``)."""
+    from SALib.sample import sobol as salib_sobol
+
+    from .sampling import clip_open, generator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        X = salib_sobol.sample(_problem(names), opts["base_samples"], calc_second_order=opts["second_order"],
+                               scramble=True, seed=generator(seed, "sobol-indices"))
+    if X.shape != (n, len(names)):  # pragma: no cover - the run count is saltelli_runs
+        raise RuntimeError(f"Saltelli design of shape {X.shape}, expected {(n, len(names))}")
+    return clip_open(X)
+
+
+def saltelli_seeds(seed, names, n, opts):
+    """Noise seeds of the design's runs: block i's A-seed for A and AB_j, its B-seed for B and BA_j."""
+    from .sampling import run_seeds
+
+    d = len(names)
+    step = saltelli_step(d, opts["second_order"])
+    runs = np.arange(n, dtype=np.int64)
+    block, pos = runs // step, runs % step
+    side_b = pos > d  # positions 0 (A) and 1..D (AB_j) are A's; D+1..2D (BA_j) and the last (B) are B's
+    return run_seeds(seed, (2 * block + side_b).astype(np.uint64))
+
+
+def morris_options(file, table, names):
+    """Validate ``[sensitivity]`` for ``sampling = "morris"``."""
+    _table(file, table, ("trajectories", "levels"), "morris")
+    if "trajectories" not in table:
+        raise InputError(file, "sensitivity.trajectories", "missing required key (r, the number of trajectories)")
+    r = _key_int(file, "sensitivity.trajectories", table["trajectories"], 2)
+    p = _key_int(file, "sensitivity.levels", table.get("levels", 4), 2)
+    if p % 2:
+        raise InputError(file, "sensitivity.levels", f"must be even (Morris' step is p / (2 (p - 1)) of the "
+                                                     f"grid, symmetric only for even p), got {p}")
+    return {"trajectories": r, "levels": p}
+
+
+def morris_runs(opts, names):
+    return opts["trajectories"] * (len(names) + 1)
+
+
+def morris_points(seed, names, n, opts):
+    """Morris trajectories (SALib ``sample.morris``); level k of p at the quantile ``(k + 1/2) / p``."""
+    from SALib.sample import morris as salib_morris
+
+    from .sampling import generator
+
+    p = opts["levels"]
+    X = salib_morris.sample(_problem(names), opts["trajectories"], num_levels=p,
+                            seed=generator(seed, "morris"))
+    if X.shape != (n, len(names)):  # pragma: no cover
+        raise RuntimeError(f"Morris design of shape {X.shape}, expected {(n, len(names))}")
+    k = np.rint(X * (p - 1))
+    return (k + 0.5) / p
+
+
+def morris_seeds(seed, names, n, opts):
+    """One noise seed per trajectory."""
+    from .sampling import run_seeds
+
+    return run_seeds(seed, (np.arange(n, dtype=np.int64) // (len(names) + 1)).astype(np.uint64))
+
+
+# ---------------------------------------------------------------------------------------- analysis
+@dataclass
+class SensitivityResult:
+    """What :func:`analyze` returns.
+
+    Attributes
+    ----------
+    method : "sobol-indices" or "morris"
+    factors : list of str
+        The dispersion names (one factor each), in file order.
+    indices : pandas.DataFrame
+        One row per (output, input): Sobol' -- ``S1``, ``S1_conf``, ``ST``,
+        ``ST_conf``; Morris -- ``mu_star``, ``mu_star_conf``, ``mu``, ``sigma``
+        (SALib's elementary effects: output change over the step, divided by
+        the step in the unit level grid).  ``*_conf``: half-width of the
+        ``conf_level`` bootstrap interval.
+    second_order : pandas.DataFrame or None
+        ``S2``, ``S2_conf`` per (output, input_1, input_2) when the design has them.
+    outputs : pandas.DataFrame
+        One row per output: ``unit``, ``n_runs``, ``n_failed`` (runs whose
+        status is not ``ok``), ``n_missing`` (runs of the design without a
+        value of this output: failed or non-finite), ``blocks`` (base
+        samples or trajectories), ``blocks_used``, ``cross_failures``,
+        ``treatment`` (what was done about the failed runs), ``mean``, ``std``
+        (over the runs used), ``sum_S1`` (Sobol') and ``note``.
+    """
+
+    method: str
+    factors: list
+    indices: object
+    outputs: object
+    second_order: object = None
+    options: dict = field(default_factory=dict)
+    conf_level: float = CONF_LEVEL
+    num_resamples: int = NUM_RESAMPLES
+
+    def table(self, output):
+        """The indices of one output, indexed by input."""
+        t = self.indices[self.indices["output"] == output].drop(columns="output")
+        return t.set_index("input")
+
+
+def is_sensitivity(manifest):
+    """The dataset was flown with a sensitivity design (its report gets a Sensitivity section)."""
+    return (manifest or {}).get("sampling") in METHODS
+
+
+def _factors(ds):
+    """(names, first column of each) of the design's factors (dispersions)."""
+    man = ds.manifest
+    names, cols = [], []
+    for i in man.get("inputs") or []:
+        name = i.get("dispersion") or i["column"]
+        if name not in names:
+            names.append(name)
+            cols.append(i["column"])
+    if not names:
+        names = cols = list(ds.inputs)
+    return names, cols
+
+
+def _where(ds):
+    from pathlib import Path
+
+    return str(Path(ds.path) / "manifest.json")
+
+
+def _design(ds):
+    """Validate the dataset against its design; return (method, opts, names, X, step)."""
+    man = ds.manifest
+    method = man.get("sampling")
+    where = _where(ds)
+    if method not in METHODS:
+        raise InputError(where, "sampling", f"the dataset was sampled with {method!r}, not a sensitivity design "
+                                            f"(sampling = {' or '.join(map(repr, METHODS))} in the campaign file)")
+    opts = man.get("sampling_options") or {}
+    names, cols = _factors(ds)
+    d = len(names)
+    runs = ds.runs
+    missing = [c for c in cols if c not in runs.columns]
+    if missing:
+        raise InputError(where, "inputs", f"input columns missing from the runs: {', '.join(missing)}")
+    if method == "sobol-indices":
+        need = ("base_samples", "second_order")
+        step = saltelli_step(d, bool(opts.get("second_order")))
+    else:
+        need = ("trajectories", "levels")
+        step = d + 1
+    lack = [k for k in need if k not in opts]
+    if lack:
+        raise InputError(where, "sampling_options", f"missing {', '.join(lack)} of the {method} design")
+    n = (opts["base_samples"] if method == "sobol-indices" else opts["trajectories"]) * step
+    ids = runs["run_id"].to_numpy() if "run_id" in runs.columns else np.arange(len(runs))
+    if len(runs) != n or not np.array_equal(ids, np.arange(n)):
+        raise InputError(where, "n_runs", f"the {method} design has {n} runs but the dataset holds {len(runs)}"
+                                          + (" (incomplete: finish it with --resume)" if len(runs) < n else ""))
+    X = np.column_stack([runs[c].to_numpy(dtype=np.float64) for c in cols]) if cols else np.zeros((n, 0))
+    _check_structure(where, method, opts, X, step)
+    return method, opts, names, X, step
+
+
+def _check_structure(where, method, opts, X, step):
+    """The stored inputs have the design's structure (pick-freeze blocks / one-at-a-time trajectories)."""
+    d = X.shape[1]
+    bad = None
+    if method == "sobol-indices":
+        A, B = X[0::step], X[step - 1::step]
+        for j in range(d):
+            AB = X[1 + j::step]
+            others = np.arange(d) != j
+            if not (np.array_equal(AB[:, others], A[:, others]) and np.array_equal(AB[:, j], B[:, j])):
+                bad = f"the runs AB_{j + 1} are not A with column {j + 1} taken from B"
+                break
+            if opts.get("second_order"):
+                BA = X[1 + d + j::step]
+                if not (np.array_equal(BA[:, others], B[:, others]) and np.array_equal(BA[:, j], A[:, j])):
+                    bad = f"the runs BA_{j + 1} are not B with column {j + 1} taken from A"
+                    break
+    else:
+        T = X.reshape(-1, step, d)
+        moved = np.count_nonzero(np.diff(T, axis=1) != 0, axis=2)
+        if np.any(moved != 1):
+            bad = "consecutive points of a trajectory do not differ in exactly one input"
+    if bad:
+        raise InputError(where, "inputs", f"the stored inputs are not a {method} design: {bad}")
+
+
+def _seed_for(ds, output):
+    from .sampling import stream_key
+
+    k = stream_key(int(ds.manifest.get("seed") or 0), "sensitivity-bootstrap", output)[0]
+    return int(k % np.uint64(2 ** 31 - 1)) + 1  # SALib ignores a seed of 0
+
+
+def default_outputs(ds):
+    """Time of flight, the klm errors and the main orbit/vehicle outputs present in the dataset."""
+    from . import stats
+
+    extra = ("perigee_alt", "apogee_alt", "inc_target", "propellant_used", "final_mass", "max_q", "max_accel")
+    return [c for c in dict.fromkeys(stats.KLM_OUTPUTS + extra) if c in ds.runs.columns]
+
+
+def analyze(data, outputs=None, conf_level=CONF_LEVEL, num_resamples=NUM_RESAMPLES, failure=True):
+    """Sensitivity indices of a sensitivity campaign's outputs and of its failure indicator.
+
+    Parameters
+    ----------
+    data : dataset directory, :class:`mc.stats.Dataset` or runs DataFrame with manifest
+    outputs : list of str, optional
+        Default :func:`default_outputs`.
+    conf_level : float
+        Of the bootstrap intervals (SALib's ``conf_level``).
+    num_resamples : int
+        Bootstrap resamples.
+    failure : bool
+        Add the failure indicator (output ``"failed"``, first).
+
+    Returns
+    -------
+    SensitivityResult
+
+    Raises
+    ------
+    InputError
+        Not a sensitivity dataset, incomplete, or its inputs are not the design's.
+    """
+    import pandas as pd
+
+    from . import stats
+
+    ds = stats._ds(data)
+    if not 0 < conf_level < 1:
+        raise InputError("command line", "conf_level", f"must be in (0, 1), got {conf_level!r}")
+    if not isinstance(num_resamples, int) or num_resamples < 2:
+        raise InputError("command line", "num_resamples", f"must be an integer >= 2, got {num_resamples!r}")
+    method, opts, names, X, step = _design(ds)
+    outs = list(default_outputs(ds) if outputs is None else outputs)
+    unknown = [c for c in outs if c not in ds.runs.columns]
+    if unknown:
+        raise InputError("command line", "outputs", f"not in the dataset: {', '.join(unknown)}")
+    ok = (ds.runs["status"] == stats.OK).to_numpy()
+    rows, s2rows, orows = [], [], []
+    if failure:
+        outs = [FAILED] + [c for c in outs if c != FAILED]
+    for c in outs:
+        if c == FAILED:
+            y = (~ok).astype(np.float64)
+            valid = np.ones(len(y), dtype=bool)
+        else:
+            y = ds.runs[c].to_numpy(dtype=np.float64)
+            valid = ok & np.isfinite(y)
+        info, idx, s2 = _one(method, opts, names, X, step, y, valid, conf_level, num_resamples,
+                             _seed_for(ds, c), indicator=(c == FAILED))
+        info = {"output": c, "unit": "-" if c == FAILED else ds.unit(c), "n_failed": int(np.count_nonzero(~ok)),
+                **info}
+        orows.append(info)
+        rows += [{"output": c, "input": nm, **r} for nm, r in zip(names, idx)]
+        s2rows += [{"output": c, **r} for r in s2]
+    cols = (["S1", "S1_conf", "ST", "ST_conf"] if method == "sobol-indices"
+            else ["mu_star", "mu_star_conf", "mu", "sigma"])
+    indices = pd.DataFrame(rows, columns=["output", "input"] + cols)
+    second = None
+    if method == "sobol-indices" and opts.get("second_order"):
+        second = pd.DataFrame(s2rows, columns=["output", "input_1", "input_2", "S2", "S2_conf"])
+    ocols = ["output", "unit", "n_runs", "n_failed", "n_missing", "blocks", "blocks_used", "cross_failures", "mean", "std"]
+    ocols += (["sum_S1"] if method == "sobol-indices" else []) + ["treatment", "note"]
+    return SensitivityResult(method, names, indices, pd.DataFrame(orows, columns=ocols), second, dict(opts),
+                             conf_level, num_resamples)
+
+
+def _blocks(valid, step):
+    """(complete blocks mask, cross failures) of a design of blocks of ``step`` runs."""
+    V = valid.reshape(-1, step)
+    complete = V.all(axis=1)
+    ends = V[:, 0] & V[:, -1]  # A_i and B_i (Sobol'); a trajectory's first and last point (Morris)
+    return complete, int(np.count_nonzero(ends & ~complete))
+
+
+def _one(method, opts, names, X, step, y, valid, conf, resamples, seed, indicator=False):
+    """Indices of one output: (info dict, per-factor dicts, second-order dicts)."""
+    n = len(y)
+    d = len(names)
+    nb = n // step
+    n_bad = int(np.count_nonzero(~valid))
+    complete, cross = _blocks(valid, step)
+    used = int(np.count_nonzero(complete))
+    unit = "base samples" if method == "sobol-indices" else "trajectories"
+    info = {"n_runs": n, "n_missing": n_bad, "blocks": nb, "blocks_used": used, "cross_failures": cross,
+            "mean": math.nan, "std": math.nan, "treatment": "", "note": ""}
+    if method == "sobol-indices":
+        info["sum_S1"] = math.nan
+    empty = [_nan_row(method) for _ in names]
+    if indicator:
+        info["treatment"] = "failure indicator (1 = failed): defined at every point of the design"
+    elif n_bad == 0:
+        info["treatment"] = "every run of the design succeeded: the whole design"
+    else:
+        info["treatment"] = (f"{n_bad} of {n} runs without a value (failed or non-finite): indices from the {used} of {nb} "
+                             f"{unit} whose runs all succeeded (conditional on a successful ascent)")
+        if cross:
+            info["treatment"] += (f"; {cross} {unit} lost only to a failed cross point: success depends on a "
+                                  "combination of inputs, so the conditional indices are approximate")
+    if used < MIN_BLOCKS:
+        info["note"] = (f"not computed: {used} complete {unit}, fewer than {MIN_BLOCKS}")
+        return info, empty, []
+    keep = np.repeat(complete, step)
+    Xk, yk = X[keep], y[keep]
+    info["mean"] = float(np.mean(yk))
+    info["std"] = float(np.std(yk, ddof=1)) if len(yk) > 1 else math.nan
+    if np.ptp(yk) == 0:
+        info["note"] = ("no failed run: nothing to apportion" if indicator and yk[0] == 0 else
+                        "every run failed: nothing to apportion" if indicator else
+                        "constant over the runs used: no variance to apportion")
+        return info, empty, []
+    problem = _problem(names)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if method == "sobol-indices":
+            from SALib.analyze import sobol as salib_sobol
+
+            so = bool(opts.get("second_order"))
+            S = salib_sobol.analyze(problem, yk, calc_second_order=so, num_resamples=resamples, conf_level=conf,
+                                    seed=seed)
+            idx = [{"S1": float(S["S1"][j]), "S1_conf": float(S["S1_conf"][j]), "ST": float(S["ST"][j]),
+                    "ST_conf": float(S["ST_conf"][j])} for j in range(d)]
+            info["sum_S1"] = float(np.sum(S["S1"]))
+            s2 = []
+            if so:
+                s2 = [{"input_1": names[j], "input_2": names[k], "S2": float(S["S2"][j, k]),
+                       "S2_conf": float(S["S2_conf"][j, k])} for j in range(d) for k in range(j + 1, d)]
+            return info, idx, s2
+        from SALib.analyze import morris as salib_morris
+
+        S = salib_morris.analyze(problem, Xk, yk, num_resamples=resamples, conf_level=conf,
+                                 num_levels=opts["levels"], seed=seed)
+        idx = [{"mu_star": float(S["mu_star"][j]), "mu_star_conf": float(S["mu_star_conf"][j]),
+                "mu": float(S["mu"][j]), "sigma": float(S["sigma"][j])} for j in range(d)]
+        return info, idx, []
+
+
+def _nan_row(method):
+    keys = ("S1", "S1_conf", "ST", "ST_conf") if method == "sobol-indices" else ("mu_star", "mu_star_conf", "mu",
+                                                                                 "sigma")
+    return {k: math.nan for k in keys}

@@ -1,0 +1,347 @@
+"""Sensitivity designs and indices (mc.sensitivity, stats.sensitivity) against known answers.
+
+The datasets here are written by the engine's own part writer (``engine.write_part``)
+from the inputs a parsed campaign draws (``Campaign.sample``: the design the
+engine would fly), with outputs that are known functions of those inputs
+(Ishigami, linear), so the indices read back through ``stats.sensitivity`` have
+analytic values.
+"""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.params import OUT_DTYPE, OUTPUTS, STATUS, STATUS_MISSED
+from mc import dataset as dsm
+from mc import stats
+from mc.campaign import parse_campaign
+from mc.engine import write_part
+from mc.errors import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
+A_ISH, B_ISH = 7.0, 0.1
+#: the Ishigami function's indices for a = 7, b = 0.1 (Saltelli et al. 2008, Global Sensitivity Analysis)
+ISHIGAMI_S1 = (0.3139, 0.4424, 0.0)
+ISHIGAMI_ST = (0.5576, 0.4424, 0.2437)
+#: three parameters whose nominal is 0, dispersed U(-pi, pi): the Ishigami inputs
+ISH_PATHS = ("release.x_m", "release.z_m", "release.velocity_m_s.z")
+
+
+def campaign_text(sampling="sobol-indices", table="base_samples = 4096", paths=ISH_PATHS, extra="", seed=11):
+    disp = "".join(f"""
+[[dispersion]]
+name = "x{i + 1}"
+path = "{p}"
+distribution = {{ dist = "uniform", low = {-math.pi!r}, high = {math.pi!r} }}
+""" for i, p in enumerate(paths))
+    return f"""
+schema_version = 1
+name = "ishigami"
+scenario = "{NOMINAL}"
+seed = {seed}
+sampling = "{sampling}"
+chunk_size = 4096
+[sensitivity]
+{table}
+{disp}
+{extra}
+"""
+
+
+def ishigami(x1, x2, x3, a=A_ISH, b=B_ISH):
+    return np.sin(x1) + a * np.sin(x2) ** 2 + b * x3 ** 4 * np.sin(x1)
+
+
+def write_design_dataset(path, camp, outputs_of):
+    """Write ``camp``'s design as a dataset: inputs from ``camp.sample()``, outputs from ``outputs_of``.
+
+    ``outputs_of(X)`` gets the factor values ``(runs, D)`` and returns ``(outputs dict, status codes)``.
+    """
+    values, seeds = camp.sample()
+    inputs = camp.inputs()
+    X = np.column_stack([values[d.columns()[0][0]] for d in camp.dispersions])
+    outs, status = outputs_of(X)
+    rec = np.zeros(camp.runs, dtype=OUT_DTYPE)
+    for k, v in outs.items():
+        rec[k] = v
+    rec["status"] = status
+    path = Path(path)
+    (path / dsm.RUNS).mkdir(parents=True)
+    for k in range(camp.n_chunks):
+        ids = camp.chunk_ids(k)
+        write_part(path, k, inputs, ids, {c: v[ids] for c, v in values.items()}, seeds[ids], rec[ids], {}, [])
+    man = {"dataset_version": dsm.DATASET_VERSION, **camp.manifest_fields(),
+           "outputs": [{"name": n, "unit": u, "description": d} for n, u, d in OUTPUTS],
+           "status_names": {str(c): s for c, s in STATUS.items()}, "complete": True}
+    dsm.write_manifest(path, man)
+    return path
+
+
+def _ish_outputs(fail=None):
+    def f(X):
+        y = ishigami(X[:, 0], X[:, 1], X[:, 2])
+        status = np.zeros(len(y), dtype=np.int32)
+        out = {"time_of_flight": y, "eps_rl": X[:, 0] + 2.0 * X[:, 1]}
+        if fail is not None:
+            bad = fail(X)
+            status[bad] = STATUS_MISSED
+            for v in out.values():
+                v[bad] = -5000.0  # the state at a failure: must not be used
+        return out, status
+    return f
+
+
+def _close(est, conf, exact, floor=0.012):
+    """Estimate within its own 95 % interval (widened by 50 %, and a floor for near-zero intervals)."""
+    return abs(est - exact) <= 1.5 * conf + floor
+
+
+@pytest.fixture(scope="module")
+def ishigami_ds(tmp_path_factory):
+    camp = parse_campaign(campaign_text(), "ishigami.toml")
+    assert camp.runs == 4096 * (3 + 2)
+    return stats.load(write_design_dataset(tmp_path_factory.mktemp("ish") / "ds", camp, _ish_outputs()))
+
+
+def test_ishigami_indices_through_the_dataset(ishigami_ds):
+    res = stats.sensitivity(ishigami_ds)
+    t = res.table("time_of_flight")
+    assert list(t.index) == ["x1", "x2", "x3"]
+    for j, name in enumerate(t.index):
+        r = t.loc[name]
+        assert _close(r.S1, r.S1_conf, ISHIGAMI_S1[j]), (name, r.S1, r.S1_conf)
+        assert _close(r.ST, r.ST_conf, ISHIGAMI_ST[j]), (name, r.ST, r.ST_conf)
+        assert 0 < r.S1_conf < 0.05 and 0 < r.ST_conf < 0.05
+    # a linear output x1 + 2 x2 of equal-variance inputs: S1 = ST = 1/5, 4/5, 0
+    lin = res.table("eps_rl")
+    for name, exact in zip(("x1", "x2", "x3"), (0.2, 0.8, 0.0)):
+        assert _close(lin.loc[name].S1, lin.loc[name].S1_conf, exact)
+        assert _close(lin.loc[name].ST, lin.loc[name].ST_conf, exact)
+    o = res.outputs.set_index("output")
+    assert o.loc["time_of_flight", "n_failed"] == 0 and o.loc["time_of_flight", "blocks_used"] == 4096
+    assert "whole design" in o.loc["time_of_flight", "treatment"]
+    # the failure indicator has no failure to apportion; a constant output neither
+    assert "no failed run" in o.loc["failed", "note"]
+    assert "constant" in o.loc["eps_vm", "note"] and res.table("eps_vm").S1.isna().all()
+    # same dataset, same intervals (the bootstrap is seeded from the campaign seed)
+    again = stats.sensitivity(ishigami_ds)
+    assert again.indices.equals(res.indices)
+
+
+def _restricted_ishigami(c):
+    """Exact Sobol' indices of Ishigami with x1 ~ U(-pi, c) (x2, x3 ~ U(-pi, pi)).
+
+    Y = sin x1 (1 + b x3^4) + a sin^2 x2: with s = sin x1, g = 1 + b x3^4,
+    V1 = E[g]^2 Var s, V2 = a^2 / 8, V3 = E[s]^2 Var g, V13 = Var s Var g.
+    """
+    lo, a, b, pi = -math.pi, A_ISH, B_ISH, math.pi
+    w = c - lo
+    ms = (math.cos(lo) - math.cos(c)) / w
+    ms2 = 0.5 - (math.sin(2 * c) - math.sin(2 * lo)) / (4 * w)
+    vs = ms2 - ms ** 2
+    mg = 1 + b * pi ** 4 / 5
+    vg = b ** 2 * (pi ** 8 / 9 - pi ** 8 / 25)
+    V1, V2, V3, V13 = mg ** 2 * vs, a ** 2 / 8, ms ** 2 * vg, vs * vg
+    V = V1 + V2 + V3 + V13
+    return (V1 / V, V2 / V, V3 / V), ((V1 + V13) / V, V2 / V, (V3 + V13) / V)
+
+
+def test_restricted_ishigami_reference_reduces_to_the_known_indices():
+    s1, st = _restricted_ishigami(math.pi)
+    assert np.allclose(s1, ISHIGAMI_S1, atol=1e-4) and np.allclose(st, ISHIGAMI_ST, atol=1e-4)
+
+
+def test_failed_runs_in_a_product_region_give_the_indices_conditional_on_success(tmp_path):
+    c = 1.0  # runs with x1 > 1 "fail": the success region is a product set (an interval of x1)
+    camp = parse_campaign(campaign_text(), "ishigami.toml")
+    ds = stats.load(write_design_dataset(tmp_path / "ds", camp, _ish_outputs(lambda X: X[:, 0] > c)))
+    res = stats.sensitivity(ds)
+    o = res.outputs.set_index("output")
+    tof = o.loc["time_of_flight"]
+    n_fail = int(np.count_nonzero(ds.runs["status"] != "ok"))
+    assert tof.n_failed == n_fail > 0 and tof.n_missing == n_fail
+    # a block is complete exactly when A_i and B_i succeed: no cross failure
+    assert tof.cross_failures == 0
+    p = (c + math.pi) / (2 * math.pi)
+    assert abs(tof.blocks_used / 4096 - p * p) < 0.03
+    assert f"{n_fail} of {camp.runs} runs" in tof.treatment and "conditional" in tof.treatment
+    s1, st = _restricted_ishigami(c)
+    t = res.table("time_of_flight")
+    for j, name in enumerate(("x1", "x2", "x3")):
+        assert _close(t.loc[name].S1, t.loc[name].S1_conf, s1[j]), (name, t.loc[name].S1, s1[j])
+        assert _close(t.loc[name].ST, t.loc[name].ST_conf, st[j]), (name, t.loc[name].ST, st[j])
+    # the failure indicator 1{x1 > c} depends on x1 alone: S1 = ST = 1 for x1, exactly 0 for the others
+    f = res.table("failed")
+    assert _close(f.loc["x1"].S1, f.loc["x1"].S1_conf, 1.0) and _close(f.loc["x1"].ST, f.loc["x1"].ST_conf, 1.0)
+    assert (f.loc[["x2", "x3"], ["S1", "ST"]].to_numpy() == 0).all()
+
+
+def test_failures_driven_by_a_combination_of_inputs_are_flagged(tmp_path):
+    camp = parse_campaign(campaign_text(table="base_samples = 256"), "ishigami.toml")
+    ds = stats.load(write_design_dataset(tmp_path / "ds", camp,
+                                         _ish_outputs(lambda X: X[:, 0] + X[:, 1] > 2.0)))
+    o = stats.sensitivity(ds).outputs.set_index("output").loc["time_of_flight"]
+    assert o.cross_failures > 0 and "approximate" in o.treatment
+
+
+def test_every_run_failed_computes_nothing_for_continuous_outputs(tmp_path):
+    camp = parse_campaign(campaign_text(table="base_samples = 64"), "ishigami.toml")
+    ds = stats.load(write_design_dataset(tmp_path / "ds", camp, _ish_outputs(lambda X: X[:, 0] > -10)))
+    res = stats.sensitivity(ds)
+    o = res.outputs.set_index("output")
+    assert "not computed" in o.loc["time_of_flight", "note"] and res.table("time_of_flight").S1.isna().all()
+    assert "every run failed" in o.loc["failed", "note"]
+
+
+def test_second_order_indices_of_ishigami(tmp_path):
+    # S2(x1, x3) = V13 / V = 0.2437 - 0 (ST3 - S13); the other pairs have no interaction
+    camp = parse_campaign(campaign_text(table="base_samples = 4096\nsecond_order = true"), "ishigami.toml")
+    assert camp.runs == 4096 * (2 * 3 + 2)
+    res = stats.sensitivity(write_design_dataset(tmp_path / "ds", camp, _ish_outputs()))
+    s2 = res.second_order[res.second_order.output == "time_of_flight"].set_index(["input_1", "input_2"])
+    for pair, exact in ((("x1", "x2"), 0.0), (("x1", "x3"), ISHIGAMI_ST[2]), (("x2", "x3"), 0.0)):
+        r = s2.loc[pair]
+        assert abs(r.S2 - exact) <= 1.5 * r.S2_conf + 0.02, (pair, r.S2, r.S2_conf)
+    t = res.table("time_of_flight")
+    assert _close(t.loc["x1"].S1, t.loc["x1"].S1_conf, ISHIGAMI_S1[0])
+
+
+def _morris_exact(f, d, p, j):
+    """Exact mu*, mu of factor j: the mean of |EE|, EE over every pair of grid points one step apart in x_j.
+
+    Morris (1991): an elementary effect of a p-level design (step Delta = p / (2 (p - 1)) of the grid) is a
+    draw from the uniform distribution over the pairs with x_j in the lower p / 2 levels and the other
+    factors anywhere on the grid.  Levels map to the quantiles (k + 1/2) / p, here of U(-pi, pi).
+    """
+    import itertools
+
+    q = (np.arange(p) + 0.5) / p
+    x = -math.pi + 2 * math.pi * q
+    half = p // 2
+    ee = []
+    for combo in itertools.product(range(p), repeat=d - 1):
+        for k in range(half):
+            lo = list(combo[:j]) + [k] + list(combo[j:])
+            hi = list(lo)
+            hi[j] = k + half
+            ee.append((f(*x[hi]) - f(*x[lo])) / (p / (2 * (p - 1))))
+    ee = np.array(ee)
+    return np.abs(ee).mean(), ee.mean()
+
+
+def test_morris_mu_star_of_ishigami(tmp_path):
+    camp = parse_campaign(campaign_text("morris", "trajectories = 1000\nlevels = 4"), "ishigami.toml")
+    assert camp.runs == 1000 * 4
+    res = stats.sensitivity(write_design_dataset(tmp_path / "ds", camp, _ish_outputs()))
+    t = res.table("time_of_flight")
+    for j, name in enumerate(("x1", "x2", "x3")):
+        mu_star, mu = _morris_exact(ishigami, 3, 4, j)
+        r = t.loc[name]
+        assert abs(r.mu_star - mu_star) <= 1.5 * r.mu_star_conf + 0.02 * mu_star, (name, r.mu_star, mu_star)
+    # x3 enters as b x3^4 sin x1: effects of both signs (with sin x1), mu ~ 0 while mu* is large
+    assert abs(t.loc["x3"].mu) < 0.1 * t.loc["x3"].mu_star and t.loc["x3"].mu_star > 3
+    # x2 enters as sin^2 x2, of period pi: a Morris step moves an input by half its probability range,
+    # pi for U(-pi, pi), so every elementary effect of x2 is 0 (the reference says so too): Morris' aliasing
+    assert _morris_exact(ishigami, 3, 4, 1)[0] < 1e-12 and t.loc["x2"].mu_star < 1e-12
+    # linear output: every elementary effect is exact, sigma 0
+    lin = res.table("eps_rl")
+    for name, b in zip(("x1", "x2", "x3"), (1.0, 2.0, 0.0)):
+        step = 2 * math.pi / 2  # a step moves the quantile by 1/2: pi for U(-pi, pi)
+        assert lin.loc[name].mu_star == pytest.approx(b * step / (4 / 6), rel=1e-9, abs=1e-9)
+        assert lin.loc[name].sigma == pytest.approx(0.0, abs=1e-9)
+
+
+def test_morris_levels_are_quantile_midpoints():
+    camp = parse_campaign(campaign_text("morris", "trajectories = 10\nlevels = 6"), "ishigami.toml")
+    values, _ = camp.sample()
+    got = np.unique(values["release.x_m"])
+    assert np.allclose(got, -math.pi + 2 * math.pi * (np.arange(6) + 0.5) / 6, rtol=0, atol=1e-12)
+
+
+def test_noise_seeds_follow_the_design_blocks():
+    camp = parse_campaign(campaign_text(table="base_samples = 8"), "ishigami.toml")
+    _, seeds = camp.sample()
+    S = seeds.reshape(8, 5)  # A, AB_1, AB_2, AB_3, B
+    assert (S[:, :4] == S[:, :1]).all() and (S[:, 4] != S[:, 0]).all()
+    assert len(np.unique(S[:, 0])) == 8 and len(np.unique(S[:, 4])) == 8
+    m = parse_campaign(campaign_text("morris", "trajectories = 6\nlevels = 4"), "ishigami.toml")
+    _, ms = m.sample()
+    assert (ms.reshape(6, 4) == ms.reshape(6, 4)[:, :1]).all() and len(np.unique(ms)) == 6
+
+
+def test_not_a_sensitivity_dataset_is_refused(tmp_path):
+    from synth_dataset import make_runs, write_dataset
+
+    p = write_dataset(tmp_path / "plain", make_runs(50))
+    with pytest.raises(InputError, match="not a sensitivity design"):
+        stats.sensitivity(p)
+
+
+def test_incomplete_or_tampered_dataset_is_refused(tmp_path):
+    camp = parse_campaign(campaign_text(table="base_samples = 64"), "ishigami.toml")
+    p = write_design_dataset(tmp_path / "ds", camp, _ish_outputs())
+    runs, man = stats.read_dataset(p)
+    with pytest.raises(InputError, match="holds 300"):
+        stats.sensitivity(stats.from_frame(runs.iloc[:300], man, str(p)))
+    swapped = runs.copy()
+    swapped.loc[[1, 2], "release.x_m"] = swapped.loc[[2, 1], "release.x_m"].to_numpy()
+    with pytest.raises(InputError, match="not a sobol-indices design"):
+        stats.sensitivity(stats.from_frame(swapped, man, str(p)))
+
+
+# ---------------------------------------------------------------------------------- campaign files
+@pytest.mark.parametrize("sampling,table,extra,key,msg", [
+    ("sobol-indices", "base_samples = 1000", "", "sensitivity.base_samples", "power of two"),
+    ("sobol-indices", "base_samples = 4", "", "sensitivity.base_samples", "too small"),
+    ("sobol-indices", "base_samples = 8\nsecond_order = true", "", "sensitivity.base_samples", "second-order"),
+    ("sobol-indices", "", "", "sensitivity.base_samples", "missing"),
+    ("sobol-indices", "base_samples = 64\nsecnd_order = true", "", "sensitivity.secnd_order", "unknown key"),
+    ("sobol-indices", "base_samples = 64\nsecond_order = 1", "", "sensitivity.second_order", "true or false"),
+    ("morris", "trajectories = 1", "", "sensitivity.trajectories", ">= 2"),
+    ("morris", "trajectories = 10\nlevels = 5", "", "sensitivity.levels", "even"),
+    ("sobol-indices", "base_samples = 64", "runs = 100", "runs", "has 320 runs"),
+    ("sobol-indices", "base_samples = 64",
+     '[correlation]\nnames = ["x1", "x2"]\nmatrix = [[1.0, 0.5], [0.5, 1.0]]', "correlation", "independent"),
+    ("sobl-indices", "base_samples = 64", "", "sampling", "must be one of"),
+])
+def test_bad_sensitivity_campaigns(tmp_path, sampling, table, extra, key, msg):
+    text = campaign_text(sampling, table)
+    if extra.startswith("runs"):
+        text = text.replace("seed = 11", "seed = 11\n" + extra)
+    else:
+        text += extra
+    with pytest.raises(InputError) as e:
+        parse_campaign(text, "c.toml")
+    assert e.value.key == key and msg in e.value.message, e.value.line()
+
+
+def test_sensitivity_table_without_a_sensitivity_method_is_refused():
+    text = campaign_text("random", "base_samples = 64").replace("seed = 11", "seed = 11\nruns = 10")
+    with pytest.raises(InputError, match=r"only used with sampling = 'sobol-indices' or 'morris'"):
+        parse_campaign(text, "c.toml")
+
+
+def test_runs_given_and_consistent_is_accepted():
+    text = campaign_text(table="base_samples = 64").replace("seed = 11", "seed = 11\nruns = 320")
+    assert parse_campaign(text, "c.toml").runs == 320
+
+
+def test_cli_bad_input_exit_2_and_nothing_written(tmp_path):
+    bad = tmp_path / "c.toml"
+    bad.write_text(campaign_text(table="base_samples = 1000"))
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "mc", "run", str(bad), "--out", str(out)], cwd=ROOT,
+                       capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "sensitivity.base_samples" in lines[0] and "power of two" in lines[0]
+    assert not out.exists()
+    good = tmp_path / "g.toml"
+    good.write_text(campaign_text(table="base_samples = 64"))
+    p = subprocess.run([sys.executable, "-m", "mc", "run", str(good), "--out", str(out), "--runs", "10"],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert p.returncode == 2 and "--runs" in p.stderr and "320 runs" in p.stderr and not out.exists()
