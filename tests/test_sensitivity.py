@@ -6,6 +6,7 @@ engine would fly), with outputs that are known functions of those inputs
 (Ishigami, linear), so the indices read back through ``stats.sensitivity`` have
 analytic values.
 """
+import json
 import math
 import subprocess
 import sys
@@ -345,3 +346,61 @@ def test_cli_bad_input_exit_2_and_nothing_written(tmp_path):
     p = subprocess.run([sys.executable, "-m", "mc", "run", str(good), "--out", str(out), "--runs", "10"],
                        cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 2 and "--runs" in p.stderr and "320 runs" in p.stderr and not out.exists()
+
+
+# ---------------------------------------------------------------------------------- flown designs
+def _flown(tmp_path, name="sens", sampling="sobol-indices", table="base_samples = 8", runs=40):
+    from conftest import write_campaign
+
+    p = write_campaign(tmp_path, name=name, runs=runs, seed=5, sampling=sampling, chunk=8, requirement=False,
+                       extra=f"[sensitivity]\n{table}\n")
+    return p
+
+
+def _parts(d):
+    return {f.name: f.read_bytes() for f in sorted((Path(d) / "runs").glob("part-*.parquet"))}
+
+
+def test_sensitivity_campaign_bit_identical_across_jobs_backends_resume_and_rerun(tmp_path, capsys):
+    import mc
+    from mc.cli import main
+
+    camp = _flown(tmp_path)
+    ref = tmp_path / "j1"
+    res = mc.run_campaign(camp, ref, jobs=1)
+    assert res.n_runs == 40 and res.complete
+    man = dsm.read_manifest(ref)
+    assert man["sampling"] == "sobol-indices" and man["sampling_options"] == {"base_samples": 8,
+                                                                               "second_order": False}
+    mc.run_campaign(camp, tmp_path / "j2", jobs=2)
+    assert _parts(tmp_path / "j2") == _parts(ref)
+    assert (tmp_path / "j2" / "samples.parquet").read_bytes() == (ref / "samples.parquet").read_bytes()
+    # an interrupted dataset (two parts missing) resumed: the same bytes
+    d = tmp_path / "resumed"
+    mc.run_campaign(camp, d, jobs=1)
+    for k in (1, 3):
+        dsm.part_path(d, k).unlink()
+    r = mc.run_campaign(camp, d, resume=True, jobs=2)
+    assert r.chunks_run == 2 and _parts(d) == _parts(ref)
+    pytest.importorskip("distributed")
+    dd = tmp_path / "dask"
+    assert main(["run", str(camp), "--out", str(dd), "--backend", "dask", "--jobs", "2", "--quiet"]) == 0
+    assert _parts(dd) == _parts(ref)
+    capsys.readouterr()
+    df = stats.load(ref).runs
+    for rid in (0, 4, 39):  # an A row, a B row, the last B row
+        assert main(["rerun", str(ref), "--run", str(rid), "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["reproduced"] is True
+    assert df["seed"].iloc[0] == df["seed"].iloc[3] != df["seed"].iloc[4]
+    res = stats.sensitivity(ref, num_resamples=100)
+    assert set(res.indices["input"]) == {"m0", "mdot", "vx0"}
+
+
+def test_morris_campaign_flies_and_screens(tmp_path):
+    import mc
+
+    camp = _flown(tmp_path, "morris", "morris", "trajectories = 4\nlevels = 4", runs=16)
+    d = tmp_path / "m"
+    mc.run_campaign(camp, d, jobs=1)
+    res = stats.sensitivity(d, num_resamples=100)
+    assert res.method == "morris" and len(res.indices) == 3 * len(res.outputs)
