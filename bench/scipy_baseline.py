@@ -66,6 +66,7 @@ def pythonize(dispatcher, _cache=None):
 igm_solve_py = pythonize(igm.igm_solve)
 stage_phases_py = pythonize(prop.stage_phases)
 _IGM_HAS_TAU = "tau_now" in inspect.signature(igm.igm_solve.py_func).parameters
+_IGM_HAS_STEERING = "steering" in inspect.signature(igm.igm_solve.py_func).parameters
 
 # ------------------------------------------------------------------ US 1976 atmosphere
 _RSTAR, _M0, _G0, _R0 = 8.31432, 28.9644e-3, 9.80665, 6356766.0
@@ -275,6 +276,8 @@ def simulate_scipy(rec, method="DOP853", rtol=1e-10, atol=1e-7, atmosphere="tabl
                         seg, law_try]
                 if _IGM_HAS_TAU:
                     args.append(math.nan)
+                if _IGM_HAS_STEERING:
+                    args.append(0)  # linear-angle: the form this baseline's thrust direction flies
                 ok, nit = igm_solve_py(*args)
                 nupd += 1
                 law[:] = law_try

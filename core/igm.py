@@ -8,13 +8,40 @@ predicted insertion point lies on l) the motion is approximated with an average
 gravity ``gbar = (g_i + g_f) / 2`` (eqs 3.61, 3.62), where ``g_f`` is gravity at
 the target point ``(0, r_f, 0)``.
 
-Thrust direction (small-angle, linear form of eq 3.52, applied to both planes,
-instead of the printed tan form of eqs 3.63/3.64 whose K equations are derived
-for the small-angle form)::
+Thrust direction: two forms (``steering``), both with the pitch angle ``gp``
+of ``u``'s projection on the kl plane (tan gp = u_l / u_k, the thesis's pitch
+plane) and the same K1..K4 structure.
+
+*Linear angle* (:data:`STEER_ANGLE`; eq 3.52, the small-angle form, applied
+to both planes: the thesis's K equations are derived for it)::
 
     gamma_p(s) = gamma_p0 - K1 + K2 s
     gamma_y(s) = gamma_y0 - K3 + K4 s
     u = (cos gp cos gy, sin gp cos gy, sin gy)
+
+*Linear tangent* (:data:`STEER_TANGENT`; eqs 3.51, 3.63, 3.64 as printed)::
+
+    tan gp(s) = tan gp0 - K1 + K2 s
+    tan gy(s) = tan gy0 - K3 + K4 s
+    u = (1, tan gp, tan gy) / sqrt(1 + tan^2 gp + tan^2 gy)
+
+with ``gy`` the yaw of ``u``'s projection on the km plane (tan gy = u_m / u_k,
+the thesis's yaw plane, Section 3.3.2), *not* the spherical yaw (sin gy = u_m)
+of the angle form.  This form is the exact optimum of the flat-Earth,
+constant-gravity, vacuum ascent that IGM's model describes: minimising the
+burn time with ``dr/ds = v``, ``dv/ds = a(s) u + g`` and the terminal velocity,
+l and m positions fixed, the costates obey ``lambda_r' = 0``,
+``lambda_v' = -lambda_r`` and the thrust points along the primer vector
+``u = lambda_v / |lambda_v|`` (Lawden); the downrange (k) position is free, so
+``lambda_r,k = 0`` (transversality), ``lambda_v,k`` is constant and
+``lambda_v,l``, ``lambda_v,m`` are linear in time: ``u_l / u_k`` and
+``u_m / u_k`` are linear in time, which is this form exactly (the spherical
+yaw's ``tan gy = u_m / sqrt(u_k^2 + u_l^2)`` is not linear; in the plane, gy =
+0, the two coincide and reduce to eq 3.44).  The thrust can never pass the
+vertical (``u_k > 0`` whatever K1, K2), which is what the angle form does on
+high targets (its ``gp0 - K1`` reaches 119 deg at ignition on the 270 km case).
+No trigonometry is needed to fly it: ``u`` follows from the tangents by one
+square root (:func:`core.sim.step_directions`).
 
 Thrust integrals (Table 3.1, corrected; see :func:`core.propulsion.thrust_integrals`)
 over the stage sequence with coasts counted as zero thrust::
@@ -24,8 +51,10 @@ over the stage sequence with coasts counted as zero thrust::
 *Velocity-only solution* (eqs 3.45, 3.46, 3.49 corrected): the velocity to be
 gained ``dV = v_f - v - gbar T`` (a 3-vector; the print is garbled) fixes the
 direction ``u0 = dV / |dV|`` -- ``tan gp0 = dV_l / dV_k`` (eq 3.49 with its signs
-corrected and the ``g_k`` term kept) and ``sin gy0 = dV_m / |dV|`` -- and the
-time to go from ``L(T) = |dV|`` (eq 3.46 generalised to the stage sequence).
+corrected and the ``g_k`` term kept) and ``sin gy0 = dV_m / |dV|`` (angle form)
+or ``tan gy0 = dV_m / dV_k`` (tangent form, which needs ``dV_k > 0``: a
+solution without it is reported as not converged) -- and the time to go from
+``L(T) = |dV|`` (eq 3.46 generalised to the stage sequence).
 
 *Position constraints* (eqs 3.65-3.68 corrected).  Linearising ``u`` about
 ``u0`` with ``e_p = du/dgp`` and ``e_y = du/dgy``, the velocity gained is
@@ -43,6 +72,28 @@ components at ``T`` to equal the target's gives, with ``D = Q - J S / L``
 (eq 3.66's ``S sin gamma0`` is ``S sin gp0``, and eq 3.68 has K1, K2 where K3,
 K4 belong; with yaw the terms couple through ``e_y,l = -sin gp0 sin gy0``).
 
+*Position constraints, tangent form* (eqs 3.65-3.68 re-derived for the
+tangent variables).  The same linearisation of ``u`` about ``u0``, in
+``tp = tan gp`` and ``ty = tan gy``: with ``n = sqrt(1 + tp0^2 + ty0^2) =
+|dV| / dV_k``::
+
+    e_p = du/d(tp) = (-tp0, 1 + ty0^2, -tp0 ty0) / n^3
+    e_y = du/d(ty) = (-ty0, -tp0 ty0, 1 + tp0^2) / n^3
+
+In the plane (ty0 = 0) ``e_p = cos^2(gp0) du/dgp``: the K equations of the
+angle form with ``e_p`` scaled by ``cos^2 gp0`` (eqs 3.53, 3.54: the tangent's
+increment is the angle's over ``cos^2``).  The velocity equation is unchanged,
+``K1 = K2 J / L``, ``K3 = K4 J / L``.  In the position equations ``e_p`` now has
+an m component, so the l and m constraints form a 2x2 system; its determinant
+``e_p,l e_y,m - e_y,l e_p,m = 1 / n^4`` never vanishes, and::
+
+    Dp = n ((1 + tp0^2) dr_l + tp0 ty0 dr_m)
+    Dy = n ((1 + ty0^2) dr_m + tp0 ty0 dr_l)
+    K2 = Dp / D,  K4 = Dy / D
+
+The predicted insertion point moves by ``e_p Dp + e_y Dy``: to ``l = r_f``,
+``m = 0`` and along k by ``-(tp0 Dp + ty0 Dy) / n^3``.
+
 *Iteration*: Gamma, T and gbar are iterated together; the predicted insertion
 point includes the displacement of the K terms, and ``Gamma`` is moved by the
 angle of that point from the l axis.  The loop returns a converged flag and its
@@ -57,10 +108,10 @@ from .propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals, thrust_
 # layout of the steering-law array produced by a solution
 SL_GAMMA = 0  # Gamma of the klm frame, rad
 SL_TS = 1  # time of the solution, s from ignition
-SL_P0 = 2  # gamma_p0 - K1, rad
-SL_P1 = 3  # K2, rad/s
-SL_Y0 = 4  # gamma_y0 - K3, rad
-SL_Y1 = 5  # K4, rad/s
+SL_P0 = 2  # gamma_p0 - K1, rad (linear-tangent: tan gamma_p0 - K1, -)
+SL_P1 = 3  # K2, rad/s (linear-tangent: 1/s)
+SL_Y0 = 4  # gamma_y0 - K3, rad (linear-tangent: tan gamma_y0 - K3, -)
+SL_Y1 = 5  # K4, rad/s (linear-tangent: 1/s)
 SL_TGO = 6  # time to go at the solution, s
 SL_CG = 7  # cos Gamma
 SL_SG = 8  # sin Gamma
@@ -81,7 +132,10 @@ SL_SPC = 18  # its sine
 SL_AYC = 19  # yaw angle the cache holds, rad
 SL_CYC = 20  # its cosine
 SL_SYC = 21  # its sine
-NSL = 22
+SL_FORM = 22  # steering form of the law: STEER_ANGLE (0, also a zeroed array) or STEER_TANGENT (1)
+NSL = 23
+STEER_ANGLE = 0  # gamma_p, gamma_y linear in time (eq 3.52); u spherical in them
+STEER_TANGENT = 1  # tan gamma_p, tan gamma_y linear in time (eqs 3.51, 3.63, 3.64); u ~ (1, tan gp, tan gy)
 SEG_COLS = 7  # columns of the burn-segment work array (see _burn_profile)
 
 
@@ -231,7 +285,7 @@ def _small_rotation(c, s, d):
 
 @jit
 def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
-              gam_guess, tgo_guess, use_k, maxit, tol, seg, law, tau_now):
+              gam_guess, tgo_guess, use_k, maxit, tol, seg, law, tau_now, steering):
     """One IGM solution: iterate Gamma, T and gbar; return the steering law.
 
     Parameters
@@ -267,6 +321,10 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         If finite, the burning stage's ``tau`` (s) to use instead of the one
         from the guidance's mass model (the flight-style law passes the value
         estimated from sensed acceleration); ``nan`` otherwise.
+    steering : int
+        :data:`STEER_ANGLE` (angles linear in time, eq 3.52) or
+        :data:`STEER_TANGENT` (tangents linear in time, eqs 3.63, 3.64; see
+        the module docstring).
 
     Returns
     -------
@@ -343,23 +401,46 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
         K2 = 0.0
         K3 = 0.0
         K4 = 0.0
+        tangent = steering == STEER_TANGENT
+        tp = 0.0
+        ty = 0.0
+        if tangent:
+            if not (dvk > 0.0):
+                return False, it  # u ~ (1, tan gp, tan gy) has u_k > 0: dV pointing back is out of its reach
+            tp = dvl / dvk  # tan gp0 = dV_l / dV_k (eq 3.49)
+            ty = dvm / dvk  # tan gy0 = dV_m / dV_k: yaw in the km plane
         if use_k:
             D = Q - J * S / L
-            epk = -sp * cy
-            epl = cp * cy
-            eyk = -cp * sy
-            eyl = -sp * sy
-            eym = cy
-            Dy = (0.0 - xm) / eym
-            Dp = ((tgt_r - xl) - eyl * Dy) / epl
+            if tangent:
+                # e_p = du/d(tan gp) = (-tp, 1 + ty^2, -tp ty) / n^3, e_y = du/d(tan gy) =
+                # (-ty, -tp ty, 1 + tp^2) / n^3 with n = |dV| / dV_k; the l, m rows of [e_p e_y] have
+                # determinant 1 / n^4, so [Dp, Dy] = n^4 adj [dr_l, dr_m] (module docstring)
+                n = dv / dvk
+                drl = tgt_r - xl
+                drm = 0.0 - xm
+                Dp = n * ((1.0 + tp * tp) * drl + tp * ty * drm)
+                Dy = n * ((1.0 + ty * ty) * drm + tp * ty * drl)
+                n3 = 1.0 / (n * n * n)
+                xk -= (tp * Dp + ty * Dy) * n3
+                xl = tgt_r
+                xm = 0.0
+            else:
+                epk = -sp * cy
+                epl = cp * cy
+                eyk = -cp * sy
+                eyl = -sp * sy
+                eym = cy
+                Dy = (0.0 - xm) / eym
+                Dp = ((tgt_r - xl) - eyl * Dy) / epl
             K2 = Dp / D
             K4 = Dy / D
             K1 = K2 * J / L
             K3 = K4 * J / L
-            # displacement of the K terms: e_p (-K1 S + K2 Q) + e_y (-K3 S + K4 Q) = e_p Dp + e_y Dy
-            xk += epk * Dp + eyk * Dy
-            xl += epl * Dp + eyl * Dy
-            xm += eym * Dy
+            if not tangent:
+                # displacement of the K terms: e_p (-K1 S + K2 Q) + e_y (-K3 S + K4 Q) = e_p Dp + e_y Dy
+                xk += epk * Dp + eyk * Dy
+                xl += epl * Dp + eyl * Dy
+                xm += eym * Dy
         # angle of the predicted insertion point from the l axis; atan by its series for the
         # small angles of a warm start (|z| < 1e-3: the next term is below 2e-22)
         if xl > 0.0 and abs(xk) < 1e-3 * xl:
@@ -379,19 +460,23 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
                 and math.isfinite(dkl) and dkl > 0.0):
             return False, it
         if ok or it == maxit:
-            p0 = math.atan2(dvl, dvk) - K1
+            if tangent:
+                p0 = tp - K1
+                y0 = ty - K3
+            else:
+                p0 = math.atan2(dvl, dvk) - K1
+                y0 = math.atan2(dvm, dkl) - K3
             p1 = K2
-            y0 = math.atan2(dvm, dkl) - K3
             y1 = K4
         if ok:
-            _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2], c_used, s_used)
+            _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2], c_used, s_used, steering)
             return True, it
-    _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2], c_used, s_used)
+    _store(law, gam_used, t, p0, p1, y0, y1, T, seg[0, 2], c_used, s_used, steering)
     return False, maxit
 
 
 @jit
-def _store(law, gam, t, p0, p1, y0, y1, T, tau, cg, sg):
+def _store(law, gam, t, p0, p1, y0, y1, T, tau, cg, sg, steering):
     law[SL_GAMMA] = gam
     law[SL_TS] = t
     law[SL_P0] = p0
@@ -404,3 +489,4 @@ def _store(law, gam, t, p0, p1, y0, y1, T, tau, cg, sg):
     law[SL_TAU] = tau
     law[SL_HC] = math.nan
     law[SL_AOK] = 0.0
+    law[SL_FORM] = steering

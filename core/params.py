@@ -36,6 +36,10 @@ LAWS = {"igm-thesis": LAW_IGM_THESIS, "igm-flight": LAW_IGM_FLIGHT, "e-guidance"
 CUT_MINIMUM = 0
 CUT_PREDICTED = 1
 CUTOFFS = {"minimum": CUT_MINIMUM, "predicted": CUT_PREDICTED}
+#: IGM steering forms (field ``steering``; core.igm): angles or their tangents linear in time
+STEER_LINEAR_ANGLE = 0
+STEER_LINEAR_TANGENT = 1
+STEERINGS = {"linear-angle": STEER_LINEAR_ANGLE, "linear-tangent": STEER_LINEAR_TANGENT}
 
 RUN_DTYPE = np.dtype(
     [
@@ -113,6 +117,8 @@ RUN_DTYPE = np.dtype(
         ("nav_sigma", "f8", (NAV_NSIG,)),  # 1-sigma of the INS's random errors, SI (core.nav SIG_*)
         ("nav_fixed", "f8", (NAV_NFIX,)),  # fixed INS errors, SI (core.nav FX_*), added to the draws
         ("nav_mu", "f8"),  # the INS's gravity model: gravitational parameter, m^3/s^2
+        # --- IGM steering form (both IGM laws) ---------------------------------------
+        ("steering", "i8"),  # STEER_LINEAR_ANGLE (eq 3.52) or STEER_LINEAR_TANGENT (eqs 3.63, 3.64)
     ]
 )
 

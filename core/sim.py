@@ -28,8 +28,8 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import from_klm, rv2coe, site_axes, to_klm
 from .gravity import gravity
-from .igm import (NSL, SEG_COLS, SL_AOK, SL_APC, SL_AYC, SL_CDP, SL_CDY, SL_CG, SL_CPC, SL_CYC, SL_GAMMA,
-                  SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG, SL_SPC, SL_SYC,
+from .igm import (NSL, SEG_COLS, SL_AOK, SL_APC, SL_AYC, SL_CDP, SL_CDY, SL_CG, SL_CPC, SL_CYC, SL_FORM,
+                  SL_GAMMA, SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG, SL_SPC, SL_SYC,
                   SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve)
 from .rng import normal
 from .params import (
@@ -47,8 +47,32 @@ def thrust_direction(t, law):
 
     ``gamma_p = p0 + p1 (t - ts)``, ``gamma_y = y0 + y1 (t - ts)``,
     ``u_klm = (cos gp cos gy, sin gp cos gy, sin gy)`` (eqs 3.56, 3.52),
-    resolved in xyz with ``C^T`` (eq 3.58b).
+    resolved in xyz with ``C^T`` (eq 3.58b).  A linear-tangent law
+    (``law[SL_FORM]``, :func:`_tangent_direction`) returns its pitch
+    ``atan(tan gp)`` and the yaw out of the kl plane, ``asin(u_m)``, as the
+    angle form's (the time history's columns mean the same for both).
     """
+    if law[SL_FORM] != 0.0:
+        uk, ul, um = _tangent_direction(t - law[SL_TS], law)
+        c = law[SL_CG]
+        sg = law[SL_SG]
+        return (c * uk + sg * ul, -sg * uk + c * ul, um, math.atan2(ul, uk),
+                math.atan2(um, math.sqrt(uk * uk + ul * ul)))
+    return _angle_direction(t, law)
+
+
+@jit
+def _tangent_xyz(t, law):
+    """Unit thrust vector (xyz) of a linear-tangent law at ``t`` (:func:`_tangent_direction`)."""
+    uk, ul, um = _tangent_direction(t - law[SL_TS], law)
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    return c * uk + sg * ul, -sg * uk + c * ul, um
+
+
+@jit
+def _angle_direction(t, law):
+    """:func:`thrust_direction` of a linear-angle law."""
     s = t - law[SL_TS]
     gp = law[SL_P0] + law[SL_P1] * s
     gy = law[SL_Y0] + law[SL_Y1] * s
@@ -63,6 +87,35 @@ def thrust_direction(t, law):
     c = law[SL_CG]
     sg = law[SL_SG]
     return c * uk + sg * ul, -sg * uk + c * ul, sy, gp, gy
+
+
+@jit
+def _tangent_direction(s, law):
+    """klm thrust direction of a linear-tangent law ``s`` seconds after its solution.
+
+    ``tan gp = p0 + p1 s``, ``tan gy = y0 + y1 s`` (eqs 3.63, 3.64) and
+    ``u = (1, tan gp, tan gy) / sqrt(1 + tan^2 gp + tan^2 gy)``
+    (:mod:`core.igm`): one square root, no trigonometry.
+    """
+    tp = law[SL_P0] + law[SL_P1] * s
+    ty = law[SL_Y0] + law[SL_Y1] * s
+    w = 1.0 / math.sqrt(1.0 + tp * tp + ty * ty)
+    return w, tp * w, ty * w
+
+
+@jit
+def _step_directions_tangent(t, h, law):
+    """:func:`step_directions` of a linear-tangent law: the directions at ``t``, ``t + h/2``,
+    ``t + h`` from their tangents (:func:`_tangent_direction`), resolved in xyz (eq 3.58b)."""
+    s = t - law[SL_TS]
+    k0, l0, m0 = _tangent_direction(s, law)
+    k1, l1, m1 = _tangent_direction(s + 0.5 * h, law)
+    k2, l2, m2 = _tangent_direction((t + h) - law[SL_TS], law)
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    return (c * k0 + sg * l0, -sg * k0 + c * l0, m0,
+            c * k1 + sg * l1, -sg * k1 + c * l1, m1,
+            c * k2 + sg * l2, -sg * k2 + c * l2, m2)
 
 
 @jit
@@ -95,8 +148,12 @@ def step_directions(t, h, law):
     themselves: the next step, which starts there under the same law, takes
     them instead of calling cos/sin (any change of the law, or a step from
     elsewhere, changes the angle and misses the cache).  A step in the middle
-    of a guidance cycle thus needs no trigonometry at all.
+    of a guidance cycle thus needs no trigonometry at all.  A linear-tangent
+    law (``law[SL_FORM]``) takes :func:`_step_directions_tangent` (three
+    square roots, no cache).
     """
+    if law[SL_FORM] != 0.0:
+        return _step_directions_tangent(t, h, law)
     s = t - law[SL_TS]
     gp = law[SL_P0] + law[SL_P1] * s
     gy = law[SL_Y0] + law[SL_Y1] * s
@@ -626,16 +683,33 @@ def _record(traj, n, t, s, law, thrusting, F, stage, rec):
 @jit
 def _sensed_accel(rec, t, s, F, law, thrusting):
     """Non-gravitational acceleration magnitude (thrust + drag), m/s^2, and q (Pa)."""
+    if thrusting and law[SL_FORM] != 0.0:
+        # the tangent form in its own function: merging the two forms' directions before the
+        # sums would change how they compile and move the last bit of the angle form's max_accel
+        return _sensed_accel_tangent(rec, t, s, F, law)
     dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
     m = s[6]
     ax = dx / m
     ay = dy / m
     az = dz / m
     if thrusting:
-        ux, uy, uz, gp, gy = thrust_direction(t, law)
+        ux, uy, uz, gp, gy = _angle_direction(t, law)
         ax += F / m * ux
         ay += F / m * uy
         az += F / m * uz
+    return math.sqrt(ax * ax + ay * ay + az * az), q
+
+
+@jit
+def _sensed_accel_tangent(rec, t, s, F, law):
+    """:func:`_sensed_accel` while a linear-tangent law thrusts."""
+    dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
+    m = s[6]
+    ux, uy, uz = _tangent_xyz(t, law)
+    fm = F / m
+    ax = dx / m + fm * ux
+    ay = dy / m + fm * uy
+    az = dz / m + fm * uz
     return math.sqrt(ax * ax + ay * ay + az * az), q
 
 
@@ -961,7 +1035,7 @@ def _run(recs, i, out, traj, do_rec):
                     use_k = False
                 ok, nit = igm_solve(t, s[0:3], s[3:6], rec.g_m0, gph, gnph, gjett, rec.mu,
                                     rec.tgt_r, rec.tgt_v, rec.tgt_fpa, gam_guess, tgo_guess,
-                                    use_k, rec.maxit, rec.tol, seg, law_try, tau_now)
+                                    use_k, rec.maxit, rec.tol, seg, law_try, tau_now, rec.steering)
                 nupd += 1
                 itlast = nit
                 itmax = max(itmax, nit)

@@ -39,6 +39,13 @@ delivers whatever is commanded).  Every stage but the last needs a burn timer
 (``burn_time_s``).  The IGM keys of ``[guidance]`` then only serve the
 ``"from IGM"`` reference flight.
 
+IGM steering (both IGM laws, and E guidance's ``"from IGM"`` reference
+flight): ``guidance.steering = "linear-angle"`` (default: the pitch and yaw
+angles linear in time, eq 3.52, the thesis's figures) or ``"linear-tangent"``
+(their tangents linear in time, eqs 3.51, 3.63, 3.64: the flat-Earth vacuum
+optimum, which keeps the thrust below the vertical whatever the correction;
+:mod:`core.igm`).
+
 The guidance knows the vehicle parameters (``vehicle.liftoff_mass_kg`` and the
 stage ``isp_s``, ``mass_flow_kg_s``, ``burn_time_s``, ``jettison_mass_kg``,
 ``coast_after_s``); navigation is perfect, so it knows the state exactly.
@@ -53,7 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, RUN_DTYPE
+from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, RUN_DTYPE, STEERINGS
 
 from .errors import InputError
 
@@ -129,6 +136,8 @@ SECTIONS = {
     },
     "guidance": {
         "law": (str, False, "igm-thesis", lambda v: None if v in LAWS else f"must be one of {sorted(LAWS)}"),
+        "steering": (str, False, "linear-angle",
+                     lambda v: None if v in STEERINGS else f"must be one of {sorted(STEERINGS)}"),
         "update_period_s": (_NUM, False, 5.0, _finite(_pos)),
         "hold_time_to_go_s": (_NUM, False, 3.0, _finite(_nonneg)),
         "cutoff_arm_time_to_go_s": (_NUM, False, 20.0, _finite(_pos)),
@@ -567,6 +576,7 @@ class Scenario:
         R["min_perigee"] = d["target"]["min_perigee_altitude_m"]
         g = d["guidance"]
         R["law"] = LAWS[g["law"]]
+        R["steering"] = STEERINGS[g["steering"]]
         cut = g["cutoff"] or ("predicted" if g["law"] == "igm-flight" else "minimum")
         R["cut_mode"] = CUTOFFS[cut]
         R["upd"] = g["update_period_s"]
