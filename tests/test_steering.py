@@ -334,12 +334,16 @@ def test_scenario_steering_key(tmp_path, capsys):
     assert sc.data["guidance"]["steering"] == "linear-angle"
     assert sc.records(1)["steering"][0] == STEERINGS["linear-angle"]
     text = (CAMPAIGNS / "thesis-comparison.toml").read_text()
+    assert text.count('steering = "linear-angle"') == 1
+    default = tmp_path / "default.toml"
+    default.write_text(text.replace('steering = "linear-angle"', ""))
+    assert load_scenario(default).records(1)["steering"][0] == STEERINGS["linear-angle"]
     good = tmp_path / "tan.toml"
-    good.write_text(text.replace('law = "igm-thesis"', 'law = "igm-thesis"\nsteering = "linear-tangent"'))
+    good.write_text(text.replace('steering = "linear-angle"', 'steering = "linear-tangent"'))
     assert load_scenario(good).records(1)["steering"][0] == TANGENT
     for bad_value, what in (('"linear-tan"', "must be one of"), ("1", "must be a string")):
         bad = tmp_path / "bad.toml"
-        bad.write_text(text.replace('law = "igm-thesis"', f'law = "igm-thesis"\nsteering = {bad_value}'))
+        bad.write_text(text.replace('steering = "linear-angle"', f"steering = {bad_value}"))
         assert main(["simulate", str(bad)]) == 2
         cap = capsys.readouterr()
         lines = cap.err.strip().splitlines()
