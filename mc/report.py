@@ -64,6 +64,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from . import plots, stats  # noqa: E402
+from . import tables as T  # noqa: E402
 from .thesis_reference import THESIS_RUNS, match_inputs, table_4_11  # noqa: E402
 
 #: outputs tabulated besides time of flight and the klm errors (when present)
@@ -81,8 +82,18 @@ CSS = """
 body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:2em auto;max-width:1250px;color:#222;padding:0 1em}
 h1{font-size:1.6em;margin-bottom:.2em} h2{border-bottom:2px solid #ddd;padding-bottom:.2em;margin-top:1.8em}
 h3{margin-top:1.3em}
-table{border-collapse:collapse;font-size:12.5px;margin:.6em 0} th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}
-th{background:#f3f3f3} td:first-child,th:first-child{text-align:left}
+.tbl{margin:.6em 0 1em;max-width:100%}
+table{border-collapse:collapse;font-size:12.5px;font-variant-numeric:tabular-nums}
+th,td{border:1px solid #ccc;padding:3px 6px;text-align:right}
+td{white-space:nowrap} td.l{text-align:left;white-space:normal;max-width:28em}
+th{background:#f3f3f3;font-weight:600;vertical-align:bottom;white-space:normal;min-width:3.5em}
+th.l{text-align:left} th.grp{text-align:center;background:#e9edf2}
+th .u{font-weight:normal;color:#555}
+td:first-child,th:first-child{text-align:left}
+table.corr td{min-width:3.6em}
+.na{color:#777} td sup,.tnotes sup{color:#a05000;font-weight:bold}
+.tnotes{font-size:11.5px;color:#444;margin:.3em 0 0;max-width:1100px;line-height:1.45}
+.badge{display:inline-block;padding:1px 6px;border-radius:3px;font-weight:bold;white-space:nowrap}
 .glance{display:flex;gap:1em;flex-wrap:wrap} .card{border:1px solid #ccc;border-radius:6px;padding:.6em 1em;min-width:11em}
 .card .v{font-size:1.5em;font-weight:bold}
 .PASS{background:#d9f2d9} .FAIL{background:#f8d0d0} .INSUFFICIENT{background:#fde9c4} .NOT{background:#fde9c4}
@@ -91,26 +102,6 @@ th{background:#f3f3f3} td:first-child,th:first-child{text-align:left}
 .note{color:#555;font-size:.92em} img{max-width:100%;border:1px solid #eee;margin:.4em 0}
 code{background:#f4f4f4;padding:0 3px}
 """
-
-
-def _fmt(v):
-    if isinstance(v, (float, np.floating)):
-        if not np.isfinite(v):
-            return "n/a" if np.isnan(v) else ("inf" if v > 0 else "-inf")
-        a = abs(v)
-        return f"{v:.4g}" if (a >= 1e5 or (a < 1e-3 and a != 0)) else f"{v:.4f}".rstrip("0").rstrip(".") if a < 10 else f"{v:.6g}"
-    return str(v)
-
-
-def _table(df, index=True, verdict_col=None):
-    if df is None or len(df) == 0:
-        return '<p class="note">(empty)</p>'
-    d = df.copy()
-    h = d.to_html(index=index, na_rep="n/a", float_format=_fmt, border=0, escape=True)
-    if verdict_col is not None and verdict_col in d.columns:
-        for v in ("PASS", "FAIL", "INSUFFICIENT RUNS", "NOT DEMONSTRATED", "NOT EVALUATED"):
-            h = h.replace(f"<td>{v}</td>", f'<td class="{v.split()[0]}"><b>{v}</b></td>')
-    return h
 
 
 def _flat(df):
@@ -127,6 +118,358 @@ def _flat(df):
             if len(vals) and not all(isinstance(v, str) for v in vals):
                 d[c] = d[c].map(lambda v: None if v is None or (isinstance(v, float) and np.isnan(v)) else str(v))
     return d
+
+
+# ----------------------------------------------------------------------------- displayed tables
+# What the page shows; the CSV/Parquet files keep the statistics' own full-precision columns.
+
+_PCT_HEAD = {0.135: "0.135 %", 2.5: "2.5 %", 50.0: "50 %", 97.5: "97.5 %", 99.865: "99.865 %"}
+
+
+def _unit_cell(u):
+    return u if u and u != "-" else "-"
+
+
+def _row_scale(values, unit, spread=None):
+    return T.Scale(values, "" if unit in (None, "-") else unit, spread=spread)
+
+
+def _show_summary(sm):
+    """The per-output summary: one unit (with its SI prefix) and one resolution per row."""
+    pct = [c for c in sm.columns if c.startswith("p") and c[1:].replace(".", "").isdigit()]
+    cols = [T.Col("output", align="l"), T.Col("unit", align="l"), T.Col("runs", T.integer),
+            T.Col("mean"), T.Col("std"), T.Col("min")]
+    cols += [T.Col(_PCT_HEAD.get(float(c[1:]), c[1:] + " %"), group="sample percentiles") for c in pct]
+    cols += [T.Col("max"), T.Col("mean - 3\u03c3", group="Gaussian (not a bound)"),
+             T.Col("mean + 3\u03c3", group="Gaussian (not a bound)"), T.Col("nominal run"), T.Col("note", align="l")]
+    t = T.Table(cols)
+    num = ["mean", "std", "min"] + pct + ["max", "mean-3sigma", "mean+3sigma", "nominal"]
+    for o, r in sm.iterrows():
+        n = int(r["n"])
+        sc = _row_scale([r[c] for c in num], r["unit"], spread=r["std"])
+        why = r["note"] or ("no successful run has a finite value" if n == 0 else "")
+        cells = []
+        for c in num:
+            v = r[c]
+            if T.is_missing(v):
+                if c == "nominal":
+                    v = T.Missing("the manifest records no nominal (undispersed) value for this output")
+                elif n == 0:
+                    v = T.Missing(f"{o}: {why}")
+                elif c in ("std", "mean-3sigma", "mean+3sigma"):
+                    v = T.Missing("one value: no standard deviation")
+                else:
+                    v = T.Missing("not computed")
+            cells.append(sc(v) if not T.is_missing(v) else v)
+        note = r["note"]
+        if int(r.get("n_nonfinite", 0) or 0):
+            note = (note + "; " if note else "") + f"{int(r['n_nonfinite'])} non-finite values left out"
+        t.add(o, _unit_cell(sc.unit or T.pretty_unit(r["unit"])), n, *cells, note)
+    return t
+
+
+def _show_tolerance(tt, coverage, confidence):
+    cov = T.percent(coverage)
+    g2, g1 = f"two-sided {cov} interval", f"one-sided {cov} bounds"
+    cols = [T.Col("output", align="l"), T.Col("unit", align="l"), T.Col("runs", T.integer),
+            T.Col("order statistics", group=g2), T.Col("lower", group=g2), T.Col("upper", group=g2),
+            T.Col("confidence", T.percent, group=g2), T.Col("runs needed", T.integer, group=g2),
+            T.Col("lower", group=g1), T.Col("from", group=g1), T.Col("upper", group=g1), T.Col("from", group=g1),
+            T.Col("confidence", T.percent, group=g1), T.Col("runs needed", T.integer, group=g1)]
+    t = T.Table(cols)
+    for o, r in tt.iterrows():
+        n = int(r["n"])
+        sc = _row_scale([r["two_sided_lower"], r["two_sided_upper"], r["lower_bound"], r["upper_bound"]], r["unit"])
+        if n == 0:
+            why2 = why1 = f"{o}: no successful run with a finite value"
+        else:
+            why2 = (f"{n:,} runs are too few for a distribution-free two-sided {cov} interval at "
+                    f"{T.percent(confidence)} confidence: {int(r['two_sided_runs_needed']):,} runs are needed")
+            why1 = (f"{n:,} runs are too few for a distribution-free one-sided {cov} bound at "
+                    f"{T.percent(confidence)} confidence: {int(r['one_sided_runs_needed']):,} runs are needed")
+
+        def val(v, why):
+            return T.Missing(why) if T.is_missing(v) else sc(v)
+
+        def rank(k, why):
+            return T.Missing(why) if T.is_missing(k) else f"X({int(k)})"
+
+        two_r = r["two_sided_ranks"] or T.Missing(why2)
+        t.add(o, _unit_cell(sc.unit or T.pretty_unit(r["unit"])), n, two_r,
+              val(r["two_sided_lower"], why2), val(r["two_sided_upper"], why2),
+              T.Missing(why2) if T.is_missing(r["two_sided_confidence"]) else r["two_sided_confidence"],
+              int(r["two_sided_runs_needed"]),
+              val(r["lower_bound"], why1), rank(r["lower_rank"], why1), val(r["upper_bound"], why1),
+              rank(r["upper_rank"], why1),
+              T.Missing(why1) if T.is_missing(r["one_sided_confidence"]) else r["one_sided_confidence"],
+              int(r["one_sided_runs_needed"]))
+    return t
+
+
+_VERDICT_CLASS = {"PASS": "PASS", "FAIL": "FAIL", "INSUFFICIENT RUNS": "INSUFFICIENT", "NOT DEMONSTRATED": "NOT",
+                  "NOT EVALUATED": "NOT"}
+
+
+def _verdict(v):
+    return T.Html(f'<span class="badge {_VERDICT_CLASS.get(v, "NOT")}">{html.escape(str(v))}</span>')
+
+
+def _requirement_text(q, unit):
+    """``|eps_vk| ≤ 5 m/s``, ``perigee_alt ≥ 200 km``: the requirement with its limits in engineering units."""
+    o = q.get("output", "?")
+    x = f"|{o}|" if q.get("abs") else o
+    lo, hi = q.get("min"), q.get("max")
+
+    def lim(v):
+        return html.escape(T.exact(v, unit or ""))
+    if lo is not None and hi is not None:
+        return f"{lim(lo)} ≤ {html.escape(x)} ≤ {lim(hi)}"
+    if hi is not None:
+        return f"{html.escape(x)} ≤ {lim(hi)}"
+    if lo is not None:
+        return f"{html.escape(x)} ≥ {lim(lo)}"
+    return f"{html.escape(x)}: no limit given"
+
+
+def _show_requirements(reqs, ds):
+    gv, gs, gp = "violations", "order statistic checked", "P(meet), one-sided Clopper-Pearson"
+    cols = [T.Col("requirement", align="l"), T.Col("coverage", T.percent), T.Col("confidence", T.percent),
+            T.Col("runs", T.integer), T.Col("failed runs", T.integer),
+            T.Col("all (failed counted)", T.integer, group=gv), T.Col("successful runs outside", T.integer, group=gv),
+            T.Col("allowed", T.integer, group=gv),
+            T.Col("rank", group=gs), T.Col("value", group=gs, align="r"),
+            T.Col("lower", T.percent, group=gp), T.Col("upper", T.percent, group=gp),
+            T.Col("runs needed", T.integer), T.Col("verdict", align="l")]
+    t = T.Table(cols)
+    decl = ds.requirements if len(ds.requirements) == len(reqs) else [None] * len(reqs)
+    for (_, q), d in zip(reqs.iterrows(), decl):
+        text = (_requirement_text(d, ds.unit(q["output"])) if isinstance(d, dict)
+                else html.escape(str(q["requirement"])))
+        name = T.Html(f"<b>{html.escape(str(q['name']))}</b><br><code>{text}</code>")
+        if q["verdict"] == "NOT EVALUATED":
+            why = f"{q['name']}: not evaluated ({q['explanation']})"
+            miss = T.Missing(why)
+            t.add(name, q["coverage"], q["confidence"], q["n_runs"], q["n_failed"], miss, miss, miss, miss, miss,
+                  miss, miss, q["runs_needed"], _verdict(q["verdict"]))
+            continue
+        none_allowed = (f"{int(q['n_runs']):,} runs cannot show {T.percent(q['coverage'])} coverage at "
+                        f"{T.percent(q['confidence'])} confidence even with no violation "
+                        f"({int(q['runs_needed']):,} needed): no violation count is allowed and no order "
+                        "statistic bounds the output")
+        has_rank = isinstance(q["rank"], str) and q["rank"]
+        allowed = q["allowed_violations"] if has_rank else T.Missing(none_allowed)
+        rank = q["rank"] if has_rank else T.Missing(none_allowed)
+        if has_rank and not T.is_missing(q["bound"]):
+            kind = str(q["bound_kind"])
+            val = T.quantity(q["bound"], ds.unit(q["output"]))
+            val = T.Html(f"{html.escape(val) if isinstance(val, str) else val.markup}"
+                         f'<br><span class="note">{html.escape(kind)}</span>')
+        else:
+            val = T.Missing(none_allowed)
+        t.add(name, q["coverage"], q["confidence"], q["n_runs"], q["n_failed"], q["n_violations"],
+              q["n_violations_ok"], allowed, rank, val, q["p_lower"], q["p_upper"], q["runs_needed"],
+              _verdict(q["verdict"]))
+    return t
+
+
+def _show_failures(fb, confidence=0.95):
+    cols = [T.Col("status", align="l"), T.Col("runs", T.integer), T.Col("share of all runs", T.percent),
+            T.Col(f"{T.percent(confidence)} interval (Clopper-Pearson)"), T.Col("example runs", align="l"),
+            T.Col("example reason", align="l")]
+    t = T.Table(cols)
+    for st, r in fb.iterrows():
+        ci = f"{T.percent(r['ci_low'])[:-2]} \u2013 {T.percent(r['ci_high'])}"
+        t.add(T.Html(f"<code>{html.escape(str(st))}</code>"), r["count"], r["fraction"], ci, r["example_runs"],
+              r["example_reason"] or ("" if st == stats.OK else T.Missing("no reason recorded")))
+    return t
+
+
+def _corr_reason(ds, row, col, nok):
+    if nok < 3:
+        return f"fewer than 3 successful runs ({nok}): no correlation"
+    ok = ds.ok
+    for c in (row, col):
+        if c not in ok.columns:
+            return f"{c} is not in the dataset"
+    for c in (row, col):
+        if ok[c].nunique(dropna=True) <= 1:
+            return f"{c} is constant over the successful runs: no correlation defined"
+    return "no correlation defined (too few finite pairs)"
+
+
+def _show_corr(m, ds):
+    nok = len(ds.ok)
+    cols = [T.Col(f"{m.index.name or ''} \\ {m.columns.name or ''}".strip(" \\"), align="l")]
+    cols += [T.Col(str(c), T.signed) for c in m.columns]
+    t = T.Table(cols, cls="corr")
+    for i, row in m.iterrows():
+        t.add(i, *[T.Missing(_corr_reason(ds, i, c, nok)) if T.is_missing(v) else v for c, v in row.items()])
+    return t
+
+
+def _show_thesis_side(long):
+    ins = list(dict.fromkeys(long["input"]))
+    outs = list(dict.fromkeys(long["output"]))
+    t = T.Table([T.Col("thesis input", align="l")] + [T.Col(o) for o in outs], cls="corr")
+    for i in ins:
+        g = long[long["input"] == i].set_index("output")
+        cells = []
+        for o in outs:
+            th = T.signed(g.loc[o, "thesis"])
+            v = g.loc[o, "this"]
+            if T.is_missing(v):
+                why = ("not dispersed in this campaign" if not g.loc[o, "column"]
+                       else "no correlation defined in this campaign (constant column or too few runs)")
+                cells.append(T.Noted(f"{T.DASH} / {th}", f"{i}: {why}"))
+            else:
+                cells.append(f"{T.signed(v)} / {th}")
+        t.add(i, *cells)
+    return t
+
+
+def _show_thesis_difference(diff, long):
+    t = T.Table([T.Col("thesis input", align="l")] + [T.Col(str(o), T.signed) for o in diff.columns], cls="corr")
+    mapped = dict(zip(long["input"], long["column"]))
+    for i, row in diff.iterrows():
+        why = f"{i}: " + ("not dispersed in this campaign" if not mapped.get(i)
+                          else "no correlation defined in this campaign")
+        t.add(i, *[T.Missing(why) if T.is_missing(v) else v for v in row])
+    return t
+
+
+def _show_ranges(rt):
+    cols = [T.Col("output", align="l"), T.Col("unit", align="l"), T.Col("low", group="thesis Fig 4.15 range"),
+            T.Col("high", group="thesis Fig 4.15 range"), T.Col("runs", T.integer),
+            T.Col("min", group="this campaign"), T.Col("0.135 %", group="this campaign"),
+            T.Col("50 %", group="this campaign"), T.Col("99.865 %", group="this campaign"),
+            T.Col("max", group="this campaign"), T.Col("all inside the thesis range", T.yes_no),
+            T.Col("share of runs inside", T.percent)]
+    t = T.Table(cols)
+    keys = ["thesis_low", "thesis_high", "min", "p0.135", "p50", "p99.865", "max"]
+    for o, r in rt.iterrows():
+        sc = _row_scale([r[k] for k in keys], r["unit"])
+        nodata = T.Missing(f"{o}: no successful run")
+        vals = [nodata if T.is_missing(r[k]) else sc(r[k]) for k in keys]
+        inside = nodata if int(r["n"]) == 0 else bool(r["within_thesis_range"])
+        frac = nodata if T.is_missing(r["fraction_in_thesis_range"]) else r["fraction_in_thesis_range"]
+        t.add(o, _unit_cell(sc.unit or T.pretty_unit(r["unit"])), vals[0], vals[1], r["n"], *vals[2:], inside, frac)
+    return t
+
+
+def _show_planning(pl):
+    confs = list(dict.fromkeys(pl["confidence"]))
+    cols = [T.Col("coverage", T.percent)]
+    cols += [T.Col(f"{T.percent(g)} confidence", T.integer, group="one-sided bound: runs needed") for g in confs]
+    cols += [T.Col(f"{T.percent(g)} confidence", T.integer, group="two-sided interval: runs needed") for g in confs]
+    t = T.Table(cols)
+    for p, g in pl.groupby("coverage", sort=False):
+        g = g.set_index("confidence")
+        t.add(p, *[g.loc[c, "one_sided"] for c in confs], *[g.loc[c, "two_sided"] for c in confs])
+    return t
+
+
+def _show_inputs(inputs):
+    cols = [T.Col("input column", align="l"), T.Col("applies to", align="l"), T.Col("unit", align="l"),
+            T.Col("distribution", align="l")]
+    t = T.Table(cols)
+    for i in inputs:
+        t.add(T.Html(f"<code>{html.escape(str(i.get('column')))}</code>"), i.get("applies_to") or "",
+              _unit_cell(T.pretty_unit(i.get("unit") or "")), _distribution_text(i.get("distribution"), i.get("unit")))
+    return t
+
+
+def _distribution_text(d, unit=None):
+    """``{'dist': 'uniform', 'nominal': 30.0, 'half_width': 2.0}`` -> ``uniform: nominal 30, half width 2``."""
+    if not isinstance(d, dict):
+        return str(d)
+    d = dict(d)
+    kind = d.pop("dist", None) or d.pop("kind", None) or d.pop("scipy", None) or "?"
+
+    u = T.pretty_unit(unit) if unit and unit != "-" else ""
+
+    def v(k, x):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            return str(x)
+        shape = k in ("a", "b", "c", "s", "df", "shape", "p")  # scipy shape parameters have no unit
+        return T.plain(x) + (f" {u}" if u and not shape else "")
+    parts = [f"{k.replace('_', ' ')} {v(k, x)}" for k, x in d.items()]
+    return f"{kind}: " + ", ".join(parts) if parts else str(kind)
+
+
+def _show_compare_failures(fa, fb, na, nb):
+    t = T.Table([T.Col("", align="l"), T.Col(na, align="r"), T.Col(nb, align="r")])
+    t.add("runs", T.integer(fa["n_runs"]), T.integer(fb["n_runs"]))
+    t.add("failed runs", T.integer(fa["n_failed"]), T.integer(fb["n_failed"]))
+    t.add("failure rate", *(T.percent(f["rate"]) if f["n_runs"] else T.Missing("no runs") for f in (fa, fb)))
+    t.add(f"{T.percent(fa['confidence'])} interval (Clopper-Pearson)",
+          *((f"{T.percent(f['ci_low'])[:-2]} \u2013 {T.percent(f['ci_high'])}") if f["n_runs"]
+            else T.Missing("no runs") for f in (fa, fb)))
+    return t
+
+
+def _show_compare_side(side, a, b):
+    names = list(dict.fromkeys(side.columns.get_level_values(0)))
+    stat = ["n", "mean", "std", "min", "p0.135", "p50", "p99.865", "max"]
+    cols = [T.Col("output", align="l"), T.Col("dataset", align="l"), T.Col("unit", align="l"),
+            T.Col("runs", T.integer), T.Col("mean"), T.Col("std"), T.Col("min"),
+            T.Col("0.135 %", group="sample percentiles"), T.Col("50 %", group="sample percentiles"),
+            T.Col("99.865 %", group="sample percentiles"), T.Col("max")]
+    t = T.Table(cols)
+    for o in side.index:
+        vals = [side.loc[o, (nm, s)] for nm in names for s in stat[1:]]
+        sc = _row_scale(vals, a.unit(o) or b.unit(o))
+        for k, nm in enumerate(names):
+            n = side.loc[o, (nm, "n")]
+            cells = []
+            for s in stat[1:]:
+                v = side.loc[o, (nm, s)]
+                if T.is_missing(v):
+                    v = T.Missing(f"{nm}: {o}: " + ("no successful run" if not n else "one value: no spread"))
+                cells.append(sc(v) if not T.is_missing(v) else v)
+            t.add(o if k == 0 else "", nm, _unit_cell(sc.unit or T.pretty_unit(a.unit(o))), n, *cells)
+    return t
+
+
+def _show_ks(ks, na, nb):
+    cols = [T.Col("output", align="l"), T.Col(f"runs in {na}", T.integer), T.Col(f"runs in {nb}", T.integer),
+            T.Col("KS statistic D", lambda v: T.fixed(float(v), 3)), T.Col("p-value", T.p_value)]
+    t = T.Table(cols)
+    for o, r in ks.iterrows():
+        why = T.Missing(f"{o}: no successful run in one of the datasets")
+        t.add(o, r["n_a"], r["n_b"], why if T.is_missing(r["ks_statistic"]) else r["ks_statistic"],
+              why if T.is_missing(r["p_value"]) else r["p_value"])
+    return t
+
+
+def _show_status(st):
+    t = T.Table([T.Col("A \\ B", align="l")] + [T.Col(str(c), T.integer) for c in st.columns])
+    for i, row in st.iterrows():
+        t.add(T.Html(f"<code>{html.escape(str(i))}</code>"), *row.tolist())
+    return t
+
+
+def _show_pairing(pr):
+    cols = [T.Col("shared run ids", T.integer), T.Col("inputs in common", T.integer),
+            T.Col("runs with the same inputs", T.integer), T.Col("of them successful in both", T.integer),
+            T.Col("paired", T.integer), T.Col("note", align="l")]
+    t = T.Table(cols)
+    for _, r in pr.iterrows():
+        t.add(r["shared_run_ids"], r["common_inputs"], r["same_inputs"], r["ok_in_both"], r["paired"], r["note"])
+    return t
+
+
+def _show_paired(pd_, a):
+    g = "B - A over the paired runs"
+    cols = [T.Col("output", align="l"), T.Col("unit", align="l"), T.Col("pairs", T.integer),
+            T.Col("mean", group=g), T.Col("std", group=g), T.Col("min", group=g), T.Col("median", group=g),
+            T.Col("max", group=g), T.Col("share of runs with |B| < |A|", T.percent)]
+    t = T.Table(cols)
+    keys = ["mean_diff", "std_diff", "min_diff", "p50_diff", "max_diff"]
+    for o, r in pd_.iterrows():
+        sc = _row_scale([r[k] for k in keys], a.unit(o), spread=r["std_diff"])
+        cells = [T.Missing("one pair: no spread") if T.is_missing(r[k]) else sc(r[k]) for k in keys]
+        t.add(o, _unit_cell(sc.unit or T.pretty_unit(a.unit(o))), r["n_pairs"], *cells, r["fraction_B_smaller_abs"])
+    return t
 
 
 class Report:
@@ -172,15 +515,26 @@ class Report:
     def warn(self, text):
         self.add(f'<div class="warn">{html.escape(text)}</div>')
 
-    def table(self, df, name=None, index=True, verdict_col=None, save=None):
-        """Show ``df``; write ``save`` (default ``df``) as ``tables/NAME.csv`` and ``.parquet``."""
+    def table(self, df, name=None, index=True, save=None, show=None, missing="not available"):
+        """Show a table; write ``save`` (default ``df``) as ``tables/NAME.csv`` and ``.parquet``.
+
+        ``show`` is the :class:`mc.tables.Table` to display (units in the
+        headers, engineering numbers, missing values as a dash with a footnote
+        saying why); without it ``df`` is shown through
+        :func:`mc.tables.generic`, NaN cells footnoted with ``missing``.
+        """
         keep = save if save is not None else df
         if name is not None and keep is not None:
             d = _flat(keep) if len(keep.columns) else pd.DataFrame({"empty": []})
             d.to_csv(self.out / "tables" / f"{name}.csv", index=False)
             d.to_parquet(self.out / "tables" / f"{name}.parquet", index=False)
             self.files += [f"tables/{name}.csv", f"tables/{name}.parquet"]
-        self.add(_table(df, index=index, verdict_col=verdict_col))
+        if show is None:
+            if df is None or len(df) == 0:
+                self.add('<p class="note">(empty)</p>')
+                return
+            show = T.generic(df, index=index, missing=missing)
+        self.add(T.render(show))
 
     def figure(self, fig, name, caption=""):
         buf = io.BytesIO()
@@ -300,7 +654,7 @@ def _sec_glance(r, ds):
     cards = [("runs", f"{n}"), ("successful", f"{len(ds.ok)}")]
     if n:
         cards.append(("failed", f"{int(fr['n_failed'])} ({fr['rate'] * 100:.1f} %)"))
-        cards.append(("failure rate, 95 % CI", f"{fr['ci_low'] * 100:.1f} - {fr['ci_high'] * 100:.1f} %"))
+        cards.append(("failure rate, 95 % CI", f"{fr['ci_low'] * 100:.1f} \u2013 {fr['ci_high'] * 100:.1f} %"))
     else:
         cards.append(("failed", "-"))
     if len(reqs):
@@ -322,11 +676,7 @@ def _sec_requirements(r, ds):
         r.p("The campaign declares no requirement. (A campaign file may declare requirements on outputs, e.g. "
             "<code>|eps_vk| &lt;= 5 m/s</code>, with a coverage and a confidence.)")
         return
-    show = reqs[["name", "requirement", "coverage", "confidence", "n_runs", "n_failed", "n_violations_ok",
-                 "n_violations", "allowed_violations", "rank", "bound", "bound_kind", "p_lower", "p_upper",
-                 "runs_needed", "verdict"]]
-    show = show.assign(rank=[x if isinstance(x, str) and x else "-" for x in show["rank"]])
-    r.table(show, "requirements", index=False, verdict_col="verdict", save=reqs)
+    r.table(reqs, "requirements", show=_show_requirements(reqs, ds))
     r.add("<ul>" + "".join(f"<li><b>{html.escape(str(a))}</b>: {html.escape(str(b))}</li>"
                            for a, b in zip(reqs["name"], reqs["explanation"])) + "</ul>")
     r.p("A requirement passes when, counting every failed run as a violation, the exact binomial "
@@ -349,7 +699,8 @@ def _sec_failures(r, ds):
         return
     r.p(f"{int(fr['n_failed'])} of {int(fr['n_runs'])} runs failed: rate {fr['rate'] * 100:.2f} %, "
         f"95 % Clopper-Pearson interval [{fr['ci_low'] * 100:.2f} %, {fr['ci_high'] * 100:.2f} %].")
-    r.table(stats.failures_by_reason(ds), "failures_by_reason")
+    fb = stats.failures_by_reason(ds)
+    r.table(fb, "failures_by_reason", show=_show_failures(fb))
     r.figure(plots.failures(ds), "failures",
              "Runs by status, and each dispersed input's histogram for successful (green) and failed (red) runs: "
              "the inputs the failures come from.")
@@ -358,7 +709,7 @@ def _sec_failures(r, ds):
 def _sec_summary(r, ds):
     outputs, coverage, confidence = r.table_outputs, r.coverage, r.confidence
     sm = stats.summary(ds, outputs)
-    r.table(sm, "summary")
+    r.table(sm, "summary", show=_show_summary(sm))
     r.p("Over the successful runs. Percentiles are sample estimates (linear interpolation between order "
         "statistics): the 0.135 % and 99.865 % percentiles of a few hundred runs are extrapolations from the "
         "two or three most extreme runs and carry no confidence. <code>mean &plusmn; 3 sigma</code> is what a "
@@ -366,7 +717,7 @@ def _sec_summary(r, ds):
     r.h(3, f"Distribution-free (Wilks) tolerance bounds: {coverage * 100:g} % coverage, "
            f"{confidence * 100:g} % confidence")
     tt = stats.tolerance_table(ds, outputs, coverage, confidence)
-    r.table(tt.drop(columns=["statement"]), "tolerance_bounds")
+    r.table(tt.drop(columns=["statement"]), "tolerance_bounds", show=_show_tolerance(tt, coverage, confidence))
     n = len(ds.ok)
     need1 = stats.runs_needed(coverage, confidence, "one")
     need2 = stats.runs_needed(coverage, confidence, "two")
@@ -383,10 +734,12 @@ def _sec_summary(r, ds):
             f"one-sided and {c2 * 100:.2f} % two-sided, at {confidence * 100:g} % confidence.")
     if n < need2 and (coverage, confidence) != (0.95, 0.95) and n >= stats.runs_needed(0.95, 0.95, "one"):
         r.h(3, "The same bounds at 95 % coverage, 95 % confidence (what this campaign can support)")
-        r.table(stats.tolerance_table(ds, outputs, 0.95, 0.95).drop(columns=["statement"]), "tolerance_bounds_95_95")
+        t95 = stats.tolerance_table(ds, outputs, 0.95, 0.95)
+        r.table(t95.drop(columns=["statement"]), "tolerance_bounds_95_95", show=_show_tolerance(t95, 0.95, 0.95))
     r.p("These bounds are conditional on a successful ascent (failed runs excluded). The planning table gives "
         "the runs a bound needs when it is the sample extreme (no run beyond it):", "note")
-    r.table(stats.planning_table(), "planning", index=False)
+    pl = stats.planning_table()
+    r.table(pl, "planning", show=_show_planning(pl))
 
 
 def _sec_correlations(r, ds):
@@ -407,12 +760,12 @@ def _sec_correlations(r, ds):
     for method in ("pearson", "spearman"):
         m = stats.correlation_matrix(ds, ds.distinct_inputs, cols, method)
         r.h(3, f"Inputs x outputs, {method.capitalize()}")
-        r.table(m, f"corr_inputs_outputs_{method}")
+        r.table(m, f"corr_inputs_outputs_{method}", show=_show_corr(m, ds))
         r.figure(plots.heatmap(m, f"{ds.name}: inputs x outputs ({method})"), f"heatmap_inputs_outputs_{method}")
     for method in ("pearson", "spearman"):
         m = stats.output_correlation(ds, cols, method)
         r.h(3, f"Outputs x outputs, {method.capitalize()}")
-        r.table(m, f"corr_outputs_outputs_{method}")
+        r.table(m, f"corr_outputs_outputs_{method}", show=_show_corr(m, ds))
         r.figure(plots.heatmap(m, f"{ds.name}: outputs x outputs ({method})"), f"heatmap_outputs_outputs_{method}")
 
 
@@ -438,10 +791,13 @@ def _sec_thesis(r, ds):
             f"{html.escape(k)} = <code>{html.escape(v)}</code>" for k, v in matched.items()) + ". "
             + ("" if not amb else "Several columns match " + ", ".join(amb) + "; the first is used. "), "note")
         r.h(3, "Table 4.11 side by side (this campaign, Pearson / thesis)")
-        r.table(stats.thesis_matrix_side_by_side(ds), "thesis_table_4_11_side_by_side")
         long = stats.thesis_correlation_comparison(ds)
-        r.table(long.set_index(["input", "output"]).drop(columns=["column"]).unstack("output")["difference"]
-                .reindex(table_4_11().index), "thesis_table_4_11_difference")
+        r.table(stats.thesis_matrix_side_by_side(ds, long=long), "thesis_table_4_11_side_by_side",
+                show=_show_thesis_side(long))
+        diff = (long.set_index(["input", "output"]).drop(columns=["column"]).unstack("output")["difference"]
+                .reindex(index=table_4_11().index, columns=list(dict.fromkeys(long["output"]))))
+        r.h(3, "Differences, this campaign minus the thesis")
+        r.table(diff, "thesis_table_4_11_difference", show=_show_thesis_difference(diff, long))
         mine = long.pivot(index="input", columns="output", values="this").reindex(index=table_4_11().index,
                                                                                columns=table_4_11(True).columns)
         fig, axes = plt.subplots(1, 2, figsize=(14, 4.8))
@@ -462,7 +818,8 @@ def _sec_thesis(r, ds):
         r.p(f"Sampling noise: with {len(ds.ok)} runs |r| &lt; {rc:.2f} is indistinguishable from zero, and with "
             f"the thesis's {THESIS_RUNS} runs |r| &lt; {rt:.2f}; differences of that size are noise.", "note")
     r.h(3, "Ranges beside the thesis's Fig 4.15 text")
-    r.table(stats.thesis_ranges_comparison(ds), "thesis_fig_4_15_ranges")
+    rt = stats.thesis_ranges_comparison(ds)
+    r.table(rt, "thesis_fig_4_15_ranges", show=_show_ranges(rt))
 
 
 def _sec_compare(r, ds):
@@ -475,19 +832,19 @@ def _sec_compare(r, ds):
     fa, fb = stats.failure_rate(ds), stats.failure_rate(other)
     t = pd.DataFrame({"A": fa, "B": fb}).loc[["n_runs", "n_failed", "rate", "ci_low", "ci_high"]]
     r.h(3, "Failures")
-    r.table(t.astype(float), "compare_failures")
+    r.table(t.astype(float), "compare_failures", show=_show_compare_failures(fa, fb, "A", "B"))
     r.h(3, "Statistics side by side (successful runs)")
-    r.table(res["side_by_side"], "compare_side_by_side")
+    r.table(res["side_by_side"], "compare_side_by_side", show=_show_compare_side(res["side_by_side"], ds, other))
     r.h(3, "Two-sample Kolmogorov-Smirnov test")
-    r.table(res["ks"], "compare_ks")
+    r.table(res["ks"], "compare_ks", show=_show_ks(res["ks"], "A", "B"))
     r.p("A small p-value says the two output distributions differ; the test treats the samples as independent.",
         "note")
     r.h(3, "Status of the shared run ids (A rows, B columns)")
-    r.table(res["status"], "compare_status")
+    r.table(res["status"], "compare_status", show=_show_status(res["status"]))
     r.h(3, "Paired differences B - A")
-    r.table(res["pairing"], "compare_pairing", index=False)
+    r.table(res["pairing"], "compare_pairing", show=_show_pairing(res["pairing"]))
     if len(res["paired"]):
-        r.table(res["paired"], "compare_paired")
+        r.table(res["paired"], "compare_paired", show=_show_paired(res["paired"], ds))
         r.figure(plots.paired_differences(ds, other), "compare_paired")
     else:
         r.p("No pairs: the datasets share no run id with the same sampled inputs, successful in both.")
@@ -502,7 +859,8 @@ def _sec_files(r, ds):
 def _sec_inputs(r, ds):
     m = ds.manifest
     r.table(pd.DataFrame([{"column": i.get("column"), "applies_to": i.get("applies_to"), "unit": i.get("unit"),
-                           "distribution": str(i.get("distribution"))} for i in m["inputs"]]), "inputs", index=False)
+                           "distribution": str(i.get("distribution"))} for i in m["inputs"]]), "inputs",
+            show=_show_inputs(m["inputs"]))
 
 
 def _sec_campaign_text(r, ds):

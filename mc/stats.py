@@ -618,8 +618,8 @@ def _evaluate(req, data, coverage=None, confidence=None):
     r["n_violations_ok"] = int((viol & okmask).sum())
     r["runs_needed"] = runs_needed(p, g, "one")
     ku = wilks_rank(n, p, g, "upper")
-    allowed = (n - ku) if ku is not None else -1
-    r["allowed_violations"] = allowed
+    allowed = (n - ku) if ku is not None else None
+    r["allowed_violations"] = allowed if allowed is not None else pd.NA  # no rank: no count is allowed
     s = n - v
     r["p_lower"] = float(sst.beta.ppf(1 - g, s, v + 1)) if s > 0 else 0.0
     # the order statistic of the checked quantity that is compared with the limit
@@ -683,7 +683,11 @@ def evaluate_requirements(data, requirements=None, coverage=None, confidence=Non
             "p_lower", "p_upper", "runs_needed", "verdict", "passed", "explanation"]
     if not rows:
         return pd.DataFrame(columns=cols)
-    return pd.DataFrame(rows)[cols]
+    t = pd.DataFrame(rows)[cols]
+    for c in ("n_violations", "n_violations_ok", "allowed_violations"):  # counts; <NA> where none exists
+        t[c] = pd.array([None if (v is None or v is pd.NA or (isinstance(v, float) and np.isnan(v))) else int(v)
+                         for v in t[c]], dtype="Int64")
+    return t
 
 
 # ----------------------------------------------------------------------------- correlations
@@ -763,9 +767,12 @@ def thesis_correlation_comparison(data, method="pearson"):
     return pd.DataFrame(rows)
 
 
-def thesis_matrix_side_by_side(data, method="pearson"):
-    """Wide table: for each thesis input row, 'this / thesis' per output (strings, two decimals)."""
-    long = thesis_correlation_comparison(data, method)
+def thesis_matrix_side_by_side(data, method="pearson", long=None):
+    """Wide table: for each thesis input row, 'this / thesis' per output (strings, two decimals).
+
+    ``long``: the :func:`thesis_correlation_comparison` already computed (it is not recomputed).
+    """
+    long = thesis_correlation_comparison(data, method) if long is None else long.copy()
     def fmt(r):
         a = "n/a" if pd.isna(r["this"]) else f"{r['this']:+.2f}"
         return f"{a} / {r['thesis']:+.2f}"

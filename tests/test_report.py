@@ -53,7 +53,7 @@ def test_report_tables_match_the_statistics(full_report):
     req = pd.read_csv(t / "requirements.csv")
     assert req["verdict"].tolist() == stats.evaluate_requirements(ds)["verdict"].tolist()
     for v in req["verdict"]:
-        assert f'<td class="{v.split()[0]}"><b>{v}</b></td>' in html
+        assert f'<span class="badge {v.split()[0]}">{v}</span>' in html
     corr = pd.read_parquet(t / "corr_inputs_outputs_spearman.parquet").set_index("input")
     ref = stats.correlation_matrix(ds, cols=list(stats.KLM_OUTPUTS) + ["perigee_alt"], method="spearman")
     pd.testing.assert_frame_equal(corr, ref, check_names=False, check_index_type=False)
@@ -118,7 +118,9 @@ def test_degenerate_dataset_gives_a_report_that_says_so(tmp_path, kind):
     if kind == "constant columns":
         corr = pd.read_csv(tmp_path / "out" / "tables" / "corr_inputs_outputs_pearson.csv").set_index("input")
         assert corr.loc["vehicle.stage[1].isp_s"].isna().all() and corr["eps_rm"].isna().all()
-        assert "n/a" in html
+        # shown as a dash whose footnote says why
+        assert "vehicle.stage[1].isp_s is constant over the successful runs: no correlation defined" in html
+        assert "eps_rm is constant over the successful runs" in html
 
 
 def test_report_without_manifest_or_requirements(tmp_path):
