@@ -18,6 +18,18 @@ def _fraction(text):
     return v
 
 
+def _jobs(text):
+    if text in (None, "", "auto"):
+        return None
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise InputError("command line", "--jobs", f"{text!r} must be 'auto' or a positive number of processes")
+    return v
+
+
 def _check_dataset(path, key):
     p = Path(path)
     if not p.is_dir():
@@ -35,14 +47,15 @@ def cmd_report(args):
 
     ds = _check_dataset(args.dataset, "DATASET")
     other = _check_dataset(args.compare, "--compare") if args.compare else None
+    coverage, confidence, workers = _fraction(args.coverage), _fraction(args.confidence), _jobs(args.jobs)
     out = Path(args.out) if args.out else ds / "report"
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError("command line", "--out", f"cannot create {str(out)!r} ({e.strerror or e})") from None
     outputs = [o.strip() for o in args.outputs.split(",") if o.strip()] if args.outputs else None
-    path = write_report(ds, out, compare=other, outputs=outputs, coverage=_fraction(args.coverage),
-                        confidence=_fraction(args.confidence))
+    path = write_report(ds, out, compare=other, outputs=outputs, coverage=coverage, confidence=confidence,
+                        workers=workers)
     print(f"wrote {path}")
     return 0
 
@@ -55,4 +68,6 @@ def register(subparsers):
     s.add_argument("--outputs", metavar="A,B", help="outputs to add to the correlation matrices (comma-separated)")
     s.add_argument("--coverage", default="0.9973", help="coverage of the tolerance bounds (default 0.9973)")
     s.add_argument("--confidence", default="0.95", help="confidence of the tolerance bounds (default 0.95)")
+    s.add_argument("--jobs", default="auto", metavar="N",
+                   help="processes drawing the figures: 1, 2, or auto (default: 2 where two cores are free)")
     s.set_defaults(func=cmd_report)

@@ -52,10 +52,9 @@ import base64
 import datetime as _dt
 import html
 import importlib
-import io
 import traceback
-import warnings
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Callable, Union
 
@@ -63,7 +62,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from . import plots, stats  # noqa: E402
+from . import plots, render, stats  # noqa: E402
 from . import tables as T  # noqa: E402
 from .thesis_reference import THESIS_RUNS, match_inputs, table_4_11  # noqa: E402
 
@@ -472,6 +471,13 @@ def _show_paired(pd_, a):
     return t
 
 
+class _PendingFigure:
+    """The place of a figure drawn when the report is finished."""
+
+    def __init__(self, index):
+        self.index = index
+
+
 class Report:
     """The report being written: its output directory, its HTML parts and what every section may read.
 
@@ -487,6 +493,7 @@ class Report:
         (self.out / "tables").mkdir(parents=True, exist_ok=True)
         self.parts = []
         self.files = []
+        self._pending = []
         self.ds = ds
         self.other = other
         self.coverage = coverage
@@ -536,16 +543,41 @@ class Report:
             show = T.generic(df, index=index, missing=missing)
         self.add(T.render(show))
 
-    def figure(self, fig, name, caption=""):
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=100)
-        plt.close(fig)
-        data = buf.getvalue()
-        (self.out / "figures" / f"{name}.png").write_bytes(data)
+    def figure(self, fig, name, caption="", weight=1.0):
+        """Save a figure as ``figures/NAME.png`` and embed it.
+
+        ``fig`` is a :class:`matplotlib.figure.Figure` (drawn now and closed)
+        or a callable returning one: that is drawn when the report is
+        finished, with the report's other figures, in two processes where two
+        cores are free (:mod:`mc.render`); ``weight`` (its number of panels,
+        say) helps balance them.  The figure keeps its place on the page.
+        """
         self.files.append(f"figures/{name}.png")
+        if callable(fig) and not hasattr(fig, "savefig"):
+            self._pending.append((fig, name, caption, float(weight)))
+            self.parts.append(_PendingFigure(len(self._pending) - 1))
+            return
+        data, err = render.draw(lambda: fig)
+        self.add(self._figure_html(name, caption, data, err))
+
+    def _figure_html(self, name, caption, data, err):
+        if err is not None:
+            return (f'<div class="err">Figure {html.escape(name)} could not be drawn:\n{html.escape(err)}</div>')
+        (self.out / "figures" / f"{name}.png").write_bytes(data)
         b64 = base64.b64encode(data).decode("ascii")
-        self.add(f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{b64}">'
-                 f'<figcaption class="note">{caption}</figcaption></figure>')
+        return (f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{b64}">'
+                f'<figcaption class="note">{caption}</figcaption></figure>')
+
+    def finish(self, workers=None):
+        """Draw the pending figures (see :meth:`figure`) into their places."""
+        if not self._pending:
+            return
+        out = render.render([j for j, _, _, _ in self._pending], [w for _, _, _, w in self._pending], workers)
+        for k, part in enumerate(self.parts):
+            if isinstance(part, _PendingFigure):
+                _, name, caption, _ = self._pending[part.index]
+                self.parts[k] = self._figure_html(name, caption, *out[part.index])
+        self._pending = []
 
     def section(self, title, fn, *args, anchor=None):
         """Run one section; an unexpected error is shown in the report, not raised."""
@@ -701,8 +733,8 @@ def _sec_failures(r, ds):
         f"95 % Clopper-Pearson interval [{fr['ci_low'] * 100:.2f} %, {fr['ci_high'] * 100:.2f} %].")
     fb = stats.failures_by_reason(ds)
     r.table(fb, "failures_by_reason", show=_show_failures(fb))
-    r.figure(plots.failures(ds), "failures",
-             "Runs by status, and each dispersed input's histogram for successful (green) and failed (red) runs: "
+    r.figure(partial(plots.failures, ds), "failures", weight=10,
+             caption="Runs by status, and each dispersed input's histogram for successful (green) and failed (red) runs: "
              "the inputs the failures come from.")
 
 
@@ -761,22 +793,24 @@ def _sec_correlations(r, ds):
         m = stats.correlation_matrix(ds, ds.distinct_inputs, cols, method)
         r.h(3, f"Inputs x outputs, {method.capitalize()}")
         r.table(m, f"corr_inputs_outputs_{method}", show=_show_corr(m, ds))
-        r.figure(plots.heatmap(m, f"{ds.name}: inputs x outputs ({method})"), f"heatmap_inputs_outputs_{method}")
+        r.figure(partial(plots.heatmap, m, f"{ds.name}: inputs x outputs ({method})"),
+                 f"heatmap_inputs_outputs_{method}", weight=2)
     for method in ("pearson", "spearman"):
         m = stats.output_correlation(ds, cols, method)
         r.h(3, f"Outputs x outputs, {method.capitalize()}")
         r.table(m, f"corr_outputs_outputs_{method}", show=_show_corr(m, ds))
-        r.figure(plots.heatmap(m, f"{ds.name}: outputs x outputs ({method})"), f"heatmap_outputs_outputs_{method}")
+        r.figure(partial(plots.heatmap, m, f"{ds.name}: outputs x outputs ({method})"),
+                 f"heatmap_outputs_outputs_{method}", weight=2)
 
 
 def _sec_figures(r, ds):
     outputs = r.klm or list(stats.KLM_OUTPUTS)
-    r.figure(plots.histograms(ds, outputs), "histograms",
-             "Successful runs. Dashed black: the nominal (undispersed) run. Dotted grey: the 0.135 % and 99.865 % "
-             "sample percentiles. Red: requirement limits. The failed runs are counted on each panel; their "
-             "outputs are not insertions and are shown in the failure figure instead.")
-    r.figure(plots.scatter_strongest(ds), "scatter_strongest",
-             "The input-output pairs with the largest |Spearman| correlation (successful runs).")
+    r.figure(partial(plots.histograms, ds, outputs), "histograms", weight=7,
+             caption="Successful runs. Dashed black: the nominal (undispersed) run. Dotted grey: the 0.135 % and "
+                     "99.865 % sample percentiles. Red: requirement limits. The failed runs are counted on each "
+                     "panel; their outputs are not insertions and are shown in the failure figure instead.")
+    r.figure(partial(plots.scatter_strongest, ds), "scatter_strongest", weight=6,
+             caption="The input-output pairs with the largest |Spearman| correlation (successful runs).")
 
 
 def _sec_thesis(r, ds):
@@ -800,19 +834,9 @@ def _sec_thesis(r, ds):
         r.table(diff, "thesis_table_4_11_difference", show=_show_thesis_difference(diff, long))
         mine = long.pivot(index="input", columns="output", values="this").reindex(index=table_4_11().index,
                                                                                columns=table_4_11(True).columns)
-        fig, axes = plt.subplots(1, 2, figsize=(14, 4.8))
-        import seaborn as sns
-        for ax, (m, t) in zip(axes, [(mine, f"this campaign ({len(ds.ok)} successful runs)"),
-                                     (table_4_11(True), f"thesis Table 4.11 ({THESIS_RUNS} runs)")]):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", PendingDeprecationWarning)
-                sns.heatmap(m.astype(float), vmin=-1, vmax=1, center=0, cmap="RdBu_r", annot=True, fmt=".2f",
-                            ax=ax, cbar=False, annot_kws={"fontsize": 8}, linewidths=0.5)
-            ax.set_title(t, fontsize=10)
-            ax.set_xlabel("")
-            ax.set_ylabel("")
-        fig.tight_layout()
-        r.figure(fig, "thesis_table_4_11", "Pearson correlations, this campaign beside the thesis's Table 4.11.")
+        r.figure(partial(plots.heatmap_pair, mine, table_4_11(True), (f"this campaign ({len(ds.ok)} successful runs)",
+                                                                       f"thesis Table 4.11 ({THESIS_RUNS} runs)")),
+                 "thesis_table_4_11", "Pearson correlations, this campaign beside the thesis's Table 4.11.", weight=4)
         rc = stats.r_critical(len(ds.ok))
         rt = stats.r_critical(THESIS_RUNS)
         r.p(f"Sampling noise: with {len(ds.ok)} runs |r| &lt; {rc:.2f} is indistinguishable from zero, and with "
@@ -845,10 +869,10 @@ def _sec_compare(r, ds):
     r.table(res["pairing"], "compare_pairing", show=_show_pairing(res["pairing"]))
     if len(res["paired"]):
         r.table(res["paired"], "compare_paired", show=_show_paired(res["paired"], ds))
-        r.figure(plots.paired_differences(ds, other), "compare_paired")
+        r.figure(partial(plots.paired_differences, ds, other, result=res), "compare_paired", weight=6)
     else:
         r.p("No pairs: the datasets share no run id with the same sampled inputs, successful in both.")
-    r.figure(plots.compare_histograms(ds, other), "compare_histograms")
+    r.figure(partial(plots.compare_histograms, ds, other), "compare_histograms", weight=6)
 
 
 def _sec_files(r, ds):
@@ -913,7 +937,7 @@ def register(section, after=None, before=None, sections=None):
 
 
 def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=stats.COVERAGE,
-                 confidence=stats.CONFIDENCE, sections=None):
+                 confidence=stats.CONFIDENCE, sections=None, workers=None):
     """Write ``report.html``, ``figures/`` and ``tables/`` for a dataset; return the report's path.
 
     Parameters
@@ -929,6 +953,9 @@ def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=sta
         Of the tolerance bounds.
     sections : list of :class:`Section`, optional
         The sections to write, in order (default :data:`SECTIONS`).
+    workers : int, optional
+        Processes drawing the figures: 1, or 2 (the default where two cores
+        are available; see :mod:`mc.render`).  The report is the same either way.
     """
     ds = dataset if isinstance(dataset, stats.Dataset) else stats.load(dataset)
     out_dir = Path(out_dir) if out_dir is not None else Path(ds.path) / "report"
@@ -946,6 +973,7 @@ def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=sta
     r.p(" &middot; ".join(f"<b>{html.escape(a)}</b> {html.escape(str(b))}" for a, b in meta if b is not None), "note")
     for sec in sections if sections is not None else SECTIONS:
         sec.write(r, ds)
+    r.finish(workers)
 
     doc = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\">"
            f"<title>{html.escape(str(ds.name))}: statistical review</title><style>{CSS}</style></head><body>"

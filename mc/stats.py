@@ -42,6 +42,7 @@ bounds.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import warnings
@@ -50,7 +51,23 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats as sst
+from scipy import special as _sp
+
+# scipy.special, not scipy.stats: the same functions (binomial CDF, inverse regularized incomplete beta,
+# Student t quantile) without scipy.stats' import (about 1 s on the shared machine: every report pays it).
+# scipy.stats is imported only for the two-sample KS test of a comparison.
+
+
+def _binom_cdf(k, n, p):
+    """``P[Binom(n, p) <= k]`` for integer ``k`` (array or scalar), 0 below 0 and 1 from ``n`` on."""
+    k = np.asarray(k)
+    out = _sp.bdtr(np.clip(k, 0, n), n, p)
+    return np.where(k < 0, 0.0, np.where(k >= n, 1.0, out))
+
+
+def _beta_ppf(q, a, b):
+    """Quantile ``q`` of the Beta(a, b) distribution (``scipy.stats.beta.ppf``)."""
+    return _sp.betaincinv(a, b, q)
 
 #: status of a successful run
 OK = "ok"
@@ -132,12 +149,21 @@ class Dataset:
 
     @property
     def ok(self):
-        """The successful runs."""
-        return self.runs[self.runs["status"] == OK]
+        """The successful runs (computed once per runs table: the report asks for them many times)."""
+        return self._split()[0]
 
     @property
     def failed(self):
-        return self.runs[self.runs["status"] != OK]
+        return self._split()[1]
+
+    def _split(self):
+        key = (id(self.runs), len(self.runs))
+        c = self.__dict__.get("_split_cache")
+        if c is None or c[0] != key:
+            m = (self.runs["status"] == OK).to_numpy()
+            c = (key, (self.runs[m], self.runs[~m]))
+            self.__dict__["_split_cache"] = c
+        return c[1]
 
     @property
     def nominal(self):
@@ -157,7 +183,19 @@ class Dataset:
 
     @property
     def repeated_inputs(self):
-        """``{column: earlier column it repeats}`` for inputs identical in every run to an earlier input."""
+        """``{column: earlier column it repeats}`` for inputs identical in every run to an earlier input.
+
+        Computed once per runs table and input list (the report asks for it many times).
+        """
+        key = (id(self.runs), len(self.runs), tuple(self.inputs))
+        cached = self.__dict__.get("_repeated_cache")
+        if cached is not None and cached[0] == key:
+            return dict(cached[1])
+        out = self._repeated_inputs()
+        self.__dict__["_repeated_cache"] = (key, out)
+        return dict(out)
+
+    def _repeated_inputs(self):
         out = {}
         if len(self.runs) == 0:
             return out
@@ -277,14 +315,14 @@ def summary(data, outputs=None, percentiles=PERCENTILES):
 
 def upper_bound_confidence(n, k, coverage):
     """Confidence that ``X(k)`` (k-th smallest of ``n``) is above the ``coverage``-quantile: ``P[Binom(n, p) <= k-1]``."""
-    return float(sst.binom.cdf(k - 1, n, coverage))
+    return float(_binom_cdf(k - 1, n, coverage))
 
 
 def two_sided_confidence(n, r, coverage):
     """Confidence that ``[X(r), X(n+1-r)]`` covers at least ``coverage`` of the distribution: ``P[Binom(n, p) <= n-2r]``."""
     if n - 2 * r < 0:
         return 0.0
-    return float(sst.binom.cdf(n - 2 * r, n, coverage))
+    return float(_binom_cdf(n - 2 * r, n, coverage))
 
 
 def wilks_rank(n, coverage=COVERAGE, confidence=CONFIDENCE, sided="upper"):
@@ -307,12 +345,16 @@ def wilks_rank(n, coverage=COVERAGE, confidence=CONFIDENCE, sided="upper"):
         The rank (for ``"two"`` the lower rank ``r``), or ``None`` if ``n``
         runs are too few even with the sample extreme(s).
     """
-    n = int(n)
+    return _wilks_rank(int(n), float(coverage), float(confidence), str(sided))
+
+
+@functools.lru_cache(maxsize=4096)
+def _wilks_rank(n, coverage, confidence, sided):
     if n <= 0:
         return None
     if sided in ("upper", "lower"):
         k = np.arange(1, n + 1)
-        ok = np.nonzero(sst.binom.cdf(k - 1, n, coverage) >= confidence)[0]
+        ok = np.nonzero(_binom_cdf(k - 1, n, coverage) >= confidence)[0]
         if ok.size == 0:
             return None
         ku = int(k[ok[0]])
@@ -321,7 +363,7 @@ def wilks_rank(n, coverage=COVERAGE, confidence=CONFIDENCE, sided="upper"):
         r = np.arange(1, n // 2 + 1)
         if r.size == 0:
             return None
-        ok = np.nonzero(sst.binom.cdf(n - 2 * r, n, coverage) >= confidence)[0]
+        ok = np.nonzero(_binom_cdf(n - 2 * r, n, coverage) >= confidence)[0]
         return int(r[ok[-1]]) if ok.size else None
     raise ValueError(f"sided must be 'upper', 'lower' or 'two', not {sided!r}")
 
@@ -347,16 +389,21 @@ def runs_needed(coverage=COVERAGE, confidence=CONFIDENCE, sided="one", beyond=0)
         (one-sided) or ``P[Binom(n, p) <= n - 2 (beyond + 1)] >= confidence``
         (two-sided).  99.73 % / 95 %: 1,109 one-sided, 1,756 two-sided.
     """
+    return _runs_needed(float(coverage), float(confidence), str(sided), int(beyond))
+
+
+@functools.lru_cache(maxsize=4096)
+def _runs_needed(coverage, confidence, sided, beyond):
     if not (0 < coverage < 1 and 0 < confidence < 1):
         raise ValueError("coverage and confidence must be in (0, 1)")
     b = int(beyond)
     if sided in ("one", "upper", "lower"):
         def conf(n):
-            return sst.binom.cdf(n - 1 - b, n, coverage)
+            return _binom_cdf(n - 1 - b, n, coverage)
         lo = b + 1
     elif sided == "two":
         def conf(n):
-            return sst.binom.cdf(n - 2 * (b + 1), n, coverage)
+            return _binom_cdf(n - 2 * (b + 1), n, coverage)
         lo = 2 * (b + 1)
     else:
         raise ValueError(f"sided must be 'one' or 'two', not {sided!r}")
@@ -378,18 +425,14 @@ def max_coverage(n, confidence=CONFIDENCE, sided="one"):
     One-sided: ``(1 - confidence) ** (1 / n)``; two-sided: the ``p`` solving
     ``1 - p^n - n (1 - p) p^(n-1) = confidence``.  NaN if there are too few runs.
     """
-    from scipy.optimize import brentq
-
     n = int(n)
     if sided in ("one", "upper", "lower"):
         return float((1 - confidence) ** (1.0 / n)) if n >= 1 else np.nan
     if n < 2:
         return np.nan
-    def f(p):
-        return sst.binom.cdf(n - 2, n, p) - confidence
-    if f(1e-12) < 0:
-        return np.nan
-    return float(brentq(f, 1e-12, 1 - 1e-15, xtol=1e-14))
+    # P[Binom(n, p) <= n - 2] = 1 - P[X >= n - 1] = 1 - I_p(n - 1, 2) (regularized incomplete beta),
+    # so the p with confidence c solves I_p(n - 1, 2) = 1 - c
+    return float(_sp.betaincinv(n - 1, 2, 1 - confidence))
 
 
 def tolerance_bound(values, coverage=COVERAGE, confidence=CONFIDENCE, sided="upper"):
@@ -485,11 +528,19 @@ def planning_table(coverages=(0.90, 0.95, 0.99, 0.9973, 0.999), confidences=(0.9
 
 
 def clopper_pearson(k, n, confidence=0.95):
-    """Exact two-sided binomial interval of a proportion ``k / n`` (scipy ``binomtest(...).proportion_ci``)."""
+    """Exact two-sided (Clopper-Pearson) interval of a proportion ``k / n``.
+
+    The Beta quantiles at ``(1 - confidence) / 2`` on each side, as
+    ``scipy.stats.binomtest(k, n).proportion_ci(method="exact")`` computes them.
+    """
     if n <= 0:
         return (np.nan, np.nan)
-    ci = sst.binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="exact")
-    return (float(ci.low), float(ci.high))
+    # scipy.stats.binomtest(k, n).proportion_ci(method="exact"): Beta quantiles at (1 - confidence) / 2 each side
+    k, n = int(k), int(n)
+    a = (1 - confidence) / 2
+    low = 0.0 if k == 0 else float(_beta_ppf(a, k, n - k + 1))
+    high = 1.0 if k == n else float(_beta_ppf(1 - a, k + 1, n - k))
+    return (low, high)
 
 
 def failure_rate(data, confidence=0.95):
@@ -621,7 +672,7 @@ def _evaluate(req, data, coverage=None, confidence=None):
     allowed = (n - ku) if ku is not None else None
     r["allowed_violations"] = allowed if allowed is not None else pd.NA  # no rank: no count is allowed
     s = n - v
-    r["p_lower"] = float(sst.beta.ppf(1 - g, s, v + 1)) if s > 0 else 0.0
+    r["p_lower"] = float(_beta_ppf(1 - g, s, v + 1)) if s > 0 else 0.0
     # the order statistic of the checked quantity that is compared with the limit
     if o in runs.columns:
         x = runs[o].astype(float)
@@ -636,8 +687,8 @@ def _evaluate(req, data, coverage=None, confidence=None):
             q, kind = (-x).where(okmask & np.isfinite(x), np.inf).to_numpy(), "lower bound"
         qs = np.sort(q)
     # shown violated: the one-sided Clopper-Pearson upper bound on P(meet) is below the coverage
-    r["p_upper"] = float(sst.beta.ppf(g, s + 1, v)) if v > 0 else 1.0
-    shown_violated = v > 0 and float(sst.binom.cdf(s, n, p)) < 1 - g
+    r["p_upper"] = float(_beta_ppf(g, s + 1, v)) if v > 0 else 1.0
+    shown_violated = v > 0 and float(_binom_cdf(s, n, p)) < 1 - g
     counted = f"{v} of {n} runs violate it ({r['n_failed']} failed runs counted, {r['n_violations_ok']} successful runs outside the limit)"
     cp = (f"P(meet) in [{r['p_lower'] * 100:.3f} %, {r['p_upper'] * 100:.3f} %] "
           f"(one-sided Clopper-Pearson bounds at {g * 100:g} % each)")
@@ -728,7 +779,7 @@ def r_critical(n, alpha=0.05):
     """|Pearson r| below which a correlation of ``n`` pairs is not distinguishable from zero (two-sided t test)."""
     if n is None or n < 4:
         return np.nan
-    t = sst.t.ppf(1 - alpha / 2, n - 2)
+    t = _sp.stdtrit(n - 2, 1 - alpha / 2)  # Student t quantile (scipy.stats.t.ppf)
     return float(t / math.sqrt(n - 2 + t * t))
 
 
@@ -853,7 +904,9 @@ def compare(a, b, outputs=None, rtol=1e-9):
         xa = A.ok[o].dropna().to_numpy(float) if o in A.ok else np.array([])
         xb = B.ok[o].dropna().to_numpy(float) if o in B.ok else np.array([])
         if xa.size and xb.size:
-            res = sst.ks_2samp(xa, xb)
+            from scipy.stats import ks_2samp  # only a comparison pays scipy.stats' import
+
+            res = ks_2samp(xa, xb)
             ks.append({"output": o, "n_a": xa.size, "n_b": xb.size, "ks_statistic": float(res.statistic),
                        "p_value": float(res.pvalue)})
         else:

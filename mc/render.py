@@ -1,0 +1,142 @@
+"""Draw a report's figures to PNG bytes, in two processes where two cores are free.
+
+A figure costs the report far more than its statistics (matplotlib lays out
+and rasterizes every tick label, legend and annotation), and the figures are
+independent of each other.  :func:`render` draws a list of figure jobs
+(callables returning a :class:`matplotlib.figure.Figure`):
+
+* ``workers = 1``: one after the other, in this process;
+* ``workers = 2`` (the default where the process may run on two or more
+  cores): this process and one child forked from it take the jobs from a
+  shared counter, largest first.  The child inherits the imported modules and
+  the dataset (nothing is pickled but the PNG bytes it sends back), so the
+  process start costs a fork (milliseconds), not an interpreter start and
+  matplotlib's import (a second or more).
+
+The bytes do not depend on which process drew a figure (same code, same
+state, same fonts): the report is identical with any number of workers.  A
+job that raises gives its traceback instead of bytes; a child that dies or
+stops answering leaves its unfinished jobs to this process.  Fork is used
+only where the OS provides it (Linux, macOS); elsewhere the figures are drawn
+serially.
+
+``MC_REPORT_JOBS=1`` in the environment (or ``workers=1``) draws serially.
+"""
+from __future__ import annotations
+
+import io
+import os
+import traceback
+import warnings
+
+#: PNG resolution of every report figure (the report page is 1250 px wide at most; figures are 8-16 in)
+DPI = 100
+#: how long the parent waits for the child's next figure before drawing the rest itself (s)
+CHILD_TIMEOUT_S = 300.0
+
+
+def default_workers():
+    """2 where this process may use two or more cores and fork exists; 1 otherwise (or ``MC_REPORT_JOBS``)."""
+    env = os.environ.get("MC_REPORT_JOBS", "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            return 1
+    if not hasattr(os, "fork"):
+        return 1
+    try:
+        ncpu = len(os.sched_getaffinity(0))
+    except AttributeError:  # macOS
+        ncpu = os.cpu_count() or 1
+    return 2 if ncpu >= 2 else 1
+
+
+def draw(job):
+    """``(png_bytes, None)`` or ``(None, traceback text)`` for one job (a callable returning a Figure)."""
+    import matplotlib.pyplot as plt
+
+    fig = None
+    try:
+        fig = job()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI)
+        return buf.getvalue(), None
+    except Exception:
+        return None, traceback.format_exc()
+    finally:
+        if fig is not None:
+            plt.close(fig)
+
+
+def render(jobs, weights=None, workers=None):
+    """Draw every job; return a list of ``(png_bytes or None, error text or None)`` in the jobs' order.
+
+    Parameters
+    ----------
+    jobs : list of callables returning a Figure
+    weights : list of float, optional
+        Relative cost of each job (e.g. its number of panels): the largest are
+        started first so that the two processes finish together.
+    workers : int, optional
+        1 or 2 (default :func:`default_workers`).
+    """
+    n = len(jobs)
+    workers = default_workers() if workers is None else max(1, int(workers))
+    if workers < 2 or n < 2 or not hasattr(os, "fork"):
+        return [draw(j) for j in jobs]
+    order = sorted(range(n), key=lambda i: -(weights[i] if weights else 1.0))
+    return _render_two(jobs, order)
+
+
+def _render_two(jobs, order):
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    counter = ctx.Value("i", 0)
+    recv, send = ctx.Pipe(duplex=False)
+
+    def take():
+        with counter.get_lock():
+            k = counter.value
+            counter.value = k + 1
+        return order[k] if k < len(order) else None
+
+    def child():
+        try:
+            while (i := take()) is not None:
+                send.send((i,) + draw(jobs[i]))
+        finally:
+            send.send(None)
+            send.close()
+
+    results = {}
+    with warnings.catch_warnings():
+        # Python >= 3.12 warns that forking a multi-threaded process (Arrow's and BLAS's idle pools) may deadlock
+        # the child; the child only draws with matplotlib and numpy, and its work falls back to this process if
+        # it stops answering (CHILD_TIMEOUT_S).
+        warnings.simplefilter("ignore", DeprecationWarning)
+        proc = ctx.Process(target=child, daemon=True)
+        try:
+            proc.start()
+        except OSError:  # no fork (memory, limits): draw here
+            return [draw(j) for j in jobs]
+    send.close()
+    while (i := take()) is not None:
+        results[i] = draw(jobs[i])
+    try:
+        while True:
+            if not recv.poll(CHILD_TIMEOUT_S):
+                break
+            msg = recv.recv()
+            if msg is None:
+                break
+            results[msg[0]] = (msg[1], msg[2])
+    except (EOFError, OSError):  # the child died: what it did not send is drawn below
+        pass
+    recv.close()
+    proc.join(5)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join()
+    return [results[i] if i in results else draw(jobs[i]) for i in range(len(jobs))]
