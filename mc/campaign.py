@@ -10,7 +10,7 @@ of runs, a seed, a sampling method and its dispersions::
                                          # inline [scenario] table (a scenario file's keys)
     runs = 500                           # > 0 (omitted when the sampling method's design fixes it)
     seed = 20240501                      # integer >= 0
-    sampling = "random"                  # "random" | "lhs" | "sobol" | "sobol-indices" | "morris"
+    sampling = "random"                  # "random" | "lhs" | "sobol" | "sobol-indices" | "morris" | "grid"
                                          # (see mc.sampling.METHODS)
     chunk_size = 50                      # optional: runs per chunk / part file
 
@@ -67,6 +67,31 @@ Dispersions then start from the overridden nominal.  The manifest stores the
 overrides (``overrides``) next to the scenario's text, and ``rerun`` applies
 them again.
 
+Grids (``sampling = "grid"``, envelope studies): each ``[[dispersion]]`` gives
+its *levels* instead of a distribution, in the parameter's units::
+
+    [[dispersion]]
+    name = "speed"
+    path = "release.speed_m_s"
+    levels = [200.0, 300.0, 500.0, 800.0]   # strictly increasing numbers
+
+    [[dispersion]]
+    name = "altitude"
+    path = "target.altitude_m"
+    start = 250000.0                        # or: num evenly spaced levels from start
+    stop = 450000.0                         # to stop, both included (numpy.linspace)
+    num = 9
+
+The runs are the full factorial of the levels, the first dispersion varying
+slowest and the last fastest (:func:`mc.sampling.grid_points`; run ``i`` holds
+level ``numpy.unravel_index(i, shape)``); the run count is the product of the
+level counts, so ``runs`` may be left out (a ``runs`` in the file or ``--runs``
+on the command line that disagrees with it is refused).  Each level must lie in
+the parameter's domain (the scenario loader's rule for that key).  A grid has no
+distributions: no ``distribution`` key, no ``[correlation]``; the ``seed`` still
+seeds the per-run sensor noise.  The manifest's ``grid`` entry gives the
+dispersions, their levels, the shape and the order.
+
 In the dataset each (path, target) pair is one column: the truth parameter is
 named by its path (``vehicle.stage[1].isp_s``), the guidance's knowledge by
 ``knowledge.`` + path.  The manifest's ``inputs`` list gives for each column its
@@ -84,7 +109,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .sampling import METHODS, design_seeds, gaussian_copula, unit_cube
+from .sampling import GRID_ORDER, METHODS, design_seeds, gaussian_copula, unit_cube
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
@@ -118,6 +143,7 @@ class Dispersion:
     applies_to: str
     spec: dict
     dist: object = field(repr=False)
+    levels: list = None  # sampling = "grid": the levels (parameter units, strictly increasing)
 
     def columns(self):
         """(column, path, target) of every dataset column this dispersion fills."""
@@ -172,8 +198,17 @@ class Campaign:
                             "dispersion": d.name, "distribution": d.spec, "unit": unit_of(path)})
         return out
 
+    @property
+    def grid_shape(self):
+        """The level counts of a grid campaign, in file order (``None`` for other samplings)."""
+        return tuple(len(d.levels) for d in self.dispersions) if self.sampling == "grid" else None
+
     def sample(self):
         """Draw every input of every run up front.
+
+        The method's points (:data:`mc.sampling.METHODS`) are unit-cube points
+        mapped through each dispersion's ``ppf``, or, for a method whose
+        dispersions give levels (``grid``), the values themselves.
 
         Returns
         -------
@@ -185,8 +220,10 @@ class Campaign:
         if self.corr_names:
             U = gaussian_copula(U, [names.index(n) for n in self.corr_names], self.corr_matrix)
         values = {}
+        levels = METHODS[self.sampling].gives == "levels"
         for j, d in enumerate(self.dispersions):
-            x = np.asarray(d.dist.ppf(U[:, j]), dtype=np.float64)
+            x = np.ascontiguousarray(U[:, j], dtype=np.float64) if levels else np.asarray(d.dist.ppf(U[:, j]),
+                                                                                           dtype=np.float64)
             for col, _, _ in d.columns():
                 values[col] = x
         seeds = design_seeds(self.sampling, self.seed, names, self.runs, self.sampling_options)
@@ -203,7 +240,8 @@ class Campaign:
             "scenario_inline": self.scenario_inline,
             "seed": self.seed,
             "sampling": self.sampling,
-            **({"sampling_options": self.sampling_options} if self.sampling_options else {}),
+            **({"sampling_options": self.sampling_options}
+               if self.sampling_options and METHODS[self.sampling].gives == "distribution" else {}),
             "n_runs": self.runs,
             "chunk_size": self.chunk_size,
             "overrides": self.overrides,
@@ -212,6 +250,10 @@ class Campaign:
             "correlation": {"names": self.corr_names, "matrix": self.corr_matrix} if self.corr_names else None,
             "requirements": self.requirements,
             "output": self.output,
+            **({"grid": {"dispersions": [d.name for d in self.dispersions],
+                         "levels": [list(d.levels) for d in self.dispersions],
+                         "shape": list(self.grid_shape), "order": GRID_ORDER}}
+               if self.sampling == "grid" else {}),
         }
 
 
@@ -378,7 +420,82 @@ def _load_scenario(file, data, overrides=None):
     raise InputError(file, "scenario", f"must be a path (string) or an inline table, got {type(sc).__name__}")
 
 
-def _dispersions(file, data, scenario):
+def _number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _domain_error(path, target, value):
+    """The scenario loader's rule that ``value`` breaks for parameter ``path``, or ``None``."""
+    from .scenario import SECTIONS, XYZ
+
+    segs = path.split(".")
+    m = re.match(r"^stage\[\d+\]$", segs[1]) if segs[0] == "vehicle" and len(segs) == 3 else None
+    if m:
+        spec, leaf = SECTIONS["knowledge_stage" if target == "guidance" else "stage"], segs[2]
+    elif len(segs) == 3 and segs[2] in XYZ:
+        return None  # a vector component: any finite number
+    else:
+        spec, leaf = SECTIONS.get(segs[0], {}), segs[-1]
+    entry = spec.get(leaf)
+    check = entry[3] if entry else None
+    return check(float(value)) if check is not None else None
+
+
+def _levels(file, key, d, columns, scenario):
+    """The levels of a grid dispersion: ``levels = [...]`` or ``start``/``stop``/``num`` (linspace)."""
+    if "distribution" in d:
+        raise InputError(file, f"{key}.distribution", "sampling = \"grid\" takes levels, not a distribution "
+                                                      "(give levels = [...] or start/stop/num)")
+    form = [k for k in ("start", "stop", "num") if k in d]
+    if "levels" in d and form:
+        raise InputError(file, f"{key}.{form[0]}", "give either levels = [...] or start/stop/num, not both")
+    if "levels" in d:
+        where = f"{key}.levels"
+        lv = d["levels"]
+        if not isinstance(lv, list):
+            raise InputError(file, where, f"must be an array of numbers, got {type(lv).__name__} {lv!r}")
+        if not lv:
+            raise InputError(file, where, "is empty: a grid dimension needs at least one level")
+        for v in lv:
+            if not _number(v) or not math.isfinite(v):
+                raise InputError(file, where, f"must be finite numbers, got {v!r}")
+        lv = [float(v) for v in lv]
+        for a, b in zip(lv, lv[1:]):
+            if b == a:
+                raise InputError(file, where, f"lists {a!r} twice: levels must be strictly increasing")
+            if b < a:
+                raise InputError(file, where, f"is not sorted ({a!r} before {b!r}): levels must be strictly "
+                                              "increasing")
+    elif form:
+        for k in ("start", "stop", "num"):
+            if k not in d:
+                raise InputError(file, f"{key}.{k}", "missing: start/stop/num need all three")
+        start, stop, num = d["start"], d["stop"], d["num"]
+        for k, v in (("start", start), ("stop", stop)):
+            if not _number(v) or not math.isfinite(v):
+                raise InputError(file, f"{key}.{k}", f"must be a finite number, got {v!r}")
+        if not isinstance(num, int) or isinstance(num, bool) or num < 1:
+            raise InputError(file, f"{key}.num", f"must be an integer >= 1, got {num!r}")
+        if num == 1 and start != stop:
+            raise InputError(file, f"{key}.num", f"num = 1 gives one level: start ({start!r}) must equal stop "
+                                                 f"({stop!r})")
+        if num > 1 and not start < stop:
+            raise InputError(file, f"{key}.stop", f"must be > start (start = {start!r}, stop = {stop!r}): "
+                                                  "levels must be strictly increasing")
+        lv = [float(x) for x in np.linspace(float(start), float(stop), num)]
+        where = f"{key}.start"
+    else:
+        raise InputError(file, f"{key}.levels", "missing: sampling = \"grid\" needs levels = [...] or "
+                                                "start/stop/num")
+    for _, p, target in columns:
+        for v in lv:
+            msg = _domain_error(p, target, v)
+            if msg:
+                raise InputError(file, where, f"level {v!r} is outside the domain of {p!r} ({msg})")
+    return lv
+
+
+def _dispersions(file, data, scenario, gives="distribution"):
     from .distributions import make_distribution
 
     lst = data["dispersion"]
@@ -386,15 +503,20 @@ def _dispersions(file, data, scenario):
         raise InputError(file, "dispersion", "must be an array of tables ([[dispersion]])")
     if not lst:
         raise InputError(file, "dispersion", "needs at least one [[dispersion]]")
-    allowed = {"name", "path", "paths", "applies_to", "distribution", "description"}
+    allowed = {"name", "path", "paths", "applies_to", "description"}
+    allowed |= {"distribution"} if gives == "distribution" else {"levels", "start", "stop", "num"}
     names, seen = set(), {}
     out = []
     truth_nom, know_nom = scenario.parameters(), scenario.knowledge()
     for i, d in enumerate(lst, start=1):
         key = f"dispersion[{i}]"
         for k in d:
+            if gives == "levels" and k == "distribution":
+                continue  # refused below with a grid-specific message
             if k not in allowed:
-                raise InputError(file, f"{key}.{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+                hint = (f" (levels are for sampling = \"grid\"; sampling {data.get('sampling')!r} takes a "
+                        "distribution)" if k in ("levels", "start", "stop", "num") else "")
+                raise InputError(file, f"{key}.{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})" + hint)
         if ("path" in d) == ("paths" in d):
             raise InputError(file, f"{key}.path", "give exactly one of path = \"...\" or paths = [...]")
         if "path" in d:
@@ -422,6 +544,10 @@ def _dispersions(file, data, scenario):
                 raise InputError(file, f"{key}.path", f"{target} parameter {p!r} is already dispersed by "
                                                       f"dispersion {seen[col]!r}")
             seen[col] = name
+        if gives == "levels":
+            lv = _levels(file, key, d, tmp.columns(), scenario)
+            out.append(Dispersion(name, list(paths), applies, {"levels": lv}, None, lv))
+            continue
         noms = set()
         for _, p, target in tmp.columns():
             noms.add((truth_nom if target == "truth" else know_nom)[p])
@@ -589,9 +715,9 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
     chunk = _int(file, "chunk_size", data.get("chunk_size", DEFAULT_CHUNK), 1)
     overrides = check_overrides(file, data.get("overrides"))
     scenario, sfile, stext, inline = _load_scenario(file, data, overrides)
-    disp = _dispersions(file, data, scenario)
+    disp = _dispersions(file, data, scenario, method.gives)
     names = [d.name for d in disp]
-    opts = {}
+    opts = {"levels": [d.levels for d in disp]} if method.gives == "levels" else {}
     if method.table is not None:
         if method.table not in data:
             raise InputError(file, method.table, f"missing: sampling = {sampling!r} takes its options from "
@@ -599,10 +725,18 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
         opts = method.options(file, data[method.table], names)
     if method.design:
         n = method.runs(opts, names)
-        if runs is not None:
+        if method.gives == "levels":  # a grid: the run count is the product of the level counts
+            how = " x ".join(str(len(d.levels)) for d in disp) + f" = {n}"
+            if runs is not None and runs != n:
+                raise InputError("command line", "--runs", f"sampling = {sampling!r} fixes the run count "
+                                                           f"({how}); leave --runs out")
+            if "runs" in data and _int(file, "runs", data["runs"], 1) != n:
+                raise InputError(file, "runs", f"is {data['runs']} but sampling = {sampling!r} fixes the run "
+                                               f"count ({how}): remove runs or set runs = {n}")
+        elif runs is not None:
             raise InputError("command line", "--runs", f"not used with sampling = {sampling!r}: its design "
                                                        f"has {n} runs, set by [{method.table}] in {file}")
-        if "runs" in data:
+        elif "runs" in data:
             r = _int(file, "runs", data["runs"], 1)
             if r != n:
                 raise InputError(file, "runs", f"is {r}, but sampling = {sampling!r} with these options and "

@@ -41,6 +41,18 @@ how its points are drawn, which campaign-file table holds its options, how
 many runs its design has, the noise seeds of its runs, and whether a
 ``[correlation]`` block can apply.
 
+``grid``
+    Not random: each dispersion gives its *levels* (values in the parameter's
+    units) and the runs are the full factorial of them (:func:`grid_points`),
+    in row-major order: **the first dispersion varies slowest, the last
+    fastest** (as nested loops in file order, :func:`itertools.product`, C
+    order).  Run ``i`` holds level ``idx[j]`` of dispersion ``j`` with ``idx =
+    numpy.unravel_index(i, shape)``, ``shape`` the level counts in file order;
+    the run count is their product.  Its row of :data:`METHODS` says that the
+    dispersions give levels (``gives = "levels"``): its points are the values
+    themselves, not mapped through a ``ppf``.  Envelope studies (release speed
+    x target altitude, ...) are grids.
+
 No global random state is used anywhere.
 """
 from __future__ import annotations
@@ -146,6 +158,41 @@ def clip_open(U):
     return np.clip(U, _U53 * 0.5, 1.0 - _U53 * 0.5)
 
 
+#: the grid's run order, in words (stored in grid datasets' manifests)
+GRID_ORDER = ("row-major: the first dispersion varies slowest, the last fastest; "
+              "run id = numpy.ravel_multi_index(level indices, shape)")
+
+
+def grid_points(levels):
+    """The full factorial of some level lists, one row per run, in :data:`GRID_ORDER`.
+
+    Parameters
+    ----------
+    levels : sequence of sequences of float
+        The levels of each dimension (dispersion), in file order.
+
+    Returns
+    -------
+    ndarray (prod(len(l)), len(levels)), float64
+        Row ``i`` is ``[levels[j][idx[j]] for j]`` with ``idx = numpy.unravel_index(i, shape)``:
+        the first dimension varies slowest.
+    """
+    lv = [np.asarray(x, dtype=np.float64) for x in levels]
+    if not lv:
+        return np.zeros((1, 0))
+    shape = tuple(len(x) for x in lv)
+    idx = np.indices(shape).reshape(len(lv), -1)  # C order: the last index runs fastest
+    return np.stack([x[i] for x, i in zip(lv, idx)], axis=1)
+
+
+def _grid(seed, names, n, options):
+    return grid_points(options["levels"])
+
+
+def _grid_runs(options, names):
+    return int(np.prod([len(x) for x in options["levels"]], dtype=np.int64))
+
+
 def _lazy(module, attr):
     """A function of another module, imported on first call (SALib is loaded only by the methods using it)."""
     def call(*args, **kwargs):
@@ -177,6 +224,9 @@ class Method:
     seeds: Optional[Callable] = None
     #: why a ``[correlation]`` block is refused with this method; None: the Gaussian copula applies
     refuses_correlation: Optional[str] = None
+    #: what each ``[[dispersion]]`` gives: ``"distribution"`` (``points`` are unit-cube points mapped
+    #: through its ``ppf``) or ``"levels"`` (``points`` are the values; the options hold the levels)
+    gives: str = "distribution"
 
     @property
     def design(self):
@@ -192,6 +242,8 @@ METHODS = {m.name: m for m in (
     Method("random", _random),
     Method("lhs", _lhs),
     Method("sobol", _sobol),
+    Method("grid", _grid, runs=_grid_runs, gives="levels",
+           refuses_correlation="a grid has no distributions to correlate: it flies every combination of the levels"),
     Method("sobol-indices", _lazy(".sensitivity", "saltelli_points"), table="sensitivity",
            options=_lazy(".sensitivity", "saltelli_options"), runs=_lazy(".sensitivity", "saltelli_runs"),
            seeds=_lazy(".sensitivity", "saltelli_seeds"), refuses_correlation=_INDEPENDENT),
