@@ -901,6 +901,7 @@ SECTIONS = [
     Section("requirements", "Requirements", _sec_requirements),
     Section("failures", "Failures", _sec_failures),
     Section("summary", "Output statistics", _sec_summary),
+    Section("envelope", "Envelope", "mc.envelope:report_section", applies="mc.envelope:report_applies"),
     Section("correlations", "Correlations", _sec_correlations),
     Section("figures", "Figures", _sec_figures),
     Section("thesis", "Comparison with the thesis (Section 4.2.2)", _sec_thesis),

@@ -1,0 +1,554 @@
+"""The Envelope section of the report: where a grid campaign reaches orbit, and with what margin.
+
+A grid campaign (``sampling = "grid"``, :mod:`mc.campaign`) flies every
+combination of a few parameters' levels.  When one to three of its dispersions
+have more than one level (the *axes*; a single-level dimension is a constant),
+:func:`report_section` maps over them
+
+* the **run status** of every grid point: ``ok`` and each failure reason, in
+  fixed categorical colours (:data:`STATUS_COLOURS`) with a legend;
+* the **propellant margin** of the runs that reached orbit (output
+  ``propellant_margin``: the propellant left in the burning stage at cut-off,
+  kg; its delta-v ``dv_margin`` is tabulated);
+
+each with the **boundary** where orbit stops being reached: the cell edges
+between a grid point that reached orbit and a neighbour (along an axis) that
+did not (:func:`boundary_segments`).  Axes: the first axis is the x axis, the
+second the y axis, panels over the third; a single axis is a line plot (the
+margin against the level, each point coloured by its status, the boundary as
+vertical lines).  Cells are drawn centred on their levels, their edges half way
+to the neighbouring levels.
+
+With ``mc report A --compare B`` (``r.other``) and B a grid over the same axes,
+the two datasets' maps are drawn side by side with the difference of their
+margins (B - A where both reach orbit) and the grid points only one of them
+reaches.  B may be the free optimum's reach over the same grid
+(``python -m mc reach``, :mod:`mc.reach`), the vehicle's performance limit.
+
+The reach table gives, along the y axis (or the single axis) for every other
+combination of levels, the lowest and highest level that reached orbit and the
+margin there: "where the law stops", at the grid's resolution.
+"""
+from __future__ import annotations
+
+import html
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+#: the margin outputs (core.params.OUTPUTS) the section maps and tabulates
+MARGIN = "propellant_margin"
+DV_MARGIN = "dv_margin"
+MISSING = "missing"
+#: fixed colours of the statuses (the same in every figure and report); others get the spare colours
+STATUS_COLOURS = {
+    "ok": "#2ca02c",
+    "propellant_depleted": "#ff7f0e",
+    "missed_orbit": "#d62728",
+    "ground_impact": "#8c564b",
+    "guidance_not_converged": "#9467bd",
+    "guidance_singular": "#bcbd22",
+    "non_finite_state": "#e377c2",
+    "time_limit": "#7f7f7f",
+    "exception": "#17becf",
+    "invalid_input": "#aec7e8",
+    "out_of_reach": "#ffbb78",
+    "not_converged": "#c5b0d5",
+    MISSING: "#ffffff",
+}
+_SPARE = ("#98df8a", "#ff9896", "#c49c94", "#f7b6d2", "#c7c7c7", "#dbdb8d", "#9edae5", "#393b79")
+
+
+@dataclass
+class Axis:
+    name: str  # dispersion name
+    column: str  # the dataset column holding its level (its first path)
+    levels: np.ndarray
+    unit: str
+    scale: float = 1.0  # display: value / scale in display_unit
+    display_unit: str = ""
+
+    @property
+    def label(self):
+        u = f" ({self.display_unit})" if self.display_unit and self.display_unit != "-" else ""
+        return f"{self.column}{u}"
+
+    def show(self, v):
+        return np.asarray(v, dtype=float) / self.scale
+
+
+@dataclass
+class Grid:
+    """The axes (dimensions with more than one level) and constants of a grid dataset."""
+
+    axes: list
+    constants: dict  # column -> its single level
+
+    @property
+    def shape(self):
+        return tuple(len(a.levels) for a in self.axes)
+
+
+def _display(unit, levels):
+    big = np.nanmax(np.abs(levels)) if len(levels) else 0.0
+    if unit == "m" and big >= 1e4:
+        return 1e3, "km"
+    if unit == "kg" and big >= 1e5:
+        return 1e3, "t"
+    return 1.0, unit
+
+
+def grid_of(ds):
+    """The :class:`Grid` of a dataset, or ``None`` if it is not a grid campaign's (manifest ``grid``)."""
+    m = ds.manifest or {}
+    g = m.get("grid")
+    if not isinstance(g, dict) or m.get("sampling", "grid") != "grid":
+        return None
+    names, levels = g.get("dispersions") or [], g.get("levels") or []
+    if len(names) != len(levels):
+        return None
+    col = {}
+    units = {}
+    for i in m.get("inputs") or []:
+        if i.get("dispersion") in names and i.get("dispersion") not in col and i.get("column") in ds.runs.columns:
+            col[i["dispersion"]] = i["column"]
+            units[i["dispersion"]] = i.get("unit") or ""
+    axes, const = [], {}
+    for n, lv in zip(names, levels):
+        if n not in col:
+            return None
+        lv = np.asarray(lv, dtype=float)
+        if len(lv) == 1:
+            const[col[n]] = float(lv[0])
+        else:
+            s, du = _display(units[n], lv)
+            axes.append(Axis(n, col[n], lv, units[n], s, du))
+    return Grid(axes, const)
+
+
+def report_applies(r, ds):
+    """The section belongs in reports of grid campaigns over one to three axes."""
+    g = grid_of(ds)
+    return g is not None and 1 <= len(g.axes) <= 3
+
+
+# ---- gridding ---------------------------------------------------------------------------------
+def cell_index(grid, runs):
+    """For each run, its level index along every axis (``(n, n_axes)`` int, -1 where a value is no level)."""
+    idx = np.full((len(runs), len(grid.axes)), -1, dtype=np.int64)
+    for j, a in enumerate(grid.axes):
+        v = runs[a.column].to_numpy(dtype=float)
+        k = np.clip(np.searchsorted(a.levels, v), 0, len(a.levels) - 1)
+        hit = a.levels[k] == v
+        idx[hit, j] = k[hit]
+    return idx
+
+
+def gridded(grid, runs, column, fill=np.nan):
+    """The values of ``column`` on the grid (shape ``grid.shape``; ``fill`` where no run is)."""
+    src = runs[column].to_numpy()
+    out = np.full(grid.shape, fill, dtype=object if src.dtype == object else float)
+    idx = cell_index(grid, runs)
+    good = (idx >= 0).all(axis=1)
+    out[tuple(idx[good].T)] = src[good]
+    return out
+
+
+def status_grid(grid, runs):
+    """The status of every grid point (``"missing"`` where the dataset has no run there)."""
+    return gridded(grid, runs.assign(status=runs["status"].astype(str)), "status", fill=MISSING)
+
+
+def reached(status):
+    """``1`` where a grid point reached orbit, ``0`` where it was flown and did not, ``-1`` where it is missing."""
+    s = np.asarray(status, dtype=object)
+    return np.where(s == MISSING, -1, np.where(s == "ok", 1, 0)).astype(np.int8)
+
+
+def cell_edges(levels):
+    """Edges of the cells centred on ``levels``: half way between neighbours, half a spacing beyond the ends."""
+    lv = np.asarray(levels, dtype=float)
+    if len(lv) == 1:
+        h = 0.5 * max(abs(lv[0]), 1.0) * 0.1
+        return np.array([lv[0] - h, lv[0] + h])
+    mid = 0.5 * (lv[1:] + lv[:-1])
+    return np.concatenate([[lv[0] - (mid[0] - lv[0])], mid, [lv[-1] + (lv[-1] - mid[-1])]])
+
+
+def boundary_segments(ok, x_levels, y_levels):
+    """The boundary where orbit stops being reached on a 2-D grid, as line segments.
+
+    Parameters
+    ----------
+    ok : array (nx, ny) of int
+        :func:`reached` of the status grid: 1 reached orbit, 0 flown and did
+        not, -1 missing (no boundary is drawn next to a missing point).
+    x_levels, y_levels : arrays (nx,), (ny,)
+        The levels of the two axes (cell centres).
+
+    Returns
+    -------
+    list of ((x0, y0), (x1, y1))
+        One segment per pair of neighbouring grid points (along x or along y)
+        of which exactly one reached orbit: the shared edge of their cells, at
+        :func:`cell_edges`.  Their union is the boundary of the reached region.
+    """
+    ok = np.asarray(ok)
+    xe, ye = cell_edges(x_levels), cell_edges(y_levels)
+    seg = []
+    nx, ny = ok.shape
+    for i in range(nx - 1):  # neighbours along x share the vertical edge x = xe[i + 1]
+        for j in range(ny):
+            if {int(ok[i, j]), int(ok[i + 1, j])} == {0, 1}:
+                seg.append(((xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1])))
+    for i in range(nx):  # neighbours along y share the horizontal edge y = ye[j + 1]
+        for j in range(ny - 1):
+            if {int(ok[i, j]), int(ok[i, j + 1])} == {0, 1}:
+                seg.append(((xe[i], ye[j + 1]), (xe[i + 1], ye[j + 1])))
+    return seg
+
+
+def boundary_points(ok, levels):
+    """The 1-D boundary: the points half way between neighbouring levels of which exactly one reached orbit."""
+    ok = np.asarray(ok)
+    e = cell_edges(levels)
+    return [float(e[i + 1]) for i in range(len(ok) - 1) if {int(ok[i]), int(ok[i + 1])} == {0, 1}]
+
+
+def reach_table(grid, runs):
+    """Along the y axis (the second axis; the only one in 1-D), the reached levels for every other combination.
+
+    Returns a DataFrame with one row per combination of the other axes' levels:
+    the grid points flown, how many reached orbit, the lowest and highest
+    level reached (NaN if none), whether the reached levels are contiguous, and
+    the propellant margin (kg) and its delta-v (m/s) at the highest.
+    """
+    st = status_grid(grid, runs)
+    ok = reached(st)
+    marg = gridded(grid, runs, MARGIN) if MARGIN in runs.columns else np.full(grid.shape, np.nan)
+    dv = gridded(grid, runs, DV_MARGIN) if DV_MARGIN in runs.columns else np.full(grid.shape, np.nan)
+    ya = 1 if len(grid.axes) > 1 else 0
+    y = grid.axes[ya]
+    others = [j for j in range(len(grid.axes)) if j != ya]
+    rows = []
+    for combo in np.ndindex(*[len(grid.axes[j].levels) for j in others]):
+        sl = [slice(None)] * len(grid.axes)
+        for j, k in zip(others, combo):
+            sl[j] = k
+        o, m_, d_ = ok[tuple(sl)], marg[tuple(sl)], dv[tuple(sl)]
+        row = {grid.axes[j].column: grid.axes[j].levels[k] for j, k in zip(others, combo)}
+        hit = np.flatnonzero(o == 1)
+        row.update({"flown": int((o >= 0).sum()), "reached": int(len(hit)),
+                    f"lowest reached {y.column}": y.levels[hit[0]] if len(hit) else np.nan,
+                    f"highest reached {y.column}": y.levels[hit[-1]] if len(hit) else np.nan,
+                    "contiguous": bool(len(hit) == 0 or hit[-1] - hit[0] + 1 == len(hit)),
+                    f"{MARGIN} at highest (kg)": m_[hit[-1]] if len(hit) else np.nan,
+                    f"{DV_MARGIN} at highest (m/s)": d_[hit[-1]] if len(hit) else np.nan})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+# ---- figures ----------------------------------------------------------------------------------
+def colours_for(statuses):
+    """``{status: colour}``: the fixed colours, then spare ones in order of first appearance."""
+    out, spare = {}, iter(_SPARE)
+    for s in statuses:
+        if s not in out:
+            out[s] = STATUS_COLOURS.get(s) or next(spare, "#000000")
+    return out
+
+
+def _order(statuses):
+    known = list(STATUS_COLOURS)
+    return sorted(set(statuses), key=lambda s: (known.index(s) if s in known else len(known), s))
+
+
+def _panels(grid):
+    """(facet index or None, title) of each panel: one per level of the third axis."""
+    if len(grid.axes) < 3:
+        return [(None, "")]
+    a = grid.axes[2]
+    return [(k, f"{a.column} = {a.show(v):g} {a.display_unit}".rstrip()) for k, v in enumerate(a.levels)]
+
+
+def _plane(arr, k):
+    return arr if k is None else arr[:, :, k]
+
+
+def _draw_boundary(ax, grid, ok2):
+    xs, ys = grid.axes[0], grid.axes[1]
+    for (x0, y0), (x1, y1) in boundary_segments(ok2, xs.levels, ys.levels):
+        ax.plot(xs.show([x0, x1]), ys.show([y0, y1]), color="black", lw=2.2, solid_capstyle="round")
+
+
+def _status_ax(ax, grid, st2, cmap_of, title):
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    xs, ys = grid.axes[0], grid.axes[1]
+    names = _order(st2.ravel())
+    code = np.vectorize(names.index)(st2).astype(float)
+    cm = ListedColormap([cmap_of[n] for n in names])
+    ax.pcolormesh(xs.show(cell_edges(xs.levels)), ys.show(cell_edges(ys.levels)), code.T, cmap=cm,
+                  vmin=-0.5, vmax=len(names) - 0.5, edgecolors="#dddddd", linewidth=0.4)
+    _draw_boundary(ax, grid, reached(st2))
+    ax.set_xlabel(xs.label)
+    ax.set_ylabel(ys.label)
+    ax.set_title(title, fontsize=10)
+    return [Patch(facecolor=cmap_of[n], edgecolor="#999999", label=n) for n in names]
+
+
+def _margin_ax(ax, grid, st2, m2, title, vmin, vmax, annotate, cmap="viridis", diff=False):
+    xs, ys = grid.axes[0], grid.axes[1]
+    show = np.where(reached(st2) == 1, m2.astype(float), np.nan) if not diff else m2.astype(float)
+    xe, ye = xs.show(cell_edges(xs.levels)), ys.show(cell_edges(ys.levels))
+    ax.set_facecolor("#eeeeee")
+    mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(show).T, cmap=cmap, vmin=vmin, vmax=vmax,
+                         edgecolors="#ffffff", linewidth=0.4)
+    if annotate:
+        for i, x in enumerate(xs.show(xs.levels)):
+            for j, y in enumerate(ys.show(ys.levels)):
+                if np.isfinite(show[i, j]):
+                    dark = (abs(show[i, j]) > 0.6 * vmax) if diff else show[i, j] < (vmin + vmax) / 2
+                    ax.text(x, y, f"{show[i, j]:.0f}", ha="center", va="center", fontsize=7,
+                            color="white" if dark else "black")
+    if not diff:
+        _draw_boundary(ax, grid, reached(st2))
+    ax.set_xlabel(xs.label)
+    ax.set_ylabel(ys.label)
+    ax.set_title(title, fontsize=10)
+    return mesh
+
+
+def _limits(arrs):
+    v = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrs])
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return 0.0, 1.0
+    lo, hi = float(v.min()), float(v.max())
+    return (lo, hi) if hi > lo else (lo - 1.0, hi + 1.0)
+
+
+def status_map(grid, st, title=""):
+    """The status of every grid point (2-D: a map per panel; the boundary in black)."""
+    import matplotlib.pyplot as plt
+
+    panels = _panels(grid)
+    cmap_of = colours_for(_order(st.ravel()))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels) + 2.2, 4.2), squeeze=False,
+                             layout="constrained")
+    handles = []
+    for ax, (k, t) in zip(axes[0], panels):
+        handles = _status_ax(ax, grid, _plane(st, k), cmap_of, t)
+    names = _order(st.ravel())
+    handles = [h for n in names for h in handles if h.get_label() == n]
+    fig.legend(handles=handles, loc="outside right center", fontsize=8, title="status", title_fontsize=8,
+               frameon=False)
+    fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def margin_map(grid, st, marg, title=""):
+    """Propellant margin (kg) of the grid points that reached orbit; the boundary in black."""
+    import matplotlib.pyplot as plt
+
+    panels = _panels(grid)
+    vmin, vmax = _limits([np.where(reached(st) == 1, marg.astype(float), np.nan)])
+    annotate = np.prod(grid.shape[:2]) <= 150
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels) + 1.2, 4.2), squeeze=False,
+                             layout="constrained")
+    mesh = None
+    for ax, (k, t) in zip(axes[0], panels):
+        mesh = _margin_ax(ax, grid, _plane(st, k), _plane(marg, k), t, vmin, vmax, annotate)
+    fig.colorbar(mesh, ax=list(axes[0]), label=f"{MARGIN} (kg)", fraction=0.04, pad=0.01)
+    fig.suptitle(title + " (grey: orbit not reached)", fontsize=11)
+    return fig
+
+
+def line_plot(grid, series, title=""):
+    """One axis: the margin against the level, each point coloured by its status; boundaries dashed.
+
+    ``series``: list of (label, status (n,), margin (n,)).
+    """
+    import matplotlib.pyplot as plt
+
+    a = grid.axes[0]
+    x = a.show(a.levels)
+    all_st = np.concatenate([np.asarray(s, dtype=object) for _, s, _ in series])
+    cmap_of = colours_for(_order(all_st))
+    fig, ax = plt.subplots(figsize=(8.5, 4.4), layout="constrained")
+    styles = ("-", "--", ":")
+    for n, (lab, st, m) in enumerate(series):
+        st = np.asarray(st, dtype=object)
+        m = np.asarray(m, dtype=float)
+        okm = np.where(st == "ok", m, np.nan)
+        ax.plot(x, okm, styles[n % 3], color="#333333", lw=1.2, label=f"{lab}: {MARGIN}")
+        y0 = np.nanmin(okm) if np.isfinite(okm).any() else 0.0
+        for s in _order(st):
+            sel = st == s
+            ax.scatter(x[sel], np.where(np.isfinite(okm[sel]), okm[sel], y0), s=42, color=cmap_of[s],
+                       edgecolor="black", linewidth=0.5, zorder=3, marker="os^"[n % 3])
+        for b in boundary_points(reached(st), a.levels):
+            ax.axvline(a.show(b), color="black", ls=styles[n % 3], lw=1.5)
+    from matplotlib.patches import Patch
+
+    handles = ax.get_legend_handles_labels()[0] + [Patch(facecolor=cmap_of[s], edgecolor="black", label=s)
+                                                   for s in _order(all_st)]
+    ax.legend(handles=handles, fontsize=8, loc="best")
+    ax.set_xlabel(a.label)
+    ax.set_ylabel(f"{MARGIN} (kg)")
+    ax.set_title(title + " (failed points drawn at the lowest margin; vertical lines: the boundary)", fontsize=10)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+# ---- comparison ------------------------------------------------------------------------------
+def common_grid(ga, gb):
+    """The grid of the levels both datasets share (same axis columns), or ``None`` if the axes differ."""
+    if [a.column for a in ga.axes] != [b.column for b in gb.axes]:
+        return None
+    axes = []
+    for a, b in zip(ga.axes, gb.axes):
+        lv = np.intersect1d(a.levels, b.levels)
+        if len(lv) < 1:
+            return None
+        axes.append(Axis(a.name, a.column, lv, a.unit, a.scale, a.display_unit))
+    return Grid(axes, {})
+
+
+def compare_figures(grid, a, b, name_a, name_b):
+    """Maps of A and B side by side and their difference (B - A margin; points only one reaches)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    sa, sb = status_grid(grid, a), status_grid(grid, b)
+    ma = gridded(grid, a, MARGIN) if MARGIN in a.columns else np.full(grid.shape, np.nan)
+    mb = gridded(grid, b, MARGIN) if MARGIN in b.columns else np.full(grid.shape, np.nan)
+    oa, ob = reached(sa), reached(sb)
+    figs = []
+    if len(grid.axes) == 1:
+        fig = line_plot(grid, [(f"A {name_a}", sa, ma), (f"B {name_b}", sb, mb)], "A and B")
+        figs.append(("envelope_compare", fig, "A (solid line, circles) and B (dashed, squares): margin and status "
+                                              "along the axis, each one's boundary as vertical lines."))
+        return figs
+    panels = _panels(grid)
+    cmap_of = colours_for(_order(np.concatenate([sa.ravel(), sb.ravel()])))
+    fig, axes = plt.subplots(len(panels), 2, figsize=(11.5, 4.2 * len(panels) + 0.5), squeeze=False,
+                             layout="constrained")
+    for row, (k, t) in zip(axes, panels):
+        h = _status_ax(row[0], grid, _plane(sa, k), cmap_of, f"A {name_a} {t}")
+        h += _status_ax(row[1], grid, _plane(sb, k), cmap_of, f"B {name_b} {t}")
+    names = _order(np.concatenate([sa.ravel(), sb.ravel()]))
+    fig.legend(handles=[Patch(facecolor=cmap_of[n], edgecolor="#999", label=n) for n in names],
+               loc="outside lower center", ncol=min(len(names), 6), fontsize=8, frameon=False)
+    figs.append(("envelope_compare_status", fig, "Run status of A and B over the same grid points; black: where "
+                                                 "orbit stops being reached."))
+    both = (oa == 1) & (ob == 1)
+    d = np.where(both, mb.astype(float) - ma.astype(float), np.nan)
+    vmin, vmax = _limits([np.where(oa == 1, ma.astype(float), np.nan), np.where(ob == 1, mb.astype(float), np.nan)])
+    lim = np.nanmax(np.abs(d)) if np.isfinite(d).any() else 1.0
+    lim = lim if lim > 0 else 1.0
+    annotate = np.prod(grid.shape[:2]) <= 150
+    fig, axes = plt.subplots(len(panels), 3, figsize=(17, 4.2 * len(panels) + 0.5), squeeze=False,
+                             layout="constrained")
+    for row, (k, t) in zip(axes, panels):
+        m1 = _margin_ax(row[0], grid, _plane(sa, k), _plane(ma, k), f"A {name_a} {t}", vmin, vmax, annotate)
+        _margin_ax(row[1], grid, _plane(sb, k), _plane(mb, k), f"B {name_b} {t}", vmin, vmax, annotate)
+        m3 = _margin_ax(row[2], grid, _plane(sa, k), _plane(d, k), f"B - A {t}", -lim, lim, annotate,
+                        cmap="RdBu", diff=True)
+        # the points only one of them reaches, over the difference panel
+        only = np.where(_plane(oa, k) == 1, np.where(_plane(ob, k) == 0, 1.0, np.nan),
+                        np.where((_plane(ob, k) == 1) & (_plane(oa, k) == 0), 2.0, np.nan))
+        xs, ys = grid.axes[0], grid.axes[1]
+        row[2].pcolormesh(xs.show(cell_edges(xs.levels)), ys.show(cell_edges(ys.levels)),
+                          np.ma.masked_invalid(only).T, cmap=ListedColormap(["#ff7f0e", "#9467bd"]), vmin=0.5,
+                          vmax=2.5, edgecolors="#ffffff", linewidth=0.4)
+    fig.colorbar(m1, ax=list(axes[:, 1]), label=f"{MARGIN} (kg)", fraction=0.05, pad=0.01)
+    fig.colorbar(m3, ax=list(axes[:, 2]), label="B - A (kg)", fraction=0.05, pad=0.01)
+    fig.legend(handles=[Patch(facecolor="#ff7f0e", label="only A reaches orbit"),
+                        Patch(facecolor="#9467bd", label="only B reaches orbit"),
+                        Patch(facecolor="#eeeeee", label="neither")], loc="outside lower center", ncol=3, fontsize=8,
+               frameon=False)
+    figs.append(("envelope_compare_margin", fig, "Propellant margin of A and B (grey: orbit not reached) and the "
+                                                 "difference B - A where both reach orbit; orange / purple: "
+                                                 "the points only A / only B reaches."))
+    return figs
+
+
+def compare_table(grid, a, b):
+    """Per grid point: both statuses and margins and B - A."""
+    sa, sb = status_grid(grid, a), status_grid(grid, b)
+    ma = gridded(grid, a, MARGIN) if MARGIN in a.columns else np.full(grid.shape, np.nan)
+    mb = gridded(grid, b, MARGIN) if MARGIN in b.columns else np.full(grid.shape, np.nan)
+    rows = []
+    for idx in np.ndindex(*grid.shape):
+        row = {ax.column: ax.levels[k] for ax, k in zip(grid.axes, idx)}
+        row.update({"status A": sa[idx], "status B": sb[idx], "margin A (kg)": ma[idx], "margin B (kg)": mb[idx],
+                    "B - A (kg)": (mb[idx] - ma[idx]) if sa[idx] == "ok" and sb[idx] == "ok" else np.nan})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+# ---- the report section ------------------------------------------------------------------------
+def _describe(grid):
+    return " &times; ".join(f"<code>{html.escape(a.column)}</code> ({len(a.levels)} levels, "
+                            f"{a.show(a.levels[0]):g} to {a.show(a.levels[-1]):g} {html.escape(a.display_unit)})"
+                            for a in grid.axes)
+
+
+def report_section(r, ds):
+    """The Envelope section (see the module docstring); ``r.other`` is the ``--compare`` dataset or ``None``."""
+    grid = grid_of(ds)
+    runs = ds.runs
+    st = status_grid(grid, runs)
+    n_ok = int((st == "ok").sum())
+    n_missing = int((st == MISSING).sum())
+    r.p(f"A grid over {_describe(grid)}: {int(np.prod(grid.shape))} grid points, {n_ok} reached orbit."
+        + (f" Fixed: " + ", ".join(f"<code>{html.escape(c)}</code> = {v:g}" for c, v in grid.constants.items()) + "."
+           if grid.constants else ""))
+    if n_missing:
+        r.warn(f"{n_missing} grid points have no run in this dataset (incomplete campaign): drawn white, "
+               "no boundary next to them.")
+    has_margin = MARGIN in runs.columns
+    if not has_margin:
+        r.warn(f"This dataset has no {MARGIN} output (written by a version of the code before it existed): "
+               "only the status is mapped. Run the campaign again for the margin.")
+    marg = gridded(grid, runs, MARGIN) if has_margin else np.full(grid.shape, np.nan)
+    axes_txt = ("x: " + grid.axes[0].column + (", y: " + grid.axes[1].column if len(grid.axes) > 1 else "")
+                + (", one panel per level of " + grid.axes[2].column if len(grid.axes) > 2 else ""))
+    if len(grid.axes) == 1:
+        r.figure(line_plot(grid, [(ds.name, st, marg)], ds.name), "envelope",
+                 f"Propellant margin at cut-off (kg) of the points that reached orbit, each point coloured by its "
+                 f"status; dashed vertical lines: where orbit stops being reached ({html.escape(axes_txt)}).")
+    else:
+        r.figure(status_map(grid, st, f"{ds.name}: run status"), "envelope_status",
+                 f"Status of every grid point ({html.escape(axes_txt)}). Black line: the boundary where orbit "
+                 "stops being reached (the edges between a point that reached orbit and a neighbour that did not).")
+        if has_margin:
+            r.figure(margin_map(grid, st, marg, f"{ds.name}: {MARGIN} (kg)"), "envelope_margin",
+                     "Propellant left in the burning stage at cut-off (kg), where orbit was reached; grey: not "
+                     "reached. Black line: the same boundary.")
+    r.h(3, "Reach along " + (grid.axes[1] if len(grid.axes) > 1 else grid.axes[0]).column)
+    r.table(reach_table(grid, runs), "envelope_reach", index=False)
+    r.p("The lowest and highest level that reached orbit for every combination of the other axes, at the grid's "
+        "resolution: the true limit lies between the highest level reached and the next one. "
+        "<code>contiguous</code> is false where the reached levels have gaps.", "note")
+    counts = pd.Series(st.ravel()).value_counts().rename_axis("status").rename("grid points").to_frame()
+    r.table(counts, "envelope_status_counts")
+    other = r.other
+    if other is None:
+        return
+    r.h(3, "Against the second dataset")
+    gb = grid_of(other)
+    common = common_grid(grid, gb) if gb is not None else None
+    if common is None:
+        r.p("The second dataset is not a grid over the same axes ("
+            + (", ".join(a.column for a in gb.axes) if gb is not None else "not a grid") + "): no side-by-side maps.")
+        return
+    r.p(f"A = this dataset ({html.escape(ds.name)}), B = {html.escape(other.name)}, on the "
+        f"{int(np.prod(common.shape))} grid points both hold.")
+    for name, fig, cap in compare_figures(common, runs, other.runs, ds.name, other.name):
+        r.figure(fig, name, cap)
+    r.table(compare_table(common, runs, other.runs), "envelope_compare", index=False)
