@@ -19,7 +19,7 @@ import sys
 from .errors import InputError
 
 #: modules that add sub-commands: each has ``register(subparsers)`` and sets ``func``
-PLUGINS = ("mc.cli_campaign", "mc.cli_report", "mc.cli_compare")
+PLUGINS = ("mc.cli_campaign", "mc.cli_report", "mc.cli_compare", "mc.reach")
 
 
 def _fmt_outputs(name, row):

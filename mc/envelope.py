@@ -216,13 +216,48 @@ def boundary_points(ok, levels):
     return [float(e[i + 1]) for i in range(len(ok) - 1) if {int(ok[i]), int(ok[i + 1])} == {0, 1}]
 
 
+def margin_limit(levels, status, margin):
+    """Where the propellant margin reaches zero along one axis: the reach limit between grid levels.
+
+    ``k`` is the highest level that reached orbit.  If the next level has a
+    finite negative margin (a solution that needs more propellant than loaded
+    reports one), the zero is interpolated linearly between the two; otherwise
+    it is extrapolated linearly from the margins at levels ``k - 1`` and ``k``
+    (both reached) and capped at the next level, since the limit lies below the
+    first level not reached.  The last level if it reached orbit (the limit is
+    beyond the grid); ``nan`` if no level did or the margins do not fall.
+
+    Parameters
+    ----------
+    levels : array (n,), increasing
+    status : array (n,) of str
+    margin : array (n,), kg
+    """
+    lv = np.asarray(levels, dtype=float)
+    ok = np.asarray(status, dtype=object) == "ok"
+    m = np.asarray(margin, dtype=float)
+    hit = np.flatnonzero(ok)
+    if not len(hit):
+        return np.nan
+    k = int(hit[-1])
+    if k == len(lv) - 1:
+        return float(lv[k])
+    if np.isfinite(m[k + 1]) and m[k + 1] < 0 <= m[k]:
+        return float(lv[k] + m[k] * (lv[k + 1] - lv[k]) / (m[k] - m[k + 1]))
+    if k >= 1 and ok[k - 1] and np.isfinite(m[k - 1]) and np.isfinite(m[k]) and m[k - 1] > m[k] >= 0:
+        return float(min(lv[k + 1], lv[k] + m[k] * (lv[k] - lv[k - 1]) / (m[k - 1] - m[k])))
+    return np.nan
+
+
 def reach_table(grid, runs):
     """Along the y axis (the second axis; the only one in 1-D), the reached levels for every other combination.
 
     Returns a DataFrame with one row per combination of the other axes' levels:
     the grid points flown, how many reached orbit, the lowest and highest
     level reached (NaN if none), whether the reached levels are contiguous, and
-    the propellant margin (kg) and its delta-v (m/s) at the highest.
+    the level where the margin reaches zero (:func:`margin_limit`: interpolated
+    between grid levels), and the propellant margin (kg) and its delta-v (m/s)
+    at the highest.
     """
     st = status_grid(grid, runs)
     ok = reached(st)
@@ -243,6 +278,7 @@ def reach_table(grid, runs):
                     f"lowest reached {y.column}": y.levels[hit[0]] if len(hit) else np.nan,
                     f"highest reached {y.column}": y.levels[hit[-1]] if len(hit) else np.nan,
                     "contiguous": bool(len(hit) == 0 or hit[-1] - hit[0] + 1 == len(hit)),
+                    f"limit by margin {y.column}": margin_limit(y.levels, st[tuple(sl)], m_),
                     f"{MARGIN} at highest (kg)": m_[hit[-1]] if len(hit) else np.nan,
                     f"{DV_MARGIN} at highest (m/s)": d_[hit[-1]] if len(hit) else np.nan})
         rows.append(row)
@@ -262,6 +298,11 @@ def colours_for(statuses):
 def _order(statuses):
     known = list(STATUS_COLOURS)
     return sorted(set(statuses), key=lambda s: (known.index(s) if s in known else len(known), s))
+
+
+def _panel_width(grid):
+    """Inches per map panel: wider for many x levels (cells stay readable)."""
+    return float(np.clip(0.3 * len(grid.axes[0].levels) + 1.6, 4.6, 9.0))
 
 
 def _panels(grid):
@@ -336,7 +377,7 @@ def status_map(grid, st, title=""):
 
     panels = _panels(grid)
     cmap_of = colours_for(_order(st.ravel()))
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels) + 2.2, 4.2), squeeze=False,
+    fig, axes = plt.subplots(1, len(panels), figsize=(_panel_width(grid) * len(panels) + 2.2, 4.6), squeeze=False,
                              layout="constrained")
     handles = []
     for ax, (k, t) in zip(axes[0], panels):
@@ -356,7 +397,7 @@ def margin_map(grid, st, marg, title=""):
     panels = _panels(grid)
     vmin, vmax = _limits([np.where(reached(st) == 1, marg.astype(float), np.nan)])
     annotate = np.prod(grid.shape[:2]) <= 150
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels) + 1.2, 4.2), squeeze=False,
+    fig, axes = plt.subplots(1, len(panels), figsize=(_panel_width(grid) * len(panels) + 1.2, 4.6), squeeze=False,
                              layout="constrained")
     mesh = None
     for ax, (k, t) in zip(axes[0], panels):
@@ -400,6 +441,62 @@ def line_plot(grid, series, title=""):
     ax.set_ylabel(f"{MARGIN} (kg)")
     ax.set_title(title + " (failed points drawn at the lowest margin; vertical lines: the boundary)", fontsize=10)
     ax.grid(alpha=0.3)
+    return fig
+
+
+def reach_lines(ds):
+    """Along the x axis of a 2-axis grid dataset: the highest y level reached and the margin-zero limit.
+
+    Returns ``(x levels, highest reached y (nan: none), y where the margin reaches zero)``, x and y in
+    the axes' own units (:func:`margin_limit`).
+    """
+    grid = grid_of(ds)
+    xs, ys = grid.axes[0], grid.axes[1]
+    st = status_grid(grid, ds.runs)
+    m = gridded(grid, ds.runs, MARGIN) if MARGIN in ds.runs.columns else np.full(grid.shape, np.nan)
+    high = np.array([ys.levels[np.flatnonzero(st[i] == "ok")[-1]] if (st[i] == "ok").any() else np.nan
+                     for i in range(len(xs.levels))])
+    lim = np.array([margin_limit(ys.levels, st[i], m[i]) for i in range(len(xs.levels))])
+    return xs.levels, high, lim
+
+
+def reach_figure(panels):
+    """Each law's reach beside the free optimum's limit, one panel per study.
+
+    ``panels``: list of ``(title, [(label, Dataset)], optimum Dataset or None)``; every dataset a grid over
+    the same two axes.  Laws: the highest level of the y axis reached at each x level (a step of the
+    grid's resolution); the optimum: where its propellant margin reaches zero (:func:`margin_limit`),
+    the vehicle's performance limit.
+    """
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.6), squeeze=False, sharey=True,
+                             layout="constrained")
+    colours = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
+    markers = "os^vDP"
+    for ax, (title, laws, opt) in zip(axes[0], panels):
+        xa = ya = None
+        if opt is not None:
+            g = grid_of(opt)
+            xa, ya = g.axes[0], g.axes[1]
+            x, high, lim = reach_lines(opt)
+            ax.fill_between(xa.show(x), ya.show(cell_edges(ya.levels)[0]), ya.show(lim), color="#dddddd",
+                            label="free optimum: within reach")
+            ax.plot(xa.show(x), ya.show(lim), "k-", lw=2.2, label="free optimum: limit (margin = 0)")
+        for n, (label, d) in enumerate(laws):
+            g = grid_of(d)
+            xa, ya = (xa or g.axes[0]), (ya or g.axes[1])
+            x, high, _ = reach_lines(d)
+            ax.plot(g.axes[0].show(x), g.axes[1].show(high), "-", marker=markers[n % 6], ms=4,
+                    color=colours[n % 6], lw=1.4, drawstyle="default", label=label)
+        if xa is not None:
+            ax.set_xlabel(xa.label)
+            ax.set_ylabel("highest target altitude reached" if ya.column == "target.altitude_m" else ya.label)
+            if ya.display_unit:
+                ax.set_ylabel(ax.get_ylabel() + f" ({ya.display_unit})")
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="center left")
     return fig
 
 
@@ -491,6 +588,18 @@ def compare_table(grid, a, b):
     return pd.DataFrame(rows)
 
 
+def _shown(grid, table):
+    """A table with the axes' columns in their display units (km for altitudes), for the page."""
+    t = table.copy()
+    for a in grid.axes:
+        for c in list(t.columns):
+            if c == a.column or c.endswith(" " + a.column):
+                t[c] = a.show(t[c])
+                if a.display_unit and a.display_unit != "-":
+                    t = t.rename(columns={c: f"{c} ({a.display_unit})"})
+    return t
+
+
 # ---- the report section ------------------------------------------------------------------------
 def _describe(grid):
     return " &times; ".join(f"<code>{html.escape(a.column)}</code> ({len(a.levels)} levels, "
@@ -531,9 +640,13 @@ def report_section(r, ds):
                      "Propellant left in the burning stage at cut-off (kg), where orbit was reached; grey: not "
                      "reached. Black line: the same boundary.")
     r.h(3, "Reach along " + (grid.axes[1] if len(grid.axes) > 1 else grid.axes[0]).column)
-    r.table(reach_table(grid, runs), "envelope_reach", index=False)
+    rt = reach_table(grid, runs)
+    r.table(_shown(grid, rt), "envelope_reach", index=False, save=rt)
     r.p("The lowest and highest level that reached orbit for every combination of the other axes, at the grid's "
-        "resolution: the true limit lies between the highest level reached and the next one. "
+        "resolution: the true limit lies between the highest level reached and the next one. <code>limit by "
+        "margin</code> places it where the propellant margin reaches zero, interpolated between the levels (or "
+        "extrapolated from the last two reached, capped at the next level): the limit when propellant is what "
+        "stops the ascent, as for the free optimum; a law that fails for another reason stops before it. "
         "<code>contiguous</code> is false where the reached levels have gaps.", "note")
     counts = pd.Series(st.ravel()).value_counts().rename_axis("status").rename("grid points").to_frame()
     r.table(counts, "envelope_status_counts")
@@ -551,4 +664,13 @@ def report_section(r, ds):
         f"{int(np.prod(common.shape))} grid points both hold.")
     for name, fig, cap in compare_figures(common, runs, other.runs, ds.name, other.name):
         r.figure(fig, name, cap)
-    r.table(compare_table(common, runs, other.runs), "envelope_compare", index=False)
+    ct = compare_table(common, runs, other.runs)
+    cross = pd.crosstab(ct["status A"], ct["status B"]).rename_axis(index="A \\ B", columns=None)
+    r.table(cross, "envelope_compare_status_counts")
+    both = ct["B - A (kg)"].dropna()
+    if len(both):
+        r.p(f"Where both reach orbit ({len(both)} points), B - A margin: min {both.min():.1f} kg, median "
+            f"{both.median():.1f} kg, max {both.max():.1f} kg. Every point: <code>tables/envelope_compare.csv</code>.")
+    ct.to_csv(r.out / "tables" / "envelope_compare.csv", index=False)  # every point: a file, not a page
+    ct.to_parquet(r.out / "tables" / "envelope_compare.parquet", index=False)
+    r.files += ["tables/envelope_compare.csv", "tables/envelope_compare.parquet"]

@@ -173,3 +173,26 @@ def test_envelope_one_axis_line_plot_and_three_axes_panels(tmp_path):
     rep3 = tmp_path / "rep3"
     page = write_report(three, rep3).read_text()
     assert "envelope" in sections(page) and "This section could not be computed" not in page
+
+
+def test_shipped_envelope_campaigns_validate_and_the_optimum_grids_are_subgrids():
+    from mc.campaign import load_campaign
+
+    files = sorted((ROOT / "campaigns" / "envelope").glob("*.toml"))
+    camps = {f.stem: load_campaign(f) for f in files}
+    assert len(camps) == 15
+    forms = {"angle": "linear-angle", "tangent": "linear-tangent"}
+    for name, c in camps.items():
+        assert c.sampling == "grid" and c.name == name
+        rot = name.endswith("-rotating")
+        assert c.scenario.data["environment"]["earth_rotation"] is rot
+        if name.startswith("optimum-"):
+            continue
+        law, form, rest = name.split("-")[0] + "-" + name.split("-")[1], name.split("-")[2], name.split("-", 3)[3]
+        assert c.scenario.data["guidance"]["law"] == law
+        assert c.scenario.data["guidance"]["steering"] == forms[form]
+        # the optimum over the same axes and Earth: its levels are levels of this grid (--compare maps them)
+        opt = camps["optimum-" + rest]
+        assert [d.paths for d in opt.dispersions] == [d.paths for d in c.dispersions]
+        for a, b in zip(c.dispersions, opt.dispersions):
+            assert set(b.levels) <= set(a.levels), (name, b.levels)
