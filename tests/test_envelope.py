@@ -196,3 +196,27 @@ def test_shipped_envelope_campaigns_validate_and_the_optimum_grids_are_subgrids(
         assert [d.paths for d in opt.dispersions] == [d.paths for d in c.dispersions]
         for a, b in zip(c.dispersions, opt.dispersions):
             assert set(b.levels) <= set(a.levels), (name, b.levels)
+
+
+def test_run_script_flies_a_study_and_draws_its_reach(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "env"
+    fig = tmp_path / "reach.png"
+    p = subprocess.run([sys.executable, str(ROOT / "campaigns" / "envelope" / "run.py"), "--out", str(out),
+                        "--only", "igm-thesis-tangent-fpa", "--no-optimum", "--no-reports", "--jobs", "1",
+                        "--figure", str(fig)], capture_output=True, text=True, cwd=tmp_path, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert "igm-thesis-tangent-fpa-altitude: 279 runs" in p.stdout and fig.is_file()
+    reach = pd.read_csv(out / "reach.csv")
+    assert set(reach["law"]) == {"igm-thesis-tangent"} and len(reach) == 9
+    runs = mc.load_dataset(out / "igm-thesis-tangent-fpa-altitude")
+    for fpa, high in zip(reach["x"], reach["highest_reached_m"]):
+        ok = runs[(runs["release.flight_path_angle_deg"] == fpa) & (runs["status"] == "ok")]["target.altitude_m"]
+        assert high == ok.max()
+    # a second call keeps the complete dataset
+    p = subprocess.run([sys.executable, str(ROOT / "campaigns" / "envelope" / "run.py"), "--out", str(out),
+                        "--only", "igm-thesis-tangent-fpa", "--no-optimum", "--no-reports", "--figure", str(fig)],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=900)
+    assert p.returncode == 0 and "complete, kept" in p.stdout
