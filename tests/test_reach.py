@@ -81,6 +81,8 @@ def test_reach_dataset_against_the_guidance_and_resume(tmp_path, capsys):
     # resume: a point lost is solved again, the other kept; the dataset is the same
     before = (d / "runs" / "part-00001.parquet").read_bytes()
     (d / "runs" / "part-00001.parquet").unlink()
+    man["complete"] = False  # as a study interrupted before its last point
+    ds.write_manifest(d, man)
     assert main(["reach", str(f), "--out", str(d), "--quiet"]) == 2
     assert "pass --resume to finish it" in capsys.readouterr().err
     assert main(["reach", str(f), "--out", str(d), "--resume", "--quiet"]) == 0
