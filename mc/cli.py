@@ -23,36 +23,62 @@ PLUGINS = ("mc.cli_campaign", "mc.cli_report", "mc.cli_compare", "mc.reach")
 
 
 def _fmt_outputs(name, row):
-    """Readable summary of one run's outputs (a dict)."""
+    """Readable summary of one run's outputs (a dict of :func:`mc.single.outputs_dict`), for any status.
+
+    A value that is not finite (``None`` in the dict: no cut-off, a hyperbolic
+    apogee, a run that was not flown) prints as ``-``.
+    """
     d = row
-    deg = math.degrees
+    ok_cut = d["status"] in ("ok", "missed_orbit")  # cut off by the guidance: the errors are at insertion
     lines = [
         f"scenario          {name}",
         f"status            {d['status']}" + (f" ({d['reason']})" if d.get("reason") else ""),
-        f"time of flight    {d['time_of_flight']:.3f} s (from ignition)",
-        f"propellant used   {d['propellant_used']:.2f} kg",
-        f"total impulse     {d['total_impulse'] / 1e6:.4f} MN s",
-        f"final mass        {d['final_mass']:.2f} kg",
+    ]
+    if all(d.get(k) is None for k in ("t_event", "final_mass", "rx")):
+        # nothing was flown (invalid_input) or nothing came back (exception): no outputs to show
+        return "\n".join(lines + ["outputs           - (no flight)"])
+    if d.get("time_of_flight") is not None:
+        lines.append(f"time of flight    {_num(d['time_of_flight'], '.3f')} s (from ignition)")
+    else:
+        lines.append(f"time of flight    - (no cut-off; the run ended at t = {_num(d.get('t_event'), '.3f')} s)")
+    lines += [
+        f"propellant used   {_num(d.get('propellant_used'), '.2f')} kg",
+        f"total impulse     {_num(_scaled(d.get('total_impulse'), 1e-6), '.4f')} MN s",
+        f"final mass        {_num(d.get('final_mass'), '.2f')} kg",
         "margin            " + _num(d.get("propellant_margin"), ".2f") + " kg left in the burning stage ("
         + _num(d.get("dv_margin"), ".1f") + " m/s at its exhaust velocity)",
-        "insertion errors (klm frame at the insertion point):",
-        f"  eps_rl {d['eps_rl']:+.4f} m     eps_rm {d['eps_rm']:+.4f} m",
-        f"  eps_vk {d['eps_vk']:+.5f} m/s   eps_vl {d['eps_vl']:+.5f} m/s   eps_vm {d['eps_vm']:+.5f} m/s",
-        "orbit:",
-        f"  a {d['sma'] / 1e3:.3f} km   e {d['ecc']:.3e}   i {deg(d['inc']):.4f} deg"
-        f"   (to the target plane {deg(d['inc_target']):.5f} deg)",
-        f"  perigee {d['perigee_alt'] / 1e3:.3f} km   apogee {d['apogee_alt'] / 1e3:.3f} km",
-        f"max q             {d['max_q'] / 1e3:.2f} kPa",
-        f"max acceleration  {d['max_accel']:.2f} m/s^2 ({d['max_accel'] / 9.80665:.2f} g)",
-        f"guidance          {int(d['n_updates'])} solutions, at most {int(d['iter_max'])} iterations,"
-        f" last Tgo {d['tgo_last']:.2f} s",
+        "insertion errors (klm frame at the insertion point):" if ok_cut else
+        "errors of the final state (klm frame; not an insertion: the run ended before cut-off):",
+        f"  eps_rl {_num(d.get('eps_rl'), '+.4f')} m     eps_rm {_num(d.get('eps_rm'), '+.4f')} m",
+        f"  eps_vk {_num(d.get('eps_vk'), '+.5f')} m/s   eps_vl {_num(d.get('eps_vl'), '+.5f')} m/s"
+        f"   eps_vm {_num(d.get('eps_vm'), '+.5f')} m/s",
+        "orbit:" if ok_cut else "osculating orbit of the final state:",
+        f"  a {_num(_scaled(d.get('sma'), 1e-3), '.3f')} km   e {_num(d.get('ecc'), '.3e')}"
+        f"   i {_num(_deg(d.get('inc')), '.4f')} deg"
+        f"   (to the target plane {_num(_deg(d.get('inc_target')), '.5f')} deg)",
+        f"  perigee {_num(_scaled(d.get('perigee_alt'), 1e-3), '.3f')} km"
+        f"   apogee {_num(_scaled(d.get('apogee_alt'), 1e-3), '.3f')} km",
+        f"max q             {_num(_scaled(d.get('max_q'), 1e-3), '.2f')} kPa",
+        f"max acceleration  {_num(d.get('max_accel'), '.2f')} m/s^2"
+        f" ({_num(_scaled(d.get('max_accel'), 1 / 9.80665), '.2f')} g)",
+        f"guidance          {_num(d.get('n_updates'), 'd')} solutions, at most {_num(d.get('iter_max'), 'd')}"
+        f" iterations, last Tgo {_num(d.get('tgo_last'), '.2f')} s",
     ]
     lines += _thrust_lines(d)
     return "\n".join(lines)
 
 
 def _num(v, fmt):
+    """``v`` formatted, or ``-`` for a missing (non-finite) value."""
     return "-" if v is None else format(v, fmt)
+
+
+def _scaled(v, k):
+    return None if v is None else v * k
+
+
+def _deg(v):
+    return None if v is None else math.degrees(v)
 
 
 def _thrust_lines(d):
