@@ -132,6 +132,7 @@ STATUS_TIMEOUT = 5
 STATUS_ERROR = 6  # set by the Python layer (exception around the kernel)
 STATUS_MISSED = 7  # cut off, but the perigee is below the floor: no orbit
 STATUS_SINGULAR = 8  # E guidance: its matrix F (eqs 3.27-3.30) is singular or non-finite
+STATUS_INVALID = 9  # set by the Python layer: a sampled input outside the scenario's domain; not flown
 STATUS = {
     STATUS_OK: "ok",
     STATUS_NOT_CONVERGED: "guidance_not_converged",
@@ -142,6 +143,7 @@ STATUS = {
     STATUS_ERROR: "exception",
     STATUS_MISSED: "missed_orbit",
     STATUS_SINGULAR: "guidance_singular",
+    STATUS_INVALID: "invalid_input",
 }
 
 #: (name, unit, description) of every per-run output, in record order.

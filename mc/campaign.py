@@ -267,14 +267,23 @@ class RecordBuilder:
     """
 
     def __init__(self, scenario, inputs):
-        from .scenario import Scenario
+        from .scenario import SampleCheck, Scenario
 
         self.scenario = Scenario(scenario.data, scenario.file, "")  # the text is not needed to fly
         self.inputs = [{"column": i["column"], "path": i["path"], "target": i.get("target")} for i in inputs]
+        self.sample_check = SampleCheck(self.scenario, self.inputs)
 
     def __call__(self, X, seeds):
         values = {inp["column"]: X[:, j] for j, inp in enumerate(self.inputs)}
         return records(self.scenario, self.inputs, values, seeds)
+
+    def invalid(self, X):
+        """``{row: reason}`` of the runs of ``X`` whose sampled values the scenario loader would refuse.
+
+        Those runs are not flown: they are ``invalid_input`` rows
+        (:class:`mc.scenario.SampleCheck`, the loader's own rules).
+        """
+        return self.sample_check.check(X)
 
 
 def records(scenario, inputs, values, seeds):
@@ -425,20 +434,10 @@ def _number(v):
 
 
 def _domain_error(path, target, value):
-    """The scenario loader's rule that ``value`` breaks for parameter ``path``, or ``None``."""
-    from .scenario import SECTIONS, XYZ
+    """The scenario loader's rule that ``value`` breaks for parameter ``path``, or ``None`` (its Domain)."""
+    from .scenario import parameter_domain
 
-    segs = path.split(".")
-    m = re.match(r"^stage\[\d+\]$", segs[1]) if segs[0] == "vehicle" and len(segs) == 3 else None
-    if m:
-        spec, leaf = SECTIONS["knowledge_stage" if target == "guidance" else "stage"], segs[2]
-    elif len(segs) == 3 and segs[2] in XYZ:
-        return None  # a vector component: any finite number
-    else:
-        spec, leaf = SECTIONS.get(segs[0], {}), segs[-1]
-    entry = spec.get(leaf)
-    check = entry[3] if entry else None
-    return check(float(value)) if check is not None else None
+    return parameter_domain(path, target)(float(value))
 
 
 def _levels(file, key, d, columns, scenario):
@@ -495,7 +494,7 @@ def _levels(file, key, d, columns, scenario):
     return lv
 
 
-def _dispersions(file, data, scenario, gives="distribution"):
+def _dispersions(file, data, scenario, gives="distribution", runs=None):
     from .distributions import make_distribution
 
     lst = data["dispersion"]
@@ -556,8 +555,62 @@ def _dispersions(file, data, scenario, gives="distribution"):
             raise InputError(file, f"{key}.distribution", "missing required key")
         spec = d["distribution"]
         dist = make_distribution(spec, nominal, file, f"{key}.distribution")
+        _check_domain(file, f"{key}.distribution", tmp.columns(), dist, runs, scenario)
         out.append(Dispersion(name, list(paths), applies, dict(spec), dist))
     return out
+
+
+#: a dispersion is warned about when its probability outside a domain exceeds this (a normal law always has
+#: some: N(6500, 10) kg has 4e-51 below the 6350 kg of propellant; below 1e-9 not one run in a million-run
+#: campaign is affected, with 99.9 % probability)
+P_OUTSIDE_REPORTED = 1e-9
+
+
+class DomainWarning(UserWarning):
+    """A dispersion puts some probability outside its parameter's domain (those runs become ``invalid_input``)."""
+
+
+def _check_domain(file, key, columns, dist, runs, scenario):
+    """Warn (one line) when a dispersion's law puts probability outside a parameter's domain; refuse it
+    when all of it is outside.
+
+    The probability is the law's own (``cdf`` below the domain plus ``sf``
+    above it), i.e. the marginal of a correlated dispersion (a Gaussian copula
+    keeps the marginals).  The domains are the scenario loader's
+    (:func:`mc.scenario.parameter_domain`); the runs that draw outside them are
+    ``invalid_input`` rows, not flown (:class:`mc.scenario.SampleCheck`).  A rule
+    between parameters (liftoff mass above the propellant, target above the
+    release, ...; :func:`mc.scenario.cross_rules`) counts as the bound it sets
+    on this dispersion's value with the other parameters at their nominal.
+    """
+    import warnings
+
+    from .scenario import cross_rules, parameter_domain
+
+    checks = [(col, parameter_domain(path, target)) for col, path, target in columns]
+    truth = [path for _, path, target in columns if target == "truth"]
+    if truth:
+        P = scenario.parameters()
+        for rule in cross_rules(len(scenario.data["vehicle"]["stage"])):
+            dom = rule.domain_for(P, truth) if rule.reads(truth) else None
+            if dom is not None:
+                label = ", ".join(truth) + " with the other parameters nominal"
+                checks.append((label if rule.key in truth else f"{label} (rule of {rule.key})", dom))
+    hits = {}
+    for col, dom in checks:
+        p = dom.probability_outside(dist)
+        if p >= 1.0:
+            raise InputError(file, key, f"puts all of its probability outside the domain of {col} "
+                                        f"({dom.bounds_rule()}): no run could be flown")
+        if p > P_OUTSIDE_REPORTED:
+            hits.setdefault((p, dom.bounds_rule()), []).append(col)
+    if hits:
+        parts = [f"{', '.join(cols)} ({rule}): {p:.3g} ({p * 100:.3g} %)" for (p, rule), cols in hits.items()]
+        m = max(p for p, _ in hits) * runs if isinstance(runs, int) else None
+        n = "" if m is None else f" (about {m:.0f} of {runs})" if m >= 1 else f" (about {m:.2g} of {runs})"
+        warnings.warn(DomainWarning(
+            f"{file}: {key}: puts probability outside the parameter's domain: {'; '.join(parts)}; "
+            f"those runs{n} become invalid_input rows, not flown"), stacklevel=2)
 
 
 def _correlation(file, data, dispersions):
@@ -715,7 +768,7 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
     chunk = _int(file, "chunk_size", data.get("chunk_size", DEFAULT_CHUNK), 1)
     overrides = check_overrides(file, data.get("overrides"))
     scenario, sfile, stext, inline = _load_scenario(file, data, overrides)
-    disp = _dispersions(file, data, scenario, method.gives)
+    disp = _dispersions(file, data, scenario, method.gives, None if method.design else n)
     names = [d.name for d in disp]
     opts = {"levels": [d.levels for d in disp]} if method.gives == "levels" else {}
     if method.table is not None:

@@ -50,12 +50,23 @@ def register(sub):
     q.set_defaults(func=cmd_rerun)
 
 
+def _print_warning(message, category, *args, **kwargs):
+    print(f"warning: {message}", file=sys.stderr)
+
+
 def cmd_run(args):
+    import warnings
+
+    from .campaign import DomainWarning
     from .engine import CampaignInterrupted, run_campaign
 
     try:
-        res = run_campaign(args.campaign, args.out, runs=args.runs, jobs=args.jobs, seed=args.seed,
-                           resume=args.resume, quiet=args.quiet, backend=args.backend, scheduler=args.scheduler)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", DomainWarning)
+            warnings.showwarning = _print_warning  # one line each, no source line
+            res = run_campaign(args.campaign, args.out, runs=args.runs, jobs=args.jobs, seed=args.seed,
+                               resume=args.resume, quiet=args.quiet, backend=args.backend,
+                               scheduler=args.scheduler)
     except CampaignInterrupted as e:
         print(f"error: {e}", file=sys.stderr)
         return 130 if str(e).startswith("interrupted") else 1
@@ -66,9 +77,11 @@ def cmd_run(args):
 def rerun(dataset, run_id, trajectory=False):
     """Re-simulate one stored run.
 
-    Returns ``(stored_row, out_record, traj, mismatches)``; ``mismatches`` lists
-    the outputs whose re-simulated value differs from the stored one (bitwise;
-    NaN equals NaN).
+    Returns ``(stored_row, out_record, traj, mismatches, reason)``; ``mismatches``
+    lists the outputs whose re-simulated value differs from the stored one
+    (bitwise; NaN equals NaN); ``reason`` is the broken rule of a run whose
+    stored inputs are outside the scenario's domain (``invalid_input``: not
+    flown, no time history), else None.
     """
     from pathlib import Path
 
@@ -77,7 +90,7 @@ def rerun(dataset, run_id, trajectory=False):
     from core.sim import simulate_batch, simulate_one
 
     from . import dataset as ds
-    from .campaign import records, scenario_from_manifest
+    from .campaign import RecordBuilder, scenario_from_manifest
     from .errors import InputError
 
     d = Path(dataset)
@@ -92,9 +105,19 @@ def rerun(dataset, run_id, trajectory=False):
         raise InputError("command line", "--run", f"run {run_id} is not in the dataset yet (incomplete: --resume)")
     sc = scenario_from_manifest(man)
     inputs = man["inputs"]
-    values = {i["column"]: np.array([row[i["column"]]], dtype=np.float64) for i in inputs}
-    rec = records(sc, inputs, values, np.array([row["seed"]], dtype=np.int64))
-    out = simulate_batch(rec)[0]  # the engine's code path: one batch call
+    X = np.array([[row[i["column"]] for i in inputs]], dtype=np.float64).reshape(1, len(inputs))
+    build = RecordBuilder(sc, inputs)
+    rec = build(X, np.array([row["seed"]], dtype=np.int64))
+    invalid = build.invalid(X)  # the engine's check: an impossible input is not flown
+    if invalid:
+        from .engine import _failed_out
+        from core.params import STATUS_INVALID
+
+        out = _failed_out(1, STATUS_INVALID)[0]
+        trajectory = False
+    else:
+        out = simulate_batch(rec)[0]  # the engine's code path: one batch call
+    reason = invalid.get(0)
     traj = None
     if trajectory:
         r = rec.copy()
@@ -113,7 +136,9 @@ def rerun(dataset, run_id, trajectory=False):
             a, b = float(o2[0][name]), float(out[name])
             if not (a == b or (math.isnan(a) and math.isnan(b))):
                 mism.append(f"{name} (trajectory run)")
-    return row, out, traj, mism
+    if reason is not None and row.get("reason") != reason:
+        mism.append("reason")
+    return row, out, traj, mism, reason
 
 
 def cmd_rerun(args):
@@ -122,10 +147,12 @@ def cmd_rerun(args):
 
     if args.trajectory:
         _check_writable(args.trajectory)
-    row, out, traj, mism = rerun(args.dataset, args.run, trajectory=bool(args.trajectory))
-    if args.trajectory:
+    row, out, traj, mism, reason = rerun(args.dataset, args.run, trajectory=bool(args.trajectory))
+    if args.trajectory and traj is not None:
         write_trajectory(traj, args.trajectory, run_id=args.run)
     d = outputs_dict(out)
+    if reason is not None:
+        d["reason"] = reason
     if args.json:
         print(json.dumps({"run_id": args.run, **d, "reproduced": not mism}))
     else:
@@ -134,7 +161,8 @@ def cmd_rerun(args):
             v = d[k]
             print(f"  {k:16s} {'-' if v is None else f'{v:.6g}'}")
         if args.trajectory:
-            print(f"  time history ({len(traj)} samples) -> {args.trajectory}")
+            print(f"  time history ({len(traj)} samples) -> {args.trajectory}" if traj is not None
+                  else "  no time history: the run is not flown")
     if mism:
         print(f"error: run {args.run} did not reproduce its stored outputs: {', '.join(mism)}", file=sys.stderr)
         return 1

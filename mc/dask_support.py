@@ -206,7 +206,8 @@ class PartSpec:
 
 def _prepare(spec, k, X, seeds):
     """Before part ``k`` flies (in a worker): ``("written", counts)`` if its file is already there, else
-    ``("fly", records)`` or ``("failed", traceback)`` if its records could not be built.
+    ``("fly", (records, {row: reason} of its invalid inputs))`` or ``("failed", traceback)`` if its
+    records could not be built.
 
     A part whose file is already there was written by an earlier attempt of the
     same task, on a worker that died before reporting it: its file is complete
@@ -218,7 +219,7 @@ def _prepare(spec, k, X, seeds):
     if ds.part_path(spec.out, k).is_file():
         return "written", _chunk_counts(spec.out, k)
     try:
-        return "fly", spec.build(X, seeds)
+        return "fly", (spec.build(X, seeds), spec.build.invalid(X))
     except Exception:
         return "failed", traceback.format_exc()
 
@@ -271,7 +272,7 @@ def fly_parts(spec, parts, traj_every):
                 out = None
             else:
                 if what == "fly":
-                    _, out, errors, kt, trajs = simulate_chunk(k, got, rows, traj_every)
+                    _, out, errors, kt, trajs = simulate_chunk(k, got[0], rows, traj_every, got[1])
                 else:  # the records could not be built: every run of the part is an exception row
                     out, errors, kt, trajs = _failed_out(n), {j: got for j in range(n)}, 0.0, []
                 res = [k, status_counts(out["status"]), n, int(np.count_nonzero(out["status"] != 0)), kt, 0.0,

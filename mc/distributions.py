@@ -77,6 +77,22 @@ class LocScaleLaw:
             out[bad] = np.where(q[bad] == 0, lo, np.where(q[bad] == 1, hi, np.nan))
         return out
 
+    def cdf(self, x):
+        """P[X <= x] (scipy.special's ``ndtr`` for the normal: no scipy.stats import)."""
+        if self.kind == "normal":
+            from scipy.special import ndtr
+
+            return ndtr((x - self.loc) / self.scale)
+        return min(max((x - self.loc) / self.scale, 0.0), 1.0)
+
+    def sf(self, x):
+        """P[X > x]."""
+        if self.kind == "normal":
+            from scipy.special import ndtr
+
+            return ndtr((self.loc - x) / self.scale)
+        return min(max((self.loc + self.scale - x) / self.scale, 0.0), 1.0)
+
     @property
     def frozen(self):
         """The equivalent frozen scipy.stats law."""

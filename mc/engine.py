@@ -155,25 +155,20 @@ def warm_kernels(in_worker=False):
     return os.getpid()
 
 
-def _failed_out(n):
+def _failed_out(n, status=None):
+    """Output records of ``n`` runs that produced no outputs: every value NaN, ``status`` (default ``exception``)."""
     from core.params import OUT_DTYPE, STATUS_ERROR
 
     out = np.zeros(n, dtype=OUT_DTYPE)
     for name in OUT_DTYPE.names:
         if name != "status":
             out[name] = np.nan
-    out["status"] = STATUS_ERROR
+    out["status"] = STATUS_ERROR if status is None else status
     return out
 
 
-def simulate_chunk(k, recs, traj_rows=(), traj_every=1):
-    """Simulate one chunk (runs in a worker process).
-
-    Returns ``(k, out, errors, kernel_seconds, trajectories)``: the output
-    records, ``{row: traceback}`` for runs that raised, the time spent in the
-    kernel, and ``[(row, time history)]`` for the rows in ``traj_rows``.
-    """
-    t0 = time.perf_counter()
+def _fly(recs):
+    """The kernel on some records: ``(out, {row: traceback})`` (a run that raises is isolated and retried alone)."""
     errors = {}
     try:
         out = _kernel(recs)
@@ -185,6 +180,35 @@ def simulate_chunk(k, recs, traj_rows=(), traj_every=1):
                 out[i] = _kernel(recs[i:i + 1])[0]
             except Exception:
                 errors[i] = traceback.format_exc()
+    return out, errors
+
+
+def simulate_chunk(k, recs, traj_rows=(), traj_every=1, invalid=None):
+    """Simulate one chunk (runs in a worker process).
+
+    ``invalid``: ``{row: reason}`` of the runs whose sampled inputs are outside
+    the scenario's domain (:meth:`mc.campaign.RecordBuilder.invalid`): they are
+    not flown and become ``invalid_input`` rows.
+
+    Returns ``(k, out, reasons, kernel_seconds, trajectories)``: the output
+    records, ``{row: reason text}`` that replaces the reason derived from the
+    status (a traceback for runs that raised, the broken rule for invalid
+    inputs), the time spent in the kernel, and ``[(row, time history)]`` for
+    the rows in ``traj_rows``.
+    """
+    t0 = time.perf_counter()
+    if invalid:
+        from core.params import STATUS_INVALID
+
+        fly = np.array([i for i in range(len(recs)) if i not in invalid], dtype=np.int64)
+        out = _failed_out(len(recs), STATUS_INVALID)
+        errors = dict(invalid)
+        if fly.size:
+            o, e = _fly(recs[fly])
+            out[fly] = o
+            errors.update({int(fly[i]): tb for i, tb in e.items()})
+    else:
+        out, errors = _fly(recs)
     kt = time.perf_counter() - t0
     trajs = []
     if len(traj_rows):
@@ -215,7 +239,7 @@ def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
         tb = traceback.format_exc()
         n = len(seeds)
         return k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [], (os.getpid(), t0, time.perf_counter())
-    _, out, errors, kt, trajs = simulate_chunk(k, recs, traj_rows, traj_every)
+    _, out, errors, kt, trajs = simulate_chunk(k, recs, traj_rows, traj_every, build.invalid(X))
     return k, lo, out, errors, kt, trajs, (os.getpid(), t0, time.perf_counter())
 
 
@@ -234,7 +258,8 @@ def write_part(out, k, inputs, ids, values, seeds, outrec, errors, trajs, writer
     values : dict column -> float64 array (n,), the part's sampled inputs
     seeds : int64 array (n,)
     outrec : ndarray of core.params.OUT_DTYPE (n,)
-    errors : dict row -> traceback text (runs that raised: ``exception`` rows)
+    errors : dict row -> reason text replacing the one derived from the status (the traceback of
+        an ``exception`` row, the broken rule of an ``invalid_input`` row)
     trajs : list of (row, time history) to store under ``trajectories/``
     writer : ds.PartWriter, optional
         The part's file opened ahead (else opened here).
@@ -884,7 +909,7 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
                         n = hi - lo
                         res = (k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [])
                     else:
-                        res = (k, lo) + simulate_chunk(k, recs, rows, traj_every)[1:]
+                        res = (k, lo) + simulate_chunk(k, recs, rows, traj_every, build.invalid(X[lo:hi]))[1:]
                     job = handle(res + ((os.getpid(), ts, time.perf_counter()),))
             if job is not None:
                 hand_over(job)

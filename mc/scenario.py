@@ -73,79 +73,154 @@ FROM_IGM = "from IGM"
 
 _NUM = (int, float)
 
-# key -> (types, required, default, check); check(value) returns an error text or None
-_pos = lambda v: None if v > 0 else "must be > 0"  # noqa: E731
-_nonneg = lambda v: None if v >= 0 else "must be >= 0"  # noqa: E731
-_any = lambda v: None  # noqa: E731
+# ---- the domain rules: one table, used by the loader (scalars) and by the campaign engine (sampled values)
+class Domain:
+    """The values a numeric scenario key accepts: an interval with open or closed ends, finite or not.
 
+    The loader calls it on a value (``domain(v)``: an error text or None); the
+    campaign engine checks sampled values with :meth:`outside` (vectorised) and
+    the campaign loader asks :meth:`probability_outside` of a dispersion's law.
+    """
 
-def _finite(check):
-    def f(v):
-        if isinstance(v, float) and not math.isfinite(v):
+    __slots__ = ("lo", "hi", "lo_open", "hi_open", "finite")
+
+    def __init__(self, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False, finite=True):
+        self.lo, self.hi, self.lo_open, self.hi_open, self.finite = float(lo), float(hi), lo_open, hi_open, finite
+
+    def __reduce__(self):
+        return (Domain, (self.lo, self.hi, self.lo_open, self.hi_open, self.finite))
+
+    def __repr__(self):
+        return f"Domain({self.rule()!r})"
+
+    def bounds_rule(self):
+        """The interval in words (``must be > 0``, ``must be in [-90, 90]``), or "" for any number."""
+        lo, hi = self.lo, self.hi
+        if lo == -math.inf and hi == math.inf:
+            return ""
+        if hi == math.inf:
+            return f"must be {'>' if self.lo_open else '>='} {lo:g}"
+        if lo == -math.inf:
+            return f"must be {'<' if self.hi_open else '<='} {hi:g}"
+        return f"must be in {'(' if self.lo_open else '['}{lo:g}, {hi:g}{')' if self.hi_open else ']'}"
+
+    def rule(self):
+        """The whole rule in words (the bounds, and finiteness)."""
+        b = self.bounds_rule()
+        if not self.finite:
+            return b or "any number"
+        return f"{b} (a finite number)" if b else "must be a finite number"
+
+    def __call__(self, v):
+        """The loader's check of one value: an error text, or None if ``v`` is in the domain."""
+        if self.finite and isinstance(v, float) and not math.isfinite(v):
             return "must be a finite number"
-        return check(v)
-    return f
+        if self._inside(v):
+            return None
+        return self.bounds_rule()
+
+    def _inside(self, v):
+        above = (v > self.lo) if self.lo_open else (v >= self.lo)
+        below = (v < self.hi) if self.hi_open else (v <= self.hi)
+        return above & below
+
+    def outside(self, x):
+        """Boolean array: which of the values ``x`` break the rule (NaN always does)."""
+        x = np.asarray(x, dtype=np.float64)
+        bad = ~self._inside(x)  # NaN compares false: outside
+        if self.finite:
+            bad |= ~np.isfinite(x)
+        return bad
+
+    def why(self, v):
+        """Why the value ``v`` is outside, in words (for a run's reason)."""
+        v = float(v)
+        if not math.isfinite(v) and (self.finite or math.isnan(v)):
+            return "must be a finite number"
+        return self.bounds_rule()
+
+    def probability_outside(self, law):
+        """P[X outside the domain] for a continuous law with ``cdf`` and ``sf`` (the ends have no mass)."""
+        p = 0.0
+        if self.lo > -math.inf:
+            p += float(law.cdf(self.lo))
+        if self.hi < math.inf:
+            p += float(law.sf(self.hi))
+        return min(max(p, 0.0), 1.0)
 
 
+ANY = Domain()                                  # any finite number
+POSITIVE = Domain(0.0, lo_open=True)            # > 0
+NONNEG = Domain(0.0)                            # >= 0
+POSITIVE_OR_INF = Domain(0.0, lo_open=True, finite=False)  # > 0, inf allowed (a burn until cut-off)
+LATITUDE = Domain(-90.0, 90.0)
+FPA_RELEASE = Domain(-90.0, 90.0)
+FPA_TARGET = Domain(-90.0, 90.0, lo_open=True, hi_open=True)
+SCALE_FACTOR = Domain(-1.0, lo_open=True)
+AT_LEAST_ONE = Domain(1.0)
+_any = lambda v: None  # noqa: E731  (non-numeric keys)
+
+# key -> (types, required, default, check); check(value) returns an error text or None.  For numeric
+# keys the check is a Domain: the same object checks sampled values (parameter_domain)
 SECTIONS = {
     "environment": {
-        "mu_m3_s2": (_NUM, False, 3.986004418e14, _finite(_pos)),
-        "earth_radius_m": (_NUM, False, 6378137.0, _finite(_pos)),
-        "g0_m_s2": (_NUM, False, 9.80665, _finite(_pos)),
+        "mu_m3_s2": (_NUM, False, 3.986004418e14, POSITIVE),
+        "earth_radius_m": (_NUM, False, 6378137.0, POSITIVE),
+        "g0_m_s2": (_NUM, False, 9.80665, POSITIVE),
         "atmosphere": (str, False, "us1976", lambda v: None if v in ("us1976", "none") else "must be 'us1976' or 'none'"),
-        "density_scale": (_NUM, False, 1.0, _finite(_nonneg)),
+        "density_scale": (_NUM, False, 1.0, NONNEG),
         "earth_rotation": (bool, False, False, _any),
-        "latitude_deg": (_NUM, False, 42.3, _finite(lambda v: None if -90 <= v <= 90 else "must be in [-90, 90]")),
-        "longitude_deg": (_NUM, False, 29.5, _finite(_any)),
-        "azimuth_deg": (_NUM, False, 90.0, _finite(_any)),
+        "latitude_deg": (_NUM, False, 42.3, LATITUDE),
+        "longitude_deg": (_NUM, False, 29.5, ANY),
+        "azimuth_deg": (_NUM, False, 90.0, ANY),
     },
     "vehicle": {
-        "liftoff_mass_kg": (_NUM, True, None, _finite(_pos)),
-        "payload_mass_kg": (_NUM, False, 0.0, _finite(_nonneg)),
-        "diameter_m": (_NUM, True, None, _finite(_pos)),
+        "liftoff_mass_kg": (_NUM, True, None, POSITIVE),
+        "payload_mass_kg": (_NUM, False, 0.0, NONNEG),
+        "diameter_m": (_NUM, True, None, POSITIVE),
         "cd_mach": (list, True, None, None),
         "cd": (list, True, None, None),
-        "cd_scale": (_NUM, False, 1.0, _finite(_nonneg)),
+        "cd_scale": (_NUM, False, 1.0, NONNEG),
         "stage": (list, True, None, None),
     },
     "stage": {
-        "isp_s": (_NUM, True, None, _finite(_pos)),
-        "mass_flow_kg_s": (_NUM, True, None, _finite(_pos)),
-        "burn_time_s": (_NUM, False, math.inf, _pos),
-        "propellant_kg": (_NUM, True, None, _finite(_pos)),
-        "jettison_mass_kg": (_NUM, False, 0.0, _finite(_nonneg)),
-        "coast_after_s": (_NUM, False, 0.0, _finite(_nonneg)),
-        "min_throttle": (_NUM, False, 0.0, _finite(_nonneg)),
-        "max_throttle": (_NUM, False, 1.0, _finite(_pos)),
+        "isp_s": (_NUM, True, None, POSITIVE),
+        "mass_flow_kg_s": (_NUM, True, None, POSITIVE),
+        "burn_time_s": (_NUM, False, math.inf, POSITIVE_OR_INF),
+        "propellant_kg": (_NUM, True, None, POSITIVE),
+        "jettison_mass_kg": (_NUM, False, 0.0, NONNEG),
+        "coast_after_s": (_NUM, False, 0.0, NONNEG),
+        "min_throttle": (_NUM, False, 0.0, NONNEG),
+        "max_throttle": (_NUM, False, 1.0, POSITIVE),
     },
     "release": {
-        "altitude_m": (_NUM, True, None, _finite(_nonneg)),
-        "x_m": (_NUM, False, 0.0, _finite(_any)),
-        "z_m": (_NUM, False, 0.0, _finite(_any)),
-        "speed_m_s": (_NUM, False, None, _finite(_nonneg)),
-        "flight_path_angle_deg": (_NUM, False, None, _finite(lambda v: None if -90 <= v <= 90 else "must be in [-90, 90]")),
-        "heading_deg": (_NUM, False, None, _finite(_any)),
+        "altitude_m": (_NUM, True, None, NONNEG),
+        "x_m": (_NUM, False, 0.0, ANY),
+        "z_m": (_NUM, False, 0.0, ANY),
+        "speed_m_s": (_NUM, False, None, NONNEG),
+        "flight_path_angle_deg": (_NUM, False, None, FPA_RELEASE),
+        "heading_deg": (_NUM, False, None, ANY),
         "velocity_m_s": (dict, False, None, None),
-        "drop_s": (_NUM, False, 0.0, _finite(_nonneg)),
+        "drop_s": (_NUM, False, 0.0, NONNEG),
     },
     "target": {
-        "altitude_m": (_NUM, True, None, _finite(_pos)),
-        "speed_m_s": (_NUM, False, None, _finite(_pos)),
-        "flight_path_angle_deg": (_NUM, False, 0.0, _finite(lambda v: None if -90 < v < 90 else "must be in (-90, 90)")),
-        "min_perigee_altitude_m": (_NUM, False, 100000.0, _finite(_any)),
+        "altitude_m": (_NUM, True, None, POSITIVE),
+        "speed_m_s": (_NUM, False, None, POSITIVE),
+        "flight_path_angle_deg": (_NUM, False, 0.0, FPA_TARGET),
+        "min_perigee_altitude_m": (_NUM, False, 100000.0, ANY),
     },
     "guidance": {
         "law": (str, False, "igm-thesis", lambda v: None if v in LAWS else f"must be one of {sorted(LAWS)}"),
         "steering": (str, False, "linear-angle",
                      lambda v: None if v in STEERINGS else f"must be one of {sorted(STEERINGS)}"),
-        "update_period_s": (_NUM, False, 5.0, _finite(_pos)),
-        "hold_time_to_go_s": (_NUM, False, 3.0, _finite(_nonneg)),
-        "cutoff_arm_time_to_go_s": (_NUM, False, 20.0, _finite(_pos)),
-        "max_iterations": (int, False, 100, lambda v: None if v >= 1 else "must be >= 1"),
-        "tolerance_s": (_NUM, False, 1e-6, _finite(_pos)),
+        "update_period_s": (_NUM, False, 5.0, POSITIVE),
+        "hold_time_to_go_s": (_NUM, False, 3.0, NONNEG),
+        "cutoff_arm_time_to_go_s": (_NUM, False, 20.0, POSITIVE),
+        "max_iterations": (int, False, 100, AT_LEAST_ONE),
+        "tolerance_s": (_NUM, False, 1e-6, POSITIVE),
         "cutoff": (str, False, None, lambda v: None if v in CUTOFFS else f"must be one of {sorted(CUTOFFS)}"),
-        "tau_blend_s": (_NUM, False, 10.0, _finite(_nonneg)),
-        "drop_position_constraints_s": (_NUM, False, 0.0, _finite(_nonneg)),
+        "tau_blend_s": (_NUM, False, 10.0, NONNEG),
+        "drop_position_constraints_s": (_NUM, False, 0.0, NONNEG),
         "knowledge": (dict, False, None, None),
         "e_guidance": (dict, False, None, None),
     },
@@ -153,30 +228,30 @@ SECTIONS = {
         "coefficients": (list, False, list(EG_THESIS_COEFFICIENTS), None),
         "time_of_flight_s": ((str, int, float), False, FROM_IGM, None),
         "insertion_range_angle_deg": ((str, int, float), False, FROM_IGM, None),
-        "update_period_s": (_NUM, False, 1.0, _finite(_pos)),
-        "hold_time_to_go_s": (_NUM, False, 1.0, _finite(_nonneg)),
+        "update_period_s": (_NUM, False, 1.0, POSITIVE),
+        "hold_time_to_go_s": (_NUM, False, 1.0, NONNEG),
         "clip_throttle": (bool, False, False, _any),
     },
     "knowledge": {
-        "liftoff_mass_kg": (_NUM, False, None, _finite(_pos)),
+        "liftoff_mass_kg": (_NUM, False, None, POSITIVE),
         "stage": (list, False, None, None),
     },
     "knowledge_stage": {
-        "isp_s": (_NUM, False, None, _finite(_pos)),
-        "mass_flow_kg_s": (_NUM, False, None, _finite(_pos)),
-        "burn_time_s": (_NUM, False, None, _pos),
-        "jettison_mass_kg": (_NUM, False, None, _finite(_nonneg)),
-        "coast_after_s": (_NUM, False, None, _finite(_nonneg)),
+        "isp_s": (_NUM, False, None, POSITIVE),
+        "mass_flow_kg_s": (_NUM, False, None, POSITIVE),
+        "burn_time_s": (_NUM, False, None, POSITIVE_OR_INF),
+        "jettison_mass_kg": (_NUM, False, None, NONNEG),
+        "coast_after_s": (_NUM, False, None, NONNEG),
     },
     "sensor": {
         "bias_m_s2": (dict, False, None, None),
-        "scale_factor": (_NUM, False, 0.0, _finite(lambda v: None if v > -1 else "must be > -1")),
-        "noise_m_s2": (_NUM, False, 0.0, _finite(_nonneg)),
+        "scale_factor": (_NUM, False, 0.0, SCALE_FACTOR),
+        "noise_m_s2": (_NUM, False, 0.0, NONNEG),
     },
     "simulation": {
-        "step_s": (_NUM, False, 0.2, _finite(_pos)),
-        "max_time_s": (_NUM, False, 1000.0, _finite(_pos)),
-        "record_every": (int, False, 1, lambda v: None if v >= 1 else "must be >= 1"),
+        "step_s": (_NUM, False, 0.2, POSITIVE),
+        "max_time_s": (_NUM, False, 1000.0, POSITIVE),
+        "record_every": (int, False, 1, AT_LEAST_ONE),
     },
 }
 TOP = {"schema_version", "name", "description", "environment", "vehicle", "release", "target",
@@ -242,10 +317,144 @@ def _xyz(file, key, table, default=0.0, required=False):
             out.append(default)
             continue
         v = table[k]
-        if not isinstance(v, _NUM) or isinstance(v, bool) or not math.isfinite(float(v)):
+        if not isinstance(v, _NUM) or isinstance(v, bool) or ANY(float(v)):
             raise InputError(file, f"{key}.{k}", f"must be a finite number, got {v!r}")
         out.append(float(v))
     return out
+
+
+class LinearRule:
+    """A rule between parameters: ``sum(lhs) > sum(rhs)`` (``>=`` when not ``strict``).
+
+    Checked by :func:`validate` on a scenario's values, by :class:`SampleCheck`
+    on every run's sampled values (vectorised), and turned by :meth:`domain_for`
+    into the bound it sets on one dispersion's value (the other parameters at
+    their nominal) for the campaign loader's warning.
+    """
+
+    def __init__(self, key, lhs, rhs, strict, message):
+        self.key, self.lhs, self.rhs, self.strict, self.message = key, tuple(lhs), tuple(rhs), strict, message
+
+    def __reduce__(self):
+        return (LinearRule, (self.key, self.lhs, self.rhs, self.strict, self.message))
+
+    def sides(self, P):
+        return sum(P[p] for p in self.lhs), sum(P[p] for p in self.rhs)
+
+    def broken(self, P):
+        a, b = self.sides(P)
+        with np.errstate(invalid="ignore"):
+            return ~(np.asarray(a) > b) if self.strict else ~(np.asarray(a) >= b)
+
+    def text(self, P, row=0):
+        """The rule broken, in words, with the values of ``row`` (sampled arrays) or the scalars."""
+        return self.message(*(_pick(v, row) for v in self.sides(P)))
+
+    def reads(self, paths):
+        return any(p in self.lhs or p in self.rhs for p in paths)
+
+    def domain_for(self, P, paths):
+        """The :class:`Domain` of a value ``x`` given to every path of ``paths`` (the others as in ``P``)."""
+        ka = sum(1 for p in self.lhs if p in paths)
+        kb = sum(1 for p in self.rhs if p in paths)
+        if ka == kb:
+            return None
+        a0 = sum(P[p] for p in self.lhs if p not in paths)
+        b0 = sum(P[p] for p in self.rhs if p not in paths)
+        c = (b0 - a0) / (ka - kb)  # a0 + ka x > b0 + kb x  <=>  x > c (ka > kb) or x < c (ka < kb)
+        return Domain(c, lo_open=self.strict) if ka > kb else Domain(hi=c, hi_open=self.strict)
+
+
+def _pick(v, row):
+    v = np.asarray(v, dtype=np.float64)
+    return float(v if v.ndim == 0 else v[row])
+
+
+def _msg_liftoff(m0, prop):
+    return f"must exceed the loaded propellant plus jettisoned masses ({prop:g} kg)"
+
+
+def _msg_target(tgt, rel):
+    return f"target altitude {tgt:g} m must be above the release altitude {rel:g} m"
+
+
+def _msg_throttle(hi, lo):
+    return f"must not exceed max_throttle ({hi:g}), got {lo:g}"
+
+
+def cross_rules(n_stages):
+    """The rules between parameters of a vehicle of ``n_stages`` stages (the loader's, in its order)."""
+    st = range(1, n_stages + 1)
+    rules = [LinearRule("vehicle.liftoff_mass_kg", ["vehicle.liftoff_mass_kg"],
+                        [f"vehicle.stage[{s}].{k}" for s in st for k in ("propellant_kg", "jettison_mass_kg")],
+                        True, _msg_liftoff),
+             LinearRule("target.altitude_m", ["target.altitude_m"], ["release.altitude_m"], True, _msg_target)]
+    rules += [LinearRule(f"vehicle.stage[{s}].min_throttle", [f"vehicle.stage[{s}].max_throttle"],
+                         [f"vehicle.stage[{s}].min_throttle"], False, _msg_throttle) for s in st]
+    return rules
+
+
+def parameter_domain(path, target="truth"):
+    """The :class:`Domain` the scenario loader enforces on a dispersible parameter.
+
+    ``target`` is ``"truth"`` or ``"guidance"`` (the guidance's knowledge, checked by
+    ``[guidance.knowledge]``'s rules).  The same objects as in :data:`SECTIONS`.
+    """
+    m = _STAGE_RE.match(path)
+    if m:
+        sec, key = ("stage" if target != "guidance" else "knowledge_stage"), m.group(2)
+    else:
+        parts = path.split(".")
+        if len(parts) == 3 and parts[2] in XYZ:
+            return ANY  # release.velocity_m_s.x, sensor.bias_m_s2.y, ... (see _xyz)
+        sec, key = parts[0], parts[1]
+        if target == "guidance" and sec == "vehicle":
+            sec = "knowledge"
+    check = SECTIONS[sec][key][3]
+    if not isinstance(check, Domain):  # pragma: no cover - every dispersible key is numeric
+        raise KeyError(f"{path!r} has no numeric domain")
+    return check
+
+
+class SampleCheck:
+    """Which sampled runs break the loader's rules (their inputs are impossible): they are not flown.
+
+    Built once per campaign from the scenario and the manifest's ``inputs``
+    (picklable: shipped to workers with the record builder); ``check(X)``
+    returns ``{row: reason}`` for the rows of the ``(n, columns)`` sample
+    matrix ``X`` whose values are outside a parameter's :class:`Domain` or break
+    a rule between parameters (:func:`cross_rules`) -- the loader's own rules.
+    """
+
+    def __init__(self, scenario, inputs):
+        self.columns = []  # (j, column, domain)
+        truth_cols = {}
+        for j, inp in enumerate(inputs):
+            target = inp.get("target") or ("guidance" if inp["column"].startswith("knowledge.") else "truth")
+            self.columns.append((j, inp["column"], parameter_domain(inp["path"], target)))
+            if target != "guidance":
+                truth_cols[inp["path"]] = j
+        self.truth_cols = truth_cols
+        self.rules = [r for r in cross_rules(len(scenario.data["vehicle"]["stage"])) if r.reads(truth_cols)]
+        self.nominal = scenario.parameters() if self.rules else {}
+
+    def check(self, X):
+        X = np.asarray(X, dtype=np.float64)
+        why = {}
+        for j, col, dom in self.columns:
+            for i in np.flatnonzero(dom.outside(X[:, j])):
+                why.setdefault(int(i), []).append(f"{col} = {float(X[i, j])!r} {dom.why(X[i, j])}")
+        if self.rules:
+            P = dict(self.nominal)
+            for path, j in self.truth_cols.items():
+                P[path] = X[:, j]
+            for rule in self.rules:
+                for i in np.flatnonzero(np.broadcast_to(rule.broken(P), (len(X),))):
+                    if int(i) in why:
+                        continue  # a value already outside its own domain says enough
+                    why.setdefault(int(i), []).append(
+                        f"{rule.key} = {_pick(P[rule.key], int(i))!r} {rule.text(P, int(i))}")
+        return {i: "invalid input, not flown: " + "; ".join(w) for i, w in sorted(why.items())}
 
 
 def validate(data, file="<scenario>"):
@@ -291,10 +500,6 @@ def validate(data, file="<scenario>"):
     for n, st in enumerate(veh["stage"][:-1]):
         if not math.isfinite(st["burn_time_s"]) and not math.isfinite(st["propellant_kg"] / st["mass_flow_kg_s"]):
             raise InputError(file, f"vehicle.stage[{n + 1}].burn_time_s", "only the last stage may burn until cut-off")
-    prop = sum(st["propellant_kg"] for st in veh["stage"]) + sum(st["jettison_mass_kg"] for st in veh["stage"])
-    if prop >= veh["liftoff_mass_kg"]:
-        raise InputError(file, "vehicle.liftoff_mass_kg",
-                         f"must exceed the loaded propellant plus jettisoned masses ({prop:g} kg)")
     # release velocity: exactly one form
     rel = out["release"]
     polar = [rel[k] is not None for k in ("speed_m_s", "flight_path_angle_deg", "heading_deg")]
@@ -307,9 +512,6 @@ def validate(data, file="<scenario>"):
         rel["heading_deg"] = rel["heading_deg"] or 0.0
     else:
         rel["velocity_m_s"] = _xyz(file, "release.velocity_m_s", rel["velocity_m_s"], required=True)
-    if out["target"]["altitude_m"] <= rel["altitude_m"]:
-        raise InputError(file, "target.altitude_m",
-                         f"target altitude {out['target']['altitude_m']:g} m must be above the release altitude {rel['altitude_m']:g} m")
     sen = out["sensor"]
     sen["bias_m_s2"] = _xyz(file, "sensor.bias_m_s2", sen["bias_m_s2"])
     # guidance knowledge overrides
@@ -323,10 +525,10 @@ def validate(data, file="<scenario>"):
                    for n, st in enumerate(kst)]
     g["knowledge"] = kn
     g["e_guidance"] = _e_guidance(file, g["e_guidance"], g["law"], veh["stage"])
-    for n, st in enumerate(veh["stage"], start=1):
-        if st["min_throttle"] > st["max_throttle"]:
-            raise InputError(file, f"vehicle.stage[{n}].min_throttle",
-                             f"must not exceed max_throttle ({st['max_throttle']:g}), got {st['min_throttle']:g}")
+    P = Scenario(out).parameters()
+    for rule in cross_rules(len(veh["stage"])):
+        if rule.broken(P):
+            raise InputError(file, rule.key, rule.text(P))
     return out
 
 
@@ -340,7 +542,7 @@ def _e_guidance(file, table, law, stages):
     eg["coefficients"] = [float(x) for x in c]
     if not any(eg["coefficients"]):
         raise InputError(file, key, "must not be all zero (y1 = 0 has no solution)")
-    for k, check in (("time_of_flight_s", _pos), ("insertion_range_angle_deg", _any)):
+    for k, check in (("time_of_flight_s", POSITIVE), ("insertion_range_angle_deg", ANY)):
         v = eg[k]
         if isinstance(v, bool):
             raise InputError(file, f"guidance.e_guidance.{k}", f"must be a number or {FROM_IGM!r}, got {v!r}")
