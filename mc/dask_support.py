@@ -18,7 +18,7 @@ What happens
   ids ``[k * chunk_size, (k + 1) * chunk_size)``): it receives their sampled
   values, builds the records, flies them part by part, and **writes each part
   file itself** into ``DIR/runs`` (temporary name, then rename: atomic) with
-  the same :func:`mc.engine.write_part` as the local backend, so the dataset is
+  the same :func:`mc.worker.write_part` as the local backend, so the dataset is
   the same, byte for byte.  Only a few numbers per part go back to the client.
   Tasks are large while much is left and single parts at the end
   (:func:`group_parts`, guided scheduling).
@@ -116,7 +116,7 @@ class WarmKernels(WorkerPlugin):
         import pyarrow.parquet  # noqa: F401  (the part writer's imports, paid before the first task)
 
         from . import single  # noqa: F401
-        from .engine import warm_kernels
+        from .worker import warm_kernels
 
         warm_kernels()
         # what is loaded by now (numba, the kernels, pyarrow) lives as long as the worker: out of the
@@ -160,7 +160,7 @@ def worker_info():
     """What must match between the client and a worker (:data:`SAME_VERSIONS`), and where the worker is."""
     from core import sim
 
-    from .engine import versions
+    from .worker import versions
 
     v = versions()
     try:
@@ -214,7 +214,7 @@ def _prepare(spec, k, X, seeds):
     by construction (rename), so it is read back, not flown again.
     """
     from . import dataset as ds
-    from .engine import _chunk_counts
+    from .worker import _chunk_counts
 
     if ds.part_path(spec.out, k).is_file():
         return "written", _chunk_counts(spec.out, k)
@@ -238,7 +238,7 @@ def fly_parts(spec, parts, traj_every):
     ``(k, status counts, runs, failed runs, kernel s, write s, (worker, start, end))``
     (``time.time`` stamps: hosts share no monotonic clock).
     """
-    from .engine import _failed_out, simulate_chunk, status_counts, write_part
+    from .worker import _failed_out, simulate_chunk, status_counts, write_part
 
     if (spec.out, spec.token) not in _SEEN:  # a worker that joined after the client's check
         why = check_probe(spec.out, spec.token)

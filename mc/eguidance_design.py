@@ -26,14 +26,13 @@ flat direction along which ``fminsearch`` drifts without changing the cost.
 """
 from __future__ import annotations
 
-import copy
-import json
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import InputError
+from .scenario import IGMReference, _with_guidance, igm_reference  # noqa: F401  (the E-guidance API)
 
 #: penalty cost (m/s) of a flight that does not end ``ok``
 FAILED_COST = 1e9
@@ -42,18 +41,6 @@ FAILED_COST = 1e9
 PENALTY_KG = 100.0
 #: design penalty per m/s of thrust velocity flown outside the engine's range (``constrain="engine"``)
 PENALTY_EXCESS = 10.0
-
-_IGM_CACHE: dict = {}
-
-
-@dataclass(frozen=True)
-class IGMReference:
-    """The scenario flown with ``igm-thesis`` (see :func:`igm_reference`)."""
-
-    time_of_flight: float  # s from ignition to cut-off
-    range_angle: float  # rad, Gamma of the insertion point: atan2(x, y) of the final position
-    outputs: dict  # the run's outputs (mc.single.outputs_dict)
-
 
 @dataclass(frozen=True)
 class EGuidanceDesign:
@@ -100,56 +87,6 @@ class EGuidanceDesign:
     def __iter__(self):
         """``coefficients, time_of_flight, cost, converged = design``."""
         return iter((self.coefficients, self.time_of_flight, self.cost, self.converged))
-
-
-def _with_guidance(scenario, law, e_guidance=None):
-    """A copy of a validated scenario with another law and E-guidance settings (validated)."""
-    from .scenario import Scenario, _e_guidance
-
-    data = copy.deepcopy(scenario.data)
-    g = data["guidance"]
-    g["law"] = law
-    g["e_guidance"] = _e_guidance(scenario.file, {**g["e_guidance"], **(e_guidance or {})}, law,
-                                  data["vehicle"]["stage"])
-    return Scenario(data, scenario.file, scenario.text)
-
-
-def igm_reference(scenario):
-    """Fly the scenario's nominal with ``igm-thesis`` (its other ``[guidance]`` keys as given).
-
-    Memoised per scenario content (the flight is deterministic).
-
-    Returns
-    -------
-    IGMReference
-
-    Raises
-    ------
-    InputError
-        If that flight does not end ``ok``: ``"from IGM"`` has nothing to take.
-    """
-    from core.sim import simulate_batch
-
-    from .single import outputs_dict
-
-    d = copy.deepcopy(scenario.data)
-    d["guidance"]["e_guidance"] = None
-    key = json.dumps(d, sort_keys=True, default=str)
-    hit = _IGM_CACHE.get(key)
-    if hit is not None:
-        return hit
-    ref = _with_guidance(scenario, law="igm-thesis")
-    row = simulate_batch(ref.records(1))[0]
-    out = outputs_dict(row)
-    if out["status"] != "ok":
-        raise InputError(scenario.file, "guidance.e_guidance.time_of_flight_s",
-                         f"'from IGM': this scenario flown with igm-thesis ends {out['status']!r} "
-                         f"({out['reason']}); give time_of_flight_s and insertion_range_angle_deg as numbers")
-    res = IGMReference(float(row["time_of_flight"]), float(math.atan2(row["rx"], row["ry"])), out)
-    if len(_IGM_CACHE) > 64:
-        _IGM_CACHE.clear()
-    _IGM_CACHE[key] = res
-    return res
 
 
 def e_guidance_scenario(scenario, design=None, coefficients=None, time_of_flight=None, range_angle=None,

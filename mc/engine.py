@@ -65,6 +65,8 @@ import numpy as np
 from .campaign import Campaign, RecordBuilder, load_campaign, parse_campaign
 from .errors import InputError
 from . import dataset as ds
+from .worker import (_chunk_counts, _failed_out, simulate_chunk, simulate_task, status_counts,  # noqa: F401
+                     versions, warm_kernels, write_part)
 
 
 class CampaignInterrupted(RuntimeError):
@@ -104,176 +106,6 @@ class CampaignResult:
 
 def _now():
     return _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds")
-
-
-def versions():
-    """Versions of Python, the libraries and the project (read without importing pandas)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    from . import __version__
-
-    out = {"python": sys.version.split()[0]}
-    for name in ("numpy", "scipy", "numba", "pandas", "pyarrow", "joblib"):
-        mod = sys.modules.get(name)
-        try:
-            out[name] = getattr(mod, "__version__", None) or version(name)
-        except PackageNotFoundError:
-            out[name] = None
-    out["project"] = __version__
-    return out
-
-
-# ---- worker side --------------------------------------------------------------------------
-def _kernel(recs):
-    """The one compiled call per chunk (a module attribute so tests can inject faults)."""
-    from core.sim import simulate_batch
-
-    return simulate_batch(recs)
-
-
-def warm_kernels(in_worker=False):
-    """Compile the chunk kernel, or load it from numba's cache (zero runs: types only).
-
-    Also imports what a worker needs to build records (:mod:`mc.scenario`), so
-    the first task of a worker pays no import.
-    """
-    from core.params import RUN_DTYPE
-    from core.sim import simulate_batch
-    from . import scenario  # noqa: F401
-    from core import frames
-
-    simulate_batch(np.zeros(0, dtype=RUN_DTYPE))
-    frames.axes_eci(0.7, 0.5, 1.5)
-    if in_worker:
-        # loky runs a full gc.collect() after a worker's first task and then every second or so;
-        # with numba loaded that takes ~20 ms, during which the worker takes no task.  What is
-        # loaded by now lives as long as the worker: move it out of the collector's sight.
-        import gc
-
-        gc.collect()
-        gc.freeze()
-    return os.getpid()
-
-
-def _failed_out(n, status=None):
-    """Output records of ``n`` runs that produced no outputs: every value NaN, ``status`` (default ``exception``)."""
-    from core.params import OUT_DTYPE, STATUS_ERROR
-
-    out = np.zeros(n, dtype=OUT_DTYPE)
-    for name in OUT_DTYPE.names:
-        if name != "status":
-            out[name] = np.nan
-    out["status"] = STATUS_ERROR if status is None else status
-    return out
-
-
-def _fly(recs):
-    """The kernel on some records: ``(out, {row: traceback})`` (a run that raises is isolated and retried alone)."""
-    errors = {}
-    try:
-        out = _kernel(recs)
-    except Exception:
-        # isolate the failing run(s): retry one by one, keep the others' results
-        out = _failed_out(len(recs))
-        for i in range(len(recs)):
-            try:
-                out[i] = _kernel(recs[i:i + 1])[0]
-            except Exception:
-                errors[i] = traceback.format_exc()
-    return out, errors
-
-
-def simulate_chunk(k, recs, traj_rows=(), traj_every=1, invalid=None):
-    """Simulate one chunk (runs in a worker process).
-
-    ``invalid``: ``{row: reason}`` of the runs whose sampled inputs are outside
-    the scenario's domain (:meth:`mc.campaign.RecordBuilder.invalid`): they are
-    not flown and become ``invalid_input`` rows.
-
-    Returns ``(k, out, reasons, kernel_seconds, trajectories)``: the output
-    records, ``{row: reason text}`` that replaces the reason derived from the
-    status (a traceback for runs that raised, the broken rule for invalid
-    inputs), the time spent in the kernel, and ``[(row, time history)]`` for
-    the rows in ``traj_rows``.
-    """
-    t0 = time.perf_counter()
-    if invalid:
-        from core.params import STATUS_INVALID
-
-        fly = np.array([i for i in range(len(recs)) if i not in invalid], dtype=np.int64)
-        out = _failed_out(len(recs), STATUS_INVALID)
-        errors = dict(invalid)
-        if fly.size:
-            o, e = _fly(recs[fly])
-            out[fly] = o
-            errors.update({int(fly[i]): tb for i, tb in e.items()})
-    else:
-        out, errors = _fly(recs)
-    kt = time.perf_counter() - t0
-    trajs = []
-    if len(traj_rows):
-        from core.sim import simulate_one
-
-        for i in traj_rows:
-            if i in errors:
-                continue
-            r = recs[i:i + 1].copy()
-            r["rec_every"] = traj_every
-            trajs.append((i, simulate_one(r, trajectory=True)[1]))
-    return k, out, errors, kt, trajs
-
-
-def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
-    """Build the records of some runs of part ``k`` from their sampled values and fly them (in a worker).
-
-    ``X`` is the ``(n, n_columns)`` float64 matrix of the runs' sampled inputs
-    and ``seeds`` their noise seeds; ``build`` a :class:`mc.campaign.RecordBuilder`.
-    Returns ``(k, lo, out, errors, kernel_seconds, trajectories, (pid, start, end))``
-    (``time.perf_counter`` stamps: one clock for every process on Linux).
-    """
-    t0 = time.perf_counter()
-    try:
-        recs = build(X, seeds)
-    except Exception:
-        # the records could not be built: every run of the task is an exception row
-        tb = traceback.format_exc()
-        n = len(seeds)
-        return k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [], (os.getpid(), t0, time.perf_counter())
-    _, out, errors, kt, trajs = simulate_chunk(k, recs, traj_rows, traj_every, build.invalid(X))
-    return k, lo, out, errors, kt, trajs, (os.getpid(), t0, time.perf_counter())
-
-
-def write_part(out, k, inputs, ids, values, seeds, outrec, errors, trajs, writer=None):
-    """Write part ``k`` of the dataset in ``out`` (atomically) from its runs' inputs and outputs.
-
-    The one writer of part files, used by the parent's helper thread (local
-    backend) and by the Dask workers, so both write the same bytes.
-
-    Parameters
-    ----------
-    out : dataset directory
-    k : part number
-    inputs : manifest ``inputs`` list
-    ids : int64 array (n,), the part's run ids
-    values : dict column -> float64 array (n,), the part's sampled inputs
-    seeds : int64 array (n,)
-    outrec : ndarray of core.params.OUT_DTYPE (n,)
-    errors : dict row -> reason text replacing the one derived from the status (the traceback of
-        an ``exception`` row, the broken rule of an ``invalid_input`` row)
-    trajs : list of (row, time history) to store under ``trajectories/``
-    writer : ds.PartWriter, optional
-        The part's file opened ahead (else opened here).
-    """
-    from .single import reasons as single_reasons
-
-    reasons = single_reasons(outrec)
-    for i, tb in errors.items():
-        reasons[i] = tb
-    for i, tr in trajs:
-        ds.write_trajectory(out, ids[i], tr)
-    table = ds.runs_table(inputs, ids, values, seeds, outrec, reasons)
-    w = writer or ds.PartWriter(ds.part_path(out, k), ds.runs_schema(inputs))
-    w.finish(table)
 
 
 class Balance:
@@ -430,20 +262,6 @@ def _read_samples(out, camp):
     t = pq.read_table(Path(out) / ds.SAMPLES)
     values = {i["column"]: t.column(i["column"]).to_numpy() for i in camp.inputs()}
     return values, t.column("seed").to_numpy()
-
-
-def status_counts(codes):
-    """``{status code: runs}`` of an array of status codes (what the parent keeps of a part)."""
-    c, n = np.unique(np.asarray(codes, dtype=np.int64), return_counts=True)
-    return {int(a): int(b) for a, b in zip(c, n)}
-
-
-def _chunk_counts(out, k):
-    """Status counts of part ``k`` read back from its file (chunks finished by an earlier process)."""
-    import pyarrow.parquet as pq
-
-    t = pq.read_table(ds.part_path(out, k), columns=["status_code"])
-    return status_counts(t.column(0).combine_chunks().to_numpy(zero_copy_only=False))
 
 
 def _count(counts_by_chunk):

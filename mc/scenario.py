@@ -53,9 +53,11 @@ stage ``isp_s``, ``mass_flow_kg_s``, ``burn_time_s``, ``jettison_mass_kg``,
 from __future__ import annotations
 
 import copy
+import json
 import math
 import re
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -668,14 +670,12 @@ class Scenario:
 
         Either is the scenario's number or, for ``"from IGM"``, taken from this
         scenario's nominal flown with ``igm-thesis`` (its time of flight, and
-        the range angle of its insertion point): :func:`mc.eguidance_design.igm_reference`.
+        the range angle of its insertion point): :func:`igm_reference`.
         """
         eg = self.data["guidance"]["e_guidance"]
         tf = eg["time_of_flight_s"]
         gam = eg["insertion_range_angle_deg"]
         if tf == FROM_IGM or gam == FROM_IGM:
-            from .eguidance_design import igm_reference
-
             ref = igm_reference(self)
             if tf == FROM_IGM:
                 tf = ref.time_of_flight
@@ -806,3 +806,64 @@ class Scenario:
         R["tmax"] = sim["max_time_s"]
         R["rec_every"] = sim["record_every"]
         return R
+
+
+# ---- the IGM reference flight of E guidance's "from IGM" ------------------------------------------
+_IGM_CACHE: dict = {}
+
+
+@dataclass(frozen=True)
+class IGMReference:
+    """The scenario flown with ``igm-thesis`` (see :func:`igm_reference`)."""
+
+    time_of_flight: float  # s from ignition to cut-off
+    range_angle: float  # rad, Gamma of the insertion point: atan2(x, y) of the final position
+    outputs: dict  # the run's outputs (mc.single.outputs_dict)
+
+
+def _with_guidance(scenario, law, e_guidance=None):
+    """A copy of a validated scenario with another law and E-guidance settings (validated)."""
+    data = copy.deepcopy(scenario.data)
+    g = data["guidance"]
+    g["law"] = law
+    g["e_guidance"] = _e_guidance(scenario.file, {**g["e_guidance"], **(e_guidance or {})}, law,
+                                  data["vehicle"]["stage"])
+    return Scenario(data, scenario.file, scenario.text)
+
+
+def igm_reference(scenario):
+    """Fly the scenario's nominal with ``igm-thesis`` (its other ``[guidance]`` keys as given).
+
+    Memoised per scenario content (the flight is deterministic).
+
+    Returns
+    -------
+    IGMReference
+
+    Raises
+    ------
+    InputError
+        If that flight does not end ``ok``: ``"from IGM"`` has nothing to take.
+    """
+    from core.sim import simulate_batch
+
+    from .single import outputs_dict
+
+    d = copy.deepcopy(scenario.data)
+    d["guidance"]["e_guidance"] = None
+    key = json.dumps(d, sort_keys=True, default=str)
+    hit = _IGM_CACHE.get(key)
+    if hit is not None:
+        return hit
+    ref = _with_guidance(scenario, law="igm-thesis")
+    row = simulate_batch(ref.records(1))[0]
+    out = outputs_dict(row)
+    if out["status"] != "ok":
+        raise InputError(scenario.file, "guidance.e_guidance.time_of_flight_s",
+                         f"'from IGM': this scenario flown with igm-thesis ends {out['status']!r} "
+                         f"({out['reason']}); give time_of_flight_s and insertion_range_angle_deg as numbers")
+    res = IGMReference(float(row["time_of_flight"]), float(math.atan2(row["rx"], row["ry"])), out)
+    if len(_IGM_CACHE) > 64:
+        _IGM_CACHE.clear()
+    _IGM_CACHE[key] = res
+    return res

@@ -156,16 +156,16 @@ distribution = { dist = "uniform", low = 300.0, high = 1550.0 }
 
 
 def test_python_exception_becomes_exception_rows(tmp_path, monkeypatch):
-    import mc.engine as eng
+    import mc.worker as wk
 
-    real = eng._kernel
+    real = wk._kernel
 
     def flaky(recs):
         if np.any(recs["m0"] > 6505.0):
             raise ValueError("injected fault for a heavy vehicle")
         return real(recs)
 
-    monkeypatch.setattr(eng, "_kernel", flaky)
+    monkeypatch.setattr(wk, "_kernel", flaky)
     camp = write_campaign(tmp_path, runs=24, chunk=8)
     res = mc.run_campaign(camp, tmp_path / "out")
     df = mc.load_dataset(tmp_path / "out")
