@@ -272,6 +272,10 @@ class RecordBuilder:
         self.scenario = Scenario(scenario.data, scenario.file, "")  # the text is not needed to fly
         self.inputs = [{"column": i["column"], "path": i["path"], "target": i.get("target")} for i in inputs]
         self.sample_check = SampleCheck(self.scenario, self.inputs)
+        if scenario.data["guidance"]["law"] == "e-guidance":
+            # E guidance's target resolved here, once ("from IGM" flies the IGM reference): a worker then
+            # needs, and loads, only the E-guidance kernel
+            self.scenario.resolved_e_guidance_target = scenario.e_guidance_target()
 
     def __call__(self, X, seeds):
         values = {inp["column"]: X[:, j] for j, inp in enumerate(self.inputs)}

@@ -1,6 +1,6 @@
 """Sub-commands ``run`` and ``rerun`` of ``python -m mc`` (a plugin of :mod:`mc.cli`).
 
-run CAMPAIGN.toml --out DIR [--runs N] [--jobs N] [--seed S] [--resume] [--quiet]
+run CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] [--quiet]
                   [--backend local|dask] [--scheduler ADDRESS]
     Run a campaign into a dataset directory (see :mod:`mc.dataset`).  Prints a
     summary line: runs, failures by status, where the dataset is.  Exit status
@@ -28,9 +28,11 @@ def register(sub):
     r.add_argument("campaign", help="campaign TOML file")
     r.add_argument("--out", required=True, metavar="DIR", help="dataset directory (created)")
     r.add_argument("--runs", type=int, metavar="N", help="number of runs (overrides the file)")
-    r.add_argument("--jobs", type=int, default=None, metavar="N",
-                   help="worker processes (default 1; -1: all cores); with --backend dask and no --scheduler, "
-                        "the workers of the local cluster")
+    r.add_argument("--jobs", default="auto", metavar="N|auto",
+                   help="worker processes (-1: all cores); auto (the default): in this process while the "
+                        "estimated kernel work is below what starting workers costs, on every core above it; "
+                        "with --backend dask and no --scheduler, the workers of the local cluster (auto: one "
+                        "per core)")
     r.add_argument("--seed", type=int, metavar="S", help="campaign seed (overrides the file)")
     r.add_argument("--resume", action="store_true", help="finish an interrupted dataset in DIR")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

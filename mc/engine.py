@@ -65,8 +65,9 @@ import numpy as np
 from .campaign import Campaign, RecordBuilder, load_campaign, parse_campaign
 from .errors import InputError
 from . import dataset as ds
-from .worker import (_chunk_counts, _failed_out, simulate_chunk, simulate_task, status_counts,  # noqa: F401
-                     versions, warm_kernels, write_part)
+from . import jobs as jobs_mod
+from .worker import (_chunk_counts, _failed_out, compiled_here, simulate_chunk, simulate_task,  # noqa: F401
+                     status_counts, versions, warm_kernels, write_part)
 
 
 class CampaignInterrupted(RuntimeError):
@@ -283,9 +284,25 @@ def _progress(total, initial, quiet):
 
 
 def _resolve_jobs(jobs):
+    """A job count (``"auto"`` is resolved by the caller); ``-1``: all cores."""
+    if isinstance(jobs, str) and jobs.strip().lstrip("-").isdigit():
+        jobs = int(jobs)
     if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
-        raise InputError("command line", "--jobs", f"must be a positive integer or -1 (all cores), got {jobs!r}")
-    return (os.cpu_count() or 1) if jobs == -1 else jobs
+        raise InputError("command line", "--jobs", f"must be auto, a positive integer or -1 (all cores), "
+                                                   f"got {jobs!r}")
+    return jobs_mod.cores() if jobs == -1 else jobs
+
+
+def _is_auto(jobs):
+    return jobs is None or (isinstance(jobs, str) and jobs.strip().lower() == "auto")
+
+
+def _runs_left(out, camp, mode):
+    """Runs of the parts not yet in ``out``."""
+    if mode != "resume":
+        return camp.runs
+    done = ds.done_chunks(out)
+    return int(sum(len(camp.chunk_ids(k)) for k in range(camp.n_chunks) if k not in done))
 
 
 #: backends of :func:`run_campaign`
@@ -313,7 +330,7 @@ def _resolve_backend(backend, scheduler, jobs):
                                                    "when no scheduler is given)")
 
 
-def run_campaign(campaign, out, runs=None, jobs=None, seed=None, resume=False, quiet=True, task_runs=None,
+def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False, quiet=True, task_runs=None,
                  backend="local", scheduler=None):
     """Run (or resume) a campaign and write its dataset.
 
@@ -326,10 +343,13 @@ def run_campaign(campaign, out, runs=None, jobs=None, seed=None, resume=False, q
         NFS or similar for a cluster; object storage is not supported).
     runs, seed : int, optional
         Override the file's ``runs`` / ``seed`` (part of the dataset's identity).
-    jobs : int, optional
-        Local backend: worker processes (1, the default: in this process; -1:
-        all cores).  Dask backend without ``scheduler``: the number of workers
-        of the local cluster (processes of one thread each; default 1).
+    jobs : int or "auto", optional
+        Local backend: worker processes (1: in this process; -1: all cores);
+        ``"auto"`` (the default, also ``None``): in this process while the
+        estimated kernel work is below what starting the workers costs, on
+        every core above it (:mod:`mc.jobs`).  Dask backend without
+        ``scheduler``: the number of workers of the local cluster (processes of
+        one thread each; ``"auto"``: one per core).
     resume : bool
         Finish an interrupted dataset of the same campaign in ``out`` (with any backend).
     quiet : bool
@@ -362,41 +382,52 @@ def run_campaign(campaign, out, runs=None, jobs=None, seed=None, resume=False, q
         finished chunks are kept, ``resume=True`` completes the dataset.
     """
     t_begin = time.perf_counter()
-    _resolve_backend(backend, scheduler, jobs)
-    jobs = _resolve_jobs(1 if jobs is None else jobs)
+    auto = _is_auto(jobs)
+    _resolve_backend(backend, scheduler, None if auto else jobs)
     if backend == "dask":
         from .dask_support import DaskPlan
 
+        jobs = jobs_mod.cores() if auto else _resolve_jobs(jobs)
         # the kernels are loaded in _run, while the cluster starts
         return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, None, None, None, task_runs,
                     DaskPlan(scheduler, jobs))
+    if not auto:
+        jobs = _resolve_jobs(jobs)
     with contextlib.ExitStack() as stack:
-        # kernels compiled / loaded in this process first (numba cache: no race between workers)
+        camp = _load(campaign, runs, seed)
+        mode = check_out_dir(out, camp, resume)
+        left = _runs_left(out, camp, mode)
+        # the campaign's kernels loaded (or compiled) in this process first, by flying its nominal: only
+        # the kernels its law uses, and the workers only load numba's cache (no race to write it)
+        cpu0 = time.process_time()
         t0 = time.perf_counter()
-        warm_kernels()
+        nominal = camp.scenario.records(1)
+        warm_kernels(nominal=nominal)
         t_warm = time.perf_counter() - t0
+        choice = None
+        if auto:
+            j = jobs_mod.cores()
+            start = jobs_mod.recorded_start(j)
+            source = "recorded worker starts on this host"
+            if start is None:
+                start = jobs_mod.own_start_cost(cpu0, time.process_time() - cpu0, compiled_here())
+                source = "this process's own start"
+            jobs, choice = jobs_mod.choose(left, jobs_mod.per_run_cost(nominal) if left else 0.0, start, j)
+            choice["worker_start_from"] = source
         par = warm = None
-        if jobs > 1 and resume:
-            # a resume with nothing left to run starts no workers (nor tasks to cancel)
-            campaign = _load(campaign, runs, seed)
-            runs = seed = None
-            if check_out_dir(out, campaign, resume) == "resume" and _complete(out, campaign):
-                jobs_started = 0
-            else:
-                jobs_started = jobs
-        else:
-            jobs_started = jobs
-        if jobs_started > 1:
-            # start the workers now: they load the cached kernels while this process validates
-            # the campaign and draws the inputs
+        t_pool = None
+        if jobs > 1 and left:  # a resume with nothing left to run starts no workers (nor tasks to cancel)
+            # start the workers now: they load the cached kernels while this process draws the inputs
             from joblib import Parallel, delayed, parallel_config
 
+            t_pool = time.perf_counter()
             stack.enter_context(parallel_config(backend="loky", inner_max_num_threads=1))
             par = stack.enter_context(Parallel(n_jobs=jobs, return_as="generator_unordered",
                                                max_nbytes=None, batch_size=1, pre_dispatch="2*n_jobs"))
-            warm = par(delayed(warm_kernels)(True) for _ in range(jobs))
+            warm = par(delayed(warm_kernels)(True, nominal) for _ in range(jobs))
         try:
-            return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs)
+            return _run(camp, out, None, jobs, None, resume, quiet, t_begin, t_warm, par, warm, task_runs,
+                        auto=choice, t_pool=t_pool)
         except BaseException:
             if warm is not None:
                 _close_quietly(warm)  # stopped before the fan-out (bad input): the warm-up is moot
@@ -433,7 +464,8 @@ def _peak_rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan=None):
+def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan=None,
+         auto=None, t_pool=None):
     t0 = time.perf_counter()
     camp = _load(campaign, runs, seed)
     out = Path(out)
@@ -452,13 +484,14 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
                 plan.kernels_ready()
             t_warm = time.perf_counter() - t0
         return _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan,
-                            mode, t_parse)
+                            mode, t_parse, auto, t_pool)
     finally:
         if plan is not None:
             plan.close()
 
 
-def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan, mode, t_parse):
+def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan, mode, t_parse,
+                 auto=None, t_pool=None):
     # --- everything drawn up front ------------------------------------------------------------
     t0 = time.perf_counter()
     if mode == "resume" and (out / ds.SAMPLES).is_file():
@@ -566,6 +599,13 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
             camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, seeds, traj_rows, traj_every, bar,
             counts, stats, balance)
         extra = {"backend": "local" if plan is None else "dask"}
+        if t_pool is not None and worker_pids:
+            # the workers' start, measured (pool started -> every worker's kernels loaded): the figure
+            # --jobs auto weighs the next campaign's work against
+            extra["worker_start_s"] = t_fan - t_pool
+            jobs_mod.record_start(jobs, t_fan - t_pool)
+        if auto is not None:
+            extra["jobs_auto"] = auto
     bar.close()
     t_fan = time.perf_counter() - t_fan  # the fan-out: from the workers ready to the last part written
     if session is not None:

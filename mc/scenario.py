@@ -672,6 +672,9 @@ class Scenario:
         scenario's nominal flown with ``igm-thesis`` (its time of flight, and
         the range angle of its insertion point): :func:`igm_reference`.
         """
+        done = getattr(self, "resolved_e_guidance_target", None)  # set by mc.campaign.RecordBuilder
+        if done is not None:
+            return done
         eg = self.data["guidance"]["e_guidance"]
         tf = eg["time_of_flight_s"]
         gam = eg["insertion_range_angle_deg"]

@@ -42,18 +42,22 @@ def _kernel(recs):
     return simulate_batch(recs)
 
 
-def warm_kernels(in_worker=False):
-    """Compile the chunk kernel, or load it from numba's cache (zero runs: types only).
+def warm_kernels(in_worker=False, nominal=None):
+    """Load the kernels a campaign uses from numba's cache (or compile them), before its first task.
 
-    Also imports what a worker needs to build records (:mod:`mc.scenario`), so
-    the first task of a worker pays no import.
+    ``nominal``: the campaign's nominal run record (shape (1,)); flying it loads
+    exactly the kernels its guidance law uses (the E-guidance kernel only for E
+    guidance), through :func:`core.sim.simulate_batch`'s own dispatch.  Without
+    it, zero IGM runs are "flown" (types only: the IGM kernels).  Also imports
+    what a worker needs to build records (:mod:`mc.scenario`), so the first task
+    of a worker pays no import.
     """
     from core.params import RUN_DTYPE
     from core.sim import simulate_batch
     from . import scenario  # noqa: F401
     from core import frames
 
-    simulate_batch(np.zeros(0, dtype=RUN_DTYPE))
+    simulate_batch(np.zeros(0, dtype=RUN_DTYPE) if nominal is None else nominal)
     frames.axes_eci(0.7, 0.5, 1.5)
     if in_worker:
         # loky runs a full gc.collect() after a worker's first task and then every second or so;
@@ -64,6 +68,18 @@ def warm_kernels(in_worker=False):
         gc.collect()
         gc.freeze()
     return os.getpid()
+
+
+def compiled_here():
+    """True if a kernel of :mod:`core` was compiled by this process (not loaded from numba's cache)."""
+    from numba.core.registry import CPUDispatcher
+
+    for name, mod in list(sys.modules.items()):
+        if name == "core" or name.startswith("core."):
+            for v in list(vars(mod).values()):
+                if isinstance(v, CPUDispatcher) and v.stats.cache_misses:
+                    return True
+    return False
 
 
 def _failed_out(n, status=None):
