@@ -405,14 +405,16 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
         warm_kernels(nominal=nominal)
         t_warm = time.perf_counter() - t0
         choice = None
+        cpu_load = time.process_time() - cpu0
+        per_run = jobs_mod.per_run_cost(nominal) if left and (auto or jobs > 1) else None
         if auto:
             j = jobs_mod.cores()
-            start = jobs_mod.recorded_start(j)
+            start = jobs_mod.recorded_start(j, per_run)
             source = "recorded worker starts on this host"
             if start is None:
-                start = jobs_mod.own_start_cost(cpu0, time.process_time() - cpu0, compiled_here())
+                start = jobs_mod.own_start_cost(cpu0, cpu_load, compiled_here())
                 source = "this process's own start"
-            jobs, choice = jobs_mod.choose(left, jobs_mod.per_run_cost(nominal) if left else 0.0, start, j)
+            jobs, choice = jobs_mod.choose(left, per_run or 0.0, start, j)
             choice["worker_start_from"] = source
         par = warm = None
         t_pool = None
@@ -427,7 +429,7 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
             warm = par(delayed(warm_kernels)(True, nominal) for _ in range(jobs))
         try:
             return _run(camp, out, None, jobs, None, resume, quiet, t_begin, t_warm, par, warm, task_runs,
-                        auto=choice, t_pool=t_pool)
+                        auto=choice, t_pool=t_pool, per_run=per_run)
         except BaseException:
             if warm is not None:
                 _close_quietly(warm)  # stopped before the fan-out (bad input): the warm-up is moot
@@ -465,7 +467,7 @@ def _peak_rss_mb():
 
 
 def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan=None,
-         auto=None, t_pool=None):
+         auto=None, t_pool=None, per_run=None):
     t0 = time.perf_counter()
     camp = _load(campaign, runs, seed)
     out = Path(out)
@@ -484,14 +486,14 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
                 plan.kernels_ready()
             t_warm = time.perf_counter() - t0
         return _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan,
-                            mode, t_parse, auto, t_pool)
+                            mode, t_parse, auto, t_pool, per_run)
     finally:
         if plan is not None:
             plan.close()
 
 
 def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, task_runs, plan, mode, t_parse,
-                 auto=None, t_pool=None):
+                 auto=None, t_pool=None, per_run=None):
     # --- everything drawn up front ------------------------------------------------------------
     t0 = time.perf_counter()
     if mode == "resume" and (out / ds.SAMPLES).is_file():
@@ -603,7 +605,8 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
             # the workers' start, measured (pool started -> every worker's kernels loaded): the figure
             # --jobs auto weighs the next campaign's work against
             extra["worker_start_s"] = t_fan - t_pool
-            jobs_mod.record_start(jobs, t_fan - t_pool)
+            if per_run:
+                jobs_mod.record_start(jobs, t_fan - t_pool, per_run)
         if auto is not None:
             extra["jobs_auto"] = auto
     bar.close()

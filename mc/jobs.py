@@ -20,7 +20,11 @@ parts) is the same either way and does not enter the choice.
 * after every campaign flown on local workers, the engine records how long
   they took to be ready (from the pool's start to the last worker's kernels
   loaded) in ``worker-start.json`` next to numba's cache of :mod:`core`
-  (one line per host and core count; the median of the last five is used);
+  (one line per host and worker count), together with the per-run kernel cost
+  ``c`` measured at the same time.  What is used is the median of the last five
+  ratios ``s / c`` times the ``c`` measured now: a start recorded while the
+  machine was loaded (both slow) is scaled back when it is quiet (both fast),
+  so the record does not keep the choice where the load of one day put it;
 * before any such record, it is what this process itself spent to get where a
   worker must get: its CPU time since it started, up to its kernels loaded (a
   command-line process has done exactly a worker's work, plus parsing the
@@ -78,26 +82,35 @@ def _key(j):
     return f"{socket.gethostname()}/{j}"
 
 
-def recorded_start(j):
-    """Median of the last measured starts of ``j`` local workers on this host (s), or None."""
+def recorded_start(j, per_run_s):
+    """Worker start expected now (s): median of the recorded ``s / c`` of ``j`` local workers on this host
+    times the per-run cost ``per_run_s`` measured now; None without a record."""
     try:
         got = json.loads(_store().read_text()).get(_key(j), [])
     except (OSError, ValueError):
         return None
-    got = sorted(float(x) for x in got if isinstance(x, (int, float)))
-    return got[len(got) // 2] if got else None
+    ratios = sorted(float(s) / float(c) for s, c in (x for x in got if isinstance(x, list) and len(x) == 2)
+                    if float(c) > 0)
+    if not ratios or not per_run_s > 0:
+        return None
+    n = len(ratios)
+    med = ratios[n // 2] if n % 2 else 0.5 * (ratios[n // 2 - 1] + ratios[n // 2])
+    return med * per_run_s
 
 
-def record_start(j, seconds):
-    """Add a measured start of ``j`` local workers to the record (best effort: a read-only cache is left alone)."""
+def record_start(j, seconds, per_run_s):
+    """Add a measured start of ``j`` local workers, with the per-run cost measured with it (best effort:
+    a read-only cache is left alone)."""
+    if not (seconds > 0 and per_run_s > 0):
+        return
     p = _store()
     try:
         try:
             data = json.loads(p.read_text())
         except (OSError, ValueError):
             data = {}
-        lst = [x for x in data.get(_key(j), []) if isinstance(x, (int, float))][-(KEEP - 1):]
-        data[_key(j)] = lst + [round(float(seconds), 4)]
+        lst = [x for x in data.get(_key(j), []) if isinstance(x, list) and len(x) == 2][-(KEEP - 1):]
+        data[_key(j)] = lst + [[round(float(seconds), 4), float(per_run_s)]]
         tmp = p.with_name(f".{p.name}.{os.getpid()}")
         tmp.write_text(json.dumps(data, sort_keys=True))
         os.replace(tmp, p)
