@@ -601,7 +601,7 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
             camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, seeds, traj_rows, traj_every, bar,
             counts, stats, balance)
         extra = {"backend": "local" if plan is None else "dask"}
-        if t_pool is not None and worker_pids:
+        if t_pool is not None and worker_pids and stats.get("workers_fresh"):
             # the workers' start, measured (pool started -> every worker's kernels loaded): the figure
             # --jobs auto weighs the next campaign's work against
             extra["worker_start_s"] = t_fan - t_pool
@@ -741,7 +741,9 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
     worker_pids = []
     t0 = time.perf_counter()
     if par is not None:
-        worker_pids = sorted(set(warm))  # the workers have loaded the kernels
+        got = list(warm)  # the workers have loaded the kernels
+        worker_pids = sorted({pid for pid, _ in got})
+        stats["workers_fresh"] = all(fresh for _, fresh in got)
     t_wait = time.perf_counter() - t0
     balance.t0 = t_fan0 = time.perf_counter()  # the fan-out starts once the workers are ready
     try:

@@ -91,7 +91,7 @@ def recorded_start(j, per_run_s):
         return None
     ratios = sorted(float(s) / float(c) for s, c in (x for x in got if isinstance(x, list) and len(x) == 2)
                     if float(c) > 0)
-    if not ratios or not per_run_s > 0:
+    if not ratios or not (per_run_s or 0.0) > 0:
         return None
     n = len(ratios)
     med = ratios[n // 2] if n % 2 else 0.5 * (ratios[n // 2 - 1] + ratios[n // 2])
@@ -101,7 +101,7 @@ def recorded_start(j, per_run_s):
 def record_start(j, seconds, per_run_s):
     """Add a measured start of ``j`` local workers, with the per-run cost measured with it (best effort:
     a read-only cache is left alone)."""
-    if not (seconds > 0 and per_run_s > 0):
+    if not ((seconds or 0.0) > 0 and (per_run_s or 0.0) > 0):
         return
     p = _store()
     try:

@@ -59,6 +59,8 @@ def warm_kernels(in_worker=False, nominal=None):
 
     simulate_batch(np.zeros(0, dtype=RUN_DTYPE) if nominal is None else nominal)
     frames.axes_eci(0.7, 0.5, 1.5)
+    fresh = not _WARMED
+    _WARMED.append(True)
     if in_worker:
         # loky runs a full gc.collect() after a worker's first task and then every second or so;
         # with numba loaded that takes ~20 ms, during which the worker takes no task.  What is
@@ -67,7 +69,13 @@ def warm_kernels(in_worker=False, nominal=None):
 
         gc.collect()
         gc.freeze()
+        # (pid, whether this process started for this warm-up): joblib reuses a pool of workers across
+        # campaigns of one Python process, and a reused worker's start is not a start
+        return os.getpid(), fresh
     return os.getpid()
+
+
+_WARMED = []  # this process has loaded its kernels once
 
 
 def compiled_here():
