@@ -31,6 +31,9 @@ import warnings
 
 #: PNG resolution of every report figure (the report page is 1250 px wide at most; figures are 8-16 in)
 DPI = 100
+#: matplotlib settings of the report's figures: glyphs not hinted (FreeType's auto-hinter costs about a third of
+#: drawing a text, and at 100 dpi and 7-11 pt the difference is a fraction of a pixel in the letters' spacing)
+RC = {"text.hinting": "no_hinting"}
 #: how long the parent waits for the child's next figure before drawing the rest itself (s)
 CHILD_TIMEOUT_S = 300.0
 
@@ -54,13 +57,15 @@ def default_workers():
 
 def draw(job):
     """``(png_bytes, None)`` or ``(None, traceback text)`` for one job (a callable returning a Figure)."""
+    import matplotlib
     import matplotlib.pyplot as plt
 
     fig = None
     try:
-        fig = job()
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=DPI)
+        with matplotlib.rc_context(RC):
+            fig = job()
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=DPI, pil_kwargs={"compress_level": 3})
         return buf.getvalue(), None
     except Exception:
         return None, traceback.format_exc()

@@ -52,6 +52,7 @@ import base64
 import datetime as _dt
 import html
 import importlib
+import re
 import traceback
 from dataclasses import dataclass
 from functools import partial
@@ -81,10 +82,10 @@ CSS = """
 body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:2em auto;max-width:1250px;color:#222;padding:0 1em}
 h1{font-size:1.6em;margin-bottom:.2em} h2{border-bottom:2px solid #ddd;padding-bottom:.2em;margin-top:1.8em}
 h3{margin-top:1.3em}
-.tbl{margin:.6em 0 1em;max-width:100%}
+.tbl{margin:.6em 0 1em;max-width:100%;overflow-x:auto}
 table{border-collapse:collapse;font-size:12.5px;font-variant-numeric:tabular-nums}
 th,td{border:1px solid #ccc;padding:3px 6px;text-align:right}
-td{white-space:nowrap} td.l{text-align:left;white-space:normal;max-width:28em}
+td{white-space:nowrap} td.l{text-align:left;white-space:normal;max-width:28em} td.wrap{white-space:normal}
 th{background:#f3f3f3;font-weight:600;vertical-align:bottom;white-space:normal;min-width:3.5em}
 th.l{text-align:left} th.grp{text-align:center;background:#e9edf2}
 th .u{font-weight:normal;color:#555}
@@ -92,14 +93,14 @@ td:first-child,th:first-child{text-align:left}
 table.corr td{min-width:3.6em}
 .na{color:#777} td sup,.tnotes sup{color:#a05000;font-weight:bold}
 .tnotes{font-size:11.5px;color:#444;margin:.3em 0 0;max-width:1100px;line-height:1.45}
-.badge{display:inline-block;padding:1px 6px;border-radius:3px;font-weight:bold;white-space:nowrap}
+.badge{display:inline-block;padding:1px 6px;border-radius:3px;font-weight:bold}
 .glance{display:flex;gap:1em;flex-wrap:wrap} .card{border:1px solid #ccc;border-radius:6px;padding:.6em 1em;min-width:11em}
 .card .v{font-size:1.5em;font-weight:bold}
 .PASS{background:#d9f2d9} .FAIL{background:#f8d0d0} .INSUFFICIENT{background:#fde9c4} .NOT{background:#fde9c4}
 .warn{background:#fff4d6;border-left:4px solid #e0a800;padding:.5em .8em;margin:.5em 0}
 .err{background:#fde0e0;border-left:4px solid #c00;padding:.5em .8em;margin:.5em 0;white-space:pre-wrap;font-family:monospace;font-size:12px}
 .note{color:#555;font-size:.92em} img{max-width:100%;border:1px solid #eee;margin:.4em 0}
-code{background:#f4f4f4;padding:0 3px}
+code{background:#f4f4f4;padding:0 3px} td code{white-space:nowrap}
 """
 
 
@@ -236,7 +237,7 @@ def _show_requirements(reqs, ds):
             T.Col("runs", T.integer), T.Col("failed runs", T.integer),
             T.Col("all (failed counted)", T.integer, group=gv), T.Col("successful runs outside", T.integer, group=gv),
             T.Col("allowed", T.integer, group=gv),
-            T.Col("rank", group=gs), T.Col("value", group=gs, align="r"),
+            T.Col("rank", group=gs), T.Col("value", group=gs, align="r", cls="wrap"),
             T.Col("lower", T.percent, group=gp), T.Col("upper", T.percent, group=gp),
             T.Col("runs needed", T.integer), T.Col("verdict", align="l")]
     t = T.Table(cols)
@@ -709,19 +710,26 @@ def _sec_requirements(r, ds):
             "<code>|eps_vk| &lt;= 5 m/s</code>, with a coverage and a confidence.)")
         return
     r.table(reqs, "requirements", show=_show_requirements(reqs, ds))
-    r.add("<ul>" + "".join(f"<li><b>{html.escape(str(a))}</b>: {html.escape(str(b))}</li>"
+    r.add("<ul>" + "".join(f"<li><b>{html.escape(str(a))}</b>: {html.escape(_prose(b))}</li>"
                            for a, b in zip(reqs["name"], reqs["explanation"])) + "</ul>")
     r.p("A requirement passes when, counting every failed run as a violation, the exact binomial "
         "calculation shows that at least the stated coverage of all flights meets it with the stated confidence: "
         "<code>P[Binom(n, coverage) &le; n - v - 1] &ge; confidence</code> with <i>v</i> violations "
-        "(<code>n_violations</code>; <code>n_violations_ok</code> of them are successful runs outside the limit). "
-        "Equivalently the order statistic <code>X(n - allowed)</code> of the checked quantity (failed runs "
-        "placed beyond the limit) is inside the limit, and the one-sided Clopper-Pearson lower bound "
-        "<code>p_lower</code> on the probability of meeting the requirement is at least the coverage. "
-        "FAIL means the requirement is shown violated (the upper bound <code>p_upper</code> is below the "
-        "coverage). NOT DEMONSTRATED: too many violations to show it met, too few to show it violated. "
-        "INSUFFICIENT RUNS: the campaign is too small to demonstrate the claim whatever its results "
-        "(<code>runs_needed</code> runs would be needed with no violation at all). Only PASS is a pass.", "note")
+        "(<i>violations, all</i>; <i>successful runs outside</i> are those of them that reached an insertion "
+        "outside the limit). Equivalently the order statistic <code>X(n - allowed)</code> of the checked quantity "
+        "(failed runs placed beyond the limit; <i>order statistic checked</i>) is inside the limit, and the "
+        "one-sided Clopper-Pearson lower bound on the probability of meeting the requirement (<i>P(meet), "
+        "lower</i>) is at least the coverage. FAIL means the requirement is shown violated (the upper bound "
+        "<i>P(meet), upper</i> is below the coverage). NOT DEMONSTRATED: too many violations to show it met, too "
+        "few to show it violated. INSUFFICIENT RUNS: the campaign is too small to demonstrate the claim whatever "
+        "its results (<i>runs needed</i> runs would be needed with no violation at all). Only PASS is a pass.",
+        "note")
+
+
+def _prose(text):
+    """A statistics explanation for reading: ``>=`` as ``≥``, counts of 1,000 and more grouped."""
+    text = str(text).replace(">=", "\u2265").replace("<=", "\u2264")
+    return re.sub(r"(?<![\d.,(])(\d{4,})(?![\d.])", lambda m: f"{int(m.group(1)):,}", text)
 
 
 def _sec_failures(r, ds):

@@ -137,3 +137,11 @@ def test_row_scale_shares_one_prefix_and_resolution():
     s = T.Scale([2.2e5, 1.0e5, 220044.1], "m", spread=1.0)  # 1 m of spread at 220 km: shown to the metre
     assert s.unit == "km" and [s(v) for v in (2.2e5, 220044.1)] == ["220.0000", "220.0441"]
     assert T.Scale([math.nan, 3.0], "s")(math.nan) != "nan"
+
+
+def test_explanations_read_as_prose(report):
+    _, _, html = report
+    ul = html[html.index('id="requirements"'):html.index('id="failures"')]
+    items = re.findall(r"<li>(.*?)</li>", ul, re.S)
+    assert items and all(">=" not in i and "&gt;=" not in i for i in items)
+    assert any("\u2265 1,109 runs" in i or "1,109 runs are needed" in i for i in items)
