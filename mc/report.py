@@ -911,6 +911,7 @@ SECTIONS = [
     Section("summary", "Output statistics", _sec_summary),
     Section("envelope", "Envelope", "mc.envelope:report_section", applies="mc.envelope:report_applies"),
     Section("correlations", "Correlations", _sec_correlations),
+    Section("sensitivity", "Sensitivity", "mc.report_sensitivity:build", applies="mc.report_sensitivity:applies"),
     Section("figures", "Figures", _sec_figures),
     Section("thesis", "Comparison with the thesis (Section 4.2.2)", _sec_thesis),
     Section("compare", "Comparison with a second dataset", _sec_compare, applies=lambda r, ds: r.other is not None),

@@ -36,7 +36,8 @@ uncorrelated dispersions.
 Methods that fix their own design (the run count and the per-run noise seeds
 follow from options in the campaign file) are rows of the same table,
 :data:`METHODS`: ``sobol-indices`` (Saltelli's design for Sobol' indices) and
-``morris`` (Morris screening), both in :mod:`mc.sensitivity`.  Each row says
+``morris`` (Morris screening), drawn by SALib (imported only by them) and
+analysed by :mod:`mc.sensitivity`, whose docstring describes both.  Each row says
 how its points are drawn, which campaign-file table holds its options, how
 many runs its design has, the noise seeds of its runs, and whether a
 ``[correlation]`` block can apply.
@@ -58,11 +59,13 @@ No global random state is used anywhere.
 from __future__ import annotations
 
 import hashlib
-import importlib
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
+
+from .errors import InputError
 
 _M64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -142,8 +145,6 @@ def _lhs(seed, names, n, options=None):
 
 
 def _sobol(seed, names, n, options=None):
-    import warnings
-
     from scipy.stats import qmc
 
     eng = qmc.Sobol(d=len(names), scramble=True, rng=generator(seed, "sobol"))
@@ -193,13 +194,132 @@ def _grid_runs(options, names):
     return int(np.prod([len(x) for x in options["levels"]], dtype=np.int64))
 
 
-def _lazy(module, attr):
-    """A function of another module, imported on first call (SALib is loaded only by the methods using it)."""
-    def call(*args, **kwargs):
-        return getattr(importlib.import_module(module, __package__), attr)(*args, **kwargs)
+# ---- sensitivity designs (SALib): options in the campaign file's [sensitivity] table ---------
+def _key_int(file, key, v, low):
+    if not isinstance(v, int) or isinstance(v, bool):
+        raise InputError(file, key, f"must be an integer, got {type(v).__name__} {v!r}")
+    if v < low:
+        raise InputError(file, key, f"must be >= {low} (got {v})")
+    return v
 
-    call.__name__ = attr
-    return call
+
+def _table(file, table, allowed, method):
+    if not isinstance(table, dict):
+        raise InputError(file, "sensitivity", "must be a table ([sensitivity])")
+    for k in table:
+        if k not in allowed:
+            raise InputError(file, f"sensitivity.{k}", f"unknown key for sampling = {method!r} "
+                                                        f"(allowed: {', '.join(allowed)})")
+
+
+def n_indices(d, second_order):
+    """Indices a Saltelli design estimates: ``2 D`` (first order and total), ``+ D (D - 1) / 2`` with S2."""
+    return 2 * d + (d * (d - 1) // 2 if second_order else 0)
+
+
+def saltelli_options(file, table, names):
+    """Validate ``[sensitivity]`` for ``sampling = "sobol-indices"``."""
+    _table(file, table, ("base_samples", "second_order"), "sobol-indices")
+    d = len(names)
+    so = table.get("second_order", False)
+    if not isinstance(so, bool):
+        raise InputError(file, "sensitivity.second_order", f"must be true or false, got {so!r}")
+    if so and d < 2:
+        raise InputError(file, "sensitivity.second_order", "second-order indices need at least two dispersions "
+                                                            f"(this campaign has {d})")
+    if "base_samples" not in table:
+        raise InputError(file, "sensitivity.base_samples", "missing required key (N, the base sample size: "
+                                                            "a power of two)")
+    n = _key_int(file, "sensitivity.base_samples", table["base_samples"], 1)
+    k = n_indices(d, so)
+    low = max(k, 2)
+    if n < low:
+        what = f"{2 * d} first-order and total" + (f" and {k - 2 * d} second-order" if so else "")
+        raise InputError(file, "sensitivity.base_samples",
+                         f"{n} is too small: the design estimates {k} indices ({what}) from N base samples, "
+                         f"so N must be at least {low} (use {1 << (low - 1).bit_length()})")
+    if n & (n - 1):
+        lo, hi = 1 << (n.bit_length() - 1), 1 << n.bit_length()
+        raise InputError(file, "sensitivity.base_samples",
+                         f"must be a power of two (Saltelli's design takes the first N points of a Sobol' "
+                         f"sequence, balanced only for powers of two): {n} -> {lo} or {hi}")
+    return {"base_samples": n, "second_order": so}
+
+
+def saltelli_step(d, second_order):
+    """Runs per base sample: ``D + 2``, or ``2 D + 2`` with second order."""
+    return 2 * d + 2 if second_order else d + 2
+
+
+def saltelli_runs(opts, names):
+    return opts["base_samples"] * saltelli_step(len(names), opts["second_order"])
+
+
+def salib_problem(names):
+    """SALib's problem dict over the unit hypercube (the design is mapped through the dispersions' ``ppf``)."""
+    return _problem(names)
+
+
+def _problem(names):
+    return {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
+
+
+def saltelli_points(seed, names, n, opts):
+    """The Saltelli design in the unit hypercube (SALib ``sample.sobol``, scrambled Sobol' seeded from ``seed``)."""
+    from SALib.sample import sobol as salib_sobol
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        X = salib_sobol.sample(_problem(names), opts["base_samples"], calc_second_order=opts["second_order"],
+                               scramble=True, seed=generator(seed, "sobol-indices"))
+    if X.shape != (n, len(names)):  # pragma: no cover - the run count is saltelli_runs
+        raise RuntimeError(f"Saltelli design of shape {X.shape}, expected {(n, len(names))}")
+    return clip_open(X)
+
+
+def saltelli_seeds(seed, names, n, opts):
+    """Noise seeds of the design's runs: block i's A-seed for A and AB_j, its B-seed for B and BA_j."""
+    d = len(names)
+    step = saltelli_step(d, opts["second_order"])
+    runs = np.arange(n, dtype=np.int64)
+    block, pos = runs // step, runs % step
+    side_b = pos > d  # positions 0 (A) and 1..D (AB_j) are A's; D+1..2D (BA_j) and the last (B) are B's
+    return run_seeds(seed, (2 * block + side_b).astype(np.uint64))
+
+
+def morris_options(file, table, names):
+    """Validate ``[sensitivity]`` for ``sampling = "morris"``."""
+    _table(file, table, ("trajectories", "levels"), "morris")
+    if "trajectories" not in table:
+        raise InputError(file, "sensitivity.trajectories", "missing required key (r, the number of trajectories)")
+    r = _key_int(file, "sensitivity.trajectories", table["trajectories"], 2)
+    p = _key_int(file, "sensitivity.levels", table.get("levels", 4), 2)
+    if p % 2:
+        raise InputError(file, "sensitivity.levels", f"must be even (Morris' step is p / (2 (p - 1)) of the "
+                                                     f"grid, symmetric only for even p), got {p}")
+    return {"trajectories": r, "levels": p}
+
+
+def morris_runs(opts, names):
+    return opts["trajectories"] * (len(names) + 1)
+
+
+def morris_points(seed, names, n, opts):
+    """Morris trajectories (SALib ``sample.morris``); level k of p at the quantile ``(k + 1/2) / p``."""
+    from SALib.sample import morris as salib_morris
+
+    p = opts["levels"]
+    X = salib_morris.sample(_problem(names), opts["trajectories"], num_levels=p,
+                            seed=generator(seed, "morris"))
+    if X.shape != (n, len(names)):  # pragma: no cover
+        raise RuntimeError(f"Morris design of shape {X.shape}, expected {(n, len(names))}")
+    k = np.rint(X * (p - 1))
+    return (k + 0.5) / p
+
+
+def morris_seeds(seed, names, n, opts):
+    """One noise seed per trajectory."""
+    return run_seeds(seed, (np.arange(n, dtype=np.int64) // (len(names) + 1)).astype(np.uint64))
 
 
 @dataclass(frozen=True)
@@ -244,12 +364,10 @@ METHODS = {m.name: m for m in (
     Method("sobol", _sobol),
     Method("grid", _grid, runs=_grid_runs, gives="levels",
            refuses_correlation="a grid has no distributions to correlate: it flies every combination of the levels"),
-    Method("sobol-indices", _lazy(".sensitivity", "saltelli_points"), table="sensitivity",
-           options=_lazy(".sensitivity", "saltelli_options"), runs=_lazy(".sensitivity", "saltelli_runs"),
-           seeds=_lazy(".sensitivity", "saltelli_seeds"), refuses_correlation=_INDEPENDENT),
-    Method("morris", _lazy(".sensitivity", "morris_points"), table="sensitivity",
-           options=_lazy(".sensitivity", "morris_options"), runs=_lazy(".sensitivity", "morris_runs"),
-           seeds=_lazy(".sensitivity", "morris_seeds"), refuses_correlation=_INDEPENDENT),
+    Method("sobol-indices", saltelli_points, table="sensitivity", options=saltelli_options, runs=saltelli_runs,
+           seeds=saltelli_seeds, refuses_correlation=_INDEPENDENT),
+    Method("morris", morris_points, table="sensitivity", options=morris_options, runs=morris_runs,
+           seeds=morris_seeds, refuses_correlation=_INDEPENDENT),
 )}
 
 

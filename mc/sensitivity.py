@@ -87,6 +87,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
+from .sampling import salib_problem, saltelli_step, stream_key
 
 #: the sampling methods of this module
 METHODS = ("sobol-indices", "morris")
@@ -97,137 +98,6 @@ MIN_BLOCKS = 8
 #: bootstrap resamples of the confidence intervals
 NUM_RESAMPLES = 1000
 CONF_LEVEL = 0.95
-
-
-# ---------------------------------------------------------------------------------------- design
-def _key_int(file, key, v, low):
-    if not isinstance(v, int) or isinstance(v, bool):
-        raise InputError(file, key, f"must be an integer, got {type(v).__name__} {v!r}")
-    if v < low:
-        raise InputError(file, key, f"must be >= {low} (got {v})")
-    return v
-
-
-def _table(file, table, allowed, method):
-    if not isinstance(table, dict):
-        raise InputError(file, "sensitivity", "must be a table ([sensitivity])")
-    for k in table:
-        if k not in allowed:
-            raise InputError(file, f"sensitivity.{k}", f"unknown key for sampling = {method!r} "
-                                                        f"(allowed: {', '.join(allowed)})")
-
-
-def n_indices(d, second_order):
-    """Indices a Saltelli design estimates: ``2 D`` (first order and total), ``+ D (D - 1) / 2`` with S2."""
-    return 2 * d + (d * (d - 1) // 2 if second_order else 0)
-
-
-def saltelli_options(file, table, names):
-    """Validate ``[sensitivity]`` for ``sampling = "sobol-indices"``."""
-    _table(file, table, ("base_samples", "second_order"), "sobol-indices")
-    d = len(names)
-    so = table.get("second_order", False)
-    if not isinstance(so, bool):
-        raise InputError(file, "sensitivity.second_order", f"must be true or false, got {so!r}")
-    if so and d < 2:
-        raise InputError(file, "sensitivity.second_order", "second-order indices need at least two dispersions "
-                                                            f"(this campaign has {d})")
-    if "base_samples" not in table:
-        raise InputError(file, "sensitivity.base_samples", "missing required key (N, the base sample size: "
-                                                            "a power of two)")
-    n = _key_int(file, "sensitivity.base_samples", table["base_samples"], 1)
-    k = n_indices(d, so)
-    low = max(k, 2)
-    if n < low:
-        what = f"{2 * d} first-order and total" + (f" and {k - 2 * d} second-order" if so else "")
-        raise InputError(file, "sensitivity.base_samples",
-                         f"{n} is too small: the design estimates {k} indices ({what}) from N base samples, "
-                         f"so N must be at least {low} (use {1 << (low - 1).bit_length()})")
-    if n & (n - 1):
-        lo, hi = 1 << (n.bit_length() - 1), 1 << n.bit_length()
-        raise InputError(file, "sensitivity.base_samples",
-                         f"must be a power of two (Saltelli's design takes the first N points of a Sobol' "
-                         f"sequence, balanced only for powers of two): {n} -> {lo} or {hi}")
-    return {"base_samples": n, "second_order": so}
-
-
-def saltelli_step(d, second_order):
-    """Runs per base sample: ``D + 2``, or ``2 D + 2`` with second order."""
-    return 2 * d + 2 if second_order else d + 2
-
-
-def saltelli_runs(opts, names):
-    return opts["base_samples"] * saltelli_step(len(names), opts["second_order"])
-
-
-def _problem(names):
-    return {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
-
-
-def saltelli_points(seed, names, n, opts):
-    """The Saltelli design in the unit hypercube (SALib ``sample.sobol``, scrambled Sobol' seeded from ``seed``)."""
-    from SALib.sample import sobol as salib_sobol
-
-    from .sampling import clip_open, generator
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        X = salib_sobol.sample(_problem(names), opts["base_samples"], calc_second_order=opts["second_order"],
-                               scramble=True, seed=generator(seed, "sobol-indices"))
-    if X.shape != (n, len(names)):  # pragma: no cover - the run count is saltelli_runs
-        raise RuntimeError(f"Saltelli design of shape {X.shape}, expected {(n, len(names))}")
-    return clip_open(X)
-
-
-def saltelli_seeds(seed, names, n, opts):
-    """Noise seeds of the design's runs: block i's A-seed for A and AB_j, its B-seed for B and BA_j."""
-    from .sampling import run_seeds
-
-    d = len(names)
-    step = saltelli_step(d, opts["second_order"])
-    runs = np.arange(n, dtype=np.int64)
-    block, pos = runs // step, runs % step
-    side_b = pos > d  # positions 0 (A) and 1..D (AB_j) are A's; D+1..2D (BA_j) and the last (B) are B's
-    return run_seeds(seed, (2 * block + side_b).astype(np.uint64))
-
-
-def morris_options(file, table, names):
-    """Validate ``[sensitivity]`` for ``sampling = "morris"``."""
-    _table(file, table, ("trajectories", "levels"), "morris")
-    if "trajectories" not in table:
-        raise InputError(file, "sensitivity.trajectories", "missing required key (r, the number of trajectories)")
-    r = _key_int(file, "sensitivity.trajectories", table["trajectories"], 2)
-    p = _key_int(file, "sensitivity.levels", table.get("levels", 4), 2)
-    if p % 2:
-        raise InputError(file, "sensitivity.levels", f"must be even (Morris' step is p / (2 (p - 1)) of the "
-                                                     f"grid, symmetric only for even p), got {p}")
-    return {"trajectories": r, "levels": p}
-
-
-def morris_runs(opts, names):
-    return opts["trajectories"] * (len(names) + 1)
-
-
-def morris_points(seed, names, n, opts):
-    """Morris trajectories (SALib ``sample.morris``); level k of p at the quantile ``(k + 1/2) / p``."""
-    from SALib.sample import morris as salib_morris
-
-    from .sampling import generator
-
-    p = opts["levels"]
-    X = salib_morris.sample(_problem(names), opts["trajectories"], num_levels=p,
-                            seed=generator(seed, "morris"))
-    if X.shape != (n, len(names)):  # pragma: no cover
-        raise RuntimeError(f"Morris design of shape {X.shape}, expected {(n, len(names))}")
-    k = np.rint(X * (p - 1))
-    return (k + 0.5) / p
-
-
-def morris_seeds(seed, names, n, opts):
-    """One noise seed per trajectory."""
-    from .sampling import run_seeds
-
-    return run_seeds(seed, (np.arange(n, dtype=np.int64) // (len(names) + 1)).astype(np.uint64))
 
 
 # ---------------------------------------------------------------------------------------- analysis
@@ -265,6 +135,24 @@ class SensitivityResult:
     options: dict = field(default_factory=dict)
     conf_level: float = CONF_LEVEL
     num_resamples: int = NUM_RESAMPLES
+
+    def statement(self, output):
+        """One sentence: how many runs of the design failed for ``output`` and what was done about it."""
+        o = self.outputs.set_index("output").loc[output]
+        unit = "base samples" if self.method == "sobol-indices" else "trajectories"
+        if output == FAILED:
+            s = (f"{output}: {o.n_failed} of {o.n_runs} runs failed; the indicator (1 = failed) is defined at "
+                 "every run, so its indices use the whole design")
+        elif o.n_missing == 0:
+            s = f"{output}: every run of the design has a value; the indices use the whole design"
+        else:
+            s = (f"{output}: {o.n_missing} of {o.n_runs} runs have no value (failed or non-finite); the indices "
+                 f"use the {o.blocks_used} of {o.blocks} {unit} whose runs all succeeded, i.e. they are "
+                 "conditional on a successful ascent")
+            if o.cross_failures:
+                s += (f"; {o.cross_failures} {unit} were lost only to a failed cross point, so success depends "
+                      "on a combination of inputs and the conditional indices are approximate")
+        return s + (f" ({o.note})" if o.note else "") + "."
 
     def table(self, output):
         """The indices of one output, indexed by input."""
@@ -358,28 +246,19 @@ def _check_structure(where, method, opts, X, step):
 
 
 def _seed_for(ds, output):
-    from .sampling import stream_key
-
     k = stream_key(int(ds.manifest.get("seed") or 0), "sensitivity-bootstrap", output)[0]
     return int(k % np.uint64(2 ** 31 - 1)) + 1  # SALib ignores a seed of 0
 
 
-def default_outputs(ds):
-    """Time of flight, the klm errors and the main orbit/vehicle outputs present in the dataset."""
-    from . import stats
-
-    extra = ("perigee_alt", "apogee_alt", "inc_target", "propellant_used", "final_mass", "max_q", "max_accel")
-    return [c for c in dict.fromkeys(stats.KLM_OUTPUTS + extra) if c in ds.runs.columns]
-
-
-def analyze(data, outputs=None, conf_level=CONF_LEVEL, num_resamples=NUM_RESAMPLES, failure=True):
+def analyze(ds, outputs=None, conf_level=CONF_LEVEL, num_resamples=NUM_RESAMPLES, failure=True):
     """Sensitivity indices of a sensitivity campaign's outputs and of its failure indicator.
 
     Parameters
     ----------
-    data : dataset directory, :class:`mc.stats.Dataset` or runs DataFrame with manifest
+    ds : :class:`mc.stats.Dataset`
+        (:func:`mc.stats.sensitivity` takes a path too.)
     outputs : list of str, optional
-        Default :func:`default_outputs`.
+        Default: every output of the dataset.
     conf_level : float
         Of the bootstrap intervals (SALib's ``conf_level``).
     num_resamples : int
@@ -398,19 +277,16 @@ def analyze(data, outputs=None, conf_level=CONF_LEVEL, num_resamples=NUM_RESAMPL
     """
     import pandas as pd
 
-    from . import stats
-
-    ds = stats._ds(data)
     if not 0 < conf_level < 1:
         raise InputError("command line", "conf_level", f"must be in (0, 1), got {conf_level!r}")
     if not isinstance(num_resamples, int) or num_resamples < 2:
         raise InputError("command line", "num_resamples", f"must be an integer >= 2, got {num_resamples!r}")
     method, opts, names, X, step = _design(ds)
-    outs = list(default_outputs(ds) if outputs is None else outputs)
+    outs = list(ds.outputs if outputs is None else outputs)
     unknown = [c for c in outs if c not in ds.runs.columns]
     if unknown:
         raise InputError("command line", "outputs", f"not in the dataset: {', '.join(unknown)}")
-    ok = (ds.runs["status"] == stats.OK).to_numpy()
+    ok = (ds.runs["status"] == "ok").to_numpy()
     rows, s2rows, orows = [], [], []
     if failure:
         outs = [FAILED] + [c for c in outs if c != FAILED]
@@ -434,7 +310,8 @@ def analyze(data, outputs=None, conf_level=CONF_LEVEL, num_resamples=NUM_RESAMPL
     second = None
     if method == "sobol-indices" and opts.get("second_order"):
         second = pd.DataFrame(s2rows, columns=["output", "input_1", "input_2", "S2", "S2_conf"])
-    ocols = ["output", "unit", "n_runs", "n_failed", "n_missing", "blocks", "blocks_used", "cross_failures", "mean", "std"]
+    ocols = ["output", "unit", "n_runs", "n_failed", "n_missing", "blocks", "blocks_used", "cross_failures",
+             "mean", "std"]
     ocols += (["sum_S1"] if method == "sobol-indices" else []) + ["treatment", "note"]
     return SensitivityResult(method, names, indices, pd.DataFrame(orows, columns=ocols), second, dict(opts),
                              conf_level, num_resamples)
@@ -463,15 +340,12 @@ def _one(method, opts, names, X, step, y, valid, conf, resamples, seed, indicato
         info["sum_S1"] = math.nan
     empty = [_nan_row(method) for _ in names]
     if indicator:
-        info["treatment"] = "failure indicator (1 = failed): defined at every point of the design"
+        info["treatment"] = "whole design (defined at every run)"
     elif n_bad == 0:
-        info["treatment"] = "every run of the design succeeded: the whole design"
+        info["treatment"] = "whole design"
     else:
-        info["treatment"] = (f"{n_bad} of {n} runs without a value (failed or non-finite): indices from the {used} of {nb} "
-                             f"{unit} whose runs all succeeded (conditional on a successful ascent)")
-        if cross:
-            info["treatment"] += (f"; {cross} {unit} lost only to a failed cross point: success depends on a "
-                                  "combination of inputs, so the conditional indices are approximate")
+        info["treatment"] = (f"complete {unit} only: conditional on success"
+                             + ("; approximate (cross failures)" if cross else ""))
     if used < MIN_BLOCKS:
         info["note"] = (f"not computed: {used} complete {unit}, fewer than {MIN_BLOCKS}")
         return info, empty, []
@@ -484,15 +358,12 @@ def _one(method, opts, names, X, step, y, valid, conf, resamples, seed, indicato
                         "every run failed: nothing to apportion" if indicator else
                         "constant over the runs used: no variance to apportion")
         return info, empty, []
-    problem = _problem(names)
+    problem = salib_problem(names)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if method == "sobol-indices":
-            from SALib.analyze import sobol as salib_sobol
-
             so = bool(opts.get("second_order"))
-            S = salib_sobol.analyze(problem, yk, calc_second_order=so, num_resamples=resamples, conf_level=conf,
-                                    seed=seed)
+            S = sobol_indices(yk, d, so, conf, resamples, seed)
             idx = [{"S1": float(S["S1"][j]), "S1_conf": float(S["S1_conf"][j]), "ST": float(S["ST"][j]),
                     "ST_conf": float(S["ST_conf"][j])} for j in range(d)]
             info["sum_S1"] = float(np.sum(S["S1"]))
@@ -508,6 +379,94 @@ def _one(method, opts, names, X, step, y, valid, conf, resamples, seed, indicato
         idx = [{"mu_star": float(S["mu_star"][j]), "mu_star_conf": float(S["mu_star_conf"][j]),
                 "mu": float(S["mu"][j]), "sigma": float(S["sigma"][j])} for j in range(d)]
         return info, idx, []
+
+
+#: bootstrap replicates are computed a chunk at a time: at most this many resample weights in memory
+BOOTSTRAP_CHUNK = 1 << 22
+
+
+def sobol_indices(y, d, second_order, conf_level, num_resamples, seed):
+    """First-order, total (and second-order) indices of a Saltelli design's outputs, with bootstrap intervals.
+
+    The point estimates are SALib's (``SALib.analyze.sobol.first_order``,
+    ``total_order``, ``second_order``: Saltelli et al. 2010 for S1 and ST, Saltelli
+    2002 for S2, on the standardised outputs, exactly as ``SALib.analyze.sobol.analyze``
+    computes them).  The intervals follow SALib's bootstrap -- the base samples
+    resampled with replacement, the same resample for every index, half-width ``z x
+    std`` of the replicates (ddof = 1) -- but each replicate is computed from the
+    resample's counts (how many times each base sample was drawn: resampling with
+    replacement is a multinomial weighting) as weighted means of the estimators'
+    per-sample terms, a matrix product, ``BOOTSTRAP_CHUNK`` weights at a time.
+    SALib's analyze instead holds ``N x num_resamples`` arrays (gigabytes at
+    N = 65536) and takes minutes there; this takes seconds, in bounded memory.  The
+    test suite checks both against each other.
+
+    Parameters
+    ----------
+    y : array (N * step,)
+        The outputs in the design's run order (SALib's ``Y``).
+    d : int
+        Factors.
+    second_order : bool
+    conf_level : float
+    num_resamples : int
+    seed : int
+        Of the resampling (:class:`numpy.random.Generator`).
+
+    Returns
+    -------
+    dict with ``S1``, ``S1_conf``, ``ST``, ``ST_conf`` (arrays (d,)) and, with second order,
+    ``S2``, ``S2_conf`` (arrays (d, d), NaN on and below the diagonal).
+    """
+    from scipy.stats import norm
+    from SALib.analyze import sobol as salib_sobol
+
+    step = saltelli_step(d, second_order)
+    y = np.asarray(y, dtype=np.float64)
+    n = y.size // step
+    if n * step != y.size:
+        raise ValueError(f"{y.size} outputs are not N x {step}")
+    Y = (y - y.mean()) / y.std()
+    A, B, AB, BA = salib_sobol.separate_output_values(Y, d, n, second_order)
+    first, total, second = salib_sobol.first_order, salib_sobol.total_order, salib_sobol.second_order
+    pairs = [(j, k) for j in range(d) for k in range(j + 1, d)] if second_order else []
+    out = {"S1": np.array([first(A, AB[:, j], B) for j in range(d)]),
+           "ST": np.array([total(A, AB[:, j], B) for j in range(d)])}
+    # per-base-sample terms of the estimators: the replicate's value is a weighted mean of each
+    terms = [A, B, A * A, B * B]
+    terms += [B * (AB[:, j] - A) for j in range(d)]  # S1 numerator (Saltelli 2010)
+    terms += [0.5 * (A - AB[:, j]) ** 2 for j in range(d)]  # ST numerator (Jansen's form, as SALib)
+    terms += [BA[:, j] * AB[:, k] - A * B for j, k in pairs]  # S2's V_jk numerator (Saltelli 2002)
+    M = np.column_stack(terms)
+    reps = np.empty((num_resamples, M.shape[1]))
+    rng = np.random.default_rng(seed)
+    chunk = max(1, min(num_resamples, BOOTSTRAP_CHUNK // max(n, 1)))
+    for a in range(0, num_resamples, chunk):
+        b = min(num_resamples, a + chunk)
+        W = np.empty((b - a, n))
+        for i in range(b - a):
+            W[i] = np.bincount(rng.integers(n, size=n), minlength=n)
+        reps[a:b] = W @ M / n
+    mA, mB, mA2, mB2 = reps[:, 0], reps[:, 1], reps[:, 2], reps[:, 3]
+    mean = 0.5 * (mA + mB)
+    var = 0.5 * (mA2 + mB2) - mean * mean  # np.var of the resampled [A, B] (ddof = 0)
+    eps = np.finfo(float).eps
+    ok = var > eps
+    v = np.where(ok, var, 1.0)[:, None]
+    s1 = np.where(ok[:, None], reps[:, 4:4 + d] / v, 0.0)
+    st = np.where(ok[:, None], reps[:, 4 + d:4 + 2 * d] / v, 0.0)
+    z = norm.ppf(0.5 + conf_level / 2)
+    out["S1_conf"] = z * s1.std(axis=0, ddof=1)
+    out["ST_conf"] = z * st.std(axis=0, ddof=1)
+    if second_order:
+        S2 = np.full((d, d), np.nan)
+        C2 = np.full((d, d), np.nan)
+        vjk = np.where(ok[:, None], reps[:, 4 + 2 * d:] / v, 0.0)
+        for m, (j, k) in enumerate(pairs):
+            S2[j, k] = second(A, AB[:, j], AB[:, k], BA[:, j], B)
+            C2[j, k] = z * (vjk[:, m] - s1[:, j] - s1[:, k]).std(ddof=1)
+        out["S2"], out["S2_conf"] = S2, C2
+    return out
 
 
 def _nan_row(method):

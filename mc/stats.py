@@ -944,6 +944,11 @@ def compare(a, b, outputs=None, rtol=1e-9):
 # ----------------------------------------------------------------------------- sensitivity
 
 
+#: outputs of :func:`sensitivity` by default: time of flight, the klm errors, orbit and vehicle figures
+SENSITIVITY_OUTPUTS = KLM_OUTPUTS + ("perigee_alt", "apogee_alt", "inc_target", "propellant_used", "final_mass",
+                                     "max_q", "max_accel")
+
+
 def sensitivity(data, outputs=None, conf_level=0.95, num_resamples=1000, failure=True):
     """Sobol' indices (S1, ST with bootstrap intervals; S2 when designed) or Morris mu*, sigma of a
     sensitivity campaign's outputs and of its failure indicator.
@@ -956,4 +961,7 @@ def sensitivity(data, outputs=None, conf_level=0.95, num_resamples=1000, failure
     """
     from .sensitivity import analyze
 
-    return analyze(data, outputs=outputs, conf_level=conf_level, num_resamples=num_resamples, failure=failure)
+    ds = _ds(data)
+    if outputs is None:
+        outputs = [c for c in SENSITIVITY_OUTPUTS if c in ds.runs.columns]
+    return analyze(ds, outputs=outputs, conf_level=conf_level, num_resamples=num_resamples, failure=failure)

@@ -125,6 +125,7 @@ def test_ishigami_indices_through_the_dataset(ishigami_ds):
     o = res.outputs.set_index("output")
     assert o.loc["time_of_flight", "n_failed"] == 0 and o.loc["time_of_flight", "blocks_used"] == 4096
     assert "whole design" in o.loc["time_of_flight", "treatment"]
+    assert "every run of the design has a value" in res.statement("time_of_flight")
     # the failure indicator has no failure to apportion; a constant output neither
     assert "no failed run" in o.loc["failed", "note"]
     assert "constant" in o.loc["eps_vm", "note"] and res.table("eps_vm").S1.isna().all()
@@ -169,7 +170,9 @@ def test_failed_runs_in_a_product_region_give_the_indices_conditional_on_success
     assert tof.cross_failures == 0
     p = (c + math.pi) / (2 * math.pi)
     assert abs(tof.blocks_used / 4096 - p * p) < 0.03
-    assert f"{n_fail} of {camp.runs} runs" in tof.treatment and "conditional" in tof.treatment
+    assert "conditional" in tof.treatment and "approximate" not in tof.treatment
+    assert f"{n_fail} of {camp.runs} runs have no value" in res.statement("time_of_flight")
+    assert f"{tof.blocks_used} of 4096 base samples" in res.statement("time_of_flight")
     s1, st = _restricted_ishigami(c)
     t = res.table("time_of_flight")
     for j, name in enumerate(("x1", "x2", "x3")):
@@ -404,3 +407,128 @@ def test_morris_campaign_flies_and_screens(tmp_path):
     mc.run_campaign(camp, d, jobs=1)
     res = stats.sensitivity(d, num_resamples=100)
     assert res.method == "morris" and len(res.indices) == 3 * len(res.outputs)
+
+
+def test_weighted_bootstrap_agrees_with_salib_analyze():
+    """Point estimates equal SALib's analyze exactly; the intervals agree to the bootstrap's noise.
+
+    With 2000 resamples the relative standard error of a bootstrap standard deviation is about
+    1 / sqrt(2 x 2000) = 1.6 %, so two independent bootstraps agree within 10 % (6 of those errors).
+    """
+    from SALib.analyze import sobol as salib_sobol
+    from SALib.sample import sobol as salib_sample
+
+    from mc import sensitivity as sens
+
+    problem = {"num_vars": 3, "names": ["a", "b", "c"], "bounds": [[-math.pi, math.pi]] * 3}
+    X = salib_sample.sample(problem, 1024, calc_second_order=True, seed=np.random.default_rng(4))
+    y = ishigami(X[:, 0], X[:, 1], X[:, 2])
+    ref = salib_sobol.analyze(problem, y, calc_second_order=True, num_resamples=2000, seed=9)
+    old = sens.BOOTSTRAP_CHUNK
+    try:
+        sens.BOOTSTRAP_CHUNK = 1024 * 37  # several chunks of 37 resample weights
+        got = sens.sobol_indices(y, 3, True, 0.95, 2000, 9)
+    finally:
+        sens.BOOTSTRAP_CHUNK = old
+    for k in ("S1", "ST"):
+        assert np.array_equal(got[k], ref[k])
+        assert np.allclose(got[k + "_conf"], ref[k + "_conf"], rtol=0.1)
+    iu = np.triu_indices(3, 1)
+    assert np.array_equal(got["S2"][iu], ref["S2"][iu])
+    assert np.allclose(got["S2_conf"][iu], ref["S2_conf"][iu], rtol=0.1)
+
+
+# ---------------------------------------------------------------------------------- report section
+def test_report_has_a_sensitivity_section_only_for_sensitivity_campaigns(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from synth_dataset import make_runs, write_dataset
+
+    from mc import report
+
+    # the registered sections (the registry's own entries and predicates), without the slow generic ones
+    few = [sec for sec in report.SECTIONS if sec.key in ("glance", "sensitivity", "files")]
+    assert len(few) == 3
+
+    def write_report(d, out):
+        return report.write_report(d, out, sections=few)
+
+    camp = parse_campaign(campaign_text(table="base_samples = 256"), "ishigami.toml")
+    d = write_design_dataset(tmp_path / "sobol", camp, _ish_outputs(lambda X: X[:, 0] > 2.5))
+    html_text = write_report(d, tmp_path / "rep").read_text()
+    assert '<h2 id="sensitivity">Sensitivity</h2>' in html_text
+    sec = html_text.split('<h2 id="sensitivity">')[1].split("<h2 ")[0]
+    assert "could not be computed" not in sec
+    assert "First-order indices S1" in sec and "Total indices ST" in sec and "failed (0/1)" in sec
+    assert "not independent draws" in sec  # the warning about the other sections
+    n_fail = int(np.count_nonzero(stats.load(d).runs["status"] != "ok"))
+    assert f"{n_fail} of {camp.runs} runs have no value" in sec
+    for name in ("failed", "time_of_flight", "eps_rl"):
+        assert (tmp_path / "rep" / "figures" / f"sensitivity_{name}.png").is_file()
+    assert not (tmp_path / "rep" / "figures" / "sensitivity_eps_vm.png").exists()  # constant: no figure
+    t = __import__("pandas").read_csv(tmp_path / "rep" / "tables" / "sensitivity_indices.csv")
+    assert set(t["input"]) == {"x1", "x2", "x3"} and {"S1", "S1_conf", "ST", "ST_conf"} <= set(t.columns)
+    # Morris
+    m = parse_campaign(campaign_text("morris", "trajectories = 20\nlevels = 4"), "ishigami.toml")
+    html_m = write_report(write_design_dataset(tmp_path / "morris", m, _ish_outputs()), tmp_path / "rm").read_text()
+    sec = html_m.split('<h2 id="sensitivity">')[1].split("<h2 ")[0]
+    assert "Morris screening" in sec and "mu*" in sec and "could not be computed" not in sec
+    # a plain campaign's report has no such section
+    plain = write_report(write_dataset(tmp_path / "plain", make_runs(60)), tmp_path / "rp").read_text()
+    assert '<h2 id="sensitivity">' not in plain and not list((tmp_path / "rp" / "figures").glob("sensitivity_*"))
+
+
+def test_morris_with_failed_runs_uses_complete_trajectories(tmp_path):
+    camp = parse_campaign(campaign_text("morris", "trajectories = 200\nlevels = 4"), "ishigami.toml")
+    ds = stats.load(write_design_dataset(tmp_path / "m", camp, _ish_outputs(lambda X: X[:, 2] > 2.0)))
+    res = stats.sensitivity(ds, num_resamples=100)
+    o = res.outputs.set_index("output").loc["time_of_flight"]
+    T = ds.runs["status"].to_numpy().reshape(200, 4)
+    complete = int(np.count_nonzero((T == "ok").all(axis=1)))
+    assert o.blocks == 200 and o.blocks_used == complete < 200 and o.cross_failures == 0
+    assert "complete trajectories only" in o.treatment
+    # x3 > 2 fails: only the lowest three levels of x3 (quantiles 1/8 .. 5/8) remain, so the failure
+    # indicator moves with x3 alone
+    f = res.table("failed")
+    assert f.loc["x3"].mu_star > 0 and f.loc["x1"].mu_star == 0 and f.loc["x2"].mu_star == 0
+
+
+# ---------------------------------------------------------------------------------- thesis dispersions
+def test_thesis_dispersions_mass_flow_indices_against_its_correlations(tmp_path):
+    """The shipped campaign at N = 2048 (22,528 runs): time of flight's S1 for the true mass flow against r.
+
+    The first-order index is the correlation ratio Var(E[Y | X]) / Var(Y), never below the squared
+    Pearson correlation r^2 (equal for a linear dependence): with r = -0.97 (the 500-run campaign,
+    successful runs) S1 must lie in [r^2, 1] within its interval, and be the largest.  The failure
+    indicator shows where the two views part: failure is a two-sided function of the mass flow (too
+    low or too high both miss the orbit), so its correlation with the mass flow is weak while the mass
+    flow carries most of its variance.
+    """
+    import mc
+
+    src = ROOT / "campaigns" / "thesis-sensitivity.toml"
+    text = src.read_text()
+    assert "base_samples = 65536" in text
+    camp = parse_campaign(text.replace("base_samples = 65536", "base_samples = 2048"), str(src))
+    d = tmp_path / "thesis-sens"
+    mc.run_campaign(camp, d, jobs=2)
+    ds = stats.load(d)
+    res = stats.sensitivity(ds, outputs=["time_of_flight"], num_resamples=500)
+    mdot = "vehicle.stage[1].mass_flow_kg_s"
+    runs = ds.runs
+    ab = (np.arange(len(runs)) % 11 == 0) | (np.arange(len(runs)) % 11 == 10)  # the A and B rows
+    ok = ab & (runs["status"] == "ok").to_numpy()
+    r = np.corrcoef(runs.loc[ok, mdot], runs.loc[ok, "time_of_flight"])[0, 1]
+    assert -0.99 < r < -0.94, r
+    t = res.table("time_of_flight")
+    s1, c1 = t.loc["mdot", "S1"], t.loc["mdot", "S1_conf"]
+    assert s1 + c1 >= r * r and s1 - c1 <= 1.0, (s1, c1, r)
+    assert c1 < 0.2 and t["S1"].idxmax() == "mdot" and t.loc["mdot", "ST"] > 0.8
+    # what drives the failures: the mass flow, non-monotonically
+    f = res.table("failed")
+    rf = np.corrcoef(runs.loc[ab, mdot], (runs.loc[ab, "status"] != "ok").astype(float))[0, 1]
+    assert abs(rf) < 0.3 and f.loc["mdot", "S1"] - f.loc["mdot", "S1_conf"] > 0.5, (rf, f.loc["mdot"])
+    assert f["ST"].idxmax() == "mdot" and f.loc["mdot", "ST"] > 0.9
+    o = res.outputs.set_index("output").loc["time_of_flight"]
+    assert o.n_failed == int(np.count_nonzero(runs["status"] != "ok")) > 0 and o.blocks_used < 2048
