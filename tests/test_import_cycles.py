@@ -3,9 +3,8 @@ listed in KNOWN (each being removed by its own change)."""
 
 from conftest import ROOT
 
-#: cycles left to their own changes: issue 12's law seam, and the Sobol' indices' (issue 14) back-reference
-#: from the statistics; no new one may appear
-KNOWN = {"core.sim <-> core.sim_eguidance", "mc.sensitivity <-> mc.stats"}
+#: cycles left to their own changes: issue 12's law seam; no new one may appear
+KNOWN = {"core.sim <-> core.sim_eguidance"}
 
 
 def test_no_import_cycles():
