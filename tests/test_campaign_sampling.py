@@ -1,6 +1,5 @@
 """Sampling and distributions: seeds, independence of draws, methods, copula, sample moments."""
 import math
-import time
 
 import numpy as np
 import pytest
@@ -40,12 +39,11 @@ def test_uniforms_are_uniform_and_independent():
     assert stats.chisquare(h.ravel()).pvalue > 1e-3
 
 
-def test_seed_helper_is_fast_for_100000_runs():
+def test_seed_helper_draws_100000_runs_at_once():
+    # its speed is measured by bench/bench_sampling.py (no timed tests)
     ids = np.arange(100_000, dtype=np.uint64)
-    t = time.perf_counter()
     U = unit_cube("random", 1, [f"p{j}" for j in range(20)], 100_000)
     s = run_seeds(1, ids)
-    assert time.perf_counter() - t < 1.0
     assert U.shape == (100_000, 20) and s.dtype == np.int64 and s.min() >= 0
     assert len(np.unique(s)) == len(s)
 
