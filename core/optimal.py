@@ -14,7 +14,12 @@ the least propellant.  The burns of all but the last stage and the coasts have
 their durations fixed by the vehicle (burn time or depletion); the last burn's
 duration ``T`` is free, so at fixed thrust and mass flow the minimum
 propellant ``J = int mdot dt`` (eq 3.6) is the minimum time ``T`` (eq 3.7),
-which is what is minimised.  ``T`` is bounded by the last stage's propellant.
+which is what is minimised.  ``T`` is *not* bounded by the last stage's load
+(``propellant="relaxed"``, the default; only by 99 % of the vehicle's mass):
+where the load suffices the bound would be inactive and the optimum is the
+same, and where it does not the optimum still exists and says how much more
+propellant the orbit needs (``within_propellant``, ``propellant_margin``) --
+an answer, where a bounded NLP would only fail as infeasible.
 
 Dynamics: the simulator's (:func:`core.sim._rhs`, thesis eqs 2.27-2.29):
 inverse-square gravity (eq 2.37), drag ``D = -1/2 rho |v_a| S Cd(M) v_a``
@@ -51,8 +56,10 @@ the simulator's (:func:`core.sim.rk4_step`: mass exact, angles evaluated at the
 step's start, middle and end), at most ``step`` long (default: the scenario's
 ``dt``); continuity at the nodes is a constraint.  The last burn's intervals
 scale with ``T``.  Ipopt (bundled with CasADi) solves the NLP with exact
-second derivatives, from a warm start on the IGM trajectory of the same
-record (:func:`core.sim.simulate_one`).
+second derivatives, from a warm start that never depends on one guidance law
+flying (:func:`choose_warm_start`): the best of the IGM laws and steering forms
+that reaches the orbit on the same record (the last stage's load lifted as in
+the NLP), else a continuation from a lower target that one of them reaches.
 
 The thesis used FALCON.m (direct collocation) with Ipopt, three phases, and
 reports only the cost (Table 4.5: 6200.3 kg, 24.330 MN s) and the
@@ -278,10 +285,22 @@ class OptimalResult:
     final_range_angle : float
         Range angle ``atan2(x, y)`` of the final position, rad.
     warm_start : dict
-        The IGM run used as the initial guess: ``time_of_flight`` (s),
-        ``propellant_used`` (kg), ``status`` (code).
+        The run used as the initial guess: ``time_of_flight`` (s),
+        ``propellant_used`` (kg), ``status`` (code); when chosen by
+        :func:`choose_warm_start`, also ``source`` (what it was, in words),
+        ``law``, ``steering`` and ``continuation`` (the targets stepped
+        through, m, if any).
     replay : Replay
         The same-step re-flight with :func:`core.sim.rk4_step`.
+    last_stage_load, last_stage_burned : float
+        Propellant loaded in the last stage, and what the optimum burns of it, kg.
+    propellant_bound : str
+        ``"relaxed"`` or ``"loaded"`` (:func:`solve_optimal`'s ``propellant``).
+    within_propellant : bool
+        The optimum fits the last stage's load (property).
+    propellant_margin : float
+        ``last_stage_load - last_stage_burned``, kg: what the best steering
+        leaves; negative: how much more the orbit needs (property).
     """
 
     converged: bool
@@ -310,6 +329,28 @@ class OptimalResult:
     final_range_angle: float = math.nan
     warm_start: dict = field(default_factory=dict)
     replay: Replay | None = field(default=None, repr=False)
+    last_stage_load: float = math.nan
+    last_stage_burned: float = math.nan
+    propellant_bound: str = "relaxed"
+
+    @property
+    def propellant_margin(self):
+        return self.last_stage_load - self.last_stage_burned
+
+    @property
+    def within_propellant(self):
+        # the load within round-off of the solve (1e-6 kg)
+        return bool(self.propellant_margin >= -1e-6)
+
+    def verdict(self):
+        """One sentence: converged or not, and whether the orbit is within the vehicle's propellant."""
+        if not self.converged:
+            return f"the optimum did not converge ({self.status}): no statement on the vehicle's reach"
+        if self.within_propellant:
+            return (f"within the vehicle's propellant: the best steering leaves {self.propellant_margin:.1f} kg "
+                    f"of the last stage's {self.last_stage_load:.1f} kg")
+        return (f"out of the vehicle's reach: the best steering needs {-self.propellant_margin:.1f} kg more "
+                f"propellant than the last stage's {self.last_stage_load:.1f} kg")
 
     def trajectory(self):
         """Time history of the same-step re-flight (:data:`core.params.TRAJ_COLUMNS`)."""
@@ -322,8 +363,9 @@ class OptimalResult:
         ``build_time`` (s), ``time_of_flight`` (s), ``propellant_used`` (kg),
         ``total_impulse`` (N s), ``final_mass`` (kg), the five residuals
         ``eps_*`` (m, m/s), ``final_range_angle`` (rad), ``n_intervals``,
-        ``step`` (s), and the same-step re-flight's ``replay_position_diff``
-        (m), ``replay_velocity_diff`` (m/s).
+        ``step`` (s), ``within_propellant``, ``propellant_margin`` (kg),
+        ``last_stage_load`` (kg), and the same-step re-flight's
+        ``replay_position_diff`` (m), ``replay_velocity_diff`` (m/s).
         """
         d = {"converged": self.converged, "status": self.status, "iterations": self.iterations,
              "solve_time": self.solve_time, "build_time": self.build_time,
@@ -331,7 +373,8 @@ class OptimalResult:
              "total_impulse": self.total_impulse, "final_mass": self.final_mass}
         d.update(self.residuals)
         d.update({"final_range_angle": self.final_range_angle, "n_intervals": self.n_intervals,
-                  "step": self.step})
+                  "step": self.step, "within_propellant": self.within_propellant,
+                  "propellant_margin": self.propellant_margin, "last_stage_load": self.last_stage_load})
         if self.replay is not None:
             d["replay_position_diff"] = self.replay.position_diff
             d["replay_velocity_diff"] = self.replay.velocity_diff
@@ -517,8 +560,148 @@ def _warm_start(rec, traj, ph, t_nodes_list, burn):
     return states, angles
 
 
+#: the laws :func:`choose_warm_start` flies: (law, steering) as in :mod:`core.params`
+WARM_LAWS = (("igm-thesis", "linear-angle"), ("igm-thesis", "linear-tangent"),
+             ("igm-flight", "linear-angle"), ("igm-flight", "linear-tangent"))
+
+
+def _guidance_runs(rec):
+    """Fly ``rec`` with every law of :data:`WARM_LAWS`, the last stage's load unlimited.
+
+    Returns a list of ``(law, steering, out, traj)`` (one trajectory row per step).  The
+    load is lifted as the relaxed NLP lifts it (:func:`solve_optimal`): a law that would
+    reach the orbit with a few kilograms more still gives a flight to start from.
+    """
+    from .params import CUTOFFS, LAWS, STEERINGS
+    from .sim import simulate_one
+
+    runs = []
+    for law, steering in WARM_LAWS:
+        r1 = np.array([rec]).copy()
+        r1["rec_every"] = 1
+        r1["law"] = LAWS[law]
+        r1["steering"] = STEERINGS[steering]
+        if law == "igm-flight":
+            r1["cut_mode"] = CUTOFFS["predicted"]
+        r1["st_prop"][0, int(rec["n_stages"]) - 1] = np.inf
+        out, traj = simulate_one(r1, trajectory=True)
+        runs.append((law, steering, out, traj))
+    return runs
+
+
+def _best_run(runs):
+    """The run of :func:`_guidance_runs` that reaches the orbit (status ok) with the least propellant."""
+    ok = [r for r in runs if int(r[2]["status"][0]) == 0]
+    return min(ok, key=lambda r: float(r[2]["propellant_used"][0])) if ok else None
+
+
+def _with_target(rec, lam, r_lo):
+    """``rec`` with its target moved to a fraction ``lam`` of the way from a circular orbit of radius
+    ``r_lo`` (``lam = 0``) to its own (``lam = 1``): radius, speed and flight-path angle interpolated."""
+    r = np.array([rec]).copy()
+    mu = float(rec["mu"])
+    v_lo = math.sqrt(mu / r_lo)
+    r["tgt_r"] = r_lo + lam * (float(rec["tgt_r"]) - r_lo)
+    r["tgt_v"] = v_lo + lam * (float(rec["tgt_v"]) - v_lo)
+    r["tgt_fpa"] = lam * float(rec["tgt_fpa"])
+    return r[0]
+
+
+def choose_warm_start(rec, n_intervals=105, step=None, tol=1e-10, max_iter=500, progress=None,
+                      propellant="relaxed"):
+    """An initial guess for :func:`solve_optimal` that never depends on one law flying.
+
+    1. Fly the record with every law of :data:`WARM_LAWS` (the last stage's load unlimited,
+       as the relaxed NLP has it) and take the one that reaches the orbit with the least
+       propellant.
+    2. If none does: continuation from a lower target.  The target is lowered (circular, in
+       steps of a tenth of the climb from the release) until a law reaches it; the optimum
+       there is solved, and the target raised back in steps (radius, speed and flight-path
+       angle interpolated), each optimum starting from the last (a step that fails is
+       halved, down to 1/64 of the way).
+
+    Parameters
+    ----------
+    rec : record of :data:`core.params.RUN_DTYPE`
+    n_intervals, step, tol, max_iter, propellant
+        Passed to the continuation's solves (its intermediate targets at a tolerance of at
+        most 1e-8).
+    progress : callable, optional
+        Called with a line of text at each continuation step.
+
+    Returns
+    -------
+    warm : (out, traj) or OptimalResult
+        What :func:`solve_optimal` takes as ``warm``.
+    info : dict
+        ``source`` (in words), ``law``, ``steering``, ``continuation`` (targets stepped
+        through, m above the Earth's radius); after a continuation that reached the
+        record's own target, ``solved``: that optimum (at the insertion conditions, point
+        free), which :func:`solve_optimal` then returns instead of solving it again.
+
+    Raises
+    ------
+    RuntimeError
+        No law reaches any orbit from this release, down to 20 km above it (there is
+        nothing to start from; the release itself is then the problem).
+    """
+    say = progress or (lambda msg: None)
+    rec = _one(rec)
+    best = _best_run(_guidance_runs(rec))
+    if best is not None:
+        law, steering, out, traj = best
+        return (out, traj), {"source": f"{law} {steering} (the best law reaching the orbit)", "law": law,
+                             "steering": steering, "continuation": []}
+    re_ = float(rec["re"])
+    r_rel = float(np.linalg.norm(rec["r0"]))
+    r_t = float(rec["tgt_r"])
+    climb = r_t - r_rel
+    found = None
+    for k in range(1, 10):
+        r_lo = r_t - k * 0.1 * climb
+        if r_lo - r_rel < 20e3:
+            break
+        found = _best_run(_guidance_runs(_with_target(rec, 0.0, r_lo)))
+        if found is not None:
+            break
+    if found is None:
+        raise RuntimeError("no IGM law reaches an orbit from this release (down to 20 km above it): "
+                           "no initial guess for the optimum")
+    law, steering, out, traj = found
+    say(f"continuation: {law} {steering} reaches {(r_lo - re_) / 1e3:.1f} km; raising the target")
+    warm = (out, traj)
+    lam = 0.0
+    dlam = 0.25
+    path = []
+    res = None
+    while lam < 1.0:
+        nxt = min(1.0, lam + dlam)
+        rk = rec if nxt == 1.0 else _with_target(rec, nxt, r_lo)
+        trial = solve_optimal(rk, n_intervals=n_intervals, step=step, warm=warm,
+                              tol=tol if nxt == 1.0 else max(tol, 1e-8), max_iter=max_iter, propellant=propellant)
+        if trial.converged:
+            res = trial
+            warm = trial
+            lam = nxt
+            path.append(float(rk["tgt_r"]) - re_)
+            say(f"continuation: optimum at {path[-1] / 1e3:.1f} km")
+            dlam = min(0.5, 2.0 * dlam)
+        else:
+            dlam *= 0.5
+            if dlam < 1.0 / 64.0:
+                break
+    src = (f"continuation from {(r_lo - re_) / 1e3:.1f} km ({law} {steering}) through "
+           + ", ".join(f"{h / 1e3:.1f}" for h in path) + " km")
+    info = {"source": src, "law": law, "steering": steering, "continuation": path}
+    if res is None or lam < 1.0:
+        info["source"] += f"; stopped at {lam:.3f} of the way"
+    else:
+        info["solved"] = res
+    return (res if res is not None else (out, traj)), info
+
+
 def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None, tol=1e-10,
-                  max_iter=500, print_level=0):
+                  max_iter=500, print_level=0, propellant="relaxed"):
     """Solve the minimum-propellant ascent of a run record (see the module docstring).
 
     Parameters
@@ -541,21 +724,32 @@ def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None,
         final one, so the final position and velocity vectors are both fixed
         (the thesis's "same end conditions" as IGM and E guidance).  A float:
         that range angle, rad.
-    warm : (out, traj), optional
-        An IGM run of ``rec`` (:func:`core.sim.simulate_one` with
-        ``trajectory=True``, one row per step) to start from; flown here when
-        not given.
+    warm : (out, traj) or OptimalResult, optional
+        A guidance run of ``rec`` (:func:`core.sim.simulate_one` with
+        ``trajectory=True``, one row per step), or another optimum (of a
+        nearby problem: its same-step re-flight), to start from.  When not
+        given, :func:`choose_warm_start` picks the best law that reaches the
+        orbit, or continues from a lower target.
     tol : float
         Ipopt's convergence tolerance (on the scaled NLP).
     max_iter : int
         Ipopt's iteration limit.
     print_level : int
         Ipopt's output level (0: silent).
+    propellant : {"relaxed", "loaded"}
+        ``"relaxed"`` (default): the last burn may outlast the last stage's
+        load (up to 99 % of the vehicle's mass), so that an orbit beyond the
+        vehicle's propellant still has an optimum, which says how much is
+        missing (``within_propellant``, ``propellant_margin``); where the
+        load suffices the bound is inactive and the optimum is the same.
+        ``"loaded"``: the last burn is bounded by the load (an orbit beyond it
+        is then an infeasible NLP).
 
     Returns
     -------
     OptimalResult
-        Always returned; ``converged`` says whether Ipopt succeeded.
+        Always returned; ``converged`` says whether Ipopt succeeded,
+        ``within_propellant`` whether the optimum fits the last stage's load.
 
     Raises
     ------
@@ -581,26 +775,43 @@ def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None,
     elif isinstance(insertion, bool) or not isinstance(insertion, (int, float, np.floating)) \
             or not math.isfinite(float(insertion)):
         raise ValueError(f"insertion must be 'orbit', 'igm' or a finite range angle in rad, got {insertion!r}")
+    if propellant not in ("relaxed", "loaded"):
+        raise ValueError(f"propellant must be 'relaxed' or 'loaded', got {propellant!r}")
     ca = _ca()
     t_build = time.perf_counter()
 
-    # ---- warm start: the IGM run of the same record ---------------------------------------
+    # ---- warm start: a guidance run of the same record, or another optimum -------------------
+    chosen = {}
     if warm is None:
-        from .sim import simulate_one
-
-        r1 = np.array([rec]).copy()
-        r1["rec_every"] = 1
-        warm = simulate_one(r1, trajectory=True)
-    wout, wtraj = warm
-    wout = np.atleast_1d(wout)[0]
+        warm, chosen = choose_warm_start(rec, n_intervals=n_intervals, step=step, tol=tol, max_iter=max_iter,
+                                         propellant=propellant)
+        solved = chosen.pop("solved", None)
+        if solved is not None and insertion == "orbit":
+            # the continuation's last step was this very problem
+            solved.warm_start = {**solved.warm_start, **chosen}
+            return solved
+    if isinstance(warm, OptimalResult):
+        wtraj = warm.replay.traj
+        wout = {"time_of_flight": warm.time_of_flight, "propellant_used": warm.propellant_used, "status": 0}
+    else:
+        wout, wtraj = warm
+        wout = np.atleast_1d(wout)[0]
     t_last0 = ph[-1, PH_T0]
     t_dep = ph[-1, PH_T1] - t_last0  # depletion of the last stage (inf if unlimited)
+    # the simulator's ignition state (the warm start's t = 0 row), else the drop flown here
+    at0 = np.flatnonzero(wtraj[:, 0] == 0.0)
+    s_ign = wtraj[at0[-1], 1:8].copy() if at0.size else ignition_state(rec)
+    # mass at the last ignition: the vehicle's at ignition less the earlier burns and jettisons
+    m_last = float(s_ign[6])
+    for k in range(nph - 1):
+        if ph[k, PH_MDOT] > 0.0:
+            m_last -= ph[k, PH_MDOT] * (ph[k, PH_T1] - ph[k, PH_T0]) + float(rec["st_jett"][int(ph[k, PH_STAGE])])
+    T_mass = 0.99 * m_last / ph[-1, PH_MDOT]  # the relaxation's bound: 1 % of the mass left
     T_ref = float(wtraj[-1, 0]) - t_last0
     if not (T_ref > 1.0):
         T_ref = 0.5 * t_dep if math.isfinite(t_dep) else 10.0
-    if math.isfinite(t_dep):
-        T_ref = min(T_ref, t_dep)
-    T_max = t_dep if math.isfinite(t_dep) else 20.0 * T_ref
+    T_max = t_dep if (propellant == "loaded" and math.isfinite(t_dep)) else T_mass
+    T_ref = min(T_ref, T_max)
 
     # ---- grid --------------------------------------------------------------------------------
     dur = ph[:, PH_T1] - ph[:, PH_T0]
@@ -614,9 +825,6 @@ def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None,
     jett = np.array([float(rec["st_jett"][int(ph[k, PH_STAGE])]) if burn[k] else 0.0
                      for k in range(nph)])
 
-    # the simulator's ignition state (the warm start's t = 0 row), else the drop flown here
-    at0 = np.flatnonzero(wtraj[:, 0] == 0.0)
-    s_ign = wtraj[at0[-1], 1:8].copy() if at0.size else ignition_state(rec)
     xref = np.array([0.0, float(rec["re"]), 0.0, 0.0, 0.0, 0.0])
     sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
 
@@ -800,7 +1008,11 @@ def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None,
         phases=phases_out, insertion_range_angle=gam_f,
         final_range_angle=math.atan2(float(rF[0]), float(rF[1])),
         warm_start={"time_of_flight": float(wout["time_of_flight"]),
-                    "propellant_used": float(wout["propellant_used"]), "status": int(wout["status"])})
+                    "propellant_used": float(wout["propellant_used"]), "status": int(wout["status"]),
+                    **chosen},
+        last_stage_load=float(rec["st_prop"][int(ph[-1, PH_STAGE])]),
+        last_stage_burned=float(mdot[-1] * T_opt),
+        propellant_bound=propellant)
     res.replay = replay_optimal(rec, res, refine=1)
     return res
 
@@ -838,5 +1050,5 @@ def replay_optimal(rec, result, refine=1):
                   traj=traj)
 
 
-__all__ = ["OptimalResult", "Replay", "atmosphere_casadi", "cd_casadi", "drag_casadi",
+__all__ = ["OptimalResult", "Replay", "atmosphere_casadi", "cd_casadi", "choose_warm_start", "drag_casadi",
            "insertion_errors", "replay_optimal", "solve_optimal", "steering_angles_xyz"]

@@ -1,4 +1,5 @@
-"""``python -m mc compare SCENARIO.toml --out DIR``: IGM, E guidance and the optimal reference on one scenario."""
+"""``python -m mc compare SCENARIO.toml --out DIR``: IGM (both steering forms), E guidance and the optimal
+reference on one scenario."""
 from __future__ import annotations
 
 import sys
@@ -38,8 +39,9 @@ def register(sub):
     s.add_argument("scenario", help="scenario TOML file")
     s.add_argument("--out", required=True, help="output directory (must not exist, or be empty)")
     s.add_argument("--methods", default="igm,e-guidance,optimal",
-                   help="comma-separated subset of igm, e-guidance, optimal (IGM is always flown: the others "
-                        "take its time of flight and insertion point)")
+                   help="comma-separated subset of igm, e-guidance, optimal (both IGM rows, angles and tangents "
+                        "linear in time, are always flown: E guidance and the IGM-point optimum take the first "
+                        "that reaches the orbit, the free optimum starts from the one of least propellant)")
     s.add_argument("--e-constrain", choices=("loads", "none", "engine"), default="loads",
                    help="what the E-guidance design must respect besides eq 3.17: the stages' propellant loads "
                         "(default), nothing (the thesis's search), or also the engine's throttle range")

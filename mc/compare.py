@@ -2,13 +2,21 @@
 
 ``python -m mc compare SCENARIO.toml --out DIR`` flies the scenario's nominal
 
-* with the thesis's IGM (``igm-thesis``; the scenario's other guidance settings kept),
+* with the thesis's IGM (``igm-thesis``, angles linear in time, eq 3.52: row ``IGM``)
+  and the same IGM with their tangents linear in time (eqs 3.63, 3.64: row
+  ``IGM linear-tangent``); the scenario's other guidance settings kept,
 * with varying-thrust E guidance (thesis Section 3.2), its polynomial coefficients
   chosen by Nelder-Mead on eq 3.17 (:func:`mc.eguidance_design.design_e_guidance`),
-  to IGM's time of flight and insertion point as the thesis did,
+  to the reference IGM's time of flight and insertion point as the thesis did (the
+  reference IGM: ``IGM`` if it reaches the orbit, else ``IGM linear-tangent``),
 * and computes the minimum-propellant optimal reference (thesis Section 4.1.3,
   :func:`mc.optimal.solve_optimal_reference`) twice: with the insertion point
-  free, and held at IGM's (the thesis's "same end conditions"),
+  free, warm-started from the IGM row that reaches the orbit with the least
+  propellant (or, if none does, from :func:`core.optimal.choose_warm_start`'s own
+  guess), and held at the reference IGM's insertion point (the thesis's "same end
+  conditions").  The optimum's last burn is not bounded by the last stage's load:
+  its row says whether the orbit is within the vehicle's propellant (status
+  ``ok``) or how much more it needs (status ``beyond_propellant``),
 
 and writes into ``DIR``:
 
@@ -48,6 +56,8 @@ import pandas as pd
 from .errors import InputError
 
 METHODS = ("igm", "e-guidance", "optimal")
+#: the IGM rows: (method name, steering form); the first that reaches the orbit is the reference
+IGM_ROWS = (("IGM", "linear-angle"), ("IGM linear-tangent", "linear-tangent"))
 #: table columns after ``method``, with units
 COLUMNS = [
     ("status", ""), ("time_of_flight", "s"), ("propellant_used", "kg"), ("total_impulse", "N s"),
@@ -69,6 +79,8 @@ class MethodResult:
     row: dict
     traj: np.ndarray | None = field(default=None, repr=False)  # TRAJ_COLUMNS, one row per step
     rec: object = field(default=None, repr=False)  # the run record flown (for the steering estimate)
+    out: object = field(default=None, repr=False)  # the kernel's output record (guidance laws)
+    scenario: object = field(default=None, repr=False)  # the scenario flown (guidance laws)
 
 
 def _rated_thrust(rec):
@@ -95,7 +107,7 @@ def _from_outputs(method, d, wall, note=""):
 
 
 def _fly(scenario):
-    """Fly a scenario's nominal with a time history at every step; (outputs dict, traj, rec)."""
+    """Fly a scenario's nominal with a time history at every step; (outputs dict, traj, rec, out)."""
     from core.sim import simulate_one
 
     from .single import outputs_dict
@@ -103,17 +115,21 @@ def _fly(scenario):
     rec = scenario.records(1)
     rec["rec_every"] = 1
     out, traj = simulate_one(rec, trajectory=True)
-    return outputs_dict(out[0]), traj, rec[0]
+    return outputs_dict(out[0]), traj, rec[0], out
 
 
-def run_igm(scenario):
+def run_igm(scenario, steering="linear-angle", name="IGM"):
+    """Fly the scenario with ``igm-thesis`` and the given steering form (its other guidance keys kept)."""
     from .eguidance_design import _with_guidance
 
     t0 = time.perf_counter()
     sc = _with_guidance(scenario, law="igm-thesis")
-    d, traj, rec = _fly(sc)
+    sc.data["guidance"]["steering"] = steering
+    d, traj, rec, out = _fly(sc)
     wall = time.perf_counter() - t0
-    return MethodResult("IGM", _from_outputs("IGM", d, wall, "thesis IGM (igm-thesis)"), traj, rec)
+    note = ("thesis IGM (igm-thesis, angles linear in time, eq 3.52)" if steering == "linear-angle"
+            else "thesis IGM with tangents linear in time (igm-thesis, linear-tangent, eqs 3.63, 3.64)")
+    return MethodResult(name, _from_outputs(name, d, wall, note), traj, rec, out, sc)
 
 
 def run_e_guidance(scenario, constrain="loads"):
@@ -123,7 +139,7 @@ def run_e_guidance(scenario, constrain="loads"):
     design = design_e_guidance(scenario, constrain=constrain)
     t1 = time.perf_counter()
     sc = e_guidance_scenario(scenario, design=design)
-    d, traj, rec = _fly(sc)
+    d, traj, rec, _ = _fly(sc)
     wall = time.perf_counter() - t0
     a0, a1, a2 = design.coefficients
     note = (f"Nelder-Mead on eq 3.17 ({constrain}): {design.evaluations} flights, {t1 - t0:.1f} s; "
@@ -135,11 +151,14 @@ def run_e_guidance(scenario, constrain="loads"):
     return MethodResult("E guidance", row, traj, rec)
 
 
-def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None):
+def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None, warm_name=None):
+    """The optimal reference; ``igm_warm``: a guidance run (``MethodResult`` of :func:`run_igm`) to start
+    from (``None``: :func:`core.optimal.choose_warm_start`)."""
     from .optimal import solve_optimal_reference
 
     t0 = time.perf_counter()
-    res = solve_optimal_reference(scenario, n_intervals=n_intervals, insertion=insertion, warm=igm_warm)
+    warm = None if igm_warm is None else (igm_warm.out, igm_warm.traj)
+    res = solve_optimal_reference(scenario, n_intervals=n_intervals, insertion=insertion, warm=warm)
     wall = time.perf_counter() - t0
     s = res.summary()
     rec = scenario.records(1)[0]
@@ -148,7 +167,10 @@ def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None):
     row = {"method": name}
     for c, _ in COLUMNS:
         row[c] = s.get(c)
-    row["status"] = "ok" if res.converged else f"not converged: {res.status}"
+    if not res.converged:
+        row["status"] = f"not converged: {res.status}"
+    else:
+        row["status"] = "ok" if res.within_propellant else "beyond_propellant"
     row["thrust_min"] = min(rated)
     row["thrust_max"] = max(rated)
     row["throttle_min"] = 1.0
@@ -158,7 +180,9 @@ def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None):
     row["converged"] = bool(res.converged)
     row["iterations"] = res.iterations
     row["wall_time"] = wall
-    note = (f"CasADi/Ipopt, {s['n_intervals']} intervals, RK4 steps <= {s['step']:.4g} s; Ipopt {res.solve_time:.1f} s")
+    src = warm_name or res.warm_start.get("source", "")
+    note = (f"{res.verdict()}; CasADi/Ipopt, {s['n_intervals']} intervals, RK4 steps <= {s['step']:.4g} s; "
+            f"Ipopt {res.solve_time:.1f} s; warm start: {src}")
     if "replay_position_diff" in s:
         note += (f"; re-flown by the simulator's RK4: {s['replay_position_diff'] * 1e3:.2f} mm,"
                  f" {s['replay_velocity_diff'] * 1e3:.4f} mm/s from the NLP's end state")
@@ -169,23 +193,30 @@ def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None):
 def compare(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, progress=None):
     """Run the comparison on a validated scenario; return the list of :class:`MethodResult`."""
     say = progress or (lambda msg: None)
-    results = []
-    say("IGM ...")
-    igm = run_igm(scenario)
-    results.append(igm)
-    if igm.row["status"] != "ok":
-        say(f"IGM ends {igm.row['status']!r}: E guidance and the IGM-point optimum need its flight; skipped")
-    if "e-guidance" in methods and igm.row["status"] == "ok":
+    igms = []
+    for name, steering in IGM_ROWS:
+        say(f"{name} ...")
+        igms.append(run_igm(scenario, steering, name))
+    reached = [r for r in igms if r.row["status"] == "ok"]
+    ref = reached[0] if reached else None  # the thesis's IGM if it reaches, else the tangent form
+    best = min(reached, key=lambda r: r.row["propellant_used"]) if reached else None
+    results = list(igms) if "igm" in methods else []
+    if ref is None:
+        say("no IGM row reaches the orbit: E guidance and the IGM-point optimum need such a flight; skipped")
+    elif ref is not igms[0]:
+        say(f"IGM ends {igms[0].row['status']!r}: E guidance and the IGM-point optimum take {ref.method}'s flight")
+    if "e-guidance" in methods and ref is not None:
         say("E guidance: Nelder-Mead design on eq 3.17 ...")
-        results.append(run_e_guidance(scenario, constrain=e_constrain))
+        results.append(run_e_guidance(ref.scenario, constrain=e_constrain))
     if "optimal" in methods:
         say("optimal reference, insertion point free ...")
-        results.append(run_optimal(scenario, "orbit", n_intervals))
-        if igm.row["status"] == "ok":
-            say("optimal reference, at IGM's insertion point ...")
-            results.append(run_optimal(scenario, "igm", n_intervals))
-    if "igm" not in methods:
-        results = results[1:]
+        results.append(run_optimal(scenario, "orbit", n_intervals, igm_warm=best,
+                                   warm_name=None if best is None else f"{best.method} (least propellant of "
+                                                                       "the IGM rows reaching the orbit)"))
+        if ref is not None:
+            say(f"optimal reference, at {ref.method}'s insertion point ...")
+            results.append(run_optimal(scenario, "igm", n_intervals, igm_warm=ref,
+                                       warm_name=f"{ref.method}, whose insertion point it is held at"))
     return results
 
 

@@ -1,8 +1,9 @@
 """The optimal reference trajectory of a scenario (thesis Section 4.1.3), for comparisons.
 
 A thin layer over :func:`core.optimal.solve_optimal`: it turns a scenario file
-(or a loaded :class:`mc.scenario.Scenario`) into its nominal run record, flies
-the scenario's guidance on it for the warm start, and solves.  The physics,
+(or a loaded :class:`mc.scenario.Scenario`) into its nominal run record and
+solves, warm-started from the best guidance law that reaches the orbit (or a
+continuation from a lower target: :func:`core.optimal.choose_warm_start`).  The physics,
 the transcription and the result object are documented in :mod:`core.optimal`.
 """
 from __future__ import annotations
@@ -12,13 +13,12 @@ import os
 import numpy as np
 
 from core.params import RUN_DTYPE
-from core.sim import simulate_one
 
 from .scenario import Scenario, load_scenario
 
 
 def solve_optimal_reference(scenario, n_intervals=105, step=None, insertion="orbit", tol=1e-10,
-                            max_iter=500, print_level=0, warm=None):
+                            max_iter=500, print_level=0, warm=None, propellant="relaxed"):
     """Minimum-propellant ascent of a scenario's nominal, verified by re-flight.
 
     Parameters
@@ -40,10 +40,16 @@ def solve_optimal_reference(scenario, n_intervals=105, step=None, insertion="orb
         (the thesis's "same end conditions").  A float: that range angle, rad.
     tol, max_iter, print_level
         Ipopt's tolerance, iteration limit and output level.
-    warm : (out, traj), optional
+    warm : (out, traj) or core.optimal.OptimalResult, optional
         The guidance run to start from (:func:`core.sim.simulate_one` of the
-        same record with ``trajectory=True`` and one row per step); flown here
-        when not given.
+        same record with ``trajectory=True`` and one row per step), or another
+        optimum; when not given, :func:`core.optimal.choose_warm_start` takes
+        the best law that reaches the orbit, or continues from a lower target
+        (the scenario's own law need not fly).
+    propellant : {"relaxed", "loaded"}
+        Whether the last burn may outlast the last stage's load (default: it
+        may, and the result says whether the orbit is within the vehicle's
+        propellant: ``within_propellant``, ``propellant_margin``, ``verdict()``).
 
     Returns
     -------
@@ -82,7 +88,5 @@ def solve_optimal_reference(scenario, n_intervals=105, step=None, insertion="orb
             raise TypeError("scenario must be a scenario file, a Scenario or one RUN_DTYPE record")
         rec = rec.reshape(1).copy()
     rec["rec_every"] = 1  # the warm start reads one row per step
-    if warm is None:
-        warm = simulate_one(rec, trajectory=True)
     return solve_optimal(rec[0], n_intervals=n_intervals, step=step, insertion=insertion, warm=warm,
-                         tol=tol, max_iter=max_iter, print_level=print_level)
+                         tol=tol, max_iter=max_iter, print_level=print_level, propellant=propellant)

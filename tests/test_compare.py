@@ -31,7 +31,8 @@ def test_files_and_table(compared):
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     df = pd.read_csv(out / "comparison.csv")
     assert list(df.columns[:2]) == ["method", "status"]
-    assert list(df["method"]) == ["IGM", "E guidance", "optimal (insertion free)", "optimal (IGM's insertion point)"]
+    assert list(df["method"]) == ["IGM", "IGM linear-tangent", "E guidance", "optimal (insertion free)",
+                                 "optimal (IGM's insertion point)"]
     assert (df["status"] == "ok").all()
     pq = pd.read_parquet(out / "comparison.parquet")
     assert list(pq["method"]) == list(df["method"])
@@ -47,6 +48,12 @@ def test_expected_shape(compared):
     held = df.loc["optimal (IGM's insertion point)"]
     eg = df.loc["E guidance"]
     assert free["propellant_used"] <= igm["propellant_used"]
+    # the tangent form spends less than the angle form (independent code: 6113.5 against 6159.8 kg),
+    # and the optimum, warm-started from it (the IGM row of least propellant), is below both
+    tan = df.loc["IGM linear-tangent"]
+    assert tan["propellant_used"] < igm["propellant_used"] - 30.0
+    assert free["propellant_used"] <= tan["propellant_used"]
+    assert "IGM linear-tangent" in free["note"] and "within the vehicle's propellant" in free["note"]
     assert held["propellant_used"] <= igm["propellant_used"]
     assert free["propellant_used"] <= held["propellant_used"] + 1e-6  # fewer constraints, no worse
     # held to IGM's end point the optimum is within a fraction of a percent of IGM (thesis: 0.1 %)
@@ -67,7 +74,8 @@ def test_expected_shape(compared):
 def test_trajectories(compared):
     out, _ = compared
     t = pd.read_parquet(out / "trajectories.parquet")
-    assert set(t["method"]) == {"IGM", "E guidance", "optimal (insertion free)", "optimal (IGM's insertion point)"}
+    assert set(t["method"]) == {"IGM", "IGM linear-tangent", "E guidance", "optimal (insertion free)",
+                               "optimal (IGM's insertion point)"}
     for m, d in t.groupby("method"):
         assert d["t"].is_monotonic_increasing, m
         burning = d[d["thrust"] > 0]
@@ -92,3 +100,26 @@ def test_bad_input_writes_nothing(tmp_path):
     assert p.returncode == 2 and "--out" in p.stderr
     assert sorted(x.name for x in full.iterdir()) == ["keep.txt"]
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".")]
+
+
+def test_400_km_with_the_drop_no_igm_row_flies(tmp_path):
+    """From the Table 4.1 release to 400 km: the angle form crashes, the tangent form runs out of
+    propellant (the independent code: 3.8 kg short), E guidance has no IGM flight to take; the
+    optimum still converges (warm-started from the flight law with the tangent form, the best law
+    reaching the orbit with the load lifted) and says the orbit IS within the vehicle's propellant."""
+    text = CASE.read_text().replace("altitude_m = 270000.0", "altitude_m = 400000.0")
+    assert "altitude_m = 400000.0" in text
+    f = tmp_path / "c400.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    p = _run("compare", f, "--out", out, "--intervals", 42, "--quiet")
+    assert p.returncode == 0, p.stderr
+    df = pd.read_csv(out / "comparison.csv").set_index("method")
+    assert list(df.index) == ["IGM", "IGM linear-tangent", "optimal (insertion free)"]
+    assert df.loc["IGM", "status"] == "ground_impact"
+    assert df.loc["IGM linear-tangent", "status"] == "propellant_depleted"
+    opt = df.loc["optimal (insertion free)"]
+    assert opt["status"] == "ok" and bool(opt["converged"])
+    assert "within the vehicle's propellant" in opt["note"] and "igm-flight linear-tangent" in opt["note"]
+    assert opt["propellant_used"] < 6350.0  # the loaded 4800 + 1550 kg
+    assert abs(opt["eps_rl"]) < 1e-3 and math.hypot(opt["eps_vk"], opt["eps_vl"]) < 1e-6
