@@ -301,6 +301,8 @@ class OptimalResult:
     propellant_margin : float
         ``last_stage_load - last_stage_burned``, kg: what the best steering
         leaves; negative: how much more the orbit needs (property).
+    out_of_reach : str or None
+        :meth:`verdict` when converged beyond the load, else ``None`` (property).
     """
 
     converged: bool
@@ -341,6 +343,11 @@ class OptimalResult:
     def within_propellant(self):
         # the load within round-off of the solve (1e-6 kg)
         return bool(self.propellant_margin >= -1e-6)
+
+    @property
+    def out_of_reach(self):
+        """The verdict (a string) when the optimum converged and needs more than the load, else ``None``."""
+        return self.verdict() if self.converged and not self.within_propellant else None
 
     def verdict(self):
         """One sentence: converged or not, and whether the orbit is within the vehicle's propellant."""
