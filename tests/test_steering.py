@@ -356,7 +356,7 @@ def test_every_shipped_file_states_its_steering():
     names a scenario that states it, or says so in a comment (the thesis campaigns)."""
     import tomllib
 
-    for f in sorted(CAMPAIGNS.glob("*.toml")):
+    for f in sorted(CAMPAIGNS.rglob("*.toml")):
         text = f.read_text()
         data = tomllib.loads(text)
         if "scenario" not in data:  # a scenario file
