@@ -311,14 +311,15 @@ def _show_thesis_side(long):
     ins = list(dict.fromkeys(long["input"]))
     outs = list(dict.fromkeys(long["output"]))
     t = T.Table([T.Col("thesis input", align="l")] + [T.Col(o) for o in outs], cls="corr")
+    cell = {(q["input"], q["output"]): q for q in long.to_dict("records")}
     for i in ins:
-        g = long[long["input"] == i].set_index("output")
         cells = []
         for o in outs:
-            th = T.signed(g.loc[o, "thesis"])
-            v = g.loc[o, "this"]
+            q = cell[(i, o)]
+            th = T.signed(q["thesis"])
+            v = q["this"]
             if T.is_missing(v):
-                why = ("not dispersed in this campaign" if not g.loc[o, "column"]
+                why = ("not dispersed in this campaign" if not q["column"]
                        else "no correlation defined in this campaign (constant column or too few runs)")
                 cells.append(T.Noted(f"{T.DASH} / {th}", f"{i}: {why}"))
             else:

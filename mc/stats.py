@@ -288,8 +288,10 @@ def summary(data, outputs=None, percentiles=PERCENTILES):
         r["mean"] = fin.mean() if fin.size else np.nan
         r["std"] = fin.std(ddof=1) if fin.size > 1 else np.nan
         r["min"] = fin.min() if fin.size else np.nan
-        for p in percentiles:
-            r[_pct_label(p)] = fin.quantile(p / 100.0) if fin.size else np.nan
+        # every percentile in one numpy call (what Series.quantile does one at a time: linear interpolation)
+        pv = np.percentile(fin.to_numpy(), list(percentiles)) if fin.size else [np.nan] * len(percentiles)
+        for p, v in zip(percentiles, pv):
+            r[_pct_label(p)] = float(v)
         r["max"] = fin.max() if fin.size else np.nan
         r["mean-3sigma"] = r["mean"] - 3 * r["std"]
         r["mean+3sigma"] = r["mean"] + 3 * r["std"]

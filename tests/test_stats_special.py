@@ -58,3 +58,17 @@ def test_r_critical_matches_the_t_quantile():
     for n in (4, 30, 192, 100_000):
         t = sst.t.ppf(0.975, n - 2)
         assert stats.r_critical(n) == pytest.approx(t / np.sqrt(n - 2 + t * t), rel=1e-12)
+
+
+def test_summary_percentiles_equal_pandas_quantile():
+    import pandas as pd
+
+    import synth_dataset as S
+    df = S.make_runs(333, fail_every=9)
+    ds = stats.from_frame(df)
+    sm = stats.summary(ds, ["eps_vk", "time_of_flight", "eps_rm"])
+    ok = df[df["status"] == "ok"]
+    for o in sm.index:
+        for p in stats.PERCENTILES:
+            assert sm.loc[o, f"p{p:g}"] == ok[o].astype(float).quantile(p / 100)  # bit for bit
+    assert pd.isna(stats.summary(stats.from_frame(df.head(0)), ["eps_vk"]).loc["eps_vk", "p50"])
