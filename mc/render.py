@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import io
 import os
+import sys
 import traceback
 import warnings
 
@@ -39,14 +40,17 @@ CHILD_TIMEOUT_S = 300.0
 
 
 def default_workers():
-    """2 where this process may use two or more cores and fork exists; 1 otherwise (or ``MC_REPORT_JOBS``)."""
+    """2 where this process may use two or more cores and fork exists; 1 otherwise (or ``MC_REPORT_JOBS``).
+
+    1 inside a Jupyter kernel (its messaging threads make forking it a poor idea; ``workers=2`` still forks).
+    """
     env = os.environ.get("MC_REPORT_JOBS", "").strip()
     if env:
         try:
             return max(1, int(env))
         except ValueError:
             return 1
-    if not hasattr(os, "fork"):
+    if not hasattr(os, "fork") or "ipykernel" in sys.modules:  # a notebook kernel's threads are not forked
         return 1
     try:
         ncpu = len(os.sched_getaffinity(0))
