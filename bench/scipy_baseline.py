@@ -180,7 +180,7 @@ class Model:
         return np.array([y[3], y[4], y[5], a[0], a[1], a[2], -self.mdot])
 
     def errors(self, y):
-        """klm errors at the state's own insertion frame (as core.sim._finish)."""
+        """klm errors at the state's own insertion frame (as core.flight.finish)."""
         x, yy, z = y[0:3]
         gam = math.atan2(x, yy)
         c, s = math.cos(gam), math.sin(gam)

@@ -41,7 +41,7 @@ yaw's ``tan gy = u_m / sqrt(u_k^2 + u_l^2)`` is not linear; in the plane, gy =
 vertical (``u_k > 0`` whatever K1, K2), which is what the angle form does on
 high targets (its ``gp0 - K1`` reaches 119 deg at ignition on the 270 km case).
 No trigonometry is needed to fly it: ``u`` follows from the tangents by one
-square root (:func:`core.sim.step_directions`).
+square root (:func:`step_directions`).
 
 Thrust integrals (Table 3.1, corrected; see :func:`core.propulsion.thrust_integrals`)
 over the stage sequence with coasts counted as zero thrust::
@@ -103,6 +103,7 @@ import math
 
 from ._jit import jit
 from .gravity import gravity
+from .params import LAW_IGM_FLIGHT
 from .propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals, thrust_integrals_from_l
 
 # layout of the steering-law array produced by a solution
@@ -116,14 +117,14 @@ SL_TGO = 6  # time to go at the solution, s
 SL_CG = 7  # cos Gamma
 SL_SG = 8  # sin Gamma
 SL_TAU = 9  # tau of the burning stage used by the solution, s
-# cache of the integrator (core.sim.step_directions): half step and the rotations it makes
+# cache of the integrator (step_directions): half step and the rotations it makes
 SL_HC = 10  # half step the cache is for, s (nan: empty)
 SL_CDP = 11  # cos of the pitch change over a half step
 SL_SDP = 12  # sin of the pitch change over a half step
 SL_CDY = 13  # cos of the yaw change over a half step
 SL_SDY = 14  # sin of the yaw change over a half step
 # cache of the integrator: cos/sin of the pitch and yaw angles at the end of the last step, keyed
-# by the angles themselves (core.sim.step_directions), so that a step starting where the last
+# by the angles themselves (step_directions), so that a step starting where the last
 # one ended needs no trigonometry; valid only if SL_AOK == 1 (a zeroed array is empty)
 SL_AOK = 15
 SL_APC = 16  # pitch angle the cache holds, rad
@@ -490,3 +491,214 @@ def _store(law, gam, t, p0, p1, y0, y1, T, tau, cg, sg, steering):
     law[SL_HC] = math.nan
     law[SL_AOK] = 0.0
     law[SL_FORM] = steering
+
+
+# ---------------------------------------------------------------------------------------------
+# The guidance-law interface (core.guidance dispatches to these for igm-thesis and igm-flight)
+
+@jit
+def init_law(law):
+    """Law state before the first solution (Gamma = 0: its cosine 1)."""
+    law[SL_CG] = 1.0
+
+
+@jit(inline="always")
+def solve(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work):
+    """One guidance cycle: :func:`igm_solve` warm-started from the current law ``law`` into ``law_try``.
+
+    The previous solution's Gamma and time to go (advanced to ``t``) are the
+    starting values (none at the first cycle, ``nupd == 0``); flight IGM drops
+    the position constraints once less than ``rec.kdrop`` is left.  ``s``: the
+    state the guidance knows (position, velocity in its first six entries);
+    ``work``: a work array of at least :data:`SEG_COLS` columns.
+
+    Returns
+    -------
+    converged : bool
+    iterations : int
+    """
+    tgo_est = law[SL_TGO] - (t - law[SL_TS])
+    gam_guess = law[SL_GAMMA] if nupd > 0 else math.nan
+    tgo_guess = tgo_est if nupd > 0 else math.nan
+    use_k = True
+    if rec.law == LAW_IGM_FLIGHT and nupd > 0 and tgo_est < rec.kdrop:
+        use_k = False
+    return igm_solve(t, s[0:3], s[3:6], rec.g_m0, gph, gnph, gjett, rec.mu,
+                     rec.tgt_r, rec.tgt_v, rec.tgt_fpa, gam_guess, tgo_guess,
+                     use_k, rec.maxit, rec.tol, work, law_try, tau_now, rec.steering)
+
+
+@jit
+def time_to_go(t, law):
+    """Time to go (s) at time ``t`` (s from ignition): the solution's, less the time since it."""
+    return law[SL_TGO] - (t - law[SL_TS])
+
+
+@jit
+def law_outputs(law):
+    """Gamma (rad), time to go at the solution (s) and tau (s) of the last solution."""
+    return law[SL_GAMMA], law[SL_TGO], law[SL_TAU]
+
+
+# ---------------------------------------------------------------------------------------------
+# Steering: thrust directions from the law state
+
+@jit
+def thrust_direction(t, law):
+    """Unit thrust vector (xyz) of the steering law at time ``t`` and its klm angles.
+
+    ``gamma_p = p0 + p1 (t - ts)``, ``gamma_y = y0 + y1 (t - ts)``,
+    ``u_klm = (cos gp cos gy, sin gp cos gy, sin gy)`` (eqs 3.56, 3.52),
+    resolved in xyz with ``C^T`` (eq 3.58b).  A linear-tangent law
+    (``law[SL_FORM]``, :func:`_tangent_direction`) returns its pitch
+    ``atan(tan gp)`` and the yaw out of the kl plane, ``asin(u_m)``, as the
+    angle form's (the time history's columns mean the same for both).
+    """
+    if law[SL_FORM] != 0.0:
+        uk, ul, um = _tangent_direction(t - law[SL_TS], law)
+        c = law[SL_CG]
+        sg = law[SL_SG]
+        return (c * uk + sg * ul, -sg * uk + c * ul, um, math.atan2(ul, uk),
+                math.atan2(um, math.sqrt(uk * uk + ul * ul)))
+    return _angle_direction(t, law)
+
+
+@jit
+def _tangent_xyz(t, law):
+    """Unit thrust vector (xyz) of a linear-tangent law at ``t`` (:func:`_tangent_direction`)."""
+    uk, ul, um = _tangent_direction(t - law[SL_TS], law)
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    return c * uk + sg * ul, -sg * uk + c * ul, um
+
+
+@jit
+def thrust_xyz(t, law):
+    """Unit thrust vector (xyz) at ``t`` (:func:`thrust_direction` without the angles)."""
+    if law[SL_FORM] != 0.0:
+        return _tangent_xyz(t, law)
+    ux, uy, uz, _, _ = _angle_direction(t, law)
+    return ux, uy, uz
+
+
+@jit
+def _angle_direction(t, law):
+    """:func:`thrust_direction` of a linear-angle law."""
+    s = t - law[SL_TS]
+    gp = law[SL_P0] + law[SL_P1] * s
+    gy = law[SL_Y0] + law[SL_Y1] * s
+    if gy == 0.0:
+        cy = 1.0
+        sy = 0.0
+    else:
+        cy = math.cos(gy)
+        sy = math.sin(gy)
+    uk = math.cos(gp) * cy
+    ul = math.sin(gp) * cy
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    return c * uk + sg * ul, -sg * uk + c * ul, sy, gp, gy
+
+
+@jit
+def _tangent_direction(s, law):
+    """klm thrust direction of a linear-tangent law ``s`` seconds after its solution.
+
+    ``tan gp = p0 + p1 s``, ``tan gy = y0 + y1 s`` (eqs 3.63, 3.64) and
+    ``u = (1, tan gp, tan gy) / sqrt(1 + tan^2 gp + tan^2 gy)``
+    (:mod:`core.igm`): one square root, no trigonometry.
+    """
+    tp = law[SL_P0] + law[SL_P1] * s
+    ty = law[SL_Y0] + law[SL_Y1] * s
+    w = 1.0 / math.sqrt(1.0 + tp * tp + ty * ty)
+    return w, tp * w, ty * w
+
+
+@jit
+def _step_directions_tangent(t, h, law):
+    """:func:`step_directions` of a linear-tangent law: the directions at ``t``, ``t + h/2``,
+    ``t + h`` from their tangents (:func:`_tangent_direction`), resolved in xyz (eq 3.58b)."""
+    s = t - law[SL_TS]
+    k0, l0, m0 = _tangent_direction(s, law)
+    k1, l1, m1 = _tangent_direction(s + 0.5 * h, law)
+    k2, l2, m2 = _tangent_direction((t + h) - law[SL_TS], law)
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    return (c * k0 + sg * l0, -sg * k0 + c * l0, m0,
+            c * k1 + sg * l1, -sg * k1 + c * l1, m1,
+            c * k2 + sg * l2, -sg * k2 + c * l2, m2)
+
+
+@jit
+def _rotate_twice(c0, s0, cd, sd):
+    """cos/sin of ``a + d`` and ``a + 2 d`` from ``cos a``, ``sin a``, ``cos d = cd``, ``sin d = sd``."""
+    c1 = c0 * cd - s0 * sd
+    s1 = s0 * cd + c0 * sd
+    c2 = c1 * cd - s1 * sd
+    s2 = s1 * cd + c1 * sd
+    return c1, s1, c2, s2
+
+
+@jit
+def _cos_sin_cached(a, law, ka, kc, ks):
+    """cos/sin of angle ``a`` (rad), from the law array's cache if it holds exactly ``a``."""
+    if law[SL_AOK] == 1.0 and law[ka] == a:
+        return law[kc], law[ks]
+    return math.cos(a), math.sin(a)
+
+
+@jit
+def step_directions(t, h, law):
+    """Thrust directions (xyz) at ``t``, ``t + h/2`` and ``t + h`` for one RK4 step.
+
+    The same law as :func:`thrust_direction`; because the angles are linear in
+    time, the directions at the half and full step are the one at ``t``
+    rotated by ``p1 h / 2`` (pitch) and ``y1 h / 2`` (yaw), whose cosines and
+    sines are cached in the law array for the current step length.  The
+    cosines and sines at ``t + h`` are cached too, keyed by the angles
+    themselves: the next step, which starts there under the same law, takes
+    them instead of calling cos/sin (any change of the law, or a step from
+    elsewhere, changes the angle and misses the cache).  A step in the middle
+    of a guidance cycle thus needs no trigonometry at all.  A linear-tangent
+    law (``law[SL_FORM]``) takes :func:`_step_directions_tangent` (three
+    square roots, no cache).
+    """
+    if law[SL_FORM] != 0.0:
+        return _step_directions_tangent(t, h, law)
+    s = t - law[SL_TS]
+    gp = law[SL_P0] + law[SL_P1] * s
+    gy = law[SL_Y0] + law[SL_Y1] * s
+    hh = 0.5 * h
+    if law[SL_HC] != hh:
+        law[SL_HC] = hh
+        law[SL_CDP] = math.cos(law[SL_P1] * hh)
+        law[SL_SDP] = math.sin(law[SL_P1] * hh)
+        law[SL_CDY] = math.cos(law[SL_Y1] * hh)
+        law[SL_SDY] = math.sin(law[SL_Y1] * hh)
+    cp0, sp0 = _cos_sin_cached(gp, law, SL_APC, SL_CPC, SL_SPC)
+    cp1, sp1, cp2, sp2 = _rotate_twice(cp0, sp0, law[SL_CDP], law[SL_SDP])
+    se = (t + h) - law[SL_TS]
+    law[SL_APC] = law[SL_P0] + law[SL_P1] * se
+    law[SL_CPC] = cp2
+    law[SL_SPC] = sp2
+    if gy == 0.0 and law[SL_Y1] == 0.0:
+        cy0 = cy1 = cy2 = 1.0
+        sy0 = sy1 = sy2 = 0.0
+    else:
+        cy0, sy0 = _cos_sin_cached(gy, law, SL_AYC, SL_CYC, SL_SYC)
+        cy1, sy1, cy2, sy2 = _rotate_twice(cy0, sy0, law[SL_CDY], law[SL_SDY])
+    law[SL_AYC] = law[SL_Y0] + law[SL_Y1] * se
+    law[SL_CYC] = cy2
+    law[SL_SYC] = sy2
+    law[SL_AOK] = 1.0
+    c = law[SL_CG]
+    sg = law[SL_SG]
+    k0 = cp0 * cy0
+    l0 = sp0 * cy0
+    k1 = cp1 * cy1
+    l1 = sp1 * cy1
+    k2 = cp2 * cy2
+    l2 = sp2 * cy2
+    return (c * k0 + sg * l0, -sg * k0 + c * l0, sy0,
+            c * k1 + sg * l1, -sg * k1 + c * l1, sy1,
+            c * k2 + sg * l2, -sg * k2 + c * l2, sy2)

@@ -1,7 +1,7 @@
 """Open-loop re-flight of a steering history with the simulator's own integrator.
 
 Used to verify an optimal reference trajectory (:mod:`core.optimal`): the
-steering history is flown with :func:`core.sim.rk4_step` -- the same
+steering history is flown with :func:`core.flight.rk4_step` -- the same
 right-hand side (gravity eq 2.37, drag eqs 2.31-2.32 with the tabulated 1976
 atmosphere, thrust eqs 2.35-2.36) and the same RK4 step the simulator uses --
 without any guidance in the loop.
@@ -15,7 +15,7 @@ its start to ``(p1, y1)`` at its end::
 
     u = (cos gp cos gy, sin gp cos gy, sin gy)
 
-which is :func:`core.sim.thrust_direction` with ``Gamma = 0`` (klm = xyz), so
+which is :func:`core.igm.thrust_direction` with ``Gamma = 0`` (klm = xyz), so
 each interval is one steering law of the simulator's own form.  ``jett[i]``
 (kg) is dropped at the start of interval ``i`` (stage jettison).  The flight
 starts at ignition from a given state or, by default, after the release drop
@@ -30,8 +30,8 @@ import numpy as np
 from ._jit import jit
 from .igm import NSL, SL_CG, SL_HC, SL_P0, SL_P1, SL_TS, SL_Y0, SL_Y1
 from .params import NTRAJ, RUN_DTYPE
-from .sim import NS, rk4_step
-from .sim import traj_row as _row
+from .flight import NS, rk4_step
+from .flight import traj_row as _row
 
 
 @jit
@@ -143,7 +143,7 @@ def _one(rec):
 
 
 def replay(rec, intervals, s0=None, trajectory=True):
-    """Fly a steering history open-loop with :func:`core.sim.rk4_step`.
+    """Fly a steering history open-loop with :func:`core.flight.rk4_step`.
 
     Parameters
     ----------

@@ -1,12 +1,8 @@
-"""One ascent from release to orbit insertion: fixed-step RK4 with exact events.
+"""One ascent from release to orbit insertion for the constant-thrust laws; the run-loop dispatch.
 
-Equations of motion (thesis eqs 2.27-2.29) in the inertial xyz frame::
-
-    dr/dt = v
-    dv/dt = -mu r / |r|^3 + (F / m) u_T + D / m
-    dm/dt = -mdot
-
-Events are never smeared by the step:
+:func:`_run` flies every law whose engine burns at its rated thrust (IGM and
+those registered in :mod:`core.guidance`) with fixed-step RK4
+(:mod:`core.flight`, thesis eqs 2.27-2.29) and exact events:
 
 * staging (burnout, coast end) and guidance cycles are scheduled times; the
   step is shortened so that each lands on a step boundary, and the stage phase
@@ -16,6 +12,11 @@ Events are never smeared by the step:
   by the last three step ends and found by Brent's method on the length of a
   single RK4 step from the first of them.
 
+The guidance law is reached only through :mod:`core.guidance` (solve at a
+guidance cycle, thrust directions over a step, time to go); E guidance, which
+throttles, has its own loop (:func:`core.sim_eguidance.run_eg`), chosen by
+:func:`run_one`.
+
 Failures end the run with a status code (never an exception): guidance not
 converged, propellant depleted, ground impact, non-finite state, time limit.
 """
@@ -24,513 +25,24 @@ import math
 import numpy as np
 
 from ._jit import jit
-from .aero import cd_lookup
-from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
-from .frames import from_klm, rv2coe, site_axes, to_klm
+from .flight import (  # noqa: F401  (aero_force, mach_at, rk4_step, traj_row: re-exported)
+    NS, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, aero_force, finish, mach_at, rk4_step,
+    traj_row,
+)
+from .frames import from_klm, to_klm
 from .gravity import gravity
-from .igm import (NSL, SEG_COLS, SL_AOK, SL_APC, SL_AYC, SL_CDP, SL_CDY, SL_CG, SL_CPC, SL_CYC, SL_FORM,
-                  SL_GAMMA, SL_HC, SL_P0, SL_P1, SL_SDP, SL_SDY, SL_SG, SL_SPC, SL_SYC,
-                  SL_TAU, SL_TGO, SL_TS, SL_Y0, SL_Y1, guidance_mass, igm_solve)
-from .rng import normal
+from .guidance import NLAW, NWORK, igm_angle_form, igm_law, init_law, law_outputs, senses_tau, solve, time_to_go
+from .guidance import thrust_direction as law_direction
+from .guidance import thrust_xyz as law_xyz
+from .igm import _angle_direction, _tangent_xyz, guidance_mass
 from .params import (
-    LAW_IGM_FLIGHT, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND, STATUS_MISSED,
+    LAW_E_GUIDANCE, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND,
     STATUS_NONFINITE, STATUS_NOT_CONVERGED, STATUS_OK, STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-
-H_ATMO_TOP = 86000.0  # m geometric: density is zero above
-
-
-@jit
-def thrust_direction(t, law):
-    """Unit thrust vector (xyz) of the steering law at time ``t`` and its klm angles.
-
-    ``gamma_p = p0 + p1 (t - ts)``, ``gamma_y = y0 + y1 (t - ts)``,
-    ``u_klm = (cos gp cos gy, sin gp cos gy, sin gy)`` (eqs 3.56, 3.52),
-    resolved in xyz with ``C^T`` (eq 3.58b).  A linear-tangent law
-    (``law[SL_FORM]``, :func:`_tangent_direction`) returns its pitch
-    ``atan(tan gp)`` and the yaw out of the kl plane, ``asin(u_m)``, as the
-    angle form's (the time history's columns mean the same for both).
-    """
-    if law[SL_FORM] != 0.0:
-        uk, ul, um = _tangent_direction(t - law[SL_TS], law)
-        c = law[SL_CG]
-        sg = law[SL_SG]
-        return (c * uk + sg * ul, -sg * uk + c * ul, um, math.atan2(ul, uk),
-                math.atan2(um, math.sqrt(uk * uk + ul * ul)))
-    return _angle_direction(t, law)
-
-
-@jit
-def _tangent_xyz(t, law):
-    """Unit thrust vector (xyz) of a linear-tangent law at ``t`` (:func:`_tangent_direction`)."""
-    uk, ul, um = _tangent_direction(t - law[SL_TS], law)
-    c = law[SL_CG]
-    sg = law[SL_SG]
-    return c * uk + sg * ul, -sg * uk + c * ul, um
-
-
-@jit
-def _angle_direction(t, law):
-    """:func:`thrust_direction` of a linear-angle law."""
-    s = t - law[SL_TS]
-    gp = law[SL_P0] + law[SL_P1] * s
-    gy = law[SL_Y0] + law[SL_Y1] * s
-    if gy == 0.0:
-        cy = 1.0
-        sy = 0.0
-    else:
-        cy = math.cos(gy)
-        sy = math.sin(gy)
-    uk = math.cos(gp) * cy
-    ul = math.sin(gp) * cy
-    c = law[SL_CG]
-    sg = law[SL_SG]
-    return c * uk + sg * ul, -sg * uk + c * ul, sy, gp, gy
-
-
-@jit
-def _tangent_direction(s, law):
-    """klm thrust direction of a linear-tangent law ``s`` seconds after its solution.
-
-    ``tan gp = p0 + p1 s``, ``tan gy = y0 + y1 s`` (eqs 3.63, 3.64) and
-    ``u = (1, tan gp, tan gy) / sqrt(1 + tan^2 gp + tan^2 gy)``
-    (:mod:`core.igm`): one square root, no trigonometry.
-    """
-    tp = law[SL_P0] + law[SL_P1] * s
-    ty = law[SL_Y0] + law[SL_Y1] * s
-    w = 1.0 / math.sqrt(1.0 + tp * tp + ty * ty)
-    return w, tp * w, ty * w
-
-
-@jit
-def _step_directions_tangent(t, h, law):
-    """:func:`step_directions` of a linear-tangent law: the directions at ``t``, ``t + h/2``,
-    ``t + h`` from their tangents (:func:`_tangent_direction`), resolved in xyz (eq 3.58b)."""
-    s = t - law[SL_TS]
-    k0, l0, m0 = _tangent_direction(s, law)
-    k1, l1, m1 = _tangent_direction(s + 0.5 * h, law)
-    k2, l2, m2 = _tangent_direction((t + h) - law[SL_TS], law)
-    c = law[SL_CG]
-    sg = law[SL_SG]
-    return (c * k0 + sg * l0, -sg * k0 + c * l0, m0,
-            c * k1 + sg * l1, -sg * k1 + c * l1, m1,
-            c * k2 + sg * l2, -sg * k2 + c * l2, m2)
-
-
-@jit
-def _rotate_twice(c0, s0, cd, sd):
-    """cos/sin of ``a + d`` and ``a + 2 d`` from ``cos a``, ``sin a``, ``cos d = cd``, ``sin d = sd``."""
-    c1 = c0 * cd - s0 * sd
-    s1 = s0 * cd + c0 * sd
-    c2 = c1 * cd - s1 * sd
-    s2 = s1 * cd + c1 * sd
-    return c1, s1, c2, s2
-
-
-@jit
-def _cos_sin_cached(a, law, ka, kc, ks):
-    """cos/sin of angle ``a`` (rad), from the law array's cache if it holds exactly ``a``."""
-    if law[SL_AOK] == 1.0 and law[ka] == a:
-        return law[kc], law[ks]
-    return math.cos(a), math.sin(a)
-
-
-@jit
-def step_directions(t, h, law):
-    """Thrust directions (xyz) at ``t``, ``t + h/2`` and ``t + h`` for one RK4 step.
-
-    The same law as :func:`thrust_direction`; because the angles are linear in
-    time, the directions at the half and full step are the one at ``t``
-    rotated by ``p1 h / 2`` (pitch) and ``y1 h / 2`` (yaw), whose cosines and
-    sines are cached in the law array for the current step length.  The
-    cosines and sines at ``t + h`` are cached too, keyed by the angles
-    themselves: the next step, which starts there under the same law, takes
-    them instead of calling cos/sin (any change of the law, or a step from
-    elsewhere, changes the angle and misses the cache).  A step in the middle
-    of a guidance cycle thus needs no trigonometry at all.  A linear-tangent
-    law (``law[SL_FORM]``) takes :func:`_step_directions_tangent` (three
-    square roots, no cache).
-    """
-    if law[SL_FORM] != 0.0:
-        return _step_directions_tangent(t, h, law)
-    s = t - law[SL_TS]
-    gp = law[SL_P0] + law[SL_P1] * s
-    gy = law[SL_Y0] + law[SL_Y1] * s
-    hh = 0.5 * h
-    if law[SL_HC] != hh:
-        law[SL_HC] = hh
-        law[SL_CDP] = math.cos(law[SL_P1] * hh)
-        law[SL_SDP] = math.sin(law[SL_P1] * hh)
-        law[SL_CDY] = math.cos(law[SL_Y1] * hh)
-        law[SL_SDY] = math.sin(law[SL_Y1] * hh)
-    cp0, sp0 = _cos_sin_cached(gp, law, SL_APC, SL_CPC, SL_SPC)
-    cp1, sp1, cp2, sp2 = _rotate_twice(cp0, sp0, law[SL_CDP], law[SL_SDP])
-    se = (t + h) - law[SL_TS]
-    law[SL_APC] = law[SL_P0] + law[SL_P1] * se
-    law[SL_CPC] = cp2
-    law[SL_SPC] = sp2
-    if gy == 0.0 and law[SL_Y1] == 0.0:
-        cy0 = cy1 = cy2 = 1.0
-        sy0 = sy1 = sy2 = 0.0
-    else:
-        cy0, sy0 = _cos_sin_cached(gy, law, SL_AYC, SL_CYC, SL_SYC)
-        cy1, sy1, cy2, sy2 = _rotate_twice(cy0, sy0, law[SL_CDY], law[SL_SDY])
-    law[SL_AYC] = law[SL_Y0] + law[SL_Y1] * se
-    law[SL_CYC] = cy2
-    law[SL_SYC] = sy2
-    law[SL_AOK] = 1.0
-    c = law[SL_CG]
-    sg = law[SL_SG]
-    k0 = cp0 * cy0
-    l0 = sp0 * cy0
-    k1 = cp1 * cy1
-    l1 = sp1 * cy1
-    k2 = cp2 * cy2
-    l2 = sp2 * cy2
-    return (c * k0 + sg * l0, -sg * k0 + c * l0, sy0,
-            c * k1 + sg * l1, -sg * k1 + c * l1, sy1,
-            c * k2 + sg * l2, -sg * k2 + c * l2, sy2)
-
-
-@jit
-def aero_force(rec, x, y, z, vx, vy, vz):
-    """Drag force (N) and dynamic pressure (Pa), Mach (-) at a state.
-
-    Drag ``D = 1/2 rho |v_a|^2 S Cd(M)`` against the air-relative velocity
-    ``v_a = v - omega x r`` (``omega = 0`` on the non-rotating Earth; eqs 2.31, 2.32).
-    """
-    return _aero(rec, math.sqrt(x * x + y * y + z * z), x, y, z, vx, vy, vz)
-
-
-@jit
-def _air_velocity(rec, x, y, z, vx, vy, vz):
-    """Air-relative velocity ``v - omega x r`` (m/s; ``v`` on the non-rotating Earth)."""
-    if rec.rot_on != 0:
-        w = rec.omega
-        return vx - (w[1] * z - w[2] * y), vy - (w[2] * x - w[0] * z), vz - (w[0] * y - w[1] * x)
-    return vx, vy, vz
-
-
-@jit
-def _aero(rec, r, x, y, z, vx, vy, vz):
-    """:func:`aero_force` with the radius ``|r|`` (m) already known."""
-    h = r - rec.re
-    if rec.atmo_on == 0 or h >= H_ATMO_TOP:
-        return 0.0, 0.0, 0.0, 0.0, 0.0
-    vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
-    rho, isnd = density_isound(h)
-    rho *= rec.rho_scale
-    V = math.sqrt(vax * vax + vay * vay + vaz * vaz)
-    mach = V * isnd
-    hv = 0.5 * rho * V  # q / V
-    cd = cd_lookup(mach, rec.cd_mach, rec.cd_val, rec.n_cd) * rec.cd_scale
-    k = -hv * rec.area * cd  # D / |v_a|, so that D = k v_a without dividing by |v_a|
-    return k * vax, k * vay, k * vaz, hv * V, mach
-
-
-@jit
-def _rhs(rec, x, y, z, vx, vy, vz, m, F, ux, uy, uz, thrusting, atmo):
-    """Derivatives at one state (eqs 2.27-2.29) with thrust ``F`` along ``u``.
-
-    Returns
-    -------
-    tuple
-        ``(dx, dy, dz, dvx, dvy, dvz, ax, ay, az, q, mach)``: velocity, total
-        acceleration, non-gravitational (sensed) acceleration, dynamic
-        pressure and Mach number (0 outside the atmosphere).  The mass rate
-        is ``-mdot`` while thrusting (held by the caller).
-        ``atmo`` False leaves drag out (the caller's flag, for the part of a
-        split step beyond the top of the atmosphere: see :func:`_resolve_kinks`).
-    """
-    r2 = x * x + y * y + z * z
-    r = math.sqrt(r2)
-    kg = -rec.mu / (r2 * r)  # inverse-square gravity (eq 2.37), inlined to share |r|
-    im = 1.0 / m
-    if atmo and r - rec.re < H_ATMO_TOP:
-        dx, dy, dz, q, mach = _aero(rec, r, x, y, z, vx, vy, vz)
-        ax = dx * im
-        ay = dy * im
-        az = dz * im
-    else:
-        ax = ay = az = q = mach = 0.0
-    if thrusting:
-        f = F * im
-        ax += f * ux
-        ay += f * uy
-        az += f * uz
-    return vx, vy, vz, ax + kg * x, ay + kg * y, az + kg * z, ax, ay, az, q, mach
-
-
-@jit
-def rk4_step(rec, t, s, h, F, mdot, law, thrusting, out):
-    """Classical RK4 step of length ``h`` from ``(t, s)`` into ``out`` (phase held over the step).
-
-    The state ``s`` / ``out`` has :data:`NS` entries: position (3), velocity (3),
-    mass, the accelerometer's velocity counter (3, the integral of the sensed
-    acceleration) and the integral of the dynamic pressure (unused).  The mass
-    is integrated exactly (constant mass flow).  The thrust direction is
-    evaluated once per distinct stage time (:func:`step_directions`).  Written
-    with scalars only: array views per stage cost about three times as much.
-
-    Returns
-    -------
-    ax, ay, az, q : float
-        Sensed acceleration (m/s^2) and dynamic pressure (Pa) at the step start.
-    """
-    ax, ay, az, q, _ = _rk4(rec, t, s, h, F, mdot, law, thrusting, out, rec.atmo_on != 0)
-    return ax, ay, az, q
-
-
-@jit
-def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo):
-    """:func:`rk4_step` with drag included only if ``atmo`` (and below the top).
-
-    Returns :func:`rk4_step`'s values and the Mach number of the fourth stage
-    (the predicted end state; 0 outside the atmosphere), which flags a step
-    that may have crossed a Cd breakpoint (:func:`_resolve_kinks`).
-    """
-    ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
-    if thrusting:
-        ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = step_directions(t, h, law)
-    x = s[0]
-    y = s[1]
-    z = s[2]
-    vx = s[3]
-    vy = s[4]
-    vz = s[5]
-    m = s[6]
-    md = -mdot if thrusting else 0.0
-    h2 = 0.5 * h
-    mh = m + h2 * md
-    a1, b1, c1, d1, e1, f1, g1, i1, j1, q1, _m1 = _rhs(rec, x, y, z, vx, vy, vz, m, F, ux0, uy0, uz0, thrusting, atmo)
-    a2, b2, c2, d2, e2, f2, g2, i2, j2, q2, _m2 = _rhs(
-        rec, x + h2 * a1, y + h2 * b1, z + h2 * c1, vx + h2 * d1, vy + h2 * e1, vz + h2 * f1, mh,
-        F, ux1, uy1, uz1, thrusting, atmo)
-    a3, b3, c3, d3, e3, f3, g3, i3, j3, q3, _m3 = _rhs(
-        rec, x + h2 * a2, y + h2 * b2, z + h2 * c2, vx + h2 * d2, vy + h2 * e2, vz + h2 * f2, mh,
-        F, ux1, uy1, uz1, thrusting, atmo)
-    a4, b4, c4, d4, e4, f4, g4, i4, j4, q4, _m4 = _rhs(
-        rec, x + h * a3, y + h * b3, z + h * c3, vx + h * d3, vy + h * e3, vz + h * f3, m + h * md,
-        F, ux2, uy2, uz2, thrusting, atmo)
-    w = h / 6.0
-    out[0] = x + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    out[1] = y + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    out[2] = z + w * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-    out[3] = vx + w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
-    out[4] = vy + w * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
-    out[5] = vz + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
-    out[6] = m + h * md
-    out[7] = s[7] + w * (g1 + 2.0 * g2 + 2.0 * g3 + g4)
-    out[8] = s[8] + w * (i1 + 2.0 * i2 + 2.0 * i3 + i4)
-    out[9] = s[9] + w * (j1 + 2.0 * j2 + 2.0 * j3 + j4)
-    out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
-    return g1, i1, j1, q1, _m4
-
-
-# ---------------------------------------------------------------------------------------------
-# Steps that cross a kink of the right-hand side.  RK4 is fourth order only where the right-hand
-# side is smooth.  The model has, inside the atmosphere, a jump (the density drops to zero at the
-# 86 km top) and kinks (the lapse rate of the 1976 atmosphere changes at each layer base; Cd is
-# interpolated linearly between Mach breakpoints).  A step straddling one loses its order: at
-# 0.2 s steps these ~17 crossings moved the insertion point along the track by 0.5-10 mm, against
-# 0.01 mm for the smooth parts (bench/convergence.py).  Each crossing is located inside the step
-# and the step re-taken as two steps meeting at it (:func:`_resolve_kinks`).
-KINK_Z = np.array([R0_GEOPOT * hb / (R0_GEOPOT - hb) for hb in _HB[1:]])  # m geometric: layer bases
-Z_ATMO_TOP = min(H_ATMO_TOP, R0_GEOPOT * H_TOP / (R0_GEOPOT - H_TOP))  # m geometric: density jump
-ATMO_TOP_UNDERSHOOT = 1e-3  # m below the top at which a step crossing it is split
-MACH_KINK_TOL = 1e-9  # Mach: a breakpoint reached within this is not crossed again
-
-
-@jit
-def _radius_rate(s):
-    """Radius (m) and radial speed (m/s) of a state."""
-    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-    return r, (s[0] * s[3] + s[1] * s[4] + s[2] * s[5]) / r
-
-
-@jit
-def mach_at(rec, s):
-    """Mach number (-) of a state: air-relative speed over the speed of sound at its altitude
-    (defined above the top of the atmosphere too, unlike :func:`_aero`'s)."""
-    vx, vy, vz = _air_velocity(rec, s[0], s[1], s[2], s[3], s[4], s[5])
-    _, isnd = density_isound(math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - rec.re)
-    return math.sqrt(vx * vx + vy * vy + vz * vz) * isnd
-
-
-@jit
-def _hermite_root(r0, d0, r1, d1, target):
-    """Root in (0, 1) of the cubic Hermite interpolant p(0) = r0, p'(0) = d0, p(1) = r1, p'(1) = d1
-    equal to ``target`` (Newton from the linear guess, four iterations); 2.0 if none."""
-    x = (target - r0) / (r1 - r0)
-    for _ in range(4):
-        x2 = x * x
-        x3 = x2 * x
-        p = ((2.0 * x3 - 3.0 * x2 + 1.0) * r0 + (x3 - 2.0 * x2 + x) * d0
-             + (-2.0 * x3 + 3.0 * x2) * r1 + (x3 - x2) * d1)
-        dp = ((6.0 * x2 - 6.0 * x) * (r0 - r1) + (3.0 * x2 - 4.0 * x + 1.0) * d0
-              + (3.0 * x2 - 2.0 * x) * d1)
-        if dp == 0.0:
-            return 2.0
-        x -= (p - target) / dp
-    if x > 0.0 and x < 1.0:
-        return x
-    return 2.0
-
-
-@jit
-def _cd_kink(rec, k):
-    """True if the slope of the Cd table (clamped outside it) changes at breakpoint ``k``."""
-    n = rec.n_cd
-    m = rec.cd_mach
-    c = rec.cd_val
-    sl = 0.0 if k == 0 else (c[k] - c[k - 1]) / (m[k] - m[k - 1])
-    sr = 0.0 if k == n - 1 else (c[k + 1] - c[k]) / (m[k + 1] - m[k])
-    return sl != sr
-
-
-@jit
-def _zone_bounds(z):
-    """Altitudes (m) of the kinks just below and above geometric altitude ``z`` (m)."""
-    lo = -math.inf
-    for k in range(KINK_Z.shape[0]):
-        if KINK_Z[k] <= z:
-            lo = KINK_Z[k]
-        else:
-            return lo, KINK_Z[k]
-    if z < Z_ATMO_TOP:
-        return lo, Z_ATMO_TOP
-    return Z_ATMO_TOP, math.inf
-
-
-@jit
-def _mach_bounds(rec, m):
-    """Mach numbers of the Cd-slope kinks just below and above ``m`` (-)."""
-    lo = -math.inf
-    for k in range(rec.n_cd):
-        if _cd_kink(rec, k):
-            if rec.cd_mach[k] <= m:
-                lo = rec.cd_mach[k]
-            else:
-                return lo, rec.cd_mach[k]
-    return lo, math.inf
-
-
-@jit
-def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y):
-    """Re-take a step ``(t, s) -> s_new`` of length ``h`` that crossed a kink, split at each crossing.
-
-    Crossings: the geometric altitudes of the 1976 layer bases and of the
-    top of the atmosphere (the radius's cubic Hermite interpolant from the
-    step's end states and radial speeds, Newton; at the top aimed
-    :data:`ATMO_TOP_UNDERSHOOT` below it, the part outside flown without drag
-    so that no stage of either part samples the far side of the jump), and every Cd breakpoint where the
-    table's slope changes (Mach interpolated linearly over the step, a trial
-    step there, then the quadratic through the three Mach values; the
-    trial-step Mach is within ~1e-4 of the breakpoint, the quadratic's within
-    ~1e-9).  The earliest crossing is taken first; the rest of the step is
-    checked again.  ``s`` is not modified; ``s_x`` and ``s_y`` are work
-    states.
-
-    Returns
-    -------
-    int
-        RK4 steps taken besides the first (0 if nothing was crossed).
-    """
-    extra = 0
-    tc = t
-    hc = h
-    start = s
-    m0 = mach_at(rec, s)
-    re = rec.re
-    ncd = rec.n_cd
-    cdm = rec.cd_mach
-    for _ in range(64):
-        m1 = mach_at(rec, s_new)
-        r0 = math.sqrt(start[0] * start[0] + start[1] * start[1] + start[2] * start[2])
-        r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
-        z0 = r0 - re
-        z1 = r1 - re
-        if hc <= 1e-9 or (z0 >= Z_ATMO_TOP and z1 >= Z_ATMO_TOP):
-            return extra
-        # earliest altitude crossing
-        xa = 2.0
-        at_top = False
-        lo = min(z0, z1)
-        hi = max(z0, z1)
-        if lo < Z_ATMO_TOP <= hi or (lo < KINK_Z[-1] and hi > KINK_Z[0]):
-            _, rd0 = _radius_rate(start)
-            _, rd1 = _radius_rate(s_new)
-            for k in range(KINK_Z.shape[0] + 1):
-                zk = KINK_Z[k] if k < KINK_Z.shape[0] else Z_ATMO_TOP
-                if lo < zk <= hi and z0 != zk:
-                    tgt = zk + re
-                    if k == KINK_Z.shape[0]:
-                        tgt -= ATMO_TOP_UNDERSHOOT
-                    x = _hermite_root(r0, hc * rd0, r1, hc * rd1, tgt)
-                    if x < xa:
-                        xa = x
-                        at_top = k == KINK_Z.shape[0]
-        # earliest Cd-breakpoint crossing (below the top only)
-        xm = 2.0
-        mk_sel = 0.0
-        if ncd > 1 and z0 < Z_ATMO_TOP:
-            mlo = min(m0, m1)
-            mhi = max(m0, m1)
-            for k in range(ncd):
-                mk = cdm[k]
-                if mlo < mk < mhi and abs(m0 - mk) > MACH_KINK_TOL and _cd_kink(rec, k):
-                    x = (mk - m0) / (m1 - m0)
-                    if x < xm:
-                        xm = x
-                        mk_sel = mk
-        if xa > 1.0 and xm > 1.0:
-            return extra
-        if xa <= xm:
-            h1 = xa * hc
-            up = z1 > z0
-            # at the top, the part of the step outside the atmosphere is flown without drag
-            _rk4(rec, tc, start, h1, F, mdot, law, thrusting, s_x, not (at_top and not up))
-            extra += 1
-            if at_top and up:
-                _rk4(rec, tc + h1, s_x, hc - h1, F, mdot, law, thrusting, s_new, False)
-                return extra + 1
-            mx = mach_at(rec, s_x)
-        else:
-            # trial step at the linear estimate, then the quadratic through (0, m0), (xm, mt), (1, m1)
-            rk4_step(rec, tc, start, xm * hc, F, mdot, law, thrusting, s_x)
-            mt = mach_at(rec, s_x)
-            x = xm
-            # Newton on the quadratic q(x) = m0 + b x + c x^2 through the three points
-            c2 = ((m1 - m0) - (mt - m0) / xm) / (1.0 - xm) if xm < 1.0 else 0.0
-            b2 = (mt - m0) / xm - c2 * xm
-            for _j in range(3):
-                dq = b2 + 2.0 * c2 * x
-                if dq == 0.0:
-                    break
-                x -= (m0 + b2 * x + c2 * x * x - mk_sel) / dq
-            if not (x > 0.0 and x < 1.0):
-                x = xm
-            h1 = x * hc
-            rk4_step(rec, tc, start, h1, F, mdot, law, thrusting, s_x)
-            extra += 2
-            mx = mk_sel  # reached to ~1e-9: counted as on the breakpoint, not crossed again
-        s_y[:] = s_x
-        start = s_y
-        tc = tc + h1
-        hc = hc - h1
-        m0 = mx
-        rk4_step(rec, tc, start, hc, F, mdot, law, thrusting, s_new)
-        extra += 1
-    return extra
-
-
-@jit
-def _kink_bounds(rec, s):
-    """:func:`_zone_bounds` and :func:`_mach_bounds` at a state."""
-    zlo, zhi = _zone_bounds(math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - rec.re)
-    mlo, mhi = _mach_bounds(rec, mach_at(rec, s))
-    return zlo, zhi, mlo, mhi
+from .rng import normal
+from .sim_eguidance import batch as eg_batch
+from .sim_eguidance import run_eg, thrust_outputs_igm
 
 
 @jit
@@ -577,7 +89,7 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
     xx = a + cg * (b - a)
     w = xx
     v = xx
-    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out)
+    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out, rec.law)
     fx = _ev2(rec, out)
     fw = fx
     fv = fx
@@ -615,7 +127,7 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
             u = xx + d
         else:
             u = xx + (tol1 if d >= 0.0 else -tol1)
-        rk4_step(rec, t0, s0, u, F, mdot, law, True, out)
+        rk4_step(rec, t0, s0, u, F, mdot, law, True, out, rec.law)
         fu = _ev2(rec, out)
         if fu <= fx:
             if u >= xx:
@@ -641,41 +153,16 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
             elif fu <= fv or v == xx or v == w:
                 v = u
                 fv = fu
-    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out)
+    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out, rec.law)
     return xx, it
 
-
-@jit
-def traj_row(traj, n, t, s, gp, gy, F, stage, rec):
-    """Write time-history row ``n`` (columns :data:`core.params.TRAJ_COLUMNS`); return ``n + 1``.
-
-    ``gp``, ``gy``: the thrust's pitch and yaw (rad; ``nan`` unpowered), ``F``
-    its thrust (N), ``stage`` the stage index (-1 before ignition).  Altitude,
-    Mach and dynamic pressure are evaluated from the state.  A full array is
-    left as it is (the row is dropped).
-    """
-    if n >= traj.shape[0]:
-        return n
-    traj[n, 0] = t
-    for j in range(7):
-        traj[n, 1 + j] = s[j]
-    traj[n, 8] = gp
-    traj[n, 9] = gy
-    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-    traj[n, 10] = r - rec.re
-    _, _, _, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
-    traj[n, 11] = mach
-    traj[n, 12] = q
-    traj[n, 13] = F
-    traj[n, 14] = stage
-    return n + 1
 
 
 @jit
 def _record(traj, n, t, s, law, thrusting, F, stage, rec):
-    """:func:`traj_row` with the IGM law's klm angles at ``t`` while thrusting."""
+    """:func:`traj_row` with the law's klm pitch and yaw at ``t`` while thrusting."""
     if thrusting:
-        _, _, _, gp, gy = thrust_direction(t, law)
+        _, _, _, gp, gy = law_direction(rec.law, t, law)
         return traj_row(traj, n, t, s, gp, gy, F, stage, rec)
     return traj_row(traj, n, t, s, math.nan, math.nan, 0.0, stage, rec)
 
@@ -683,10 +170,13 @@ def _record(traj, n, t, s, law, thrusting, F, stage, rec):
 @jit
 def _sensed_accel(rec, t, s, F, law, thrusting):
     """Non-gravitational acceleration magnitude (thrust + drag), m/s^2, and q (Pa)."""
-    if thrusting and law[SL_FORM] != 0.0:
-        # the tangent form in its own function: merging the two forms' directions before the
-        # sums would change how they compile and move the last bit of the angle form's max_accel
-        return _sensed_accel_tangent(rec, t, s, F, law)
+    if thrusting and not igm_angle_form(rec.law, law):
+        # every other steering in its own function: merging them with the IGM angle form's
+        # directions before the sums would change how it compiles and move the last bit of
+        # its max_accel (and the IGM tangent form's: it keeps its own, as before the seam)
+        if igm_law(rec.law):
+            return _sensed_accel_tangent(rec, t, s, F, law)
+        return _sensed_accel_law(rec, t, s, F, law)
     dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
     m = s[6]
     ax = dx / m
@@ -702,7 +192,7 @@ def _sensed_accel(rec, t, s, F, law, thrusting):
 
 @jit
 def _sensed_accel_tangent(rec, t, s, F, law):
-    """:func:`_sensed_accel` while a linear-tangent law thrusts."""
+    """:func:`_sensed_accel` while an IGM linear-tangent law thrusts."""
     dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
     m = s[6]
     ux, uy, uz = _tangent_xyz(t, law)
@@ -714,94 +204,26 @@ def _sensed_accel_tangent(rec, t, s, F, law):
 
 
 @jit
-def _finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
-            nupd, itmax, itlast, law, cut_it, nsteps, tcut, tau_true):
-    out[i].status = status
-    out[i].t_event = t
-    out[i].time_of_flight = tcut
-    out[i].propellant_used = m_ign - s[6] - jettisoned
-    out[i].total_impulse = impulse
-    out[i].final_mass = s[6]
-    gam = math.atan2(s[0], s[1])
-    rk, rl, rm = to_klm(gam, s[0], s[1], s[2])
-    vk, vl, vm = to_klm(gam, s[3], s[4], s[5])
-    out[i].eps_rl = rl - rec.tgt_r
-    out[i].eps_rm = rm
-    out[i].eps_vk = vk - rec.tgt_v * math.cos(rec.tgt_fpa)
-    out[i].eps_vl = vl - rec.tgt_v * math.sin(rec.tgt_fpa)
-    out[i].eps_vm = vm
-    gk, gl, gm = to_klm(law[SL_GAMMA], s[0], s[1], s[2])
-    out[i].eps_rk_guidance = gk
-    a, e, inc_t, raan_t, argp_t, nu_t = rv2coe(s[0], s[1], s[2], s[3], s[4], s[5], rec.mu)
-    ax = np.empty((3, 3))
-    site_axes(rec.lat, rec.lon, rec.azimuth, ax)
-    re_ = np.empty(3)
-    ve_ = np.empty(3)
-    for j in range(3):
-        re_[j] = ax[0, j] * s[0] + ax[1, j] * s[1] + ax[2, j] * s[2]
-        ve_[j] = ax[0, j] * s[3] + ax[1, j] * s[4] + ax[2, j] * s[5]
-    a2, e2, inc, raan, argp, nu = rv2coe(re_[0], re_[1], re_[2], ve_[0], ve_[1], ve_[2], rec.mu)
-    out[i].sma = a
-    out[i].ecc = e
-    out[i].inc = inc
-    out[i].inc_target = min(inc_t, math.pi - inc_t)
-    out[i].raan = raan
-    out[i].argp = argp
-    out[i].true_anomaly = nu
-    if a > 0.0:
-        out[i].perigee_alt = a * (1.0 - e) - rec.re
-        out[i].apogee_alt = a * (1.0 + e) - rec.re
-    else:
-        hx = s[1] * s[5] - s[2] * s[4]
-        hy = s[2] * s[3] - s[0] * s[5]
-        hz = s[0] * s[4] - s[1] * s[3]
-        h2 = hx * hx + hy * hy + hz * hz
-        out[i].perigee_alt = h2 / (rec.mu * (1.0 + e)) - rec.re
-        out[i].apogee_alt = math.inf
-    if status == STATUS_OK and out[i].perigee_alt < rec.min_perigee:
-        out[i].status = STATUS_MISSED
-    out[i].max_q = maxq
-    out[i].max_accel = maxa
-    out[i].n_updates = nupd
-    out[i].iter_max = itmax
-    out[i].iter_last = itlast
-    out[i].gamma = law[SL_GAMMA]
-    out[i].tgo_last = law[SL_TGO]
-    out[i].cutoff_iter = cut_it
-    out[i].n_steps = nsteps
-    out[i].rx = s[0]
-    out[i].ry = s[1]
-    out[i].rz = s[2]
-    out[i].vx = s[3]
-    out[i].vy = s[4]
-    out[i].vz = s[5]
-    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-    out[i].altitude = r - rec.re
-    out[i].tau_guidance = law[SL_TAU]
-    out[i].tau_true = tau_true
-    _plane_errors(out, i, ax, inc, raan)
+def _sensed_accel_law(rec, t, s, F, law):
+    """:func:`_sensed_accel` while thrusting, for any steering law (:func:`core.guidance.thrust_xyz`)."""
+    dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
+    m = s[6]
+    ux, uy, uz = law_xyz(rec.law, t, law)
+    fm = F / m
+    ax = dx / m + fm * ux
+    ay = dy / m + fm * uy
+    az = dz / m + fm * uz
+    return math.sqrt(ax * ax + ay * ay + az * az), q
+
 
 
 @jit
-def _plane_errors(out, i, ax, inc, raan):
-    """Inclination and node errors of the final orbit (ECI ``inc``, ``raan``, rad) against the target plane.
-
-    The target orbit lies in the ``xy`` plane and moves from ``y`` towards ``x``: its
-    angular momentum is along ``-z``, in ECI ``h_t = -ax[2]`` (rows of ``ax``: the xyz
-    axes in ECI, :func:`core.frames.site_axes`); ``i_t = acos(h_tz)``,
-    ``Omega_t = atan2(h_tx, -h_ty)`` (the node vector ``z x h_t``, as in
-    :func:`core.frames.rv2coe`).
-    """
-    hx = -ax[2, 0]
-    hy = -ax[2, 1]
-    hz = -ax[2, 2]
-    out[i].inc_error = inc - math.acos(min(1.0, max(-1.0, hz)))
-    if hx * hx + hy * hy < 1e-18:
-        out[i].node_error = math.nan
-    else:
-        d = raan - math.atan2(hx, -hy)
-        d = (d + math.pi) % (2.0 * math.pi) - math.pi
-        out[i].node_error = math.pi if d == -math.pi else d
+def _finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
+            nupd, itmax, itlast, law, cut_it, nsteps, tcut, tau_true):
+    """:func:`core.flight.finish` with the law's Gamma, time to go and tau (:func:`core.guidance.law_outputs`)."""
+    gam, tgo, tau = law_outputs(rec.law, law)
+    finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa, nupd, itmax, itlast,
+           gam, tgo, tau, cut_it, nsteps, tcut, tau_true)
 
 
 @jit
@@ -875,8 +297,6 @@ def _guidance_phase(gph, gnph, t):
     return gnph - 1
 
 
-NS = 11  # state: r (3), v (3), m, accelerometer velocity counter (3), integral of q (unused)
-
 
 @jit
 def _run(recs, i, out, traj, do_rec):
@@ -884,7 +304,8 @@ def _run(recs, i, out, traj, do_rec):
     rec = recs[i]
     nst = rec.n_stages
     big = 2 * MAX_STAGES + 1
-    flight = rec.law == LAW_IGM_FLIGHT
+    lid = rec.law
+    sense_tau = senses_tau(rec)
     # true stage sequence
     ph = np.zeros((big, NPH))
     nph = stage_phases(nst, rec.st_isp, rec.st_mdot, rec.st_burn, rec.st_prop,
@@ -903,10 +324,10 @@ def _run(recs, i, out, traj, do_rec):
     for kk in range(gnph):
         if gph[kk, PH_MDOT] > 0.0:
             gjett[kk] = rec.g_jett[int(gph[kk, PH_STAGE])]
-    seg = np.zeros((big, SEG_COLS))
-    law = np.zeros(NSL)
-    law[SL_CG] = 1.0
-    law_try = np.zeros(NSL)
+    work = np.zeros((big, NWORK))
+    law = np.zeros(NLAW)
+    init_law(lid, law)
+    law_try = np.zeros(NLAW)
     s = np.zeros(NS)
     s_new = np.zeros(NS)
     s_a = np.zeros(NS)
@@ -939,11 +360,11 @@ def _run(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        _, _, _, _, m4 = _rk4(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo)
+        _, _, _, _, m4 = _rk4(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid)
         if atmo:
             z1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2]) - rec.re
             if not (zlo <= z1 < zhi and mlo <= m4 < mhi):
-                nsteps += _resolve_kinks(rec, t, s, h, 0.0, 0.0, law, False, s_new, s_x, s_y)
+                nsteps += _resolve_kinks(rec, t, s, h, 0.0, 0.0, law, False, s_new, s_x, s_y, lid)
                 zlo, zhi, mlo, mhi = _kink_bounds(rec, s_new)
         s[:] = s_new
         t = tn
@@ -1004,9 +425,9 @@ def _run(recs, i, out, traj, do_rec):
             return nrec
         # guidance cycle
         if t >= next_guid - eps_t:
-            tgo_est = law[SL_TGO] - (t - law[SL_TS])
+            tgo_est = time_to_go(lid, t, law)
             tau_now = math.nan
-            if flight and nupd > 0:
+            if sense_tau and nupd > 0:
                 gk = _guidance_phase(gph, gnph, t)
                 gmdot = gph[gk, PH_MDOT]
                 window = t - t_cyc
@@ -1028,14 +449,7 @@ def _run(recs, i, out, traj, do_rec):
             c_cyc[1] = s[8]
             c_cyc[2] = s[9]
             if nupd == 0 or tgo_est >= rec.hold:
-                gam_guess = law[SL_GAMMA] if nupd > 0 else math.nan
-                tgo_guess = tgo_est if nupd > 0 else math.nan
-                use_k = True
-                if flight and nupd > 0 and tgo_est < rec.kdrop:
-                    use_k = False
-                ok, nit = igm_solve(t, s[0:3], s[3:6], rec.g_m0, gph, gnph, gjett, rec.mu,
-                                    rec.tgt_r, rec.tgt_v, rec.tgt_fpa, gam_guess, tgo_guess,
-                                    use_k, rec.maxit, rec.tol, seg, law_try, tau_now, rec.steering)
+                ok, nit = solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work)
                 nupd += 1
                 itlast = nit
                 itmax = max(itmax, nit)
@@ -1066,13 +480,13 @@ def _run(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        sax, say, saz, sq, m4 = _rk4(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo)
+        sax, say, saz, sq, m4 = _rk4(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid)
         nsteps += 1
         r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])  # |r| at the step end
         if atmo and zlo < Z_ATMO_TOP:
             z1 = r1 - rec.re
             if not (zlo <= z1 < zhi and (mlo <= m4 < mhi or z1 >= Z_ATMO_TOP)):
-                nsteps += _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y)
+                nsteps += _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid)
                 zlo, zhi, mlo, mhi = _kink_bounds(rec, s_new)
                 r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
         # q and sensed acceleration at the step start (from k1); the values before
@@ -1087,7 +501,7 @@ def _run(recs, i, out, traj, do_rec):
                     maxa, nupd, itmax, itlast, law, 0, nsteps, math.nan, tau_true)
             return nrec
         # cut-off: armed in the last burn when the predicted time to go is short
-        tgo_now = law[SL_TGO] - (tn - law[SL_TS])
+        tgo_now = time_to_go(lid, tn, law)
         if thrusting and kph == last_burn and tgo_now < rec.arm and rec.cut_mode == 0:
             armed += 1
             if armed == 1:
@@ -1149,10 +563,44 @@ def _run(recs, i, out, traj, do_rec):
 
 
 @jit
+def _run_ct(recs, i, out, traj, do_rec):
+    """:func:`_run` and the thrust outputs that follow from the stage sequence
+    (:func:`core.sim_eguidance.thrust_outputs_igm`): one run of a constant-thrust law."""
+    n = _run(recs, i, out, traj, do_rec)
+    thrust_outputs_igm(recs[i], out, i)
+    return n
+
+
+@jit
+def run_one(recs, i, out, traj, do_rec):
+    """Fly run ``i`` of ``recs`` into ``out[i]`` with its law's run loop; return the trajectory rows.
+
+    The run-loop dispatch: E guidance (throttled) has its own loop
+    (:func:`core.sim_eguidance.run_eg`, which fills its thrust outputs); every
+    other law flies :func:`_run` at the rated thrust (:func:`_run_ct`).  A
+    batch of one kind only takes that kind's kernel (:func:`_batch`,
+    :func:`core.sim_eguidance.batch`), so that a process loads only the kernels
+    its campaign uses.
+    """
+    if recs[i].law == LAW_E_GUIDANCE:
+        return run_eg(recs, i, out, traj, do_rec)
+    return _run_ct(recs, i, out, traj, do_rec)
+
+
+@jit
 def _batch(recs, out):
+    """Every run of ``recs``, none of them E guidance (:func:`_run_ct`)."""
     dummy = np.zeros((1, NTRAJ))
     for i in range(recs.shape[0]):
-        _run(recs, i, out, dummy, False)
+        _run_ct(recs, i, out, dummy, False)
+
+
+@jit
+def _batch_mixed(recs, out):
+    """Every run of ``recs``, E guidance among them (:func:`run_one`)."""
+    dummy = np.zeros((1, NTRAJ))
+    for i in range(recs.shape[0]):
+        run_one(recs, i, out, dummy, False)
 
 
 def _check(recs):
@@ -1178,12 +626,13 @@ def simulate_batch(recs):
     """
     recs = _check(recs)
     out = np.zeros(recs.shape[0], dtype=OUT_DTYPE)
-    from . import sim_eguidance as eg  # E guidance and every law's thrust outputs (it imports this module)
-    if (recs["law"] == eg.LAW_E_GUIDANCE).any():
-        eg.batch(recs, out)
+    eg = recs["law"] == LAW_E_GUIDANCE
+    if eg.all() and eg.size:
+        eg_batch(recs, out)
+    elif eg.any():
+        _batch_mixed(recs, out)
     else:
         _batch(recs, out)
-        eg.thrust_outputs(recs, out)
     return out
 
 
@@ -1204,17 +653,13 @@ def simulate_one(rec, trajectory=False):
     """
     recs = _check(np.atleast_1d(rec))[:1]
     out = np.zeros(1, dtype=OUT_DTYPE)
-    from . import sim_eguidance as eg  # E guidance and every law's thrust outputs (it imports this module)
-    run = eg.run_eg if recs[0]["law"] == eg.LAW_E_GUIDANCE else _run
+    run = run_eg if recs[0]["law"] == LAW_E_GUIDANCE else _run_ct  # the kernel of its law only
     if trajectory:
         r = recs[0]
         nmax = int((r["tmax"] + r["drop"]) / r["dt"] / max(1, r["rec_every"])) + 64
         nmax += int((r["tmax"] + 1.0) / r["upd"]) + 4 * MAX_STAGES
         traj = np.zeros((nmax, NTRAJ))
         n = run(recs, 0, out, traj, True)
-        eg.thrust_outputs(recs, out)
         return out, traj[:n].copy()
-    dummy = np.zeros((1, NTRAJ))
-    run(recs, 0, out, dummy, False)
-    eg.thrust_outputs(recs, out)
+    run(recs, 0, out, np.zeros((1, NTRAJ)), False)
     return out, None

@@ -1,8 +1,10 @@
 """One ascent flown by E guidance, and the thrust/throttle outputs of every law.
 
-The run loop of :mod:`core.sim` for a throttled engine (thesis Sections 3.2, 4.1.2):
+E guidance's own run loop, for a throttled engine (thesis Sections 3.2, 4.1.2;
+chosen by :func:`core.sim.run_one`; the constant-thrust laws fly
+:func:`core.sim._run`).  It shares the flight machinery of :mod:`core.flight`:
 
-* the release drop is flown as for IGM (:func:`core.sim.rk4_step`, no thrust);
+* the release drop is flown as for IGM (:func:`core.flight.rk4_step`, no thrust);
 * from ignition, fixed-step RK4 over the state ``r, v, m`` and the
   quadratures ``int F dt`` (total impulse) and ``int F/m dt`` (eq 3.17's
   cost).  At every evaluation of the equations of motion the thrust
@@ -39,9 +41,7 @@ import numpy as np
 from ._jit import jit
 from .eguidance import EG_TF, NEG, solve, thrust_accel
 from .frames import from_klm, to_klm
-from .igm import NSL, SL_GAMMA, SL_TAU, SL_TGO
 from .params import (
-    LAW_E_GUIDANCE,
     MAX_STAGES,
     NTRAJ,
     STATUS_DEPLETED,
@@ -52,7 +52,7 @@ from .params import (
     STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-from .sim import NS, _finish, _run, aero_force, rk4_step, traj_row
+from .flight import NS, aero_force, finish, rk4_step, traj_row
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
 RANGE_TOL = 1e-9  # relative: a command within this of a limit is in range
@@ -290,12 +290,13 @@ def _deplete(rec, law, t, e, h, vex, fmin, fmax, clip, m_stage0, prop, out):
 
 
 @jit
-def _end(rec, out, i, status, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps, tcut,
+def _end(rec, out, i, status, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo, nsteps, tcut,
          fcmin, fcmax, thmin, thmax, tout, left):
-    """Every output of an E-guidance run; ``left``: (propellant left in the burning stage, kg,
-    its exhaust velocity, m/s) from :func:`_stage_left`."""
-    _finish(rec, out, i, status, t, e, m_ign, jettisoned, e[7], maxq, maxa, nupd, 0, 0, ilaw, 0,
-            nsteps, tcut, math.nan)
+    """Every output of an E-guidance run (:func:`core.flight.finish`: Gamma is the fixed
+    ``eg_gamma``, ``tgo`` the time to go at the last solution, no tau); ``left``: (propellant
+    left in the burning stage, kg, its exhaust velocity, m/s) from :func:`_stage_left`."""
+    finish(rec, out, i, status, t, e, m_ign, jettisoned, e[7], maxq, maxa, nupd, 0, 0,
+           rec.eg_gamma, tgo, math.nan, 0, nsteps, tcut, math.nan)
     _throttle_fields(out, i, fcmin, fcmax, thmin, thmax, tout, e[8])
     target_errors(rec, out, i, rec.eg_gamma)
     margin_fields(out, i, left[0], left[1])
@@ -334,11 +335,8 @@ def run_eg(recs, i, out, traj, do_rec):
     law = np.zeros(NEG)
     law[EG_TF] = tf
     law_try = np.zeros(NEG)
-    ilaw = np.zeros(NSL)  # what core.sim._finish reads of a law: Gamma, time to go, tau
-    ilaw[SL_GAMMA] = gam
-    ilaw[SL_TGO] = math.nan
-    ilaw[SL_TAU] = math.nan
-    dummy = np.zeros(NSL)
+    tgo_last = math.nan  # time to go at the last solution
+    dummy = np.zeros(1)  # no steering-law array: the drop is flown without thrust
     s = np.zeros(NS)
     s_new = np.zeros(NS)
     for j in range(3):
@@ -381,7 +379,7 @@ def run_eg(recs, i, out, traj, do_rec):
         if math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) < rec.re:
             for j in range(7):
                 e[j] = s[j]
-            _end(rec, out, i, STATUS_GROUND, t, e, rec.m0, 0.0, maxq, maxa, 0, ilaw, nsteps, math.nan,
+            _end(rec, out, i, STATUS_GROUND, t, e, rec.m0, 0.0, maxq, maxa, 0, tgo_last, nsteps, math.nan,
                  fcmin, fcmax, thmin, thmax, tout, (math.nan, math.nan))
             return nrec
     t = 0.0
@@ -416,11 +414,11 @@ def run_eg(recs, i, out, traj, do_rec):
             # cut-off at the final time
             if do_rec:
                 nrec = _record(traj, nrec, t, e, law, False, 0.0, ph[min(kph, nph - 1), PH_STAGE], rec, gam)
-            _end(rec, out, i, STATUS_OK, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps, t,
+            _end(rec, out, i, STATUS_OK, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps, t,
                  fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         if kph >= nph:
-            _end(rec, out, i, STATUS_DEPLETED, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
+            _end(rec, out, i, STATUS_DEPLETED, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
                  math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         mdot = ph[kph, PH_MDOT]
@@ -437,12 +435,12 @@ def run_eg(recs, i, out, traj, do_rec):
                              gph, gnph, rec.mu, law_try)
                 nupd += 1
                 if code != 0:
-                    _end(rec, out, i, STATUS_SINGULAR, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw,
+                    _end(rec, out, i, STATUS_SINGULAR, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last,
                          nsteps, math.nan, fcmin, fcmax, thmin, thmax, tout,
                          _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
                     return nrec
                 law[:] = law_try
-                ilaw[SL_TGO] = T
+                tgo_last = T
             while next_guid <= t + eps_t:
                 next_guid += upd
             solve_now = False
@@ -452,7 +450,7 @@ def run_eg(recs, i, out, traj, do_rec):
             nrec = _record(traj, nrec, t, e, law, True, fdel, stage, rec, gam)
         ignited = False
         if t >= rec.tmax - eps_t:
-            _end(rec, out, i, STATUS_TIMEOUT, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
+            _end(rec, out, i, STATUS_TIMEOUT, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
                  math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         # next step, shortened to land on the next event
@@ -472,7 +470,7 @@ def run_eg(recs, i, out, traj, do_rec):
         sax, say, saz, sq, f1, f2, f3, f4 = _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new)
         nsteps += 1
         if not math.isfinite(e_new[0] + e_new[1] + e_new[2] + e_new[3] + e_new[4] + e_new[5] + e_new[6]):
-            _end(rec, out, i, STATUS_NONFINITE, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
+            _end(rec, out, i, STATUS_NONFINITE, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
                  math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
         flameout = False
@@ -502,33 +500,21 @@ def run_eg(recs, i, out, traj, do_rec):
             nrec = _record(traj, nrec, t, e, law, on, fdel, stage, rec, gam)
         if flameout:
             if kph == nph - 1 or not math.isfinite(ph[kph, PH_T1]):
-                _end(rec, out, i, STATUS_DEPLETED, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
+                _end(rec, out, i, STATUS_DEPLETED, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
                      math.nan, fcmin, fcmax, thmin, thmax, tout,
                      _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
                 return nrec
             dry = True
         if math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) < rec.re:
-            _end(rec, out, i, STATUS_GROUND, t, e, m_ign, jettisoned, maxq, maxa, nupd, ilaw, nsteps,
+            _end(rec, out, i, STATUS_GROUND, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
                  math.nan, fcmin, fcmax, thmin, thmax, tout, _stage_left(rec, ph, nph, kph, m_stage0, e[6]))
             return nrec
 
 
 @jit
 def batch(recs, out):
-    """Every run of ``recs``: E guidance by :func:`run_eg`, the IGM laws by :func:`core.sim._run`
-    (then :func:`thrust_outputs_igm`)."""
+    """Every run of ``recs``, all of them E guidance (:func:`run_eg`; a mixed batch is
+    :func:`core.sim._batch_mixed`'s)."""
     dummy = np.zeros((1, NTRAJ))
     for i in range(recs.shape[0]):
-        if recs[i].law == LAW_E_GUIDANCE:
-            run_eg(recs, i, out, dummy, False)
-        else:
-            _run(recs, i, out, dummy, False)
-            thrust_outputs_igm(recs[i], out, i)
-
-
-@jit
-def thrust_outputs(recs, out):
-    """:func:`thrust_outputs_igm` for every IGM run of ``recs`` (E-guidance runs have theirs)."""
-    for i in range(recs.shape[0]):
-        if recs[i].law != LAW_E_GUIDANCE:
-            thrust_outputs_igm(recs[i], out, i)
+        run_eg(recs, i, out, dummy, False)

@@ -1,4 +1,4 @@
-"""RK4 (core.sim.rk4_step) and the unpowered run loop against analytic Kepler orbits."""
+"""RK4 (core.flight.rk4_step) and the unpowered run loop against analytic Kepler orbits."""
 import math
 
 import numpy as np

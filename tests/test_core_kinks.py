@@ -1,4 +1,4 @@
-"""Steps that cross a jump or a kink of the right-hand side (core.sim._resolve_kinks).
+"""Steps that cross a jump or a kink of the right-hand side (core.flight._resolve_kinks).
 
 Inside the atmosphere the model's right-hand side has a jump (density to zero at the 86 km top)
 and kinks (the 1976 lapse rate changes at each layer base; Cd is linear between Mach
@@ -14,9 +14,9 @@ import math
 import numpy as np
 import pytest
 
-import core.sim as sim
+import core.flight as sim  # the integrator and its kink resolution
 from core.igm import NSL, SL_CG, SL_P0, SL_SG
-from core.sim import NS, rk4_step
+from core.flight import NS, rk4_step
 
 from conftest import scenario_records
 

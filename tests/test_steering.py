@@ -54,13 +54,13 @@ def test_tangent_directions_vs_numpy():
         return C_T @ _u_tangent(2.5 - 0.03 * s, 0.04 - 0.002 * s)
 
     for t in (12.0, 30.0, 100.0, 200.0):
-        ux, uy, uz, gp, gy = sim.thrust_direction(t, law)
+        ux, uy, uz, gp, gy = igm.thrust_direction(t, law)
         u = np.array([ux, uy, uz])
         assert np.allclose(u, ref(t), rtol=0, atol=1e-15)
         uk = _u_tangent(2.5 - 0.03 * (t - 12.0), 0.04 - 0.002 * (t - 12.0))
         assert gp == pytest.approx(math.atan2(uk[1], uk[0]), abs=1e-15)  # pitch: tan gp = u_l / u_k
         assert gy == pytest.approx(math.asin(uk[2]), abs=1e-15)  # recorded yaw: out of the kl plane
-        d = sim.step_directions(t, 0.2, law)
+        d = igm.step_directions(t, 0.2, law)
         for j, tj in enumerate((t, t + 0.1, t + 0.2)):
             assert np.allclose(d[3 * j:3 * j + 3], ref(tj), rtol=0, atol=1e-15)
 

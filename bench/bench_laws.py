@@ -1,0 +1,82 @@
+"""Kernel time per run of every guidance law, side by side in one process.
+
+For each scenario, the same nominal records flown with each law (``guidance.law`` set as a
+campaign's ``[overrides]`` would), by ``core.sim.simulate_batch`` after compilation; the laws
+are timed in turn within each repeat (so that a change of machine load hits them alike), and
+the best repeat of each is printed with its ratio to ``igm-thesis``, the status, the time of
+flight, the propellant, the terminal errors and the guidance's solution counts.
+
+Usage::
+
+    PYTHONPATH=. python bench/bench_laws.py [--runs 500] [--repeats 7]
+        [--laws igm-thesis,igm-flight,e-guidance,...] [--scenarios thesis-mc-nominal,thesis-comparison]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def scenario_with_law(name, law):
+    """The shipped scenario ``campaigns/NAME.toml`` with ``guidance.law`` overridden."""
+    from mc.campaign import apply_overrides
+    from mc.scenario import Scenario, validate
+
+    path = ROOT / "campaigns" / f"{name}.toml"
+    text = path.read_text()
+    data = apply_overrides(tomllib.loads(text), {"guidance.law": law}, str(path))
+    return Scenario(validate(data, str(path)), str(path), text)
+
+
+def main(argv=None):
+    from core.params import LAWS, STATUS
+    from core.sim import simulate_batch
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=500)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--laws", default=",".join(LAWS))
+    ap.add_argument("--scenarios", default="thesis-mc-nominal,thesis-comparison")
+    a = ap.parse_args(argv)
+    laws = [x for x in a.laws.split(",") if x]
+    for law in laws:
+        if law not in LAWS:
+            ap.error(f"--laws: unknown law {law!r} (known: {', '.join(LAWS)})")
+    print(f"kernel time per run (core.sim.simulate_batch, one thread), best of {a.repeats} repeats x {a.runs}"
+          f" runs, laws timed in turn within each repeat")
+    for name in a.scenarios.split(","):
+        recs = {law: scenario_with_law(name, law).records(a.runs) for law in laws}
+        outs = {law: simulate_batch(r[:1]) for law, r in recs.items()}  # compile / load
+        best = {law: math.inf for law in laws}
+        for _ in range(a.repeats):
+            for law in laws:
+                t0 = time.perf_counter()
+                outs[law] = simulate_batch(recs[law])
+                best[law] = min(best[law], time.perf_counter() - t0)
+        print(f"\n{name}")
+        print("| law | ms per run | x igm-thesis | status | time of flight (s) | propellant (kg) |"
+              " eps_rl (m) | abs(eps_v) (m/s) | solutions | max iterations |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        ref = best.get("igm-thesis", math.nan)
+        for law in laws:
+            o = outs[law][0]
+            assert np.all(outs[law]["status"] == o["status"]), "identical records, different outcomes"
+            ms = best[law] / a.runs * 1e3
+            ev = math.sqrt(o["eps_vk"] ** 2 + o["eps_vl"] ** 2 + o["eps_vm"] ** 2)
+            print(f"| {law} | {ms:.4f} | {best[law] / ref:.2f} | {STATUS[int(o['status'])]} |"
+                  f" {o['time_of_flight']:.3f} | {o['propellant_used']:.1f} | {o['eps_rl']:+.3f} | {ev:.2e} |"
+                  f" {int(o['n_updates'])} | {int(o['iter_max'])} |")
+
+
+if __name__ == "__main__":
+    main()
