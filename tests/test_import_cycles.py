@@ -1,10 +1,9 @@
-"""The data flow reads one way: no two modules of core/ or mc/ import each other, except the cycles
-listed in KNOWN (each being removed by its own change)."""
+"""The data flow reads one way: no two modules of core/ or mc/ import each other."""
 
 from conftest import ROOT
 
-#: cycles left to their own changes: issue 12's law seam; no new one may appear
-KNOWN = {"core.sim <-> core.sim_eguidance"}
+#: cycles left to their own changes (none since the guidance-law seam broke core.sim <-> core.sim_eguidance)
+KNOWN = set()
 
 
 def test_no_import_cycles():
