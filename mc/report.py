@@ -272,14 +272,15 @@ def _show_requirements(reqs, ds):
     return t
 
 
-def _show_failures(fb, confidence=0.95):
-    cols = [T.Col("status", align="l"), T.Col("runs", T.integer), T.Col("share of all runs", T.percent),
-            T.Col(f"{T.percent(confidence)} interval (Clopper-Pearson)"), T.Col("example runs", align="l"),
-            T.Col("example reason", align="l")]
+def _show_failures(fb, confidence=0.95, design=False):
+    cols = [T.Col("status", align="l"), T.Col("runs", T.integer), T.Col("share of all runs", T.percent)]
+    if not design:  # a design's points are not independent draws: no interval
+        cols.append(T.Col(f"{T.percent(confidence)} interval (Clopper-Pearson)"))
+    cols += [T.Col("example runs", align="l"), T.Col("example reason", align="l")]
     t = T.Table(cols)
     for st, r in fb.iterrows():
-        ci = f"{T.percent(r['ci_low'])[:-2]} \u2013 {T.percent(r['ci_high'])}"
-        t.add(T.Html(f"<code>{html.escape(str(st))}</code>"), r["count"], r["fraction"], ci, r["example_runs"],
+        ci = [] if design else [f"{T.percent(r['ci_low'])[:-2]} \u2013 {T.percent(r['ci_high'])}"]
+        t.add(T.Html(f"<code>{html.escape(str(st))}</code>"), r["count"], r["fraction"], *ci, r["example_runs"],
               r["example_reason"] or ("" if st == stats.OK else T.Missing("no reason recorded")))
     return t
 
@@ -686,12 +687,16 @@ def _sec_glance(r, ds):
     reqs, fr = r.requirements, r.failure_rate
     n = len(ds.runs)
     cards = [("runs", f"{n}"), ("successful", f"{len(ds.ok)}")]
-    if n:
+    if n and ds.design:
+        cards.append(("failed design points", f"{int(fr['n_failed'])} ({fr['rate'] * 100:.1f} %)"))
+    elif n:
         cards.append(("failed", f"{int(fr['n_failed'])} ({fr['rate'] * 100:.1f} %)"))
         cards.append(("failure rate, 95 % CI", f"{fr['ci_low'] * 100:.1f} \u2013 {fr['ci_high'] * 100:.1f} %"))
     else:
         cards.append(("failed", "-"))
-    if len(reqs):
+    if len(reqs) and ds.design:
+        cards.append(("requirements", f"{len(reqs)} not judged (design)"))
+    elif len(reqs):
         v = reqs["verdict"].value_counts()
         cards.append(("requirements", " / ".join(f"{k} {v[k]}" for k in v.index)))
     else:
@@ -699,6 +704,10 @@ def _sec_glance(r, ds):
     r.add('<div class="glance">' + "".join(
         f'<div class="card"><div class="note">{html.escape(a)}</div><div class="v">{html.escape(b)}</div></div>'
         for a, b in cards) + "</div>")
+    if ds.design:
+        r.warn(f"Not a Monte Carlo sample: {stats.design_note(ds.design)}. This report gives no failure "
+               "probability interval, no tolerance bound and no requirement verdict; its maps, tables and "
+               "indices describe the design.")
     for w in _problems(ds):
         r.warn(w)
     r.p(FAILED_RUNS_POLICY, "note")
@@ -709,6 +718,13 @@ def _sec_requirements(r, ds):
     if len(reqs) == 0:
         r.p("The campaign declares no requirement. (A campaign file may declare requirements on outputs, e.g. "
             "<code>|eps_vk| &lt;= 5 m/s</code>, with a coverage and a confidence.)")
+        return
+    if ds.design:
+        r.p(f"{len(reqs)} requirement(s) declared, none judged: {html.escape(stats.design_note(ds.design))}. "
+            "Each one's violations among the design points (failed points counted as violations):")
+        small = reqs[["name", "requirement", "n_runs", "n_failed", "n_violations"]].rename(columns={
+            "n_runs": "design points", "n_failed": "failed points", "n_violations": "violations (failed counted)"})
+        r.table(small, "requirements", index=False, save=reqs)
         return
     r.table(reqs, "requirements", show=_show_requirements(reqs, ds))
     r.add("<ul>" + "".join(f"<li><b>{html.escape(str(a))}</b>: {html.escape(_prose(b))}</li>"
@@ -738,10 +754,14 @@ def _sec_failures(r, ds):
     if len(ds.runs) == 0:
         r.p("No runs.")
         return
-    r.p(f"{int(fr['n_failed'])} of {int(fr['n_runs'])} runs failed: rate {fr['rate'] * 100:.2f} %, "
-        f"95 % Clopper-Pearson interval [{fr['ci_low'] * 100:.2f} %, {fr['ci_high'] * 100:.2f} %].")
+    if ds.design:
+        r.p(f"{int(fr['n_failed'])} of {int(fr['n_runs'])} design points failed ({fr['rate'] * 100:.2f} % of the "
+            f"points; no interval: the points are a {html.escape(ds.design)} design, not independent draws).")
+    else:
+        r.p(f"{int(fr['n_failed'])} of {int(fr['n_runs'])} runs failed: rate {fr['rate'] * 100:.2f} %, "
+            f"95 % Clopper-Pearson interval [{fr['ci_low'] * 100:.2f} %, {fr['ci_high'] * 100:.2f} %].")
     fb = stats.failures_by_reason(ds)
-    r.table(fb, "failures_by_reason", show=_show_failures(fb))
+    r.table(fb, "failures_by_reason", show=_show_failures(fb, design=bool(ds.design)))
     r.figure(partial(plots.failures, ds), "failures", weight=10,
              caption="Runs by status, and each dispersed input's histogram for successful (green) and failed (red) runs: "
              "the inputs the failures come from.")
@@ -755,6 +775,10 @@ def _sec_summary(r, ds):
         "statistics): the 0.135 % and 99.865 % percentiles of a few hundred runs are extrapolations from the "
         "two or three most extreme runs and carry no confidence. <code>mean &plusmn; 3 sigma</code> is what a "
         "Gaussian would give; it is not a coverage claim. The distribution-free bounds below are.", "note")
+    if ds.design:
+        r.p(f"Distribution-free (Wilks) tolerance bounds: not given. {html.escape(stats.design_note(ds.design))}; "
+            "the table above describes the design's successful points only.", "note")
+        return
     r.h(3, f"Distribution-free (Wilks) tolerance bounds: {coverage * 100:g} % coverage, "
            f"{confidence * 100:g} % confidence")
     tt = stats.tolerance_table(ds, outputs, coverage, confidence)

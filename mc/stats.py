@@ -170,6 +170,20 @@ class Dataset:
         return self.manifest.get("nominal") or {}
 
     @property
+    def design(self):
+        """The sampling method's name when the runs are a design (``grid``, ``sobol-indices``, ``morris``:
+        points placed, not independent draws from the dispersions), else ``None``.
+
+        A design's failure fraction, tolerance bounds and requirement verdicts are not probabilities of
+        flight: :func:`failure_rate` gives no interval for it, :func:`evaluate_requirement` does not judge
+        it (``NOT EVALUATED``) and the report leaves the Wilks bounds out.
+        """
+        from .sampling import METHODS
+
+        m = METHODS.get(self.manifest.get("sampling"))
+        return m.name if m is not None and m.design else None
+
+    @property
     def requirements(self):
         return list(self.manifest.get("requirements") or [])
 
@@ -545,11 +559,27 @@ def clopper_pearson(k, n, confidence=0.95):
     return (low, high)
 
 
+def design_note(design):
+    """Why a design's runs carry no probability statement (one sentence), for ``Dataset.design``."""
+    return (f"the runs are a {design!r} design (points placed over the dispersions' ranges, not independent "
+            "draws from their distributions): their failure fraction, bounds and verdicts describe the design's "
+            "points, not the probability of a flight; a coverage claim needs sampling = \"random\", \"lhs\" or "
+            "\"sobol\"")
+
+
 def failure_rate(data, confidence=0.95):
-    """Failed runs over all runs, with a Clopper-Pearson interval (a Series)."""
+    """Failed runs over all runs, with a Clopper-Pearson interval (a Series).
+
+    For a design (``Dataset.design``: grid, Saltelli, Morris points) the fraction of failed design points,
+    with no interval (``ci_low``, ``ci_high`` NaN): the points are not independent draws.
+    """
     ds = _ds(data)
     n = int(len(ds.runs))
     k = int((ds.runs["status"] != OK).sum())
+    if ds.design:
+        return pd.Series({"n_runs": n, "n_ok": n - k, "n_failed": k, "rate": k / n if n else np.nan,
+                          "ci_low": np.nan, "ci_high": np.nan, "confidence": confidence,
+                          "method": f"fraction of the {ds.design} design's points (no interval: {design_note(ds.design)})"})
     lo, hi = clopper_pearson(k, n, confidence)
     return pd.Series({"n_runs": n, "n_ok": n - k, "n_failed": k, "rate": k / n if n else np.nan,
                       "ci_low": lo, "ci_high": hi, "confidence": confidence,
@@ -557,13 +587,16 @@ def failure_rate(data, confidence=0.95):
 
 
 def failures_by_reason(data, confidence=0.95, examples=5):
-    """Runs by status: count, fraction of all runs with its Clopper-Pearson interval, example run ids and reason."""
+    """Runs by status: count, fraction of all runs with its Clopper-Pearson interval, example run ids and reason.
+
+    For a design (``Dataset.design``) the intervals are NaN: the runs are not independent draws.
+    """
     ds = _ds(data)
     df = ds.runs
     n = len(df)
     rows = []
     for st, g in df.groupby("status", sort=False):
-        lo, hi = clopper_pearson(len(g), n, confidence)
+        lo, hi = (np.nan, np.nan) if ds.design else clopper_pearson(len(g), n, confidence)
         ids = g["run_id"].head(examples).tolist() if "run_id" in g.columns else []
         rows.append({"status": st, "count": len(g), "fraction": len(g) / n, "ci_low": lo, "ci_high": hi,
                      "example_runs": ", ".join(str(int(i)) for i in ids),
@@ -643,7 +676,7 @@ def _evaluate(req, data, coverage=None, confidence=None):
         violations than allowed, but not enough to show it violated),
         ``"INSUFFICIENT RUNS"`` (too few runs to show it even with no
         violation, and not shown violated) or ``"NOT EVALUATED"`` (output
-        missing); only PASS is a pass (``passed``).  Plus the counts, the
+        missing, or the runs are a design: ``Dataset.design``); only PASS is a pass (``passed``).  Plus the counts, the
         order statistic used and its value, and the explanation.
     """
     ds = _ds(data)
@@ -670,6 +703,12 @@ def _evaluate(req, data, coverage=None, confidence=None):
     r["n_violations"] = v
     r["n_violations_ok"] = int((viol & okmask).sum())
     r["runs_needed"] = runs_needed(p, g, "one")
+    if ds.design:
+        r.update(allowed_violations=np.nan, rank=None, bound=np.nan, bound_kind="", achieved_confidence=np.nan,
+                 p_lower=np.nan, p_upper=np.nan, verdict="NOT EVALUATED",
+                 explanation=f"{v} of {n} design points violate it (failed runs counted); not judged: "
+                             + design_note(ds.design))
+        return r
     ku = wilks_rank(n, p, g, "upper")
     allowed = (n - ku) if ku is not None else None
     r["allowed_violations"] = allowed if allowed is not None else pd.NA  # no rank: no count is allowed
