@@ -2,7 +2,7 @@
 
 ``D = 1/2 rho |v_air|^2 S Cd(M)`` opposite to the air-relative velocity.  The
 thesis prints no Cd values; the default table (``campaigns/*.toml``) is an
-assumption documented in the README.  The table is vehicle data, not code.
+assumption documented in docs/model.md (Drag table).  The table is vehicle data, not code.
 """
 from ._jit import jit
 
