@@ -403,9 +403,14 @@ def _show_compare_failures(fa, fb, na, nb):
     t.add("runs", T.integer(fa["n_runs"]), T.integer(fb["n_runs"]))
     t.add("failed runs", T.integer(fa["n_failed"]), T.integer(fb["n_failed"]))
     t.add("failure rate", *(T.percent(f["rate"]) if f["n_runs"] else T.Missing("no runs") for f in (fa, fb)))
-    t.add(f"{T.percent(fa['confidence'])} interval (Clopper-Pearson)",
-          *((f"{T.percent(f['ci_low'])[:-2]} \u2013 {T.percent(f['ci_high'])}") if f["n_runs"]
-            else T.Missing("no runs") for f in (fa, fb)))
+    def ci(f):
+        if not f["n_runs"]:
+            return T.Missing("no runs")
+        if not np.isfinite(f["ci_low"]):  # a design's points (stats.failure_rate): not independent draws
+            return T.Missing("a design's points are not independent draws: no interval")
+        return f"{T.percent(f['ci_low'])[:-2]} \u2013 {T.percent(f['ci_high'])}"
+
+    t.add(f"{T.percent(fa['confidence'])} interval (Clopper-Pearson)", ci(fa), ci(fb))
     return t
 
 
