@@ -49,16 +49,24 @@ from .igm import step_directions as igm_step_directions
 from .igm import thrust_direction as igm_thrust_direction
 from .igm import thrust_xyz as igm_thrust_xyz
 from .igm import time_to_go as igm_time_to_go
-from .params import LAW_IGM_FLIGHT, LAW_IGM_THESIS
+from .params import LAW_IGM_FLIGHT, LAW_IGM_THESIS, LAW_PEG
+from .peg import NPEG
+from .peg import init_law as peg_init_law
+from .peg import law_outputs as peg_law_outputs
+from .peg import solve as peg_solve_cycle
+from .peg import step_directions as peg_step_directions
+from .peg import thrust_direction as peg_thrust_direction
+from .peg import thrust_xyz as peg_thrust_xyz
+from .peg import time_to_go as peg_time_to_go
 
-NLAW = NSL  # entries of the law-state array: the largest any law needs
-NWORK = SEG_COLS  # columns of the work array: the most any law needs
+NLAW = max(NSL, NPEG)  # entries of the law-state array: the largest any law needs
+NWORK = SEG_COLS  # columns of the work array: the most any law needs (PEG uses IGM's burn segments)
 
 
 @jit(inline="always")
 def senses_tau(rec):
     """True if the law takes the burning stage's tau from the sensed acceleration (flight IGM)."""
-    return rec.law == LAW_IGM_FLIGHT
+    return rec.law == LAW_IGM_FLIGHT or (rec.law == LAW_PEG and rec.peg_sense_tau != 0)
 
 
 @jit(inline="always")
@@ -76,40 +84,55 @@ def igm_angle_form(lid, law):
 @jit(inline="always")
 def init_law(lid, law):
     """Law state of law ``lid`` before its first solution (``law`` zeroed by the caller)."""
-    igm_init_law(law)
+    if lid == LAW_PEG:
+        peg_init_law(law)
+    else:
+        igm_init_law(law)
 
 
 @jit(inline="always")
 def solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work):
     """One guidance cycle of law ``lid`` into ``law_try``; returns ``(converged, iterations)``."""
+    if lid == LAW_PEG:
+        return peg_solve_cycle(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work)
     return igm_solve_cycle(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work)
 
 
 @jit(inline="always")
 def step_directions(lid, t, h, law):
     """Unit thrust vectors (xyz) of law ``lid`` at ``t``, ``t + h/2`` and ``t + h`` (one RK4 step)."""
+    if lid == LAW_PEG:
+        return peg_step_directions(t, h, law)
     return igm_step_directions(t, h, law)
 
 
 @jit(inline="always")
 def thrust_direction(lid, t, law):
     """Unit thrust vector (xyz) of law ``lid`` at ``t`` and its pitch and yaw in the law's klm frame (rad)."""
+    if lid == LAW_PEG:
+        return peg_thrust_direction(t, law)
     return igm_thrust_direction(t, law)
 
 
 @jit(inline="always")
 def thrust_xyz(lid, t, law):
     """Unit thrust vector (xyz) of law ``lid`` at ``t`` (for the sensed acceleration)."""
+    if lid == LAW_PEG:
+        return peg_thrust_xyz(t, law)
     return igm_thrust_xyz(t, law)
 
 
 @jit(inline="always")
 def time_to_go(lid, t, law):
     """Time to go (s) of law ``lid`` at ``t`` (s from ignition)."""
+    if lid == LAW_PEG:
+        return peg_time_to_go(t, law)
     return igm_time_to_go(t, law)
 
 
 @jit(inline="always")
 def law_outputs(lid, law):
     """Gamma (rad), time to go (s) and tau (s) of law ``lid``'s last solution, for the output record."""
+    if lid == LAW_PEG:
+        return peg_law_outputs(law)
     return igm_law_outputs(law)

@@ -62,7 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, RUN_DTYPE, STEERINGS
+from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, PEG_DOWNRANGES, RUN_DTYPE, STEERINGS
 
 from .errors import InputError
 
@@ -225,6 +225,12 @@ SECTIONS = {
         "drop_position_constraints_s": (_NUM, False, 0.0, NONNEG),
         "knowledge": (dict, False, None, None),
         "e_guidance": (dict, False, None, None),
+        "peg": (dict, False, None, None),
+    },
+    "peg": {
+        "sensed_tau": (bool, False, False, _any),
+        "downrange": (str, False, "transversality",
+                      lambda v: None if v in PEG_DOWNRANGES else f"must be one of {sorted(PEG_DOWNRANGES)}"),
     },
     "e_guidance": {
         "coefficients": (list, False, list(EG_THESIS_COEFFICIENTS), None),
@@ -256,6 +262,7 @@ SECTIONS = {
         "record_every": (int, False, 1, AT_LEAST_ONE),
     },
 }
+_PEG_DEFAULTS = {k: v[2] for k, v in SECTIONS["peg"].items()}  # [guidance.peg] of a scenario built without it
 TOP = {"schema_version", "name", "description", "environment", "vehicle", "release", "target",
        "guidance", "sensor", "simulation"}
 REQUIRED_TOP = {"schema_version", "vehicle", "release", "target"}
@@ -527,6 +534,7 @@ def validate(data, file="<scenario>"):
                    for n, st in enumerate(kst)]
     g["knowledge"] = kn
     g["e_guidance"] = _e_guidance(file, g["e_guidance"], g["law"], veh["stage"])
+    g["peg"] = _check_section(file, "guidance.peg", g["peg"] or {}, SECTIONS["peg"])
     P = Scenario(out).parameters()
     for rule in cross_rules(len(veh["stage"])):
         if rule.broken(P):
@@ -794,6 +802,9 @@ class Scenario:
         R["acc_bias"] = np.stack([P[f"sensor.bias_m_s2.{c}"] for c in XYZ], axis=1)
         R["acc_scale"] = P["sensor.scale_factor"]
         R["acc_noise"] = P["sensor.noise_m_s2"]
+        peg = g.get("peg") or _PEG_DEFAULTS
+        R["peg_sense_tau"] = 1 if peg["sensed_tau"] else 0
+        R["peg_downrange"] = PEG_DOWNRANGES[peg["downrange"]]
         if g["law"] == "e-guidance":
             eg = g["e_guidance"]
             tf, gam = self.e_guidance_target()
