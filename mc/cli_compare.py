@@ -1,5 +1,5 @@
-"""``python -m mc compare SCENARIO.toml --out DIR``: IGM (both steering forms), E guidance and the optimal
-reference on one scenario."""
+"""``python -m mc compare SCENARIO.toml --out DIR``: IGM (both steering forms), PEG, E guidance and the
+optimal reference on one scenario."""
 from __future__ import annotations
 
 import sys
@@ -35,11 +35,11 @@ def cmd_compare(args):
 
 
 def register(sub):
-    s = sub.add_parser("compare", help="IGM, E guidance and the optimal reference on one scenario (thesis 4.1)")
+    s = sub.add_parser("compare", help="IGM, PEG, E guidance and the optimal reference on one scenario (thesis 4.1)")
     s.add_argument("scenario", help="scenario TOML file")
     s.add_argument("--out", required=True, help="output directory (must not exist, or be empty)")
-    s.add_argument("--methods", default="igm,e-guidance,optimal",
-                   help="comma-separated subset of igm, e-guidance, optimal (both IGM rows, angles and tangents "
+    s.add_argument("--methods", default="igm,peg,e-guidance,optimal",
+                   help="comma-separated subset of igm, peg, e-guidance, optimal (both IGM rows, angles and tangents "
                         "linear in time, are always flown: E guidance and the IGM-point optimum take the first "
                         "that reaches the orbit, the free optimum starts from the one of least propellant)")
     s.add_argument("--e-constrain", choices=("loads", "none", "engine"), default="loads",

@@ -1,10 +1,12 @@
-"""Guidance-method comparison on one scenario (thesis Section 4.1): IGM, E guidance, the optimum.
+"""Guidance-method comparison on one scenario (thesis Section 4.1): IGM, PEG, E guidance, the optimum.
 
 ``python -m mc compare SCENARIO.toml --out DIR`` flies the scenario's nominal
 
 * with the thesis's IGM (``igm-thesis``, angles linear in time, eq 3.52: row ``IGM``)
   and the same IGM with their tangents linear in time (eqs 3.63, 3.64: row
   ``IGM linear-tangent``); the scenario's other guidance settings kept,
+* with PEG, the Shuttle's Unified Powered Flight Guidance (``peg``, :mod:`core.peg`: row
+  ``PEG``), the scenario's other guidance settings and its ``[guidance.peg]`` kept,
 * with varying-thrust E guidance (thesis Section 3.2), its polynomial coefficients
   chosen by Nelder-Mead on eq 3.17 (:func:`mc.eguidance_design.design_e_guidance`),
   to the reference IGM's time of flight and insertion point as the thesis did (the
@@ -55,7 +57,7 @@ import pandas as pd
 
 from .errors import InputError
 
-METHODS = ("igm", "e-guidance", "optimal")
+METHODS = ("igm", "peg", "e-guidance", "optimal")
 #: the IGM rows: (method name, steering form); the first that reaches the orbit is the reference
 IGM_ROWS = (("IGM", "linear-angle"), ("IGM linear-tangent", "linear-tangent"))
 #: table columns after ``method``, with units
@@ -132,6 +134,20 @@ def run_igm(scenario, steering="linear-angle", name="IGM"):
     return MethodResult(name, _from_outputs(name, d, wall, note), traj, rec, out, sc)
 
 
+def run_peg(scenario):
+    """Fly the scenario with PEG (``peg``; its other guidance keys and ``[guidance.peg]`` kept)."""
+    from .eguidance_design import _with_guidance
+
+    t0 = time.perf_counter()
+    sc = _with_guidance(scenario, law="peg")
+    d, traj, rec, out = _fly(sc)
+    wall = time.perf_counter() - t0
+    peg = sc.data["guidance"]["peg"]
+    note = (f"PEG / UPFG (core.peg): vector linear-tangent steering, v_go / r_go predictor-corrector; "
+            f"downrange {peg['downrange']}, tau {'sensed' if peg['sensed_tau'] else 'from the mass model'}")
+    return MethodResult("PEG", _from_outputs("PEG", d, wall, note), traj, rec, out, sc)
+
+
 def run_e_guidance(scenario, constrain="loads"):
     from .eguidance_design import design_e_guidance, e_guidance_scenario
 
@@ -201,6 +217,9 @@ def compare(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, pro
     ref = reached[0] if reached else None  # the thesis's IGM if it reaches, else the tangent form
     best = min(reached, key=lambda r: r.row["propellant_used"]) if reached else None
     results = list(igms) if "igm" in methods else []
+    if "peg" in methods:
+        say("PEG ...")
+        results.append(run_peg(scenario))
     if ref is None:
         say("no IGM row reaches the orbit: E guidance and the IGM-point optimum need such a flight; skipped")
     elif ref is not igms[0]:

@@ -31,7 +31,7 @@ def test_files_and_table(compared):
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     df = pd.read_csv(out / "comparison.csv")
     assert list(df.columns[:2]) == ["method", "status"]
-    assert list(df["method"]) == ["IGM", "IGM linear-tangent", "E guidance", "optimal (insertion free)",
+    assert list(df["method"]) == ["IGM", "IGM linear-tangent", "PEG", "E guidance", "optimal (insertion free)",
                                  "optimal (IGM's insertion point)"]
     assert (df["status"] == "ok").all()
     pq = pd.read_parquet(out / "comparison.parquet")
@@ -54,6 +54,10 @@ def test_expected_shape(compared):
     assert tan["propellant_used"] < igm["propellant_used"] - 30.0
     assert free["propellant_used"] <= tan["propellant_used"]
     assert "IGM linear-tangent" in free["note"] and "within the vehicle's propellant" in free["note"]
+    # PEG: within 0.5 % of the free optimum, below both IGM forms (tests/test_peg.py for its own checks)
+    peg = df.loc["PEG"]
+    assert free["propellant_used"] - 0.5 <= peg["propellant_used"] <= 1.005 * free["propellant_used"]
+    assert peg["propellant_used"] < tan["propellant_used"]
     assert held["propellant_used"] <= igm["propellant_used"]
     assert free["propellant_used"] <= held["propellant_used"] + 1e-6  # fewer constraints, no worse
     # held to IGM's end point the optimum is within a fraction of a percent of IGM (thesis: 0.1 %)
@@ -74,7 +78,7 @@ def test_expected_shape(compared):
 def test_trajectories(compared):
     out, _ = compared
     t = pd.read_parquet(out / "trajectories.parquet")
-    assert set(t["method"]) == {"IGM", "IGM linear-tangent", "E guidance", "optimal (insertion free)",
+    assert set(t["method"]) == {"IGM", "IGM linear-tangent", "PEG", "E guidance", "optimal (insertion free)",
                                "optimal (IGM's insertion point)"}
     for m, d in t.groupby("method"):
         assert d["t"].is_monotonic_increasing, m
@@ -115,9 +119,10 @@ def test_400_km_with_the_drop_no_igm_row_flies(tmp_path):
     p = _run("compare", f, "--out", out, "--intervals", 42, "--quiet")
     assert p.returncode == 0, p.stderr
     df = pd.read_csv(out / "comparison.csv").set_index("method")
-    assert list(df.index) == ["IGM", "IGM linear-tangent", "optimal (insertion free)"]
+    assert list(df.index) == ["IGM", "IGM linear-tangent", "PEG", "optimal (insertion free)"]
     assert df.loc["IGM", "status"] == "ground_impact"
     assert df.loc["IGM linear-tangent", "status"] == "propellant_depleted"
+    assert df.loc["PEG", "status"] == "ok"  # reaches it, with the optimum's propellant to 0.01 %
     opt = df.loc["optimal (insertion free)"]
     assert opt["status"] == "ok" and bool(opt["converged"])
     assert "within the vehicle's propellant" in opt["note"] and "igm-flight linear-tangent" in opt["note"]
