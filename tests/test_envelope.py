@@ -180,7 +180,7 @@ def test_shipped_envelope_campaigns_validate_and_the_optimum_grids_are_subgrids(
 
     files = sorted((ROOT / "campaigns" / "envelope").glob("*.toml"))
     camps = {f.stem: load_campaign(f) for f in files}
-    assert len(camps) == 15
+    assert len(camps) == 18
     forms = {"angle": "linear-angle", "tangent": "linear-tangent"}
     for name, c in camps.items():
         assert c.sampling == "grid" and c.name == name
@@ -188,9 +188,13 @@ def test_shipped_envelope_campaigns_validate_and_the_optimum_grids_are_subgrids(
         assert c.scenario.data["environment"]["earth_rotation"] is rot
         if name.startswith("optimum-"):
             continue
-        law, form, rest = name.split("-")[0] + "-" + name.split("-")[1], name.split("-")[2], name.split("-", 3)[3]
-        assert c.scenario.data["guidance"]["law"] == law
-        assert c.scenario.data["guidance"]["steering"] == forms[form]
+        if name.startswith("peg-"):  # PEG: no steering form (docs/peg.md)
+            assert c.scenario.data["guidance"]["law"] == "peg"
+            rest = name.split("-", 1)[1]
+        else:
+            law, form, rest = name.split("-")[0] + "-" + name.split("-")[1], name.split("-")[2], name.split("-", 3)[3]
+            assert c.scenario.data["guidance"]["law"] == law
+            assert c.scenario.data["guidance"]["steering"] == forms[form]
         # the optimum over the same axes and Earth: its levels are levels of this grid (--compare maps them)
         opt = camps["optimum-" + rest]
         assert [d.paths for d in opt.dispersions] == [d.paths for d in c.dispersions]

@@ -360,6 +360,8 @@ def test_every_shipped_file_states_its_steering():
         text = f.read_text()
         data = tomllib.loads(text)
         if "scenario" not in data:  # a scenario file
+            if data.get("guidance", {}).get("law") == "peg":  # PEG has no IGM steering form (docs/peg.md)
+                continue
             assert "steering" in data.get("guidance", {}), f"{f.name}: no guidance.steering"
             continue
         ov = data.get("overrides", {})
