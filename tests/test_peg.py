@@ -90,6 +90,42 @@ def test_short_time_to_go_and_hold(upd, hold):
     assert o["tgo_last"] >= hold
 
 
+def _vehicle(kind):
+    import tomllib
+
+    from mc.scenario import Scenario, validate
+
+    f = CAMPAIGNS / "thesis-comparison-peg.toml"
+    d = tomllib.loads(f.read_text())
+    st = d["vehicle"]["stage"]
+    if kind == "jettison":
+        st[0]["jettison_mass_kg"] = 100.0
+        st[1]["propellant_kg"] = 1500.0
+    elif kind == "long-coast":
+        st[0]["coast_after_s"] = 20.0
+    elif kind == "no-coast":
+        st[0]["coast_after_s"] = 0.0
+    elif kind == "three-stages":
+        st[0].update(propellant_kg=3600.0, burn_time_s=120.0, jettison_mass_kg=60.0)
+        mid = dict(st[0], propellant_kg=1200.0, burn_time_s=40.0, jettison_mass_kg=30.0, coast_after_s=3.0)
+        st[1]["propellant_kg"] = 1500.0
+        d["vehicle"]["stage"] = [st[0], mid, st[1]]
+    return Scenario(validate(d, str(f)), str(f)).records(1)
+
+
+@pytest.mark.parametrize("kind", ["jettison", "long-coast", "no-coast", "three-stages"])
+def test_other_stage_lists(kind):
+    """The stage list is the guidance's: jettisoned masses, coasts of 0-20 s, three stages."""
+    rec = _vehicle(kind)
+    tangent = rec.copy()
+    tangent["law"] = LAWS["igm-thesis"]
+    tangent["steering"] = 1
+    o, o_igm = simulate_batch(np.concatenate([rec, tangent]))
+    assert STATUS[int(o["status"])] == "ok"
+    assert ev(o) <= 0.1 and abs(o["eps_rl"]) <= 1.0
+    assert o["propellant_used"] < o_igm["propellant_used"]  # below the IGM tangent form, as on the thesis's cases
+
+
 # ---- above the IGM angle form's reach ----------------------------------------------------------------
 # the free optimum's propellant (docs/steering.md, core.optimal at 105 intervals) and the load
 REACH = [(350e3, 5.0, 6236.9), (380e3, 5.0, 6287.7), (400e3, 5.0, 6319.0), (400e3, 0.0, 6304.0)]
