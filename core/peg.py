@@ -1,13 +1,14 @@
 """Powered Explicit Guidance in its Shuttle form, Unified Powered Flight Guidance (law ``peg``).
 
-What is implemented (re-derived; the equations of Jaggers 1977 and Brand, Brown, Higgins 1973
-that it follows are named where they are used)
+What is implemented (re-derived from Jaggers 1977 and Brand, Brown, Higgins 1973; "block n" is
+the block of the UPFG standard-ascent diagrams of Brand et al., numbered as in the public
+walk-through Noiredd/PEGAS docs/upfg.md; where this code departs from them it says so)
 ---------------------------------------------------------------------------------------------
 Notation: time ``s`` from the current guidance solution, ``T`` the time to go, ``a(s)`` the
 thrust acceleration of the guidance's stage list (``g_*`` fields; a coast is a phase of
 zero thrust), ``r``, ``v`` the state the guidance knows, in the inertial xyz frame.
 
-*Steering* (Jaggers 1977, eq 3; Brand et al., the "linear tangent" law): the thrust points
+*Steering* (Jaggers 1977; Brand et al., block 5: the "linear tangent" law): the thrust points
 along::
 
     u(s) = unit(lambda + lambda_dot (s - s_lambda)),   s_lambda = J / L
@@ -15,8 +16,9 @@ along::
 with ``lambda`` a unit vector and ``lambda_dot`` (1/s) a rate, both fixed between two
 solutions.  It is the primer-vector form (Lawden: the optimal thrust direction is the velocity
 costate, linear in time in a uniform field), with no small-angle assumption: ``u`` turns
-through any angle and never flips, for ``lambda + lambda_dot tau`` never vanishes when
-``lambda_dot`` is orthogonal to ``lambda``.
+through any angle and never flips, for ``lambda + lambda_dot tau`` never vanishes (in the
+default form below its downrange component is the constant ``lambda . i_d > 0``; in the
+Shuttle's, ``lambda_dot`` is orthogonal to ``lambda``).
 
 *Thrust integrals* (Brand et al., block 4; the thesis's Table 3.1, corrected, in
 :func:`core.propulsion.thrust_integrals`) over the burns of the stage list from now to ``T``,
@@ -30,7 +32,7 @@ the last burn to their planned end (the guidance's ``g_burn``), the last one as 
 takes.  ``lambda = unit(v_go)`` (block 5), so that the linearised velocity gain
 ``int a (lambda + lambda_dot (s - J/L)) ds = L lambda`` equals ``v_go``.
 
-*Range to go* (block 5, Jaggers eqs 12-14): the position still to be gained by thrust is
+*Range to go* (block 5; Jaggers 1977): the position still to be gained by thrust is
 ``r_go = r_d - (r + v T + r_grav) + r_bias``; its linearised value is
 ``S lambda + (Q - S J / L) lambda_dot``, so::
 
@@ -49,8 +51,9 @@ departs from the Shuttle's (``guidance.peg.downrange``):
   (Jaggers 1977; Brand et al., block 5's ``rgoz``).  It keeps the linear model's velocity gain
   exact to second order, but ties the time at which the primer is orthogonal to its rate to
   ``J / L``; from an ignition at 10 km the climb needs large turns, the biases grow to
-  hundreds of kilometres and the iteration runs away above about 330 km
-  (``guidance_not_converged``); at 270 km it costs 7 kg more than the default.
+  hundreds of kilometres and from the Table 4.1 release the iteration stops converging from
+  330 km up (``guidance_not_converged``; above 340 km it settles on spurious solutions that end
+  ``missed_orbit`` or ``ground_impact``); at 270 km it costs 7 kg more than the default.
 
 The radial and the out-of-plane components are kept: the cut-off point is at radius ``tgt_r``
 in the target plane.
