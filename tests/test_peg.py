@@ -126,6 +126,17 @@ def test_other_stage_lists(kind):
     assert o["propellant_used"] < o_igm["propellant_used"]  # below the IGM tangent form, as on the thesis's cases
 
 
+@pytest.mark.parametrize("sense", [0, 1])
+def test_predicted_cutoff_mode(sense):
+    """The run loop's other cut-off (timed from the sensed acceleration every step, as igm-flight flies it)."""
+    from core.params import CUTOFFS
+
+    rec = peg_records("thesis-mc-nominal", upd=2.0, hold=1.0, cut_mode=CUTOFFS["predicted"], peg_sense_tau=sense)
+    o = simulate_batch(rec)[0]
+    assert STATUS[int(o["status"])] == "ok"
+    assert ev(o) <= 0.1 and abs(o["eps_rl"]) <= 1.0
+
+
 # ---- above the IGM angle form's reach ----------------------------------------------------------------
 # the free optimum's propellant (docs/steering.md, core.optimal at 105 intervals) and the load
 REACH = [(350e3, 5.0, 6236.9), (380e3, 5.0, 6287.7), (400e3, 5.0, 6319.0), (400e3, 0.0, 6304.0)]
