@@ -24,6 +24,7 @@ of runs, a seed, a sampling method and its dispersions::
     paths = ["vehicle.stage[1].isp_s", "vehicle.stage[2].isp_s"]  # or path = "..."
     applies_to = "truth"                 # "truth" (default) | "guidance" | "both"
     distribution = { dist = "normal", mean = 405.0, sigma = 5.0 }
+    group = "propulsion"                 # optional: its error-budget group (mc budget; see mc.budget)
 
     [sensitivity]                        # sampling = "sobol-indices" or "morris" only (mc.sensitivity)
     base_samples = 1024                  # sobol-indices: N, a power of two; runs = N (D + 2)
@@ -46,6 +47,10 @@ of runs, a seed, a sampling method and its dispersions::
     max = 5.0                            # and/or min
     coverage = 0.9973                    # 0 < c < 1 (default 0.9973)
     confidence = 0.95                    # 0 < c < 1 (default 0.95)
+
+    [budget]                             # optional, for mc budget
+    groups = ["propulsion", "release", "navigation"]   # the table's order; each carried by something
+    outputs = ["eps_vk", "inc_error"]    # the table's outputs (default: the insertion errors)
 
 Parameter paths are those of :mod:`mc.scenario` (``Scenario.parameters()`` for
 the truth, ``Scenario.knowledge()`` for the guidance's knowledge).  One draw of a
@@ -113,7 +118,7 @@ from .sampling import GRID_ORDER, METHODS, design_seeds, gaussian_copula, unit_c
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
-       "overrides", "dispersion", "correlation", "output", "requirement"} | {
+       "overrides", "dispersion", "correlation", "output", "requirement", "budget"} | {
        m.table for m in METHODS.values() if m.table}
 #: ``runs`` is required unless the sampling method's design fixes it (see mc.sampling.METHODS)
 REQUIRED = ("schema_version", "scenario", "seed", "sampling", "dispersion")
@@ -127,9 +132,11 @@ def unit_of(path):
     """The unit of a parameter, read from its path's key name (``release.velocity_m_s.x`` -> m/s)."""
     key = path.rsplit(".", 2)
     leaf = path.split(".")[-1]
-    if leaf in ("x", "y", "z") and len(key) > 1:
+    if leaf in ("x", "y", "z", "xy", "xz", "yx", "yz", "zx", "zy") and len(key) > 1:
         leaf = path.split(".")[-2]
-    for suffix, unit in (("_m3_s2", "m^3/s^2"), ("_m_s2", "m/s^2"), ("_kg_s", "kg/s"), ("_m_s", "m/s"),
+    for suffix, unit in (("_m_s_rt_h", "m/s/sqrt(h)"), ("_deg_rt_h", "deg/sqrt(h)"), ("_deg_h", "deg/h"),
+                         ("_micro_g", "micro-g"), ("_ppm", "ppm"), ("_mrad", "mrad"),
+                         ("_m3_s2", "m^3/s^2"), ("_m_s2", "m/s^2"), ("_kg_s", "kg/s"), ("_m_s", "m/s"),
                          ("_kg", "kg"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
         if leaf.endswith(suffix):
             return unit
@@ -144,6 +151,7 @@ class Dispersion:
     spec: dict
     dist: object = field(repr=False)
     levels: list = None  # sampling = "grid": the levels (parameter units, strictly increasing)
+    group: object = None  # error-budget group (mc budget), or None
 
     def columns(self):
         """(column, path, target) of every dataset column this dispersion fills."""
@@ -180,6 +188,7 @@ class Campaign:
     overrides: dict = field(default_factory=dict)
     #: the sampling method's validated options (its table, e.g. ``[sensitivity]``); {} for most methods
     sampling_options: dict = field(default_factory=dict)
+    budget: dict = field(default_factory=dict)  # the [budget] table (mc budget), validated
 
     @property
     def n_chunks(self):
@@ -196,6 +205,8 @@ class Campaign:
             for col, path, target in d.columns():
                 out.append({"column": col, "path": path, "applies_to": d.applies_to, "target": target,
                             "dispersion": d.name, "distribution": d.spec, "unit": unit_of(path)})
+                if d.group is not None:
+                    out[-1]["group"] = d.group
         return out
 
     @property
@@ -254,6 +265,7 @@ class Campaign:
                          "levels": [list(d.levels) for d in self.dispersions],
                          "shape": list(self.grid_shape), "order": GRID_ORDER}}
                if self.sampling == "grid" else {}),
+            **({"budget": self.budget} if self.budget else {}),
         }
 
 
@@ -506,7 +518,7 @@ def _dispersions(file, data, scenario, gives="distribution", runs=None):
         raise InputError(file, "dispersion", "must be an array of tables ([[dispersion]])")
     if not lst:
         raise InputError(file, "dispersion", "needs at least one [[dispersion]]")
-    allowed = {"name", "path", "paths", "applies_to", "description"}
+    allowed = {"name", "path", "paths", "applies_to", "description", "group"}
     allowed |= {"distribution"} if gives == "distribution" else {"levels", "start", "stop", "num"}
     names, seen = set(), {}
     out = []
@@ -541,6 +553,11 @@ def _dispersions(file, data, scenario, gives="distribution", runs=None):
         names.add(name)
         if "description" in d:
             _str(file, f"{key}.description", d["description"])
+        group = None
+        if "group" in d:
+            group = _str(file, f"{key}.group", d["group"])
+            if not _GROUP_RE.match(group):
+                raise InputError(file, f"{key}.group", f"must be a group name: letters, digits, _ . - (got {group!r})")
         tmp = Dispersion(name, list(paths), applies, {}, None)
         for col, p, target in tmp.columns():
             if col in seen:
@@ -549,7 +566,7 @@ def _dispersions(file, data, scenario, gives="distribution", runs=None):
             seen[col] = name
         if gives == "levels":
             lv = _levels(file, key, d, tmp.columns(), scenario)
-            out.append(Dispersion(name, list(paths), applies, {"levels": lv}, None, lv))
+            out.append(Dispersion(name, list(paths), applies, {"levels": lv}, None, lv, group))
             continue
         noms = set()
         for _, p, target in tmp.columns():
@@ -560,7 +577,78 @@ def _dispersions(file, data, scenario, gives="distribution", runs=None):
         spec = d["distribution"]
         dist = make_distribution(spec, nominal, file, f"{key}.distribution")
         _check_domain(file, f"{key}.distribution", tmp.columns(), dist, runs, scenario)
-        out.append(Dispersion(name, list(paths), applies, dict(spec), dist))
+        out.append(Dispersion(name, list(paths), applies, dict(spec), dist, group=group))
+    return out
+
+
+_GROUP_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
+
+
+def budget_groups(dispersions, scenario):
+    """The error-budget groups a campaign's runs carry, in order of first appearance.
+
+    Returns ``{group: [dispersion names]}``: each dispersion's ``group`` (an
+    ungrouped dispersion is a group of its own, named after it), and the INS's
+    own random draws (``navigation.group`` of the scenario, when it draws
+    anything; its list may be empty).
+    """
+    from .navigation import draws_anything
+
+    groups = {}
+    for d in dispersions:
+        groups.setdefault(d.group if d.group is not None else d.name, []).append(d.name)
+    nav = scenario.data["navigation"]
+    if draws_anything(nav):
+        groups.setdefault(nav["group"], [])
+    return groups
+
+
+def _budget(file, data, dispersions, scenario):
+    """Validate the optional ``[budget]`` table: ``groups`` (their order; every one carried by something)
+    and ``outputs`` (the budget table's outputs)."""
+    from core.params import OUTPUTS
+
+    b = data.get("budget")
+    if b is None:
+        return {}
+    if not isinstance(b, dict):
+        raise InputError(file, "budget", "must be a table with groups = [...] and/or outputs = [...]")
+    for k in b:
+        if k not in ("groups", "outputs"):
+            raise InputError(file, f"budget.{k}", "unknown key (allowed: groups, outputs)")
+    out = {}
+    carried = budget_groups(dispersions, scenario)
+    if "groups" in b:
+        g = b["groups"]
+        if not isinstance(g, list) or not g or not all(isinstance(x, str) for x in g):
+            raise InputError(file, "budget.groups", "must be a non-empty array of group names")
+        if len(set(g)) != len(g):
+            raise InputError(file, "budget.groups", "lists a group twice")
+        for name in g:
+            if name not in carried:
+                raise InputError(file, "budget.groups", f"group {name!r} is on nothing: no [[dispersion]] carries "
+                                                        f"group = {name!r}" + (" (nor is it the INS's navigation.group)"
+                                                                               if scenario.data["navigation"]["model"]
+                                                                               == "ins" else ""))
+        for i, d in enumerate(dispersions, start=1):
+            if (d.group or d.name) not in g:
+                what = f"group {d.group!r}" if d.group else "no group"
+                raise InputError(file, f"dispersion[{i}].group", f"dispersion {d.name!r} has {what}, which is not "
+                                                                 f"in budget.groups ({', '.join(g)})")
+        for name in carried:
+            if name not in g:
+                raise InputError(file, "budget.groups", f"does not list {name!r} (the INS's navigation.group, "
+                                                        "which draws the INS's errors)")
+        out["groups"] = list(g)
+    if "outputs" in b:
+        names = [n for n, _, _ in OUTPUTS if n != "status"]
+        o = b["outputs"]
+        if not isinstance(o, list) or not o or not all(isinstance(x, str) for x in o):
+            raise InputError(file, "budget.outputs", "must be a non-empty array of output names")
+        for x in o:
+            if x not in names:
+                raise InputError(file, "budget.outputs", f"unknown output {x!r} (known: {', '.join(names)})")
+        out["outputs"] = list(dict.fromkeys(o))
     return out
 
 
@@ -805,9 +893,10 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
                                               f"{method.refuses_correlation}")
     output = _output(file, data, n)
     reqs = _requirements(file, data)
+    budget = _budget(file, data, disp, scenario)
     sha = hashlib.sha256(text.encode()).hexdigest()
     return Campaign(str(file), text, sha, name, desc, scenario, sfile, stext, inline, n, s, sampling,
-                    chunk, disp, cn, cm, reqs, output, overrides, opts)
+                    chunk, disp, cn, cm, reqs, output, overrides, opts, budget)
 
 
 def load_campaign(path, runs=None, seed=None):

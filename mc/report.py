@@ -944,6 +944,7 @@ SECTIONS = [
     Section("sensitivity", "Sensitivity", "mc.report_sensitivity:build", applies="mc.report_sensitivity:applies"),
     Section("figures", "Figures", _sec_figures),
     Section("thesis", "Comparison with the thesis (Section 4.2.2)", _sec_thesis),
+    Section("budget", "Error budget", "mc.report_budget:report_section", applies="mc.report_budget:report_applies"),
     Section("compare", "Comparison with a second dataset", _sec_compare, applies=lambda r, ds: r.other is not None),
     Section("inputs", "Dispersed inputs", _sec_inputs, applies=lambda r, ds: bool(ds.manifest.get("inputs"))),
     Section("files", "Files", _sec_files),

@@ -48,7 +48,9 @@ optimum, which keeps the thrust below the vertical whatever the correction;
 
 The guidance knows the vehicle parameters (``vehicle.liftoff_mass_kg`` and the
 stage ``isp_s``, ``mass_flow_kg_s``, ``burn_time_s``, ``jettison_mass_kg``,
-``coast_after_s``); navigation is perfect, so it knows the state exactly.
+``coast_after_s``).  It knows the state exactly unless ``[navigation]`` gives it
+an INS (``model = "ins"``): then it flies on the INS's navigated state, and the
+INS's errors are dispersible by path (``navigation.*``, see :mod:`mc.navigation`).
 """
 from __future__ import annotations
 
@@ -64,6 +66,7 @@ import numpy as np
 
 from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, PEG_DOWNRANGES, RUN_DTYPE, STEERINGS
 
+from . import navigation
 from .errors import InputError
 
 SCHEMA_VERSION = 1
@@ -264,7 +267,7 @@ SECTIONS = {
 }
 _PEG_DEFAULTS = {k: v[2] for k, v in SECTIONS["peg"].items()}  # [guidance.peg] of a scenario built without it
 TOP = {"schema_version", "name", "description", "environment", "vehicle", "release", "target",
-       "guidance", "sensor", "simulation"}
+       "guidance", "sensor", "simulation", "navigation"}
 REQUIRED_TOP = {"schema_version", "vehicle", "release", "target"}
 XYZ = ("x", "y", "z")
 
@@ -523,6 +526,8 @@ def validate(data, file="<scenario>"):
         rel["velocity_m_s"] = _xyz(file, "release.velocity_m_s", rel["velocity_m_s"], required=True)
     sen = out["sensor"]
     sen["bias_m_s2"] = _xyz(file, "sensor.bias_m_s2", sen["bias_m_s2"])
+    out["navigation"] = navigation.validate(file, data.get("navigation"), out["environment"]["mu_m3_s2"])
+    navigation.check_sensor(file, out["navigation"], sen)
     # guidance knowledge overrides
     g = out["guidance"]
     kn = g["knowledge"] or {}
@@ -644,6 +649,7 @@ class Scenario:
             p[f"sensor.bias_m_s2.{c}"] = val
         p["sensor.scale_factor"] = s["scale_factor"]
         p["sensor.noise_m_s2"] = s["noise_m_s2"]
+        p.update(navigation.parameters(d["navigation"]))
         return p
 
     def knowledge(self):
@@ -665,6 +671,15 @@ class Scenario:
 
     def check_parameter(self, path, applies_to, file, key):
         """Raise :class:`InputError` unless ``path`` can be dispersed for ``applies_to``."""
+        model = self.data["navigation"]["model"]
+        if navigation.is_path(path) and model != "ins":
+            raise InputError(file, key, f"{path!r} is a parameter of the INS, and this scenario's navigation is "
+                                        f"{model!r} (set navigation.model = \"ins\")")
+        if path.startswith("sensor.") and model == "ins":
+            raise InputError(file, key, f"{path!r}: with navigation.model = \"ins\" the accelerometer is the "
+                                        "INS's; disperse its navigation.* parameters instead")
+        if navigation.is_path(path) and applies_to != "truth":
+            raise InputError(file, key, f"{path!r} is an error of the INS (truth): applies_to must be \"truth\"")
         if applies_to in ("truth", "both") and path not in (known := self.parameters()):
             raise InputError(file, key, f"unknown parameter path {path!r} for this scenario "
                                         f"(known: {', '.join(known)})")
@@ -815,6 +830,7 @@ class Scenario:
             R["upd"] = eg["update_period_s"]
             R["hold"] = eg["hold_time_to_go_s"]
         R["seed"] = 0 if seeds is None else np.asarray(seeds, dtype=np.int64)
+        navigation.fill_records(R, d["navigation"], P, seeded=seeds is not None)
         sim = d["simulation"]
         R["dt"] = sim["step_s"]
         R["tmax"] = sim["max_time_s"]
