@@ -1,0 +1,106 @@
+"""Kernel time per run with and without the INS, side by side in one run.
+
+For each guidance law, the same records are flown (one thread, after compilation):
+
+* ``perfect``: ``navigation.model = "perfect"`` (the guidance knows the true state);
+* ``ins``: a tactical-grade INS under transfer alignment, every error drawn from the run's
+  seed (campaigns/flight-igm-navigation.toml's navigation), including both noise processes;
+* ``ins, zero errors``: the INS integrated beside the truth with every error zero.
+
+The three variants are timed in turn, ``--repeats`` times; the best and the median of each are
+printed with the ratios to ``perfect`` (the issue's target: the INS adds at most 30 % to the
+kernel time per run).  The records are the Monte Carlo nominal with the thesis's release
+dispersions drawn once (so that the runs differ), identical in every variant.
+
+Usage::
+
+    PYTHONPATH=. python bench/bench_nav.py [--runs 300] [--repeats 7] [--laws igm-thesis,igm-flight,e-guidance]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+NAV = {"navigation.model": "ins", "navigation.grade": "tactical", "navigation.alignment_tilt_mrad": 0.3,
+       "navigation.alignment_heading_mrad": 2.0, "navigation.handover_position_m": 7.5,
+       "navigation.handover_velocity_m_s": 0.075}
+FLIGHT = {"guidance.law": "igm-flight", "guidance.update_period_s": 2.0, "guidance.hold_time_to_go_s": 1.0,
+          "guidance.cutoff": "predicted"}
+
+
+def scenario(law, nav):
+    import tomllib
+
+    from mc.campaign import apply_overrides
+    from mc.scenario import Scenario, validate
+
+    base = ROOT / "campaigns" / ("thesis-comparison-e-guidance.toml" if law == "e-guidance" else "thesis-mc-nominal.toml")
+    raw = tomllib.loads(base.read_text())
+    if law == "e-guidance":
+        raw.setdefault("navigation", {}).update({"grades": tomllib.loads(
+            (ROOT / "campaigns" / "thesis-mc-nominal.toml").read_text())["navigation"]["grades"]})
+    ov = dict(FLIGHT) if law == "igm-flight" else {}
+    if nav is not None:
+        ov.update(NAV if nav == "ins" else {"navigation.model": "ins"})
+    return Scenario(validate(apply_overrides(raw, ov), str(base)), str(base))
+
+
+def records(law, nav, n):
+    sc = scenario(law, nav)
+    rng = np.random.default_rng(1)
+    truth = {}
+    p = sc.parameters()
+    if "release.velocity_m_s.x" in p:
+        truth["release.velocity_m_s.x"] = p["release.velocity_m_s.x"] + rng.uniform(-30, 30, n)
+        truth["release.altitude_m"] = p["release.altitude_m"] + rng.uniform(-200, 200, n)
+    else:
+        truth["release.speed_m_s"] = p["release.speed_m_s"] + rng.uniform(-3, 3, n)
+    seeds = np.arange(1, n + 1, dtype=np.int64) * 7919
+    return sc.records(n, truth=truth, seeds=seeds)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", type=int, default=300)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--laws", default="igm-thesis,igm-flight,e-guidance")
+    a = ap.parse_args(argv)
+    import numba
+
+    numba.set_num_threads(1)
+    from core.sim import simulate_batch
+
+    print(f"kernel time per run, {a.runs} runs, best and median of {a.repeats} (machine possibly loaded: provisional)")
+    print(f"{'law':<12} {'variant':<18} {'best ms/run':>12} {'median':>9} {'best ratio':>11} {'median ratio':>13} "
+          f"{'ok':>5}")
+    for law in a.laws.split(","):
+        n = a.runs if law != "e-guidance" else max(10, a.runs // 10)
+        variants = {"perfect": records(law, None, n), "ins": records(law, "ins", n),
+                    "ins, zero errors": records(law, "zero", n)}
+        times = {k: [] for k in variants}
+        oks = {}
+        for k, R in variants.items():
+            oks[k] = int((simulate_batch(R[:2])["status"] >= 0).sum())  # compile
+        for _ in range(a.repeats):
+            for k, R in variants.items():  # interleaved: the same load on each variant
+                t0 = time.perf_counter()
+                o = simulate_batch(R)
+                times[k].append((time.perf_counter() - t0) / n * 1e3)
+                oks[k] = int((o["status"] == 0).sum())
+        b0, m0 = min(times["perfect"]), statistics.median(times["perfect"])
+        for k, ts in times.items():
+            b, m = min(ts), statistics.median(ts)
+            print(f"{law:<12} {k:<18} {b:>12.3f} {m:>9.3f} {b / b0:>11.3f} {m / m0:>13.3f} {oks[k]:>5}")
+
+
+if __name__ == "__main__":
+    main()

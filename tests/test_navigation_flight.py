@@ -1,0 +1,175 @@
+"""The guidance flying on the INS: the first-order results of the navigation notes, against the kernel.
+
+The references are independent of the kernel's INS code: first-order error propagation
+(``b T``, ``b T^2 / 2``, ``phi x dV``, ``b_g x int t f dt``) evaluated on the flight's own
+time history with numpy quadrature.
+"""
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core import nav
+from core.frames import to_klm
+from core.params import LAWS, OUTPUTS
+from core.sim import simulate_batch, simulate_one
+from mc.campaign import apply_overrides
+from mc.scenario import Scenario, validate
+
+ROOT = Path(__file__).resolve().parents[1]
+NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
+EG = ROOT / "campaigns" / "thesis-comparison-e-guidance.toml"
+FLIGHT = {"guidance.law": "igm-flight", "guidance.update_period_s": 2.0, "guidance.hold_time_to_go_s": 1.0,
+          "guidance.cutoff": "predicted"}
+NAMES = [n for n, _, _ in OUTPUTS]
+NAV_ERR = ["nav_err_rk", "nav_err_rl", "nav_err_rm", "nav_err_vk", "nav_err_vl", "nav_err_vm"]
+
+
+def _scenario(path=NOMINAL, **ov):
+    raw = tomllib.loads(Path(path).read_text())
+    return Scenario(validate(apply_overrides(raw, {k.replace("__", "."): v for k, v in ov.items()}), str(path)),
+                    str(path))
+
+
+def _flight(law):
+    if law == "e-guidance":
+        return EG, {}
+    return NOMINAL, (dict(FLIGHT) if law == "igm-flight" else {"guidance.law": law})
+
+
+def _ins_records(law, fixed=None, n=1, **ov):
+    path, o = _flight(law)
+    o = {**o, "navigation.model": "ins", **ov}
+    R = _scenario(path, **{k.replace(".", "__"): v for k, v in o.items()}).records(n, seeds=np.arange(1, n + 1))
+    if fixed is not None:
+        R["nav_fixed"] = fixed
+    return R
+
+
+def _same(a, b, names):
+    bad = []
+    for k in names:
+        x, y = np.asarray(a[k], dtype=float), np.asarray(b[k], dtype=float)
+        if not np.array_equal(x.view(np.int64), y.view(np.int64)):
+            bad.append(k)
+    return bad
+
+
+@pytest.mark.parametrize("law", sorted(LAWS))
+def test_zero_errors_fly_exactly_the_perfect_flight(law):
+    """An INS with every error zero: the navigated state is the truth bit for bit, so is everything else."""
+    path, o = _flight(law)
+    perfect = _scenario(path, **{k.replace(".", "__"): v for k, v in o.items()}).records(3, seeds=[1, 2, 3])
+    perfect["r0"][:, 0] += [0.0, 100.0, -50.0]
+    ins = _ins_records(law, n=3)
+    ins["r0"] = perfect["r0"]
+    assert (ins["nav_on"] == 1).all() and (perfect["nav_on"] == 0).all()
+    a, b = simulate_batch(perfect), simulate_batch(ins)
+    assert (a["status"] == 0).all()
+    assert _same(a, b, NAMES) == []
+    assert not np.any([b[k] for k in NAV_ERR])
+
+
+def _history(rec):
+    """Time history of one flight (every step) and its sensed velocity gain ``dV(t) = v - v0 - int g``."""
+    r = rec.copy()
+    r["rec_every"] = 1
+    out, tr = simulate_one(r, trajectory=True)
+    t = tr[:, 0]
+    keep = np.concatenate([[True], np.diff(t) > 0])  # event rows repeat a time
+    t, tr = t[keep], tr[keep]
+    rv = tr[:, 1:4]
+    g = -r["mu"][0] * rv / np.linalg.norm(rv, axis=1)[:, None] ** 3
+    gi = np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * np.diff(t)[:, None] * (g[1:] + g[:-1]), axis=0)])
+    dV = tr[:, 4:7] - tr[0, 4:7] - gi
+    return out[0], t, dV
+
+
+def _klm(o, vec):
+    gam = math.atan2(o["rx"], o["ry"])
+    return np.array(to_klm(gam, *vec))
+
+
+def test_constant_accelerometer_bias_gives_b_T_and_b_T2_over_2():
+    fixed = np.zeros(nav.NFIX)
+    b = np.array([1.0, -0.7, 0.5]) * 9.80665e-3  # ~1 mg per axis
+    fixed[nav.FX_BA:nav.FX_BA + 3] = b
+    for law in ("igm-flight", "igm-thesis"):
+        R = _ins_records(law, fixed)
+        o = simulate_batch(R)[0]
+        assert o["status"] == 0
+        T = o["t_event"] + R["drop"][0]  # from the hand-over at release
+        dv = np.array([o["nav_err_vk"], o["nav_err_vl"], o["nav_err_vm"]])
+        dr = np.array([o["nav_err_rk"], o["nav_err_rl"], o["nav_err_rm"]])
+        # gravity feedback over ~210 s changes these by ~(T^2 / 6) mu / r^3 ~ 1 %
+        assert np.allclose(dv, _klm(o, b * T), rtol=0, atol=0.02 * np.linalg.norm(b) * T)
+        assert np.allclose(dr, _klm(o, b * T * T / 2), rtol=0, atol=0.01 * np.linalg.norm(b) * T * T / 2)
+        # the guidance put the navigated state on target: the true error is minus the navigation error
+        ev = np.array([o["eps_vk"], o["eps_vl"], o["eps_vm"]])
+        assert np.linalg.norm(ev + dv) < 0.05, (ev, dv)
+
+
+def test_tilt_alone_gives_phi_cross_dv_sensed():
+    fixed = np.zeros(nav.NFIX)
+    phi = np.array([0.3, -0.2, 0.5]) * 1e-3  # rad
+    fixed[nav.FX_PHI0:nav.FX_PHI0 + 3] = phi
+    R = _ins_records("igm-flight", fixed)
+    o, t, dV = _history(R[0])
+    assert o["status"] == 0
+    expect = np.cross(phi, dV[-1])  # true velocity error (xyz), first order
+    err = np.array([o["eps_vx"], o["eps_vy"], o["eps_vz"]])  # true minus target velocity at the guidance's Gamma
+    assert np.linalg.norm(dV[-1]) > 9000.0
+    # ~11 km/s of sensed velocity: 0.5 mrad is ~5.6 m/s (notes); agreement to the gravity feedback (~2 %)
+    assert np.linalg.norm(err - expect) < 0.05 * np.linalg.norm(expect), (err, expect)
+    # and the INS believed it was on target: its own velocity error is ~0
+    nv = np.array([o["nav_err_vk"], o["nav_err_vl"], o["nav_err_vm"]])
+    ev = np.array([o["eps_vk"], o["eps_vl"], o["eps_vm"]])
+    assert np.linalg.norm(ev + nv) < 0.05
+
+
+def test_gyro_bias_gives_bg_cross_int_t_f():
+    fixed = np.zeros(nav.NFIX)
+    bg = np.array([1.0, -2.0, 1.5]) * math.radians(1.0) / 3600.0  # ~1-2 deg/h
+    fixed[nav.FX_BG:nav.FX_BG + 3] = bg
+    R = _ins_records("igm-flight", fixed)
+    o, t, dV = _history(R[0])
+    assert o["status"] == 0
+    T = t[-1] - t[0]
+    # int_0^T (t - t0) f dt = T dV(T) - int_0^T dV dt  (by parts)
+    idV = np.sum(0.5 * np.diff(t)[:, None] * (dV[1:] + dV[:-1]), axis=0)
+    expect = np.cross(bg, T * dV[-1] - idV)
+    err = np.array([o["eps_vx"], o["eps_vy"], o["eps_vz"]])
+    assert np.linalg.norm(err - expect) < 0.06 * np.linalg.norm(expect), (err, expect)
+
+
+def test_handover_errors_carry_to_the_navigation_error():
+    fixed = np.zeros(nav.NFIX)
+    fixed[nav.FX_DR0:nav.FX_DR0 + 3] = [8.0, -5.0, 6.0]
+    fixed[nav.FX_DV0:nav.FX_DV0 + 3] = [0.1, 0.05, -0.08]
+    R = _ins_records("igm-flight", fixed)
+    o = simulate_batch(R)[0]
+    T = o["t_event"]
+    dv = np.array([o["nav_err_vk"], o["nav_err_vl"], o["nav_err_vm"]])
+    dr = np.array([o["nav_err_rk"], o["nav_err_rl"], o["nav_err_rm"]])
+    dv0 = fixed[nav.FX_DV0:nav.FX_DV0 + 3]
+    dr0 = fixed[nav.FX_DR0:nav.FX_DR0 + 3]
+    # no sensor error: the two states part only through the gravity gradient (mu / r^3 T^2 ~ 6 %)
+    assert np.allclose(dv, _klm(o, dv0), rtol=0, atol=0.1 * np.linalg.norm(dv0) + 0.02)
+    assert np.allclose(dr, _klm(o, dr0 + dv0 * T), rtol=0, atol=0.1 * np.linalg.norm(dr0 + dv0 * T))
+
+
+def test_draws_replay_bit_identically_and_differ_between_runs():
+    R = _ins_records("igm-flight", n=4, **{"navigation.grade": "tactical", "navigation.alignment_tilt_mrad": 0.3,
+                                            "navigation.alignment_heading_mrad": 2.0,
+                                            "navigation.handover_velocity_m_s": 0.075})
+    a = simulate_batch(R)
+    b = simulate_batch(R[::-1])[::-1]
+    c = np.concatenate([simulate_batch(R[i:i + 1]) for i in range(4)])
+    assert _same(a, b, NAMES) == [] and _same(a, c, NAMES) == []
+    assert len(set(np.round(a["nav_err_vk"], 9))) == 4
+    # without the draws (navigation.draw = false, as mc budget flies the other groups) nothing is drawn
+    R2 = R.copy()
+    R2["nav_draw"] = 0
+    assert not np.any([simulate_batch(R2)[k] for k in NAV_ERR])
