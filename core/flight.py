@@ -14,6 +14,12 @@ Equations of motion (thesis eqs 2.27-2.29) in the inertial xyz frame::
   at the crossing;
 * :func:`traj_row`: one time-history row; :func:`finish`: the run's output
   record (errors in the klm frame at the final state, orbital elements, status).
+* :func:`step`: the RK4 step every loop takes -- :func:`_rk4`, or with an INS
+  (:mod:`core.nav`) :func:`_rk4_ins`, which integrates the navigated state
+  beside the truth in the same stages.  A state with the INS beside it is
+  longer than the truth's: its last :data:`NS` entries are the INS's view in
+  the truth's layout (navigated position, velocity, the true mass, the INS's
+  sensed-velocity counter, an unused slot), which is what the guidance is given.
 
 Nothing here knows a guidance law's internals: the run loops (:mod:`core.sim`
 for the constant-thrust laws, :mod:`core.sim_eguidance` for the throttled E
@@ -28,10 +34,12 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import rv2coe, site_axes, to_klm
 from .guidance import step_directions
+from .nav import I_ON, I_VRW, attitude_error, ins_gravity, point, rotation, sense, vrw_terms
 from .params import LAW_IGM_THESIS, STATUS_MISSED, STATUS_OK
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
 NS = 11  # state: r (3), v (3), m, accelerometer velocity counter (3), integral of q (unused)
+NSI = 2 * NS  # state with the INS beside the truth: the truth (NS), then the INS's view (NS, same layout)
 
 
 @jit
@@ -169,6 +177,131 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
     return g1, i1, j1, q1, _m4
 
 
+@jit
+def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
+    """:func:`_rk4` of the truth with the INS integrated beside it in the same four stages.
+
+    The steering law commands ``u_cmd`` in the navigated frame; the thrust lies
+    along ``u_true = R(phi) u_cmd`` (:func:`core.nav.point`), with the attitude
+    error ``phi`` at each stage's time.  At each stage the INS senses the truth's
+    specific force, ``f_nav = R^T A f_true + b_a`` (:func:`core.nav.sense`), and
+    integrates ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)`` and its
+    sensed-velocity counter ``f_nav``; the velocity random walk's increments over
+    the step are added at its end in closed form (:func:`core.nav.vrw_terms`:
+    velocity and counter ``+ N_v (W(t + h) - W(t))``, position
+    ``+ N_v int_t^(t+h) (W - W(t))``; the step's start value is carried by the
+    state).  ``s`` and ``out`` have :data:`NSI` entries (the INS's view from
+    index :data:`NS`).  With every error zero the INS's view equals the truth bit
+    for bit (the same arithmetic in the same order).
+    """
+    seed = rec.seed
+    h2 = 0.5 * h
+    p0x, p0y, p0z = attitude_error(ins, W, seed, t)
+    p1x, p1y, p1z = attitude_error(ins, W, seed, t + h2)
+    p2x, p2y, p2z = attitude_error(ins, W, seed, t + h)
+    R0 = rotation(p0x, p0y, p0z)
+    R1 = rotation(p1x, p1y, p1z)
+    R2 = rotation(p2x, p2y, p2z)
+    ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
+    if thrusting:
+        cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2 = step_directions(lid, t, h, law)
+        ux0, uy0, uz0 = point(R0, cx0, cy0, cz0)
+        ux1, uy1, uz1 = point(R1, cx1, cy1, cz1)
+        ux2, uy2, uz2 = point(R2, cx2, cy2, cz2)
+    x = s[0]
+    y = s[1]
+    z = s[2]
+    vx = s[3]
+    vy = s[4]
+    vz = s[5]
+    m = s[6]
+    md = -mdot if thrusting else 0.0
+    mh = m + h2 * md
+    a1, b1, c1, d1, e1, f1, g1, i1, j1, q1, _m1 = _rhs(rec, x, y, z, vx, vy, vz, m, F, ux0, uy0, uz0, thrusting, atmo)
+    a2, b2, c2, d2, e2, f2, g2, i2, j2, q2, _m2 = _rhs(
+        rec, x + h2 * a1, y + h2 * b1, z + h2 * c1, vx + h2 * d1, vy + h2 * e1, vz + h2 * f1, mh,
+        F, ux1, uy1, uz1, thrusting, atmo)
+    a3, b3, c3, d3, e3, f3, g3, i3, j3, q3, _m3 = _rhs(
+        rec, x + h2 * a2, y + h2 * b2, z + h2 * c2, vx + h2 * d2, vy + h2 * e2, vz + h2 * f2, mh,
+        F, ux1, uy1, uz1, thrusting, atmo)
+    a4, b4, c4, d4, e4, f4, g4, i4, j4, q4, _m4 = _rhs(
+        rec, x + h * a3, y + h * b3, z + h * c3, vx + h * d3, vy + h * e3, vz + h * f3, m + h * md,
+        F, ux2, uy2, uz2, thrusting, atmo)
+    w = h / 6.0
+    out[0] = x + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    out[1] = y + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    out[2] = z + w * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    out[3] = vx + w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+    out[4] = vy + w * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+    out[5] = vz + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
+    out[6] = m + h * md
+    out[7] = s[7] + w * (g1 + 2.0 * g2 + 2.0 * g3 + g4)
+    out[8] = s[8] + w * (i1 + 2.0 * i2 + 2.0 * i3 + i4)
+    out[9] = s[9] + w * (j1 + 2.0 * j2 + 2.0 * j3 + j4)
+    out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
+    # the INS: the same four stages on its own state, from what its accelerometers sensed
+    o = NS
+    nx = s[o]
+    ny = s[o + 1]
+    nz = s[o + 2]
+    nvx = s[o + 3]
+    nvy = s[o + 4]
+    nvz = s[o + 5]
+    fx1, fy1, fz1 = sense(ins, R0, g1, i1, j1)
+    gx, gy, gz = ins_gravity(ins, nx, ny, nz)
+    kx1, ky1, kz1 = fx1 + gx, fy1 + gy, fz1 + gz
+    fx2, fy2, fz2 = sense(ins, R1, g2, i2, j2)
+    gx, gy, gz = ins_gravity(ins, nx + h2 * nvx, ny + h2 * nvy, nz + h2 * nvz)
+    ex2, ey2, ez2 = nvx + h2 * kx1, nvy + h2 * ky1, nvz + h2 * kz1
+    kx2, ky2, kz2 = fx2 + gx, fy2 + gy, fz2 + gz
+    fx3, fy3, fz3 = sense(ins, R1, g3, i3, j3)
+    gx, gy, gz = ins_gravity(ins, nx + h2 * ex2, ny + h2 * ey2, nz + h2 * ez2)
+    ex3, ey3, ez3 = nvx + h2 * kx2, nvy + h2 * ky2, nvz + h2 * kz2
+    kx3, ky3, kz3 = fx3 + gx, fy3 + gy, fz3 + gz
+    fx4, fy4, fz4 = sense(ins, R2, g4, i4, j4)
+    gx, gy, gz = ins_gravity(ins, nx + h * ex3, ny + h * ey3, nz + h * ez3)
+    ex4, ey4, ez4 = nvx + h * kx3, nvy + h * ky3, nvz + h * kz3
+    kx4, ky4, kz4 = fx4 + gx, fy4 + gy, fz4 + gz
+    out[o] = nx + w * (nvx + 2.0 * ex2 + 2.0 * ex3 + ex4)
+    out[o + 1] = ny + w * (nvy + 2.0 * ey2 + 2.0 * ey3 + ey4)
+    out[o + 2] = nz + w * (nvz + 2.0 * ez2 + 2.0 * ez3 + ez4)
+    out[o + 3] = nvx + w * (kx1 + 2.0 * kx2 + 2.0 * kx3 + kx4)
+    out[o + 4] = nvy + w * (ky1 + 2.0 * ky2 + 2.0 * ky3 + ky4)
+    out[o + 5] = nvz + w * (kz1 + 2.0 * kz2 + 2.0 * kz3 + kz4)
+    out[o + 6] = out[6]
+    out[o + 7] = s[o + 7] + w * (fx1 + 2.0 * fx2 + 2.0 * fx3 + fx4)
+    out[o + 8] = s[o + 8] + w * (fy1 + 2.0 * fy2 + 2.0 * fy3 + fy4)
+    out[o + 9] = s[o + 9] + w * (fz1 + 2.0 * fz2 + 2.0 * fz3 + fz4)
+    out[o + 10] = 0.0
+    if ins[I_VRW] != 0.0:
+        va, vb, vc, ra, rb, rc = vrw_terms(ins, W, seed, t)
+        wa, wb, wc, sa, sb, sc = vrw_terms(ins, W, seed, t + h)
+        out[o] += sa - ra - h * va
+        out[o + 1] += sb - rb - h * vb
+        out[o + 2] += sc - rc - h * vc
+        out[o + 3] += wa - va
+        out[o + 4] += wb - vb
+        out[o + 5] += wc - vc
+        out[o + 7] += wa - va
+        out[o + 8] += wb - vb
+        out[o + 9] += wc - vc
+    return g1, i1, j1, q1, _m4
+
+
+@jit
+def step(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins=None, W=None):
+    """The RK4 step of the run loops: :func:`_rk4`, or :func:`_rk4_ins` when ``ins`` holds an INS.
+
+    Perfect navigation (``ins`` None, or ``ins[I_ON] == 0``) is :func:`_rk4` itself:
+    the same arithmetic, no extra work.
+    """
+    if ins is None:
+        return _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid)
+    if ins[I_ON] == 0.0:
+        return _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid)
+    return _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W)
+
+
 # ---------------------------------------------------------------------------------------------
 # Steps that cross a kink of the right-hand side.  RK4 is fourth order only where the right-hand
 # side is smooth.  The model has, inside the atmosphere, a jump (the density drops to zero at the
@@ -258,7 +391,7 @@ def _mach_bounds(rec, m):
 
 
 @jit
-def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid=LAW_IGM_THESIS):
+def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid=LAW_IGM_THESIS, ins=None, W=None):
     """Re-take a step ``(t, s) -> s_new`` of length ``h`` that crossed a kink, split at each crossing.
 
     Crossings: the geometric altitudes of the 1976 layer bases and of the
@@ -271,7 +404,8 @@ def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid=L
     trial-step Mach is within ~1e-4 of the breakpoint, the quadratic's within
     ~1e-9).  The earliest crossing is taken first; the rest of the step is
     checked again.  ``s`` is not modified; ``s_x`` and ``s_y`` are work
-    states.
+    states.  With an INS (``ins``, ``W``: :func:`step`) every part is a step of
+    the truth and the INS together.
 
     Returns
     -------
@@ -331,15 +465,15 @@ def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid=L
             h1 = xa * hc
             up = z1 > z0
             # at the top, the part of the step outside the atmosphere is flown without drag
-            _rk4(rec, tc, start, h1, F, mdot, law, thrusting, s_x, not (at_top and not up), lid)
+            step(rec, tc, start, h1, F, mdot, law, thrusting, s_x, not (at_top and not up), lid, ins, W)
             extra += 1
             if at_top and up:
-                _rk4(rec, tc + h1, s_x, hc - h1, F, mdot, law, thrusting, s_new, False, lid)
+                step(rec, tc + h1, s_x, hc - h1, F, mdot, law, thrusting, s_new, False, lid, ins, W)
                 return extra + 1
             mx = mach_at(rec, s_x)
         else:
             # trial step at the linear estimate, then the quadratic through (0, m0), (xm, mt), (1, m1)
-            rk4_step(rec, tc, start, xm * hc, F, mdot, law, thrusting, s_x, lid)
+            step(rec, tc, start, xm * hc, F, mdot, law, thrusting, s_x, rec.atmo_on != 0, lid, ins, W)
             mt = mach_at(rec, s_x)
             x = xm
             # Newton on the quadratic q(x) = m0 + b x + c x^2 through the three points
@@ -353,7 +487,7 @@ def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid=L
             if not (x > 0.0 and x < 1.0):
                 x = xm
             h1 = x * hc
-            rk4_step(rec, tc, start, h1, F, mdot, law, thrusting, s_x, lid)
+            step(rec, tc, start, h1, F, mdot, law, thrusting, s_x, rec.atmo_on != 0, lid, ins, W)
             extra += 2
             mx = mk_sel  # reached to ~1e-9: counted as on the breakpoint, not crossed again
         s_y[:] = s_x
@@ -361,7 +495,7 @@ def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid=L
         tc = tc + h1
         hc = hc - h1
         m0 = mx
-        rk4_step(rec, tc, start, hc, F, mdot, law, thrusting, s_new, lid)
+        step(rec, tc, start, hc, F, mdot, law, thrusting, s_new, rec.atmo_on != 0, lid, ins, W)
         extra += 1
     return extra
 
@@ -476,6 +610,18 @@ def finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
     out[i].tau_guidance = tau_law
     out[i].tau_true = tau_true
     _plane_errors(out, i, ax, inc, raan)
+    if s.shape[0] > NS:
+        _nav_errors(out, i, s, s.shape[0] - NS)
+
+
+@jit
+def _nav_errors(out, i, s, o):
+    """Navigation errors at the end: the INS's view (from ``s[o]``) minus the truth, in klm at the true position."""
+    gam = math.atan2(s[0], s[1])
+    out[i].nav_err_rk, out[i].nav_err_rl, out[i].nav_err_rm = to_klm(gam, s[o] - s[0], s[o + 1] - s[1],
+                                                                      s[o + 2] - s[2])
+    out[i].nav_err_vk, out[i].nav_err_vl, out[i].nav_err_vm = to_klm(gam, s[o + 3] - s[3], s[o + 4] - s[4],
+                                                                      s[o + 5] - s[5])
 
 
 @jit

@@ -26,7 +26,7 @@ import numpy as np
 
 from ._jit import jit
 from .flight import (  # noqa: F401  (aero_force, mach_at, rk4_step, traj_row: re-exported)
-    NS, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, aero_force, finish, mach_at, rk4_step,
+    NS, NSI, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, aero_force, finish, mach_at, rk4_step, step,
     traj_row,
 )
 from .frames import from_klm, to_klm
@@ -35,6 +35,7 @@ from .guidance import NLAW, NWORK, igm_angle_form, igm_law, init_law, law_output
 from .guidance import thrust_direction as law_direction
 from .guidance import thrust_xyz as law_xyz
 from .igm import _angle_direction, _tangent_xyz, guidance_mass
+from .nav import I_DR0, I_DV0, I_ON, NI, ins_setup
 from .params import (
     LAW_E_GUIDANCE, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND,
     STATUS_NONFINITE, STATUS_NOT_CONVERGED, STATUS_OK, STATUS_TIMEOUT,
@@ -71,11 +72,22 @@ def _ev2(rec, s):
 
 
 @jit
-def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
+def _ev2o(rec, s, o):
+    """:func:`_ev2` of the state held from ``s[o]`` (``o = 0``: the truth; ``NS``: the INS's view)."""
+    if o == 0:
+        return _ev2(rec, s)
+    return _ev2(rec, s[o:])
+
+
+@jit
+def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out, ins=None, W=None):
     """Minimise ``|eps_v|^2`` over a single RK4 step of length ``h`` in ``[0, hmax]``.
 
     Brent's method (golden section with parabolic steps; Press et al.,
     *Numerical Recipes*, 10.3).  Leaves the state at the minimum in ``out``.
+    With an INS (``ins``, ``W``; states of :data:`core.flight.NSI` entries) the
+    step is the truth's and the INS's together and the velocity error is the
+    one the guidance sees, the INS's.
 
     Returns
     -------
@@ -84,13 +96,15 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
     iterations : int
     """
     cg = 0.3819660112501051
+    o = out.shape[0] - NS  # where the guidance's view of the state starts
+    atmo = rec.atmo_on != 0
     a = 0.0
     b = hmax
     xx = a + cg * (b - a)
     w = xx
     v = xx
-    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out, rec.law)
-    fx = _ev2(rec, out)
+    step(rec, t0, s0, xx, F, mdot, law, True, out, atmo, rec.law, ins, W)
+    fx = _ev2o(rec, out, o)
     fw = fx
     fv = fx
     d = 0.0
@@ -127,8 +141,8 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
             u = xx + d
         else:
             u = xx + (tol1 if d >= 0.0 else -tol1)
-        rk4_step(rec, t0, s0, u, F, mdot, law, True, out, rec.law)
-        fu = _ev2(rec, out)
+        step(rec, t0, s0, u, F, mdot, law, True, out, atmo, rec.law, ins, W)
+        fu = _ev2o(rec, out, o)
         if fu <= fx:
             if u >= xx:
                 a = xx
@@ -153,7 +167,7 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out):
             elif fu <= fv or v == xx or v == w:
                 v = u
                 fv = fu
-    rk4_step(rec, t0, s0, xx, F, mdot, law, True, out, rec.law)
+    step(rec, t0, s0, xx, F, mdot, law, True, out, atmo, rec.law, ins, W)
     return xx, it
 
 
@@ -328,16 +342,28 @@ def _run(recs, i, out, traj, do_rec):
     law = np.zeros(NLAW)
     init_law(lid, law)
     law_try = np.zeros(NLAW)
-    s = np.zeros(NS)
-    s_new = np.zeros(NS)
-    s_a = np.zeros(NS)
-    s_b = np.zeros(NS)
-    s_x = np.zeros(NS)
-    s_y = np.zeros(NS)
+    # the INS (core.nav): with one, the state carries its view beside the truth (core.flight.NSI) and
+    # the guidance is given that view, from o = NS; with perfect navigation o = 0 (the truth)
+    ins = np.empty(NI)
+    W = ins_setup(rec, ins)
+    nav_on = ins[I_ON] != 0.0
+    o = NS if nav_on else 0
+    n_s = NSI if nav_on else NS
+    s = np.zeros(n_s)
+    s_new = np.zeros(n_s)
+    s_a = np.zeros(n_s)
+    s_b = np.zeros(n_s)
+    s_x = np.zeros(n_s)
+    s_y = np.zeros(n_s)
     for j in range(3):
         s[j] = rec.r0[j]
         s[3 + j] = rec.v0[j]
     s[6] = rec.m0
+    if nav_on:  # the hand-over state from the carrier
+        for j in range(3):
+            s[NS + j] = rec.r0[j] + ins[I_DR0 + j]
+            s[NS + 3 + j] = rec.v0[j] + ins[I_DV0 + j]
+        s[NS + 6] = rec.m0
     dt = rec.dt
     nrec = 0
     nsteps = 0
@@ -360,11 +386,11 @@ def _run(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        _, _, _, _, m4 = _rk4(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid)
+        _, _, _, _, m4 = step(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid, ins, W)
         if atmo:
             z1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2]) - rec.re
             if not (zlo <= z1 < zhi and mlo <= m4 < mhi):
-                nsteps += _resolve_kinks(rec, t, s, h, 0.0, 0.0, law, False, s_new, s_x, s_y, lid)
+                nsteps += _resolve_kinks(rec, t, s, h, 0.0, 0.0, law, False, s_new, s_x, s_y, lid, ins, W)
                 zlo, zhi, mlo, mhi = _kink_bounds(rec, s_new)
         s[:] = s_new
         t = tn
@@ -404,6 +430,7 @@ def _run(recs, i, out, traj, do_rec):
         while kph < nph and t >= ph[kph, PH_T1] - eps_t:
             if ph[kph, PH_MDOT] > 0.0:
                 s[6] -= jett[kph]
+                s[o + 6] = s[6]
                 jettisoned += jett[kph]
             kph += 1
             armed = 0
@@ -437,19 +464,19 @@ def _run(recs, i, out, traj, do_rec):
                     t_ign = gph[gk, PH_T0]
                     tau_now = tau_nom
                     if t - window >= t_ign - eps_t:
-                        a_m = sensed_mean_accel(rec, s[7] - c_cyc[0], s[8] - c_cyc[1],
-                                                s[9] - c_cyc[2], window, nupd)
+                        a_m = sensed_mean_accel(rec, s[o + 7] - c_cyc[0], s[o + 8] - c_cyc[1],
+                                                s[o + 9] - c_cyc[2], window, nupd)
                         tau_s = tau_from_dv(a_m * window, window, vexg)
                         w = 0.0
                         if rec.blend > 0.0:
                             w = min(1.0, max(0.0, 1.0 - (t - t_ign) / rec.blend))
                         tau_now = w * tau_nom + (1.0 - w) * tau_s
             t_cyc = t
-            c_cyc[0] = s[7]
-            c_cyc[1] = s[8]
-            c_cyc[2] = s[9]
+            c_cyc[0] = s[o + 7]
+            c_cyc[1] = s[o + 8]
+            c_cyc[2] = s[o + 9]
             if nupd == 0 or tgo_est >= rec.hold:
-                ok, nit = solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work)
+                ok, nit = solve(rec, lid, t, s[o:], gph, gnph, gjett, tau_now, nupd, law, law_try, work)
                 nupd += 1
                 itlast = nit
                 itmax = max(itmax, nit)
@@ -480,13 +507,13 @@ def _run(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        sax, say, saz, sq, m4 = _rk4(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid)
+        sax, say, saz, sq, m4 = step(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid, ins, W)
         nsteps += 1
         r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])  # |r| at the step end
         if atmo and zlo < Z_ATMO_TOP:
             z1 = r1 - rec.re
             if not (zlo <= z1 < zhi and (mlo <= m4 < mhi or z1 >= Z_ATMO_TOP)):
-                nsteps += _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid)
+                nsteps += _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid, ins, W)
                 zlo, zhi, mlo, mhi = _kink_bounds(rec, s_new)
                 r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
         # q and sensed acceleration at the step start (from k1); the values before
@@ -505,8 +532,8 @@ def _run(recs, i, out, traj, do_rec):
         if thrusting and kph == last_burn and tgo_now < rec.arm and rec.cut_mode == 0:
             armed += 1
             if armed == 1:
-                fb = _ev2(rec, s)
-            fc = _ev2(rec, s_new)
+                fb = _ev2o(rec, s, o)
+            fc = _ev2o(rec, s_new, o)
             if armed >= 2 and fc > fb:
                 # thesis eq 4.4: the minimum of |eps_v| is bracketed in [ta, tn] by the
                 # last three step ends (or in [t, tn] on the first armed pair); locate it
@@ -517,7 +544,7 @@ def _run(recs, i, out, traj, do_rec):
                 else:
                     t0 = t
                     s_b[:] = s
-                hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new)
+                hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new, ins, W)
                 tcut = t0 + hc
                 impulse += F * (tcut - t)  # negative when the cut-off is before t
                 if tcut < t:
@@ -545,10 +572,10 @@ def _run(recs, i, out, traj, do_rec):
             if gk == gnph - 1 and tgo_now < rec.arm:
                 # minor loop: time the cut-off from the sensed acceleration of this step
                 vexg = gph[gk, PH_VEX]
-                a_m = sensed_mean_accel(rec, s_new[7] - s[7], s_new[8] - s[8], s_new[9] - s[9],
-                                        h, 1000000000 + nsteps)
+                a_m = sensed_mean_accel(rec, s_new[o + 7] - s[o + 7], s_new[o + 8] - s[o + 8],
+                                        s_new[o + 9] - s[o + 9], h, 1000000000 + nsteps)
                 tau_e = tau_from_dv(a_m * h, h, vexg)
-                dtc = predict_cutoff(rec, s_new, tau_e, vexg)
+                dtc = predict_cutoff(rec, s_new[o:], tau_e, vexg)
                 if dtc <= dt:
                     t_cut = tn + dtc
         impulse += F * h

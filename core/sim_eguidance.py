@@ -4,7 +4,7 @@ E guidance's own run loop, for a throttled engine (thesis Sections 3.2, 4.1.2;
 chosen by :func:`core.sim.run_one`; the constant-thrust laws fly
 :func:`core.sim._run`).  It shares the flight machinery of :mod:`core.flight`:
 
-* the release drop is flown as for IGM (:func:`core.flight.rk4_step`, no thrust);
+* the release drop is flown as for IGM (:func:`core.flight.step`, no thrust);
 * from ignition, fixed-step RK4 over the state ``r, v, m`` and the
   quadratures ``int F dt`` (total impulse) and ``int F/m dt`` (eq 3.17's
   cost).  At every evaluation of the equations of motion the thrust
@@ -13,10 +13,12 @@ chosen by :func:`core.sim.run_one`; the constant-thrust laws fly
   ``F_c`` -- or, with ``eg_clip``, ``F_c`` clipped to the engine's range
   ``[min, max] x mdot g0 Isp`` -- along ``a_T``, and the mass flow
   ``F / (g0 Isp)`` at the stage's true Isp.  The mass in eq 3.40 is the
-  vehicle's: navigation is perfect in this simulator, and an accelerometer
-  with the thrust known gives it (``m = F / a``), as flight IGM senses tau;
-  the guidance's knowledge of the vehicle enters only through its stage
-  sequence (where it flies the polynomial, where it coasts);
+  vehicle's: an accelerometer with the thrust known gives it (``m = F / a``),
+  as flight IGM senses tau; the guidance's knowledge of the vehicle enters
+  only through its stage sequence (where it flies the polynomial, where it
+  coasts).  With an INS (:mod:`core.nav`) the guidance solves and commands
+  ``a_T`` from the navigated state, and the vehicle points it through the
+  attitude error (:func:`_rhs_ins`, :func:`_rk4_ins`);
 * the law is re-solved (:func:`core.eguidance.solve`) every ``upd`` seconds
   from ignition and at each ignition, not once less than ``hold`` is left;
 * events land on step boundaries: staging (stage timers, coasts; a stage's
@@ -42,6 +44,7 @@ from ._jit import jit
 from .eguidance import EG_TF, NEG, solve, thrust_accel
 from .frames import from_klm, to_klm
 from .params import (
+    LAW_IGM_THESIS,
     MAX_STAGES,
     NTRAJ,
     STATUS_DEPLETED,
@@ -52,7 +55,8 @@ from .params import (
     STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-from .flight import NS, aero_force, finish, rk4_step, traj_row
+from .flight import NS, NSI, aero_force, finish, step, traj_row
+from .nav import I_DR0, I_DV0, I_MU, I_ON, I_VRW, NI, attitude_error, ins_setup, point, rotation, sense, vrw_terms
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
 RANGE_TOL = 1e-9  # relative: a command within this of a limit is in range
@@ -128,6 +132,121 @@ def _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
+
+
+@jit
+def _rhs_ins(rec, law, t, e0, e1, e2, e3, e4, e5, m, n0, n1, n2, n3, n4, n5, burning, vex, fmin, fmax, clip,
+             ins, R):
+    """:func:`_rhs` of the truth flown on the INS, and the INS's derivatives (:mod:`core.nav`).
+
+    The guidance commands ``a_T = a(t) - g(r_nav)`` from the navigated position
+    ``n0..n2``, in the navigated frame; the vehicle points it through ``R(phi)``
+    (:func:`core.nav.point`: rotation keeps its length, so the commanded thrust
+    ``|a_T| m`` is unchanged).  Returns :func:`_rhs`'s 14 values, then the INS's
+    ``dr_nav`` (3), ``dv_nav = f_nav + g_ins(r_nav)`` (3) and ``f_nav`` (3).
+    """
+    r2 = e0 * e0 + e1 * e1 + e2 * e2
+    r = math.sqrt(r2)
+    kg = -rec.mu / (r2 * r)
+    dx, dy, dz, q, _ = aero_force(rec, e0, e1, e2, e3, e4, e5)
+    im = 1.0 / m
+    sx = dx * im
+    sy = dy * im
+    sz = dz * im
+    fc = 0.0
+    fd = 0.0
+    dm = 0.0
+    if burning:
+        cx, cy, cz = thrust_accel(t, n0, n1, n2, law, rec.mu)
+        an = math.sqrt(cx * cx + cy * cy + cz * cz)  # |R c| = |c|
+        tx, ty, tz = point(R, cx, cy, cz)
+        fc = an * m
+        fd = fc
+        if clip:
+            if fd < fmin:
+                fd = fmin
+            if fd > fmax:
+                fd = fmax
+        if an > 0.0:
+            k = fd * im / an
+            sx += k * tx
+            sy += k * ty
+            sz += k * tz
+        else:
+            fd = 0.0
+        dm = -fd / vex
+    fx, fy, fz = sense(ins, R, sx, sy, sz)
+    # the INS's gravity (core.nav.ins_gravity), written as the truth's line so that with every error zero
+    # the two are the same arithmetic (and the INS's view the truth, bit for bit)
+    rn2 = n0 * n0 + n1 * n1 + n2 * n2
+    kn = -ins[I_MU] / (rn2 * math.sqrt(rn2))
+    return (e3, e4, e5, sx + kg * e0, sy + kg * e1, sz + kg * e2, dm, fd, fd * im, fc,
+            sx, sy, sz, q, n3, n4, n5, fx + kn * n0, fy + kn * n1, fz + kn * n2, fx, fy, fz)
+
+
+@jit
+def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
+    """:func:`_rk4` with the INS beside the truth (its view in ``e[NE:]``, the layout of :mod:`core.flight`).
+
+    The attitude error at each stage's time; the velocity random walk's
+    increments added at the step's end as in :func:`core.flight._rk4_ins`.
+    """
+    seed = rec.seed
+    h2 = 0.5 * h
+    p0x, p0y, p0z = attitude_error(ins, W, seed, t)
+    p1x, p1y, p1z = attitude_error(ins, W, seed, t + h2)
+    p2x, p2y, p2z = attitude_error(ins, W, seed, t + h)
+    R0 = rotation(p0x, p0y, p0z)
+    R1 = rotation(p1x, p1y, p1z)
+    R2 = rotation(p2x, p2y, p2z)
+    o = NE
+    k1 = _rhs_ins(rec, law, t, e[0], e[1], e[2], e[3], e[4], e[5], e[6],
+                  e[o], e[o + 1], e[o + 2], e[o + 3], e[o + 4], e[o + 5], burning, vex, fmin, fmax, clip, ins, R0)
+    k2 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k1[0], e[1] + h2 * k1[1], e[2] + h2 * k1[2],
+                  e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5], e[6] + h2 * k1[6],
+                  e[o] + h2 * k1[14], e[o + 1] + h2 * k1[15], e[o + 2] + h2 * k1[16],
+                  e[o + 3] + h2 * k1[17], e[o + 4] + h2 * k1[18], e[o + 5] + h2 * k1[19],
+                  burning, vex, fmin, fmax, clip, ins, R1)
+    k3 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k2[0], e[1] + h2 * k2[1], e[2] + h2 * k2[2],
+                  e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5], e[6] + h2 * k2[6],
+                  e[o] + h2 * k2[14], e[o + 1] + h2 * k2[15], e[o + 2] + h2 * k2[16],
+                  e[o + 3] + h2 * k2[17], e[o + 4] + h2 * k2[18], e[o + 5] + h2 * k2[19],
+                  burning, vex, fmin, fmax, clip, ins, R1)
+    k4 = _rhs_ins(rec, law, t + h, e[0] + h * k3[0], e[1] + h * k3[1], e[2] + h * k3[2],
+                  e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5], e[6] + h * k3[6],
+                  e[o] + h * k3[14], e[o + 1] + h * k3[15], e[o + 2] + h * k3[16],
+                  e[o + 3] + h * k3[17], e[o + 4] + h * k3[18], e[o + 5] + h * k3[19],
+                  burning, vex, fmin, fmax, clip, ins, R2)
+    w = h / 6.0
+    for j in range(NE):
+        out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    for j in range(6):
+        out[o + j] = e[o + j] + w * (k1[14 + j] + 2.0 * k2[14 + j] + 2.0 * k3[14 + j] + k4[14 + j])
+    out[o + 6] = out[6]
+    for j in range(3):
+        out[o + 7 + j] = e[o + 7 + j] + w * (k1[20 + j] + 2.0 * k2[20 + j] + 2.0 * k3[20 + j] + k4[20 + j])
+    out[o + 10] = 0.0
+    if ins[I_VRW] != 0.0:
+        va, vb, vc, ra, rb, rc = vrw_terms(ins, W, seed, t)
+        wa, wb, wc, sa, sb, sc = vrw_terms(ins, W, seed, t + h)
+        out[o] += sa - ra - h * va
+        out[o + 1] += sb - rb - h * vb
+        out[o + 2] += sc - rc - h * vc
+        out[o + 3] += wa - va
+        out[o + 4] += wb - vb
+        out[o + 5] += wc - vc
+        out[o + 7] += wa - va
+        out[o + 8] += wb - vb
+        out[o + 9] += wc - vc
+    return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
+
+
+@jit
+def _step(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
+    """:func:`_rk4`, or :func:`_rk4_ins` with an INS (perfect navigation: :func:`_rk4` itself)."""
+    if ins[I_ON] == 0.0:
+        return _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out)
+    return _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W)
 
 
 @jit
@@ -272,7 +391,7 @@ def margin_fields(out, i, left, vex):
 
 
 @jit
-def _deplete(rec, law, t, e, h, vex, fmin, fmax, clip, m_stage0, prop, out):
+def _deplete(rec, law, t, e, h, vex, fmin, fmax, clip, m_stage0, prop, out, ins, W):
     """Length of the step from ``(t, e)`` at whose end the stage has burned ``prop`` (bisection, ~1e-10 s)."""
     lo = 0.0
     hi = h
@@ -280,12 +399,12 @@ def _deplete(rec, law, t, e, h, vex, fmin, fmax, clip, m_stage0, prop, out):
         if hi - lo <= 1e-10 * (1.0 + h):
             break
         mid = 0.5 * (lo + hi)
-        _rk4(rec, law, t, e, mid, True, vex, fmin, fmax, clip, out)
+        _step(rec, law, t, e, mid, True, vex, fmin, fmax, clip, out, ins, W)
         if m_stage0 - out[6] > prop:
             hi = mid
         else:
             lo = mid
-    _rk4(rec, law, t, e, lo, True, vex, fmin, fmax, clip, out)
+    _step(rec, law, t, e, lo, True, vex, fmin, fmax, clip, out, ins, W)
     return lo
 
 
@@ -315,6 +434,16 @@ def _stage_left(rec, ph, nph, kph, m_stage0, m):
 
 
 @jit
+def _powered_state(s, e, nav_on):
+    """The powered state ``e`` from the drop's ``s`` at ignition: r, v, m (and the INS's view, NS entries)."""
+    for j in range(7):
+        e[j] = s[j]
+    if nav_on:
+        for j in range(NS):
+            e[NE + j] = s[NS + j]
+
+
+@jit
 def run_eg(recs, i, out, traj, do_rec):
     """Simulate run ``i`` of ``recs`` with E guidance into ``out[i]``; return the number of trajectory rows."""
     rec = recs[i]
@@ -337,12 +466,23 @@ def run_eg(recs, i, out, traj, do_rec):
     law_try = np.zeros(NEG)
     tgo_last = math.nan  # time to go at the last solution
     dummy = np.zeros(1)  # no steering-law array: the drop is flown without thrust
-    s = np.zeros(NS)
-    s_new = np.zeros(NS)
+    # the INS (core.nav): its view beside the truth in the drop's state (from NS) and the powered one
+    # (from NE), the layout of core.flight; the guidance is given it (o: where it starts, 0 if perfect)
+    ins = np.empty(NI)
+    W = ins_setup(rec, ins)
+    nav_on = ins[I_ON] != 0.0
+    o = NE if nav_on else 0
+    s = np.zeros(NSI if nav_on else NS)
+    s_new = np.zeros(NSI if nav_on else NS)
     for j in range(3):
         s[j] = rec.r0[j]
         s[3 + j] = rec.v0[j]
     s[6] = rec.m0
+    if nav_on:  # the hand-over state from the carrier
+        for j in range(3):
+            s[NS + j] = rec.r0[j] + ins[I_DR0 + j]
+            s[NS + 3 + j] = rec.v0[j] + ins[I_DV0 + j]
+        s[NS + 6] = rec.m0
     dt = rec.dt
     nrec = 0
     nsteps = 0
@@ -354,8 +494,8 @@ def run_eg(recs, i, out, traj, do_rec):
     thmin = math.inf
     thmax = -math.inf
     tout = 0.0
-    e = np.zeros(NE)
-    e_new = np.zeros(NE)
+    e = np.zeros(NE + NS if nav_on else NE)
+    e_new = np.zeros(NE + NS if nav_on else NE)
     # ---- release drop (unpowered, as core.sim._run) ----------------------------
     t = -rec.drop
     if do_rec:
@@ -367,7 +507,8 @@ def run_eg(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        sax, say, saz, sq = rk4_step(rec, t, s, h, 0.0, 0.0, dummy, False, s_new)
+        sax, say, saz, sq, _ = step(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0, LAW_IGM_THESIS,
+                                    ins, W)
         s[:] = s_new
         t = tn
         nsteps += 1
@@ -377,14 +518,12 @@ def run_eg(recs, i, out, traj, do_rec):
         if do_rec:
             nrec = _record(traj, nrec, t, s, law, False, 0.0, -1.0, rec, gam)
         if math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) < rec.re:
-            for j in range(7):
-                e[j] = s[j]
+            _powered_state(s, e, nav_on)
             _end(rec, out, i, STATUS_GROUND, t, e, rec.m0, 0.0, maxq, maxa, 0, tgo_last, nsteps, math.nan,
                  fcmin, fcmax, thmin, thmax, tout, (math.nan, math.nan))
             return nrec
     t = 0.0
-    for j in range(7):
-        e[j] = s[j]
+    _powered_state(s, e, nav_on)
     m_ign = e[6]
     # ---- powered flight ---------------------------------------------------------
     kph = 0
@@ -403,6 +542,7 @@ def run_eg(recs, i, out, traj, do_rec):
             if ph[kph, PH_MDOT] > 0.0:
                 st = int(ph[kph, PH_STAGE])
                 e[6] -= rec.st_jett[st]
+                e[o + 6] = e[6]
                 jettisoned += rec.st_jett[st]
             kph += 1
             dry = False
@@ -431,7 +571,7 @@ def run_eg(recs, i, out, traj, do_rec):
         if t >= next_guid - eps_t or solve_now:
             T = tf - t
             if nupd == 0 or T >= rec.hold:
-                code = solve(t, e[0:3], e[3:6], rf, vf, tf, rec.eg_coef[0], rec.eg_coef[1], rec.eg_coef[2],
+                code = solve(t, e[o:o + 3], e[o + 3:o + 6], rf, vf, tf, rec.eg_coef[0], rec.eg_coef[1], rec.eg_coef[2],
                              gph, gnph, rec.mu, law_try)
                 nupd += 1
                 if code != 0:
@@ -446,7 +586,8 @@ def run_eg(recs, i, out, traj, do_rec):
             solve_now = False
         if ignited and do_rec and burning:
             # a second row at the ignition time, with the thrust now on (the jump of the history)
-            fdel = _rhs(rec, law, t, e[0], e[1], e[2], e[3], e[4], e[5], e[6], True, vex, fmin, fmax, clip)[7]
+            fdel = _rhs(rec, law, t, e[o], e[o + 1], e[o + 2], e[3], e[4], e[5], e[6], True, vex, fmin, fmax,
+                        clip)[7]
             nrec = _record(traj, nrec, t, e, law, True, fdel, stage, rec, gam)
         ignited = False
         if t >= rec.tmax - eps_t:
@@ -467,7 +608,7 @@ def run_eg(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
-        sax, say, saz, sq, f1, f2, f3, f4 = _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new)
+        sax, say, saz, sq, f1, f2, f3, f4 = _step(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new, ins, W)
         nsteps += 1
         if not math.isfinite(e_new[0] + e_new[1] + e_new[2] + e_new[3] + e_new[4] + e_new[5] + e_new[6]):
             _end(rec, out, i, STATUS_NONFINITE, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
@@ -476,8 +617,8 @@ def run_eg(recs, i, out, traj, do_rec):
         flameout = False
         if burning and m_stage0 - e_new[6] > rec.st_prop[stage]:
             # the stage runs dry inside this step: end the step there
-            h = _deplete(rec, law, t, e, h, vex, fmin, fmax, clip, m_stage0, rec.st_prop[stage], e_new)
-            sax, say, saz, sq, f1, f2, f3, f4 = _rk4(rec, law, t, e, h, True, vex, fmin, fmax, clip, e_new)
+            h = _deplete(rec, law, t, e, h, vex, fmin, fmax, clip, m_stage0, rec.st_prop[stage], e_new, ins, W)
+            sax, say, saz, sq, f1, f2, f3, f4 = _step(rec, law, t, e, h, True, vex, fmin, fmax, clip, e_new, ins, W)
             tn = t + h
             flameout = True
         maxq = max(maxq, sq)
@@ -495,7 +636,7 @@ def run_eg(recs, i, out, traj, do_rec):
             on = burning and not flameout
             fdel = 0.0
             if on:  # thrust delivered at this time
-                fdel = _rhs(rec, law, t, e[0], e[1], e[2], e[3], e[4], e[5], e[6], True, vex,
+                fdel = _rhs(rec, law, t, e[o], e[o + 1], e[o + 2], e[3], e[4], e[5], e[6], True, vex,
                             fmin, fmax, clip)[7]
             nrec = _record(traj, nrec, t, e, law, on, fdel, stage, rec, gam)
         if flameout:
