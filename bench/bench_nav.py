@@ -7,8 +7,9 @@ For each guidance law, the same records are flown (one thread, after compilation
   seed (campaigns/flight-igm-navigation.toml's navigation), including both noise processes;
 * ``ins, zero errors``: the INS integrated beside the truth with every error zero.
 
-The three variants are timed in turn, ``--repeats`` times; the best and the median of each are
-printed with the ratios to ``perfect`` (the issue's target: the INS adds at most 30 % to the
+The three variants are timed in turn, ``--repeats`` times, by the CPU time of this process (on a
+shared, loaded machine the wall time also counts the time slices given to others); the best and
+the median of each are printed with the ratios to ``perfect`` (the issue's target: the INS adds at most 30 % to the
 kernel time per run).  The records are the Monte Carlo nominal with the thesis's release
 dispersions drawn once (so that the runs differ), identical in every variant.
 
@@ -79,7 +80,7 @@ def main(argv=None):
     numba.set_num_threads(1)
     from core.sim import simulate_batch
 
-    print(f"kernel time per run, {a.runs} runs, best and median of {a.repeats} (machine possibly loaded: provisional)")
+    print(f"kernel CPU time per run, {a.runs} runs, best and median of {a.repeats} (machine possibly loaded: provisional)")
     print(f"{'law':<12} {'variant':<18} {'best ms/run':>12} {'median':>9} {'best ratio':>11} {'median ratio':>13} "
           f"{'ok':>5}")
     for law in a.laws.split(","):
@@ -92,9 +93,9 @@ def main(argv=None):
             oks[k] = int((simulate_batch(R[:2])["status"] >= 0).sum())  # compile
         for _ in range(a.repeats):
             for k, R in variants.items():  # interleaved: the same load on each variant
-                t0 = time.perf_counter()
+                t0 = time.process_time()  # CPU time of this process: the kernel's, whatever else the machine runs
                 o = simulate_batch(R)
-                times[k].append((time.perf_counter() - t0) / n * 1e3)
+                times[k].append((time.process_time() - t0) / n * 1e3)
                 oks[k] = int((o["status"] == 0).sum())
         b0, m0 = min(times["perfect"]), statistics.median(times["perfect"])
         for k, ts in times.items():

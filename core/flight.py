@@ -34,7 +34,7 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import rv2coe, site_axes, to_klm
 from .guidance import step_directions
-from .nav import I_ON, I_VRW, attitude_error, ins_gravity, point, rotation, sense, vrw_terms
+from .nav import I_A, I_BA, I_MUR, I_ON, I_VC, attitude_error, point, rotation, vrw_terms
 from .params import LAW_IGM_THESIS, STATUS_MISSED, STATUS_OK
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
@@ -179,35 +179,52 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
 
 @jit
 def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
-    """:func:`_rk4` of the truth with the INS integrated beside it in the same four stages.
+    """:func:`_rk4` of the truth with the INS integrated beside it in the same step.
 
     The steering law commands ``u_cmd`` in the navigated frame; the thrust lies
-    along ``u_true = R(phi) u_cmd`` (:func:`core.nav.point`), with the attitude
-    error ``phi`` at each stage's time.  At each stage the INS senses the truth's
-    specific force, ``f_nav = R^T A f_true + b_a`` (:func:`core.nav.sense`), and
-    integrates ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)`` and its
-    sensed-velocity counter ``f_nav``; the velocity random walk's increments over
-    the step are added at its end in closed form (:func:`core.nav.vrw_terms`:
-    velocity and counter ``+ N_v (W(t + h) - W(t))``, position
-    ``+ N_v int_t^(t+h) (W - W(t))``; the step's start value is carried by the
-    state).  ``s`` and ``out`` have :data:`NSI` entries (the INS's view from
-    index :data:`NS`).  With every error zero the INS's view equals the truth bit
-    for bit (the same arithmetic in the same order).
+    along ``u_true = R(phi) u_cmd`` (:func:`core.nav.point`).  The INS senses
+    the truth's specific force, ``f_nav = R^T A f_true + b_a``
+    (:func:`core.nav.sense`), and integrates ``dr_nav/dt = v_nav``,
+    ``dv_nav/dt = f_nav + g_ins(r_nav)`` and its sensed-velocity counter.
+
+    The INS's state is carried as its difference from the truth,
+    ``q = r_nav - r``, ``w = v_nav - v``::
+
+        dq/dt = w,   dw/dt = D f_true + b_a + Gam,   D = R^T A - I,
+        Gam = g_ins(r + q) - g(r) = (mu_ins / mu - 1) g(r) - mu / r^3 (q - 3 (r . q) r / r^2)
+
+    (the INS's gravity to first order about the truth's: the second-order term,
+    ``1.5 mu |q|^2 / r^4``, is 3e-6 m/s^2 at a 3 km position error, 6e-4 m/s
+    over the ascent).  This is RK4 on that equation with the truth's four stage
+    forces ``f_1 .. f_4``, summed by linearity: ``D`` is one matrix over the step
+    (``phi`` at the step's midpoint: it moves by ``b_g h``, ~1e-6 rad for a
+    tactical gyro, and the midpoint rule's error in the step's ``int R f dt`` is
+    ``~ dR/dt df/dt h^3 / 12``, ~1e-9 m/s), so::
+
+        w(t + h) = w + h/6 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h/6 sum Gam
+        q(t + h) = q + h w + h^2/6 [D (f_1 + f_2 + f_3) + 3 b_a] + h^2/6 (Gam_1 + Gam_2 + Gam_3)
+
+    with ``Gam`` taken linear over the step, ``Gam(q + w tau)`` about the step's
+    start (its stage values differ from that by ``G h^2 dw/dt``, ~1e-9 m/s^2).
+    Two matrix products a step instead of four stages of the INS's equations:
+    the INS costs a fraction of the truth's step (``bench/bench_nav.py``).  With
+    every error zero ``q`` and ``w`` stay exactly zero: the INS's view is the
+    truth, bit for bit.
+
+    The velocity random walk is not in the step: the run loops add its
+    increment over each accepted step (:func:`add_vrw`).  ``s`` and ``out`` have
+    :data:`NSI` entries (the INS's view from index :data:`NS`).
     """
-    seed = rec.seed
     h2 = 0.5 * h
-    p0x, p0y, p0z = attitude_error(ins, W, seed, t)
-    p1x, p1y, p1z = attitude_error(ins, W, seed, t + h2)
-    p2x, p2y, p2z = attitude_error(ins, W, seed, t + h)
-    R0 = rotation(p0x, p0y, p0z)
-    R1 = rotation(p1x, p1y, p1z)
-    R2 = rotation(p2x, p2y, p2z)
+    px, py, pz = attitude_error(ins, W, t + h2)
+    R = rotation(px, py, pz)
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
         cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2 = step_directions(lid, t, h, law)
-        ux0, uy0, uz0 = point(R0, cx0, cy0, cz0)
-        ux1, uy1, uz1 = point(R1, cx1, cy1, cz1)
-        ux2, uy2, uz2 = point(R2, cx2, cy2, cz2)
+        ux0, uy0, uz0 = point(R, cx0, cy0, cz0)
+        ux1, uy1, uz1 = point(R, cx1, cy1, cz1)
+        ux2, uy2, uz2 = point(R, cx2, cy2, cz2)
+    # the truth: _rk4's arithmetic
     x = s[0]
     y = s[1]
     z = s[2]
@@ -235,57 +252,119 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     out[4] = vy + w * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
     out[5] = vz + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
     out[6] = m + h * md
-    out[7] = s[7] + w * (g1 + 2.0 * g2 + 2.0 * g3 + g4)
-    out[8] = s[8] + w * (i1 + 2.0 * i2 + 2.0 * i3 + i4)
-    out[9] = s[9] + w * (j1 + 2.0 * j2 + 2.0 * j3 + j4)
+    Fwx = g1 + 2.0 * g2 + 2.0 * g3 + g4  # the sensed-force sums of the step
+    Fwy = i1 + 2.0 * i2 + 2.0 * i3 + i4
+    Fwz = j1 + 2.0 * j2 + 2.0 * j3 + j4
+    out[7] = s[7] + w * Fwx
+    out[8] = s[8] + w * Fwy
+    out[9] = s[9] + w * Fwz
     out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
-    # the INS: the same four stages on its own state, from what its accelerometers sensed
+    # the INS: D = R^T A - I over the step
+    ia = I_A
+    A0 = ins[ia]
+    A1 = ins[ia + 1]
+    A2 = ins[ia + 2]
+    A3 = ins[ia + 3]
+    A4 = ins[ia + 4]
+    A5 = ins[ia + 5]
+    A6 = ins[ia + 6]
+    A7 = ins[ia + 7]
+    A8 = ins[ia + 8]
+    d00 = R[0] * A0 + R[3] * A3 + R[6] * A6 - 1.0
+    d01 = R[0] * A1 + R[3] * A4 + R[6] * A7
+    d02 = R[0] * A2 + R[3] * A5 + R[6] * A8
+    d10 = R[1] * A0 + R[4] * A3 + R[7] * A6
+    d11 = R[1] * A1 + R[4] * A4 + R[7] * A7 - 1.0
+    d12 = R[1] * A2 + R[4] * A5 + R[7] * A8
+    d20 = R[2] * A0 + R[5] * A3 + R[8] * A6
+    d21 = R[2] * A1 + R[5] * A4 + R[8] * A7
+    d22 = R[2] * A2 + R[5] * A5 + R[8] * A8 - 1.0
+    bx = ins[I_BA]
+    by = ins[I_BA + 1]
+    bz = ins[I_BA + 2]
     o = NS
-    nx = s[o]
-    ny = s[o + 1]
-    nz = s[o + 2]
-    nvx = s[o + 3]
-    nvy = s[o + 4]
-    nvz = s[o + 5]
-    fx1, fy1, fz1 = sense(ins, R0, g1, i1, j1)
-    gx, gy, gz = ins_gravity(ins, nx, ny, nz)
-    kx1, ky1, kz1 = fx1 + gx, fy1 + gy, fz1 + gz
-    fx2, fy2, fz2 = sense(ins, R1, g2, i2, j2)
-    gx, gy, gz = ins_gravity(ins, nx + h2 * nvx, ny + h2 * nvy, nz + h2 * nvz)
-    ex2, ey2, ez2 = nvx + h2 * kx1, nvy + h2 * ky1, nvz + h2 * kz1
-    kx2, ky2, kz2 = fx2 + gx, fy2 + gy, fz2 + gz
-    fx3, fy3, fz3 = sense(ins, R1, g3, i3, j3)
-    gx, gy, gz = ins_gravity(ins, nx + h2 * ex2, ny + h2 * ey2, nz + h2 * ez2)
-    ex3, ey3, ez3 = nvx + h2 * kx2, nvy + h2 * ky2, nvz + h2 * kz2
-    kx3, ky3, kz3 = fx3 + gx, fy3 + gy, fz3 + gz
-    fx4, fy4, fz4 = sense(ins, R2, g4, i4, j4)
-    gx, gy, gz = ins_gravity(ins, nx + h * ex3, ny + h * ey3, nz + h * ez3)
-    ex4, ey4, ez4 = nvx + h * kx3, nvy + h * ky3, nvz + h * kz3
-    kx4, ky4, kz4 = fx4 + gx, fy4 + gy, fz4 + gz
-    out[o] = nx + w * (nvx + 2.0 * ex2 + 2.0 * ex3 + ex4)
-    out[o + 1] = ny + w * (nvy + 2.0 * ey2 + 2.0 * ey3 + ey4)
-    out[o + 2] = nz + w * (nvz + 2.0 * ez2 + 2.0 * ez3 + ez4)
-    out[o + 3] = nvx + w * (kx1 + 2.0 * kx2 + 2.0 * kx3 + kx4)
-    out[o + 4] = nvy + w * (ky1 + 2.0 * ky2 + 2.0 * ky3 + ky4)
-    out[o + 5] = nvz + w * (kz1 + 2.0 * kz2 + 2.0 * kz3 + kz4)
+    qx = s[o] - x
+    qy = s[o + 1] - y
+    qz = s[o + 2] - z
+    wx = s[o + 3] - vx
+    wy = s[o + 4] - vy
+    wz = s[o + 5] - vz
+    # Gam(q + w tau) = Gam0 + Gam1 tau, about the step's start
+    ir2 = 1.0 / (x * x + y * y + z * z)
+    kg = ((d1 - g1) * x + (e1 - i1) * y + (f1 - j1) * z) * ir2  # -mu / r^3
+    mur = ins[I_MUR]
+    cq = 3.0 * (x * qx + y * qy + z * qz) * ir2
+    cw = 3.0 * (x * wx + y * wy + z * wz) * ir2
+    G0x = mur * (d1 - g1) + kg * (qx - cq * x)
+    G0y = mur * (e1 - i1) + kg * (qy - cq * y)
+    G0z = mur * (f1 - j1) + kg * (qz - cq * z)
+    G1x = kg * (wx - cw * x)
+    G1y = kg * (wy - cw * y)
+    G1z = kg * (wz - cw * z)
+    # D (f1 + 2 f2 + 2 f3 + f4) and D (f1 + f2 + f3)
+    Fqx = g1 + g2 + g3
+    Fqy = i1 + i2 + i3
+    Fqz = j1 + j2 + j3
+    DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
+    DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
+    DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
+    DQx = d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * bx
+    DQy = d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * by
+    DQz = d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * bz
+    # stage Gam: Gam0 (1), Gam0 + Gam1 h/2 (2, 3), Gam0 + Gam1 h (4)
+    hw = h * w
+    out[o] = out[0] + (qx + h * wx + hw * (DQx + 3.0 * G0x + h * G1x))
+    out[o + 1] = out[1] + (qy + h * wy + hw * (DQy + 3.0 * G0y + h * G1y))
+    out[o + 2] = out[2] + (qz + h * wz + hw * (DQz + 3.0 * G0z + h * G1z))
+    out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * G0x + 3.0 * h * G1x))
+    out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * G0y + 3.0 * h * G1y))
+    out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * G0z + 3.0 * h * G1z))
     out[o + 6] = out[6]
-    out[o + 7] = s[o + 7] + w * (fx1 + 2.0 * fx2 + 2.0 * fx3 + fx4)
-    out[o + 8] = s[o + 8] + w * (fy1 + 2.0 * fy2 + 2.0 * fy3 + fy4)
-    out[o + 9] = s[o + 9] + w * (fz1 + 2.0 * fz2 + 2.0 * fz3 + fz4)
+    out[o + 7] = out[7] + ((s[o + 7] - s[7]) + w * DWx)
+    out[o + 8] = out[8] + ((s[o + 8] - s[8]) + w * DWy)
+    out[o + 9] = out[9] + ((s[o + 9] - s[9]) + w * DWz)
     out[o + 10] = 0.0
-    if ins[I_VRW] != 0.0:
-        va, vb, vc, ra, rb, rc = vrw_terms(ins, W, seed, t)
-        wa, wb, wc, sa, sb, sc = vrw_terms(ins, W, seed, t + h)
-        out[o] += sa - ra - h * va
-        out[o + 1] += sb - rb - h * vb
-        out[o + 2] += sc - rc - h * vc
-        out[o + 3] += wa - va
-        out[o + 4] += wb - vb
-        out[o + 5] += wc - vc
-        out[o + 7] += wa - va
-        out[o + 8] += wb - vb
-        out[o + 9] += wc - vc
     return g1, i1, j1, q1, _m4
+
+
+@jit
+def add_vrw(ins, W, t0, t1, s, o):
+    """Add the velocity random walk's increment over ``[t0, t1]`` to the INS's view in ``s`` (from ``s[o]``).
+
+    Velocity and sensed-velocity counter ``+ N_v (W(t1) - W(t0))``, position
+    ``+ N_v int_t0^t1 (W - W(t0))`` (:func:`core.nav.vrw_terms`: exact for the
+    interpolated walk; the value at ``t0`` is already in the state).  The run loops
+    call it after every accepted step of a noisy INS, whatever took the step
+    (plain, split at kinks, cut off inside it).
+    """
+    c = I_VC
+    if ins[c] == t0:  # the previous step's end
+        va = ins[c + 1]
+        vb = ins[c + 2]
+        vc = ins[c + 3]
+        ra = ins[c + 4]
+        rb = ins[c + 5]
+        rc = ins[c + 6]
+    else:
+        va, vb, vc, ra, rb, rc = vrw_terms(ins, W, t0)
+    wa, wb, wc, sa, sb, sc = vrw_terms(ins, W, t1)
+    ins[c] = t1
+    ins[c + 1] = wa
+    ins[c + 2] = wb
+    ins[c + 3] = wc
+    ins[c + 4] = sa
+    ins[c + 5] = sb
+    ins[c + 6] = sc
+    h = t1 - t0
+    s[o] += sa - ra - h * va
+    s[o + 1] += sb - rb - h * vb
+    s[o + 2] += sc - rc - h * vc
+    s[o + 3] += wa - va
+    s[o + 4] += wb - vb
+    s[o + 5] += wc - vc
+    s[o + 7] += wa - va
+    s[o + 8] += wb - vb
+    s[o + 9] += wc - vc
 
 
 @jit

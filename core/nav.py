@@ -35,18 +35,24 @@ unit: the axes do not turn with the vehicle's pitch).
 * **Navigated state**: integrated from the hand-over state
   ``r0 + dr0, v0 + dv0`` with the INS's own inverse-square gravity,
   ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)``, in the same
-  RK4 stages as the truth (:mod:`core.sim`).
+  RK4 step as the truth (:func:`core.flight._rk4_ins`: carried as its
+  difference from the truth, with the attitude error at the step's midpoint
+  and the INS's gravity to first order about the truth's; the run loops of
+  :mod:`core.sim` and :mod:`core.sim_eguidance`).
 
 Noise processes: ``W_a`` and the accelerometer's white noise (velocity random
 walk ``N_v`` m/s/sqrt(s): ``delta v = N_v W_v``) are Wiener processes sampled at
 nodes every :data:`NOISE_DT` seconds from the release and linearly
 interpolated between them (a node's value has exactly the variance ``N^2 tau``;
 between nodes the interpolation drops the Brownian bridge, at most
-``N^2 NOISE_DT / 4``).  The velocity random walk enters the INS's outputs in
-closed form (:func:`vrw_terms`): ``+ N_v W_v(tau)`` on the velocity and the
-sensed-velocity counter, ``+ N_v int_0^tau W_v`` on the position (exact for the
-interpolated ``W_v``); the gravity feedback of that position noise (~mm) is left
-out.  Every draw comes from the run's seed through the counter-based generator
+``N^2 NOISE_DT / 4``).  The velocity random walk is added to the INS's state
+after each accepted step in closed form (:func:`core.flight.add_vrw` with
+:func:`vrw_terms`): ``+ N_v (W_v(t1) - W_v(t0))`` on the velocity and the
+sensed-velocity counter, ``+ N_v int_t0^t1 (W_v - W_v(t0))`` on the position
+(exact for the interpolated ``W_v``).  The nodes are generated as the flight
+goes (:func:`fill_to`, called by the run loops before a step that needs new
+ones) and read without a branch (without noise the look-ups read two zero
+nodes).  Every draw comes from the run's seed through the counter-based generator
 (:mod:`core.rng`), at fixed counters per error component and per node, so a
 run replays bit-identically and one component's draw does not depend on the
 others' sigmas.
@@ -65,11 +71,13 @@ from ._jit import jit
 from .params import NAV_NFIX, NAV_NSIG
 from .rng import normal_pair
 
-#: spacing of the noise processes' nodes, s (from the release)
-NOISE_DT = 1.0
+#: spacing of the noise processes' nodes, s (from the release): the guidance's cycle (2 s for flight IGM);
+#: the walks' content above 0.25 Hz is left out (their values at the nodes are exact)
+NOISE_DT = 2.0
 #: counters of the run's constant draws and of the noise nodes (core.rng: disjoint from the sensor model's)
 CONST_COUNTER = 1 << 39
 NOISE_COUNTER = 1 << 40
+DRAW_ALL = (1 << 10) - 1  # the nav_draw mask that draws every source
 
 # ---- layout of the per-run INS parameter array (``ins``, float64, :data:`NI` entries) -----------
 I_ON = 0  # 1.0: an INS (the guidance flies on the navigated state); 0.0: perfect navigation
@@ -86,7 +94,9 @@ I_T0 = 28  # release time, s from ignition (-drop)
 I_NFILL = 29  # noise nodes generated so far
 I_NMAX = 30  # capacity of the node array
 I_NOISE = 31  # 1.0 if either random walk is non-zero
-NI = 32
+I_MUR = 32  # mu_ins / mu - 1 (the INS's gravity against the truth's)
+I_VC = 33  # 7: the velocity random walk's terms at one time (time, then vrw_terms), cached by core.flight.add_vrw
+NI = 40
 
 # ---- layout of the noise node array (``W``, shape (nodes, NW)) ------------------------------------
 W_A = 0  # 3: N_a W_a at the node, rad
@@ -95,7 +105,7 @@ W_I = 6  # 3: N_v int_0^tau W_v, m
 NW = 9
 
 # ---- the record's navigation fields -------------------------------------------------------------
-#: ``nav_sigma`` (1-sigma, SI): what each entry scales
+#: ``nav_sigma`` (1-sigma, SI): what each entry scales; also the bit of each source in the ``nav_draw`` mask
 SIG_TILT, SIG_HEADING, SIG_GYRO, SIG_ARW, SIG_ACC_BIAS, SIG_ACC_SCALE, SIG_ACC_MIS, SIG_VRW, SIG_DR0, SIG_DV0 = range(10)
 NSIG = NAV_NSIG
 #: ``nav_fixed`` (SI): phi0 (3), b_g (3), b_a (3), k_a (3), M off-diagonals xy, xz, yx, yz, zx, zy (6), dr0 (3), dv0 (3)
@@ -116,21 +126,26 @@ def constant_errors(fixed, sigma, draw, seed, out):
 
     ``out[j] = fixed[j] + sigma[COMP_SIGMA[j]] n_j`` with ``n_j`` the standard
     normal at counter ``CONST_COUNTER + j // 2`` of the run's seed (the two
-    outputs of one Box-Muller pair serve components ``2p`` and ``2p + 1``); no
-    draw when ``draw`` is 0 (the fixed values alone).
+    outputs of one Box-Muller pair serve components ``2p`` and ``2p + 1``), for
+    the components whose source is drawn: bit ``COMP_SIGMA[j]`` of the mask
+    ``draw`` (bit ``k`` draws the errors scaled by ``sigma[k]``; 0: the fixed
+    values alone).  A component's draw does not depend on which others are drawn.
     """
     for j in range(NFIX):
         out[j] = fixed[j]
     if draw == 0:
         return
     for p in range(NFIX // 2):
-        n0, n1 = normal_pair(seed, CONST_COUNTER + p)
-        s0 = sigma[_COMP_SIGMA[2 * p]]
-        s1 = sigma[_COMP_SIGMA[2 * p + 1]]
-        if s0 != 0.0:
-            out[2 * p] += s0 * n0
-        if s1 != 0.0:
-            out[2 * p + 1] += s1 * n1
+        k0 = _COMP_SIGMA[2 * p]
+        k1 = _COMP_SIGMA[2 * p + 1]
+        d0 = (draw >> k0) & 1 != 0 and sigma[k0] != 0.0
+        d1 = (draw >> k1) & 1 != 0 and sigma[k1] != 0.0
+        if d0 or d1:
+            n0, n1 = normal_pair(seed, CONST_COUNTER + p)
+            if d0:
+                out[2 * p] += sigma[k0] * n0
+            if d1:
+                out[2 * p + 1] += sigma[k1] * n1
 
 
 @jit
@@ -156,28 +171,40 @@ def ins_setup(rec, ins):
     for q in range(6):
         i, j = MIS_IJ[q]
         ins[I_A + 3 * i + j] = c[FX_MIS + q]
-    draw = rec.nav_draw != 0
-    ins[I_ARW] = rec.nav_sigma[SIG_ARW] if draw else 0.0
-    ins[I_VRW] = rec.nav_sigma[SIG_VRW] if draw else 0.0
+    ins[I_ARW] = rec.nav_sigma[SIG_ARW] if (rec.nav_draw >> SIG_ARW) & 1 != 0 else 0.0
+    ins[I_VRW] = rec.nav_sigma[SIG_VRW] if (rec.nav_draw >> SIG_VRW) & 1 != 0 else 0.0
     ins[I_MU] = rec.nav_mu
+    ins[I_MUR] = rec.nav_mu / rec.mu - 1.0
     ins[I_T0] = -rec.drop
     noisy = ins[I_ARW] != 0.0 or ins[I_VRW] != 0.0
     ins[I_NOISE] = 1.0 if noisy else 0.0
-    n = int(math.ceil((rec.tmax + rec.drop) / NOISE_DT)) + 3 if noisy else 1
+    # without noise two zero nodes: every look-up reads zeros (branch-free, :func:`attitude_error`)
+    n = int(math.ceil((rec.tmax + rec.drop) / NOISE_DT)) + 3 if noisy else 2
     W = np.empty((n, NW))
     for j in range(NW):
         W[0, j] = 0.0
-    ins[I_NFILL] = 1.0
+        W[1, j] = 0.0
+    ins[I_NFILL] = 1.0 if noisy else 2.0
     ins[I_NMAX] = n
+    ins[I_VC] = math.nan
     return W
 
 
 @jit
-def _fill(ins, W, seed, k):
-    """Generate the noise nodes up to index ``k`` (at most the array's last)."""
+def fill_to(ins, W, seed, t):
+    """Generate the noise nodes the look-ups up to time ``t`` (s from ignition) need; return the time
+    (s from ignition) up to which the nodes are filled.
+
+    The run loops call it before a step that ends beyond the returned time:
+    :func:`attitude_error` and :func:`vrw_terms` read the nodes without a check.
+    Nodes are generated in order from the run's seed, so the values do not
+    depend on when they are asked for.
+    """
+    n = W.shape[0]
+    k = int(max(t - ins[I_T0], 0.0) / NOISE_DT) + 2
+    if k > n - 1:
+        k = n - 1
     nf = int(ins[I_NFILL])
-    if k >= W.shape[0]:
-        k = W.shape[0] - 1
     sq = math.sqrt(NOISE_DT)
     na = ins[I_ARW] * sq
     nv = ins[I_VRW] * sq
@@ -196,67 +223,48 @@ def _fill(ins, W, seed, k):
             W[j, W_I + i] = W[j - 1, W_I + i] + 0.5 * NOISE_DT * (W[j - 1, W_V + i] + W[j, W_V + i])
     if k + 1 > nf:
         ins[I_NFILL] = k + 1
+        nf = k + 1
+    if nf >= n:
+        return math.inf  # every node: the walks hold their last value beyond
+    return ins[I_T0] + (nf - 2) * NOISE_DT
 
 
 @jit
-def _node(ins, W, seed, tau):
-    """Node index ``k`` and fraction ``x`` in [0, 1] of ``tau`` (s from the release), nodes filled.
+def _node(ins, W, tau):
+    """Node index ``k`` and fraction ``x`` in [0, 1] of ``tau`` (s from the release), without a branch.
 
-    Before the release the walks are zero (``k = 0, x = 0``); past the last node
-    they hold its value.
+    Before the release the walks are zero (``k = 0, x = 0``); past the last
+    node they hold its value; without noise (two zero nodes) always ``k = 0``.
     """
-    if tau <= 0.0:
-        return 0, 0.0
-    q = tau / NOISE_DT
-    k = int(q)
-    if k + 1 >= W.shape[0]:
-        k = W.shape[0] - 2
-        if k < 0:
-            return 0, 0.0
-        if k + 1 >= int(ins[I_NFILL]):
-            _fill(ins, W, seed, k + 1)
-        return k, 1.0
-    if k + 1 >= int(ins[I_NFILL]):
-        _fill(ins, W, seed, k + 1)
-    return k, q - k
+    q = max(tau, 0.0) * (1.0 / NOISE_DT)
+    k = min(int(q), W.shape[0] - 2)
+    return k, min(q - k, 1.0)
 
 
 @jit
-def attitude_error(ins, W, seed, t):
-    """Attitude error ``phi`` (rad, 3) at time ``t`` (s from ignition): ``phi0 + b_g tau + N_a W_a(tau)``."""
+def attitude_error(ins, W, t):
+    """Attitude error ``phi`` (rad, 3) at time ``t`` (s from ignition): ``phi0 + b_g tau + N_a W_a(tau)``.
+
+    The nodes up to ``t`` must be filled (:func:`fill_to`).
+    """
     tau = t - ins[I_T0]
-    px = ins[I_PHI0] + ins[I_BG] * tau
-    py = ins[I_PHI0 + 1] + ins[I_BG + 1] * tau
-    pz = ins[I_PHI0 + 2] + ins[I_BG + 2] * tau
-    if ins[I_ARW] != 0.0:
-        k, x = _node(ins, W, seed, tau)
-        if x > 0.0:
-            y = 1.0 - x
-            px += y * W[k, W_A] + x * W[k + 1, W_A]
-            py += y * W[k, W_A + 1] + x * W[k + 1, W_A + 1]
-            pz += y * W[k, W_A + 2] + x * W[k + 1, W_A + 2]
-        else:
-            px += W[k, W_A]
-            py += W[k, W_A + 1]
-            pz += W[k, W_A + 2]
-    return px, py, pz
+    k, x = _node(ins, W, tau)
+    return (ins[I_PHI0] + ins[I_BG] * tau + (W[k, W_A] + x * (W[k + 1, W_A] - W[k, W_A])),
+            ins[I_PHI0 + 1] + ins[I_BG + 1] * tau + (W[k, W_A + 1] + x * (W[k + 1, W_A + 1] - W[k, W_A + 1])),
+            ins[I_PHI0 + 2] + ins[I_BG + 2] * tau + (W[k, W_A + 2] + x * (W[k + 1, W_A + 2] - W[k, W_A + 2])))
 
 
 @jit
-def vrw_terms(ins, W, seed, t):
-    """Velocity-random-walk terms of the INS's outputs at ``t`` (s from ignition).
+def vrw_terms(ins, W, t):
+    """Velocity-random-walk terms of the INS's outputs at ``t`` (s from ignition; nodes filled: :func:`fill_to`).
 
     Returns ``(dvx, dvy, dvz, drx, dry, drz)``: ``N_v W_v(tau)`` (m/s, added to the
     navigated velocity and to the sensed-velocity counter) and its time integral
     ``N_v int_0^tau W_v`` (m, added to the navigated position), exact for the
     linearly interpolated ``W_v``.
     """
-    if ins[I_VRW] == 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     tau = t - ins[I_T0]
-    k, x = _node(ins, W, seed, tau)
-    if x == 0.0:
-        return (W[k, W_V], W[k, W_V + 1], W[k, W_V + 2], W[k, W_I], W[k, W_I + 1], W[k, W_I + 2])
+    k, x = _node(ins, W, tau)
     h = 0.5 * x * NOISE_DT
     a0 = W[k, W_V]
     a1 = W[k, W_V + 1]
@@ -267,7 +275,7 @@ def vrw_terms(ins, W, seed, t):
     return (w0, w1, w2, W[k, W_I] + h * (a0 + w0), W[k, W_I + 1] + h * (a1 + w1), W[k, W_I + 2] + h * (a2 + w2))
 
 
-@jit
+@jit(inline="always")
 def rotation(px, py, pz):
     """Rotation matrix ``R`` (row-major, 9 values) of the rotation vector ``phi`` (rad).
 
@@ -296,7 +304,7 @@ def rotation(px, py, pz):
             bxz - a * py, byz + a * px, r22)
 
 
-@jit
+@jit(inline="always")
 def point(R, ux, uy, uz):
     """True thrust direction ``R u_cmd`` of a command ``u_cmd`` in the navigated frame."""
     return (R[0] * ux + R[1] * uy + R[2] * uz,

@@ -119,7 +119,7 @@ RUN_DTYPE = np.dtype(
         ("eg_clip", "i8"),  # 1: the engine clips the commanded thrust to its range; 0: flies it as commanded
         # --- navigation (core.nav): the INS the guidance flies on ---------------------------------------
         ("nav_on", "i8"),  # 1: an INS (guidance on the navigated state); 0: perfect navigation
-        ("nav_draw", "i8"),  # 1: draw the INS's random errors from the run's seed; 0: the fixed values only
+        ("nav_draw", "i8"),  # mask: bit k draws the INS's errors of source k (core.nav SIG_*) from the seed; 0: none
         ("nav_sigma", "f8", (NAV_NSIG,)),  # 1-sigma of the INS's random errors, SI (core.nav SIG_*)
         ("nav_fixed", "f8", (NAV_NFIX,)),  # fixed INS errors, SI (core.nav FX_*), added to the draws
         ("nav_mu", "f8"),  # the INS's gravity model: gravitational parameter, m^3/s^2

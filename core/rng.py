@@ -49,7 +49,8 @@ def normal(seed, counter):
 def normal_pair(seed, counter):
     """Two independent standard normal deviates from ``(seed, counter)`` (both Box-Muller outputs).
 
-    The first equals :func:`normal` ``(seed, counter)``.
+    The first equals :func:`normal` ``(seed, counter)``.  (Marsaglia's polar method,
+    without trigonometry, measured four times slower here: its rejection loop.)
     """
     u1 = uniform(seed, 2 * counter)
     u2 = uniform(seed, 2 * counter + 1)

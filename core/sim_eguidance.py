@@ -55,8 +55,8 @@ from .params import (
     STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-from .flight import NS, NSI, aero_force, finish, step, traj_row
-from .nav import I_DR0, I_DV0, I_MU, I_ON, I_VRW, NI, attitude_error, ins_setup, point, rotation, sense, vrw_terms
+from .flight import NS, NSI, add_vrw, aero_force, finish, step, traj_row
+from .nav import I_DR0, I_DV0, I_MU, I_NOISE, I_ON, NI, attitude_error, fill_to, ins_setup, point, rotation, sense
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
 RANGE_TOL = 1e-9  # relative: a command within this of a limit is in range
@@ -188,35 +188,30 @@ def _rhs_ins(rec, law, t, e0, e1, e2, e3, e4, e5, m, n0, n1, n2, n3, n4, n5, bur
 def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     """:func:`_rk4` with the INS beside the truth (its view in ``e[NE:]``, the layout of :mod:`core.flight`).
 
-    The attitude error at each stage's time; the velocity random walk's
-    increments added at the step's end as in :func:`core.flight._rk4_ins`.
+    The attitude error at the step's midpoint; the velocity random walk is added by
+    the run loop after each accepted step (:func:`core.flight.add_vrw`).
     """
-    seed = rec.seed
     h2 = 0.5 * h
-    p0x, p0y, p0z = attitude_error(ins, W, seed, t)
-    p1x, p1y, p1z = attitude_error(ins, W, seed, t + h2)
-    p2x, p2y, p2z = attitude_error(ins, W, seed, t + h)
-    R0 = rotation(p0x, p0y, p0z)
-    R1 = rotation(p1x, p1y, p1z)
-    R2 = rotation(p2x, p2y, p2z)
+    px, py, pz = attitude_error(ins, W, t + h2)  # at the step's midpoint (core.flight._rk4_ins)
+    R = rotation(px, py, pz)
     o = NE
     k1 = _rhs_ins(rec, law, t, e[0], e[1], e[2], e[3], e[4], e[5], e[6],
-                  e[o], e[o + 1], e[o + 2], e[o + 3], e[o + 4], e[o + 5], burning, vex, fmin, fmax, clip, ins, R0)
+                  e[o], e[o + 1], e[o + 2], e[o + 3], e[o + 4], e[o + 5], burning, vex, fmin, fmax, clip, ins, R)
     k2 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k1[0], e[1] + h2 * k1[1], e[2] + h2 * k1[2],
                   e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5], e[6] + h2 * k1[6],
                   e[o] + h2 * k1[14], e[o + 1] + h2 * k1[15], e[o + 2] + h2 * k1[16],
                   e[o + 3] + h2 * k1[17], e[o + 4] + h2 * k1[18], e[o + 5] + h2 * k1[19],
-                  burning, vex, fmin, fmax, clip, ins, R1)
+                  burning, vex, fmin, fmax, clip, ins, R)
     k3 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k2[0], e[1] + h2 * k2[1], e[2] + h2 * k2[2],
                   e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5], e[6] + h2 * k2[6],
                   e[o] + h2 * k2[14], e[o + 1] + h2 * k2[15], e[o + 2] + h2 * k2[16],
                   e[o + 3] + h2 * k2[17], e[o + 4] + h2 * k2[18], e[o + 5] + h2 * k2[19],
-                  burning, vex, fmin, fmax, clip, ins, R1)
+                  burning, vex, fmin, fmax, clip, ins, R)
     k4 = _rhs_ins(rec, law, t + h, e[0] + h * k3[0], e[1] + h * k3[1], e[2] + h * k3[2],
                   e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5], e[6] + h * k3[6],
                   e[o] + h * k3[14], e[o + 1] + h * k3[15], e[o + 2] + h * k3[16],
                   e[o + 3] + h * k3[17], e[o + 4] + h * k3[18], e[o + 5] + h * k3[19],
-                  burning, vex, fmin, fmax, clip, ins, R2)
+                  burning, vex, fmin, fmax, clip, ins, R)
     w = h / 6.0
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
@@ -226,18 +221,6 @@ def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     for j in range(3):
         out[o + 7 + j] = e[o + 7 + j] + w * (k1[20 + j] + 2.0 * k2[20 + j] + 2.0 * k3[20 + j] + k4[20 + j])
     out[o + 10] = 0.0
-    if ins[I_VRW] != 0.0:
-        va, vb, vc, ra, rb, rc = vrw_terms(ins, W, seed, t)
-        wa, wb, wc, sa, sb, sc = vrw_terms(ins, W, seed, t + h)
-        out[o] += sa - ra - h * va
-        out[o + 1] += sb - rb - h * vb
-        out[o + 2] += sc - rc - h * vc
-        out[o + 3] += wa - va
-        out[o + 4] += wb - vb
-        out[o + 5] += wc - vc
-        out[o + 7] += wa - va
-        out[o + 8] += wb - vb
-        out[o + 9] += wc - vc
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
 
 
@@ -472,6 +455,8 @@ def run_eg(recs, i, out, traj, do_rec):
     W = ins_setup(rec, ins)
     nav_on = ins[I_ON] != 0.0
     o = NE if nav_on else 0
+    horizon = fill_to(ins, W, rec.seed, -rec.drop) if nav_on else math.inf  # noise nodes filled up to here
+    noisy = ins[I_NOISE] != 0.0  # the velocity random walk is added after each accepted step (add_vrw)
     s = np.zeros(NSI if nav_on else NS)
     s_new = np.zeros(NSI if nav_on else NS)
     for j in range(3):
@@ -507,8 +492,12 @@ def run_eg(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
+        if t + h >= horizon:
+            horizon = fill_to(ins, W, rec.seed, t + h)
         sax, say, saz, sq, _ = step(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0, LAW_IGM_THESIS,
                                     ins, W)
+        if noisy:
+            add_vrw(ins, W, t, tn, s_new, NS)
         s[:] = s_new
         t = tn
         nsteps += 1
@@ -608,6 +597,8 @@ def run_eg(recs, i, out, traj, do_rec):
         else:
             h = dt
             tn = t + dt
+        if t + h >= horizon:
+            horizon = fill_to(ins, W, rec.seed, t + h)
         sax, say, saz, sq, f1, f2, f3, f4 = _step(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new, ins, W)
         nsteps += 1
         if not math.isfinite(e_new[0] + e_new[1] + e_new[2] + e_new[3] + e_new[4] + e_new[5] + e_new[6]):
@@ -621,6 +612,8 @@ def run_eg(recs, i, out, traj, do_rec):
             sax, say, saz, sq, f1, f2, f3, f4 = _step(rec, law, t, e, h, True, vex, fmin, fmax, clip, e_new, ins, W)
             tn = t + h
             flameout = True
+        if noisy:
+            add_vrw(ins, W, t, tn, e_new, NE)
         maxq = max(maxq, sq)
         maxa = max(maxa, math.sqrt(sax * sax + say * say + saz * saz))
         if burning and h > 0.0:

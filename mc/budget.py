@@ -71,7 +71,8 @@ class GroupCampaign(Campaign):
     """
 
     budget_group: object = None
-    flown: tuple = ()
+    flown: tuple = ()  # the dispersions drawn
+    ins_draws: tuple = ()  # the INS's sources drawn (1-sigma keys)
 
     def sample(self):
         values, seeds = super().sample()
@@ -87,7 +88,7 @@ class GroupCampaign(Campaign):
 
     def manifest_fields(self):
         return {**super().manifest_fields(), "budget_group": self.budget_group,
-                "budget_dispersions": list(self.flown)}
+                "budget_dispersions": list(self.flown), "budget_ins_draws": list(self.ins_draws)}
 
 
 def _scenario_with(camp, extra):
@@ -103,16 +104,23 @@ def _scenario_with(camp, extra):
 
 def members(camp):
     """The family of a campaign: ``[(name, directory, GroupCampaign)]``, the all-together member first."""
+    from .navigation import ins_groups
+
     groups = budget_groups(camp.dispersions, camp.scenario)
     order = camp.budget.get("groups") or list(groups)
     base = {f.name: getattr(camp, f.name) for f in dataclasses.fields(Campaign)}
-    out = [("all", ".", GroupCampaign(**base, budget_group=None, flown=tuple(d.name for d in camp.dispersions)))]
+    nav = camp.scenario.data["navigation"]
+    out = [("all", ".", GroupCampaign(**base, budget_group=None, flown=tuple(d.name for d in camp.dispersions),
+                                      ins_draws=tuple(k for ks in ins_groups(nav).values() for k in ks)))]
     nav = camp.scenario.data["navigation"]
     for g in order:
         fields = dict(base)
-        if nav["model"] == "ins" and nav["draw"] and g != nav["group"]:
-            fields["scenario"], fields["overrides"] = _scenario_with(camp, {"navigation.draw": False})
-        out.append((g, f"{SUBDIR}/{g}", GroupCampaign(**fields, budget_group=g, flown=tuple(groups[g]))))
+        disp = tuple(n for n in groups[g] if not n.startswith("ins:"))
+        draw = [n[4:] for n in groups[g] if n.startswith("ins:")]
+        if nav["model"] == "ins" and nav["draw"] and draw != nav["draw"]:
+            # the INS draws only this group's sources (none: its fixed errors alone)
+            fields["scenario"], fields["overrides"] = _scenario_with(camp, {"navigation.draw": draw or False})
+        out.append((g, f"{SUBDIR}/{g}", GroupCampaign(**fields, budget_group=g, flown=disp, ins_draws=tuple(draw))))
     return out
 
 
@@ -140,8 +148,8 @@ class BudgetResult:
 def _family(camp, mem, outputs):
     return {"campaign_name": camp.name, "campaign_file": camp.file, "campaign_sha256": camp.sha256,
             "seed": camp.seed, "n_runs": camp.runs, "outputs": outputs,
-            "members": [{"name": n, "dir": d, "group": c.budget_group, "dispersions": list(c.flown)}
-                        for n, d, c in mem]}
+            "members": [{"name": n, "dir": d, "group": c.budget_group, "dispersions": list(c.flown),
+                         "ins_draws": list(c.ins_draws)} for n, d, c in mem]}
 
 
 def run_budget(campaign, out, runs=None, seed=None, jobs=None, resume=False, quiet=True, backend="local",
@@ -256,7 +264,7 @@ def budget_table(out):
             p, s3, mu = _stats(ok[o].to_numpy(dtype=float) if o in ok else np.array([]), x0)
             row = {"output": o, "unit": unit, "row": "all" if m["group"] is None else "group",
                    "name": "all together" if m["group"] is None else m["name"],
-                   "dispersions": ", ".join(m["dispersions"]) or "(the INS's draws)",
+                   "dispersions": ", ".join(m["dispersions"] + [f"INS {k}" for k in m.get("ins_draws", [])]),
                    "runs": len(dset.runs), "ok": len(ok), "p99865_abs_dev": p, "three_sigma": s3, "mean_dev": mu}
             (grp.append(row) if m["group"] is not None else None)
             rows.append(row)

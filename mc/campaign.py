@@ -587,19 +587,18 @@ _GROUP_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
 def budget_groups(dispersions, scenario):
     """The error-budget groups a campaign's runs carry, in order of first appearance.
 
-    Returns ``{group: [dispersion names]}``: each dispersion's ``group`` (an
-    ungrouped dispersion is a group of its own, named after it), and the INS's
-    own random draws (``navigation.group`` of the scenario, when it draws
-    anything; its list may be empty).
+    Returns ``{group: [members]}``: each dispersion's name under its ``group``
+    (an ungrouped dispersion is a group of its own, named after it), and the
+    INS's own random draws (:mod:`mc.navigation`) as ``"ins:<1-sigma key>"``
+    under the group ``navigation.group`` gives that source (default ``"navigation"``).
     """
-    from .navigation import draws_anything
+    from .navigation import ins_groups
 
     groups = {}
     for d in dispersions:
         groups.setdefault(d.group if d.group is not None else d.name, []).append(d.name)
-    nav = scenario.data["navigation"]
-    if draws_anything(nav):
-        groups.setdefault(nav["group"], [])
+    for g, keys in ins_groups(scenario.data["navigation"]).items():
+        groups.setdefault(g, []).extend("ins:" + k for k in keys)
     return groups
 
 

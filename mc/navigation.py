@@ -5,8 +5,11 @@
     [navigation]
     model = "ins"                  # "perfect" (default: the guidance knows the true state) | "ins"
     grade = "tactical"             # optional: the 1-sigma figures of [navigation.grades.tactical]
-    draw = true                    # draw the INS's random errors from each run's seed (default true)
-    group = "navigation"           # error-budget group of those draws (mc budget; default "navigation")
+    draw = true                    # draw the INS's random errors from each run's seed (default true;
+                                   # false: the fixed errors alone; or an array of the 1-sigma keys to draw)
+    group = "navigation"           # error-budget group of those draws (mc budget; default "navigation"),
+                                   # or a table by 1-sigma key, e.g. { gyro_bias_deg_h = "gyro",
+                                   # default = "navigation" }
     gravity_mu_m3_s2 = 3.986004418e14  # the INS's gravity model (default: environment.mu_m3_s2)
     # 1-sigma figures per axis (>= 0); given here they override the grade's
     alignment_tilt_mrad = 0.3      # transfer alignment: about the horizontal x and z axes at release
@@ -130,11 +133,31 @@ def validate(file, table, mu_env):
         sigma.update(grades[grade])
     sigma.update(_sigmas(file, "navigation", {k: table[k] for k in SIGMA_KEYS if k in table}))
     draw = table.get("draw", True)
-    if not isinstance(draw, bool):
-        raise InputError(file, "navigation.draw", f"must be true or false, got {draw!r}")
+    if isinstance(draw, bool):
+        draw = list(SIGMA_KEYS) if draw else []
+    elif isinstance(draw, list) and all(isinstance(k, str) for k in draw):
+        for k in draw:
+            if k not in SIGMA_KEYS:
+                raise InputError(file, "navigation.draw", f"{k!r} is not a 1-sigma key (allowed: {', '.join(SIGMA_KEYS)})")
+        draw = [k for k in SIGMA_KEYS if k in draw]
+    else:
+        raise InputError(file, "navigation.draw", f"must be true, false or an array of 1-sigma keys, got {draw!r}")
     group = table.get("group", "navigation")
-    if not isinstance(group, str) or not _GROUP_RE.match(group):
-        raise InputError(file, "navigation.group", f"must be a group name (letters, digits, _ . -), got {group!r}")
+    groups_of = {}
+    if isinstance(group, dict):
+        default = "navigation"
+        for k, g in group.items():
+            if k not in SIGMA_KEYS and k != "default":
+                raise InputError(file, f"navigation.group.{k}", f"unknown key (allowed: default, {', '.join(SIGMA_KEYS)})")
+            if not isinstance(g, str) or not _GROUP_RE.match(g):
+                raise InputError(file, f"navigation.group.{k}", f"must be a group name (letters, digits, _ . -), got {g!r}")
+        default = group.get("default", default)
+        groups_of = {k: group.get(k, default) for k in SIGMA_KEYS}
+    elif isinstance(group, str) and _GROUP_RE.match(group):
+        groups_of = {k: group for k in SIGMA_KEYS}
+    else:
+        raise InputError(file, "navigation.group", "must be a group name (letters, digits, _ . -) or a table of them "
+                                                   f"by 1-sigma key, got {group!r}")
     mu = _num(file, "navigation.gravity_mu_m3_s2", table.get("gravity_mu_m3_s2", mu_env), "pos")
     fixed_t = table.get("fixed", {})
     if not isinstance(fixed_t, dict):
@@ -152,7 +175,7 @@ def validate(file, table, mu_env):
     for k in fixed_t:
         if k not in FIXED_KEYS:
             raise InputError(file, f"navigation.fixed.{k}", f"unknown key (allowed: {', '.join(FIXED_KEYS)})")
-    return {"model": model, "grade": grade, "draw": draw, "group": group, "gravity_mu_m3_s2": mu,
+    return {"model": model, "grade": grade, "draw": draw, "group": groups_of, "gravity_mu_m3_s2": mu,
             "sigma": sigma, "fixed": fixed, "grades": grades}
 
 
@@ -199,7 +222,7 @@ def fill_records(R, nav, P, seeded):
         return
     n = len(R)
     R["nav_on"] = 1
-    R["nav_draw"] = 1 if (nav["draw"] and seeded) else 0
+    R["nav_draw"] = sum(1 << SIGMA_KEYS[k][0] for k in nav["draw"]) if seeded else 0
     sig = np.zeros((n, len(SIGMA_KEYS)))
     for k, (j, f, _, _) in SIGMA_KEYS.items():
         sig[:, j] = P[f"navigation.{k}"] * f
@@ -212,6 +235,12 @@ def fill_records(R, nav, P, seeded):
     R["nav_mu"] = P["navigation.gravity_mu_m3_s2"]
 
 
-def draws_anything(nav):
-    """True if the INS draws random errors in a campaign's runs (an INS, ``draw``, some sigma > 0)."""
-    return nav["model"] == "ins" and nav["draw"] and any(v > 0 for v in nav["sigma"].values())
+def ins_groups(nav):
+    """The error-budget groups of the INS's own draws: ``{group: [1-sigma keys]}`` (sources drawn, sigma > 0)."""
+    out = {}
+    if nav["model"] != "ins":
+        return out
+    for k in nav["draw"]:
+        if nav["sigma"][k] > 0:
+            out.setdefault(nav["group"][k], []).append(k)
+    return out

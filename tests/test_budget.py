@@ -187,3 +187,56 @@ def test_budget_on_a_dask_local_cluster_is_bit_identical(family, tmp_path):
     for m in ("", "budget/propulsion", "budget/mass", "budget/vx0"):
         assert _runs(tmp_path / "dask" / m).equals(_runs(out / m))
     assert res.table.equals(pd.read_parquet(out / "budget" / "table.parquet"))
+
+
+INS_CAMPAIGN = f"""schema_version = 1
+name = "budget-ins"
+scenario = "{NOMINAL}"
+runs = 6
+seed = 3
+sampling = "random"
+chunk_size = 6
+
+[overrides]
+"guidance.law" = "igm-flight"
+"guidance.update_period_s" = 2.0
+"guidance.hold_time_to_go_s" = 1.0
+"guidance.cutoff" = "predicted"
+"navigation.model" = "ins"
+"navigation.grade" = "navigation"
+"navigation.alignment_heading_mrad" = 2.0
+"navigation.handover_velocity_m_s" = 0.075
+"navigation.group" = {{ alignment_heading_mrad = "heading", gyro_bias_deg_h = "gyro", default = "ins-rest" }}
+
+[[dispersion]]
+name = "isp"
+paths = ["vehicle.stage[1].isp_s", "vehicle.stage[2].isp_s"]
+distribution = {{ dist = "normal", mean = 400.0, sigma = 2.0 }}
+group = "propulsion"
+"""
+
+
+def test_the_ins_sources_split_among_groups(tmp_path, capsys):
+    p = tmp_path / "ins.toml"
+    p.write_text(INS_CAMPAIGN)
+    out = tmp_path / "fam"
+    assert main(["budget", str(p), "--out", str(out), "--quiet"]) == 0
+    fam = json.loads((out / "budget" / "family.json").read_text())
+    assert [m["name"] for m in fam["members"]] == ["all", "propulsion", "heading", "gyro", "ins-rest"]
+    nav_err = ["nav_err_rk", "nav_err_rl", "nav_err_rm", "nav_err_vk", "nav_err_vl", "nav_err_vm"]
+    allr = _runs(out)
+    # the INS drew nothing for the propulsion group: the navigated state is the truth
+    r = _runs(out / "budget" / "propulsion")
+    assert (r[nav_err] == 0.0).all().all() and (allr[nav_err] != 0.0).any().any()
+    man = json.loads((out / "budget" / "gyro" / "manifest.json").read_text())
+    assert man["overrides"]["navigation.draw"] == ["gyro_bias_deg_h"] and man["budget_ins_draws"] == ["gyro_bias_deg_h"]
+    rest = json.loads((out / "budget" / "ins-rest" / "manifest.json").read_text())["budget_ins_draws"]
+    assert "alignment_heading_mrad" not in rest and "gyro_bias_deg_h" not in rest and "accel_bias_micro_g" in rest
+    # heading alone: a rotation about the vertical tilts the burn out of the plane, ~ psi x dV (docs)
+    h = _runs(out / "budget" / "heading")
+    assert (h["nav_err_vm"].abs() > 1.0).any() and (h["eps_rl"].abs() < 1e4).all()
+    assert main(["rerun", str(out / "budget" / "gyro"), "--run", "2", "--json"]) == 0
+    assert '"reproduced": true' in capsys.readouterr().out
+    t = pd.read_csv(out / "budget" / "table.csv")
+    v = t[t["output"] == "eps_vm"].set_index("name")["three_sigma"]
+    assert v["heading"] > v["propulsion"]

@@ -34,7 +34,7 @@ def _skew(p):
     return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
 
 
-def _record(sigma=None, fixed=None, draw=1, seed=42, tmax=300.0, drop=0.0, mu=3.986004418e14):
+def _record(sigma=None, fixed=None, draw=nav.DRAW_ALL, seed=42, tmax=300.0, drop=0.0, mu=3.986004418e14):
     r = np.zeros(1, RUN_DTYPE)
     r["nav_on"] = 1
     r["nav_draw"] = draw
@@ -47,12 +47,19 @@ def _record(sigma=None, fixed=None, draw=1, seed=42, tmax=300.0, drop=0.0, mu=3.
     return r
 
 
-def test_normal_pair_matches_the_reference_and_normal():
+def test_normal_pair_matches_the_reference_and_is_normal():
+    from scipy import stats
+
     for seed, c in ((0, 0), (123456789, 17), (2 ** 62 + 5, nav.NOISE_COUNTER + 999)):
         a, b = rng.normal_pair(seed, c)
         ra, rb = _normal_pair(seed, c)
         assert a == pytest.approx(ra, rel=1e-14, abs=1e-15) and b == pytest.approx(rb, rel=1e-14, abs=1e-15)
         assert a == rng.normal(seed, c)
+    x = np.array([rng.normal_pair(99, c) for c in range(40000)])
+    for col in (x[:, 0], x[:, 1], x.ravel()):
+        assert stats.kstest(col, "norm").pvalue > 1e-3
+    assert abs(np.corrcoef(x[:, 0], x[:, 1])[0, 1]) < 5 / math.sqrt(40000)
+    assert abs(np.corrcoef(x[:-1, 0], x[1:, 0])[0, 1]) < 5 / math.sqrt(40000)
 
 
 @pytest.mark.parametrize("phi", [(1e-3, -2e-3, 5e-4), (3e-3, 4e-3, -6e-3), (0.2, -0.1, 0.3), (0.0, 0.0, 0.0),
@@ -97,22 +104,26 @@ def test_constant_errors_are_fixed_plus_sigma_times_the_seeded_normals():
     fixed = np.linspace(-1, 1, nav.NFIX) * 1e-3
     out = np.empty(nav.NFIX)
     for seed in (1, 987654321):
-        nav.constant_errors(fixed, sigma, 1, seed, out)
+        nav.constant_errors(fixed, sigma, nav.DRAW_ALL, seed, out)
         for j in range(nav.NFIX):
             n = _normal_pair(seed, nav.CONST_COUNTER + j // 2)[j % 2]
             assert out[j] == pytest.approx(fixed[j] + sigma[nav.COMP_SIGMA[j]] * n, rel=1e-13, abs=1e-18)
     nav.constant_errors(fixed, sigma, 0, 1, out)
     assert np.array_equal(out, fixed)
-    # one source's draws do not depend on the other sources' sigmas
+    # one source's draws do not depend on the other sources' sigmas, nor on which sources are drawn
     s2 = sigma.copy()
     s2[nav.SIG_GYRO] = 0.0
     o2 = np.empty(nav.NFIX)
-    nav.constant_errors(fixed, s2, 1, 1, o2)
-    nav.constant_errors(fixed, sigma, 1, 1, out)
+    nav.constant_errors(fixed, s2, nav.DRAW_ALL, 1, o2)
+    nav.constant_errors(fixed, sigma, nav.DRAW_ALL, 1, out)
     gyro = slice(nav.FX_BG, nav.FX_BG + 3)
     keep = np.ones(nav.NFIX, bool)
     keep[gyro] = False
     assert np.array_equal(o2[keep], out[keep]) and np.array_equal(o2[gyro], fixed[gyro])
+    for src in range(nav.NSIG):
+        nav.constant_errors(fixed, sigma, 1 << src, 1, o2)
+        mine = np.array([k == src for k in nav.COMP_SIGMA])
+        assert np.array_equal(o2[mine], out[mine]) and np.array_equal(o2[~mine], fixed[~mine])
 
 
 def test_ins_setup_maps_the_record():
@@ -127,14 +138,14 @@ def test_ins_setup_maps_the_record():
     assert np.array_equal(np.diag(A), 1.0 + fixed[9:12])
     assert A[0, 1] == fixed[12] and A[2, 1] == fixed[17]
     assert np.array_equal(ins[nav.I_DR0:nav.I_DR0 + 3], fixed[18:21])
-    assert ins[nav.I_NOISE] == 0.0 and W.shape == (1, nav.NW)
+    assert ins[nav.I_NOISE] == 0.0 and W.shape == (2, nav.NW) and not W.any()
     # perfect navigation: nothing
     r["nav_on"] = 0
     nav.ins_setup(r[0], ins)
     assert not ins.any()
 
 
-def _walks(seed, arw, vrw, taus, drop=0.0):
+def _walks(seed, arw, vrw, taus, drop=0.0, incremental=False):
     sigma = np.zeros(nav.NSIG)
     sigma[nav.SIG_ARW] = arw
     sigma[nav.SIG_VRW] = vrw
@@ -142,8 +153,14 @@ def _walks(seed, arw, vrw, taus, drop=0.0):
     ins = np.zeros(nav.NI)
     W = nav.ins_setup(r[0], ins)
     t0 = -drop
-    phi = np.array([nav.attitude_error(ins, W, seed, t0 + tau) for tau in taus])
-    v = np.array([nav.vrw_terms(ins, W, seed, t0 + tau) for tau in taus])
+    if incremental:
+        for tau in sorted(taus):
+            if t0 + tau >= nav.fill_to(ins, W, seed, t0 + tau - 3.0):
+                nav.fill_to(ins, W, seed, t0 + tau)
+    else:
+        nav.fill_to(ins, W, seed, t0 + max(taus))
+    phi = np.array([nav.attitude_error(ins, W, t0 + tau) for tau in taus])
+    v = np.array([nav.vrw_terms(ins, W, t0 + tau) for tau in taus])
     return phi, v
 
 
@@ -185,9 +202,12 @@ def test_walks_are_piecewise_linear_and_their_integral_exact():
         integ = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(fine) * (v[1:, i] + v[:-1, i]))])
         assert np.allclose(v[:, 3 + i], integ, rtol=0, atol=1e-14)
     assert np.array_equal(phi[0], [0.0, 0.0, 0.0]) and np.array_equal(v[0], np.zeros(6))
-    # the same run asked in another order gives the same values (counter-based, lazily generated)
-    phi2, v2 = _walks(seed, 1e-4, 2e-3, fine[::-1], drop=drop)
-    assert np.array_equal(phi2[::-1], phi) and np.array_equal(v2[::-1], v)
+    # the nodes generated as the flight goes (the run loops' fill_to) are the same as all at once
+    phi2, v2 = _walks(seed, 1e-4, 2e-3, fine, drop=drop, incremental=True)
+    assert np.array_equal(phi2, phi) and np.array_equal(v2, v)
+    # without noise the look-ups read zeros
+    p0, v0 = _walks(seed, 0.0, 0.0, fine, drop=drop)
+    assert not p0.any() and not v0.any()
 
 
 def test_attitude_error_is_alignment_plus_drift():
@@ -197,8 +217,9 @@ def test_attitude_error_is_alignment_plus_drift():
     r = _record(fixed=fixed, drop=5.0)
     ins = np.zeros(nav.NI)
     W = nav.ins_setup(r[0], ins)
+    assert nav.fill_to(ins, W, 42, 0.0) == np.inf  # no noise: nothing to generate
     for t in (-5.0, 0.0, 123.4):
-        assert np.allclose(nav.attitude_error(ins, W, 42, t), fixed[0:3] + fixed[3:6] * (t + 5.0), rtol=1e-15)
+        assert np.allclose(nav.attitude_error(ins, W, t), fixed[0:3] + fixed[3:6] * (t + 5.0), rtol=1e-15)
 
 
 def test_ins_gravity():

@@ -64,7 +64,7 @@ def test_ins_records_in_si_from_the_grade_and_the_section(tmp_path):
                             'accel_bias_micro_g = { x = 50.0 }\naccel_misalignment_mrad = { zx = 0.4 }\n')
     sc = load_scenario(p)
     R = sc.records(3, seeds=[4, 5, 6])
-    assert (R["nav_on"] == 1).all() and (R["nav_draw"] == 1).all()
+    assert (R["nav_on"] == 1).all() and (R["nav_draw"] == nav.DRAW_ALL).all()
     s = R["nav_sigma"][0]
     assert s[nav.SIG_GYRO] == pytest.approx(math.radians(1.0) / 3600.0, rel=1e-15)  # the section's, not the grade's 3
     assert s[nav.SIG_ARW] == pytest.approx(math.radians(0.15) / 60.0, rel=1e-15)  # deg/sqrt(h) -> rad/sqrt(s)
@@ -80,6 +80,8 @@ def test_ins_records_in_si_from_the_grade_and_the_section(tmp_path):
     assert sc.records(1)["nav_draw"][0] == 0
     p2 = _scenario(tmp_path, 'model = "ins"\ngrade = "tactical"\ndraw = false\n')
     assert load_scenario(p2).records(2, seeds=[1, 2])["nav_draw"].sum() == 0
+    p3 = _scenario(tmp_path, 'model = "ins"\ngrade = "tactical"\ndraw = ["gyro_bias_deg_h", "handover_position_m"]\n')
+    assert (load_scenario(p3).records(2, seeds=[1, 2])["nav_draw"] == (1 << nav.SIG_GYRO) | (1 << nav.SIG_DR0)).all()
     # every navigation parameter is a path
     P = sc.parameters()
     for k in ("navigation.gyro_bias_deg_h", "navigation.fixed.accel_bias_micro_g.z",
@@ -100,6 +102,10 @@ def test_ins_records_in_si_from_the_grade_and_the_section(tmp_path):
      "unknown component"),
     ('model = "ins"\ngroup = ""\n', "navigation.group", "must be a group name"),
     ('model = "ins"\ngravity_mu_m3_s2 = 0.0\n', "navigation.gravity_mu_m3_s2", "must be > 0"),
+    ('model = "ins"\ndraw = ["gyro"]\n', "navigation.draw", "'gyro' is not a 1-sigma key"),
+    ('model = "ins"\ndraw = 1\n', "navigation.draw", "must be true, false or an array"),
+    ('model = "ins"\ngroup = { gyro = "g" }\n', "navigation.group.gyro", "unknown key"),
+    ('model = "ins"\ngroup = { gyro_bias_deg_h = "" }\n', "navigation.group.gyro_bias_deg_h", "must be a group name"),
 ])
 def test_bad_navigation_section(tmp_path, capsys, nav_text, key, text):
     p = _scenario(tmp_path, nav_text)
@@ -162,10 +168,24 @@ def test_groups_of_a_campaign():
     from mc.campaign import budget_groups, parse_campaign
 
     c = parse_campaign(GOOD, "good.toml")
-    assert budget_groups(c.dispersions, c.scenario) == {"propulsion": ["isp"], "navigation": ["abx"]}
+    ins = ["ins:" + k for k in ("alignment_tilt_mrad", "alignment_heading_mrad", "gyro_bias_deg_h",
+                                "angle_random_walk_deg_rt_h", "accel_bias_micro_g", "accel_scale_factor_ppm",
+                                "accel_misalignment_mrad", "velocity_random_walk_m_s_rt_h", "handover_position_m",
+                                "handover_velocity_m_s")]
+    assert budget_groups(c.dispersions, c.scenario) == {"propulsion": ["isp"], "navigation": ["abx"] + ins}
     # the INS's draws form its group even when no dispersion carries it; an ungrouped dispersion is its own
     c = parse_campaign(GOOD.replace('group = "navigation"\n', "").replace('group = "propulsion"', ""), "g.toml")
-    assert budget_groups(c.dispersions, c.scenario) == {"isp": ["isp"], "abx": ["abx"], "navigation": []}
+    assert budget_groups(c.dispersions, c.scenario) == {"isp": ["isp"], "abx": ["abx"], "navigation": ins}
+    # the INS's sources split among groups; a source of zero sigma, or not drawn, is in none
+    c = parse_campaign(GOOD.replace('"navigation.handover_position_m" = 7.5',
+                                    '"navigation.handover_position_m" = 0.0\n"navigation.group" = '
+                                    '{ alignment_heading_mrad = "heading", gyro_bias_deg_h = "gyro", '
+                                    'default = "rest" }\n"navigation.draw" = ["alignment_heading_mrad", '
+                                    '"gyro_bias_deg_h", "accel_bias_micro_g", "handover_position_m"]'), "g.toml")
+    assert budget_groups(c.dispersions, c.scenario) == {"propulsion": ["isp"], "navigation": ["abx"],
+                                                        "heading": ["ins:alignment_heading_mrad"],
+                                                        "gyro": ["ins:gyro_bias_deg_h"],
+                                                        "rest": ["ins:accel_bias_micro_g"]}
     assert [i.get("group") for i in parse_campaign(GOOD, "good.toml").inputs()] == ["propulsion"] * 2 + ["navigation"]
     assert "group" not in parse_campaign(GOOD.replace('group = "propulsion"', ""), "g.toml").inputs()[0]
 
