@@ -327,7 +327,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     return g1, i1, j1, q1, _m4
 
 
-@jit
+@jit(inline="always")
 def add_vrw(ins, W, t0, t1, s, o):
     """Add the velocity random walk's increment over ``[t0, t1]`` to the INS's view in ``s`` (from ``s[o]``).
 

@@ -229,7 +229,7 @@ def fill_to(ins, W, seed, t):
     return ins[I_T0] + (nf - 2) * NOISE_DT
 
 
-@jit
+@jit(inline="always")
 def _node(ins, W, tau):
     """Node index ``k`` and fraction ``x`` in [0, 1] of ``tau`` (s from the release), without a branch.
 
@@ -241,7 +241,7 @@ def _node(ins, W, tau):
     return k, min(q - k, 1.0)
 
 
-@jit
+@jit(inline="always")
 def attitude_error(ins, W, t):
     """Attitude error ``phi`` (rad, 3) at time ``t`` (s from ignition): ``phi0 + b_g tau + N_a W_a(tau)``.
 
@@ -254,7 +254,7 @@ def attitude_error(ins, W, t):
             ins[I_PHI0 + 2] + ins[I_BG + 2] * tau + (W[k, W_A + 2] + x * (W[k + 1, W_A + 2] - W[k, W_A + 2])))
 
 
-@jit
+@jit(inline="always")
 def vrw_terms(ins, W, t):
     """Velocity-random-walk terms of the INS's outputs at ``t`` (s from ignition; nodes filled: :func:`fill_to`).
 

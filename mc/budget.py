@@ -152,7 +152,7 @@ def _family(camp, mem, outputs):
                          "ins_draws": list(c.ins_draws)} for n, d, c in mem]}
 
 
-def run_budget(campaign, out, runs=None, seed=None, jobs=None, resume=False, quiet=True, backend="local",
+def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, quiet=True, backend="local",
                scheduler=None, task_runs=None, echo=None):
     """Fly (or resume) a campaign's error-budget family into ``out`` and write its table.
 
@@ -167,13 +167,22 @@ def run_budget(campaign, out, runs=None, seed=None, jobs=None, resume=False, qui
         A member stopped; the finished parts are kept (``resume=True`` completes the family).
     """
     from . import dataset as ds
-    from .engine import _resolve_backend, check_out_dir, run_campaign
+    from . import jobs as jobs_mod
+    from .engine import _is_auto, _resolve_backend, _resolve_jobs, check_out_dir, run_campaign
+    from .sampling import METHODS
 
     out = Path(out)
-    _resolve_backend(backend, scheduler, jobs)
+    auto = _is_auto(jobs)
+    _resolve_backend(backend, scheduler, None if auto else jobs)
+    if not auto:
+        jobs = _resolve_jobs(jobs)
     camp = campaign if isinstance(campaign, Campaign) else load_campaign(campaign, runs=runs, seed=seed)
     if isinstance(campaign, Campaign) and (runs is not None or seed is not None):
         camp = parse_campaign(camp.text, camp.file, runs=runs, seed=seed)
+    if METHODS[camp.sampling].design:
+        raise InputError(camp.file, "sampling", f"mc budget flies random, lhs or sobol samples; "
+                                                f"sampling = {camp.sampling!r} is a design (its points are not a "
+                                                f"sample of the dispersions, and a group alone would change it)")
     mem = members(camp)
     outputs = outputs_of(camp)
     fam_path = out / SUBDIR / FAMILY
@@ -200,7 +209,7 @@ def run_budget(campaign, out, runs=None, seed=None, jobs=None, resume=False, qui
         warm_kernels()
         ev = threading.Event()
         ev.set()
-        session = DaskSession.connect(None, jobs or 1, ev)
+        session = DaskSession.connect(None, jobs_mod.cores() if auto else jobs, ev)
         scheduler, jobs = session.client, None
     results = []
     try:

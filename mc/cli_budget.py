@@ -1,6 +1,6 @@
 """Sub-command ``budget`` of ``python -m mc`` (a plugin of :mod:`mc.cli`).
 
-budget CAMPAIGN.toml --out DIR [--runs N] [--jobs N] [--seed S] [--resume] [--quiet]
+budget CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] [--quiet]
                      [--backend local|dask] [--scheduler ADDRESS]
     Fly the campaign all together into DIR and each error-budget group alone
     into DIR/budget/GROUP (same run ids and seeds; see :mod:`mc.budget`), then
@@ -19,9 +19,10 @@ def register(sub):
     r.add_argument("campaign", help="campaign TOML file (dispersions may carry group = \"...\")")
     r.add_argument("--out", required=True, metavar="DIR", help="directory of the dataset family (created)")
     r.add_argument("--runs", type=int, metavar="N", help="number of runs (overrides the file)")
-    r.add_argument("--jobs", type=int, default=None, metavar="N",
-                   help="worker processes (default 1; -1: all cores); with --backend dask and no --scheduler, "
-                        "the workers of the local cluster")
+    r.add_argument("--jobs", default="auto", metavar="N|auto",
+                   help="worker processes, as for mc run (auto, the default: decided for each member of the "
+                        "family; -1: all cores); with --backend dask and no --scheduler, the workers of the "
+                        "local cluster")
     r.add_argument("--seed", type=int, metavar="S", help="campaign seed (overrides the file)")
     r.add_argument("--resume", action="store_true", help="finish an interrupted family in DIR")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -31,13 +32,20 @@ def register(sub):
 
 
 def cmd_budget(args):
+    import warnings
+
     from .budget import format_table, run_budget
+    from .campaign import DomainWarning
+    from .cli_campaign import _print_warning
     from .engine import CampaignInterrupted
 
     try:
-        res = run_budget(args.campaign, args.out, runs=args.runs, seed=args.seed, jobs=args.jobs,
-                         resume=args.resume, quiet=args.quiet, backend=args.backend, scheduler=args.scheduler,
-                         echo=print)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", DomainWarning)
+            warnings.showwarning = _print_warning  # one line each, as mc run
+            res = run_budget(args.campaign, args.out, runs=args.runs, seed=args.seed, jobs=args.jobs,
+                             resume=args.resume, quiet=args.quiet, backend=args.backend,
+                             scheduler=args.scheduler, echo=print)
     except CampaignInterrupted as e:
         print(f"error: {e}", file=sys.stderr)
         return 130 if str(e).startswith("interrupted") else 1

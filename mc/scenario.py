@@ -412,6 +412,9 @@ def parameter_domain(path, target="truth"):
     ``target`` is ``"truth"`` or ``"guidance"`` (the guidance's knowledge, checked by
     ``[guidance.knowledge]``'s rules).  The same objects as in :data:`SECTIONS`.
     """
+    if navigation.is_path(path):  # the INS's (mc.navigation): a 1-sigma figure, a fixed error, its gravity
+        key = path.split(".")[1]
+        return ANY if key == "fixed" else POSITIVE if key == "gravity_mu_m3_s2" else NONNEG
     m = _STAGE_RE.match(path)
     if m:
         sec, key = ("stage" if target != "guidance" else "knowledge_stage"), m.group(2)

@@ -191,3 +191,59 @@ def test_draws_replay_bit_identically_and_differ_between_runs():
     R2 = R.copy()
     R2["nav_draw"] = 0
     assert not np.any([simulate_batch(R2)[k] for k in NAV_ERR])
+
+
+def _cross(a):
+    """The matrix [a x] (a x b = [a x] b)."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def test_navigation_grade_insertion_3_sigma_is_the_first_order_prediction():
+    """A navigation-grade INS under transfer alignment, every source drawn (noise too), nothing else dispersed:
+    the true insertion velocity errors' 3 sigma per klm axis against first-order covariance propagation.
+
+    The guidance flies the navigated state onto the target, so the truth ends off by minus the navigation
+    error; to first order that error (navigation notes) is::
+
+        dv = -int phi x f dt + (A - I) dV + b_a T + dv0 + N_v W_v(T),
+        phi(t) = phi0 + b_g t + N_a W_a(t),   int phi x f = phi0 x dV + b_g x J + int N_a W_a x f,
+
+    with ``dV = int f dt``, ``J = int t f dt = T dV - int dV dt`` and, for the angle random walk,
+    ``int W_a x f dt = -int (dV(T) - dV(s)) x dW_a(s)``: its covariance is ``N_a^2 int [G(s) x][G(s) x]^T ds``,
+    ``G(s) = dV(T) - dV(s)``.  The covariance of ``dv`` is the sum over the independent sources of the
+    scenario's 1-sigma figures, evaluated with numpy quadrature on the nominal flight's time history.
+    """
+    ov = {"navigation.grade": "navigation", "navigation.alignment_tilt_mrad": 0.1,
+          "navigation.alignment_heading_mrad": 1.0, "navigation.handover_position_m": 5.0,
+          "navigation.handover_velocity_m_s": 0.05}
+    n = 300
+    R = _ins_records("igm-flight", n=n, **ov)
+    out = simulate_batch(R)
+    ok = out["status"] == 0
+    assert ok.all()
+    nominal = _ins_records("igm-flight", fixed=np.zeros(nav.NFIX), **ov)
+    nominal["nav_draw"] = 0
+    o, t, dV = _history(nominal[0])
+    T = t[-1] - t[0]
+    D = dV[-1]
+    J = T * D - np.sum(0.5 * np.diff(t)[:, None] * (dV[1:] + dV[:-1]), axis=0)
+    s = R["nav_sigma"][0]
+    sig_t, sig_h = s[nav.SIG_TILT], s[nav.SIG_HEADING]
+    C = _cross(D) @ np.diag([sig_t ** 2, sig_h ** 2, sig_t ** 2]) @ _cross(D).T  # alignment (heading about y)
+    C += s[nav.SIG_GYRO] ** 2 * _cross(J) @ _cross(J).T
+    G = D[None, :] - dV
+    GG = np.array([_cross(g) @ _cross(g).T for g in G])
+    C += s[nav.SIG_ARW] ** 2 * np.sum(0.5 * np.diff(t)[:, None, None] * (GG[1:] + GG[:-1]), axis=0)
+    C += np.diag(s[nav.SIG_ACC_SCALE] ** 2 * D ** 2 + s[nav.SIG_ACC_MIS] ** 2 * (D @ D - D ** 2))
+    C += (s[nav.SIG_ACC_BIAS] ** 2 * T ** 2 + s[nav.SIG_VRW] ** 2 * T + s[nav.SIG_DV0] ** 2) * np.eye(3)
+    gam = math.atan2(o["rx"], o["ry"])
+    Q = np.array([to_klm(gam, *e) for e in np.eye(3)]).T  # xyz -> klm
+    pred = 3.0 * np.sqrt(np.diag(Q @ C @ Q.T))
+    got = 3.0 * np.array([np.std(out[k][ok], ddof=1) for k in ("eps_vk", "eps_vl", "eps_vm")])
+    nav3 = 3.0 * np.array([np.std(out[k][ok], ddof=1) for k in ("nav_err_vk", "nav_err_vl", "nav_err_vm")])
+    # heading 1 mrad x ~7.6 km/s: the out-of-plane line dominates (~23 m/s at 3 sigma); the in-plane ones are
+    # the tilt's (~2 m/s); the guidance's own error (~0.02 m/s 1 sigma) and the gravity feedback (~2 %) are
+    # below the sampling error of a 3 sigma from 300 runs (~4 % 1 sigma)
+    assert pred[2] > 5 * max(pred[0], pred[1]) > 5.0
+    assert np.all(np.abs(got / pred - 1.0) < 0.15), (got, pred)
+    assert np.all(np.abs(nav3 / pred - 1.0) < 0.15), (nav3, pred)
