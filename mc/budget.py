@@ -12,20 +12,24 @@ for ``mc run``)::
 
 **Groups.** Each ``[[dispersion]]`` may carry ``group = "..."``; an ungrouped
 dispersion is a group of its own (named after it).  The INS's own random
-draws (alignment, sensor errors, noise, hand-over: :mod:`core.nav`) are the
-group ``navigation.group`` of the scenario (default ``"navigation"``), joined by
-any dispersion carrying the same name.  ``[budget] groups = [...]`` fixes the
+draws (alignment, sensor errors, noise, hand-over: :mod:`core.nav`) join the
+groups ``navigation.group`` of the scenario gives them: one name for every
+source (default ``"navigation"``) or a table by 1-sigma key with a ``default``
+(:func:`mc.navigation.ins_groups`).  ``[budget] groups = [...]`` fixes the
 order of the table (every name must be carried by something).
 
 **A group alone** is the same campaign -- same run ids, seeds, sample table --
 with every column of the other groups' dispersions replaced by its nominal
 (the scenario's value at that path: a dispersion whose mean differs from the
 nominal, as the thesis's Isp N(405, 5) about 400 s, shows its offset in its own
-group), and with the INS's draws off (``navigation.draw = false``, an override
-stored in the manifest, so ``mc rerun`` reproduces a member's run) unless the
-group is the INS's.  With random or LHS sampling a group's draws are the
-all-together ones (they depend only on the seed, the dispersion's name and the
-run id); the replacement keeps that true for Sobol' too.
+group), and with the INS drawing only the group's own sources
+(``navigation.draw = [...]``, or ``false`` for none: an override stored in the
+manifest, so ``mc rerun`` reproduces a member's run).  A source's draws do not
+depend on which others are drawn (:func:`core.nav.constant_errors`), so each
+group's draws are the all-together ones.  With random or LHS sampling a group's
+dispersion draws are the all-together ones too (they depend only on the seed,
+the dispersion's name and the run id); the replacement keeps that true for
+Sobol'.  Design samplings (grid, sobol-indices, morris) are refused.
 
 **The table** (:func:`budget_table`), per output and member, over the
 successful runs: the 99.865th percentile of ``|x - x_nominal|`` (``x_nominal``:

@@ -412,6 +412,8 @@ def generic(df, index=True, missing="not available"):
             fmt = integer
         elif pd.api.types.is_numeric_dtype(s):
             fmt = Scale(s.to_numpy(dtype=float), unit)
+            if unit:  # the header gives the unit the cells are printed in (27.79 km, not [m])
+                name = name[:name.rfind("[")] + f"[{fmt.unit}]"
         else:
             fmt = None
         numeric = fmt is not None
