@@ -200,3 +200,25 @@ def test_units_of_navigation_paths():
     assert unit_of("navigation.gyro_bias_deg_h") == "deg/h"
     assert unit_of("navigation.accel_scale_factor_ppm") == "ppm"
     assert unit_of("release.velocity_m_s.x") == "m/s" and unit_of("sensor.bias_m_s2.x") == "m/s^2"
+
+
+def test_a_sigma_dispersed_below_zero_makes_invalid_input_runs(tmp_path, capsys):
+    """A 1-sigma figure is >= 0: runs that draw a negative one are invalid_input rows, not flown."""
+    import pandas as pd
+
+    from core.params import STATUS, STATUS_INVALID
+
+    text = GOOD.replace("runs = 4", "runs = 40").replace(
+        'path = "navigation.fixed.accel_bias_micro_g.x"', 'path = "navigation.gyro_bias_deg_h"').replace(
+        "mean = 0.0, sigma = 100.0", "mean = 1.0, sigma = 1.0")
+    f = tmp_path / "neg.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    assert "navigation.gyro_bias_deg_h" in capsys.readouterr().err  # the campaign's domain warning
+    runs = pd.read_parquet(out / "runs")
+    drawn = runs["navigation.gyro_bias_deg_h"].to_numpy()
+    bad = (runs["status"] == STATUS[STATUS_INVALID]).to_numpy()
+    assert bad.any() and (~bad).any()
+    assert np.array_equal(bad, drawn < 0.0)
+    assert (runs.loc[~bad, "status"] == "ok").all()
