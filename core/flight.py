@@ -34,7 +34,7 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import rv2coe, site_axes, to_klm
 from .guidance import step_directions
-from .nav import I_A, I_BA, I_MUR, I_ON, I_VC, attitude_error, point, rotation, vrw_terms
+from .nav import I_A, I_BA, I_MUR, I_ON, I_VRW, attitude_error, point, rotation, vrw_slope, vrw_step
 from .params import LAW_IGM_THESIS, STATUS_MISSED, STATUS_OK
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
@@ -177,7 +177,7 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
     return g1, i1, j1, q1, _m4
 
 
-@jit
+@jit(inline="always")
 def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     """:func:`_rk4` of the truth with the INS integrated beside it in the same step.
 
@@ -211,8 +211,10 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     every error zero ``q`` and ``w`` stay exactly zero: the INS's view is the
     truth, bit for bit.
 
-    The velocity random walk is not in the step: the run loops add its
-    increment over each accepted step (:func:`add_vrw`).  ``s`` and ``out`` have
+    The velocity random walk is in the step: inside a node interval a constant force
+    added to ``b_a`` (:func:`core.nav.vrw_slope`), across a node its increments in closed
+    form (:func:`core.nav.vrw_step`).  Inlined into :func:`step` at numba's IR level (as a
+    call it costs the INS a quarter of its time: ``bench/bench_nav.py``).  ``s`` and ``out`` have
     :data:`NSI` entries (the INS's view from index :data:`NS`).
     """
     h2 = 0.5 * h
@@ -282,6 +284,12 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     bx = ins[I_BA]
     by = ins[I_BA + 1]
     bz = ins[I_BA + 2]
+    inside = True
+    if ins[I_VRW] != 0.0:  # the velocity random walk: a constant force inside a node interval (core.nav.vrw_slope)
+        sx, sy, sz, inside = vrw_slope(ins, W, t, h)
+        bx += sx
+        by += sy
+        bz += sz
     o = NS
     qx = s[o] - x
     qy = s[o + 1] - y
@@ -324,47 +332,9 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     out[o + 8] = out[8] + ((s[o + 8] - s[8]) + w * DWy)
     out[o + 9] = out[9] + ((s[o + 9] - s[9]) + w * DWz)
     out[o + 10] = 0.0
+    if not inside:  # a step across a node: the walk's increments in closed form
+        vrw_step(ins, W, t, h, out, o)
     return g1, i1, j1, q1, _m4
-
-
-@jit(inline="always")
-def add_vrw(ins, W, t0, t1, s, o):
-    """Add the velocity random walk's increment over ``[t0, t1]`` to the INS's view in ``s`` (from ``s[o]``).
-
-    Velocity and sensed-velocity counter ``+ N_v (W(t1) - W(t0))``, position
-    ``+ N_v int_t0^t1 (W - W(t0))`` (:func:`core.nav.vrw_terms`: exact for the
-    interpolated walk; the value at ``t0`` is already in the state).  The run loops
-    call it after every accepted step of a noisy INS, whatever took the step
-    (plain, split at kinks, cut off inside it).
-    """
-    c = I_VC
-    if ins[c] == t0:  # the previous step's end
-        va = ins[c + 1]
-        vb = ins[c + 2]
-        vc = ins[c + 3]
-        ra = ins[c + 4]
-        rb = ins[c + 5]
-        rc = ins[c + 6]
-    else:
-        va, vb, vc, ra, rb, rc = vrw_terms(ins, W, t0)
-    wa, wb, wc, sa, sb, sc = vrw_terms(ins, W, t1)
-    ins[c] = t1
-    ins[c + 1] = wa
-    ins[c + 2] = wb
-    ins[c + 3] = wc
-    ins[c + 4] = sa
-    ins[c + 5] = sb
-    ins[c + 6] = sc
-    h = t1 - t0
-    s[o] += sa - ra - h * va
-    s[o + 1] += sb - rb - h * vb
-    s[o + 2] += sc - rc - h * vc
-    s[o + 3] += wa - va
-    s[o + 4] += wb - vb
-    s[o + 5] += wc - vc
-    s[o + 7] += wa - va
-    s[o + 8] += wb - vb
-    s[o + 9] += wc - vc
 
 
 @jit

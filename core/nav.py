@@ -45,11 +45,15 @@ walk ``N_v`` m/s/sqrt(s): ``delta v = N_v W_v``) are Wiener processes sampled at
 nodes every :data:`NOISE_DT` seconds from the release and linearly
 interpolated between them (a node's value has exactly the variance ``N^2 tau``;
 between nodes the interpolation drops the Brownian bridge, at most
-``N^2 NOISE_DT / 4``).  The velocity random walk is added to the INS's state
-after each accepted step in closed form (:func:`core.flight.add_vrw` with
-:func:`vrw_terms`): ``+ N_v (W_v(t1) - W_v(t0))`` on the velocity and the
-sensed-velocity counter, ``+ N_v int_t0^t1 (W_v - W_v(t0))`` on the position
-(exact for the interpolated ``W_v``).  The nodes are generated as the flight
+``N^2 NOISE_DT / 4``).  Inside an interval between two nodes the
+interpolated velocity walk grows at a constant rate: a constant specific-force
+error added to the accelerometer bias, integrated exactly by the RK4 step
+(:func:`vrw_slope`); a step across a node adds the walk's increments in closed
+form instead (:func:`vrw_step` with :func:`vrw_terms`: ``+ N_v (W_v(t1) -
+W_v(t0))`` on the velocity and the sensed-velocity counter, ``+ N_v
+int_t0^t1 (W_v - W_v(t0))`` on the position, exact for the interpolated ``W_v``).
+Either way it is inside the step, whatever takes it (a plain step, one split at
+a kink, Brent's cut-off).  The nodes are generated as the flight
 goes (:func:`fill_to`, called by the run loops before a step that needs new
 ones) and read without a branch (without noise the look-ups read two zero
 nodes).  Every draw comes from the run's seed through the counter-based generator
@@ -95,8 +99,7 @@ I_NFILL = 29  # noise nodes generated so far
 I_NMAX = 30  # capacity of the node array
 I_NOISE = 31  # 1.0 if either random walk is non-zero
 I_MUR = 32  # mu_ins / mu - 1 (the INS's gravity against the truth's)
-I_VC = 33  # 7: the velocity random walk's terms at one time (time, then vrw_terms), cached by core.flight.add_vrw
-NI = 40
+NI = 33
 
 # ---- layout of the noise node array (``W``, shape (nodes, NW)) ------------------------------------
 W_A = 0  # 3: N_a W_a at the node, rad
@@ -186,7 +189,6 @@ def ins_setup(rec, ins):
         W[1, j] = 0.0
     ins[I_NFILL] = 1.0 if noisy else 2.0
     ins[I_NMAX] = n
-    ins[I_VC] = math.nan
     return W
 
 
@@ -276,6 +278,47 @@ def vrw_terms(ins, W, t):
 
 
 @jit(inline="always")
+def vrw_slope(ins, W, t, h):
+    """The velocity random walk over the step ``[t, t + h]`` as a constant specific force (m/s^2, 3), and
+    whether the step lies inside one interval of the nodes (the slope is then exact).
+
+    On the linearly interpolated walk, inside a node interval ``[t0 + k NOISE_DT, t0 + (k+1) NOISE_DT]``
+    ``N_v W_v`` grows at the constant rate ``(W_v(k+1) - W_v(k)) / NOISE_DT``: a constant force added to
+    ``b_a``, which the RK4 step integrates exactly (``h`` times it on the velocity, ``h^2/2`` on the
+    position).  A step across a node (False) is given zero here and the walk's increments in closed
+    form instead (:func:`vrw_step`).  Reads the nodes only (filled up to ``t + h``: :func:`fill_to`).
+    """
+    tau = t + 0.5 * h - ins[I_T0]
+    k, x = _node(ins, W, tau)
+    lo = ins[I_T0] + k * NOISE_DT
+    if t >= lo - 1e-9 and t + h <= lo + NOISE_DT + 1e-9:
+        r = 1.0 / NOISE_DT
+        return ((W[k + 1, W_V] - W[k, W_V]) * r, (W[k + 1, W_V + 1] - W[k, W_V + 1]) * r,
+                (W[k + 1, W_V + 2] - W[k, W_V + 2]) * r, True)
+    return 0.0, 0.0, 0.0, False
+
+
+@jit(inline="always")
+def vrw_step(ins, W, t, h, out, o):
+    """Add the velocity random walk's exact increments over a step ``[t, t + h]`` across a node to the
+    INS's view in ``out`` (from ``out[o]``): velocity and sensed-velocity counter
+    ``+ N_v (W_v(t + h) - W_v(t))``, position ``+ N_v int_t^(t+h) (W_v - W_v(t))``
+    (:func:`vrw_terms`, exact for the interpolated walk).
+    """
+    va, vb, vc, ra, rb, rc = vrw_terms(ins, W, t)
+    wa, wb, wc, sa, sb, sc = vrw_terms(ins, W, t + h)
+    out[o] += sa - ra - h * va
+    out[o + 1] += sb - rb - h * vb
+    out[o + 2] += sc - rc - h * vc
+    out[o + 3] += wa - va
+    out[o + 4] += wb - vb
+    out[o + 5] += wc - vc
+    out[o + 7] += wa - va
+    out[o + 8] += wb - vb
+    out[o + 9] += wc - vc
+
+
+@jit(inline="always")
 def rotation(px, py, pz):
     """Rotation matrix ``R`` (row-major, 9 values) of the rotation vector ``phi`` (rad).
 
@@ -315,13 +358,19 @@ def point(R, ux, uy, uz):
 @jit
 def sense(ins, R, fx, fy, fz):
     """Sensed specific force in the navigated frame, ``R^T A f_true + b_a`` (m/s^2, no noise)."""
+    return sense_b(ins, R, fx, fy, fz, ins[I_BA], ins[I_BA + 1], ins[I_BA + 2])
+
+
+@jit(inline="always")
+def sense_b(ins, R, fx, fy, fz, bx, by, bz):
+    """:func:`sense` with the bias ``b`` given (``b_a`` plus the velocity random walk's slope: :func:`vrw_slope`)."""
     a = ins
     gx = a[I_A] * fx + a[I_A + 1] * fy + a[I_A + 2] * fz
     gy = a[I_A + 3] * fx + a[I_A + 4] * fy + a[I_A + 5] * fz
     gz = a[I_A + 6] * fx + a[I_A + 7] * fy + a[I_A + 8] * fz
-    return (R[0] * gx + R[3] * gy + R[6] * gz + a[I_BA],
-            R[1] * gx + R[4] * gy + R[7] * gz + a[I_BA + 1],
-            R[2] * gx + R[5] * gy + R[8] * gz + a[I_BA + 2])
+    return (R[0] * gx + R[3] * gy + R[6] * gz + bx,
+            R[1] * gx + R[4] * gy + R[7] * gz + by,
+            R[2] * gx + R[5] * gy + R[8] * gz + bz)
 
 
 @jit

@@ -26,7 +26,7 @@ import numpy as np
 
 from ._jit import jit
 from .flight import (  # noqa: F401  (aero_force, mach_at, rk4_step, traj_row: re-exported)
-    NS, NSI, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, add_vrw, aero_force, finish, mach_at, rk4_step, step,
+    NS, NSI, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, aero_force, finish, mach_at, rk4_step, step,
     traj_row,
 )
 from .frames import from_klm, to_klm
@@ -35,7 +35,7 @@ from .guidance import NLAW, NWORK, igm_angle_form, igm_law, init_law, law_output
 from .guidance import thrust_direction as law_direction
 from .guidance import thrust_xyz as law_xyz
 from .igm import _angle_direction, _tangent_xyz, guidance_mass
-from .nav import I_DR0, I_DV0, I_NOISE, I_ON, NI, fill_to, ins_setup
+from .nav import I_DR0, I_DV0, I_ON, NI, fill_to, ins_setup
 from .params import (
     LAW_E_GUIDANCE, MAX_STAGES, NTRAJ, OUT_DTYPE, STATUS_DEPLETED, STATUS_GROUND,
     STATUS_NONFINITE, STATUS_NOT_CONVERGED, STATUS_OK, STATUS_TIMEOUT,
@@ -87,9 +87,7 @@ def _brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out, ins=None, W=None):
     *Numerical Recipes*, 10.3).  Leaves the state at the minimum in ``out``.
     With an INS (``ins``, ``W``; states of :data:`core.flight.NSI` entries) the
     step is the truth's and the INS's together and the velocity error is the
-    one the guidance sees, the INS's (without the velocity random walk's
-    increment inside the step, ~1e-4 m/s for a tactical unit, which the run loop
-    adds to the located state: :func:`core.flight.add_vrw`).
+    one the guidance sees, the INS's (its noise included).
 
     Returns
     -------
@@ -352,7 +350,6 @@ def _run(recs, i, out, traj, do_rec):
     o = NS if nav_on else 0
     n_s = NSI if nav_on else NS
     horizon = fill_to(ins, W, rec.seed, -rec.drop) if nav_on else math.inf  # noise nodes filled up to here
-    noisy = ins[I_NOISE] != 0.0  # the velocity random walk is added after each accepted step (add_vrw)
     s = np.zeros(n_s)
     s_new = np.zeros(n_s)
     s_a = np.zeros(n_s)
@@ -398,8 +395,6 @@ def _run(recs, i, out, traj, do_rec):
             if not (zlo <= z1 < zhi and mlo <= m4 < mhi):
                 nsteps += _resolve_kinks(rec, t, s, h, 0.0, 0.0, law, False, s_new, s_x, s_y, lid, ins, W)
                 zlo, zhi, mlo, mhi = _kink_bounds(rec, s_new)
-        if noisy:
-            add_vrw(ins, W, t, tn, s_new, NS)
         s[:] = s_new
         t = tn
         nsteps += 1
@@ -526,8 +521,6 @@ def _run(recs, i, out, traj, do_rec):
                 nsteps += _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid, ins, W)
                 zlo, zhi, mlo, mhi = _kink_bounds(rec, s_new)
                 r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
-        if noisy:
-            add_vrw(ins, W, t, tn, s_new, NS)
         # q and sensed acceleration at the step start (from k1); the values before
         # this step are kept in case the cut-off turns out to lie before its start
         maxq_prev = maxq
@@ -558,8 +551,6 @@ def _run(recs, i, out, traj, do_rec):
                     s_b[:] = s
                 hc, cit = _brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new, ins, W)
                 tcut = t0 + hc
-                if noisy:
-                    add_vrw(ins, W, t0, tcut, s_new, NS)
                 impulse += F * (tcut - t)  # negative when the cut-off is before t
                 if tcut < t:
                     # the step end at t was never reached: forget it

@@ -55,8 +55,8 @@ from .params import (
     STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-from .flight import NS, NSI, add_vrw, aero_force, finish, step, traj_row
-from .nav import I_DR0, I_DV0, I_MU, I_NOISE, I_ON, NI, attitude_error, fill_to, ins_setup, point, rotation, sense
+from .flight import NS, NSI, aero_force, finish, step, traj_row
+from .nav import I_BA, I_DR0, I_DV0, I_MU, I_ON, I_VRW, NI, attitude_error, fill_to, ins_setup, point, rotation, sense_b, vrw_slope, vrw_step
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
 RANGE_TOL = 1e-9  # relative: a command within this of a limit is in range
@@ -136,7 +136,7 @@ def _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
 
 @jit
 def _rhs_ins(rec, law, t, e0, e1, e2, e3, e4, e5, m, n0, n1, n2, n3, n4, n5, burning, vex, fmin, fmax, clip,
-             ins, R):
+             ins, R, bx, by, bz):
     """:func:`_rhs` of the truth flown on the INS, and the INS's derivatives (:mod:`core.nav`).
 
     The guidance commands ``a_T = a(t) - g(r_nav)`` from the navigated position
@@ -175,7 +175,7 @@ def _rhs_ins(rec, law, t, e0, e1, e2, e3, e4, e5, m, n0, n1, n2, n3, n4, n5, bur
         else:
             fd = 0.0
         dm = -fd / vex
-    fx, fy, fz = sense(ins, R, sx, sy, sz)
+    fx, fy, fz = sense_b(ins, R, sx, sy, sz, bx, by, bz)
     # the INS's gravity (core.nav.ins_gravity), written as the truth's line so that with every error zero
     # the two are the same arithmetic (and the INS's view the truth, bit for bit)
     rn2 = n0 * n0 + n1 * n1 + n2 * n2
@@ -184,34 +184,44 @@ def _rhs_ins(rec, law, t, e0, e1, e2, e3, e4, e5, m, n0, n1, n2, n3, n4, n5, bur
             sx, sy, sz, q, n3, n4, n5, fx + kn * n0, fy + kn * n1, fz + kn * n2, fx, fy, fz)
 
 
-@jit
+@jit(inline="always")
 def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     """:func:`_rk4` with the INS beside the truth (its view in ``e[NE:]``, the layout of :mod:`core.flight`).
 
-    The attitude error at the step's midpoint; the velocity random walk is added by
-    the run loop after each accepted step (:func:`core.flight.add_vrw`).
+    The attitude error at the step's midpoint; the velocity random walk in the step as in
+    :func:`core.flight._rk4_ins` (a constant force inside a node interval, closed-form
+    increments across a node).  Inlined into :func:`_step` (numba IR level).
     """
     h2 = 0.5 * h
     px, py, pz = attitude_error(ins, W, t + h2)  # at the step's midpoint (core.flight._rk4_ins)
     R = rotation(px, py, pz)
+    bx = ins[I_BA]
+    by = ins[I_BA + 1]
+    bz = ins[I_BA + 2]
+    inside = True
+    if ins[I_VRW] != 0.0:
+        sx, sy, sz, inside = vrw_slope(ins, W, t, h)
+        bx += sx
+        by += sy
+        bz += sz
     o = NE
     k1 = _rhs_ins(rec, law, t, e[0], e[1], e[2], e[3], e[4], e[5], e[6],
-                  e[o], e[o + 1], e[o + 2], e[o + 3], e[o + 4], e[o + 5], burning, vex, fmin, fmax, clip, ins, R)
+                  e[o], e[o + 1], e[o + 2], e[o + 3], e[o + 4], e[o + 5], burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
     k2 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k1[0], e[1] + h2 * k1[1], e[2] + h2 * k1[2],
                   e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5], e[6] + h2 * k1[6],
                   e[o] + h2 * k1[14], e[o + 1] + h2 * k1[15], e[o + 2] + h2 * k1[16],
                   e[o + 3] + h2 * k1[17], e[o + 4] + h2 * k1[18], e[o + 5] + h2 * k1[19],
-                  burning, vex, fmin, fmax, clip, ins, R)
+                  burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
     k3 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k2[0], e[1] + h2 * k2[1], e[2] + h2 * k2[2],
                   e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5], e[6] + h2 * k2[6],
                   e[o] + h2 * k2[14], e[o + 1] + h2 * k2[15], e[o + 2] + h2 * k2[16],
                   e[o + 3] + h2 * k2[17], e[o + 4] + h2 * k2[18], e[o + 5] + h2 * k2[19],
-                  burning, vex, fmin, fmax, clip, ins, R)
+                  burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
     k4 = _rhs_ins(rec, law, t + h, e[0] + h * k3[0], e[1] + h * k3[1], e[2] + h * k3[2],
                   e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5], e[6] + h * k3[6],
                   e[o] + h * k3[14], e[o + 1] + h * k3[15], e[o + 2] + h * k3[16],
                   e[o + 3] + h * k3[17], e[o + 4] + h * k3[18], e[o + 5] + h * k3[19],
-                  burning, vex, fmin, fmax, clip, ins, R)
+                  burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
     w = h / 6.0
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
@@ -221,6 +231,8 @@ def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     for j in range(3):
         out[o + 7 + j] = e[o + 7 + j] + w * (k1[20 + j] + 2.0 * k2[20 + j] + 2.0 * k3[20 + j] + k4[20 + j])
     out[o + 10] = 0.0
+    if not inside:  # a step across a node: the walk's increments in closed form
+        vrw_step(ins, W, t, h, out, o)
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
 
 
@@ -456,7 +468,6 @@ def run_eg(recs, i, out, traj, do_rec):
     nav_on = ins[I_ON] != 0.0
     o = NE if nav_on else 0
     horizon = fill_to(ins, W, rec.seed, -rec.drop) if nav_on else math.inf  # noise nodes filled up to here
-    noisy = ins[I_NOISE] != 0.0  # the velocity random walk is added after each accepted step (add_vrw)
     s = np.zeros(NSI if nav_on else NS)
     s_new = np.zeros(NSI if nav_on else NS)
     for j in range(3):
@@ -496,8 +507,6 @@ def run_eg(recs, i, out, traj, do_rec):
             horizon = fill_to(ins, W, rec.seed, t + h)
         sax, say, saz, sq, _ = step(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0, LAW_IGM_THESIS,
                                     ins, W)
-        if noisy:
-            add_vrw(ins, W, t, tn, s_new, NS)
         s[:] = s_new
         t = tn
         nsteps += 1
@@ -612,8 +621,6 @@ def run_eg(recs, i, out, traj, do_rec):
             sax, say, saz, sq, f1, f2, f3, f4 = _step(rec, law, t, e, h, True, vex, fmin, fmax, clip, e_new, ins, W)
             tn = t + h
             flameout = True
-        if noisy:
-            add_vrw(ins, W, t, tn, e_new, NE)
         maxq = max(maxq, sq)
         maxa = max(maxa, math.sqrt(sax * sax + say * say + saz * saz))
         if burning and h > 0.0:

@@ -247,3 +247,40 @@ def test_navigation_grade_insertion_3_sigma_is_the_first_order_prediction():
     assert pred[2] > 5 * max(pred[0], pred[1]) > 5.0
     assert np.all(np.abs(got / pred - 1.0) < 0.15), (got, pred)
     assert np.all(np.abs(nav3 / pred - 1.0) < 0.15), (nav3, pred)
+
+
+@pytest.mark.parametrize("law", ["igm-thesis", "e-guidance"])
+def test_velocity_random_walk_alone_is_the_walk_at_cut_off(law):
+    """A velocity random walk alone: the navigation error at cut-off is the walk's value there (velocity) and
+    its integral (position), whatever steps the flight took (inside a node interval the walk is a constant
+    force integrated by the step; across a node its closed-form increments), to the gravity feedback."""
+    sigma_rt_h = 2.0 if law != "e-guidance" else 0.3  # m/s/sqrt(h) (E guidance has less propellant to spare)
+    path, o = _flight(law)
+    o = {**o, "navigation.model": "ins", "navigation.velocity_random_walk_m_s_rt_h": sigma_rt_h}
+    R = _scenario(path, **{k.replace(".", "__"): v for k, v in o.items()}).records(3, seeds=[11, 12, 13])
+    R["nav_draw"] = 1 << nav.SIG_VRW
+    if law != "e-guidance":  # (E guidance: the scenario's own drop; its cycles are off the nodes' grid)
+        R["drop"] = [0.0, 1.3, 0.7]  # nodes off the steps' grid: steps straddle them
+    out = simulate_batch(R)
+    from core.params import STATUS_DEPLETED
+
+    for j in range(3):
+        oj = out[j]
+        # (the E-guidance scenario burns its last kilogram at the nominal: a perturbed run may end depleted
+        # at the same time, its navigation error recorded there all the same)
+        assert oj["status"] == 0 or (law == "e-guidance" and oj["status"] == STATUS_DEPLETED)
+        ins = np.zeros(nav.NI)
+        W = nav.ins_setup(R[j], ins)
+        t_end = oj["t_event"]
+        nav.fill_to(ins, W, int(R["seed"][j]), t_end + 5.0)
+        w = nav.vrw_terms(ins, W, t_end)
+        dv = np.array([oj["nav_err_vk"], oj["nav_err_vl"], oj["nav_err_vm"]])
+        dr = np.array([oj["nav_err_rk"], oj["nav_err_rl"], oj["nav_err_rm"]])
+        ev, er = _klm(oj, w[:3]), _klm(oj, w[3:])
+        T = t_end + R["drop"][j]
+        assert np.linalg.norm(ev) > 0.01  # ~ 2 / 60 * sqrt(3 x 206) = 0.8 m/s (0.12 for E guidance)
+        # the gravity gradient (at most 2 mu / r^3) feeds the position error back: bounded by
+        # 2 mu / r^3 |dr| T on the velocity (~0.02 m/s here) and half that times T on the position
+        G = 2.0 * float(R["mu"][j]) / math.hypot(oj["rx"], oj["ry"], oj["rz"]) ** 3
+        assert np.linalg.norm(dv - ev) < 1e-6 + G * np.linalg.norm(er) * T
+        assert np.linalg.norm(dr - er) < 1e-6 + 0.5 * G * np.linalg.norm(er) * T * T
