@@ -121,6 +121,6 @@ def stacked_figure(t, groups=None):
         ax.text(1.01, 0.5, f"RSS {rss:.3g}, all {a:.3g}", transform=ax.transAxes, va="center", fontsize=8)
         ax.tick_params(axis="x", labelsize=8)
         ax.spines[["top", "right"]].set_visible(False)
-    fig.legend(loc="upper center", ncol=min(len(groups), 6), fontsize=8, frameon=False)
+    fig.legend(loc="upper center", ncol=min(len(groups), 8), fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 0.88, 1.0 - 0.5 / (0.62 * len(outs) + 1.4)))
     return fig
