@@ -567,9 +567,12 @@ def _warm_start(rec, traj, ph, t_nodes_list, burn):
     return states, angles
 
 
-#: the laws :func:`choose_warm_start` flies: (law, steering) as in :mod:`core.params`
+#: the laws :func:`choose_warm_start` flies: (law, steering) as in :mod:`core.params` (PEG's
+#: steering field is unused; it is the closest to the optimum where it flies: within 0.03 % of its
+#: propellant on the thesis's cases, docs/peg.md)
 WARM_LAWS = (("igm-thesis", "linear-angle"), ("igm-thesis", "linear-tangent"),
-             ("igm-flight", "linear-angle"), ("igm-flight", "linear-tangent"))
+             ("igm-flight", "linear-angle"), ("igm-flight", "linear-tangent"),
+             ("peg", "linear-tangent"))
 
 
 def _guidance_runs(rec):
@@ -594,6 +597,11 @@ def _guidance_runs(rec):
         out, traj = simulate_one(r1, trajectory=True)
         runs.append((law, steering, out, traj))
     return runs
+
+
+def _law_name(law, steering):
+    """``'igm-flight linear-tangent'``, ``'peg'`` (PEG has no IGM steering form)."""
+    return f"{law} {steering}" if law.startswith("igm") else law
 
 
 def _best_run(runs):
@@ -657,7 +665,7 @@ def choose_warm_start(rec, n_intervals=105, step=None, tol=1e-10, max_iter=500, 
     best = _best_run(_guidance_runs(rec))
     if best is not None:
         law, steering, out, traj = best
-        return (out, traj), {"source": f"{law} {steering} (the best law reaching the orbit)", "law": law,
+        return (out, traj), {"source": f"{_law_name(law, steering)} (the best law reaching the orbit)", "law": law,
                              "steering": steering, "continuation": []}
     re_ = float(rec["re"])
     r_rel = float(np.linalg.norm(rec["r0"]))
@@ -697,7 +705,7 @@ def choose_warm_start(rec, n_intervals=105, step=None, tol=1e-10, max_iter=500, 
             dlam *= 0.5
             if dlam < 1.0 / 64.0:
                 break
-    src = (f"continuation from {(r_lo - re_) / 1e3:.1f} km ({law} {steering}) through "
+    src = (f"continuation from {(r_lo - re_) / 1e3:.1f} km ({_law_name(law, steering)}) through "
            + ", ".join(f"{h / 1e3:.1f}" for h in path) + " km")
     info = {"source": src, "law": law, "steering": steering, "continuation": path}
     if res is None or lam < 1.0:

@@ -496,7 +496,14 @@ def reach_figure(panels):
                 ax.set_ylabel(ax.get_ylabel() + f" ({ya.display_unit})")
         ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="center left")
+    # one legend for every panel, below them (inside a panel it hid the lines it names)
+    entries = {}
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(lab, h)
+    if entries:
+        fig.legend(list(entries.values()), list(entries.keys()), loc="outside lower center",
+                   ncol=min(len(entries), 7), fontsize=8, frameon=False)
     return fig
 
 

@@ -81,7 +81,7 @@ def _outputs_record(rec, res):
     out_of_reach = getattr(res, "out_of_reach", None)  # the solver's own statement, where it makes one
     if out_of_reach:
         code = STATUS_DEPLETED
-        reason = f"out of the vehicle's reach: {out_of_reach}" if isinstance(out_of_reach, str) else (
+        reason = out_of_reach if isinstance(out_of_reach, str) else (  # the verdict says "out of the vehicle's reach: ..."
             f"out of the vehicle's reach (more than the {loaded:g} kg loaded in stage {last + 1})")
     elif not res.converged:
         # a failed solve says nothing about reach (not even with the last burn at its bound)
