@@ -390,6 +390,11 @@ def _run(recs, i, out, traj, do_rec):
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
         _, _, _, _, m4 = step(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid, ins, W)
+        # a NaN or inf in the fall (e.g. a drag scale of 1e300) is the run's failure, as in powered flight
+        if not math.isfinite(s_new[0] + s_new[1] + s_new[2] + s_new[3] + s_new[4] + s_new[5]):
+            _finish(rec, out, i, STATUS_NONFINITE, t, s, rec.m0, 0.0, 0.0, maxq, maxa,
+                    0, 0, 0, law, 0, nsteps, math.nan, tau_true)
+            return nrec
         if atmo:
             z1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2]) - rec.re
             if not (zlo <= z1 < zhi and mlo <= m4 < mhi):

@@ -110,3 +110,16 @@ def test_summary_of_a_run_that_was_not_flown(status):
     code = {v: k for k, v in STATUS.items()}[status]
     text = _fmt_outputs("x", outputs_dict(_failed_out(1, code)[0]))
     assert f"status            {status}" in text and "- (no flight)" in text
+
+
+def test_a_non_finite_state_in_the_release_drop_is_non_finite_state(tmp_path, capsys):
+    """The Table 4.1 case falls 5 s before ignition; a drag scale of 1e300 makes the fall's state
+    infinite at its first step: non_finite_state at t = -5 s (it was recorded as a guidance failure)."""
+    text = (CAMPAIGNS / "thesis-comparison.toml").read_text()
+    assert "drop_s = 5.0" in text and text.count("diameter_m = 0.8 ") == 1
+    p = tmp_path / "drop.toml"
+    p.write_text(text.replace("diameter_m = 0.8 ", "diameter_m = 0.8\ncd_scale = 1e300 ", 1))
+    rc, js, _ = _simulate(capsys, p, "--json")
+    d = json.loads(js)
+    assert rc == 0 and d["status"] == "non_finite_state", (d["status"], d["reason"])
+    assert d["t_event"] == pytest.approx(-5.0) and d["propellant_used"] == 0.0
