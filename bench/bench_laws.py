@@ -28,11 +28,21 @@ if str(ROOT) not in sys.path:
 
 
 def scenario_with_law(name, law):
-    """The shipped scenario ``campaigns/NAME.toml`` with ``guidance.law`` overridden."""
+    """The shipped scenario ``campaigns/NAME.toml`` with ``guidance.law`` overridden.
+
+    E guidance throttles to a design (its polynomial coefficients) made for one scenario: it is
+    flown from ``campaigns/NAME-e-guidance.toml`` where that file exists, and otherwise not at all
+    (with the thesis's Table 4.3 coefficients on another case it runs out of propellant, a time that
+    says nothing of the law's cost).
+    """
     from mc.campaign import apply_overrides
     from mc.scenario import Scenario, validate
 
     path = ROOT / "campaigns" / f"{name}.toml"
+    if law == "e-guidance":
+        path = ROOT / "campaigns" / f"{name}-e-guidance.toml"
+        if not path.is_file():
+            return None
     text = path.read_text()
     data = apply_overrides(tomllib.loads(text), {"guidance.law": law}, str(path))
     return Scenario(validate(data, str(path)), str(path), text)
@@ -55,11 +65,14 @@ def main(argv=None):
     print(f"kernel time per run (core.sim.simulate_batch, one thread), best of {a.repeats} repeats x {a.runs}"
           f" runs, laws timed in turn within each repeat")
     for name in a.scenarios.split(","):
-        recs = {law: scenario_with_law(name, law).records(a.runs) for law in laws}
+        scen = {law: scenario_with_law(name, law) for law in laws}
+        skipped = [law for law, sc in scen.items() if sc is None]
+        here = [law for law in laws if law not in skipped]
+        recs = {law: scen[law].records(a.runs) for law in here}
         outs = {law: simulate_batch(r[:1]) for law, r in recs.items()}  # compile / load
-        best = {law: math.inf for law in laws}
+        best = {law: math.inf for law in here}
         for _ in range(a.repeats):
-            for law in laws:
+            for law in here:
                 t0 = time.perf_counter()
                 outs[law] = simulate_batch(recs[law])
                 best[law] = min(best[law], time.perf_counter() - t0)
@@ -68,7 +81,7 @@ def main(argv=None):
               " eps_rl (m) | abs(eps_v) (m/s) | solutions | max iterations |")
         print("|---|---|---|---|---|---|---|---|---|---|")
         ref = best.get("igm-thesis", math.nan)
-        for law in laws:
+        for law in here:
             o = outs[law][0]
             assert np.all(outs[law]["status"] == o["status"]), "identical records, different outcomes"
             ms = best[law] / a.runs * 1e3
@@ -76,6 +89,8 @@ def main(argv=None):
             print(f"| {law} | {ms:.4f} | {best[law] / ref:.2f} | {STATUS[int(o['status'])]} |"
                   f" {o['time_of_flight']:.3f} | {o['propellant_used']:.1f} | {o['eps_rl']:+.3f} | {ev:.2e} |"
                   f" {int(o['n_updates'])} | {int(o['iter_max'])} |")
+        for law in skipped:
+            print(f"| {law} | - | - | not flown: no campaigns/{name}-e-guidance.toml (its throttle design) | | | | | | |")
 
 
 if __name__ == "__main__":
