@@ -389,7 +389,10 @@ def _run(recs, i, out, traj, do_rec):
             tn = t + dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        _, _, _, _, m4 = step(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid, ins, W)
+        if nav_on:
+            _, _, _, _, m4 = step(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid, ins, W)
+        else:
+            _, _, _, _, m4 = _rk4(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid)
         # a NaN or inf in the fall (e.g. a drag scale of 1e300) is the run's failure, as in powered flight
         if not math.isfinite(s_new[0] + s_new[1] + s_new[2] + s_new[3] + s_new[4] + s_new[5]):
             _finish(rec, out, i, STATUS_NONFINITE, t, s, rec.m0, 0.0, 0.0, maxq, maxa,
@@ -517,7 +520,12 @@ def _run(recs, i, out, traj, do_rec):
             tn = t + dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        sax, say, saz, sq, m4 = step(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid, ins, W)
+        # perfect navigation calls the truth's RK4 itself: through core.flight.step (which holds the
+        # INS's step inlined) numba kept the call out of line and this loop ran 1.4x slower
+        if nav_on:
+            sax, say, saz, sq, m4 = step(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid, ins, W)
+        else:
+            sax, say, saz, sq, m4 = _rk4(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid)
         nsteps += 1
         r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])  # |r| at the step end
         if atmo and zlo < Z_ATMO_TOP:
