@@ -14,9 +14,10 @@ Equations of motion (thesis eqs 2.27-2.29) in the inertial xyz frame::
   at the crossing;
 * :func:`traj_row`: one time-history row; :func:`finish`: the run's output
   record (errors in the klm frame at the final state, orbital elements, status).
-* :func:`step`: the RK4 step every loop takes -- :func:`_rk4`, or with an INS
-  (:mod:`core.nav`) :func:`_rk4_ins`, which integrates the navigated state
-  beside the truth in the same stages.  A state with the INS beside it is
+* :func:`_rk4_ins`: with an INS (:mod:`core.nav`) the step that integrates the
+  navigated state beside the truth in the same stages (the truth's stages are
+  :func:`_truth`, shared with :func:`_rk4`); :func:`step` dispatches between the
+  two for the loops that step rarely (kinks, the cut-off's Brent search).  A state with the INS beside it is
   longer than the truth's: its last :data:`NS` entries are the INS's view in
   the truth's layout (navigated position, velocity, the true mass, the INS's
   sensed-velocity counter, an unused slot), which is what the guidance is given.
@@ -131,17 +132,17 @@ def rk4_step(rec, t, s, h, F, mdot, law, thrusting, out, lid=LAW_IGM_THESIS):
     return ax, ay, az, q
 
 
-@jit
-def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
-    """:func:`rk4_step` with drag included only if ``atmo`` (and below the top).
+@jit(inline="always")
+def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out):
+    """The truth's RK4 step, the thrust directions of its stages given (``u0`` start, ``u1``
+    midpoint, ``u2`` end): :func:`_rk4`'s arithmetic, shared by :func:`_rk4` and :func:`_rk4_ins`
+    (inlined into both at numba's IR level: one text of the truth's stages, the same machine code).
 
-    Returns :func:`rk4_step`'s values and the Mach number of the fourth stage
-    (the predicted end state; 0 outside the atmosphere), which flags a step
-    that may have crossed a Cd breakpoint (:func:`_resolve_kinks`).
+    Writes the truth's :data:`NS` entries of ``out``.  Returns ``(g1, i1, j1, q1, m4)`` as
+    :func:`_rk4` does, then what the INS's step needs: the gravity-inclusive acceleration at
+    the first stage (``d1, e1, f1``), the sensed-force sums ``f1 + 2 f2 + 2 f3 + f4`` (``Fw``)
+    and ``f1 + f2 + f3`` (``Fq``).
     """
-    ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
-    if thrusting:
-        ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = step_directions(lid, t, h, law)
     x = s[0]
     y = s[1]
     z = s[2]
@@ -170,14 +171,33 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
     out[4] = vy + w * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
     out[5] = vz + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
     out[6] = m + h * md
-    out[7] = s[7] + w * (g1 + 2.0 * g2 + 2.0 * g3 + g4)
-    out[8] = s[8] + w * (i1 + 2.0 * i2 + 2.0 * i3 + i4)
-    out[9] = s[9] + w * (j1 + 2.0 * j2 + 2.0 * j3 + j4)
+    Fwx = g1 + 2.0 * g2 + 2.0 * g3 + g4  # the sensed-force sums of the step
+    Fwy = i1 + 2.0 * i2 + 2.0 * i3 + i4
+    Fwz = j1 + 2.0 * j2 + 2.0 * j3 + j4
+    out[7] = s[7] + w * Fwx
+    out[8] = s[8] + w * Fwy
+    out[9] = s[9] + w * Fwz
     out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
-    return g1, i1, j1, q1, _m4
+    return (g1, i1, j1, q1, _m4, d1, e1, f1, Fwx, Fwy, Fwz, g1 + g2 + g3, i1 + i2 + i3, j1 + j2 + j3)
 
 
-@jit(inline="always")
+@jit
+def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
+    """:func:`rk4_step` with drag included only if ``atmo`` (and below the top).
+
+    Returns :func:`rk4_step`'s values and the Mach number of the fourth stage
+    (the predicted end state; 0 outside the atmosphere), which flags a step
+    that may have crossed a Cd breakpoint (:func:`_resolve_kinks`).
+    """
+    ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
+    if thrusting:
+        ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = step_directions(lid, t, h, law)
+    g1, i1, j1, q1, m4, _d, _e, _f, _a, _b, _c, _x, _y, _z = _truth(
+        rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)
+    return g1, i1, j1, q1, m4
+
+
+@jit(_nrt=False)
 def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     """:func:`_rk4` of the truth with the INS integrated beside it in the same step.
 
@@ -213,9 +233,15 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
 
     The velocity random walk is in the step: inside a node interval a constant force
     added to ``b_a`` (:func:`core.nav.vrw_slope`), across a node its increments in closed
-    form (:func:`core.nav.vrw_step`).  Inlined into :func:`step` at numba's IR level (as a
-    call it costs the INS a quarter of its time: ``bench/bench_nav.py``).  ``s`` and ``out`` have
-    :data:`NSI` entries (the INS's view from index :data:`NS`).
+    form (:func:`core.nav.vrw_step`).  ``s`` and ``out`` have :data:`NSI` entries (the INS's
+    view from index :data:`NS`).
+
+    Compiled once, without numba's reference counting (``_nrt=False``: it allocates nothing),
+    and called by the run loops directly (:func:`core.sim._run`'s drop and powered loops) or
+    through :func:`step`.  Inlined at numba's IR level instead (as it was), its five array
+    arguments were bound to new variables whose reference counts numba could not prune across
+    the step's branches: ten atomic increments and decrements a step, half of what the INS cost
+    (``bench/bench_nav.py``).
     """
     h2 = 0.5 * h
     px, py, pz = attitude_error(ins, W, t + h2)
@@ -226,41 +252,16 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
         ux0, uy0, uz0 = point(R, cx0, cy0, cz0)
         ux1, uy1, uz1 = point(R, cx1, cy1, cz1)
         ux2, uy2, uz2 = point(R, cx2, cy2, cz2)
-    # the truth: _rk4's arithmetic
+    # the truth: _rk4's arithmetic (the same text, _truth)
+    g1, i1, j1, q1, _m4, d1, e1, f1, Fwx, Fwy, Fwz, Fqx, Fqy, Fqz = _truth(
+        rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)
     x = s[0]
     y = s[1]
     z = s[2]
     vx = s[3]
     vy = s[4]
     vz = s[5]
-    m = s[6]
-    md = -mdot if thrusting else 0.0
-    mh = m + h2 * md
-    a1, b1, c1, d1, e1, f1, g1, i1, j1, q1, _m1 = _rhs(rec, x, y, z, vx, vy, vz, m, F, ux0, uy0, uz0, thrusting, atmo)
-    a2, b2, c2, d2, e2, f2, g2, i2, j2, q2, _m2 = _rhs(
-        rec, x + h2 * a1, y + h2 * b1, z + h2 * c1, vx + h2 * d1, vy + h2 * e1, vz + h2 * f1, mh,
-        F, ux1, uy1, uz1, thrusting, atmo)
-    a3, b3, c3, d3, e3, f3, g3, i3, j3, q3, _m3 = _rhs(
-        rec, x + h2 * a2, y + h2 * b2, z + h2 * c2, vx + h2 * d2, vy + h2 * e2, vz + h2 * f2, mh,
-        F, ux1, uy1, uz1, thrusting, atmo)
-    a4, b4, c4, d4, e4, f4, g4, i4, j4, q4, _m4 = _rhs(
-        rec, x + h * a3, y + h * b3, z + h * c3, vx + h * d3, vy + h * e3, vz + h * f3, m + h * md,
-        F, ux2, uy2, uz2, thrusting, atmo)
     w = h / 6.0
-    out[0] = x + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    out[1] = y + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    out[2] = z + w * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-    out[3] = vx + w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
-    out[4] = vy + w * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
-    out[5] = vz + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
-    out[6] = m + h * md
-    Fwx = g1 + 2.0 * g2 + 2.0 * g3 + g4  # the sensed-force sums of the step
-    Fwy = i1 + 2.0 * i2 + 2.0 * i3 + i4
-    Fwz = j1 + 2.0 * j2 + 2.0 * j3 + j4
-    out[7] = s[7] + w * Fwx
-    out[8] = s[8] + w * Fwy
-    out[9] = s[9] + w * Fwz
-    out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
     # the INS: D = R^T A - I over the step
     ia = I_A
     A0 = ins[ia]
@@ -310,9 +311,6 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     G1y = kg * (wy - cw * y)
     G1z = kg * (wz - cw * z)
     # D (f1 + 2 f2 + 2 f3 + f4) and D (f1 + f2 + f3)
-    Fqx = g1 + g2 + g3
-    Fqy = i1 + i2 + i3
-    Fqz = j1 + j2 + j3
     DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
     DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
     DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
@@ -337,12 +335,15 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     return g1, i1, j1, q1, _m4
 
 
-@jit
+@jit(_nrt=False)
 def step(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins=None, W=None):
-    """The RK4 step of the run loops: :func:`_rk4`, or :func:`_rk4_ins` when ``ins`` holds an INS.
+    """The RK4 step of :func:`_resolve_kinks` and :func:`core.sim._brent_cutoff`: :func:`_rk4`, or
+    :func:`_rk4_ins` when ``ins`` holds an INS.
 
     Perfect navigation (``ins`` None, or ``ins[I_ON] == 0``) is :func:`_rk4` itself:
-    the same arithmetic, no extra work.
+    the same arithmetic, no extra work.  Compiled without reference counting (``_nrt=False``,
+    as :func:`_rk4_ins`): a call costs no atomic operations.  The run loops' every-step calls
+    go to :func:`_rk4` or :func:`_rk4_ins` themselves (numba keeps this dispatcher out of line).
     """
     if ins is None:
         return _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid)

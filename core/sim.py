@@ -26,7 +26,7 @@ import numpy as np
 
 from ._jit import jit
 from .flight import (  # noqa: F401  (aero_force, mach_at, rk4_step, traj_row: re-exported)
-    NS, NSI, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, aero_force, finish, mach_at, rk4_step, step,
+    NS, NSI, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, _rk4_ins, aero_force, finish, mach_at, rk4_step, step,
     traj_row,
 )
 from .frames import from_klm, to_klm
@@ -390,7 +390,7 @@ def _run(recs, i, out, traj, do_rec):
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
         if nav_on:
-            _, _, _, _, m4 = step(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid, ins, W)
+            _, _, _, _, m4 = _rk4_ins(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid, ins, W)
         else:
             _, _, _, _, m4 = _rk4(rec, t, s, h, 0.0, 0.0, law, False, s_new, atmo, lid)
         # a NaN or inf in the fall (e.g. a drag scale of 1e300) is the run's failure, as in powered flight
@@ -520,10 +520,10 @@ def _run(recs, i, out, traj, do_rec):
             tn = t + dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        # perfect navigation calls the truth's RK4 itself: through core.flight.step (which holds the
-        # INS's step inlined) numba kept the call out of line and this loop ran 1.4x slower
+        # the truth's RK4 or the INS's step, each called here: through the dispatcher core.flight.step
+        # (numba keeps it out of line) perfect navigation ran 1.4x slower (core.flight._rk4_ins: the INS's)
         if nav_on:
-            sax, say, saz, sq, m4 = step(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid, ins, W)
+            sax, say, saz, sq, m4 = _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid, ins, W)
         else:
             sax, say, saz, sq, m4 = _rk4(rec, t, s, h, F, mdot, law, thrusting, s_new, atmo, lid)
         nsteps += 1

@@ -4,7 +4,8 @@ E guidance's own run loop, for a throttled engine (thesis Sections 3.2, 4.1.2;
 chosen by :func:`core.sim.run_one`; the constant-thrust laws fly
 :func:`core.sim._run`).  It shares the flight machinery of :mod:`core.flight`:
 
-* the release drop is flown as for IGM (:func:`core.flight.step`, no thrust);
+* the release drop is flown as for IGM (:func:`core.flight._rk4`, or with an INS
+  :func:`core.flight._rk4_ins`; no thrust);
 * from ignition, fixed-step RK4 over the state ``r, v, m`` and the
   quadratures ``int F dt`` (total impulse) and ``int F/m dt`` (eq 3.17's
   cost).  At every evaluation of the equations of motion the thrust
@@ -56,6 +57,8 @@ from .params import (
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
 from .flight import NS, NSI, aero_force, finish, step, traj_row
+from .flight import _rk4 as _rk4_truth
+from .flight import _rk4_ins as _rk4_truth_ins
 from .nav import I_BA, I_DR0, I_DV0, I_MU, I_ON, I_VRW, NI, attitude_error, fill_to, ins_setup, point, rotation, sense_b, vrw_slope, vrw_step
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
@@ -184,13 +187,15 @@ def _rhs_ins(rec, law, t, e0, e1, e2, e3, e4, e5, m, n0, n1, n2, n3, n4, n5, bur
             sx, sy, sz, q, n3, n4, n5, fx + kn * n0, fy + kn * n1, fz + kn * n2, fx, fy, fz)
 
 
-@jit(inline="always")
+@jit(_nrt=False)
 def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     """:func:`_rk4` with the INS beside the truth (its view in ``e[NE:]``, the layout of :mod:`core.flight`).
 
     The attitude error at the step's midpoint; the velocity random walk in the step as in
     :func:`core.flight._rk4_ins` (a constant force inside a node interval, closed-form
-    increments across a node).  Inlined into :func:`_step` (numba IR level).
+    increments across a node).  Compiled without reference counting (``_nrt=False``: it
+    allocates nothing; as :func:`core.flight._rk4_ins`, whose docstring says why) and called by
+    the powered loop directly, or through :func:`_step` (the propellant-depletion bisection).
     """
     h2 = 0.5 * h
     px, py, pz = attitude_error(ins, W, t + h2)  # at the step's midpoint (core.flight._rk4_ins)
@@ -236,9 +241,10 @@ def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
 
 
-@jit
+@jit(_nrt=False)
 def _step(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
-    """:func:`_rk4`, or :func:`_rk4_ins` with an INS (perfect navigation: :func:`_rk4` itself)."""
+    """:func:`_rk4`, or :func:`_rk4_ins` with an INS (perfect navigation: :func:`_rk4` itself);
+    for :func:`_deplete` (the powered loop calls the two itself: numba keeps this call out of line)."""
     if ins[I_ON] == 0.0:
         return _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out)
     return _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W)
@@ -505,8 +511,12 @@ def run_eg(recs, i, out, traj, do_rec):
             tn = t + dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        sax, say, saz, sq, _ = step(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0, LAW_IGM_THESIS,
-                                    ins, W)
+        if nav_on:  # each step called (inlined) here, not through core.flight.step (kept out of line)
+            sax, say, saz, sq, _ = _rk4_truth_ins(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0,
+                                                  LAW_IGM_THESIS, ins, W)
+        else:
+            sax, say, saz, sq, _ = _rk4_truth(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0,
+                                              LAW_IGM_THESIS)
         s[:] = s_new
         t = tn
         nsteps += 1
@@ -608,7 +618,10 @@ def run_eg(recs, i, out, traj, do_rec):
             tn = t + dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        sax, say, saz, sq, f1, f2, f3, f4 = _step(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new, ins, W)
+        if nav_on:  # each step called (inlined) here, not through _step (kept out of line)
+            sax, say, saz, sq, f1, f2, f3, f4 = _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new, ins, W)
+        else:
+            sax, say, saz, sq, f1, f2, f3, f4 = _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new)
         nsteps += 1
         if not math.isfinite(e_new[0] + e_new[1] + e_new[2] + e_new[3] + e_new[4] + e_new[5] + e_new[6]):
             _end(rec, out, i, STATUS_NONFINITE, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
