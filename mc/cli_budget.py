@@ -32,23 +32,17 @@ def register(sub):
 
 
 def cmd_budget(args):
-    import warnings
-
     from .budget import format_table, run_budget
-    from .campaign import DomainWarning
-    from .cli_campaign import _print_warning
+    from .cli_campaign import interrupted_status, one_line_warnings
     from .engine import CampaignInterrupted
 
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always", DomainWarning)
-            warnings.showwarning = _print_warning  # one line each, as mc run
+        with one_line_warnings():  # as mc run
             res = run_budget(args.campaign, args.out, runs=args.runs, seed=args.seed, jobs=args.jobs,
                              resume=args.resume, quiet=args.quiet, backend=args.backend,
                              scheduler=args.scheduler, echo=print)
     except CampaignInterrupted as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 130 if str(e).startswith("interrupted") else 1
+        return interrupted_status(e)
     if not res.complete:
         print("error: the family is incomplete; run the same command with --resume", file=sys.stderr)
         return 1

@@ -18,6 +18,7 @@ rerun DATASET --run ID [--json] [--trajectory OUT.parquet]
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
@@ -56,22 +57,36 @@ def _print_warning(message, category, *args, **kwargs):
     print(f"warning: {message}", file=sys.stderr)
 
 
-def cmd_run(args):
+@contextlib.contextmanager
+def one_line_warnings():
+    """Every :class:`mc.campaign.DomainWarning` shown, each as one ``warning: ...`` line on stderr
+    (no source line), for the commands that fly a campaign (``mc run``, ``mc budget``)."""
     import warnings
 
     from .campaign import DomainWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", DomainWarning)
+        warnings.showwarning = _print_warning
+        yield
+
+
+def interrupted_status(e):
+    """Print a :class:`mc.engine.CampaignInterrupted` as one line; its exit status (130: Ctrl-C)."""
+    print(f"error: {e}", file=sys.stderr)
+    return 130 if str(e).startswith("interrupted") else 1
+
+
+def cmd_run(args):
     from .engine import CampaignInterrupted, run_campaign
 
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always", DomainWarning)
-            warnings.showwarning = _print_warning  # one line each, no source line
+        with one_line_warnings():
             res = run_campaign(args.campaign, args.out, runs=args.runs, jobs=args.jobs, seed=args.seed,
                                resume=args.resume, quiet=args.quiet, backend=args.backend,
                                scheduler=args.scheduler)
     except CampaignInterrupted as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 130 if str(e).startswith("interrupted") else 1
+        return interrupted_status(e)
     print(res.summary())
     return 0 if res.complete else 1
 
