@@ -1,13 +1,23 @@
 """The one place where numba compilation flags are set.
 
 Every kernel in :mod:`core` is decorated with :func:`jit` from this module so
-that caching and floating-point semantics are uniform.  ``fastmath`` is enabled
-only for the flags that do not change the meaning of NaN or infinity
-(``nnan``/``ninf`` are *not* set, so non-finite states are still detected) and
-that do not reassociate sums (``reassoc`` is not set, so results do not depend
-on vectorisation choices).  ``error_model="numpy"``: a division by zero gives
-inf/nan (caught by the run loop's finiteness check and recorded as a status)
-instead of raising out of the kernel -- and saves a branch per division.
+that caching and floating-point semantics are uniform.
+
+Arithmetic is strict IEEE: no ``fastmath`` flag at all.  Same inputs must give the
+same bits in every process, and numba does not run one copy of a function: a
+callee's code is linked into each caller's module *and* kept in its own library,
+and which copy runs depends on what the process compiled or loaded from the cache
+first.  With value-changing flags (``contract``: fused multiply-add; ``arcp``:
+``a / b`` as ``a * (1 / b)``; ``nsz``: the sign of a zero, which ``atan2`` reads)
+LLVM optimises each copy in its own context, and a PEG flight differed by 3 ulp
+between a process that had just compiled the kernels and one that loaded them
+(an optimum solved in one and resumed in the other differed in its last bits).
+``tests/test_cache_identity.py`` flies every law both ways.  The price was about
+8-10 % of the kernel's time per run (``bench/bench_against.py``, side by side
+against the ``fastmath`` build).  ``nnan``/``ninf`` were never set: non-finite
+states are detected.  ``error_model="numpy"``: a division by zero gives inf/nan
+(caught by the run loop's finiteness check and recorded as a status) instead of
+raising out of the kernel -- and saves a branch per division.
 """
 import hashlib
 import os
@@ -15,11 +25,11 @@ from pathlib import Path
 
 import numba
 
-FASTMATH = {"nsz", "arcp", "contract"}
+FASTMATH = set()  # no fast-math flag: see the module docstring
 
 
 def jit(func=None, **kwargs):
-    """``numba.njit`` with the project's flags (nopython, cache, limited fastmath)."""
+    """``numba.njit`` with the project's flags (nopython, cache, strict IEEE arithmetic)."""
     opts = dict(cache=True, fastmath=FASTMATH, nogil=True, error_model="numpy")
     opts.update(kwargs)
     if func is None:
