@@ -509,8 +509,8 @@ def test_thesis_dispersions_mass_flow_indices_against_its_correlations(tmp_path)
 
     src = ROOT / "campaigns" / "thesis-sensitivity.toml"
     text = src.read_text()
-    assert "base_samples = 65536" in text
-    camp = parse_campaign(text.replace("base_samples = 65536", "base_samples = 2048"), str(src))
+    assert "base_samples = 262144" in text
+    camp = parse_campaign(text.replace("base_samples = 262144", "base_samples = 2048"), str(src))
     d = tmp_path / "thesis-sens"
     mc.run_campaign(camp, d, jobs=2)
     ds = stats.load(d)
