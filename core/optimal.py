@@ -567,12 +567,12 @@ def _warm_start(rec, traj, ph, t_nodes_list, burn):
     return states, angles
 
 
-#: the laws :func:`choose_warm_start` flies: (law, steering) as in :mod:`core.params`.  PEG is not
-#: among them: its flight differs by a few ulp between a process that compiled the kernels and one
-#: that loaded them from numba's cache (a known defect), which made an optimum's last bits depend on
-#: where it was solved (mc reach's resume check).
+#: the laws :func:`choose_warm_start` flies: (law, steering) as in :mod:`core.params` (PEG's
+#: steering field is unused; it is the closest to the optimum where it flies: within 0.03 % of its
+#: propellant on the thesis's cases, docs/peg.md)
 WARM_LAWS = (("igm-thesis", "linear-angle"), ("igm-thesis", "linear-tangent"),
-             ("igm-flight", "linear-angle"), ("igm-flight", "linear-tangent"))
+             ("igm-flight", "linear-angle"), ("igm-flight", "linear-tangent"),
+             ("peg", "linear-tangent"))
 
 
 def _guidance_runs(rec):

@@ -109,8 +109,8 @@ def test_bad_input_writes_nothing(tmp_path):
 def test_400_km_with_the_drop_no_igm_row_flies(tmp_path):
     """From the Table 4.1 release to 400 km: the angle form crashes, the tangent form runs out of
     propellant (the independent code: 3.8 kg short), E guidance has no IGM flight to take; the
-    optimum still converges (warm-started from the flight law with the tangent form, the best law
-    reaching the orbit with the load lifted) and says the orbit IS within the vehicle's propellant."""
+    optimum still converges (warm-started from PEG, the law reaching the orbit with the least
+    propellant, the load lifted) and says the orbit IS within the vehicle's propellant."""
     text = CASE.read_text().replace("altitude_m = 270000.0", "altitude_m = 400000.0")
     assert "altitude_m = 400000.0" in text
     f = tmp_path / "c400.toml"
@@ -125,6 +125,6 @@ def test_400_km_with_the_drop_no_igm_row_flies(tmp_path):
     assert df.loc["PEG", "status"] == "ok"  # reaches it, with the optimum's propellant to 0.01 %
     opt = df.loc["optimal (insertion free)"]
     assert opt["status"] == "ok" and bool(opt["converged"])
-    assert "within the vehicle's propellant" in opt["note"] and "igm-flight linear-tangent" in opt["note"]
+    assert "within the vehicle's propellant" in opt["note"] and "peg (the best law reaching the orbit)" in opt["note"]
     assert opt["propellant_used"] < 6350.0  # the loaded 4800 + 1550 kg
     assert abs(opt["eps_rl"]) < 1e-3 and math.hypot(opt["eps_vk"], opt["eps_vl"]) < 1e-6

@@ -57,7 +57,9 @@ def test_400_km_without_the_drop_lands_at_or_below_igm():
     for k, o in reached.items():
         assert res.propellant_used <= o["propellant_used"], k
     assert res.propellant_used <= res.warm_start["propellant_used"]
-    assert res.warm_start["steering"] == "linear-tangent"
+    # the warm start is the law reaching the orbit with the least propellant: PEG here (6304.6 kg
+    # against the tangent IGM's 6335.5 kg, docs/peg.md)
+    assert res.warm_start["law"] == "peg" and res.warm_start["source"].startswith("peg (the best law")
 
 
 def test_an_orbit_beyond_the_load_is_an_answer():
