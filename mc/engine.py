@@ -749,6 +749,7 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
         stats["workers_fresh"] = all(fresh for _, fresh in got)
     t_wait = time.perf_counter() - t0
     balance.t0 = t_fan0 = time.perf_counter()  # the fan-out starts once the workers are ready
+    flights = None  # joblib's result generator, with workers
     try:
         if todo and par is not None:
             pending.append(helper.submit(open_ahead, todo[0]))
@@ -782,17 +783,22 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
         else:
             from joblib import delayed
 
-            for res in par(delayed(simulate_task)(*task_args(t)) for t in tasks):
+            flights = par(delayed(simulate_task)(*task_args(t)) for t in tasks)
+            for res in flights:
                 job = handle(res)
                 if job is not None:
                     hand_over(job)
         for f in pending:
             f.result()
     except KeyboardInterrupt:
+        if flights is not None:  # the tasks in flight are cancelled: the one line below says what is kept
+            _close_quietly(flights)
         _drain(helper, pending, writers)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, "interrupted")) from None
     except Exception as e:  # a dead worker (loky TerminatedWorkerError), a full disk, ...
+        if flights is not None:
+            _close_quietly(flights)
         _drain(helper, pending, writers)
         bar.close()
         raise CampaignInterrupted(_stopped(out, camp, _why(e))) from e
