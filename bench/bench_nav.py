@@ -5,17 +5,21 @@ For each guidance law, the same records are flown (one thread, after compilation
 * ``perfect``: ``navigation.model = "perfect"`` (the guidance knows the true state);
 * ``ins``: a tactical-grade INS under transfer alignment, every error drawn from the run's
   seed (campaigns/flight-igm-navigation.toml's navigation), including both noise processes;
-* ``ins, zero errors``: the INS integrated beside the truth with every error zero.
+* ``ins, zero errors``: the INS integrated beside the truth with every error zero;
+* with ``--breakdown`` also ``ins, no VRW`` and ``ins, no walks``: the tactical INS without its
+  velocity random walk, and without either random walk (what the noise processes cost).
 
 The three variants are timed in turn, ``--repeats`` times, by the CPU time of this process (on a
 shared, loaded machine the wall time also counts the time slices given to others); the best and
 the median of each are printed with the ratios to ``perfect`` (the issue's target: the INS adds at most 30 % to the
-kernel time per run).  The records are the Monte Carlo nominal with the thesis's release
+kernel time per run).  The first calls' wall time is printed too: with a fresh
+``NUMBA_CACHE_DIR`` it is the kernels' compile time.  The records are the Monte Carlo nominal with the thesis's release
 dispersions drawn once (so that the runs differ), identical in every variant.
 
 Usage::
 
     PYTHONPATH=. python bench/bench_nav.py [--runs 300] [--repeats 7] [--laws igm-thesis,igm-flight,e-guidance]
+    NUMBA_CACHE_DIR=$(mktemp -d) PYTHONPATH=. python bench/bench_nav.py ...   # with the compile time
 """
 from __future__ import annotations
 
@@ -51,7 +55,11 @@ def scenario(law, nav):
             (ROOT / "campaigns" / "thesis-mc-nominal.toml").read_text())["navigation"]["grades"]})
     ov = dict(FLIGHT) if law == "igm-flight" else {}
     if nav is not None:
-        ov.update(NAV if nav == "ins" else {"navigation.model": "ins"})
+        ov.update(NAV if nav != "zero" else {"navigation.model": "ins"})
+    if nav in ("no-vrw", "no-noise"):  # --breakdown: the tactical INS without its random walks
+        ov["navigation.velocity_random_walk_m_s_rt_h"] = 0.0
+    if nav == "no-noise":
+        ov["navigation.angle_random_walk_deg_rt_h"] = 0.0
     return Scenario(validate(apply_overrides(raw, ov), str(base)), str(base))
 
 
@@ -74,6 +82,8 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--laws", default="igm-thesis,igm-flight,e-guidance")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also the tactical INS without its velocity random walk, and without either random walk")
     a = ap.parse_args(argv)
     import numba
 
@@ -83,14 +93,20 @@ def main(argv=None):
     print(f"kernel CPU time per run, {a.runs} runs, best and median of {a.repeats} (machine possibly loaded: provisional)")
     print(f"{'law':<12} {'variant':<18} {'best ms/run':>12} {'median':>9} {'best ratio':>11} {'median ratio':>13} "
           f"{'ok':>5}")
+    first = {}
     for law in a.laws.split(","):
         n = a.runs if law != "e-guidance" else max(10, a.runs // 10)
         variants = {"perfect": records(law, None, n), "ins": records(law, "ins", n),
                     "ins, zero errors": records(law, "zero", n)}
+        if a.breakdown:
+            variants["ins, no VRW"] = records(law, "no-vrw", n)
+            variants["ins, no walks"] = records(law, "no-noise", n)
         times = {k: [] for k in variants}
         oks = {}
+        t0 = time.perf_counter()
         for k, R in variants.items():
             oks[k] = int((simulate_batch(R[:2])["status"] >= 0).sum())  # compile
+        first[law] = time.perf_counter() - t0
         for _ in range(a.repeats):
             for k, R in variants.items():  # interleaved: the same load on each variant
                 t0 = time.process_time()  # CPU time of this process: the kernel's, whatever else the machine runs
@@ -101,6 +117,10 @@ def main(argv=None):
         for k, ts in times.items():
             b, m = min(ts), statistics.median(ts)
             print(f"{law:<12} {k:<18} {b:>12.3f} {m:>9.3f} {b / b0:>11.3f} {m / m0:>13.3f} {oks[k]:>5}")
+    # the first calls compile the batch kernels (or load them from numba's cache): with a fresh
+    # NUMBA_CACHE_DIR, the compile time CI pays (igm-flight reuses igm-thesis's kernel)
+    print("first calls (compile, or load from the cache), wall s: "
+          + ", ".join(f"{law} {s:.1f}" for law, s in first.items()))
 
 
 if __name__ == "__main__":
