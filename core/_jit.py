@@ -12,9 +12,9 @@ first.  With value-changing flags (``contract``: fused multiply-add; ``arcp``:
 LLVM optimises each copy in its own context, and a PEG flight differed by 3 ulp
 between a process that had just compiled the kernels and one that loaded them
 (an optimum solved in one and resumed in the other differed in its last bits).
-``tests/test_cache_identity.py`` flies every law both ways.  The price was about
-8-10 % of the kernel's time per run (``bench/bench_against.py``, side by side
-against the ``fastmath`` build).  ``nnan``/``ninf`` were never set: non-finite
+``tests/test_cache_identity.py`` flies every law both ways.  The price: 2-4 % of
+the kernel's time per run on a quiet machine (``bench/bench_against.py`` against a
+checkout with the old flags, side by side; 8-10 % under load).  ``nnan``/``ninf`` were never set: non-finite
 states are detected.  ``error_model="numpy"``: a division by zero gives inf/nan
 (caught by the run loop's finiteness check and recorded as a status) instead of
 raising out of the kernel -- and saves a branch per division.
