@@ -511,7 +511,7 @@ def run_eg(recs, i, out, traj, do_rec):
             tn = t + dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        if nav_on:  # each step called (inlined) here, not through core.flight.step (kept out of line)
+        if nav_on:  # each step called here, not through core.flight.step (a call numba keeps out of line)
             sax, say, saz, sq, _ = _rk4_truth_ins(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0,
                                                   LAW_IGM_THESIS, ins, W)
         else:
@@ -618,7 +618,7 @@ def run_eg(recs, i, out, traj, do_rec):
             tn = t + dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        if nav_on:  # each step called (inlined) here, not through _step (kept out of line)
+        if nav_on:  # each step called here, not through _step (a call numba keeps out of line)
             sax, say, saz, sq, f1, f2, f3, f4 = _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new, ins, W)
         else:
             sax, say, saz, sq, f1, f2, f3, f4 = _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new)
