@@ -35,7 +35,7 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import rv2coe, site_axes, to_klm
 from .guidance import step_directions
-from .nav import I_A, I_BA, I_MUR, I_ON, I_VRW, attitude_error, point, rotation, vrw_slope, vrw_step
+from .nav import I_BA, I_MUR, I_ON, I_VRW, node_at, node_matrices, point, vrw_slope, vrw_step
 from .params import LAW_IGM_THESIS, STATUS_MISSED, STATUS_OK
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
@@ -219,7 +219,8 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     forces ``f_1 .. f_4``, summed by linearity: ``D`` is one matrix over the step
     (``phi`` at the step's midpoint: it moves by ``b_g h``, ~1e-6 rad for a
     tactical gyro, and the midpoint rule's error in the step's ``int R f dt`` is
-    ``~ dR/dt df/dt h^3 / 12``, ~1e-9 m/s), so::
+    ``~ dR/dt df/dt h^3 / 12``, ~1e-9 m/s; ``R`` and ``D`` are interpolated linearly between
+    their exact values at the noise nodes, :func:`core.nav.node_matrices`), so::
 
         w(t + h) = w + h/6 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h/6 sum Gam
         q(t + h) = q + h w + h^2/6 [D (f_1 + f_2 + f_3) + 3 b_a] + h^2/6 (Gam_1 + Gam_2 + Gam_3)
@@ -244,8 +245,8 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     (``bench/bench_nav.py``).
     """
     h2 = 0.5 * h
-    px, py, pz = attitude_error(ins, W, t + h2)
-    R = rotation(px, py, pz)
+    kn, xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.nav.node_matrices)
+    R, D = node_matrices(W, kn, xn)
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
         cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2 = step_directions(lid, t, h, law)
@@ -263,31 +264,13 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     vz = s[5]
     w = h / 6.0
     # the INS: D = R^T A - I over the step
-    ia = I_A
-    A0 = ins[ia]
-    A1 = ins[ia + 1]
-    A2 = ins[ia + 2]
-    A3 = ins[ia + 3]
-    A4 = ins[ia + 4]
-    A5 = ins[ia + 5]
-    A6 = ins[ia + 6]
-    A7 = ins[ia + 7]
-    A8 = ins[ia + 8]
-    d00 = R[0] * A0 + R[3] * A3 + R[6] * A6 - 1.0
-    d01 = R[0] * A1 + R[3] * A4 + R[6] * A7
-    d02 = R[0] * A2 + R[3] * A5 + R[6] * A8
-    d10 = R[1] * A0 + R[4] * A3 + R[7] * A6
-    d11 = R[1] * A1 + R[4] * A4 + R[7] * A7 - 1.0
-    d12 = R[1] * A2 + R[4] * A5 + R[7] * A8
-    d20 = R[2] * A0 + R[5] * A3 + R[8] * A6
-    d21 = R[2] * A1 + R[5] * A4 + R[8] * A7
-    d22 = R[2] * A2 + R[5] * A5 + R[8] * A8 - 1.0
+    d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
     bx = ins[I_BA]
     by = ins[I_BA + 1]
     bz = ins[I_BA + 2]
     inside = True
     if ins[I_VRW] != 0.0:  # the velocity random walk: a constant force inside a node interval (core.nav.vrw_slope)
-        sx, sy, sz, inside = vrw_slope(ins, W, t, h)
+        sx, sy, sz, inside = vrw_slope(ins, W, t, h, kn)
         bx += sx
         by += sy
         bz += sz

@@ -36,9 +36,10 @@ unit: the axes do not turn with the vehicle's pitch).
   ``r0 + dr0, v0 + dv0`` with the INS's own inverse-square gravity,
   ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)``, in the same
   RK4 step as the truth (:func:`core.flight._rk4_ins`: carried as its
-  difference from the truth, with the attitude error at the step's midpoint
-  and the INS's gravity to first order about the truth's; the run loops of
-  :mod:`core.sim` and :mod:`core.sim_eguidance`).
+  difference from the truth, with the attitude's rotation and error matrix
+  at the step's midpoint, interpolated between their exact values at the
+  nodes (:func:`node_matrices`), and the INS's gravity to first order about
+  the truth's; the run loops of :mod:`core.sim` and :mod:`core.sim_eguidance`).
 
 Noise processes: ``W_a`` and the accelerometer's white noise (velocity random
 walk ``N_v`` m/s/sqrt(s): ``delta v = N_v W_v``) are Wiener processes sampled at
@@ -55,8 +56,9 @@ int_t0^t1 (W_v - W_v(t0))`` on the position, exact for the interpolated ``W_v``)
 Either way it is inside the step, whatever takes it (a plain step, one split at
 a kink, Brent's cut-off).  The nodes are generated as the flight
 goes (:func:`fill_to`, called by the run loops before a step that needs new
-ones) and read without a branch (without noise the look-ups read two zero
-nodes).  Every draw comes from the run's seed through the counter-based generator
+ones) and read without a branch; every node also holds the attitude's
+rotation ``R(phi)`` and error matrix ``R^T A - I`` (with noise or without),
+which a step interpolates linearly instead of computing them.  Every draw comes from the run's seed through the counter-based generator
 (:mod:`core.rng`), at fixed counters per error component and per node, so a
 run replays bit-identically and one component's draw does not depend on the
 others' sigmas.
@@ -105,7 +107,12 @@ NI = 33
 W_A = 0  # 3: N_a W_a at the node, rad
 W_V = 3  # 3: N_v W_v at the node, m/s
 W_I = 6  # 3: N_v int_0^tau W_v, m
-NW = 9
+W_R = 9  # 9: R(phi) at the node (row-major, :func:`rotation` of :func:`attitude_error`)
+W_RD = 18  # 9: R at the next node minus R at this one
+W_D = 27  # 9: D = R^T A - I at the node (row-major): the sensed force's error matrix
+W_DD = 36  # 9: D at the next node minus D at this one
+W_S = 45  # 3: N_v (W_v(next node) - W_v(this node)) / NOISE_DT, m/s^2: the walk's slope in the interval
+NW = 48
 
 # ---- the record's navigation fields -------------------------------------------------------------
 #: ``nav_sigma`` (1-sigma, SI): what each entry scales; also the bit of each source in the ``nav_draw`` mask
@@ -181,53 +188,86 @@ def ins_setup(rec, ins):
     ins[I_T0] = -rec.drop
     noisy = ins[I_ARW] != 0.0 or ins[I_VRW] != 0.0
     ins[I_NOISE] = 1.0 if noisy else 0.0
-    # without noise two zero nodes: every look-up reads zeros (branch-free, :func:`attitude_error`)
-    n = int(math.ceil((rec.tmax + rec.drop) / NOISE_DT)) + 3 if noisy else 2
-    W = np.empty((n, NW))
-    for j in range(NW):
-        W[0, j] = 0.0
-        W[1, j] = 0.0
-    ins[I_NFILL] = 1.0 if noisy else 2.0
+    # a node every NOISE_DT from the release over the whole flight, noise or not: each holds the
+    # walks and the attitude's rotation and error matrices, which the steps interpolate (:func:`node_matrices`)
+    n = int(math.ceil((rec.tmax + rec.drop) / NOISE_DT)) + 3
+    W = np.empty((n, NW))  # a row is written when its node is generated (fill_to), and read only then
+    for c in range(W_R):
+        W[0, c] = 0.0
+    _node_matrices(ins, W, 0)
+    ins[I_NFILL] = 1.0
     ins[I_NMAX] = n
     return W
 
 
+@jit(inline="always")
+def _node_matrices(ins, W, j):
+    """The attitude's matrices at node ``j`` (its walks filled), and the differences from node ``j - 1``.
+
+    ``R = rotation(phi)`` with ``phi`` = :func:`attitude_error` at the node (``phi0 + b_g tau_j +
+    N_a W_a(tau_j)``), ``D = R^T A - I``; node ``j - 1`` gets ``R_j - R_(j-1)``, ``D_j - D_(j-1)`` and
+    the velocity walk's slope over its interval, so that a look-up reads one row (:func:`node_matrices`).
+    """
+    tau = j * NOISE_DT
+    R = rotation(ins[I_PHI0] + ins[I_BG] * tau + W[j, W_A],
+                 ins[I_PHI0 + 1] + ins[I_BG + 1] * tau + W[j, W_A + 1],
+                 ins[I_PHI0 + 2] + ins[I_BG + 2] * tau + W[j, W_A + 2])
+    for a in range(3):
+        for b in range(3):
+            W[j, W_R + 3 * a + b] = R[3 * a + b]
+            W[j, W_D + 3 * a + b] = (R[a] * ins[I_A + b] + R[3 + a] * ins[I_A + 3 + b] + R[6 + a] * ins[I_A + 6 + b]
+                                     - (1.0 if a == b else 0.0))
+    if j > 0:
+        for c in range(9):
+            W[j - 1, W_RD + c] = W[j, W_R + c] - W[j - 1, W_R + c]
+            W[j - 1, W_DD + c] = W[j, W_D + c] - W[j - 1, W_D + c]
+        for c in range(3):
+            W[j - 1, W_S + c] = (W[j, W_V + c] - W[j - 1, W_V + c]) * (1.0 / NOISE_DT)
+
+
 @jit
 def fill_to(ins, W, seed, t):
-    """Generate the noise nodes the look-ups up to time ``t`` (s from ignition) need; return the time
+    """Generate the nodes the look-ups up to time ``t`` (s from ignition) need; return the time
     (s from ignition) up to which the nodes are filled.
 
     The run loops call it before a step that ends beyond the returned time:
-    :func:`attitude_error` and :func:`vrw_terms` read the nodes without a check.
-    Nodes are generated in order from the run's seed, so the values do not
-    depend on when they are asked for.
+    :func:`node_matrices`, :func:`attitude_error` and :func:`vrw_terms` read the nodes without
+    a check.  Nodes are generated in order from the run's seed, so the values do not depend on
+    when they are asked for.  Without noise the walks stay zero and only the attitude's matrices
+    are computed (alignment and gyro bias).
     """
     n = W.shape[0]
     k = int(max(t - ins[I_T0], 0.0) / NOISE_DT) + 2
     if k > n - 1:
         k = n - 1
     nf = int(ins[I_NFILL])
+    noisy = ins[I_NOISE] != 0.0
     sq = math.sqrt(NOISE_DT)
     na = ins[I_ARW] * sq
     nv = ins[I_VRW] * sq
     for j in range(nf, k + 1):
-        c = NOISE_COUNTER + 3 * j
-        a0, a1 = normal_pair(seed, c)
-        a2, v0 = normal_pair(seed, c + 1)
-        v1, v2 = normal_pair(seed, c + 2)
-        W[j, W_A] = W[j - 1, W_A] + na * a0
-        W[j, W_A + 1] = W[j - 1, W_A + 1] + na * a1
-        W[j, W_A + 2] = W[j - 1, W_A + 2] + na * a2
-        W[j, W_V] = W[j - 1, W_V] + nv * v0
-        W[j, W_V + 1] = W[j - 1, W_V + 1] + nv * v1
-        W[j, W_V + 2] = W[j - 1, W_V + 2] + nv * v2
-        for i in range(3):
-            W[j, W_I + i] = W[j - 1, W_I + i] + 0.5 * NOISE_DT * (W[j - 1, W_V + i] + W[j, W_V + i])
+        if noisy:
+            c = NOISE_COUNTER + 3 * j
+            a0, a1 = normal_pair(seed, c)
+            a2, v0 = normal_pair(seed, c + 1)
+            v1, v2 = normal_pair(seed, c + 2)
+            W[j, W_A] = W[j - 1, W_A] + na * a0
+            W[j, W_A + 1] = W[j - 1, W_A + 1] + na * a1
+            W[j, W_A + 2] = W[j - 1, W_A + 2] + na * a2
+            W[j, W_V] = W[j - 1, W_V] + nv * v0
+            W[j, W_V + 1] = W[j - 1, W_V + 1] + nv * v1
+            W[j, W_V + 2] = W[j - 1, W_V + 2] + nv * v2
+            for i in range(3):
+                W[j, W_I + i] = W[j - 1, W_I + i] + 0.5 * NOISE_DT * (W[j - 1, W_V + i] + W[j, W_V + i])
+        else:
+            for c in range(W_R):
+                W[j, c] = 0.0
+        _node_matrices(ins, W, j)
     if k + 1 > nf:
         ins[I_NFILL] = k + 1
         nf = k + 1
     if nf >= n:
-        return math.inf  # every node: the walks hold their last value beyond
+        return math.inf  # every node: the walks and the attitude hold their last value beyond
     return ins[I_T0] + (nf - 2) * NOISE_DT
 
 
@@ -236,11 +276,38 @@ def _node(ins, W, tau):
     """Node index ``k`` and fraction ``x`` in [0, 1] of ``tau`` (s from the release), without a branch.
 
     Before the release the walks are zero (``k = 0, x = 0``); past the last
-    node they hold its value; without noise (two zero nodes) always ``k = 0``.
+    node they hold its value.
     """
     q = max(tau, 0.0) * (1.0 / NOISE_DT)
     k = min(int(q), W.shape[0] - 2)
     return k, min(q - k, 1.0)
+
+
+@jit(inline="always")
+def node_at(ins, W, t):
+    """:func:`_node` of time ``t`` (s from ignition)."""
+    return _node(ins, W, t - ins[I_T0])
+
+
+@jit(inline="always")
+def node_matrices(W, k, x):
+    """The attitude's rotation ``R`` and error matrix ``D = R^T A - I`` (row-major, 9 values each) at
+    fraction ``x`` of node interval ``k`` (:func:`node_at`): linear between the nodes' exact values.
+
+    ``phi`` is linear in time inside an interval (its walk is interpolated linearly), and ``R(phi)``
+    differs from its chord by at most ``|dphi|^2 / 8`` per entry, ``dphi`` the attitude's change over
+    the interval (``NOISE_DT``): 4e-5 rad for a tactical gyro (bias 1 deg/h and angle random walk
+    0.1 deg/sqrt(h) over 2 s), so 2e-10, 6e-9 m/s^2 on a 30 m/s^2 thrust.  At a node, and wherever the
+    attitude is constant (alignment alone), the values are exact; with every error zero ``R = I`` and
+    ``D = 0`` exactly.  Two rows of fused look-ups instead of a rotation (trigonometry or its series)
+    and a matrix product per step.
+    """
+    return ((W[k, W_R] + x * W[k, W_RD], W[k, W_R + 1] + x * W[k, W_RD + 1], W[k, W_R + 2] + x * W[k, W_RD + 2],
+             W[k, W_R + 3] + x * W[k, W_RD + 3], W[k, W_R + 4] + x * W[k, W_RD + 4], W[k, W_R + 5] + x * W[k, W_RD + 5],
+             W[k, W_R + 6] + x * W[k, W_RD + 6], W[k, W_R + 7] + x * W[k, W_RD + 7], W[k, W_R + 8] + x * W[k, W_RD + 8]),
+            (W[k, W_D] + x * W[k, W_DD], W[k, W_D + 1] + x * W[k, W_DD + 1], W[k, W_D + 2] + x * W[k, W_DD + 2],
+             W[k, W_D + 3] + x * W[k, W_DD + 3], W[k, W_D + 4] + x * W[k, W_DD + 4], W[k, W_D + 5] + x * W[k, W_DD + 5],
+             W[k, W_D + 6] + x * W[k, W_DD + 6], W[k, W_D + 7] + x * W[k, W_DD + 7], W[k, W_D + 8] + x * W[k, W_DD + 8]))
 
 
 @jit(inline="always")
@@ -278,23 +345,21 @@ def vrw_terms(ins, W, t):
 
 
 @jit(inline="always")
-def vrw_slope(ins, W, t, h):
+def vrw_slope(ins, W, t, h, k):
     """The velocity random walk over the step ``[t, t + h]`` as a constant specific force (m/s^2, 3), and
     whether the step lies inside one interval of the nodes (the slope is then exact).
 
-    On the linearly interpolated walk, inside a node interval ``[t0 + k NOISE_DT, t0 + (k+1) NOISE_DT]``
-    ``N_v W_v`` grows at the constant rate ``(W_v(k+1) - W_v(k)) / NOISE_DT``: a constant force added to
-    ``b_a``, which the RK4 step integrates exactly (``h`` times it on the velocity, ``h^2/2`` on the
-    position).  A step across a node (False) is given zero here and the walk's increments in closed
-    form instead (:func:`vrw_step`).  Reads the nodes only (filled up to ``t + h``: :func:`fill_to`).
+    ``k``: the node interval of the step's midpoint (:func:`node_at`).  On the linearly interpolated
+    walk, inside a node interval ``[t0 + k NOISE_DT, t0 + (k+1) NOISE_DT]`` ``N_v W_v`` grows at the
+    constant rate ``(W_v(k+1) - W_v(k)) / NOISE_DT`` (stored with node ``k``: :func:`_node_matrices`):
+    a constant force added to ``b_a``, which the RK4 step integrates exactly (``h`` times it on the
+    velocity, ``h^2/2`` on the position).  A step across a node (False) is given zero here and the
+    walk's increments in closed form instead (:func:`vrw_step`).  Reads the nodes only (filled up to
+    ``t + h``: :func:`fill_to`).
     """
-    tau = t + 0.5 * h - ins[I_T0]
-    k, x = _node(ins, W, tau)
     lo = ins[I_T0] + k * NOISE_DT
     if t >= lo - 1e-9 and t + h <= lo + NOISE_DT + 1e-9:
-        r = 1.0 / NOISE_DT
-        return ((W[k + 1, W_V] - W[k, W_V]) * r, (W[k + 1, W_V + 1] - W[k, W_V + 1]) * r,
-                (W[k + 1, W_V + 2] - W[k, W_V + 2]) * r, True)
+        return W[k, W_S], W[k, W_S + 1], W[k, W_S + 2], True
     return 0.0, 0.0, 0.0, False
 
 
@@ -357,20 +422,29 @@ def point(R, ux, uy, uz):
 
 @jit
 def sense(ins, R, fx, fy, fz):
-    """Sensed specific force in the navigated frame, ``R^T A f_true + b_a`` (m/s^2, no noise)."""
-    return sense_b(ins, R, fx, fy, fz, ins[I_BA], ins[I_BA + 1], ins[I_BA + 2])
+    """Sensed specific force in the navigated frame, ``R^T A f_true + b_a`` (m/s^2, no noise).
 
-
-@jit(inline="always")
-def sense_b(ins, R, fx, fy, fz, bx, by, bz):
-    """:func:`sense` with the bias ``b`` given (``b_a`` plus the velocity random walk's slope: :func:`vrw_slope`)."""
+    The steps use :func:`sense_d` with the nodes' error matrix (:func:`node_matrices`) instead.
+    """
     a = ins
     gx = a[I_A] * fx + a[I_A + 1] * fy + a[I_A + 2] * fz
     gy = a[I_A + 3] * fx + a[I_A + 4] * fy + a[I_A + 5] * fz
     gz = a[I_A + 6] * fx + a[I_A + 7] * fy + a[I_A + 8] * fz
-    return (R[0] * gx + R[3] * gy + R[6] * gz + bx,
-            R[1] * gx + R[4] * gy + R[7] * gz + by,
-            R[2] * gx + R[5] * gy + R[8] * gz + bz)
+    return (R[0] * gx + R[3] * gy + R[6] * gz + a[I_BA],
+            R[1] * gx + R[4] * gy + R[7] * gz + a[I_BA + 1],
+            R[2] * gx + R[5] * gy + R[8] * gz + a[I_BA + 2])
+
+
+@jit(inline="always")
+def sense_d(D, fx, fy, fz, bx, by, bz):
+    """:func:`sense` from the error matrix ``D = R^T A - I`` (:func:`node_matrices`) and a bias ``b``
+    (``b_a`` plus the velocity random walk's slope, :func:`vrw_slope`): ``f + D f + b``.
+
+    With every error zero (``D = 0``, ``b = 0``) the sensed force is ``f`` exactly.
+    """
+    return (fx + (D[0] * fx + D[1] * fy + D[2] * fz) + bx,
+            fy + (D[3] * fx + D[4] * fy + D[5] * fz) + by,
+            fz + (D[6] * fx + D[7] * fy + D[8] * fz) + bz)
 
 
 @jit

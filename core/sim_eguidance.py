@@ -19,7 +19,7 @@ chosen by :func:`core.sim.run_one`; the constant-thrust laws fly
   only through its stage sequence (where it flies the polynomial, where it
   coasts).  With an INS (:mod:`core.nav`) the guidance solves and commands
   ``a_T`` from the navigated state, and the vehicle points it through the
-  attitude error (:func:`_rhs_ins`, :func:`_rk4_ins`);
+  attitude error (:func:`_rhs_at`, :func:`_rk4_ins`);
 * the law is re-solved (:func:`core.eguidance.solve`) every ``upd`` seconds
   from ignition and at each ignition, not once less than ``hold`` is left;
 * events land on step boundaries: staging (stage timers, coasts; a stage's
@@ -59,15 +59,21 @@ from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phas
 from .flight import NS, NSI, aero_force, finish, step, traj_row
 from .flight import _rk4 as _rk4_truth
 from .flight import _rk4_ins as _rk4_truth_ins
-from .nav import I_BA, I_DR0, I_DV0, I_MU, I_ON, I_VRW, NI, attitude_error, fill_to, ins_setup, point, rotation, sense_b, vrw_slope, vrw_step
+from .nav import (I_BA, I_DR0, I_DV0, I_MUR, I_ON, I_VRW, NI, fill_to, ins_setup, node_at, node_matrices, point,
+                  vrw_slope, vrw_step)
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
 RANGE_TOL = 1e-9  # relative: a command within this of a limit is in range
 
 
-@jit
-def _rhs(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip):
-    """Derivatives of the powered state with the E-guidance thrust.
+@jit(inline="always")
+def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fmin, fmax, clip, pointed, R):
+    """Derivatives of the powered state with the E-guidance thrust commanded from the position ``p``.
+
+    ``p`` is where the guidance believes the vehicle is (the truth ``e0..e2`` with perfect
+    navigation, the navigated position with an INS).  With ``pointed`` the command ``c``
+    (in the navigated frame) is flown along ``R c`` (:func:`core.nav.point`: the rotation keeps
+    its length, so the commanded thrust ``|c| m`` is unchanged).
 
     Returns
     -------
@@ -88,8 +94,10 @@ def _rhs(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip)
     fd = 0.0
     dm = 0.0
     if burning:
-        tx, ty, tz = thrust_accel(t, e0, e1, e2, law, rec.mu)
+        tx, ty, tz = thrust_accel(t, p0, p1, p2, law, rec.mu)
         an = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if pointed:
+            tx, ty, tz = point(R, tx, ty, tz)
         fc = an * m
         fd = fc
         if clip:
@@ -109,6 +117,15 @@ def _rhs(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip)
             sx, sy, sz, q)
 
 
+_NO_R = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+@jit
+def _rhs(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip):
+    """:func:`_rhs_at` with the command from the true position (perfect navigation)."""
+    return _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, e0, e1, e2, burning, vex, fmin, fmax, clip, False, _NO_R)
+
+
 @jit
 def _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
     """Classical RK4 step of the powered state ``e`` -> ``out`` (thrust re-evaluated at each stage).
@@ -121,120 +138,131 @@ def _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
         Commanded thrust (N) at the four evaluations.
     """
     h2 = 0.5 * h
-    k1 = _rhs(rec, law, t, e[0], e[1], e[2], e[3], e[4], e[5], e[6], burning, vex, fmin, fmax, clip)
-    k2 = _rhs(rec, law, t + h2, e[0] + h2 * k1[0], e[1] + h2 * k1[1], e[2] + h2 * k1[2],
-              e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5], e[6] + h2 * k1[6],
-              burning, vex, fmin, fmax, clip)
-    k3 = _rhs(rec, law, t + h2, e[0] + h2 * k2[0], e[1] + h2 * k2[1], e[2] + h2 * k2[2],
-              e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5], e[6] + h2 * k2[6],
-              burning, vex, fmin, fmax, clip)
-    k4 = _rhs(rec, law, t + h, e[0] + h * k3[0], e[1] + h * k3[1], e[2] + h * k3[2],
-              e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5], e[6] + h * k3[6],
-              burning, vex, fmin, fmax, clip)
+    # the stages inlined (numba's IR): as out-of-line calls of _rhs the step took 14 % longer
+    a0 = e[0]
+    a1 = e[1]
+    a2 = e[2]
+    k1 = _rhs_at(rec, law, t, a0, a1, a2, e[3], e[4], e[5], e[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
+    a0 = e[0] + h2 * k1[0]
+    a1 = e[1] + h2 * k1[1]
+    a2 = e[2] + h2 * k1[2]
+    k2 = _rhs_at(rec, law, t + h2, a0, a1, a2, e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5],
+                 e[6] + h2 * k1[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
+    a0 = e[0] + h2 * k2[0]
+    a1 = e[1] + h2 * k2[1]
+    a2 = e[2] + h2 * k2[2]
+    k3 = _rhs_at(rec, law, t + h2, a0, a1, a2, e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5],
+                 e[6] + h2 * k2[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
+    a0 = e[0] + h * k3[0]
+    a1 = e[1] + h * k3[1]
+    a2 = e[2] + h * k3[2]
+    k4 = _rhs_at(rec, law, t + h, a0, a1, a2, e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5],
+                 e[6] + h * k3[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
     w = h / 6.0
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
 
 
-@jit
-def _rhs_ins(rec, law, t, e0, e1, e2, e3, e4, e5, m, n0, n1, n2, n3, n4, n5, burning, vex, fmin, fmax, clip,
-             ins, R, bx, by, bz):
-    """:func:`_rhs` of the truth flown on the INS, and the INS's derivatives (:mod:`core.nav`).
-
-    The guidance commands ``a_T = a(t) - g(r_nav)`` from the navigated position
-    ``n0..n2``, in the navigated frame; the vehicle points it through ``R(phi)``
-    (:func:`core.nav.point`: rotation keeps its length, so the commanded thrust
-    ``|a_T| m`` is unchanged).  Returns :func:`_rhs`'s 14 values, then the INS's
-    ``dr_nav`` (3), ``dv_nav = f_nav + g_ins(r_nav)`` (3) and ``f_nav`` (3).
-    """
-    r2 = e0 * e0 + e1 * e1 + e2 * e2
-    r = math.sqrt(r2)
-    kg = -rec.mu / (r2 * r)
-    dx, dy, dz, q, _ = aero_force(rec, e0, e1, e2, e3, e4, e5)
-    im = 1.0 / m
-    sx = dx * im
-    sy = dy * im
-    sz = dz * im
-    fc = 0.0
-    fd = 0.0
-    dm = 0.0
-    if burning:
-        cx, cy, cz = thrust_accel(t, n0, n1, n2, law, rec.mu)
-        an = math.sqrt(cx * cx + cy * cy + cz * cz)  # |R c| = |c|
-        tx, ty, tz = point(R, cx, cy, cz)
-        fc = an * m
-        fd = fc
-        if clip:
-            if fd < fmin:
-                fd = fmin
-            if fd > fmax:
-                fd = fmax
-        if an > 0.0:
-            k = fd * im / an
-            sx += k * tx
-            sy += k * ty
-            sz += k * tz
-        else:
-            fd = 0.0
-        dm = -fd / vex
-    fx, fy, fz = sense_b(ins, R, sx, sy, sz, bx, by, bz)
-    # the INS's gravity (core.nav.ins_gravity), written as the truth's line so that with every error zero
-    # the two are the same arithmetic (and the INS's view the truth, bit for bit)
-    rn2 = n0 * n0 + n1 * n1 + n2 * n2
-    kn = -ins[I_MU] / (rn2 * math.sqrt(rn2))
-    return (e3, e4, e5, sx + kg * e0, sy + kg * e1, sz + kg * e2, dm, fd, fd * im, fc,
-            sx, sy, sz, q, n3, n4, n5, fx + kn * n0, fy + kn * n1, fz + kn * n2, fx, fy, fz)
-
-
 @jit(_nrt=False)
 def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     """:func:`_rk4` with the INS beside the truth (its view in ``e[NE:]``, the layout of :mod:`core.flight`).
 
-    The attitude error at the step's midpoint; the velocity random walk in the step as in
-    :func:`core.flight._rk4_ins` (a constant force inside a node interval, closed-form
-    increments across a node).  Compiled without reference counting (``_nrt=False``: it
-    allocates nothing; as :func:`core.flight._rk4_ins`, whose docstring says why) and called by
-    the powered loop directly, or through :func:`_step` (the propellant-depletion bisection).
+    The INS is integrated in the error form of :func:`core.flight._rk4_ins` (its difference from
+    the truth, ``q = r_nav - r``, ``w = v_nav - v``, by the truth's four stage forces; the
+    attitude's ``R`` and ``D`` at the step's midpoint, the velocity random walk in the step).
+    The guidance commands each stage's thrust from the navigated position, taken as the truth's
+    stage position plus ``q + c w`` (``c`` = 0, h/2, h/2, h: the RK4 stage's offset).  The INS's
+    own stage positions differ from that by ``h^2 (D f + b_a + Gam) / 4`` (below 1e-4 m at a
+    0.2 s step with a 1e-2 m/s^2 sensed-force error), which turns the command by 1e-10 rad.
+    With every error zero the INS's view is the truth, bit for bit.  Compiled without reference
+    counting (``_nrt=False``: it allocates nothing) and called by the powered loop directly, or
+    through :func:`_step` (the propellant-depletion bisection).
     """
     h2 = 0.5 * h
-    px, py, pz = attitude_error(ins, W, t + h2)  # at the step's midpoint (core.flight._rk4_ins)
-    R = rotation(px, py, pz)
+    kn, xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.flight._rk4_ins)
+    R, D = node_matrices(W, kn, xn)
     bx = ins[I_BA]
     by = ins[I_BA + 1]
     bz = ins[I_BA + 2]
     inside = True
     if ins[I_VRW] != 0.0:
-        sx, sy, sz, inside = vrw_slope(ins, W, t, h)
+        sx, sy, sz, inside = vrw_slope(ins, W, t, h, kn)
         bx += sx
         by += sy
         bz += sz
     o = NE
-    k1 = _rhs_ins(rec, law, t, e[0], e[1], e[2], e[3], e[4], e[5], e[6],
-                  e[o], e[o + 1], e[o + 2], e[o + 3], e[o + 4], e[o + 5], burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
-    k2 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k1[0], e[1] + h2 * k1[1], e[2] + h2 * k1[2],
-                  e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5], e[6] + h2 * k1[6],
-                  e[o] + h2 * k1[14], e[o + 1] + h2 * k1[15], e[o + 2] + h2 * k1[16],
-                  e[o + 3] + h2 * k1[17], e[o + 4] + h2 * k1[18], e[o + 5] + h2 * k1[19],
-                  burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
-    k3 = _rhs_ins(rec, law, t + h2, e[0] + h2 * k2[0], e[1] + h2 * k2[1], e[2] + h2 * k2[2],
-                  e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5], e[6] + h2 * k2[6],
-                  e[o] + h2 * k2[14], e[o + 1] + h2 * k2[15], e[o + 2] + h2 * k2[16],
-                  e[o + 3] + h2 * k2[17], e[o + 4] + h2 * k2[18], e[o + 5] + h2 * k2[19],
-                  burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
-    k4 = _rhs_ins(rec, law, t + h, e[0] + h * k3[0], e[1] + h * k3[1], e[2] + h * k3[2],
-                  e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5], e[6] + h * k3[6],
-                  e[o] + h * k3[14], e[o + 1] + h * k3[15], e[o + 2] + h * k3[16],
-                  e[o + 3] + h * k3[17], e[o + 4] + h * k3[18], e[o + 5] + h * k3[19],
-                  burning, vex, fmin, fmax, clip, ins, R, bx, by, bz)
+    x = e[0]
+    y = e[1]
+    z = e[2]
+    qx = e[o] - x
+    qy = e[o + 1] - y
+    qz = e[o + 2] - z
+    wx = e[o + 3] - e[3]
+    wy = e[o + 4] - e[4]
+    wz = e[o + 5] - e[5]
+    k1 = _rhs_at(rec, law, t, x, y, z, e[3], e[4], e[5], e[6], x + qx, y + qy, z + qz,
+                 burning, vex, fmin, fmax, clip, True, R)
+    a0 = x + h2 * k1[0]
+    a1 = y + h2 * k1[1]
+    a2 = z + h2 * k1[2]
+    k2 = _rhs_at(rec, law, t + h2, a0, a1, a2,
+                 e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5], e[6] + h2 * k1[6],
+                 a0 + (qx + h2 * wx), a1 + (qy + h2 * wy), a2 + (qz + h2 * wz), burning, vex, fmin, fmax, clip, True, R)
+    a0 = x + h2 * k2[0]
+    a1 = y + h2 * k2[1]
+    a2 = z + h2 * k2[2]
+    k3 = _rhs_at(rec, law, t + h2, a0, a1, a2,
+                 e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5], e[6] + h2 * k2[6],
+                 a0 + (qx + h2 * wx), a1 + (qy + h2 * wy), a2 + (qz + h2 * wz), burning, vex, fmin, fmax, clip, True, R)
+    a0 = x + h * k3[0]
+    a1 = y + h * k3[1]
+    a2 = z + h * k3[2]
+    k4 = _rhs_at(rec, law, t + h, a0, a1, a2,
+                 e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5], e[6] + h * k3[6],
+                 a0 + (qx + h * wx), a1 + (qy + h * wy), a2 + (qz + h * wz), burning, vex, fmin, fmax, clip, True, R)
     w = h / 6.0
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-    for j in range(6):
-        out[o + j] = e[o + j] + w * (k1[14 + j] + 2.0 * k2[14 + j] + 2.0 * k3[14 + j] + k4[14 + j])
+    # the INS in the error form (core.flight._rk4_ins: the same equations and arithmetic)
+    Fwx = k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10]  # the sensed-force sums of the step
+    Fwy = k1[11] + 2.0 * k2[11] + 2.0 * k3[11] + k4[11]
+    Fwz = k1[12] + 2.0 * k2[12] + 2.0 * k3[12] + k4[12]
+    Fqx = k1[10] + k2[10] + k3[10]
+    Fqy = k1[11] + k2[11] + k3[11]
+    Fqz = k1[12] + k2[12] + k3[12]
+    g1x = k1[3] - k1[10]  # the truth's gravity at the step's start
+    g1y = k1[4] - k1[11]
+    g1z = k1[5] - k1[12]
+    d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
+    ir2 = 1.0 / (x * x + y * y + z * z)
+    kg = (g1x * x + g1y * y + g1z * z) * ir2  # -mu / r^3
+    mur = ins[I_MUR]
+    cq = 3.0 * (x * qx + y * qy + z * qz) * ir2
+    cw = 3.0 * (x * wx + y * wy + z * wz) * ir2
+    G0x = mur * g1x + kg * (qx - cq * x)
+    G0y = mur * g1y + kg * (qy - cq * y)
+    G0z = mur * g1z + kg * (qz - cq * z)
+    G1x = kg * (wx - cw * x)
+    G1y = kg * (wy - cw * y)
+    G1z = kg * (wz - cw * z)
+    DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
+    DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
+    DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
+    DQx = d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * bx
+    DQy = d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * by
+    DQz = d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * bz
+    hw = h * w
+    out[o] = out[0] + (qx + h * wx + hw * (DQx + 3.0 * G0x + h * G1x))
+    out[o + 1] = out[1] + (qy + h * wy + hw * (DQy + 3.0 * G0y + h * G1y))
+    out[o + 2] = out[2] + (qz + h * wz + hw * (DQz + 3.0 * G0z + h * G1z))
+    out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * G0x + 3.0 * h * G1x))
+    out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * G0y + 3.0 * h * G1y))
+    out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * G0z + 3.0 * h * G1z))
     out[o + 6] = out[6]
-    for j in range(3):
-        out[o + 7 + j] = e[o + 7 + j] + w * (k1[20 + j] + 2.0 * k2[20 + j] + 2.0 * k3[20 + j] + k4[20 + j])
+    out[o + 7] = e[o + 7] + w * (Fwx + DWx)  # the INS's sensed-velocity counter
+    out[o + 8] = e[o + 8] + w * (Fwy + DWy)
+    out[o + 9] = e[o + 9] + w * (Fwz + DWz)
     out[o + 10] = 0.0
     if not inside:  # a step across a node: the walk's increments in closed form
         vrw_step(ins, W, t, h, out, o)

@@ -138,7 +138,14 @@ def test_ins_setup_maps_the_record():
     assert np.array_equal(np.diag(A), 1.0 + fixed[9:12])
     assert A[0, 1] == fixed[12] and A[2, 1] == fixed[17]
     assert np.array_equal(ins[nav.I_DR0:nav.I_DR0 + 3], fixed[18:21])
-    assert ins[nav.I_NOISE] == 0.0 and W.shape == (2, nav.NW) and not W.any()
+    # a node every NOISE_DT over the flight; without noise the walks are zero, the attitude is node 0's
+    assert ins[nav.I_NOISE] == 0.0 and W.shape == (math.ceil((300.0 + 4.0) / nav.NOISE_DT) + 3, nav.NW)
+    nav.fill_to(ins, W, 42, 300.0)
+    filled = int(ins[nav.I_NFILL])
+    assert filled == W.shape[0] and not W[:filled, nav.W_A:nav.W_R].any()
+    Rm = Rotation.from_rotvec(fixed[0:3]).as_matrix()
+    assert np.allclose(W[0, nav.W_R:nav.W_R + 9], Rm.ravel(), rtol=0, atol=1e-16)
+    assert np.allclose(W[0, nav.W_D:nav.W_D + 9], (Rm.T @ A - np.eye(3)).ravel(), rtol=0, atol=1e-16)
     # perfect navigation: nothing
     r["nav_on"] = 0
     nav.ins_setup(r[0], ins)
@@ -217,9 +224,57 @@ def test_attitude_error_is_alignment_plus_drift():
     r = _record(fixed=fixed, drop=5.0)
     ins = np.zeros(nav.NI)
     W = nav.ins_setup(r[0], ins)
-    assert nav.fill_to(ins, W, 42, 0.0) == np.inf  # no noise: nothing to generate
+    assert nav.fill_to(ins, W, 42, 123.4) >= 123.4  # no noise: the attitude's nodes only
     for t in (-5.0, 0.0, 123.4):
         assert np.allclose(nav.attitude_error(ins, W, t), fixed[0:3] + fixed[3:6] * (t + 5.0), rtol=1e-15)
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_node_matrices_interpolate_the_exact_rotation(noise):
+    """R and D between the nodes against scipy's rotation of the exact attitude (alignment, gyro bias and
+    angle random walk of a tactical unit, ten times over): exact at the nodes, within |dphi|^2 / 8 between."""
+    fixed = np.zeros(nav.NFIX)
+    fixed[0:3] = [3e-3, -2e-2, 1e-3]
+    fixed[3:6] = [5e-5, -4e-5, 2e-5]  # rad/s: 10 deg/h
+    fixed[9:12] = [1e-3, -2e-3, 5e-4]
+    fixed[12:18] = [1e-3, -5e-4, 2e-4, 8e-4, -3e-4, 6e-4]
+    sigma = np.zeros(nav.NSIG)
+    sigma[nav.SIG_ARW] = 3e-4 if noise else 0.0  # rad/sqrt(s): 1 deg/sqrt(h)
+    r = _record(fixed=fixed, sigma=sigma, drop=2.5)
+    ins = np.zeros(nav.NI)
+    W = nav.ins_setup(r[0], ins)
+    nav.fill_to(ins, W, 42, 200.0)
+    A = ins[nav.I_A:nav.I_A + 9].reshape(3, 3)
+    worst = 0.0
+    for t in np.r_[np.arange(-2.5, 190.0, nav.NOISE_DT), np.linspace(-2.5, 190.0, 397)]:
+        k, x = nav.node_at(ins, W, t)
+        R, D = (np.array(m).reshape(3, 3) for m in nav.node_matrices(W, k, x))
+        Rx = Rotation.from_rotvec(np.array(nav.attitude_error(ins, W, t))).as_matrix()
+        # the attitude's change over the interval bounds the chord's error
+        dphi = np.linalg.norm(np.array(nav.attitude_error(ins, W, -2.5 + (k + 1) * nav.NOISE_DT))
+                              - np.array(nav.attitude_error(ins, W, -2.5 + k * nav.NOISE_DT)))
+        err = np.abs(R - Rx).max()
+        assert err <= dphi ** 2 / 8 + 1e-15, (t, err, dphi)
+        assert np.abs(D - (R.T @ A - np.eye(3))).max() <= 3 * dphi ** 2 / 8 + 1e-15
+        if x == 0.0:
+            assert err <= 1e-15
+        worst = max(worst, err)
+    assert worst > 0.0  # the interpolation is exercised
+    # every error zero: R = I and D = 0 exactly
+    ins0 = np.zeros(nav.NI)
+    W0 = nav.ins_setup(_record(drop=2.5)[0], ins0)
+    nav.fill_to(ins0, W0, 42, 200.0)
+    for t in (-2.5, 10.3, 150.0):
+        R, D = nav.node_matrices(W0, *nav.node_at(ins0, W0, t))
+        assert R == (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0) and not any(D)
+
+
+def test_sense_d_is_the_matrix_product():
+    D = np.array([[1e-3, -2e-4, 3e-4], [5e-5, -2e-3, 1e-4], [-3e-4, 2e-4, 4e-4]])
+    f = np.array([31.7, -4.2, 0.9])
+    b = np.array([1e-3, -2e-3, 3e-3])
+    assert np.allclose(nav.sense_d(tuple(D.ravel()), *f, *b), f + D @ f + b, rtol=1e-15, atol=1e-15)
+    assert nav.sense_d((0.0,) * 9, *f, 0.0, 0.0, 0.0) == tuple(f)
 
 
 def test_ins_gravity():
