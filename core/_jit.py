@@ -37,6 +37,22 @@ def jit(func=None, **kwargs):
     return numba.njit(**opts)(func)
 
 
+#: numba's (private) option that compiles a function without its reference counting (NRT)
+NO_NRT = {"_nrt": False}
+
+
+def jit_noalloc(func=None, **kwargs):
+    """:func:`jit` without numba's reference counting, for a kernel that allocates nothing and is
+    called every step with array arguments (the INS steps, their dispatchers).
+
+    Called out of line, a function with reference counting pays an atomic increment and decrement
+    per array argument and call: the INS step's five arrays cost ten atomic operations a step, half
+    of what the INS then added to a run (docs/navigation.md#speed).  Such a function must not create arrays (numba refuses to compile
+    one that does).
+    """
+    return jit(func, **NO_NRT, **kwargs)
+
+
 def _drop_stale_cache():
     """Delete numba's cache of ``core`` when any ``core`` source file changed.
 

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_noalloc
 from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import rv2coe, site_axes, to_klm
@@ -197,7 +197,7 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
     return g1, i1, j1, q1, m4
 
 
-@jit(_nrt=False)
+@jit_noalloc
 def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     """:func:`_rk4` of the truth with the INS integrated beside it in the same step.
 
@@ -237,7 +237,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     form (:func:`core.nav.vrw_step`).  ``s`` and ``out`` have :data:`NSI` entries (the INS's
     view from index :data:`NS`).
 
-    Compiled once, without numba's reference counting (``_nrt=False``: it allocates nothing),
+    Compiled once, without numba's reference counting (:func:`core._jit.jit_noalloc`: it allocates nothing),
     and called by the run loops directly (:func:`core.sim._run`'s drop and powered loops) or
     through :func:`step`.  Inlined at numba's IR level instead (as it was), its five array
     arguments were bound to new variables whose reference counts numba could not prune across
@@ -318,13 +318,13 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     return g1, i1, j1, q1, _m4
 
 
-@jit(_nrt=False)
+@jit_noalloc
 def step(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins=None, W=None):
     """The RK4 step of :func:`_resolve_kinks` and :func:`core.sim._brent_cutoff`: :func:`_rk4`, or
     :func:`_rk4_ins` when ``ins`` holds an INS.
 
     Perfect navigation (``ins`` None, or ``ins[I_ON] == 0``) is :func:`_rk4` itself:
-    the same arithmetic, no extra work.  Compiled without reference counting (``_nrt=False``,
+    the same arithmetic, no extra work.  Compiled without reference counting (:func:`core._jit.jit_noalloc`,
     as :func:`_rk4_ins`): a call costs no atomic operations.  The run loops' every-step calls
     go to :func:`_rk4` or :func:`_rk4_ins` themselves (numba keeps this dispatcher out of line).
     """

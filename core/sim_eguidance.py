@@ -19,7 +19,7 @@ chosen by :func:`core.sim.run_one`; the constant-thrust laws fly
   only through its stage sequence (where it flies the polynomial, where it
   coasts).  With an INS (:mod:`core.nav`) the guidance solves and commands
   ``a_T`` from the navigated state, and the vehicle points it through the
-  attitude error (:func:`_rhs_at`, :func:`_rk4_ins`);
+  attitude error (:func:`_rhs_at`, :func:`_rk4_eg_ins`);
 * the law is re-solved (:func:`core.eguidance.solve`) every ``upd`` seconds
   from ignition and at each ignition, not once less than ``hold`` is left;
 * events land on step boundaries: staging (stage timers, coasts; a stage's
@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_noalloc
 from .eguidance import EG_TF, NEG, solve, thrust_accel
 from .frames import from_klm, to_klm
 from .params import (
@@ -56,9 +56,7 @@ from .params import (
     STATUS_TIMEOUT,
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-from .flight import NS, NSI, aero_force, finish, step, traj_row
-from .flight import _rk4 as _rk4_truth
-from .flight import _rk4_ins as _rk4_truth_ins
+from .flight import NS, NSI, _rk4, _rk4_ins, aero_force, finish, traj_row
 from .nav import (I_BA, I_DR0, I_DV0, I_MUR, I_ON, I_VRW, NI, fill_to, ins_setup, node_at, node_matrices, point,
                   vrw_slope, vrw_step)
 
@@ -127,7 +125,7 @@ def _rhs(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip)
 
 
 @jit
-def _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
+def _rk4_eg(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
     """Classical RK4 step of the powered state ``e`` -> ``out`` (thrust re-evaluated at each stage).
 
     Returns
@@ -164,9 +162,9 @@ def _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
 
 
-@jit(_nrt=False)
-def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
-    """:func:`_rk4` with the INS beside the truth (its view in ``e[NE:]``, the layout of :mod:`core.flight`).
+@jit_noalloc
+def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
+    """:func:`_rk4_eg` with the INS beside the truth (its view in ``e[NE:]``, the layout of :mod:`core.flight`).
 
     The INS is integrated in the error form of :func:`core.flight._rk4_ins` (its difference from
     the truth, ``q = r_nav - r``, ``w = v_nav - v``, by the truth's four stage forces; the
@@ -176,7 +174,7 @@ def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     own stage positions differ from that by ``h^2 (D f + b_a + Gam) / 4`` (below 1e-4 m at a
     0.2 s step with a 1e-2 m/s^2 sensed-force error), which turns the command by 1e-10 rad.
     With every error zero the INS's view is the truth, bit for bit.  Compiled without reference
-    counting (``_nrt=False``: it allocates nothing) and called by the powered loop directly, or
+    counting (:func:`core._jit.jit_noalloc`: it allocates nothing) and called by the powered loop directly, or
     through :func:`_step` (the propellant-depletion bisection).
     """
     h2 = 0.5 * h
@@ -269,13 +267,13 @@ def _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
 
 
-@jit(_nrt=False)
+@jit_noalloc
 def _step(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
-    """:func:`_rk4`, or :func:`_rk4_ins` with an INS (perfect navigation: :func:`_rk4` itself);
+    """:func:`_rk4_eg`, or :func:`_rk4_eg_ins` with an INS (perfect navigation: :func:`_rk4_eg` itself);
     for :func:`_deplete` (the powered loop calls the two itself: numba keeps this call out of line)."""
     if ins[I_ON] == 0.0:
-        return _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out)
-    return _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W)
+        return _rk4_eg(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out)
+    return _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W)
 
 
 @jit
@@ -540,11 +538,11 @@ def run_eg(recs, i, out, traj, do_rec):
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
         if nav_on:  # each step called here, not through core.flight.step (a call numba keeps out of line)
-            sax, say, saz, sq, _ = _rk4_truth_ins(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0,
-                                                  LAW_IGM_THESIS, ins, W)
+            sax, say, saz, sq, _ = _rk4_ins(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0,
+                                            LAW_IGM_THESIS, ins, W)
         else:
-            sax, say, saz, sq, _ = _rk4_truth(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0,
-                                              LAW_IGM_THESIS)
+            sax, say, saz, sq, _ = _rk4(rec, t, s, h, 0.0, 0.0, dummy, False, s_new, rec.atmo_on != 0,
+                                        LAW_IGM_THESIS)
         s[:] = s_new
         t = tn
         nsteps += 1
@@ -647,9 +645,9 @@ def run_eg(recs, i, out, traj, do_rec):
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
         if nav_on:  # each step called here, not through _step (a call numba keeps out of line)
-            sax, say, saz, sq, f1, f2, f3, f4 = _rk4_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new, ins, W)
+            sax, say, saz, sq, f1, f2, f3, f4 = _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new, ins, W)
         else:
-            sax, say, saz, sq, f1, f2, f3, f4 = _rk4(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new)
+            sax, say, saz, sq, f1, f2, f3, f4 = _rk4_eg(rec, law, t, e, h, burning, vex, fmin, fmax, clip, e_new)
         nsteps += 1
         if not math.isfinite(e_new[0] + e_new[1] + e_new[2] + e_new[3] + e_new[4] + e_new[5] + e_new[6]):
             _end(rec, out, i, STATUS_NONFINITE, t, e, m_ign, jettisoned, maxq, maxa, nupd, tgo_last, nsteps,
