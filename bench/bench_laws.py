@@ -17,7 +17,6 @@ import argparse
 import math
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -35,17 +34,14 @@ def scenario_with_law(name, law):
     (with the thesis's Table 4.3 coefficients on another case it runs out of propellant, a time that
     says nothing of the law's cost).
     """
-    from mc.campaign import apply_overrides
-    from mc.scenario import Scenario, validate
+    from mc.scenario import load_scenario
 
     path = ROOT / "campaigns" / f"{name}.toml"
     if law == "e-guidance":
         path = ROOT / "campaigns" / f"{name}-e-guidance.toml"
         if not path.is_file():
             return None
-    text = path.read_text()
-    data = apply_overrides(tomllib.loads(text), {"guidance.law": law}, str(path))
-    return Scenario(validate(data, str(path)), str(path), text)
+    return load_scenario(path, {"guidance.law": law})
 
 
 def main(argv=None):

@@ -45,22 +45,19 @@ FLIGHT = {"guidance.law": "igm-flight", "guidance.update_period_s": 2.0, "guidan
 def scenario(law, nav):
     import tomllib
 
-    from mc.campaign import apply_overrides
-    from mc.scenario import Scenario, validate
+    from mc.scenario import load_scenario
 
     base = ROOT / "campaigns" / ("thesis-comparison-e-guidance.toml" if law == "e-guidance" else "thesis-mc-nominal.toml")
-    raw = tomllib.loads(base.read_text())
-    if law == "e-guidance":
-        raw.setdefault("navigation", {}).update({"grades": tomllib.loads(
-            (ROOT / "campaigns" / "thesis-mc-nominal.toml").read_text())["navigation"]["grades"]})
     ov = dict(FLIGHT) if law == "igm-flight" else {}
+    if law == "e-guidance":  # its scenario has no grade presets: the nominal's
+        ov["navigation.grades"] = tomllib.loads((ROOT / "campaigns" / "thesis-mc-nominal.toml").read_text())["navigation"]["grades"]
     if nav is not None:
         ov.update(NAV if nav != "zero" else {"navigation.model": "ins"})
     if nav in ("no-vrw", "no-noise"):  # --breakdown: the tactical INS without its random walks
         ov["navigation.velocity_random_walk_m_s_rt_h"] = 0.0
     if nav == "no-noise":
         ov["navigation.angle_random_walk_deg_rt_h"] = 0.0
-    return Scenario(validate(apply_overrides(raw, ov), str(base)), str(base))
+    return load_scenario(base, ov)
 
 
 def records(law, nav, n):

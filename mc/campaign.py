@@ -115,6 +115,7 @@ import numpy as np
 
 from .errors import InputError
 from .sampling import GRID_ORDER, METHODS, design_seeds, gaussian_copula, unit_cube
+from .scenario import _OVR_SEG, apply_overrides  # noqa: F401  (apply_overrides: re-exported)
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
@@ -338,9 +339,6 @@ def _str(file, key, v, choices=None):
     return v
 
 
-_OVR_SEG = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
-
-
 def check_overrides(file, ov):
     """Validate the ``[overrides]`` table's form (its values are checked by the scenario's validation)."""
     if ov is None:
@@ -356,42 +354,6 @@ def check_overrides(file, ov):
                              "must be a quoted dotted scenario key such as \"guidance.law\" or "
                              "\"vehicle.stage[2].propellant_kg\"" + hint)
     return dict(ov)
-
-
-def apply_overrides(data, overrides, file="<campaign>"):
-    """A copy of a parsed scenario (dict) with the campaign's overrides set (see the module docstring)."""
-    import copy
-
-    data = copy.deepcopy(data)
-    for key, value in overrides.items():
-        where = f'overrides."{key}"'
-        node = data
-        segs = key.split(".")
-        for n, seg in enumerate(segs):
-            name, idx = _OVR_SEG.match(seg).groups()
-            last = n == len(segs) - 1
-            done = ".".join(segs[:n]) or "the scenario"
-            if not isinstance(node, dict):
-                raise InputError(file, where, f"{done} is not a table, so it has no key {seg!r}")
-            if idx is not None:
-                lst = node.get(name)
-                i = int(idx)
-                if not isinstance(lst, list):
-                    raise InputError(file, where, f"the scenario has no array of tables {'.'.join(segs[:n] + [name])!r}")
-                if not 1 <= i <= len(lst):
-                    raise InputError(file, where, f"index {i} is not in 1 .. {len(lst)} (counted from 1)")
-                if last:
-                    lst[i - 1] = copy.deepcopy(value)
-                else:
-                    node = lst[i - 1]
-                continue
-            if last:
-                node[name] = copy.deepcopy(value)
-            else:
-                if name not in node:
-                    node[name] = {}
-                node = node[name]
-    return data
 
 
 def _validate_with_overrides(file, raw, sfile, overrides):

@@ -582,8 +582,50 @@ def _e_guidance(file, table, law, stages):
     return eg
 
 
-def load_scenario(path):
-    """Read and validate a scenario TOML file; return a :class:`Scenario`."""
+_OVR_SEG = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
+
+
+def apply_overrides(data, overrides, file="<campaign>"):
+    """A copy of a parsed scenario (dict) with dotted-key overrides set (a campaign's ``[overrides]``,
+    :mod:`mc.campaign`'s module docstring): ``"guidance.law"``, ``"vehicle.stage[2].propellant_kg"``."""
+    data = copy.deepcopy(data)
+    for key, value in overrides.items():
+        where = f'overrides."{key}"'
+        node = data
+        segs = key.split(".")
+        for n, seg in enumerate(segs):
+            name, idx = _OVR_SEG.match(seg).groups()
+            last = n == len(segs) - 1
+            done = ".".join(segs[:n]) or "the scenario"
+            if not isinstance(node, dict):
+                raise InputError(file, where, f"{done} is not a table, so it has no key {seg!r}")
+            if idx is not None:
+                lst = node.get(name)
+                i = int(idx)
+                if not isinstance(lst, list):
+                    raise InputError(file, where, f"the scenario has no array of tables {'.'.join(segs[:n] + [name])!r}")
+                if not 1 <= i <= len(lst):
+                    raise InputError(file, where, f"index {i} is not in 1 .. {len(lst)} (counted from 1)")
+                if last:
+                    lst[i - 1] = copy.deepcopy(value)
+                else:
+                    node = lst[i - 1]
+                continue
+            if last:
+                node[name] = copy.deepcopy(value)
+            else:
+                if name not in node:
+                    node[name] = {}
+                node = node[name]
+    return data
+
+
+def load_scenario(path, overrides=None):
+    """Read and validate a scenario TOML file; return a :class:`Scenario`.
+
+    ``overrides``: dotted scenario keys set on the file's contents before validation, as a
+    campaign's ``[overrides]`` table (:func:`apply_overrides`); an error names the file.
+    """
     path = Path(path)
     try:
         text = path.read_text()
@@ -593,6 +635,8 @@ def load_scenario(path):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise InputError(path, "", f"not valid TOML ({e})") from None
+    if overrides:
+        data = apply_overrides(data, overrides, str(path))
     return Scenario(validate(data, str(path)), str(path), text)
 
 

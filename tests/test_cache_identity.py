@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 SCRIPT = r'''
-import sys, tomllib
+import sys
 from pathlib import Path
 root = Path(sys.argv[1]); sys.path.insert(0, str(root))
 import numpy as np
@@ -30,8 +30,7 @@ if sys.argv[2] == "sub-kernels-first":
     peg._conic(3.986004418e14, 7.0e6, 0.0, 0.0, 0.0, 7.6e3, 10.0, 100.0)
 from core.params import LAWS
 from core.sim import simulate_batch
-from mc.campaign import apply_overrides
-from mc.scenario import Scenario, validate
+from mc.scenario import load_scenario
 camp = root / "campaigns"
 cases = []
 for law in sorted(LAWS):
@@ -46,8 +45,7 @@ for law in sorted(LAWS):
                        "navigation.accel_bias_micro_g": 100.0, "navigation.accel_scale_factor_ppm": 100.0,
                        "navigation.accel_misalignment_mrad": 0.1, "navigation.velocity_random_walk_m_s_rt_h": 0.05,
                        "navigation.handover_position_m": 2.0, "navigation.handover_velocity_m_s": 0.075})
-        raw = apply_overrides(tomllib.loads(path.read_text()), ov)
-        cases.append((law, nav, Scenario(validate(raw, str(path)), str(path)).records(2, seeds=np.arange(1, 3))))
+        cases.append((law, nav, load_scenario(path, ov).records(2, seeds=np.arange(1, 3))))
 for law, nav, recs in cases:
     out = simulate_batch(recs)
     for name in out.dtype.names:

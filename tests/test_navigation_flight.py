@@ -5,7 +5,6 @@ The references are independent of the kernel's INS code: first-order error propa
 time history with numpy quadrature.
 """
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +14,7 @@ from core import nav
 from core.frames import from_klm, to_klm
 from core.params import LAWS, OUTPUTS
 from core.sim import simulate_batch, simulate_one
-from mc.campaign import apply_overrides
-from mc.scenario import Scenario, validate
+from mc.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
@@ -28,9 +26,7 @@ NAV_ERR = ["nav_err_rk", "nav_err_rl", "nav_err_rm", "nav_err_vk", "nav_err_vl",
 
 
 def _scenario(path=NOMINAL, **ov):
-    raw = tomllib.loads(Path(path).read_text())
-    return Scenario(validate(apply_overrides(raw, {k.replace("__", "."): v for k, v in ov.items()}), str(path)),
-                    str(path))
+    return load_scenario(path, {k.replace("__", "."): v for k, v in ov.items()})
 
 
 def _flight(law):
