@@ -35,7 +35,7 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import rv2coe, site_axes, to_klm
 from .guidance import step_directions
-from .nav import I_BA, I_MUR, I_ON, I_VRW, node_at, node_matrices, point, vrw_slope, vrw_step
+from .nav import I_ON, error_step, node_at, node_matrices, point, step_bias, vrw_step
 from .params import LAW_IGM_THESIS, STATUS_MISSED, STATUS_OK
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
@@ -262,57 +262,16 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     vx = s[3]
     vy = s[4]
     vz = s[5]
-    w = h / 6.0
-    # the INS: D = R^T A - I over the step
-    d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
-    bx = ins[I_BA]
-    by = ins[I_BA + 1]
-    bz = ins[I_BA + 2]
-    inside = True
-    if ins[I_VRW] != 0.0:  # the velocity random walk: a constant force inside a node interval (core.nav.vrw_slope)
-        sx, sy, sz, inside = vrw_slope(ins, W, t, h, kn)
-        bx += sx
-        by += sy
-        bz += sz
+    # the INS's error state over the step (core.nav.error_step), its sensed-velocity counter here
+    bx, by, bz, inside = step_bias(ins, W, t, h, kn)
     o = NS
-    qx = s[o] - x
-    qy = s[o + 1] - y
-    qz = s[o + 2] - z
-    wx = s[o + 3] - vx
-    wy = s[o + 4] - vy
-    wz = s[o + 5] - vz
-    # Gam(q + w tau) = Gam0 + Gam1 tau, about the step's start
-    ir2 = 1.0 / (x * x + y * y + z * z)
-    kg = ((d1 - g1) * x + (e1 - i1) * y + (f1 - j1) * z) * ir2  # -mu / r^3
-    mur = ins[I_MUR]
-    cq = 3.0 * (x * qx + y * qy + z * qz) * ir2
-    cw = 3.0 * (x * wx + y * wy + z * wz) * ir2
-    G0x = mur * (d1 - g1) + kg * (qx - cq * x)
-    G0y = mur * (e1 - i1) + kg * (qy - cq * y)
-    G0z = mur * (f1 - j1) + kg * (qz - cq * z)
-    G1x = kg * (wx - cw * x)
-    G1y = kg * (wy - cw * y)
-    G1z = kg * (wz - cw * z)
-    # D (f1 + 2 f2 + 2 f3 + f4) and D (f1 + f2 + f3)
-    DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
-    DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
-    DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
-    DQx = d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * bx
-    DQy = d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * by
-    DQz = d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * bz
-    # stage Gam: Gam0 (1), Gam0 + Gam1 h/2 (2, 3), Gam0 + Gam1 h (4)
-    hw = h * w
-    out[o] = out[0] + (qx + h * wx + hw * (DQx + 3.0 * G0x + h * G1x))
-    out[o + 1] = out[1] + (qy + h * wy + hw * (DQy + 3.0 * G0y + h * G1y))
-    out[o + 2] = out[2] + (qz + h * wz + hw * (DQz + 3.0 * G0z + h * G1z))
-    out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * G0x + 3.0 * h * G1x))
-    out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * G0y + 3.0 * h * G1y))
-    out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * G0z + 3.0 * h * G1z))
-    out[o + 6] = out[6]
+    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x, y, z, s[o] - x, s[o + 1] - y, s[o + 2] - z,
+                               s[o + 3] - vx, s[o + 4] - vy, s[o + 5] - vz, d1 - g1, e1 - i1, f1 - j1,
+                               Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o)
+    w = h / 6.0
     out[o + 7] = out[7] + ((s[o + 7] - s[7]) + w * DWx)
     out[o + 8] = out[8] + ((s[o + 8] - s[8]) + w * DWy)
     out[o + 9] = out[9] + ((s[o + 9] - s[9]) + w * DWz)
-    out[o + 10] = 0.0
     if not inside:  # a step across a node: the walk's increments in closed form
         vrw_step(ins, W, t, h, out, o)
     return g1, i1, j1, q1, _m4

@@ -364,6 +364,71 @@ def vrw_slope(ins, W, t, h, k):
 
 
 @jit(inline="always")
+def step_bias(ins, W, t, h, k):
+    """The accelerometer bias over the step ``[t, t + h]`` (m/s^2, 3) with the velocity random walk's
+    slope added inside a node interval, and whether the step lies inside one (:func:`vrw_slope`;
+    False: the caller adds the walk in closed form after the step, :func:`vrw_step`).  ``k``: the
+    node interval of the step's midpoint (:func:`node_at`)."""
+    bx = ins[I_BA]
+    by = ins[I_BA + 1]
+    bz = ins[I_BA + 2]
+    inside = True
+    if ins[I_VRW] != 0.0:
+        sx, sy, sz, inside = vrw_slope(ins, W, t, h, k)
+        bx += sx
+        by += sy
+        bz += sz
+    return bx, by, bz, inside
+
+
+@jit(inline="always")
+def error_step(ins, D, bx, by, bz, x, y, z, qx, qy, qz, wx, wy, wz, gx, gy, gz,
+               Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o):
+    """RK4 of the INS's error state over one step, from the truth's stage forces
+    (:func:`core.flight._rk4_ins` derives it; E guidance's step takes it too).
+
+    ``x, y, z``: the truth's position at the step's start; ``q, w``: the INS's position and velocity
+    minus the truth's there; ``g``: the truth's gravity there (m/s^2); ``Fw = f1 + 2 f2 + 2 f3 + f4``
+    and ``Fq = f1 + f2 + f3``: the sums of the truth's sensed forces; ``D`` (:func:`node_matrices`)
+    and ``b`` (:func:`step_bias`) over the step.  Writes the INS's position, velocity and mass
+    (``out[o:o + 7]``, the truth's already in ``out[0:7]``) and ``out[o + 10] = 0``; returns
+    ``D Fw + 6 b`` (m/s^2), from which the caller advances the INS's sensed-velocity counter.
+    """
+    d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
+    w = h / 6.0
+    # Gam(q + w tau) = Gam0 + Gam1 tau, about the step's start
+    ir2 = 1.0 / (x * x + y * y + z * z)
+    kg = (gx * x + gy * y + gz * z) * ir2  # -mu / r^3
+    mur = ins[I_MUR]
+    cq = 3.0 * (x * qx + y * qy + z * qz) * ir2
+    cw = 3.0 * (x * wx + y * wy + z * wz) * ir2
+    G0x = mur * gx + kg * (qx - cq * x)
+    G0y = mur * gy + kg * (qy - cq * y)
+    G0z = mur * gz + kg * (qz - cq * z)
+    G1x = kg * (wx - cw * x)
+    G1y = kg * (wy - cw * y)
+    G1z = kg * (wz - cw * z)
+    # D (f1 + 2 f2 + 2 f3 + f4) and D (f1 + f2 + f3)
+    DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
+    DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
+    DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
+    DQx = d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * bx
+    DQy = d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * by
+    DQz = d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * bz
+    # stage Gam: Gam0 (1), Gam0 + Gam1 h/2 (2, 3), Gam0 + Gam1 h (4)
+    hw = h * w
+    out[o] = out[0] + (qx + h * wx + hw * (DQx + 3.0 * G0x + h * G1x))
+    out[o + 1] = out[1] + (qy + h * wy + hw * (DQy + 3.0 * G0y + h * G1y))
+    out[o + 2] = out[2] + (qz + h * wz + hw * (DQz + 3.0 * G0z + h * G1z))
+    out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * G0x + 3.0 * h * G1x))
+    out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * G0y + 3.0 * h * G1y))
+    out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * G0z + 3.0 * h * G1z))
+    out[o + 6] = out[6]
+    out[o + 10] = 0.0
+    return DWx, DWy, DWz
+
+
+@jit(inline="always")
 def vrw_step(ins, W, t, h, out, o):
     """Add the velocity random walk's exact increments over a step ``[t, t + h]`` across a node to the
     INS's view in ``out`` (from ``out[o]``): velocity and sensed-velocity counter

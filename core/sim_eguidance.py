@@ -57,8 +57,8 @@ from .params import (
 )
 from .propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
 from .flight import NS, NSI, _rk4, _rk4_ins, aero_force, finish, traj_row
-from .nav import (I_BA, I_DR0, I_DV0, I_MUR, I_ON, I_VRW, NI, fill_to, ins_setup, node_at, node_matrices, point,
-                  vrw_slope, vrw_step)
+from .nav import (I_DR0, I_DV0, I_ON, NI, error_step, fill_to, ins_setup, node_at, node_matrices, point,
+                  step_bias, vrw_step)
 
 NE = 9  # powered state: r (3), v (3), m, int F dt, int F/m dt
 RANGE_TOL = 1e-9  # relative: a command within this of a limit is in range
@@ -180,15 +180,6 @@ def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     h2 = 0.5 * h
     kn, xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.flight._rk4_ins)
     R, D = node_matrices(W, kn, xn)
-    bx = ins[I_BA]
-    by = ins[I_BA + 1]
-    bz = ins[I_BA + 2]
-    inside = True
-    if ins[I_VRW] != 0.0:
-        sx, sy, sz, inside = vrw_slope(ins, W, t, h, kn)
-        bx += sx
-        by += sy
-        bz += sz
     o = NE
     x = e[0]
     y = e[1]
@@ -222,46 +213,20 @@ def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     w = h / 6.0
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-    # the INS in the error form (core.flight._rk4_ins: the same equations and arithmetic)
+    # the INS in the error form (core.nav.error_step, as core.flight._rk4_ins)
     Fwx = k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10]  # the sensed-force sums of the step
     Fwy = k1[11] + 2.0 * k2[11] + 2.0 * k3[11] + k4[11]
     Fwz = k1[12] + 2.0 * k2[12] + 2.0 * k3[12] + k4[12]
     Fqx = k1[10] + k2[10] + k3[10]
     Fqy = k1[11] + k2[11] + k3[11]
     Fqz = k1[12] + k2[12] + k3[12]
-    g1x = k1[3] - k1[10]  # the truth's gravity at the step's start
-    g1y = k1[4] - k1[11]
-    g1z = k1[5] - k1[12]
-    d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
-    ir2 = 1.0 / (x * x + y * y + z * z)
-    kg = (g1x * x + g1y * y + g1z * z) * ir2  # -mu / r^3
-    mur = ins[I_MUR]
-    cq = 3.0 * (x * qx + y * qy + z * qz) * ir2
-    cw = 3.0 * (x * wx + y * wy + z * wz) * ir2
-    G0x = mur * g1x + kg * (qx - cq * x)
-    G0y = mur * g1y + kg * (qy - cq * y)
-    G0z = mur * g1z + kg * (qz - cq * z)
-    G1x = kg * (wx - cw * x)
-    G1y = kg * (wy - cw * y)
-    G1z = kg * (wz - cw * z)
-    DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
-    DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
-    DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
-    DQx = d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * bx
-    DQy = d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * by
-    DQz = d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * bz
-    hw = h * w
-    out[o] = out[0] + (qx + h * wx + hw * (DQx + 3.0 * G0x + h * G1x))
-    out[o + 1] = out[1] + (qy + h * wy + hw * (DQy + 3.0 * G0y + h * G1y))
-    out[o + 2] = out[2] + (qz + h * wz + hw * (DQz + 3.0 * G0z + h * G1z))
-    out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * G0x + 3.0 * h * G1x))
-    out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * G0y + 3.0 * h * G1y))
-    out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * G0z + 3.0 * h * G1z))
-    out[o + 6] = out[6]
+    bx, by, bz, inside = step_bias(ins, W, t, h, kn)
+    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x, y, z, qx, qy, qz, wx, wy, wz,
+                               k1[3] - k1[10], k1[4] - k1[11], k1[5] - k1[12],  # the truth's gravity at the start
+                               Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o)
     out[o + 7] = e[o + 7] + w * (Fwx + DWx)  # the INS's sensed-velocity counter
     out[o + 8] = e[o + 8] + w * (Fwy + DWy)
     out[o + 9] = e[o + 9] + w * (Fwz + DWz)
-    out[o + 10] = 0.0
     if not inside:  # a step across a node: the walk's increments in closed form
         vrw_step(ins, W, t, h, out, o)
     return k1[10], k1[11], k1[12], k1[13], k1[9], k2[9], k3[9], k4[9]
