@@ -43,12 +43,17 @@ NO_NRT = {"_nrt": False}
 
 def jit_noalloc(func=None, **kwargs):
     """:func:`jit` without numba's reference counting, for a kernel that allocates nothing and is
-    called every step with array arguments (the INS steps, their dispatchers).
+    called often with array arguments: the RK4 steps (truth, INS, E guidance) and their dispatchers,
+    the guidance solvers and their integrals, the cut-off's functions of the state.
 
     Called out of line, a function with reference counting pays an atomic increment and decrement
-    per array argument and call: the INS step's five arrays cost ten atomic operations a step, half
-    of what the INS then added to a run (docs/navigation.md#speed).  Such a function must not create arrays (numba refuses to compile
-    one that does).
+    per array argument and call (numba cannot prune them across the function's branches): the INS
+    step's five arrays cost ten atomic operations a step, half of what the INS then added to a run,
+    and the truth's step and the IGM's solver (each of its time-to-go iterations calls the burn's
+    integrals with arrays) 7-17 % of a perfect-navigation run (docs/performance.md).  Such a
+    function must not create arrays or lists, nor assign to a slice (numba refuses to compile one
+    that does: ``NRT required but not enabled``).  Reference counting changes no arithmetic: the
+    same bits.
     """
     return jit(func, **NO_NRT, **kwargs)
 

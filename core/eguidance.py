@@ -63,7 +63,7 @@ Kernels never raise: :func:`solve` returns a status code.
 """
 import math
 
-from ._jit import jit
+from ._jit import jit, jit_noalloc
 from .gravity import gravity
 from .propulsion import PH_MDOT, PH_T0, PH_T1
 
@@ -116,7 +116,16 @@ def y1_moments(a0, a1, a2, ta, tb):
     return m0, m1, m2
 
 
-@jit
+@jit(inline="always")
+def _coefficients(e11, e12, e22, rf, vf, r, v, g, tc, pc, T, j):
+    """Component ``j`` of the solution's ``c1, c2`` (the 2x2 system's inverse ``e`` applied to the
+    velocity and position gaps left after gravity's ``g tc``, ``g pc``: :func:`solve`)."""
+    bv = vf[j] - v[j] - g * tc
+    br = rf[j] - r[j] - v[j] * T - g * pc
+    return e11 * bv + e12 * br, e12 * bv + e22 * br
+
+
+@jit_noalloc
 def solve(t, r, v, rf, vf, tf, a0, a1, a2, ph, nph, mu, law):
     """One E-guidance solution: the coefficients ``C1, C2`` of every axis (eqs 3.27-3.30).
 
@@ -181,26 +190,25 @@ def solve(t, r, v, rf, vf, tf, a0, a1, a2, ph, nph, mu, law):
     if not (det > DET_MIN * abs(scale)) or not math.isfinite(det):
         return EG_SINGULAR
     gx, gy, gz = gravity(r[0], r[1], r[2], mu)
-    g = (gx, gy, gz)
     e11 = f22 / det
     e12 = -f12 / det
     e22 = f11 / det
-    c1 = [0.0, 0.0, 0.0]
-    c2 = [0.0, 0.0, 0.0]
-    for j in range(3):
-        bv = vf[j] - v[j] - g[j] * tc
-        br = rf[j] - r[j] - v[j] * T - g[j] * pc
-        c1[j] = e11 * bv + e12 * br
-        c2[j] = e12 * bv + e22 * br
-        if not (math.isfinite(c1[j]) and math.isfinite(c2[j])):
-            return EG_NONFINITE
+    c1x, c2x = _coefficients(e11, e12, e22, rf, vf, r, v, gx, tc, pc, T, 0)
+    c1y, c2y = _coefficients(e11, e12, e22, rf, vf, r, v, gy, tc, pc, T, 1)
+    c1z, c2z = _coefficients(e11, e12, e22, rf, vf, r, v, gz, tc, pc, T, 2)
+    if not (math.isfinite(c1x) and math.isfinite(c2x) and math.isfinite(c1y) and math.isfinite(c2y)
+            and math.isfinite(c1z) and math.isfinite(c2z)):
+        return EG_NONFINITE
     law[EG_A0] = a0
     law[EG_A1] = a1
     law[EG_A2] = a2
     law[EG_TF] = tf
-    for j in range(3):
-        law[EG_C1 + j] = c1[j]
-        law[EG_C2 + j] = c2[j]
+    law[EG_C1] = c1x
+    law[EG_C1 + 1] = c1y
+    law[EG_C1 + 2] = c1z
+    law[EG_C2] = c2x
+    law[EG_C2 + 1] = c2y
+    law[EG_C2 + 2] = c2z
     law[EG_TS] = t
     law[EG_DET] = det / scale
     return EG_OK

@@ -181,13 +181,15 @@ def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux
     return (g1, i1, j1, q1, _m4, d1, e1, f1, Fwx, Fwy, Fwz, g1 + g2 + g3, i1 + i2 + i3, j1 + j2 + j3)
 
 
-@jit
+@jit_noalloc
 def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
     """:func:`rk4_step` with drag included only if ``atmo`` (and below the top).
 
     Returns :func:`rk4_step`'s values and the Mach number of the fourth stage
     (the predicted end state; 0 outside the atmosphere), which flags a step
-    that may have crossed a Cd breakpoint (:func:`_resolve_kinks`).
+    that may have crossed a Cd breakpoint (:func:`_resolve_kinks`).  Compiled without numba's
+    reference counting (:func:`core._jit.jit_noalloc`): with it, the run loop's call of every step
+    cost six atomic operations on its three arrays, 6-7 % of a perfect-navigation run.
     """
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
@@ -492,7 +494,7 @@ def _resolve_kinks(rec, t, s, h, F, mdot, law, thrusting, s_new, s_x, s_y, lid=L
     return extra
 
 
-@jit
+@jit_noalloc
 def _kink_bounds(rec, s):
     """:func:`_zone_bounds` and :func:`_mach_bounds` at a state."""
     zlo, zhi = _zone_bounds(math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - rec.re)

@@ -101,7 +101,7 @@ iteration count instead of raising (QuantEcon style).
 """
 import math
 
-from ._jit import jit
+from ._jit import jit, jit_noalloc
 from .gravity import gravity
 from .params import LAW_IGM_FLIGHT
 from .propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals, thrust_integrals_from_l
@@ -140,7 +140,7 @@ STEER_TANGENT = 1  # tan gamma_p, tan gamma_y linear in time (eqs 3.51, 3.63, 3.
 SEG_COLS = 7  # columns of the burn-segment work array (see _burn_profile)
 
 
-@jit
+@jit_noalloc
 def guidance_mass(t, m0, ph, nph, jett_at_end):
     """Mass (kg) the guidance believes the vehicle has at time ``t`` from ignition.
 
@@ -161,7 +161,7 @@ def guidance_mass(t, m0, ph, nph, jett_at_end):
     return m
 
 
-@jit
+@jit_noalloc
 def _burn_profile(t, m0, ph, nph, jett_at_end, seg):
     """Future burn segments from ``t``: rows (s0, s1, tau, vex, L, J, P), times from now.
 
@@ -189,7 +189,7 @@ def _burn_profile(t, m0, ph, nph, jett_at_end, seg):
     return n
 
 
-@jit
+@jit_noalloc
 def _segment_totals(seg, n):
     """Columns 4-6 of ``seg``: L, J, P of each whole segment (nan for an open-ended one)."""
     for k in range(n):
@@ -203,13 +203,13 @@ def _segment_totals(seg, n):
         seg[k, 6] = p
 
 
-@jit
+@jit_noalloc
 def _tgo_from_dv(dv, seg, nseg):
     """Time to go ``T`` with ``L(T) = dv`` over the burn segments (eq 3.46 generalised)."""
     return _tgo_x(dv, seg, nseg)[0]
 
 
-@jit
+@jit_noalloc
 def _tgo_x(dv, seg, nseg):
     """:func:`_tgo_from_dv` and ``x = ln(tau / (tau - d))`` of the segment it ends in.
 
@@ -235,13 +235,13 @@ def _tgo_x(dv, seg, nseg):
     return math.nan, math.nan
 
 
-@jit
+@jit_noalloc
 def _integrals(T, seg, nseg):
     """Thrust integrals L, J, S, Q over ``[0, T]`` of the burn segments."""
     return _integrals_x(T, seg, nseg, math.nan)
 
 
-@jit
+@jit_noalloc
 def _integrals_x(T, seg, nseg, x):
     """:func:`_integrals`, given ``x = ln(tau / (tau - d))`` of the segment ``T`` ends in (from
     :func:`_tgo_x`; ``nan``: take the logarithm)."""
@@ -284,7 +284,7 @@ def _small_rotation(c, s, d):
     return c * cd - s * sd, s * cd + c * sd
 
 
-@jit
+@jit_noalloc
 def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
               gam_guess, tgo_guess, use_k, maxit, tol, seg, law, tau_now, steering):
     """One IGM solution: iterate Gamma, T and gbar; return the steering law.

@@ -105,7 +105,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_noalloc
 from .gravity import gravity
 from .params import PEG_DOWNRANGE_SHUTTLE
 from .igm import _burn_profile, _integrals_x, _segment_totals, _tgo_x
@@ -199,7 +199,7 @@ def law_outputs(law):
     return law[PL_GAM], law[PL_TGO], law[PL_TAU]
 
 
-@jit
+@jit_noalloc
 def _thrust_gains(T, seg, nseg, lx, ly, lz, dx, dy, dz, slam):
     """``v_thrust = int a u ds`` and ``r_thrust = int a u (T - s) ds`` over ``[0, T]``.
 
@@ -310,7 +310,7 @@ def _target_point(px, py, tgt_r, tgt_v, tgt_fpa):
     return tgt_r * ex, tgt_r * ey, c * ey + s * ex, -c * ex + s * ey, ey, -ex
 
 
-@jit
+@jit_noalloc
 def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxit, tol,
               seg, law, law_try, tau_now, warm, shuttle):
     """One UPFG solution from the state ``(r, v)`` at ``t``; the new law state in ``law_try``.

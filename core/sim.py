@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_noalloc
 from .flight import (  # noqa: F401  (aero_force, mach_at, rk4_step, traj_row: re-exported)
     NS, NSI, Z_ATMO_TOP, _kink_bounds, _resolve_kinks, _rk4, _rk4_ins, aero_force, finish, mach_at, rk4_step, step,
     traj_row,
@@ -46,7 +46,7 @@ from .sim_eguidance import batch as eg_batch
 from .sim_eguidance import run_eg, thrust_outputs_igm
 
 
-@jit
+@jit_noalloc
 def velocity_error(rec, s):
     """klm velocity error (eq 4.2, with eq 4.2c corrected) at the state's own insertion frame.
 
@@ -65,13 +65,13 @@ def velocity_error(rec, s):
             vm)
 
 
-@jit
+@jit_noalloc
 def _ev2(rec, s):
     a, b, c = velocity_error(rec, s)
     return a * a + b * b + c * c
 
 
-@jit
+@jit_noalloc
 def _ev2o(rec, s, o):
     """:func:`_ev2` of the state held from ``s[o]`` (``o = 0``: the truth; ``NS``: the INS's view)."""
     if o == 0:
@@ -181,7 +181,7 @@ def _record(traj, n, t, s, law, thrusting, F, stage, rec):
     return traj_row(traj, n, t, s, math.nan, math.nan, 0.0, stage, rec)
 
 
-@jit
+@jit_noalloc
 def _sensed_accel(rec, t, s, F, law, thrusting):
     """Non-gravitational acceleration magnitude (thrust + drag), m/s^2, and q (Pa)."""
     if thrusting and not igm_angle_form(rec.law, law):
@@ -204,7 +204,7 @@ def _sensed_accel(rec, t, s, F, law, thrusting):
     return math.sqrt(ax * ax + ay * ay + az * az), q
 
 
-@jit
+@jit_noalloc
 def _sensed_accel_tangent(rec, t, s, F, law):
     """:func:`_sensed_accel` while an IGM linear-tangent law thrusts."""
     dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
@@ -217,7 +217,7 @@ def _sensed_accel_tangent(rec, t, s, F, law):
     return math.sqrt(ax * ax + ay * ay + az * az), q
 
 
-@jit
+@jit_noalloc
 def _sensed_accel_law(rec, t, s, F, law):
     """:func:`_sensed_accel` while thrusting, for any steering law (:func:`core.guidance.thrust_xyz`)."""
     dx, dy, dz, q, mach = aero_force(rec, s[0], s[1], s[2], s[3], s[4], s[5])
@@ -279,7 +279,7 @@ def tau_from_dv(dv, window, vex):
     return window / math.expm1(x)
 
 
-@jit
+@jit_noalloc
 def predict_cutoff(rec, s, tau, vex):
     """Time (s) until the velocity error reaches zero, from the current state.
 
