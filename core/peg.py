@@ -240,11 +240,12 @@ def _thrust_gains(T, seg, nseg, lx, ly, lz, dx, dy, dz, slam):
     return vx, vy, vz, px, py, pz
 
 
-@jit
+@jit(inline="always")
 def _stumpff(psi):
     """Stumpff functions ``c2(psi) = (1 - cos sqrt(psi)) / psi``, ``c3 = (sqrt(psi) - sin sqrt(psi)) / psi^1.5``
     (and their hyperbolic forms for ``psi < 0``); by their series for ``|psi| < 1`` (to ``psi^10``:
-    the next term is below 1e-22; a guidance arc of 200 s has ``psi`` about 0.06)."""
+    the next term is below 1e-22; a guidance arc of 200 s has ``psi`` about 0.06).  Inlined into
+    :func:`_conic`'s Newton loop (a call at every iteration of every PEG iteration)."""
     if abs(psi) < 1.0:
         # Horner's scheme on the series' coefficients (-1)^k / (2k + 2)!, (-1)^k / (2k + 3)!
         c2 = 0.5 + psi * (-0.041666666666666664 + psi * (0.001388888888888889 + psi * (-2.48015873015873e-05 + psi * (2.755731922398589e-07 + psi * (-2.08767569878681e-09 + psi * (1.1470745597729725e-11 + psi * (-4.779477332387385e-14 + psi * (1.5619206968586225e-16 + psi * (-4.110317623312165e-19 + psi * (8.896791392450574e-22))))))))))
