@@ -115,7 +115,7 @@ import numpy as np
 
 from .errors import InputError
 from .sampling import GRID_ORDER, METHODS, design_seeds, gaussian_copula, unit_cube
-from .scenario import _OVR_SEG, apply_overrides  # noqa: F401  (apply_overrides: re-exported)
+from .scenario import OVERRIDE_SEGMENT, apply_overrides  # noqa: F401  (apply_overrides: re-exported)
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
@@ -348,7 +348,7 @@ def check_overrides(file, ov):
                                             "e.g. \"guidance.law\" = \"igm-flight\"")
     for k, v in ov.items():
         segs = k.split(".")
-        if len(segs) < 2 or not all(_OVR_SEG.match(x) for x in segs):
+        if len(segs) < 2 or not all(OVERRIDE_SEGMENT.match(x) for x in segs):
             hint = (f" (write the dotted key in quotes: \"{k}.KEY\" = ...)" if isinstance(v, dict) else "")
             raise InputError(file, f"overrides.{k}" if "." not in k else f'overrides."{k}"',
                              "must be a quoted dotted scenario key such as \"guidance.law\" or "

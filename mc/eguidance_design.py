@@ -31,7 +31,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError
 from .scenario import IGMReference, _with_guidance, igm_reference  # noqa: F401  (the E-guidance API)
 
 #: penalty cost (m/s) of a flight that does not end ``ok``

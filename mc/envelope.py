@@ -622,7 +622,7 @@ def report_section(r, ds):
     n_ok = int((st == "ok").sum())
     n_missing = int((st == MISSING).sum())
     r.p(f"A grid over {_describe(grid)}: {int(np.prod(grid.shape))} grid points, {n_ok} reached orbit."
-        + (f" Fixed: " + ", ".join(f"<code>{html.escape(c)}</code> = {v:g}" for c, v in grid.constants.items()) + "."
+        + (" Fixed: " + ", ".join(f"<code>{html.escape(c)}</code> = {v:g}" for c, v in grid.constants.items()) + "."
            if grid.constants else ""))
     if n_missing:
         r.warn(f"{n_missing} grid points have no run in this dataset (incomplete campaign): drawn white, "

@@ -582,7 +582,9 @@ def _e_guidance(file, table, law, stages):
     return eg
 
 
-_OVR_SEG = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
+#: one segment of a dotted override key: a name, optionally indexed (``stage[1]``); mc.campaign
+#: checks a campaign's ``[overrides]`` keys with it
+OVERRIDE_SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
 
 def apply_overrides(data, overrides, file="<campaign>"):
@@ -594,7 +596,7 @@ def apply_overrides(data, overrides, file="<campaign>"):
         node = data
         segs = key.split(".")
         for n, seg in enumerate(segs):
-            name, idx = _OVR_SEG.match(seg).groups()
+            name, idx = OVERRIDE_SEGMENT.match(seg).groups()
             last = n == len(segs) - 1
             done = ".".join(segs[:n]) or "the scenario"
             if not isinstance(node, dict):
