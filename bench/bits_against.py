@@ -22,24 +22,30 @@ import numpy as np
 CODE = r'''
 import sys; sys.path.insert(0, ".")
 import numpy as np
-from bench.bench_nav import records
+from bench.bench_nav import scenario
 from bench.bench_laws import scenario_with_law
 from core.sim import simulate_batch
 n, path = int(sys.argv[1]), sys.argv[2]
+
+
+def disperse(sc, n):
+    # bench_nav.records' release dispersions and per-run seeds, written here rather than imported:
+    # the other checkout's copy of that helper may differ, and both sides must fly the same inputs
+    rng, p, truth = np.random.default_rng(1), sc.parameters(), {}
+    if "release.velocity_m_s.x" in p:
+        truth["release.velocity_m_s.x"] = p["release.velocity_m_s.x"] + rng.uniform(-30, 30, n)
+        truth["release.altitude_m"] = p["release.altitude_m"] + rng.uniform(-200, 200, n)
+    else:
+        truth["release.speed_m_s"] = p["release.speed_m_s"] + rng.uniform(-3, 3, n)
+    return sc.records(n, truth=truth, seeds=np.arange(1, n + 1, dtype=np.int64) * 7919)
+
+
 out = {}
 for law in ("igm-thesis", "igm-flight", "e-guidance"):
     for nav in (None, "ins", "zero"):
-        out[f"{law} / {nav or 'perfect'}"] = simulate_batch(records(law, nav, n if law != "e-guidance" else max(n // 3, 1)))
-m = max(n // 6, 1)
-for name in ("thesis-mc-nominal", "thesis-comparison"):  # bench_nav's release dispersions and seeds
-    sc = scenario_with_law(name, "peg")
-    p, rng, truth = sc.parameters(), np.random.default_rng(1), {}
-    if "release.velocity_m_s.x" in p:
-        truth["release.velocity_m_s.x"] = p["release.velocity_m_s.x"] + rng.uniform(-30, 30, m)
-        truth["release.altitude_m"] = p["release.altitude_m"] + rng.uniform(-200, 200, m)
-    else:
-        truth["release.speed_m_s"] = p["release.speed_m_s"] + rng.uniform(-3, 3, m)
-    out[f"peg / {name}"] = simulate_batch(sc.records(m, truth=truth, seeds=np.arange(1, m + 1, dtype=np.int64) * 7919))
+        out[f"{law} / {nav or 'perfect'}"] = simulate_batch(disperse(scenario(law, nav), n if law != "e-guidance" else max(n // 3, 1)))
+for name in ("thesis-mc-nominal", "thesis-comparison"):
+    out[f"peg / {name}"] = simulate_batch(disperse(scenario_with_law(name, "peg"), max(n // 6, 1)))
 np.savez(path, **{k.replace(" / ", "__"): v for k, v in out.items()})
 '''
 

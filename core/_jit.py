@@ -50,7 +50,7 @@ def jit_noalloc(func=None, **kwargs):
     per array argument and call (numba cannot prune them across the function's branches): the INS
     step's five arrays cost ten atomic operations a step, half of what the INS then added to a run,
     and the truth's step and the IGM's solver (each of its time-to-go iterations calls the burn's
-    integrals with arrays) 7-17 % of a perfect-navigation run (docs/performance.md).  Such a
+    integrals with arrays) 8-11 % of a perfect-navigation run (docs/performance.md, side by side).  Such a
     function must not create arrays or lists, nor assign to a slice (numba refuses to compile one
     that does: ``NRT required but not enabled``).  Reference counting changes no arithmetic: the
     same bits.

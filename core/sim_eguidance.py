@@ -124,6 +124,27 @@ def _rhs(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip)
     return _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, e0, e1, e2, burning, vex, fmin, fmax, clip, False, _NO_R)
 
 
+@jit(inline="always")
+def _stage(rec, law, tc, e, c, k, burning, vex, fmin, fmax, clip, pointed, R, qx, qy, qz, wx, wy, wz):
+    """One later RK4 stage of :func:`_rk4_eg` / :func:`_rk4_eg_ins`: :func:`_rhs_at` at time ``tc``
+    and the state ``e + c k`` (``k`` the previous stage's derivatives, ``c`` = h/2 or h), the
+    command from the navigated position ``e + c k + (q + c w)`` with an INS (``pointed``) or from
+    the true position without one."""
+    a0 = e[0] + c * k[0]
+    a1 = e[1] + c * k[1]
+    a2 = e[2] + c * k[2]
+    if pointed:
+        n0 = a0 + (qx + c * wx)
+        n1 = a1 + (qy + c * wy)
+        n2 = a2 + (qz + c * wz)
+    else:
+        n0 = a0
+        n1 = a1
+        n2 = a2
+    return _rhs_at(rec, law, tc, a0, a1, a2, e[3] + c * k[3], e[4] + c * k[4], e[5] + c * k[5], e[6] + c * k[6],
+                   n0, n1, n2, burning, vex, fmin, fmax, clip, pointed, R)
+
+
 @jit
 def _rk4_eg(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
     """Classical RK4 step of the powered state ``e`` -> ``out`` (thrust re-evaluated at each stage).
@@ -141,21 +162,9 @@ def _rk4_eg(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out):
     a1 = e[1]
     a2 = e[2]
     k1 = _rhs_at(rec, law, t, a0, a1, a2, e[3], e[4], e[5], e[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
-    a0 = e[0] + h2 * k1[0]
-    a1 = e[1] + h2 * k1[1]
-    a2 = e[2] + h2 * k1[2]
-    k2 = _rhs_at(rec, law, t + h2, a0, a1, a2, e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5],
-                 e[6] + h2 * k1[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
-    a0 = e[0] + h2 * k2[0]
-    a1 = e[1] + h2 * k2[1]
-    a2 = e[2] + h2 * k2[2]
-    k3 = _rhs_at(rec, law, t + h2, a0, a1, a2, e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5],
-                 e[6] + h2 * k2[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
-    a0 = e[0] + h * k3[0]
-    a1 = e[1] + h * k3[1]
-    a2 = e[2] + h * k3[2]
-    k4 = _rhs_at(rec, law, t + h, a0, a1, a2, e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5],
-                 e[6] + h * k3[6], a0, a1, a2, burning, vex, fmin, fmax, clip, False, _NO_R)
+    k2 = _stage(rec, law, t + h2, e, h2, k1, burning, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    k3 = _stage(rec, law, t + h2, e, h2, k2, burning, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    k4 = _stage(rec, law, t + h, e, h, k3, burning, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     w = h / 6.0
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
@@ -192,24 +201,9 @@ def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     wz = e[o + 5] - e[5]
     k1 = _rhs_at(rec, law, t, x, y, z, e[3], e[4], e[5], e[6], x + qx, y + qy, z + qz,
                  burning, vex, fmin, fmax, clip, True, R)
-    a0 = x + h2 * k1[0]
-    a1 = y + h2 * k1[1]
-    a2 = z + h2 * k1[2]
-    k2 = _rhs_at(rec, law, t + h2, a0, a1, a2,
-                 e[3] + h2 * k1[3], e[4] + h2 * k1[4], e[5] + h2 * k1[5], e[6] + h2 * k1[6],
-                 a0 + (qx + h2 * wx), a1 + (qy + h2 * wy), a2 + (qz + h2 * wz), burning, vex, fmin, fmax, clip, True, R)
-    a0 = x + h2 * k2[0]
-    a1 = y + h2 * k2[1]
-    a2 = z + h2 * k2[2]
-    k3 = _rhs_at(rec, law, t + h2, a0, a1, a2,
-                 e[3] + h2 * k2[3], e[4] + h2 * k2[4], e[5] + h2 * k2[5], e[6] + h2 * k2[6],
-                 a0 + (qx + h2 * wx), a1 + (qy + h2 * wy), a2 + (qz + h2 * wz), burning, vex, fmin, fmax, clip, True, R)
-    a0 = x + h * k3[0]
-    a1 = y + h * k3[1]
-    a2 = z + h * k3[2]
-    k4 = _rhs_at(rec, law, t + h, a0, a1, a2,
-                 e[3] + h * k3[3], e[4] + h * k3[4], e[5] + h * k3[5], e[6] + h * k3[6],
-                 a0 + (qx + h * wx), a1 + (qy + h * wy), a2 + (qz + h * wz), burning, vex, fmin, fmax, clip, True, R)
+    k2 = _stage(rec, law, t + h2, e, h2, k1, burning, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
+    k3 = _stage(rec, law, t + h2, e, h2, k2, burning, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
+    k4 = _stage(rec, law, t + h, e, h, k3, burning, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
     w = h / 6.0
     for j in range(NE):
         out[j] = e[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
