@@ -228,7 +228,9 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
         q(t + h) = q + h w + h^2/6 [D (f_1 + f_2 + f_3) + 3 b_a] + h^2/6 (Gam_1 + Gam_2 + Gam_3)
 
     with ``Gam`` taken linear over the step, ``Gam(q + w tau)`` about the step's
-    start (its stage values differ from that by ``G h^2 dw/dt``, ~1e-9 m/s^2).
+    start with the gradient at the truth's midpoint (:func:`core.nav.error_step`: second
+    order over the flight; with the gradient at the start, a first-order term of
+    1.7e-5 m/s at a 0.2 s step was left).
     Two matrix products a step instead of four stages of the INS's equations:
     the INS costs a fraction of the truth's step (``bench/bench_nav.py``).  With
     every error zero ``q`` and ``w`` stay exactly zero: the INS's view is the
@@ -267,7 +269,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     # the INS's error state over the step (core.nav.error_step), its sensed-velocity counter here
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
     o = NS
-    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x, y, z, s[o] - x, s[o + 1] - y, s[o + 2] - z,
+    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x, y, z, vx, vy, vz, s[o] - x, s[o + 1] - y, s[o + 2] - z,
                                s[o + 3] - vx, s[o + 4] - vy, s[o + 5] - vz, d1 - g1, e1 - i1, f1 - j1,
                                Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o)
     w = h / 6.0
