@@ -15,6 +15,7 @@ from core.frames import from_klm, to_klm
 from core.params import LAWS, OUTPUTS
 from core.sim import simulate_batch, simulate_one
 from mc.scenario import load_scenario
+from bench.nav_convergence import BA, DV0, against_reference, case_errors
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
@@ -282,54 +283,20 @@ def test_velocity_random_walk_alone_is_the_walk_at_cut_off(law):
         assert np.linalg.norm(dr - er) < 1e-6 + 0.5 * G * np.linalg.norm(er) * T * T
 
 
-def _error_state_reference(traj, mu, q0, w0, b, t_end):
-    """The INS's error state ``q'' = b + K(r(t)) q`` (first order in the gravity difference, as the
-    kernel's model) integrated by scipy at tolerances far below the kernel's, along the kernel's own
-    recorded truth ``r(t)`` (cubic Hermite through the recorded positions and velocities of every step)."""
-    from scipy.integrate import solve_ivp
-    from scipy.interpolate import CubicHermiteSpline
-    t = traj[:, 0]
-    keep = np.concatenate([[True], np.diff(t) > 1e-9])  # an event recorded twice: one row
-    t, r, v = t[keep], traj[keep, 1:4], traj[keep, 4:7]
-    path = CubicHermiteSpline(t, r, v, axis=0)
-
-    def rhs(tt, y):
-        x = path(tt)
-        r2 = x @ x
-        q = y[:3]
-        kq = -mu / (r2 * math.sqrt(r2)) * (q - 3.0 * (x @ q) / r2 * x)
-        return np.concatenate([y[3:], b + kq])
-
-    sol = solve_ivp(rhs, (t[0], t_end), np.concatenate([q0, w0]), method="DOP853", rtol=1e-12, atol=1e-12,
-                    max_step=1.0)
-    return sol.y[:3, -1], sol.y[3:, -1]
-
 
 @pytest.mark.parametrize("law", ["igm-thesis", "igm-flight", "e-guidance"])
 def test_error_state_matches_a_tight_integration_along_the_truth(law):
     """The kernel's INS error state against scipy's DOP853 on the same equations, along the flight's
-    own truth: hand-over errors of 1 km and 1 m/s (so that the gravity gradient moves them by
-    ~1e2 m and ~1 m/s) and a 1 mg accelerometer bias.  Measured: 1.3e-8 of the velocity error and
-    3e-9 of the position error for each law.  With the gradient at each step's start instead of its
-    midpoint (the form before 2026-12-17) it was 1.3e-5 and 2e-6: a first-order term, which this
-    bound of 1e-6 rejects."""
-    fixed = np.zeros(nav.NFIX)
-    dr0 = np.array([600.0, -500.0, 620.0])
-    dv0 = np.array([0.6, 0.5, -0.62])
-    b = np.array([1.0, -0.7, 0.5]) * 9.80665e-3
-    fixed[nav.FX_DR0:nav.FX_DR0 + 3] = dr0
-    fixed[nav.FX_DV0:nav.FX_DV0 + 3] = dv0
-    fixed[nav.FX_BA:nav.FX_BA + 3] = b
-    R = _ins_records(law, fixed, **{"simulation.record_every": 1})
+    own truth (``bench/nav_convergence.py``): hand-over errors of 1 km and 1 m/s (so that the gravity
+    gradient moves them by ~1e2 m and ~1 m/s) and a 1 mg accelerometer bias.  Measured: 1.3e-8 of
+    the velocity error and 3e-9 of the position error for each law.  With the gradient at each
+    step's start instead of its midpoint (the form before 2026-12-17) it was 1.3e-5 and 2e-6: a
+    first-order term, which this bound of 1e-6 rejects."""
+    R = _ins_records(law, case_errors(), **{"simulation.record_every": 1})
     assert R["nav_mu"][0] == R["mu"][0]
-    out, traj = simulate_one(R[0], trajectory=True)
-    o = out[0]
+    o, er, ev, qk, wk = against_reference(R[0])
     assert o["status"] in ((0, 2) if law == "e-guidance" else (0,))
-    q, w = _error_state_reference(traj, R["mu"][0], dr0, dv0, b, o["t_event"])
-    dv = np.array([o["nav_err_vk"], o["nav_err_vl"], o["nav_err_vm"]])
-    dr = np.array([o["nav_err_rk"], o["nav_err_rl"], o["nav_err_rm"]])
-    wk, qk = _klm(o, w), _klm(o, q)
     # the gradient's effect is large here: the reference is not the hand-over error carried unchanged
-    assert np.linalg.norm(wk - _klm(o, dv0 + b * (o["t_event"] + R["drop"][0]))) > 0.1
-    assert np.linalg.norm(dv - wk) < 1e-6 * np.linalg.norm(wk), (dv, wk)
-    assert np.linalg.norm(dr - qk) < 1e-6 * np.linalg.norm(qk), (dr, qk)
+    assert np.linalg.norm(wk - _klm(o, DV0 + BA * (o["t_event"] + R["drop"][0]))) > 0.1
+    assert np.linalg.norm(ev) < 1e-6 * np.linalg.norm(wk), (ev, wk)
+    assert np.linalg.norm(er) < 1e-6 * np.linalg.norm(qk), (er, qk)
