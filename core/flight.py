@@ -229,8 +229,8 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
 
     with ``Gam`` taken linear over the step, ``Gam(q + w tau)`` about the step's
     start with the gradient at the truth's midpoint (:func:`core.nav.error_step`: second
-    order over the flight; with the gradient at the start, a first-order term of
-    1.7e-5 m/s at a 0.2 s step was left).
+    order over the flight; with the gradient at the start, a first-order term was left:
+    3.5e-5 m/s at a 0.2 s step in ``bench/nav_convergence.py``'s case).
     Two matrix products a step instead of four stages of the INS's equations:
     the INS costs a fraction of the truth's step (``bench/bench_nav.py``).  With
     every error zero ``q`` and ``w`` stay exactly zero: the INS's view is the

@@ -399,8 +399,8 @@ def error_step(ins, D, bx, by, bz, x, y, z, vx, vy, vz, qx, qy, qz, wx, wy, wz, 
     + mur v)`` (``mur = mu_ins/mu - 1``; ``mur K v`` is the rate of ``mur g``).  Its RK4 sums are then
     within ``O(h^3)`` of the exact integrals per step: second order over the flight.  ``K`` at the
     step's start instead (the form before 2026-12-17) left a first-order term, ``h/2 int dK/dt q``:
-    1.7e-5 m/s of navigated velocity at a 0.2 s step on a tactical INS, halving with the step
-    (``docs/navigation.md``).  ``K_m`` comes from ``K`` at the start without a square root:
+    3.5e-5 m/s (1.3e-5 of the error) at a 0.2 s step in ``bench/nav_convergence.py``'s case,
+    halving with the step, against 3.6e-8 now, quartering (``docs/navigation.md``).  ``K_m`` comes from ``K`` at the start without a square root:
     ``|r_m|^2 = r^2 (1 + eps)``, ``eps = (h r.v + h^2 v^2/4) / r^2`` (below 1e-4 at a 0.2 s step),
     ``1/|r_m|^2`` and ``1/|r_m|^3`` to ``eps^2`` (truncation below 1e-12 of them).
     """
