@@ -140,8 +140,8 @@ def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux
 
     Writes the truth's :data:`NS` entries of ``out``.  Returns ``(g1, i1, j1, q1, m4)`` as
     :func:`_rk4` does, then what the INS's step needs: the gravity-inclusive acceleration at
-    the first stage (``d1, e1, f1``), the sensed-force sums ``f1 + 2 f2 + 2 f3 + f4`` (``Fw``)
-    and ``f1 + f2 + f3`` (``Fq``).
+    the second stage's position and gravity (``x2, y2, z2`` and ``d2 - g2, e2 - i2, f2 - j2``), the
+    sensed-force sums ``f1 + 2 f2 + 2 f3 + f4`` (``Fw``) and ``f1 + f2 + f3`` (``Fq``).
     """
     x = s[0]
     y = s[1]
@@ -154,8 +154,11 @@ def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux
     h2 = 0.5 * h
     mh = m + h2 * md
     a1, b1, c1, d1, e1, f1, g1, i1, j1, q1, _m1 = _rhs(rec, x, y, z, vx, vy, vz, m, F, ux0, uy0, uz0, thrusting, atmo)
+    x2 = x + h2 * a1  # the second stage's position (the INS's gravity gradient is taken there)
+    y2 = y + h2 * b1
+    z2 = z + h2 * c1
     a2, b2, c2, d2, e2, f2, g2, i2, j2, q2, _m2 = _rhs(
-        rec, x + h2 * a1, y + h2 * b1, z + h2 * c1, vx + h2 * d1, vy + h2 * e1, vz + h2 * f1, mh,
+        rec, x2, y2, z2, vx + h2 * d1, vy + h2 * e1, vz + h2 * f1, mh,
         F, ux1, uy1, uz1, thrusting, atmo)
     a3, b3, c3, d3, e3, f3, g3, i3, j3, q3, _m3 = _rhs(
         rec, x + h2 * a2, y + h2 * b2, z + h2 * c2, vx + h2 * d2, vy + h2 * e2, vz + h2 * f2, mh,
@@ -178,7 +181,8 @@ def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux
     out[8] = s[8] + w * Fwy
     out[9] = s[9] + w * Fwz
     out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
-    return (g1, i1, j1, q1, _m4, d1, e1, f1, Fwx, Fwy, Fwz, g1 + g2 + g3, i1 + i2 + i3, j1 + j2 + j3)
+    return (g1, i1, j1, q1, _m4, x2, y2, z2, d2 - g2, e2 - i2, f2 - j2, Fwx, Fwy, Fwz,
+            g1 + g2 + g3, i1 + i2 + i3, j1 + j2 + j3)
 
 
 @jit_noalloc
@@ -194,7 +198,7 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
         ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = step_directions(lid, t, h, law)
-    g1, i1, j1, q1, m4, _d, _e, _f, _a, _b, _c, _x, _y, _z = _truth(
+    g1, i1, j1, q1, m4, _x2, _y2, _z2, _gx, _gy, _gz, _a, _b, _c, _x, _y, _z = _truth(
         rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)
     return g1, i1, j1, q1, m4
 
@@ -228,7 +232,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
         q(t + h) = q + h w + h^2/6 [D (f_1 + f_2 + f_3) + 3 b_a] + h^2/6 (Gam_1 + Gam_2 + Gam_3)
 
     with ``Gam`` taken linear over the step, ``Gam(q + w tau)`` about the step's
-    start with the gradient at the truth's midpoint (:func:`core.nav.error_step`: second
+    start with the gravity and its gradient at the truth's midpoint (:func:`core.nav.error_step`: second
     order over the flight; with the gradient at the start, a first-order term was left:
     3.5e-5 m/s at a 0.2 s step in ``bench/nav_convergence.py``'s case).
     Two matrix products a step instead of four stages of the INS's equations:
@@ -258,7 +262,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
         ux1, uy1, uz1 = point(R, cx1, cy1, cz1)
         ux2, uy2, uz2 = point(R, cx2, cy2, cz2)
     # the truth: _rk4's arithmetic (the same text, _truth)
-    g1, i1, j1, q1, _m4, d1, e1, f1, Fwx, Fwy, Fwz, Fqx, Fqy, Fqz = _truth(
+    g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz, Fqx, Fqy, Fqz = _truth(
         rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)
     x = s[0]
     y = s[1]
@@ -269,8 +273,8 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     # the INS's error state over the step (core.nav.error_step), its sensed-velocity counter here
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
     o = NS
-    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x, y, z, vx, vy, vz, s[o] - x, s[o + 1] - y, s[o + 2] - z,
-                               s[o + 3] - vx, s[o + 4] - vy, s[o + 5] - vz, d1 - g1, e1 - i1, f1 - j1,
+    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, xm, ym, zm, s[o] - x, s[o + 1] - y, s[o + 2] - z,
+                               s[o + 3] - vx, s[o + 4] - vy, s[o + 5] - vz, gmx, gmy, gmz,
                                Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o)
     w = h / 6.0
     out[o + 7] = out[7] + ((s[o + 7] - s[7]) + w * DWx)

@@ -382,52 +382,41 @@ def step_bias(ins, W, t, h, k):
 
 
 @jit(inline="always")
-def error_step(ins, D, bx, by, bz, x, y, z, vx, vy, vz, qx, qy, qz, wx, wy, wz, gx, gy, gz,
+def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, gz,
                Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o):
     """RK4 of the INS's error state over one step, from the truth's stage forces
     (:func:`core.flight._rk4_ins` derives it; E guidance's step takes it too).
 
-    ``x, y, z`` and ``v``: the truth's position and velocity at the step's start; ``q, w``: the INS's
-    position and velocity minus the truth's there; ``g``: the truth's gravity there (m/s^2); ``Fw = f1
-    + 2 f2 + 2 f3 + f4`` and ``Fq = f1 + f2 + f3``: the sums of the truth's sensed forces; ``D``
-    (:func:`node_matrices`) and ``b`` (:func:`step_bias`) over the step.  Writes the INS's position,
-    velocity and mass (``out[o:o + 7]``, the truth's already in ``out[0:7]``) and ``out[o + 10] = 0``;
-    returns ``D Fw + 6 b`` (m/s^2), from which the caller advances the INS's sensed-velocity counter.
+    ``xm, ym, zm``: the truth's second RK4 stage position, ``r + v h/2`` (the step's midpoint to
+    ``O(h^2)``), and ``g`` the truth's gravity there (m/s^2); ``q, w``: the INS's position and velocity
+    minus the truth's at the step's start; ``Fw = f1 + 2 f2 + 2 f3 + f4`` and ``Fq = f1 + f2 + f3``:
+    the sums of the truth's sensed forces; ``D`` (:func:`node_matrices`) and ``b`` (:func:`step_bias`)
+    over the step.  Writes the INS's position, velocity and mass (``out[o:o + 7]``, the truth's already
+    in ``out[0:7]``) and ``out[o + 10] = 0``; returns ``D Fw + 6 b`` (m/s^2), from which the caller
+    advances the INS's sensed-velocity counter.
 
-    The gravity difference is taken linear over the step, ``Gam = Gam0 + Gam1 tau``, with the
-    gradient ``K`` at the truth's midpoint ``r_m = r + v h/2``: ``Gam0 = mur g + K_m q``, ``Gam1 = K_m (w
-    + mur v)`` (``mur = mu_ins/mu - 1``; ``mur K v`` is the rate of ``mur g``).  Its RK4 sums are then
-    within ``O(h^3)`` of the exact integrals per step: second order over the flight.  ``K`` at the
-    step's start instead (the form before 2026-12-17) left a first-order term, ``h/2 int dK/dt q``:
-    3.5e-5 m/s (1.3e-5 of the error) at a 0.2 s step in ``bench/nav_convergence.py``'s case,
-    halving with the step, against 3.6e-8 now, quartering (``docs/navigation.md``).  ``K_m`` comes from ``K`` at the start without a square root:
-    ``|r_m|^2 = r^2 (1 + eps)``, ``eps = (h r.v + h^2 v^2/4) / r^2`` (below 1e-4 at a 0.2 s step),
-    ``1/|r_m|^2`` and ``1/|r_m|^3`` to ``eps^2`` (truncation below 1e-12 of them).
+    The gravity difference is taken linear over the step, ``Gam = Gam0 + Gam1 tau``, with the truth's
+    gravity and its gradient ``K`` at the midpoint: ``Gam0 = mur g_m + K_m q``, ``Gam1 = K_m w`` (``mur =
+    mu_ins/mu - 1``).  The RK4 sums are then within ``O(h^3)`` of the exact integrals per step: second
+    order over the flight.  ``g`` and ``K`` at the step's start instead (the form before 2026-12-17)
+    left a first-order term, ``h/2 int dK/dt q``: 3.5e-5 m/s (1.3e-5 of the error) at a 0.2 s step in
+    ``bench/nav_convergence.py``'s case, halving with the step, against 3.6e-8 now, quartering
+    (``docs/navigation.md``).  The same operations as that form: only the point moved.
     """
     d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
     w = h / 6.0
-    # Gam(q + w tau) = Gam0 + Gam1 tau, about the step's start, with K at the truth's midpoint
-    ir2 = 1.0 / (x * x + y * y + z * z)
-    kg = (gx * x + gy * y + gz * z) * ir2  # -mu / r^3
+    # Gam(q + w tau) = Gam0 + Gam1 tau, about the step's start, with g and K at the truth's midpoint
+    ir2 = 1.0 / (xm * xm + ym * ym + zm * zm)
+    kg = (gx * xm + gy * ym + gz * zm) * ir2  # -mu / r_m^3
     mur = ins[I_MUR]
-    h2 = 0.5 * h
-    eps = (h * (x * vx + y * vy + z * vz) + h2 * h2 * (vx * vx + vy * vy + vz * vz)) * ir2
-    ir2m = ir2 * (1.0 - eps * (1.0 - eps))  # 1 / |r_m|^2
-    kgm = kg * (1.0 - eps * (1.5 - 1.875 * eps))  # -mu / |r_m|^3
-    xm = x + h2 * vx
-    ym = y + h2 * vy
-    zm = z + h2 * vz
-    ux = wx + mur * vx
-    uy = wy + mur * vy
-    uz = wz + mur * vz
-    cq = 3.0 * (xm * qx + ym * qy + zm * qz) * ir2m
-    cw = 3.0 * (xm * ux + ym * uy + zm * uz) * ir2m
-    G0x = mur * gx + kgm * (qx - cq * xm)
-    G0y = mur * gy + kgm * (qy - cq * ym)
-    G0z = mur * gz + kgm * (qz - cq * zm)
-    G1x = kgm * (ux - cw * xm)
-    G1y = kgm * (uy - cw * ym)
-    G1z = kgm * (uz - cw * zm)
+    cq = 3.0 * (xm * qx + ym * qy + zm * qz) * ir2
+    cw = 3.0 * (xm * wx + ym * wy + zm * wz) * ir2
+    G0x = mur * gx + kg * (qx - cq * xm)
+    G0y = mur * gy + kg * (qy - cq * ym)
+    G0z = mur * gz + kg * (qz - cq * zm)
+    G1x = kg * (wx - cw * xm)
+    G1y = kg * (wy - cw * ym)
+    G1z = kg * (wz - cw * zm)
     # D (f1 + 2 f2 + 2 f3 + f4) and D (f1 + f2 + f3)
     DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
     DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by

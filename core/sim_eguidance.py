@@ -215,8 +215,9 @@ def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     Fqy = k1[11] + k2[11] + k3[11]
     Fqz = k1[12] + k2[12] + k3[12]
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
-    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x, y, z, e[3], e[4], e[5], qx, qy, qz, wx, wy, wz,
-                               k1[3] - k1[10], k1[4] - k1[11], k1[5] - k1[12],  # the truth's gravity at the start
+    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x + h2 * k1[0], y + h2 * k1[1], z + h2 * k1[2],
+                               qx, qy, qz, wx, wy, wz,
+                               k2[3] - k2[10], k2[4] - k2[11], k2[5] - k2[12],  # the truth's gravity at stage 2
                                Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o)
     out[o + 7] = e[o + 7] + w * (Fwx + DWx)  # the INS's sensed-velocity counter
     out[o + 8] = e[o + 8] + w * (Fwy + DWy)
