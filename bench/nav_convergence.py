@@ -1,8 +1,8 @@
 """The INS's error state against a tight integration of the same equations, at several step sizes.
 
-    python bench/nav_convergence.py [--law igm-flight] [--steps 0.2 0.1 0.05]
+    python bench/nav_convergence.py [--law igm-flight] [--steps 0.2 0.1 0.05] [--mu-ratio 1.0]
 
-One flight of the Monte Carlo nominal on an INS with hand-over errors of 1 km and 1 m/s and a 1 mg
+One flight of the Monte Carlo nominal (E guidance: of its Table 4.3 case) on an INS with hand-over errors of 1 km and 1 m/s and a 1 mg
 accelerometer bias (no attitude error: the truth is steered as commanded), so that the gravity
 gradient moves the errors by ~1e2 m and ~1 m/s.  The reference integrates the kernel's first-order
 error equations, ``q'' = b + K(r(t)) q`` with ``K`` the inverse-square gravity's gradient, by scipy's
@@ -42,9 +42,10 @@ def case_errors():
     return fixed
 
 
-def error_state_reference(traj, mu, q0, w0, b, t_end):
-    """``(q, w)`` at ``t_end`` (xyz, m and m/s) of ``q'' = b + K(r(t)) q`` from ``(q0, w0)`` at the first
-    row of ``traj`` (:data:`core.params.TRAJ_COLUMNS`, every step recorded), along its truth."""
+def error_state_reference(traj, mu, q0, w0, b, t_end, mur=0.0):
+    """``(q, w)`` at ``t_end`` (xyz, m and m/s) of ``q'' = b + mur g(r(t)) + K(r(t)) q`` from ``(q0, w0)``
+    at the first row of ``traj`` (:data:`core.params.TRAJ_COLUMNS`, every step recorded), along its
+    truth; ``mur = mu_ins / mu - 1`` (the INS's gravity model against the truth's, to first order)."""
     t = traj[:, 0]
     keep = np.concatenate([[True], np.diff(t) > 1e-9])  # an event recorded twice: one row
     t, r, v = t[keep], traj[keep, 1:4], traj[keep, 4:7]
@@ -54,8 +55,9 @@ def error_state_reference(traj, mu, q0, w0, b, t_end):
         x = path(tt)
         r2 = x @ x
         q = y[:3]
-        kq = -mu / (r2 * math.sqrt(r2)) * (q - 3.0 * (x @ q) / r2 * x)
-        return np.concatenate([y[3:], b + kq])
+        k = -mu / (r2 * math.sqrt(r2))
+        kq = k * (q - 3.0 * (x @ q) / r2 * x)
+        return np.concatenate([y[3:], b + mur * k * x + kq])
 
     sol = solve_ivp(rhs, (t[0], t_end), np.concatenate([q0, w0]), method="DOP853", rtol=1e-12, atol=1e-12,
                     max_step=1.0)
@@ -67,7 +69,7 @@ def against_reference(rec):
     and the kernel's navigation errors minus the reference's at cut-off, klm (m, m/s: 3 each)."""
     out, traj = simulate_one(rec, trajectory=True)
     o = out[0]
-    q, w = error_state_reference(traj, rec["mu"], DR0, DV0, BA, o["t_event"])
+    q, w = error_state_reference(traj, rec["mu"], DR0, DV0, BA, o["t_event"], rec["nav_mu"] / rec["mu"] - 1.0)
     gam = math.atan2(o["rx"], o["ry"])
     qk, wk = np.array(to_klm(gam, *q)), np.array(to_klm(gam, *w))
     dr = np.array([o["nav_err_rk"], o["nav_err_rl"], o["nav_err_rm"]])
@@ -78,18 +80,25 @@ def against_reference(rec):
 def main(argv=None):
     from mc.scenario import load_scenario
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--law", default="igm-flight", choices=["igm-thesis", "igm-flight"])
+    ap.add_argument("--law", default="igm-flight", choices=["igm-thesis", "igm-flight", "e-guidance"])
     ap.add_argument("--steps", type=float, nargs="+", default=[0.2, 0.1, 0.05])
+    ap.add_argument("--mu-ratio", type=float, default=1.0, help="the INS's mu over the environment's")
     a = ap.parse_args(argv)
-    ov = {"navigation.model": "ins", "simulation.record_every": 1, "guidance.law": a.law}
+    ov = {"navigation.model": "ins", "simulation.record_every": 1}
+    path = ROOT / "campaigns" / "thesis-mc-nominal.toml"
+    if a.law == "e-guidance":
+        path = ROOT / "campaigns" / "thesis-comparison-e-guidance.toml"
+    else:
+        ov["guidance.law"] = a.law
     if a.law == "igm-flight":
         ov.update({"guidance.update_period_s": 2.0, "guidance.hold_time_to_go_s": 1.0, "guidance.cutoff": "predicted"})
-    sc = load_scenario(ROOT / "campaigns" / "thesis-mc-nominal.toml", ov)
+    sc = load_scenario(path, ov)
     print(f"{a.law}: kernel's navigation error at cut-off minus DOP853's, |velocity| and |position|")
     for h in a.steps:
         R = sc.records(1, seeds=np.array([1]))
         R["nav_fixed"] = case_errors()
         R["dt"] = h
+        R["nav_mu"] = R["mu"] * a.mu_ratio
         o, er, ev, qk, wk = against_reference(R[0])
         print(f"  step {h:5.3f} s  status {o['status']}  {np.linalg.norm(ev):.2e} m/s ({np.linalg.norm(ev) / np.linalg.norm(wk):.1e}"
               f" of {np.linalg.norm(wk):.3f} m/s)  {np.linalg.norm(er) * 1e3:.3g} mm ({np.linalg.norm(er) / np.linalg.norm(qk):.1e})")

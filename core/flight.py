@@ -139,8 +139,8 @@ def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux
     (inlined into both at numba's IR level: one text of the truth's stages, the same machine code).
 
     Writes the truth's :data:`NS` entries of ``out``.  Returns ``(g1, i1, j1, q1, m4)`` as
-    :func:`_rk4` does, then what the INS's step needs: the gravity-inclusive acceleration at
-    the second stage's position and gravity (``x2, y2, z2`` and ``d2 - g2, e2 - i2, f2 - j2``), the
+    :func:`_rk4` does, then what the INS's step needs: the second stage's position and the truth's
+    gravity there (``x2, y2, z2`` and ``d2 - g2, e2 - i2, f2 - j2``), the
     sensed-force sums ``f1 + 2 f2 + 2 f3 + f4`` (``Fw``) and ``f1 + f2 + f3`` (``Fq``).
     """
     x = s[0]

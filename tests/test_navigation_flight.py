@@ -283,20 +283,23 @@ def test_velocity_random_walk_alone_is_the_walk_at_cut_off(law):
         assert np.linalg.norm(dr - er) < 1e-6 + 0.5 * G * np.linalg.norm(er) * T * T
 
 
-
-@pytest.mark.parametrize("law", ["igm-thesis", "igm-flight", "e-guidance"])
-def test_error_state_matches_a_tight_integration_along_the_truth(law):
+@pytest.mark.parametrize("law, mu_ratio", [("igm-thesis", 1.0), ("igm-flight", 1.0), ("e-guidance", 1.0),
+                                           ("igm-flight", 1.0 + 1e-4)])
+def test_error_state_matches_a_tight_integration_along_the_truth(law, mu_ratio):
     """The kernel's INS error state against scipy's DOP853 on the same equations, along the flight's
     own truth (``bench/nav_convergence.py``): hand-over errors of 1 km and 1 m/s (so that the gravity
     gradient moves them by ~1e2 m and ~1 m/s) and a 1 mg accelerometer bias.  Measured: 1.3e-8 of
     the velocity error and 3e-9 of the position error for each law.  With the gradient at each
     step's start instead of its midpoint (the form before 2026-12-17) it was 1.3e-5 and 2e-6: a
-    first-order term, which this bound of 1e-6 rejects."""
+    first-order term, which these bounds (1e-6 and 1e-7) reject.  The last case gives the INS a
+    gravity model 1e-4 too strong (``mur g``: ~0.2 m/s over the flight), which the reference carries
+    too (``mur = mu_ins / mu - 1``)."""
     R = _ins_records(law, case_errors(), **{"simulation.record_every": 1})
     assert R["nav_mu"][0] == R["mu"][0]
+    R["nav_mu"] = R["mu"] * mu_ratio
     o, er, ev, qk, wk = against_reference(R[0])
     assert o["status"] in ((0, 2) if law == "e-guidance" else (0,))
     # the gradient's effect is large here: the reference is not the hand-over error carried unchanged
     assert np.linalg.norm(wk - _klm(o, DV0 + BA * (o["t_event"] + R["drop"][0]))) > 0.1
     assert np.linalg.norm(ev) < 1e-6 * np.linalg.norm(wk), (ev, wk)
-    assert np.linalg.norm(er) < 1e-6 * np.linalg.norm(qk), (er, qk)
+    assert np.linalg.norm(er) < 1e-7 * np.linalg.norm(qk), (er, qk)
