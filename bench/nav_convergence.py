@@ -2,7 +2,7 @@
 
     python bench/nav_convergence.py [--law igm-flight] [--steps 0.2 0.1 0.05] [--mu-ratio 1.0]
 
-One flight of the Monte Carlo nominal (E guidance: of its Table 4.3 case) on an INS with hand-over errors of 1 km and 1 m/s and a 1 mg
+One flight of `bench/bench_nav.py`'s scenario of the law (the Monte Carlo nominal; E guidance: its Table 4.3 case) on an INS with hand-over errors of 1 km and 1 m/s and a 1 mg
 accelerometer bias (no attitude error: the truth is steered as commanded), so that the gravity
 gradient moves the errors by ~1e2 m and ~1 m/s.  The reference integrates the kernel's first-order
 error equations, ``q'' = b + K(r(t)) q`` with ``K`` the inverse-square gravity's gradient, by scipy's
@@ -21,7 +21,8 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
 
 from core import nav  # noqa: E402
 from core.frames import to_klm  # noqa: E402
@@ -78,25 +79,18 @@ def against_reference(rec):
 
 
 def main(argv=None):
-    from mc.scenario import load_scenario
+    from bench.bench_nav import scenario
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--law", default="igm-flight", choices=["igm-thesis", "igm-flight", "e-guidance"])
     ap.add_argument("--steps", type=float, nargs="+", default=[0.2, 0.1, 0.05])
     ap.add_argument("--mu-ratio", type=float, default=1.0, help="the INS's mu over the environment's")
     a = ap.parse_args(argv)
-    ov = {"navigation.model": "ins", "simulation.record_every": 1}
-    path = ROOT / "campaigns" / "thesis-mc-nominal.toml"
-    if a.law == "e-guidance":
-        path = ROOT / "campaigns" / "thesis-comparison-e-guidance.toml"
-    else:
-        ov["guidance.law"] = a.law
-    if a.law == "igm-flight":
-        ov.update({"guidance.update_period_s": 2.0, "guidance.hold_time_to_go_s": 1.0, "guidance.cutoff": "predicted"})
-    sc = load_scenario(path, ov)
+    sc = scenario(a.law, "zero")  # bench_nav's scenario of the law, on an INS with no error drawn
     print(f"{a.law}: kernel's navigation error at cut-off minus DOP853's, |velocity| and |position|")
     for h in a.steps:
         R = sc.records(1, seeds=np.array([1]))
         R["nav_fixed"] = case_errors()
+        R["rec_every"] = 1
         R["dt"] = h
         R["nav_mu"] = R["mu"] * a.mu_ratio
         o, er, ev, qk, wk = against_reference(R[0])
