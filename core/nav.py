@@ -59,9 +59,11 @@ goes (:func:`fill_to`, called by the run loops before a step that needs new
 ones) and read without a branch; every node also holds the attitude's
 rotation ``R(phi)`` and error matrix ``R^T A - I`` (with noise or without),
 which a step interpolates linearly instead of computing them.  Every draw comes from the run's seed through the counter-based generator
-(:mod:`core.rng`), at fixed counters per error component and per node, so a
-run replays bit-identically and one component's draw does not depend on the
-others' sigmas.
+(:mod:`core.rng`): the constant errors at fixed counters per component
+(Box-Muller, :func:`constant_errors`), each noise node's six normals from the
+node's own stream (ziggurat, :func:`core.rng.zig_next`: five times cheaper than
+Box-Muller, which made the noise a third of the INS's cost), so a run replays
+bit-identically and one component's draw does not depend on the others' sigmas.
 
 Not modelled: gyro scale factor and g-sensitivity (their product with the
 ~1 rad of steering over the ascent is a few 1e-4 rad for a tactical unit: add
@@ -75,14 +77,16 @@ import numpy as np
 
 from ._jit import jit
 from .params import NAV_NFIX, NAV_NSIG
-from .rng import normal_pair
+from .rng import normal_pair, stream_base, zig_next
 
 #: spacing of the noise processes' nodes, s (from the release): the guidance's cycle (2 s for flight IGM);
 #: the walks' content above 0.25 Hz is left out (their values at the nodes are exact)
 NOISE_DT = 2.0
-#: counters of the run's constant draws and of the noise nodes (core.rng: disjoint from the sensor model's)
+#: counters of the run's constant draws (Box-Muller pairs: uniform counters 2^40 .. 2^40 + 23) and of the
+#: noise nodes' streams (node ``j``: ``NOISE_COUNTER + j``; :func:`core.rng.stream_base`), disjoint from
+#: each other and from the sensor model's (core.sim: below 2^36)
 CONST_COUNTER = 1 << 39
-NOISE_COUNTER = 1 << 40
+NOISE_COUNTER = 3 << 40
 DRAW_ALL = (1 << 10) - 1  # the nav_draw mask that draws every source
 
 # ---- layout of the per-run INS parameter array (``ins``, float64, :data:`NI` entries) -----------
@@ -247,10 +251,14 @@ def fill_to(ins, W, seed, t):
     nv = ins[I_VRW] * sq
     for j in range(nf, k + 1):
         if noisy:
-            c = NOISE_COUNTER + 3 * j
-            a0, a1 = normal_pair(seed, c)
-            a2, v0 = normal_pair(seed, c + 1)
-            v1, v2 = normal_pair(seed, c + 2)
+            # the node's six normals, in this order, from its own stream (ziggurat: core.rng.zig_next)
+            base = stream_base(seed, NOISE_COUNTER + j)
+            a0, q = zig_next(base, 0)
+            a1, q = zig_next(base, q)
+            a2, q = zig_next(base, q)
+            v0, q = zig_next(base, q)
+            v1, q = zig_next(base, q)
+            v2, q = zig_next(base, q)
             W[j, W_A] = W[j - 1, W_A] + na * a0
             W[j, W_A + 1] = W[j - 1, W_A + 1] + na * a1
             W[j, W_A + 2] = W[j - 1, W_A + 2] + na * a2
