@@ -62,7 +62,7 @@ which a step interpolates linearly instead of computing them.  Every draw comes 
 (:mod:`core.rng`): the constant errors at fixed counters per component
 (Box-Muller, :func:`constant_errors`), each noise node's six normals from the
 node's own stream (ziggurat, :func:`core.rng.zig_next`: five times cheaper than
-Box-Muller, which made the noise a third of the INS's cost), so a run replays
+Box-Muller, whose draws were about a sixth of the INS's cost), so a run replays
 bit-identically and one component's draw does not depend on the others' sigmas.
 
 Not modelled: gyro scale factor and g-sensitivity (their product with the

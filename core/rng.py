@@ -43,7 +43,7 @@ def _ziggurat_tables(n=256):
     Layer 0 is the base strip, the rectangle ``[0, r] x [0, f(r)]`` and the tail beyond ``r``, given the
     width ``x_0 = v / f(r)``; layer ``i >= 1`` is the rectangle of width ``x_i`` between the heights
     ``f(x_i)`` and ``f(x_(i+1))``.  ``r`` is found by bisection so that the top layer closes at
-    ``f(0) = 1``; ``v = r f(r) + sqrt(pi/2) erfc(r / sqrt 2)``.  Returns ``(x, f, ratio, r)`` with
+    ``f(0) = 1``; ``v = r f(r) + sqrt(pi/2) erfc(r / sqrt 2)``.  Returns ``(x, f, ratio, r, v)`` with
     ``ratio_i = x_(i+1) / x_i`` (the fast acceptance bound).  Plain Python floats: computed once at import.
     """
     def layers(r):
@@ -89,7 +89,7 @@ def splitmix64(x):
 @jit
 def uniform(seed, counter):
     """Uniform deviate in (0, 1) from ``(seed, counter)`` (both int64)."""
-    h = splitmix64(np.uint64(seed) ^ splitmix64(np.uint64(counter)))
+    h = splitmix64(stream_base(seed, counter))
     return ((h >> _S11) + np.uint64(1)) * (1.0 / 9007199254740993.0)
 
 

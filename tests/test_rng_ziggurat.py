@@ -58,17 +58,9 @@ def _zig_ref(base, k):
 
 
 @jit
-def _six(seed, counter0, n, out):
-    """The six normals of ``n`` noise-node streams, as core.nav.fill_to draws them."""
-    for j in range(n):
-        base = rng.stream_base(seed, counter0 + j)
-        q = 0
-        for c in range(6):
-            out[j, c], q = rng.zig_next(base, q)
-
-
-@jit
 def _six_k(seed, counter0, n, out, ks):
+    """The six normals of ``n`` noise-node streams, as core.nav.fill_to draws them (``ks``: the index of
+    each stream's next draw after each normal)."""
     for j in range(n):
         base = rng.stream_base(seed, counter0 + j)
         q = 0
@@ -92,6 +84,10 @@ def test_tables_are_the_published_ziggurat():
     # the top layer closes at f(0) = 1 to the precision of r (a 1e-16 change of r moves it by ~1e-12)
     assert areas[-1] == pytest.approx(rng.ZIG_V, rel=1e-11)
     assert np.array_equal(rng.ZIG_RATIO, X[1:] / X[:-1])
+
+
+def _six(seed, counter0, n, out):
+    _six_k(seed, counter0, n, out, np.empty(out.shape, dtype=np.int64))
 
 
 def test_kernel_matches_the_reference_on_every_path():
