@@ -35,7 +35,7 @@ from .aero import cd_lookup
 from .atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
 from .frames import rv2coe, site_axes, to_klm
 from .guidance import step_directions
-from .nav import I_ON, error_step, node_at, node_matrices, point, step_bias, vrw_step
+from .nav import I_ON, error_step, node_at, node_matrices, point_step, step_bias, vrw_step
 from .params import LAW_IGM_THESIS, STATUS_MISSED, STATUS_OK
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
@@ -208,7 +208,8 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     """:func:`_rk4` of the truth with the INS integrated beside it in the same step.
 
     The steering law commands ``u_cmd`` in the navigated frame; the thrust lies
-    along ``u_true = R(phi) u_cmd`` (:func:`core.nav.point`).  The INS senses
+    along ``u_true = R(phi) u_cmd``, with the pointing error of the step's midpoint held over
+    the step (:func:`core.nav.point_step`).  The INS senses
     the truth's specific force, ``f_nav = R^T A f_true + b_a``
     (:func:`core.nav.sense`), and integrates ``dr_nav/dt = v_nav``,
     ``dv_nav/dt = f_nav + g_ins(r_nav)`` and its sensed-velocity counter.
@@ -223,10 +224,8 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     ``1.5 mu |q|^2 / r^4``, is 3e-6 m/s^2 at a 3 km position error, 6e-4 m/s
     over the ascent).  This is RK4 on that equation with the truth's four stage
     forces ``f_1 .. f_4``, summed by linearity: ``D`` is one matrix over the step
-    (``phi`` at the step's midpoint: it moves by ``b_g h``, ~1e-6 rad for a
-    tactical gyro, and the midpoint rule's error in the step's ``int R f dt`` is
-    ``~ dR/dt df/dt h^3 / 12``, ~1e-9 m/s; ``R`` and ``D`` are interpolated linearly between
-    their exact values at the noise nodes, :func:`core.nav.node_matrices`), so::
+    (those of the noise-node interval of the step's midpoint: the attitude at the interval's
+    midpoint, held over the interval, :func:`core.nav.node_matrices`), so::
 
         w(t + h) = w + h/6 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h/6 sum Gam
         q(t + h) = q + h w + h^2/6 [D (f_1 + f_2 + f_3) + 3 b_a] + h^2/6 (Gam_1 + Gam_2 + Gam_3)
@@ -253,14 +252,13 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     (``bench/bench_nav.py``).
     """
     h2 = 0.5 * h
-    kn, xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.nav.node_matrices)
-    R, D = node_matrices(W, kn, xn)
+    kn, _xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.nav.node_matrices)
+    R, D = node_matrices(W, kn)
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
         cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2 = step_directions(lid, t, h, law)
-        ux0, uy0, uz0 = point(R, cx0, cy0, cz0)
-        ux1, uy1, uz1 = point(R, cx1, cy1, cz1)
-        ux2, uy2, uz2 = point(R, cx2, cy2, cz2)
+        # the pointing error at the midpoint, R u1 - u1, held over the step (core.nav.point_step)
+        ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = point_step(R, cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2)
     # the truth: _rk4's arithmetic (the same text, _truth)
     g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz, Fqx, Fqy, Fqz = _truth(
         rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)

@@ -29,17 +29,20 @@ unit: the axes do not turn with the vehicle's pitch).
   ``f_true`` = (thrust + drag) / m, what an accelerometer feels; ``k_a`` the
   per-axis scale-factor errors, ``M`` the misalignment (off-diagonal, rad),
   ``b_a`` the bias (m/s^2).  The exact rotation makes ``R^T R = I``: with a
-  tilt alone and perfect sensors ``f_nav`` is the commanded thrust exactly
-  (to rounding), and the guidance believes it is on target while the true
-  velocity is off by about ``phi x dV_sensed``.
+  tilt alone and perfect sensors ``f_nav`` is the commanded thrust (exactly
+  at a step's midpoint, to 2e-7 of it at the step's ends: :func:`point_step`),
+  and the guidance believes it is on target while the true velocity is off
+  by about ``phi x dV_sensed``.
 * **Navigated state**: integrated from the hand-over state
   ``r0 + dr0, v0 + dv0`` with the INS's own inverse-square gravity,
   ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)``, in the same
   RK4 step as the truth (:func:`core.flight._rk4_ins`: carried as its
   difference from the truth, with the attitude's rotation and error matrix
-  at the step's midpoint, interpolated between their exact values at the
-  nodes (:func:`node_matrices`), and the INS's gravity to first order about
-  the truth's; the run loops of :mod:`core.sim` and :mod:`core.sim_eguidance`).
+  of the noise-node interval of the step's midpoint, held over each interval
+  at their exact values at its midpoint (:func:`node_matrices`), the pointing
+  error of the step's midpoint held over the step (:func:`point_step`), and
+  the INS's gravity to first order about the truth's; the run loops of
+  :mod:`core.sim` and :mod:`core.sim_eguidance`).
 
 Noise processes: ``W_a`` and the accelerometer's white noise (velocity random
 walk ``N_v`` m/s/sqrt(s): ``delta v = N_v W_v``) are Wiener processes sampled at
@@ -56,9 +59,10 @@ int_t0^t1 (W_v - W_v(t0))`` on the position, exact for the interpolated ``W_v``)
 Either way it is inside the step, whatever takes it (a plain step, one split at
 a kink, Brent's cut-off).  The nodes are generated as the flight
 goes (:func:`fill_to`, called by the run loops before a step that needs new
-ones) and read without a branch; every node also holds the attitude's
-rotation ``R(phi)`` and error matrix ``R^T A - I`` (with noise or without),
-which a step interpolates linearly instead of computing them.  Every draw comes from the run's seed through the counter-based generator
+ones) and read without a branch; every node also holds, for the interval
+from it to the next, the attitude's rotation ``R(phi)`` and error matrix
+``R^T A - I`` at the interval's midpoint (with noise or without), which the
+steps in the interval read instead of computing them.  Every draw comes from the run's seed through the counter-based generator
 (:mod:`core.rng`): the constant errors at fixed counters per component
 (Box-Muller, :func:`constant_errors`), each noise node's six normals from the
 node's own stream (ziggurat, :func:`core.rng.zig_next`: five times cheaper than
@@ -75,7 +79,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_noalloc
 from .params import NAV_NFIX, NAV_NSIG
 from .rng import normal_pair, stream_base, zig_next
 
@@ -111,12 +115,10 @@ NI = 33
 W_A = 0  # 3: N_a W_a at the node, rad
 W_V = 3  # 3: N_v W_v at the node, m/s
 W_I = 6  # 3: N_v int_0^tau W_v, m
-W_R = 9  # 9: R(phi) at the node (row-major, :func:`rotation` of :func:`attitude_error`)
-W_RD = 18  # 9: R at the next node minus R at this one
-W_D = 27  # 9: D = R^T A - I at the node (row-major): the sensed force's error matrix
-W_DD = 36  # 9: D at the next node minus D at this one
-W_S = 45  # 3: N_v (W_v(next node) - W_v(this node)) / NOISE_DT, m/s^2: the walk's slope in the interval
-NW = 48
+W_R = 9  # 9: R(phi) at the midpoint of the interval from this node to the next (row-major, :func:`rotation`)
+W_D = 18  # 9: D = R^T A - I at the same midpoint (row-major): the sensed force's error matrix
+W_S = 27  # 3: N_v (W_v(next node) - W_v(this node)) / NOISE_DT, m/s^2: the walk's slope in the interval
+NW = 30
 
 # ---- the record's navigation fields -------------------------------------------------------------
 #: ``nav_sigma`` (1-sigma, SI): what each entry scales; also the bit of each source in the ``nav_draw`` mask
@@ -193,12 +195,11 @@ def ins_setup(rec, ins):
     noisy = ins[I_ARW] != 0.0 or ins[I_VRW] != 0.0
     ins[I_NOISE] = 1.0 if noisy else 0.0
     # a node every NOISE_DT from the release over the whole flight, noise or not: each holds the
-    # walks and the attitude's rotation and error matrices, which the steps interpolate (:func:`node_matrices`)
+    # walks and the attitude's rotation and error matrices of its interval, which the steps read (:func:`node_matrices`)
     n = int(math.ceil((rec.tmax + rec.drop) / NOISE_DT)) + 3
     W = np.empty((n, NW))  # a row is written when its node is generated (fill_to), and read only then
     for c in range(W_R):
         W[0, c] = 0.0
-    _node_matrices(ins, W, 0)
     ins[I_NFILL] = 1.0
     ins[I_NMAX] = n
     return W
@@ -206,30 +207,30 @@ def ins_setup(rec, ins):
 
 @jit(inline="always")
 def _node_matrices(ins, W, j):
-    """The attitude's matrices at node ``j`` (its walks filled), and the differences from node ``j - 1``.
+    """The attitude's matrices of the interval that ends at node ``j`` (``j > 0``, its walks filled), into
+    row ``j - 1``, with the velocity walk's slope over that interval.
 
-    ``R = rotation(phi)`` with ``phi`` = :func:`attitude_error` at the node (``phi0 + b_g tau_j +
-    N_a W_a(tau_j)``), ``D = R^T A - I``; node ``j - 1`` gets ``R_j - R_(j-1)``, ``D_j - D_(j-1)`` and
-    the velocity walk's slope over its interval, so that a look-up reads one row (:func:`node_matrices`).
+    ``R = rotation(phi_m)`` with ``phi_m`` the attitude error at the interval's midpoint
+    (:func:`attitude_error` there: ``phi0 + b_g tau_m + N_a W_a(tau_m)``, the angle walk's value the mean of
+    its two nodes'), ``D = R^T A - I``; a step reads them from one row (:func:`node_matrices`).
     """
-    tau = j * NOISE_DT
-    R = rotation(ins[I_PHI0] + ins[I_BG] * tau + W[j, W_A],
-                 ins[I_PHI0 + 1] + ins[I_BG + 1] * tau + W[j, W_A + 1],
-                 ins[I_PHI0 + 2] + ins[I_BG + 2] * tau + W[j, W_A + 2])
+    if j == 0:
+        return
+    tau = (j - 0.5) * NOISE_DT
+    R = rotation(ins[I_PHI0] + ins[I_BG] * tau + 0.5 * (W[j - 1, W_A] + W[j, W_A]),
+                 ins[I_PHI0 + 1] + ins[I_BG + 1] * tau + 0.5 * (W[j - 1, W_A + 1] + W[j, W_A + 1]),
+                 ins[I_PHI0 + 2] + ins[I_BG + 2] * tau + 0.5 * (W[j - 1, W_A + 2] + W[j, W_A + 2]))
+    k = j - 1
     for a in range(3):
         for b in range(3):
-            W[j, W_R + 3 * a + b] = R[3 * a + b]
-            W[j, W_D + 3 * a + b] = (R[a] * ins[I_A + b] + R[3 + a] * ins[I_A + 3 + b] + R[6 + a] * ins[I_A + 6 + b]
+            W[k, W_R + 3 * a + b] = R[3 * a + b]
+            W[k, W_D + 3 * a + b] = (R[a] * ins[I_A + b] + R[3 + a] * ins[I_A + 3 + b] + R[6 + a] * ins[I_A + 6 + b]
                                      - (1.0 if a == b else 0.0))
-    if j > 0:
-        for c in range(9):
-            W[j - 1, W_RD + c] = W[j, W_R + c] - W[j - 1, W_R + c]
-            W[j - 1, W_DD + c] = W[j, W_D + c] - W[j - 1, W_D + c]
-        for c in range(3):
-            W[j - 1, W_S + c] = (W[j, W_V + c] - W[j - 1, W_V + c]) * (1.0 / NOISE_DT)
+    for c in range(3):
+        W[k, W_S + c] = (W[j, W_V + c] - W[k, W_V + c]) * (1.0 / NOISE_DT)
 
 
-@jit
+@jit_noalloc
 def fill_to(ins, W, seed, t):
     """Generate the nodes the look-ups up to time ``t`` (s from ignition) need; return the time
     (s from ignition) up to which the nodes are filled.
@@ -298,24 +299,29 @@ def node_at(ins, W, t):
 
 
 @jit(inline="always")
-def node_matrices(W, k, x):
-    """The attitude's rotation ``R`` and error matrix ``D = R^T A - I`` (row-major, 9 values each) at
-    fraction ``x`` of node interval ``k`` (:func:`node_at`): linear between the nodes' exact values.
+def node_matrices(W, k):
+    """The attitude's rotation ``R`` and error matrix ``D = R^T A - I`` (row-major, 9 values each) over
+    node interval ``k`` (:func:`node_at`): their exact values at the interval's midpoint, held over it.
 
-    ``phi`` is linear in time inside an interval (its walk is interpolated linearly), and ``R(phi)``
-    differs from its chord by at most ``|dphi|^2 / 8`` per entry, ``dphi`` the attitude's change over
-    the interval (``NOISE_DT``): 4e-5 rad for a tactical gyro (bias 1 deg/h and angle random walk
-    0.1 deg/sqrt(h) over 2 s), so 2e-10, 6e-9 m/s^2 on a 30 m/s^2 thrust.  At a node, and wherever the
-    attitude is constant (alignment alone), the values are exact; with every error zero ``R = I`` and
-    ``D = 0`` exactly.  Two rows of fused look-ups instead of a rotation (trigonometry or its series)
-    and a matrix product per step.
+    The vehicle's attitude error turns by ``dphi`` over an interval (``NOISE_DT``): 4e-5 rad for a
+    tactical gyro (bias 1 deg/h and angle random walk 0.1 deg/sqrt(h) over 2 s).  Held at its midpoint
+    value, it is off by at most ``|dphi| / 2`` inside the interval and by nothing on average where the
+    force is smooth (the interval's force integral is then off by ``~ |dphi| |df/dt| NOISE_DT^2 / 12``);
+    where the force jumps inside an interval (an ignition, a cut-off), by up to ``|dphi| / 2`` times the
+    jump's impulse over half the interval.  Against the linear interpolation between the nodes' exact
+    values (the form before 2026-12-17) the navigation errors at cut-off of ``bench/bench_nav.py``'s 300
+    tactical runs moved by at most 1.4e-3 m/s with the constant errors alone and 8e-3 m/s with the
+    random walks (their rms: 18-24 m/s), the order by which either form departs from the continuous
+    walk between the nodes (the Brownian bridge both drop: ``N_a sqrt(NOISE_DT) / 2``, 3e-5 rad for a
+    tactical unit; ``docs/navigation.md``).  Wherever the attitude is constant (alignment alone) the
+    values are exact; with every error zero ``R = I`` and ``D = 0`` exactly.  One row of look-ups
+    instead of a rotation (trigonometry or its series) and a matrix product per step, and no
+    interpolation.
     """
-    return ((W[k, W_R] + x * W[k, W_RD], W[k, W_R + 1] + x * W[k, W_RD + 1], W[k, W_R + 2] + x * W[k, W_RD + 2],
-             W[k, W_R + 3] + x * W[k, W_RD + 3], W[k, W_R + 4] + x * W[k, W_RD + 4], W[k, W_R + 5] + x * W[k, W_RD + 5],
-             W[k, W_R + 6] + x * W[k, W_RD + 6], W[k, W_R + 7] + x * W[k, W_RD + 7], W[k, W_R + 8] + x * W[k, W_RD + 8]),
-            (W[k, W_D] + x * W[k, W_DD], W[k, W_D + 1] + x * W[k, W_DD + 1], W[k, W_D + 2] + x * W[k, W_DD + 2],
-             W[k, W_D + 3] + x * W[k, W_DD + 3], W[k, W_D + 4] + x * W[k, W_DD + 4], W[k, W_D + 5] + x * W[k, W_DD + 5],
-             W[k, W_D + 6] + x * W[k, W_DD + 6], W[k, W_D + 7] + x * W[k, W_DD + 7], W[k, W_D + 8] + x * W[k, W_DD + 8]))
+    return ((W[k, W_R], W[k, W_R + 1], W[k, W_R + 2], W[k, W_R + 3], W[k, W_R + 4], W[k, W_R + 5],
+             W[k, W_R + 6], W[k, W_R + 7], W[k, W_R + 8]),
+            (W[k, W_D], W[k, W_D + 1], W[k, W_D + 2], W[k, W_D + 3], W[k, W_D + 4], W[k, W_D + 5],
+             W[k, W_D + 6], W[k, W_D + 7], W[k, W_D + 8]))
 
 
 @jit(inline="always")
@@ -403,43 +409,42 @@ def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, g
     in ``out[0:7]``) and ``out[o + 10] = 0``; returns ``D Fw + 6 b`` (m/s^2), from which the caller
     advances the INS's sensed-velocity counter.
 
-    The gravity difference is taken linear over the step, ``Gam = Gam0 + Gam1 tau``, with the truth's
-    gravity and its gradient ``K`` at the midpoint: ``Gam0 = mur g_m + K_m q``, ``Gam1 = K_m w`` (``mur =
-    mu_ins/mu - 1``).  The RK4 sums are then within ``O(h^3)`` of the exact integrals per step: second
-    order over the flight.  ``g`` and ``K`` at the step's start instead (the form before 2026-12-17)
-    left a first-order term, ``h/2 int dK/dt q``: 3.5e-5 m/s (1.3e-5 of the error) at a 0.2 s step in
-    ``bench/nav_convergence.py``'s case, halving with the step, against 3.6e-8 now, quartering
-    (``docs/navigation.md``).  The same operations as that form: only the point moved.
+    The gravity difference ``Gam`` (linear in the error state) is taken once, at the error state's
+    midpoint ``q + w h/2``, with the truth's gravity and its gradient ``K`` at the truth's midpoint:
+    ``Gam = mur g_m + K_m (q + w h/2)`` (``mur = mu_ins/mu - 1``), for the velocity (RK4's ``h/6 (Gam_1 +
+    2 Gam_2 + 2 Gam_3 + Gam_4)`` of a ``Gam`` linear over the step is exactly that) and the position
+    (RK4's ``h^2/6 (Gam_1 + Gam_2 + Gam_3)`` is ``h^2/2 Gam(q + w h/3)``: off by ``h^3 K w / 12``,
+    1e-7 m a step at 10 m/s of velocity error).  Both are within ``O(h^3)`` of the exact integrals per
+    step: second order over the flight (``bench/nav_convergence.py``).  ``g`` and ``K`` at the step's
+    start instead (the form before 2026-12-17) left a first-order term, ``h/2 int dK/dt q``: 3.5e-5 m/s
+    (1.3e-5 of the error) at a 0.2 s step in ``bench/nav_convergence.py``'s case, halving with the
+    step (``docs/navigation.md``).
     """
     d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
     w = h / 6.0
-    # Gam(q + w tau) = Gam0 + Gam1 tau, about the step's start, with g and K at the truth's midpoint
+    h2 = 0.5 * h
+    # Gam at the error state's midpoint, q + w h/2, with g and K at the truth's midpoint
     ir2 = 1.0 / (xm * xm + ym * ym + zm * zm)
     kg = (gx * xm + gy * ym + gz * zm) * ir2  # -mu / r_m^3
     mur = ins[I_MUR]
-    cq = 3.0 * (xm * qx + ym * qy + zm * qz) * ir2
-    cw = 3.0 * (xm * wx + ym * wy + zm * wz) * ir2
-    G0x = mur * gx + kg * (qx - cq * xm)
-    G0y = mur * gy + kg * (qy - cq * ym)
-    G0z = mur * gz + kg * (qz - cq * zm)
-    G1x = kg * (wx - cw * xm)
-    G1y = kg * (wy - cw * ym)
-    G1z = kg * (wz - cw * zm)
-    # D (f1 + 2 f2 + 2 f3 + f4) and D (f1 + f2 + f3)
+    px = qx + h2 * wx
+    py = qy + h2 * wy
+    pz = qz + h2 * wz
+    c = 3.0 * (xm * px + ym * py + zm * pz) * ir2
+    Gx = mur * gx + kg * (px - c * xm)
+    Gy = mur * gy + kg * (py - c * ym)
+    Gz = mur * gz + kg * (pz - c * zm)
+    # D (f1 + 2 f2 + 2 f3 + f4) + 6 b: the sensed-velocity counter's error
     DWx = d00 * Fwx + d01 * Fwy + d02 * Fwz + 6.0 * bx
     DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
     DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
-    DQx = d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * bx
-    DQy = d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * by
-    DQz = d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * bz
-    # stage Gam: Gam0 (1), Gam0 + Gam1 h/2 (2, 3), Gam0 + Gam1 h (4)
     hw = h * w
-    out[o] = out[0] + (qx + h * wx + hw * (DQx + 3.0 * G0x + h * G1x))
-    out[o + 1] = out[1] + (qy + h * wy + hw * (DQy + 3.0 * G0y + h * G1y))
-    out[o + 2] = out[2] + (qz + h * wz + hw * (DQz + 3.0 * G0z + h * G1z))
-    out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * G0x + 3.0 * h * G1x))
-    out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * G0y + 3.0 * h * G1y))
-    out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * G0z + 3.0 * h * G1z))
+    out[o] = out[0] + (qx + h * wx + hw * (d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * (bx + Gx)))
+    out[o + 1] = out[1] + (qy + h * wy + hw * (d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * (by + Gy)))
+    out[o + 2] = out[2] + (qz + h * wz + hw * (d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * (bz + Gz)))
+    out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * Gx))
+    out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * Gy))
+    out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * Gz))
     out[o + 6] = out[6]
     out[o + 10] = 0.0
     return DWx, DWy, DWz
@@ -500,6 +505,24 @@ def point(R, ux, uy, uz):
     return (R[0] * ux + R[1] * uy + R[2] * uz,
             R[3] * ux + R[4] * uy + R[5] * uz,
             R[6] * ux + R[7] * uy + R[8] * uz)
+
+
+@jit(inline="always")
+def point_step(R, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2):
+    """True thrust directions of one RK4 step's three commands (start ``u0``, midpoint ``u1``, end ``u2``):
+    each command plus the midpoint's pointing error ``e = R u1 - u1``.
+
+    ``e`` is held over the step.  The exact ``R u`` differs from ``u + e`` by ``(R - I)(u - u1)``, at
+    most ``|phi| |u - u1|``: 2e-3 rad of heading error times the ~1e-4 rad the command turns in half a
+    0.2 s step, 2e-7 of the thrust, and opposite at the step's two ends, so that the step's integral
+    of the force is off by a third-order term (below 1e-9 m/s a step).  At the midpoint (RK4's two
+    middle stages) the direction is exact.  One matrix product a step instead of three.
+    """
+    vx, vy, vz = point(R, ux1, uy1, uz1)
+    ex = vx - ux1
+    ey = vy - uy1
+    ez = vz - uz1
+    return ux0 + ex, uy0 + ey, uz0 + ez, vx, vy, vz, ux2 + ex, uy2 + ey, uz2 + ez
 
 
 @jit

@@ -187,8 +187,8 @@ def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     through :func:`_step` (the propellant-depletion bisection).
     """
     h2 = 0.5 * h
-    kn, xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.flight._rk4_ins)
-    R, D = node_matrices(W, kn, xn)
+    kn, _xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.flight._rk4_ins)
+    R, D = node_matrices(W, kn)
     o = NE
     x = e[0]
     y = e[1]

@@ -143,9 +143,11 @@ def test_ins_setup_maps_the_record():
     nav.fill_to(ins, W, 42, 300.0)
     filled = int(ins[nav.I_NFILL])
     assert filled == W.shape[0] and not W[:filled, nav.W_A:nav.W_R].any()
-    Rm = Rotation.from_rotvec(fixed[0:3]).as_matrix()
-    assert np.allclose(W[0, nav.W_R:nav.W_R + 9], Rm.ravel(), rtol=0, atol=1e-16)
-    assert np.allclose(W[0, nav.W_D:nav.W_D + 9], (Rm.T @ A - np.eye(3)).ravel(), rtol=0, atol=1e-16)
+    # each interval's matrices at its midpoint: alignment plus the gyro bias's drift over half a node spacing
+    for k in (0, 7):
+        Rm = Rotation.from_rotvec(fixed[0:3] + fixed[3:6] * (k + 0.5) * nav.NOISE_DT).as_matrix()
+        assert np.allclose(W[k, nav.W_R:nav.W_R + 9], Rm.ravel(), rtol=0, atol=3e-16)
+        assert np.allclose(W[k, nav.W_D:nav.W_D + 9], (Rm.T @ A - np.eye(3)).ravel(), rtol=0, atol=3e-16)
     # perfect navigation: nothing
     r["nav_on"] = 0
     nav.ins_setup(r[0], ins)
@@ -230,9 +232,10 @@ def test_attitude_error_is_alignment_plus_drift():
 
 
 @pytest.mark.parametrize("noise", [False, True])
-def test_node_matrices_interpolate_the_exact_rotation(noise):
-    """R and D between the nodes against scipy's rotation of the exact attitude (alignment, gyro bias and
-    angle random walk of a tactical unit, ten times over): exact at the nodes, within |dphi|^2 / 8 between."""
+def test_node_matrices_hold_the_exact_rotation_of_the_interval_midpoint(noise):
+    """R and D over each node interval against scipy's rotation of the exact attitude (alignment, gyro
+    bias and angle random walk of a tactical unit, ten times over): exact at the interval's midpoint,
+    within half the attitude's change over the interval elsewhere in it, exact for a constant attitude."""
     fixed = np.zeros(nav.NFIX)
     fixed[0:3] = [3e-3, -2e-2, 1e-3]
     fixed[3:6] = [5e-5, -4e-5, 2e-5]  # rad/s: 10 deg/h
@@ -246,27 +249,56 @@ def test_node_matrices_interpolate_the_exact_rotation(noise):
     nav.fill_to(ins, W, 42, 200.0)
     A = ins[nav.I_A:nav.I_A + 9].reshape(3, 3)
     worst = 0.0
-    for t in np.r_[np.arange(-2.5, 190.0, nav.NOISE_DT), np.linspace(-2.5, 190.0, 397)]:
+    mid = np.arange(-2.5, 190.0, nav.NOISE_DT) + 0.5 * nav.NOISE_DT
+    for t in np.r_[mid, np.linspace(-2.5, 190.0, 397)]:
         k, x = nav.node_at(ins, W, t)
-        R, D = (np.array(m).reshape(3, 3) for m in nav.node_matrices(W, k, x))
+        R, D = (np.array(m).reshape(3, 3) for m in nav.node_matrices(W, k))
         Rx = Rotation.from_rotvec(np.array(nav.attitude_error(ins, W, t))).as_matrix()
-        # the attitude's change over the interval bounds the chord's error
+        # the attitude's change over the interval bounds the error of the held value
         dphi = np.linalg.norm(np.array(nav.attitude_error(ins, W, -2.5 + (k + 1) * nav.NOISE_DT))
                               - np.array(nav.attitude_error(ins, W, -2.5 + k * nav.NOISE_DT)))
         err = np.abs(R - Rx).max()
-        assert err <= dphi ** 2 / 8 + 1e-15, (t, err, dphi)
-        assert np.abs(D - (R.T @ A - np.eye(3))).max() <= 3 * dphi ** 2 / 8 + 1e-15
-        if x == 0.0:
+        assert err <= abs(x - 0.5) * dphi * (1 + 1e-6) + 1e-15, (t, err, dphi)
+        assert np.abs(D - (R.T @ A - np.eye(3))).max() <= 1e-15
+        if x == 0.5:
             assert err <= 1e-15
         worst = max(worst, err)
-    assert worst > 0.0  # the interpolation is exercised
+    assert worst > 1e-6  # the attitude moves inside the intervals
+    # a constant attitude (alignment alone): exact everywhere
+    fixed[3:6] = 0.0
+    insc = np.zeros(nav.NI)
+    Wc = nav.ins_setup(_record(fixed=fixed, drop=2.5)[0], insc)
+    nav.fill_to(insc, Wc, 42, 200.0)
+    Rc = Rotation.from_rotvec(fixed[0:3]).as_matrix()
+    for t in (-2.5, 10.3, 150.0):
+        R, D = (np.array(m).reshape(3, 3) for m in nav.node_matrices(Wc, nav.node_at(insc, Wc, t)[0]))
+        assert np.abs(R - Rc).max() <= 1e-16
     # every error zero: R = I and D = 0 exactly
     ins0 = np.zeros(nav.NI)
     W0 = nav.ins_setup(_record(drop=2.5)[0], ins0)
     nav.fill_to(ins0, W0, 42, 200.0)
     for t in (-2.5, 10.3, 150.0):
-        R, D = nav.node_matrices(W0, *nav.node_at(ins0, W0, t))
+        R, D = nav.node_matrices(W0, nav.node_at(ins0, W0, t)[0])
         assert R == (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0) and not any(D)
+
+
+def test_point_step_holds_the_midpoint_pointing_error():
+    """The step's three pointed directions: the midpoint's exact, the ends' within |phi| |u - u1| of exact."""
+    phi = np.array([1e-3, -2e-3, 5e-4])
+    Rm = Rotation.from_rotvec(phi).as_matrix()
+    R = tuple(Rm.ravel())
+    p0, dp = 0.4, 1e-3  # pitch at the step's start, its change over half a step
+    u = [np.array([math.cos(p0 + i * dp), math.sin(p0 + i * dp), 0.0]) for i in range(3)]
+    out = np.array(nav.point_step(R, *u[0], *u[1], *u[2])).reshape(3, 3)
+    assert np.abs(out[1] - Rm @ u[1]).max() <= 1e-16
+    for i in (0, 2):
+        err = np.linalg.norm(out[i] - Rm @ u[i])
+        assert 0.1 * np.linalg.norm(phi) * dp < err <= np.linalg.norm(phi) * dp * (1 + 1e-6)
+    # the ends' errors are opposite: their sum is second order
+    assert np.linalg.norm((out[0] - Rm @ u[0]) + (out[2] - Rm @ u[2])) < 1e-3 * np.linalg.norm(phi) * dp
+    # no error: the commands themselves
+    I = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    assert nav.point_step(I, *u[0], *u[1], *u[2]) == tuple(np.concatenate(u))
 
 
 def test_sense_d_is_the_matrix_product():
