@@ -9,10 +9,13 @@ For each guidance law, the same records are flown (one thread, after compilation
 * with ``--breakdown`` also ``ins, no VRW`` and ``ins, no walks``: the tactical INS without its
   velocity random walk, and without either random walk (what the noise processes cost).
 
-The three variants are timed in turn, ``--repeats`` times, by the CPU time of this process (on a
-shared, loaded machine the wall time also counts the time slices given to others); the best and
-the median of each are printed with the ratios to ``perfect`` (the issue's target: the INS adds at most 30 % to the
-kernel time per run).  The first calls' wall time is printed too: with a fresh
+The three variants are timed in turn, ``--repeats`` times (the order reversed every other time), by
+the CPU time of this process (on a shared, loaded machine the wall time also counts the time slices
+given to others); the best and the median of each are printed with the ratios to ``perfect`` (the
+issue's target: the INS adds at most 30 % to the kernel time per run), and the paired ratio: the
+median over the repeats of each repeat's time over that repeat's ``perfect`` (timed within a
+second of it, so that a machine whose speed drifts, under a neighbour's load, spoils it less than
+the ratio of two bests).  The first calls' wall time is printed too: with a fresh
 ``NUMBA_CACHE_DIR`` it is the kernels' compile time.  The records are the Monte Carlo nominal with the thesis's release
 dispersions drawn once (so that the runs differ), identical in every variant.
 
@@ -89,7 +92,7 @@ def main(argv=None):
 
     print(f"kernel CPU time per run, {a.runs} runs, best and median of {a.repeats} (machine possibly loaded: provisional)")
     print(f"{'law':<12} {'variant':<18} {'best ms/run':>12} {'median':>9} {'best ratio':>11} {'median ratio':>13} "
-          f"{'ok':>5}")
+          f"{'paired ratio':>13} {'ok':>5}")
     first = {}
     for law in a.laws.split(","):
         n = a.runs if law != "e-guidance" else max(10, a.runs // 10)
@@ -104,8 +107,9 @@ def main(argv=None):
         for k, R in variants.items():
             oks[k] = int((simulate_batch(R[:2])["status"] >= 0).sum())  # compile
         first[law] = time.perf_counter() - t0
-        for _ in range(a.repeats):
-            for k, R in variants.items():  # interleaved: the same load on each variant
+        order = list(variants.items())
+        for rep in range(a.repeats):
+            for k, R in (order if rep % 2 == 0 else order[::-1]):  # interleaved, the order alternating
                 t0 = time.process_time()  # CPU time of this process: the kernel's, whatever else the machine runs
                 o = simulate_batch(R)
                 times[k].append((time.process_time() - t0) / n * 1e3)
@@ -113,7 +117,8 @@ def main(argv=None):
         b0, m0 = min(times["perfect"]), statistics.median(times["perfect"])
         for k, ts in times.items():
             b, m = min(ts), statistics.median(ts)
-            print(f"{law:<12} {k:<18} {b:>12.3f} {m:>9.3f} {b / b0:>11.3f} {m / m0:>13.3f} {oks[k]:>5}")
+            paired = statistics.median(t / p for t, p in zip(ts, times["perfect"]))
+            print(f"{law:<12} {k:<18} {b:>12.3f} {m:>9.3f} {b / b0:>11.3f} {m / m0:>13.3f} {paired:>13.3f} {oks[k]:>5}")
     # the first calls compile the batch kernels (or load them from numba's cache): with a fresh
     # NUMBA_CACHE_DIR, the compile time CI pays (igm-flight reuses igm-thesis's kernel)
     print("first calls (compile, or load from the cache), wall s: "
