@@ -177,7 +177,7 @@ def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
 
     The INS is integrated in the error form of :func:`core.flight._rk4_ins` (its difference from
     the truth, ``q = r_nav - r``, ``w = v_nav - v``, by the truth's four stage forces; the
-    attitude's ``R`` and ``D`` at the step's midpoint, the velocity random walk in the step).
+    attitude's ``R`` and ``D`` of the noise interval of the step's midpoint, :func:`core.nav.node_matrices`, the velocity random walk in the step).
     The guidance commands each stage's thrust from the navigated position, taken as the truth's
     stage position plus ``q + c w`` (``c`` = 0, h/2, h/2, h: the RK4 stage's offset).  The INS's
     own stage positions differ from that by ``h^2 (D f + b_a + Gam) / 4`` (below 1e-4 m at a
