@@ -260,7 +260,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
         # the pointing error at the midpoint, R u1 - u1, held over the step (core.nav.point_step)
         ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = point_step(R, cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2)
     # the truth: _rk4's arithmetic (the same text, _truth)
-    g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz, Fqx, Fqy, Fqz = _truth(
+    g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz, _fqx, _fqy, _fqz = _truth(
         rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)
     x = s[0]
     y = s[1]
@@ -273,7 +273,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     o = NS
     DWx, DWy, DWz = error_step(ins, D, bx, by, bz, xm, ym, zm, s[o] - x, s[o + 1] - y, s[o + 2] - z,
                                s[o + 3] - vx, s[o + 4] - vy, s[o + 5] - vz, gmx, gmy, gmz,
-                               Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o)
+                               Fwx, Fwy, Fwz, h, out, o)
     w = h / 6.0
     out[o + 7] = out[7] + ((s[o + 7] - s[7]) + w * DWx)
     out[o + 8] = out[8] + ((s[o + 8] - s[8]) + w * DWy)

@@ -397,14 +397,14 @@ def step_bias(ins, W, t, h, k):
 
 @jit(inline="always")
 def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, gz,
-               Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o):
+               Fwx, Fwy, Fwz, h, out, o):
     """RK4 of the INS's error state over one step, from the truth's stage forces
     (:func:`core.flight._rk4_ins` derives it; E guidance's step takes it too).
 
     ``xm, ym, zm``: the truth's second RK4 stage position, ``r + v h/2`` (the step's midpoint to
     ``O(h^2)``), and ``g`` the truth's gravity there (m/s^2); ``q, w``: the INS's position and velocity
-    minus the truth's at the step's start; ``Fw = f1 + 2 f2 + 2 f3 + f4`` and ``Fq = f1 + f2 + f3``:
-    the sums of the truth's sensed forces; ``D`` (:func:`node_matrices`) and ``b`` (:func:`step_bias`)
+    minus the truth's at the step's start; ``Fw = f1 + 2 f2 + 2 f3 + f4``: the sum of the truth's
+    sensed forces; ``D`` (:func:`node_matrices`) and ``b`` (:func:`step_bias`)
     over the step.  Writes the INS's position, velocity and mass (``out[o:o + 7]``, the truth's already
     in ``out[0:7]``) and ``out[o + 10] = 0``; returns ``D Fw + 6 b`` (m/s^2), from which the caller
     advances the INS's sensed-velocity counter.
@@ -415,7 +415,10 @@ def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, g
     2 Gam_2 + 2 Gam_3 + Gam_4)`` of a ``Gam`` linear over the step is exactly that) and the position
     (RK4's ``h^2/6 (Gam_1 + Gam_2 + Gam_3)`` is ``h^2/2 Gam(q + w h/3)``: off by ``h^3 K w / 12``,
     1e-7 m a step at 10 m/s of velocity error).  Both are within ``O(h^3)`` of the exact integrals per
-    step: second order over the flight (``bench/nav_convergence.py``).  ``g`` and ``K`` at the step's
+    step: second order over the flight (``bench/nav_convergence.py``).  The position's force term,
+    RK4's ``h^2/6 (D (f1 + f2 + f3) + 3 b)``, is taken as ``h^2/12 (D Fw + 6 b)``: the same for a
+    constant force, off by ``h^3 D (f1 - f4) / 12 ~ h^3 D df/dt / 12`` a step (7e-7 m at ``|D|`` =
+    2e-3 and 0.5 m/s^3; second order too), and one matrix product a step fewer.  ``g`` and ``K`` at the step's
     start instead (the form before 2026-12-17) left a first-order term, ``h/2 int dK/dt q``: 3.5e-5 m/s
     (1.3e-5 of the error) at a 0.2 s step in ``bench/nav_convergence.py``'s case, halving with the
     step (``docs/navigation.md``).
@@ -439,9 +442,9 @@ def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, g
     DWy = d10 * Fwx + d11 * Fwy + d12 * Fwz + 6.0 * by
     DWz = d20 * Fwx + d21 * Fwy + d22 * Fwz + 6.0 * bz
     hw = h * w
-    out[o] = out[0] + (qx + h * wx + hw * (d00 * Fqx + d01 * Fqy + d02 * Fqz + 3.0 * (bx + Gx)))
-    out[o + 1] = out[1] + (qy + h * wy + hw * (d10 * Fqx + d11 * Fqy + d12 * Fqz + 3.0 * (by + Gy)))
-    out[o + 2] = out[2] + (qz + h * wz + hw * (d20 * Fqx + d21 * Fqy + d22 * Fqz + 3.0 * (bz + Gz)))
+    out[o] = out[0] + (qx + h * wx + hw * (0.5 * DWx + 3.0 * Gx))
+    out[o + 1] = out[1] + (qy + h * wy + hw * (0.5 * DWy + 3.0 * Gy))
+    out[o + 2] = out[2] + (qz + h * wz + hw * (0.5 * DWz + 3.0 * Gz))
     out[o + 3] = out[3] + (wx + w * (DWx + 6.0 * Gx))
     out[o + 4] = out[4] + (wy + w * (DWy + 6.0 * Gy))
     out[o + 5] = out[5] + (wz + w * (DWz + 6.0 * Gz))

@@ -211,14 +211,11 @@ def _rk4_eg_ins(rec, law, t, e, h, burning, vex, fmin, fmax, clip, out, ins, W):
     Fwx = k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10]  # the sensed-force sums of the step
     Fwy = k1[11] + 2.0 * k2[11] + 2.0 * k3[11] + k4[11]
     Fwz = k1[12] + 2.0 * k2[12] + 2.0 * k3[12] + k4[12]
-    Fqx = k1[10] + k2[10] + k3[10]
-    Fqy = k1[11] + k2[11] + k3[11]
-    Fqz = k1[12] + k2[12] + k3[12]
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
     DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x + h2 * k1[0], y + h2 * k1[1], z + h2 * k1[2],
                                qx, qy, qz, wx, wy, wz,
                                k2[3] - k2[10], k2[4] - k2[11], k2[5] - k2[12],  # the truth's gravity at stage 2
-                               Fwx, Fwy, Fwz, Fqx, Fqy, Fqz, h, out, o)
+                               Fwx, Fwy, Fwz, h, out, o)
     out[o + 7] = e[o + 7] + w * (Fwx + DWx)  # the INS's sensed-velocity counter
     out[o + 8] = e[o + 8] + w * (Fwy + DWy)
     out[o + 9] = e[o + 9] + w * (Fwz + DWz)
