@@ -140,8 +140,8 @@ def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux
 
     Writes the truth's :data:`NS` entries of ``out``.  Returns ``(g1, i1, j1, q1, m4)`` as
     :func:`_rk4` does, then what the INS's step needs: the second stage's position and the truth's
-    gravity there (``x2, y2, z2`` and ``d2 - g2, e2 - i2, f2 - j2``), the
-    sensed-force sums ``f1 + 2 f2 + 2 f3 + f4`` (``Fw``) and ``f1 + f2 + f3`` (``Fq``).
+    gravity there (``x2, y2, z2`` and ``d2 - g2, e2 - i2, f2 - j2``) and the
+    sensed-force sum ``f1 + 2 f2 + 2 f3 + f4`` (``Fw``).
     """
     x = s[0]
     y = s[1]
@@ -181,8 +181,7 @@ def _truth(rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux
     out[8] = s[8] + w * Fwy
     out[9] = s[9] + w * Fwz
     out[10] = s[10] + w * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
-    return (g1, i1, j1, q1, _m4, x2, y2, z2, d2 - g2, e2 - i2, f2 - j2, Fwx, Fwy, Fwz,
-            g1 + g2 + g3, i1 + i2 + i3, j1 + j2 + j3)
+    return g1, i1, j1, q1, _m4, x2, y2, z2, d2 - g2, e2 - i2, f2 - j2, Fwx, Fwy, Fwz
 
 
 @jit_noalloc
@@ -198,7 +197,7 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
         ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = step_directions(lid, t, h, law)
-    g1, i1, j1, q1, m4, _x2, _y2, _z2, _gx, _gy, _gz, _a, _b, _c, _x, _y, _z = _truth(
+    g1, i1, j1, q1, m4, _x2, _y2, _z2, _gx, _gy, _gz, _a, _b, _c = _truth(
         rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)
     return g1, i1, j1, q1, m4
 
@@ -227,14 +226,14 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     (those of the noise-node interval of the step's midpoint: the attitude at the interval's
     midpoint, held over the interval, :func:`core.nav.node_matrices`), so::
 
-        w(t + h) = w + h/6 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h/6 sum Gam
-        q(t + h) = q + h w + h^2/6 [D (f_1 + f_2 + f_3) + 3 b_a] + h^2/6 (Gam_1 + Gam_2 + Gam_3)
+        w(t + h) = w + h/6 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h Gam(q + w h/2)
+        q(t + h) = q + h w + h^2/12 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h^2/2 Gam(q + w h/2)
 
-    with ``Gam`` taken linear over the step, ``Gam(q + w tau)`` about the step's
-    start with the gravity and its gradient at the truth's midpoint (:func:`core.nav.error_step`: second
-    order over the flight; with the gradient at the start, a first-order term was left:
-    3.5e-5 m/s at a 0.2 s step in ``bench/nav_convergence.py``'s case).
-    Two matrix products a step instead of four stages of the INS's equations:
+    with ``Gam`` linear in the error state, taken at its midpoint with the gravity and its gradient at
+    the truth's midpoint (:func:`core.nav.error_step`: second order over the flight; with the gradient
+    at the start, a first-order term was left: 3.5e-5 m/s at a 0.2 s step in
+    ``bench/nav_convergence.py``'s case).
+    One matrix product a step instead of four stages of the INS's equations:
     the INS costs a fraction of the truth's step (``bench/bench_nav.py``).  With
     every error zero ``q`` and ``w`` stay exactly zero: the INS's view is the
     truth, bit for bit.
@@ -260,7 +259,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
         # the pointing error at the midpoint, R u1 - u1, held over the step (core.nav.point_step)
         ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = point_step(R, cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2)
     # the truth: _rk4's arithmetic (the same text, _truth)
-    g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz, _fqx, _fqy, _fqz = _truth(
+    g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz = _truth(
         rec, s, h, F, mdot, thrusting, atmo, ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2, out)
     x = s[0]
     y = s[1]

@@ -214,8 +214,6 @@ def _node_matrices(ins, W, j):
     (:func:`attitude_error` there: ``phi0 + b_g tau_m + N_a W_a(tau_m)``, the angle walk's value the mean of
     its two nodes'), ``D = R^T A - I``; a step reads them from one row (:func:`node_matrices`).
     """
-    if j == 0:
-        return
     tau = (j - 0.5) * NOISE_DT
     R = rotation(ins[I_PHI0] + ins[I_BG] * tau + 0.5 * (W[j - 1, W_A] + W[j, W_A]),
                  ins[I_PHI0 + 1] + ins[I_BG + 1] * tau + 0.5 * (W[j - 1, W_A + 1] + W[j, W_A + 1]),
