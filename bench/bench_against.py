@@ -3,7 +3,7 @@
     python bench/bench_against.py OTHER_CHECKOUT [--runs 2000] [--repeats 5] [--rounds 2]
 
 Each checkout is timed in its own interpreter (its own compiled kernels), in turn, ``--rounds``
-times: ``core.sim.simulate_batch`` of the thesis's nominal records (three scenarios), best of
+times: ``core.flight.simulate_batch`` of the thesis's nominal records (three scenarios), best of
 ``--repeats`` per round.  Prints the best per checkout and the ratio.  Used to check that a change
 of the run loop (the law seam, the INS) leaves the perfect-navigation kernel's speed unchanged.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 CODE = r'''
 import sys, time; sys.path.insert(0, ".")
 from mc.scenario import load_scenario
-from core.sim import simulate_batch
+from core.sim import simulate_batch  # the path every checkout has (core.flight in this one)
 n, reps = int(sys.argv[1]), int(sys.argv[2])
 for name in ("thesis-mc-nominal", "thesis-comparison", "thesis-mc-nominal-flight"):
     recs = load_scenario(f"campaigns/{name}.toml").records(n)

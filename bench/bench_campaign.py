@@ -11,7 +11,7 @@ jobs 1 and 2 are interleaved so a burst of load from elsewhere hits both).
 Reported:
 
 * wall seconds of the whole command, jobs 1 and 2;
-* kernel time: seconds inside ``core.sim.simulate_batch`` (summed over the chunks,
+* kernel time: seconds inside ``core.flight.simulate_batch`` (summed over the chunks,
   measured in the workers; from the manifest's ``timing``);
 * engine overhead per run, jobs 1: time of the fan-out loop (building records,
   calling the kernel, building and writing the Parquet parts) minus the kernel

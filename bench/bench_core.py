@@ -2,7 +2,7 @@
 
 Prints, in one run:
 
-* ms per run of ``core.sim.simulate_batch`` over N identical records after compilation
+* ms per run of ``core.flight.simulate_batch`` over N identical records after compilation
   (best of several repeats, one thread);
 * compile time (a subprocess with a fresh, empty ``NUMBA_CACHE_DIR``) and cached-load time
   (a second subprocess with the same cache dir): import and first call;
@@ -50,7 +50,7 @@ import json, sys, time
 t0 = time.perf_counter()
 sys.path.insert(0, {root!r})
 from mc.scenario import load_scenario
-from core.sim import simulate_batch
+from core.flight import simulate_batch
 t1 = time.perf_counter()
 recs = load_scenario({scn!r}).records(1)
 t2 = time.perf_counter()
@@ -87,7 +87,7 @@ def main():
 
     import numba
 
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
     from mc.scenario import load_scenario
 
 

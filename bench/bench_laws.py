@@ -1,7 +1,7 @@
 """Kernel time per run of every guidance law, side by side in one process.
 
 For each scenario, the same nominal records flown with each law (``guidance.law`` set as a
-campaign's ``[overrides]`` would), by ``core.sim.simulate_batch`` after compilation; the laws
+campaign's ``[overrides]`` would), by ``core.flight.simulate_batch`` after compilation; the laws
 are timed in turn within each repeat (so that a change of machine load hits them alike), and
 the best repeat of each is printed with its ratio to ``igm-thesis``, the status, the time of
 flight, the propellant, the terminal errors and the guidance's solution counts.
@@ -46,7 +46,7 @@ def scenario_with_law(name, law):
 
 def main(argv=None):
     from core.params import LAWS, STATUS
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=500)
@@ -58,7 +58,7 @@ def main(argv=None):
     for law in laws:
         if law not in LAWS:
             ap.error(f"--laws: unknown law {law!r} (known: {', '.join(LAWS)})")
-    print(f"kernel time per run (core.sim.simulate_batch, one thread), best of {a.repeats} repeats x {a.runs}"
+    print(f"kernel time per run (core.flight.simulate_batch, one thread), best of {a.repeats} repeats x {a.runs}"
           f" runs, laws timed in turn within each repeat")
     for name in a.scenarios.split(","):
         scen = {law: scenario_with_law(name, law) for law in laws}

@@ -88,7 +88,7 @@ def main(argv=None):
     import numba
 
     numba.set_num_threads(1)
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
 
     print(f"kernel CPU time per run, {a.runs} runs, best and median of {a.repeats} (machine possibly loaded: provisional)")
     print(f"{'law':<12} {'variant':<18} {'best ms/run':>12} {'median':>9} {'best ratio':>11} {'median ratio':>13} "

@@ -1,7 +1,7 @@
 """Kernel speed per run: linear-tangent against linear-angle IGM steering, side by side in one run.
 
 For each case (the thesis MC nominal, the Table 4.1 case; both IGM laws) the same N records are
-flown with ``steering = linear-angle`` and ``linear-tangent`` by :func:`core.sim.simulate_batch`,
+flown with ``steering = linear-angle`` and ``linear-tangent`` by :func:`core.flight.simulate_batch`,
 alternating the two forms over the repeats (A B A B ...) so that the machine's load falls on both
 alike.  Printed: best and median ms per run of each form, RK4 steps and guidance solutions per
 run, and the tangent / angle ratio of the best and of the medians (target: within 10 %).  The two
@@ -25,7 +25,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from core.params import LAW_IGM_FLIGHT, STATUS, STEERINGS  # noqa: E402
-from core.sim import simulate_batch  # noqa: E402
+from core.flight import simulate_batch  # noqa: E402
 from mc.scenario import load_scenario  # noqa: E402
 
 CASES = [("thesis-mc-nominal", "igm-thesis"), ("thesis-comparison", "igm-thesis"),

@@ -24,7 +24,7 @@ import sys; sys.path.insert(0, ".")
 import numpy as np
 from bench.bench_nav import scenario
 from bench.bench_laws import scenario_with_law
-from core.sim import simulate_batch
+from core.sim import simulate_batch  # the path every checkout has (core.flight in this one)
 n, path = int(sys.argv[1]), sys.argv[2]
 
 

@@ -32,7 +32,7 @@ def main():
     a = ap.parse_args()
 
     from core.params import STATUS
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
     from mc.scenario import load_scenario
 
     for name in CASES:

@@ -24,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from core import nav  # noqa: E402
-from core.frames import to_klm  # noqa: E402
-from core.sim import simulate_one  # noqa: E402
+from core.nav import ins as nav  # noqa: E402
+from core.models.frames import to_klm  # noqa: E402
+from core.flight import simulate_one  # noqa: E402
 
 #: the case's errors (xyz, SI): hand-over position and velocity, accelerometer bias (~1 mg per axis)
 DR0 = np.array([600.0, -500.0, 620.0])

@@ -19,8 +19,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.optimal import replay_optimal  # noqa: E402
-from core.sim import simulate_one  # noqa: E402
+from core.reference.optimal import replay_optimal  # noqa: E402
+from core.flight import simulate_one  # noqa: E402
 from mc.optimal import solve_optimal_reference  # noqa: E402
 from mc.scenario import load_scenario  # noqa: E402
 

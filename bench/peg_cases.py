@@ -29,7 +29,7 @@ for p in (ROOT, ROOT / "tests"):
         sys.path.insert(0, str(p))
 
 from core.params import LAWS, PEG_DOWNRANGES, STATUS, STEERINGS  # noqa: E402
-from core.sim import simulate_batch, simulate_one  # noqa: E402
+from core.flight import simulate_batch, simulate_one  # noqa: E402
 from mc.scenario import load_scenario  # noqa: E402
 
 CASES = ["thesis-comparison", "thesis-scenario-1", "thesis-scenario-2", "thesis-mc-nominal"]
@@ -70,7 +70,7 @@ def main(argv=None):
                 rec_of(name, "peg", peg_downrange=PEG_DOWNRANGES["shuttle"]), rec_of(name, "peg")]
         outs = simulate_batch(np.concatenate(rows))
         if a.optimum:
-            from core.optimal import solve_optimal
+            from core.reference.optimal import solve_optimal
 
             res = solve_optimal(rows[0][0], n_intervals=a.intervals)
             opt = (res.time_of_flight, res.propellant_used) if res.converged else (math.nan, math.nan)
@@ -95,8 +95,8 @@ def main(argv=None):
     print("\nPredictor: PEG's predicted cut-off state against DOP853 on its own steering (vacuum, Table 4.1 case)\n")
     from test_peg import _fly_open_loop, _solve_at
 
-    from core import peg
-    from core.frames import from_klm
+    from core.guidance import peg
+    from core.models.frames import from_klm
 
     R = rec_of("thesis-comparison", "peg", atmo_on=0, rec_every=1)
     out, traj = simulate_one(R, trajectory=True)

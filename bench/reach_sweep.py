@@ -35,7 +35,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from core.params import CUTOFFS, LAWS, STATUS, STEERINGS  # noqa: E402
-from core.sim import simulate_batch  # noqa: E402
+from core.flight import simulate_batch  # noqa: E402
 from mc.scenario import EARTH_OMEGA, load_scenario  # noqa: E402
 
 ALT = (8e3, 11e3, 14e3)
@@ -57,7 +57,7 @@ def grid_records(sc, law, steering, drop, rot):
     R["r0"][:, 2] = 0.0
     v = np.stack([a[:, 1] * np.cos(fpa), a[:, 1] * np.sin(fpa), np.zeros(len(rows))], axis=1)
     if rot:
-        from core.frames import axes_eci
+        from core.models.frames import axes_eci
 
         env = sc.data["environment"]
         ax = axes_eci(np.radians(env["latitude_deg"]), np.radians(env["longitude_deg"]),

@@ -9,7 +9,7 @@ standard's constants, ``atmosphere="exact"``, a model that differs from the kern
 1e-7 in density and moves the insertion point by ~0.1 mm), drag from the Cd table with
 ``np.interp`` (clamped), the air-relative velocity on a rotating Earth, and the stage
 sequence with its coast.  The guidance is the project's IGM run as *pure Python*: the
-``py_func`` of :func:`core.igm.igm_solve` with every jitted helper it calls replaced by
+``py_func`` of :func:`core.guidance.igm.igm_solve` with every jitted helper it calls replaced by
 its own ``py_func`` (see :func:`pythonize`), so that nothing of the baseline runs
 compiled code.
 
@@ -39,9 +39,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import core.atmosphere as catm  # noqa: E402
-import core.igm as igm  # noqa: E402
-import core.propulsion as prop  # noqa: E402
+import core.models.atmosphere as catm  # noqa: E402
+import core.guidance.igm as igm  # noqa: E402
+import core.models.propulsion as prop  # noqa: E402
 from core.params import MAX_STAGES  # noqa: E402
 
 
@@ -102,7 +102,7 @@ def atmosphere_1976(z):
 
 def atmosphere_table(z):
     """(rho kg/m^3, speed of sound m/s) at geometric altitude z (m): the kernel's tabulated model
-    (core.atmosphere.density_sound's arithmetic on its numpy table, in plain Python)."""
+    (core.models.atmosphere.density_sound's arithmetic on its numpy table, in plain Python)."""
     H = catm.R0_GEOPOT * z / (catm.R0_GEOPOT + z)
     if H >= catm.H_TOP:
         return 0.0, math.sqrt(catm.GAMMA * catm.R_AIR * catm.T_TOP)
@@ -180,7 +180,7 @@ class Model:
         return np.array([y[3], y[4], y[5], a[0], a[1], a[2], -self.mdot])
 
     def errors(self, y):
-        """klm errors at the state's own insertion frame (as core.flight.finish)."""
+        """klm errors at the state's own insertion frame (as core.flight.outputs.finish)."""
         x, yy, z = y[0:3]
         gam = math.atan2(x, yy)
         c, s = math.cos(gam), math.sin(gam)

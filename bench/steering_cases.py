@@ -28,7 +28,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from core.params import CUTOFFS, LAWS, STATUS, STEERINGS  # noqa: E402
-from core.sim import simulate_batch  # noqa: E402
+from core.flight import simulate_batch  # noqa: E402
 from mc.scenario import Scenario, load_scenario  # noqa: E402
 
 # thesis (tof, kg) and the independent code's (tof s, kg) for the angle and the tangent form

@@ -64,9 +64,10 @@ def _drop_stale_cache():
     numba keys a cached function on its own file only: a kernel that calls a
     jitted function of another module keeps its stale machine code after that
     module is edited (numba issues 1833, 8396).  A hash of every source file of
-    the package, stamped next to the cache, catches that.  Only the default
-    cache location (``__pycache__`` beside the sources) is managed; a missing
-    or read-only directory is left alone.
+    the package and its subpackages, stamped in ``core/__pycache__``, catches
+    that; every ``__pycache__`` of the package is then cleared of numba's files.
+    Only the default cache location (``__pycache__`` beside the sources) is
+    managed; a missing or read-only directory is left alone.
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
@@ -74,16 +75,17 @@ def _drop_stale_cache():
     cache = here / "__pycache__"
     try:
         digest = hashlib.sha256()
-        for f in sorted(here.glob("*.py")):
-            digest.update(f.name.encode())
+        for f in sorted(here.rglob("*.py")):
+            digest.update(f.relative_to(here).as_posix().encode())
             digest.update(f.read_bytes())
         h = digest.hexdigest()
         stamp = cache / "numba-sources.sha256"
         if stamp.is_file() and stamp.read_text() == h:
             return
         cache.mkdir(exist_ok=True)
-        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
-            f.unlink(missing_ok=True)
+        for d in [cache] + [p for p in here.rglob("__pycache__") if p != cache]:
+            for f in list(d.glob("*.nbi")) + list(d.glob("*.nbc")):
+                f.unlink(missing_ok=True)
         tmp = cache / f".numba-sources.{os.getpid()}"
         tmp.write_text(h)
         os.replace(tmp, stamp)

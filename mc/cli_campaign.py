@@ -104,7 +104,7 @@ def rerun(dataset, run_id, trajectory=False):
 
     import numpy as np
 
-    from core.sim import simulate_batch, simulate_one
+    from core.flight import simulate_batch, simulate_one
 
     from . import dataset as ds
     from .campaign import RecordBuilder, scenario_from_manifest

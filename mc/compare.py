@@ -110,7 +110,7 @@ def _from_outputs(method, d, wall, note=""):
 
 def _fly(scenario):
     """Fly a scenario's nominal with a time history at every step; (outputs dict, traj, rec, out)."""
-    from core.sim import simulate_one
+    from core.flight import simulate_one
 
     from .single import outputs_dict
 
@@ -248,7 +248,7 @@ def table(results):
 
 def trajectories(results):
     """Every method's time history, long format, with the xyz steering estimate."""
-    from core.optimal import steering_angles_xyz
+    from core.reference.optimal import steering_angles_xyz
 
     frames = []
     for r in results:

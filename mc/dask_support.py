@@ -158,7 +158,7 @@ def project_info():
 
 def worker_info():
     """What must match between the client and a worker (:data:`SAME_VERSIONS`), and where the worker is."""
-    from core import sim
+    from core import flight as sim
 
     from .worker import versions
 

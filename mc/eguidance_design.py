@@ -134,7 +134,7 @@ def fly(scenario, coefficients=None, trajectory=False):
     traj : ndarray or None
         Time history (columns core.params.TRAJ_COLUMNS) if ``trajectory``.
     """
-    from core.sim import simulate_one
+    from core.flight import simulate_one
 
     sc = e_guidance_scenario(scenario, coefficients=coefficients)
     out, traj = simulate_one(sc.records(1), trajectory=trajectory)
@@ -182,7 +182,7 @@ def stage_usage(rec, traj):
         the velocity the engine's range could not have delivered.
     """
     from core.params import MAX_STAGES
-    from core.propulsion import (
+    from core.models.propulsion import (
         NPH,
         PH_MDOT,
         PH_STAGE,
@@ -272,7 +272,7 @@ def design_e_guidance(scenario, start=None, time_of_flight=None, range_angle=Non
     """
     from scipy.optimize import minimize
 
-    from core.sim import simulate_batch, simulate_one
+    from core.flight import simulate_batch, simulate_one
 
     from .single import outputs_dict
 

@@ -507,7 +507,7 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
         fresh = True
     t_sample = time.perf_counter() - t0
     from core.params import OUTPUTS, STATUS
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
     from .single import outputs_dict
 
     nominal = outputs_dict(simulate_batch(camp.scenario.records(1))[0])

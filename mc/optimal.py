@@ -76,7 +76,7 @@ def solve_optimal_reference(scenario, n_intervals=105, step=None, insertion="orb
     >>> res.converged, round(res.propellant_used, 1)  # doctest: +SKIP
     (True, 6085.7)
     """
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
 
     if isinstance(scenario, (str, os.PathLike)):
         scenario = load_scenario(scenario)

@@ -820,7 +820,7 @@ class Scenario:
         R["lat"] = lat
         R["lon"] = lon
         R["azimuth"] = az
-        from core.frames import axes_eci
+        from core.models.frames import axes_eci
         ax = axes_eci(lat, lon, az)
         w = EARTH_OMEGA * ax[:, 2]  # (0, 0, Omega) in ECI resolved on the xyz axes
         rot = bool(env["earth_rotation"])
@@ -924,7 +924,7 @@ def igm_reference(scenario):
     InputError
         If that flight does not end ``ok``: ``"from IGM"`` has nothing to take.
     """
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
 
     from .single import outputs_dict
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from core.params import OUTPUTS, STATUS, TRAJ_COLUMNS
-from core.sim import simulate_one
+from core.flight import simulate_one
 
 
 _REASON_FMT = {

@@ -37,7 +37,7 @@ def versions():
 # ---- worker side --------------------------------------------------------------------------
 def _kernel(recs):
     """The one compiled call per chunk (a module attribute so tests can inject faults)."""
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
 
     return simulate_batch(recs)
 
@@ -53,9 +53,9 @@ def warm_kernels(in_worker=False, nominal=None):
     of a worker pays no import.
     """
     from core.params import RUN_DTYPE
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
     from . import scenario  # noqa: F401
-    from core import frames
+    from core.models import frames
 
     simulate_batch(np.zeros(0, dtype=RUN_DTYPE) if nominal is None else nominal)
     frames.axes_eci(0.7, 0.5, 1.5)
@@ -147,7 +147,7 @@ def simulate_chunk(k, recs, traj_rows=(), traj_every=1, invalid=None):
     kt = time.perf_counter() - t0
     trajs = []
     if len(traj_rows):
-        from core.sim import simulate_one
+        from core.flight import simulate_one
 
         for i in traj_rows:
             if i in errors:

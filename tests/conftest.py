@@ -26,7 +26,7 @@ def scenario_records(name, n=1, **overrides):
 @pytest.fixture(scope="session")
 def nominal_results():
     """Outputs of the four thesis scenarios at their own step (one compiled batch)."""
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
 
     recs = np.concatenate([scenario_records(n) for n in THESIS_CASES])
     out = simulate_batch(recs)

@@ -24,12 +24,13 @@ from pathlib import Path
 root = Path(sys.argv[1]); sys.path.insert(0, str(root))
 import numpy as np
 if sys.argv[2] == "sub-kernels-first":
-    from core import gravity, peg
+    from core.models import gravity
+    from core.guidance import peg
     gravity.gravity(7.0e6, 1.0e5, 0.0, 3.986004418e14)
     peg._stumpff(0.06)
     peg._conic(3.986004418e14, 7.0e6, 0.0, 0.0, 0.0, 7.6e3, 10.0, 100.0)
 from core.params import LAWS
-from core.sim import simulate_batch
+from core.flight import simulate_batch
 from mc.scenario import load_scenario
 camp = root / "campaigns"
 cases = []

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from core.atmosphere import atmosphere, geopotential, speed_of_sound
+from core.models.atmosphere import atmosphere, geopotential, speed_of_sound
 
 # Z (km): (T K, p Pa, rho kg/m^3) -- NOAA-S/T 76-1562 Table I
 TABLE_I = {
@@ -113,8 +113,8 @@ def test_speed_of_sound():
 
 
 def test_tabulated_atmosphere_matches_the_exact_equations():
-    """The run loop's table (core.atmosphere.density_sound) against the exact layer equations."""
-    from core.atmosphere import atmosphere, density_sound, speed_of_sound
+    """The run loop's table (core.models.atmosphere.density_sound) against the exact layer equations."""
+    from core.models.atmosphere import atmosphere, density_sound, speed_of_sound
 
     hs = np.concatenate([np.linspace(0.0, 85_999.0, 43_001), [11_000.0, 20_000.0, 32_000.0, 47_000.0]])
     rho_t = np.empty_like(hs)

@@ -6,7 +6,7 @@ import pytest
 
 from core.params import (STATUS, STATUS_GROUND, STATUS_NOT_CONVERGED, STATUS_OK,
                          STATUS_TIMEOUT)
-from core.sim import simulate_batch
+from core.flight import simulate_batch
 
 from conftest import scenario_records
 

@@ -1,13 +1,13 @@
-"""RK4 (core.flight.rk4_step) and the unpowered run loop against analytic Kepler orbits."""
+"""RK4 (core.dynamics.rk4_step) and the unpowered run loop against analytic Kepler orbits."""
 import math
 
 import numpy as np
 import pytest
 
-import core.igm as igm
-import core.sim as sim
-from core.igm import NSL
-from core.sim import rk4_step, simulate_one
+import core.guidance.igm as igm
+from core.guidance.igm import NSL
+from core.dynamics import rk4_step
+from core.flight import simulate_one
 
 from conftest import scenario_records
 
@@ -45,7 +45,7 @@ def kepler_propagate(r0, v0, t, mu=MU):
     return r, v
 
 
-NS = getattr(sim, "NS", 7)  # length of the integrated state (r, v, m, then auxiliary states)
+from core.dynamics import NS  # length of the integrated state (r, v, m, then auxiliary states)  # noqa: E402
 
 
 def _law():

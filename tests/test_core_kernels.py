@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from core.aero import cd_lookup
-from core.frames import from_klm, rv2coe, site_axes, to_klm
-from core.gravity import gravity
-from core.igm import SEG_COLS, _burn_profile, _integrals, _tgo_from_dv, guidance_mass
-from core.propulsion import (NPH, PH_DEPLETE, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX,
+from core.models.aero import cd_lookup
+from core.models.frames import from_klm, rv2coe, site_axes, to_klm
+from core.models.gravity import gravity
+from core.guidance.igm import SEG_COLS, _burn_profile, _integrals, _tgo_from_dv, guidance_mass
+from core.models.propulsion import (NPH, PH_DEPLETE, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX,
                              stage_phases, thrust_integrals)
 
 MU = 3.986004418e14
@@ -321,7 +321,7 @@ def test_tgo_from_dv_inverts_L():
 
 def test_integrals_at_the_time_to_go_need_no_log():
     """_integrals_x (the last segment's log taken from the time-to-go solution) == _integrals."""
-    from core.igm import _integrals_x, _tgo_x
+    from core.guidance.igm import _integrals_x, _tgo_x
 
     m0 = 6500.0
     ph = _phases([400, 390], [30, 28], [160, np.inf], [4800, 1550], [5, 0])
@@ -340,7 +340,7 @@ def test_integrals_at_the_time_to_go_need_no_log():
 
 
 def test_small_rotation_is_exact_in_double_precision():
-    from core.igm import _small_rotation
+    from core.guidance.igm import _small_rotation
 
     rng = np.random.default_rng(7)
     for a, d in zip(rng.uniform(-3, 3, 200), np.concatenate([rng.uniform(-1e-3, 1e-3, 100),

@@ -1,4 +1,4 @@
-"""Steps that cross a jump or a kink of the right-hand side (core.flight._resolve_kinks).
+"""Steps that cross a jump or a kink of the right-hand side (core.flight.kinks.resolve_kinks).
 
 Inside the atmosphere the model's right-hand side has a jump (density to zero at the 86 km top)
 and kinks (the 1976 lapse rate changes at each layer base; Cd is linear between Mach
@@ -14,9 +14,10 @@ import math
 import numpy as np
 import pytest
 
-import core.flight as sim  # the integrator and its kink resolution
-from core.igm import NSL, SL_CG, SL_P0, SL_SG
-from core.flight import NS, rk4_step
+import core.flight.kinks as sim  # the kink resolution
+from core.nav.ins import NI
+from core.guidance.igm import NSL, SL_CG, SL_P0, SL_SG
+from core.dynamics import NS, rk4_step
 
 from conftest import scenario_records
 
@@ -47,6 +48,12 @@ def _law(pitch):
     return law
 
 
+def _resolve(rec, s, F, mdot, law, thrusting, out, sx, sy):
+    """The step of length H from (0, s) in ``out`` re-taken at its kinks (held thrust, perfect navigation)."""
+    return sim.resolve_kinks(rec, int(rec["law"]), 0.0, s, H, F, mdot, thrusting, False, 0.0, 0.0, 0.0, False,
+                             law, out, sx, sy, np.zeros(NI), np.zeros((1, 1)))
+
+
 def _fine(rec, s, law, thrusting, n=20000):
     a = s.copy()
     b = np.empty(NS)
@@ -65,7 +72,7 @@ def _compare(rec, s, law, thrusting):
     resolved = plain.copy()
     sx = np.empty(NS)
     sy = np.empty(NS)
-    extra = sim._resolve_kinks(rec, 0.0, s, H, fa, md, law, thrusting, resolved, sx, sy)
+    extra = _resolve(rec, s, fa, md, law, thrusting, resolved, sx, sy)
     ref = _fine(rec, s, law, thrusting)
     dv_plain = np.linalg.norm(plain[3:6] - ref[3:6])
     dv_res = np.linalg.norm(resolved[3:6] - ref[3:6])
@@ -127,14 +134,14 @@ def test_smooth_step_is_left_alone():
     out = np.empty(NS)
     rk4_step(rec, 0.0, s, H, F, MDOT, law, True, out)
     before = out.copy()
-    extra = sim._resolve_kinks(rec, 0.0, s, H, F, MDOT, law, True, out, np.empty(NS), np.empty(NS))
+    extra = _resolve(rec, s, F, MDOT, law, True, out, np.empty(NS), np.empty(NS))
     assert extra == 0
     assert np.array_equal(out, before)
 
 
 def test_guided_flight_converges_at_the_default_step():
     """The insertion state at 0.2 s within 0.1 mm of the same flight at 0.0025 s steps."""
-    from core.sim import simulate_batch
+    from core.flight import simulate_batch
 
     recs = scenario_records("thesis-mc-nominal", 2)
     recs["dt"] = [0.0025, 0.2]

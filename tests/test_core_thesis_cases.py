@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from core.params import STATUS, STATUS_OK
-from core.sim import aero_force, simulate_batch, simulate_one
+from core.dynamics import aero_force
+from core.flight import simulate_batch, simulate_one
 
 from conftest import CAMPAIGNS, THESIS_CASES, scenario_records
 
@@ -204,7 +205,7 @@ def test_earth_rotation_air_relative_drag():
     # (zero up to the round-off of omega x r: 1e-13 m/s of airspeed)
     assert max(abs(dx), abs(dy), abs(dz)) < 1e-20 and q < 1e-20 and mach < 1e-14
     # moving at u relative to the air: D = -1/2 rho |u| u S Cd(M(|u|)), numpy reference
-    from core.atmosphere import atmosphere
+    from core.models.atmosphere import atmosphere
 
     u = np.array([250.0, -40.0, 30.0])
     D = np.array(aero_force(rec, *r, *(v + u))[:3])

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from core import eguidance as eg
+from core.guidance import eguidance as eg
 from core.params import LAW_E_GUIDANCE, STATUS
-from core.propulsion import NPH, stage_phases
-from core.sim import simulate_batch, simulate_one
+from core.models.propulsion import NPH, stage_phases
+from core.flight import simulate_batch, simulate_one
 
 from conftest import CAMPAIGNS
 

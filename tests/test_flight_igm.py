@@ -5,9 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core import rng
+from core.models import rng
 from core.params import CUT_MINIMUM, CUT_PREDICTED, LAW_IGM_FLIGHT, LAW_IGM_THESIS, STATUS
-from core.sim import simulate_batch, tau_from_dv
+from core.flight import simulate_batch
+from core.nav.accelerometer import tau_from_dv
 from mc.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -79,11 +79,11 @@ _LOADED = """
 import sys, json
 sys.path.insert(0, {root!r})
 import mc
-from core import sim, sim_eguidance as eg
+from core import flight
 mc.run_campaign({camp!r}, {out!r}, jobs=1)
 def hits(d):
     return sum(d.stats.cache_hits.values()) + sum(d.stats.cache_misses.values())
-print(json.dumps({{"igm": hits(sim._batch), "eg": hits(eg.batch)}}))
+print(json.dumps({{"kernel": hits(flight._batch)}}))
 """
 
 
@@ -94,12 +94,12 @@ def _loaded(tmp_path, camp):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def test_only_the_kernels_a_campaign_uses_are_loaded(tmp_path):
-    # an IGM campaign: the E-guidance kernel is never loaded
+def test_every_law_flies_the_one_kernel(tmp_path):
+    # an IGM campaign and an E-guidance campaign both load (or compile) the one run loop's kernel
     igm = write_campaign(tmp_path, name="igm", runs=8, chunk=4)
     got = _loaded(tmp_path / "a", igm)
-    assert got["igm"] >= 1 and got["eg"] == 0
-    # an E-guidance campaign whose target is given in numbers: the IGM kernel is never loaded
+    assert got["kernel"] >= 1
+    # an E-guidance campaign whose target is given in numbers (no IGM reference flight)
     sc = (CAMPAIGNS / "thesis-comparison-e-guidance.toml").read_text()
     sc = sc.replace('time_of_flight_s = "from IGM"', "time_of_flight_s = 210.327") \
            .replace('insertion_range_angle_deg = "from IGM"', "insertion_range_angle_deg = 2.090")
@@ -111,7 +111,7 @@ def test_only_the_kernels_a_campaign_uses_are_loaded(tmp_path):
                    'distribution = { dist = "normal", sigma = 10.0 }\n')
     (tmp_path / "b").mkdir()
     got = _loaded(tmp_path / "b", egc)
-    assert got["eg"] >= 1 and got["igm"] == 0
+    assert got["kernel"] >= 1
 
 
 def test_e_guidance_workers_do_not_fly_the_igm_reference(monkeypatch):

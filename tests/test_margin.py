@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from core.params import STATUS, STATUS_DEPLETED, STATUS_GROUND, STATUS_OK
-from core.sim import simulate_batch, simulate_one
+from core.flight import simulate_batch, simulate_one
 
 from conftest import scenario_records
 

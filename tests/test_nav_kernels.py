@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from core import nav, rng
+from core.nav import ins as nav
+from core.models import rng
 from core.params import RUN_DTYPE
 
 MASK = (1 << 64) - 1

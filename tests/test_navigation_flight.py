@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core import nav
-from core.frames import from_klm, to_klm
+from core.nav import ins as nav
+from core.models.frames import from_klm, to_klm
 from core.params import LAWS, OUTPUTS
-from core.sim import simulate_batch, simulate_one
+from core.flight import simulate_batch, simulate_one
 from mc.scenario import load_scenario
 from bench.nav_convergence import BA, DV0, against_reference, case_errors
 

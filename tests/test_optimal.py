@@ -6,7 +6,7 @@ Checks, on the thesis's comparison case (Table 4.1):
     (klm residuals, and independently the osculating orbit is the circular
     target orbit);
 (b) flying its steering history open-loop with the simulator's integrator
-    (core.sim.rk4_step, through core.replay) reaches the same final state --
+    (core.dynamics.rk4_step, through core.reference.replay) reaches the same final state --
     to round-off in vacuum, within the atmosphere table's error with it;
 (c) its propellant is no more than IGM's on the same case;
 
@@ -24,10 +24,12 @@ from conftest import CAMPAIGNS, scenario_records
 
 ca = pytest.importorskip("casadi")
 
-from core.aero import cd_lookup  # noqa: E402
-from core.atmosphere import atmosphere, density_sound, speed_of_sound  # noqa: E402
-from core.frames import rv2coe  # noqa: E402
-from core.sim import NS, aero_force, simulate_one, velocity_error  # noqa: E402
+from core.models.aero import cd_lookup  # noqa: E402
+from core.models.atmosphere import atmosphere, density_sound, speed_of_sound  # noqa: E402
+from core.models.frames import rv2coe  # noqa: E402
+from core.dynamics import NS, aero_force  # noqa: E402
+from core.flight import simulate_one  # noqa: E402
+from core.flight.cutoff import velocity_error  # noqa: E402
 
 GRID = dict(n_intervals=42, step=0.5)
 
@@ -35,7 +37,7 @@ GRID = dict(n_intervals=42, step=0.5)
 @pytest.fixture(scope="module")
 def case():
     """The thesis comparison record, its IGM run (one row per step) and two optimal solutions."""
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
 
     rec = scenario_records("thesis-comparison")
     rec["rec_every"] = 1
@@ -47,7 +49,7 @@ def case():
 
 # ---- the symbolic models against the simulator's kernels ----------------------------------------
 def test_casadi_atmosphere_matches_layer_equations_and_table():
-    from core.optimal import atmosphere_casadi
+    from core.reference.optimal import atmosphere_casadi
 
     h = ca.SX.sym("h")
     f = ca.Function("atm", [h], list(atmosphere_casadi(h)))
@@ -71,7 +73,7 @@ def test_casadi_atmosphere_matches_layer_equations_and_table():
 
 
 def test_casadi_cd_matches_cd_lookup():
-    from core.optimal import cd_casadi
+    from core.reference.optimal import cd_casadi
 
     rec = scenario_records("thesis-comparison")[0]
     n = int(rec["n_cd"])
@@ -84,7 +86,7 @@ def test_casadi_cd_matches_cd_lookup():
 
 @pytest.mark.parametrize("rotating", [False, True])
 def test_casadi_drag_matches_aero_force(rotating):
-    from core.optimal import drag_casadi
+    from core.reference.optimal import drag_casadi
 
     rec = scenario_records("thesis-comparison")
     if rotating:
@@ -164,7 +166,7 @@ def test_insertion_point_fixed_at_igm(case):
 
 # ---- (b) re-flight with the simulator's integrator -------------------------------------------
 def test_ignition_state_is_the_simulators(case):
-    from core.replay import ignition_state
+    from core.reference.replay import ignition_state
 
     rec, (out, traj), orbit, point = case
     row = traj[np.flatnonzero(traj[:, 0] == 0.0)[0]]
@@ -198,7 +200,7 @@ def test_replay_reaches_the_same_final_state(case, which):
         assert np.linalg.norm(tr[i, 1:4] - rn) < 5e-3
         assert np.linalg.norm(tr[i, 4:7] - vn) < 5e-5
     # a finer step on the same steering law: the transcription's RK4 error is small
-    from core.optimal import replay_optimal
+    from core.reference.optimal import replay_optimal
 
     fine = replay_optimal(rec, res, refine=4)
     assert fine.step == pytest.approx(res.step / 4)
@@ -253,7 +255,7 @@ def _primer_misfit(mu, t, r, pitch):
 
 def test_vacuum_optimum_replays_to_round_off_and_follows_the_primer_vector(case):
     """In vacuum: the re-flight is exact, and the steering satisfies Lawden's condition."""
-    from core.optimal import solve_optimal, steering_angles_xyz
+    from core.reference.optimal import solve_optimal, steering_angles_xyz
 
     rec = scenario_records("thesis-comparison", atmo_on=0)[0]
     res = solve_optimal(rec, **GRID)
@@ -276,7 +278,7 @@ def test_vacuum_optimum_replays_to_round_off_and_follows_the_primer_vector(case)
 
 def test_steering_estimate_recovers_known_angles(case):
     """steering_angles_xyz on the re-flight, whose steering angles are known exactly."""
-    from core.optimal import steering_angles_xyz
+    from core.reference.optimal import steering_angles_xyz
 
     rec, warm, orbit, point = case
     tr = orbit.replay.traj
@@ -318,7 +320,7 @@ def test_solve_optimal_reference_from_a_file_and_yaw():
 
 
 def test_not_converged_is_a_flag_not_an_exception(case):
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
 
     rec, warm, orbit, point = case
     res = solve_optimal(rec, warm=warm, max_iter=1, n_intervals=21, step=1.0)
@@ -328,7 +330,7 @@ def test_not_converged_is_a_flag_not_an_exception(case):
 
 
 def test_bad_arguments():
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
     from mc.errors import InputError
     from mc.optimal import solve_optimal_reference
 

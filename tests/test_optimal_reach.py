@@ -1,4 +1,4 @@
-"""The optimum never depends on one guidance law flying (core.optimal.choose_warm_start), and says
+"""The optimum never depends on one guidance law flying (core.reference.optimal.choose_warm_start), and says
 whether an orbit is within the vehicle's propellant (the last burn is not bounded by the load).
 
 References: the IGM laws flown here with the vehicle's own load (an optimum is a lower bound on
@@ -14,7 +14,7 @@ from conftest import scenario_records
 pytest.importorskip("casadi")
 
 from core.params import CUTOFFS, LAWS, STATUS, STEERINGS  # noqa: E402
-from core.sim import simulate_batch  # noqa: E402
+from core.flight import simulate_batch  # noqa: E402
 
 GRID = dict(n_intervals=21, step=1.0)  # coarse: the margins tested are tens of kg
 
@@ -42,7 +42,7 @@ def _laws_with_the_load(rec):
 
 
 def test_400_km_without_the_drop_lands_at_or_below_igm():
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
 
     rec = _case(400.0, 0.0)
     res = solve_optimal(rec[0], **GRID)
@@ -65,7 +65,7 @@ def test_400_km_without_the_drop_lands_at_or_below_igm():
 def test_an_orbit_beyond_the_load_is_an_answer():
     """450 km with the 5 s drop: the optimum converges and needs more than the 1550 kg of stage 2;
     consistently, no law reaches it with the load."""
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
 
     rec = _case(450.0, 5.0)
     res = solve_optimal(rec[0], **GRID)
@@ -83,7 +83,7 @@ def test_an_orbit_beyond_the_load_is_an_answer():
 def test_continuation_from_a_lower_target_finds_the_same_optimum(monkeypatch):
     """With every law made to fail at the record's own target, the warm start continues from a lower
     one; the optimum it reaches is the one solved from the IGM flight directly."""
-    import core.optimal as opt
+    import core.reference.optimal as opt
 
     grid = dict(n_intervals=21, step=1.0)
     rec = scenario_records("thesis-comparison", rec_every=1)[0]

@@ -21,7 +21,7 @@ from scipy.integrate import solve_ivp
 
 from conftest import CAMPAIGNS, ROOT, scenario_records
 from core.params import LAWS, MAX_STAGES, PEG_DOWNRANGES, STATUS
-from core.sim import simulate_batch, simulate_one
+from core.flight import simulate_batch, simulate_one
 
 PEG = LAWS["peg"]
 THESIS3 = ("thesis-comparison", "thesis-scenario-1", "thesis-scenario-2")
@@ -48,7 +48,7 @@ def with_target(rec, alt_m, drop_s):
 @pytest.fixture(scope="module")
 def optima():
     pytest.importorskip("casadi")
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
 
     res = {}
     for name in THESIS3:
@@ -162,7 +162,7 @@ def test_orbit_beyond_the_propellant_is_a_recorded_failure():
 
 # ---- the predictor against an independent integration of its own steering ------------------------
 def _guidance_sequence(rec):
-    from core.propulsion import NPH, PH_MDOT, PH_STAGE, stage_phases
+    from core.models.propulsion import NPH, PH_MDOT, PH_STAGE, stage_phases
 
     ph = np.zeros((2 * MAX_STAGES + 1, NPH))
     n = stage_phases(rec["g_n_stages"], rec["g_isp"], rec["g_mdot"], rec["g_burn"], np.full(MAX_STAGES, np.inf),
@@ -175,7 +175,7 @@ def _guidance_sequence(rec):
 
 
 def _solve_at(rec, t, r, v, law=None):
-    from core import peg
+    from core.guidance import peg
 
     ph, n, jett = _guidance_sequence(rec)
     work = np.zeros((2 * MAX_STAGES + 1, 7))
@@ -192,8 +192,8 @@ def _solve_at(rec, t, r, v, law=None):
 def _fly_open_loop(rec, t0, r, v, law):
     """DOP853 from (t0, r, v) to the predicted cut-off along u = unit(lambda + lambda_dot (t - t_lambda)),
     vacuum, inverse-square gravity, the guidance's mass model (burns and coasts of the g_* fields)."""
-    from core import peg
-    from core.propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX
+    from core.guidance import peg
+    from core.models.propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX
 
     ph, n, jett = _guidance_sequence(rec)
     mu = rec["mu"]
@@ -243,8 +243,8 @@ def test_predicted_cutoff_state_against_an_independent_integration(vacuum_flight
     """PEG's cut-off prediction (thrust integrals, rotation biases, the conic of Brand et al.'s fictitious
     state) against DOP853 on its own steering: the error falls like T^4 (position) and T^3 (velocity),
     so the closed loop converges on the target; a few metres at 40 s to go, millimetres at 8 s."""
-    from core import peg
-    from core.frames import from_klm
+    from core.guidance import peg
+    from core.models.frames import from_klm
 
     rec, out, traj = vacuum_flight
     rec = rec[0]
@@ -272,7 +272,7 @@ def test_vacuum_flight_reaches_the_target_and_predicts_its_cutoff_time(vacuum_fl
     # the first solution's time to go (at ignition, from no previous solution) against the flown time
     ok, it, law = _solve_at(rec[0], 0.0, rec[0]["r0"] if rec[0]["drop"] == 0 else traj[traj[:, 0] >= 0][0, 1:4],
                             traj[traj[:, 0] >= 0][0, 4:7])
-    from core import peg
+    from core.guidance import peg
 
     assert ok and abs(law[peg.PL_TGO] - out["time_of_flight"]) < 0.5
 
@@ -281,7 +281,7 @@ def test_vacuum_steering_follows_the_primer_vector(vacuum_flight):
     """Lawden's necessary condition (tests/test_optimal.py's check): the thrust along the primer."""
     import importlib.util
 
-    from core.optimal import steering_angles_xyz
+    from core.reference.optimal import steering_angles_xyz
 
     spec = importlib.util.spec_from_file_location("t_opt", ROOT / "tests" / "test_optimal.py")
     pytest.importorskip("casadi")

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 
-from core.frames import axes_eci
-from core.sim import simulate_batch
+from core.models.frames import axes_eci
+from core.flight import simulate_batch
 from mc.scenario import load_scenario
 from conftest import CAMPAIGNS
 

@@ -1,4 +1,4 @@
-"""The ziggurat normal generator (core.rng.zig_next) against a Python re-implementation, the published
+"""The ziggurat normal generator (core.models.rng.zig_next) against a Python re-implementation, the published
 constants of Marsaglia & Tsang (2000) and the normal distribution."""
 import math
 
@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from core import nav, rng
+from core.nav import ins as nav
+from core.models import rng
 from core._jit import jit
 
 MASK = (1 << 64) - 1
@@ -59,7 +60,7 @@ def _zig_ref(base, k):
 
 @jit
 def _six_k(seed, counter0, n, out, ks):
-    """The six normals of ``n`` noise-node streams, as core.nav.fill_to draws them (``ks``: the index of
+    """The six normals of ``n`` noise-node streams, as core.nav.ins.fill_to draws them (``ks``: the index of
     each stream's next draw after each normal)."""
     for j in range(n):
         base = rng.stream_base(seed, counter0 + j)
@@ -116,7 +117,7 @@ def test_kernel_matches_the_reference_on_every_path():
     for c in tails:
         z, _, path = _zig_ref(_base(99, c), 0)
         assert rng.normal_zig(99, c) == z and abs(z) > rng.ZIG_R
-    # the first draw of a stream is the hash that core.rng.uniform turns into a uniform
+    # the first draw of a stream is the hash that core.models.rng.uniform turns into a uniform
     for seed, c in ((0, 0), (123456789, 17), (2 ** 62 + 5, nav.NOISE_COUNTER + 999)):
         h = _draw(_base(seed, c), 0)
         assert rng.uniform(seed, c) == ((h >> 11) + 1) / 9007199254740993.0

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-import core.igm as igm
-import core.sim as sim
+import core.guidance.igm as igm
+import core.dynamics as sim
 from core.params import STATUS, STATUS_DEPLETED, STATUS_OK, STEERINGS
-from core.sim import simulate_batch, simulate_one
+from core.flight import simulate_batch, simulate_one
 
 from conftest import CAMPAIGNS, scenario_records
 
@@ -125,7 +125,7 @@ def test_tangent_solution_vs_numpy_reference(t_now, dz, dvz):
     rec0 = rec[0]
     big = 2 * 4 + 1
     gph = np.zeros((big, 6))
-    from core.propulsion import stage_phases
+    from core.models.propulsion import stage_phases
     gnph = stage_phases(2, rec0["g_isp"], rec0["g_mdot"], rec0["g_burn"], np.full(4, np.inf), rec0["g_coast"],
                         rec0["g0"], gph)
     law = np.zeros(igm.NSL)
@@ -176,7 +176,7 @@ def flat_earth():
         rec = _flat_earth_record(form)
         out, traj = simulate_one(rec, trajectory=True)
         runs[form] = (out, traj)
-    from core.optimal import solve_optimal
+    from core.reference.optimal import solve_optimal
 
     res = solve_optimal(_flat_earth_record(TANGENT)[0], n_intervals=60, warm=runs[TANGENT])
     return runs, res
@@ -218,7 +218,7 @@ def test_flat_earth_igm_tangent_lands_near_the_optimum(flat_earth):
     # vertical (115 deg against the optimum's 75: its gp0 - K1), which the tangent form cannot; the
     # tangent form's linearised K1 leaves it about 10 deg low at ignition, closing in as the
     # correction shrinks
-    from core.optimal import steering_angles_xyz
+    from core.reference.optimal import steering_angles_xyz
 
     p_ok = np.isfinite(res.pitch)
     dev = {}

@@ -101,10 +101,10 @@ iteration count instead of raising (QuantEcon style).
 """
 import math
 
-from ._jit import jit, jit_noalloc
-from .gravity import gravity
-from .params import LAW_IGM_FLIGHT
-from .propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals, thrust_integrals_from_l
+from .._jit import jit, jit_noalloc
+from ..models.gravity import gravity
+from ..params import LAW_IGM_FLIGHT
+from ..models.propulsion import PH_MDOT, PH_T0, PH_T1, PH_VEX, thrust_integrals, thrust_integrals_from_l
 
 # layout of the steering-law array produced by a solution
 SL_GAMMA = 0  # Gamma of the klm frame, rad

@@ -73,11 +73,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .atmosphere import G0_ATM, GAMMA, H_TOP, R0_GEOPOT, R_AIR, T_TOP, _HB, _LB, _PB, _TB
-from .frames import to_klm
-from .gravity import gravity
-from .params import MAX_STAGES
-from .propulsion import PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
+from ..models.atmosphere import G0_ATM, GAMMA, H_TOP, R0_GEOPOT, R_AIR, T_TOP, _HB, _LB, _PB, _TB
+from ..models.frames import to_klm
+from ..models.gravity import gravity
+from ..params import MAX_STAGES
+from ..models.propulsion import PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
 from .replay import _one, ignition_state, replay
 
 L_SCALE = 1.0e5  # m, position scale of the NLP variables
@@ -437,7 +437,7 @@ def steering_angles_xyz(rec, traj):
     t, pitch, yaw, stage : ndarray
         Step midpoints (s), angles (rad), stage index of each powered step.
     """
-    from .sim import aero_force
+    from ..dynamics import aero_force
 
     rec = _one(rec)
     traj = np.asarray(traj, dtype=float)
@@ -582,8 +582,8 @@ def _guidance_runs(rec):
     load is lifted as the relaxed NLP lifts it (:func:`solve_optimal`): a law that would
     reach the orbit with a few kilograms more still gives a flight to start from.
     """
-    from .params import CUTOFFS, LAWS, STEERINGS
-    from .sim import simulate_one
+    from ..params import CUTOFFS, LAWS, STEERINGS
+    from ..flight import simulate_one
 
     runs = []
     for law, steering in WARM_LAWS:

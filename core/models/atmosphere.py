@@ -21,7 +21,7 @@ thesis's equations 2.40-2.53 after those corrections.  Density is zero above
 """
 import math
 
-from ._jit import jit
+from .._jit import jit
 
 R_AIR = 287.053  # J/(kg K), Table 2.3 (8314.32 / 28.9644)
 GAMMA = 1.4

@@ -105,9 +105,9 @@ import math
 
 import numpy as np
 
-from ._jit import jit, jit_noalloc
-from .gravity import gravity
-from .params import PEG_DOWNRANGE_SHUTTLE
+from .._jit import jit, jit_noalloc
+from ..models.gravity import gravity
+from ..params import PEG_DOWNRANGE_SHUTTLE
 from .igm import _burn_profile, _integrals_x, _segment_totals, _tgo_x
 
 # layout of PEG's law state

@@ -11,7 +11,7 @@ so that every staging event falls on an integration step boundary.
 """
 import math
 
-from ._jit import jit
+from .._jit import jit
 
 # phase table columns
 PH_T0 = 0  # start time from ignition, s

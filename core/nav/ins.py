@@ -79,9 +79,9 @@ import math
 
 import numpy as np
 
-from ._jit import jit, jit_noalloc
-from .params import NAV_NFIX, NAV_NSIG
-from .rng import normal_pair, stream_base, zig_next
+from .._jit import jit, jit_noalloc
+from ..params import NAV_NFIX, NAV_NSIG
+from ..models.rng import normal_pair, stream_base, zig_next
 
 #: spacing of the noise processes' nodes, s (from the release): the guidance's cycle (2 s for flight IGM);
 #: the walks' content above 0.25 Hz is left out (their values at the nodes are exact)

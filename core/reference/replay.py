@@ -1,7 +1,7 @@
 """Open-loop re-flight of a steering history with the simulator's own integrator.
 
 Used to verify an optimal reference trajectory (:mod:`core.optimal`): the
-steering history is flown with :func:`core.flight.rk4_step` -- the same
+steering history is flown with :func:`core.dynamics.rk4_step` -- the same
 right-hand side (gravity eq 2.37, drag eqs 2.31-2.32 with the tabulated 1976
 atmosphere, thrust eqs 2.35-2.36) and the same RK4 step the simulator uses --
 without any guidance in the loop.
@@ -19,70 +19,30 @@ which is :func:`core.igm.thrust_direction` with ``Gamma = 0`` (klm = xyz), so
 each interval is one steering law of the simulator's own form.  ``jett[i]``
 (kg) is dropped at the start of interval ``i`` (stage jettison).  The flight
 starts at ignition from a given state or, by default, after the release drop
-(``rec.drop``) flown with the simulator's step schedule
-(:func:`ignition_state`; the simulator may also split a drop step at a kink of
-the drag table, which moves its ignition state by micrometres).
+(``rec.drop``) flown by the simulator's own run loop (:func:`ignition_state`).
 """
 import math
 
 import numpy as np
 
-from ._jit import jit
-from .igm import NSL, SL_CG, SL_HC, SL_P0, SL_P1, SL_TS, SL_Y0, SL_Y1
-from .params import NTRAJ, RUN_DTYPE
-from .flight import NS, rk4_step
-from .flight import traj_row as _row
+from .._jit import jit
+from ..guidance.igm import NSL, SL_CG, SL_HC, SL_P0, SL_P1, SL_TS, SL_Y0, SL_Y1
+from ..dynamics import NS, rk4_step
+from ..flight import simulate_one
+from ..flight.record import traj_row as _row
+from ..params import NTRAJ, RUN_DTYPE
 
 
 @jit
-def _drop(rec, s, traj, do_rec):
-    """Fly the unpowered release drop into ``s`` (the simulator's step schedule); return rows written."""
-    for j in range(3):
-        s[j] = rec.r0[j]
-        s[3 + j] = rec.v0[j]
-    s[6] = rec.m0
-    for j in range(7, NS):
-        s[j] = 0.0
-    law = np.zeros(NSL)
-    law[SL_CG] = 1.0
-    s_new = np.zeros(NS)
-    dt = rec.dt
-    eps_t = 1e-9
-    t = -rec.drop
-    n = 0
-    if do_rec:
-        n = _row(traj, n, t, s, math.nan, math.nan, 0.0, -1.0, rec)
-    while t < -eps_t:
-        if -t <= dt * (1.0 + 1e-9):
-            h = -t
-            tn = 0.0
-        else:
-            h = dt
-            tn = t + dt
-        rk4_step(rec, t, s, h, 0.0, 0.0, law, False, s_new)
-        s[:] = s_new
-        t = tn
-        if do_rec:
-            n = _row(traj, n, t, s, math.nan, math.nan, 0.0, -1.0, rec)
-    return n
-
-
-@jit
-def _replay(rec, s_ign, t0, h, nsub, F, mdot, p0, p1, y0, y1, jett, stage, s_out, traj, do_rec):
-    """Fly every interval from the ignition state; final state into ``s_out``; return (rows, impulse).
-
-    ``s_ign`` (7,): the state at ignition, or NaNs to fly the release drop first.
-    """
+def _replay(rec, s_ign, t0, h, nsub, F, mdot, p0, p1, y0, y1, jett, stage, s_out, traj, n, do_rec):
+    """Fly every interval from the ignition state ``s_ign`` (7,); final state into ``s_out``;
+    return (rows, impulse).  The rows are written from row ``n`` on (the drop's before them)."""
     s = np.zeros(NS)
     s_new = np.zeros(NS)
-    if math.isnan(s_ign[0]):
-        n = _drop(rec, s, traj, do_rec)
-    else:
-        for j in range(7):
-            s[j] = s_ign[j]
-        n = 0
-        if do_rec:
-            n = _row(traj, n, 0.0, s, math.nan, math.nan, 0.0, -1.0, rec)
+    for j in range(7):
+        s[j] = s_ign[j]
+    if do_rec and n == 0:
+        n = _row(traj, n, 0.0, s, math.nan, math.nan, 0.0, -1.0, rec)
     law = np.zeros(NSL)
     law[SL_CG] = 1.0
     impulse = 0.0
@@ -115,8 +75,20 @@ def _replay(rec, s_ign, t0, h, nsub, F, mdot, p0, p1, y0, y1, jett, stage, s_out
     return n, impulse
 
 
+def _drop(rec):
+    """The release drop flown by the simulator's run loop: (its output record, its time history).
+
+    The run is given a time limit of 0 s from ignition, so the loop stops at ignition (after the
+    guidance's first solution there, which changes nothing of the state)."""
+    r = np.array([rec]).copy()
+    r["tmax"] = 0.0
+    out, traj = simulate_one(r, trajectory=True)
+    at0 = np.flatnonzero(traj[:, 0] == 0.0)
+    return out[0], traj[:at0[0] + 1] if at0.size else traj
+
+
 def ignition_state(rec):
-    """State at ignition after the release drop, as the simulator computes it.
+    """State at ignition after the release drop, as the simulator computes it (its own run loop).
 
     Parameters
     ----------
@@ -127,10 +99,8 @@ def ignition_state(rec):
     ndarray (7,)
         Position (m), velocity (m/s) in xyz and mass (kg) at ``t = 0``.
     """
-    rec = _one(rec)
-    s = np.zeros(NS)
-    _drop(rec, s, np.zeros((1, NTRAJ)), False)
-    return s[:7].copy()
+    out, _ = _drop(_one(rec))
+    return np.array([out["rx"], out["ry"], out["rz"], out["vx"], out["vy"], out["vz"], out["final_mass"]])
 
 
 def _one(rec):
@@ -143,7 +113,7 @@ def _one(rec):
 
 
 def replay(rec, intervals, s0=None, trajectory=True):
-    """Fly a steering history open-loop with :func:`core.flight.rk4_step`.
+    """Fly a steering history open-loop with :func:`core.dynamics.rk4_step`.
 
     Parameters
     ----------
@@ -184,15 +154,20 @@ def replay(rec, intervals, s0=None, trajectory=True):
         raise ValueError("need at least one interval, every h > 0 and nsub >= 1")
     if not all(np.all(np.isfinite(v)) for k, v in a.items() if k not in ("p0", "p1", "y0", "y1")):
         raise ValueError("interval times, thrusts, mass flows and jettison masses must be finite")
+    drop_rows = np.zeros((0, NTRAJ))
     if s0 is None:
-        s_ign = np.full(7, np.nan)
+        out, drop_rows = _drop(rec)
+        s_ign = np.array([out["rx"], out["ry"], out["rz"], out["vx"], out["vy"], out["vz"], out["final_mass"]])
+        if not trajectory:
+            drop_rows = np.zeros((0, NTRAJ))
     else:
         s_ign = np.array(s0, dtype=np.float64).reshape(-1)
         if s_ign.shape != (7,) or not np.all(np.isfinite(s_ign)) or not s_ign[6] > 0.0:
             raise ValueError("s0 must be 7 finite numbers: position (m), velocity (m/s), mass (kg) > 0")
-    rows = 1 + int(math.ceil(rec["drop"] / rec["dt"])) + 2 + int(a["nsub"].sum())
+    rows = drop_rows.shape[0] + 2 + int(a["nsub"].sum())
     traj = np.zeros((rows if trajectory else 1, NTRAJ))
+    traj[:drop_rows.shape[0]] = drop_rows
     s = np.zeros(NS)
     nrow, impulse = _replay(rec, s_ign, a["t0"], a["h"], a["nsub"], a["F"], a["mdot"], a["p0"], a["p1"],
-                            a["y0"], a["y1"], a["jett"], a["stage"], s, traj, trajectory)
+                            a["y0"], a["y1"], a["jett"], a["stage"], s, traj, drop_rows.shape[0], trajectory)
     return s[:7].copy(), float(impulse), (traj[:nrow].copy() if trajectory else None)

@@ -4,7 +4,7 @@
 thesis prints no Cd values; the default table (``campaigns/*.toml``) is an
 assumption documented in docs/model.md (Drag table).  The table is vehicle data, not code.
 """
-from ._jit import jit
+from .._jit import jit
 
 
 @jit

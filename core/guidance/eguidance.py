@@ -63,9 +63,10 @@ Kernels never raise: :func:`solve` returns a status code.
 """
 import math
 
-from ._jit import jit, jit_noalloc
-from .gravity import gravity
-from .propulsion import PH_MDOT, PH_T0, PH_T1
+from .._jit import jit, jit_noalloc
+from ..models.frames import from_klm, to_klm
+from ..models.gravity import gravity
+from ..models.propulsion import PH_MDOT, PH_T0, PH_T1
 
 # layout of the E-guidance law array
 EG_A0 = 0  # a0 of y1, m/s^2 (eq 4.5)
@@ -76,7 +77,11 @@ EG_C1 = 4  # C1 = (c1, c3, c5) in xyz, slots 4..6 (dimensionless: a = y1 (C1 + C
 EG_C2 = 7  # C2 = (c2, c4, c6) in xyz, slots 7..9, 1/s
 EG_TS = 10  # time of the solution from ignition, s
 EG_DET = 11  # det F / (M0 M2) of the solution (1: best conditioned, 0: singular)
-NEG = 12
+EG_GAMMA = 12  # range angle Gamma of the target insertion point (rec.eg_gamma), rad
+EG_TGO = 13  # time to go at the last solution, s (nan before the first)
+EG_RF = 14  # target insertion position r_f in xyz, slots 14..16, m
+EG_VF = 17  # target insertion velocity v_f in xyz, slots 17..19, m/s
+NEG = 20
 
 #: status codes of :func:`solve`
 EG_OK = 0
@@ -233,3 +238,59 @@ def thrust_accel(t, x, y, z, law, mu):
     ax, ay, az = commanded_accel(t, law)
     gx, gy, gz = gravity(x, y, z, mu)
     return ax - gx, ay - gy, az - gz
+
+
+# ---- the law's side of the guidance seam (core.guidance) ------------------------------------------
+@jit
+def init_law(rec, law, law_try):
+    """Law state before the first solution, in ``law`` and ``law_try`` alike: the final time, the
+    target insertion state at the fixed range angle ``rec.eg_gamma`` (eq 3.58b) and no solution yet."""
+    gam = rec.eg_gamma
+    rx, ry, rz = from_klm(gam, 0.0, rec.tgt_r, 0.0)
+    vx, vy, vz = from_klm(gam, rec.tgt_v * math.cos(rec.tgt_fpa), rec.tgt_v * math.sin(rec.tgt_fpa), 0.0)
+    for a in (law, law_try):
+        a[EG_TF] = rec.eg_tf
+        a[EG_GAMMA] = gam
+        a[EG_TGO] = math.nan
+        a[EG_RF] = rx
+        a[EG_RF + 1] = ry
+        a[EG_RF + 2] = rz
+        a[EG_VF] = vx
+        a[EG_VF + 1] = vy
+        a[EG_VF + 2] = vz
+
+
+@jit(inline="always")
+def solve_cycle(rec, t, s, gph, gnph, law, law_try):
+    """One guidance cycle: :func:`solve` from the state ``s`` the guidance knows into ``law_try``
+    (left as it was, the last solution, when it fails); returns ``(converged, 0)``."""
+    T = law[EG_TF] - t
+    code = solve(t, s[0:3], s[3:6], law[EG_RF:EG_RF + 3], law[EG_VF:EG_VF + 3], rec.eg_tf,
+                 rec.eg_coef[0], rec.eg_coef[1], rec.eg_coef[2], gph, gnph, rec.mu, law_try)
+    if code == EG_OK:
+        law_try[EG_TGO] = T
+    return code == EG_OK, 0
+
+
+@jit
+def time_to_go(t, law):
+    """Time to go (s) to the final time at ``t`` (s from ignition)."""
+    return law[EG_TF] - t
+
+
+@jit
+def law_outputs(law):
+    """Gamma (rad, fixed), the time to go at the last solution (s) and tau (none: nan)."""
+    return law[EG_GAMMA], law[EG_TGO], math.nan
+
+
+@jit
+def record_angles(rec, t, s, law):
+    """Pitch and yaw (rad) of the thrust acceleration at ``t`` and the position of ``s``, in the
+    klm frame of the target's Gamma (eq 3.52's angles); nan when it is zero."""
+    tx, ty, tz = thrust_accel(t, s[0], s[1], s[2], law, rec.mu)
+    uk, ul, um = to_klm(law[EG_GAMMA], tx, ty, tz)
+    an = math.sqrt(uk * uk + ul * ul + um * um)
+    if an > 0.0:
+        return math.atan2(ul, uk), math.asin(max(-1.0, min(1.0, um / an)))
+    return math.nan, math.nan

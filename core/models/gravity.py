@@ -1,7 +1,7 @@
 """Inverse-square gravity (thesis eq 2.37 / 3.55)."""
 import math
 
-from ._jit import jit
+from .._jit import jit
 
 
 @jit
