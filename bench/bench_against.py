@@ -1,6 +1,6 @@
 """Kernel time per run of this checkout against another, side by side (perfect navigation, one thread).
 
-    python bench/bench_against.py OTHER_CHECKOUT [--runs 2000] [--repeats 5] [--rounds 2]
+    python bench/bench_against.py OTHER_CHECKOUT [--runs 2000] [--repeats 5] [--rounds 2] [--cpu]
 
 Each checkout is timed in its own interpreter (its own compiled kernels), in turn, ``--rounds``
 times: ``core.flight.simulate_batch`` of the thesis's nominal records (three scenarios), best of
@@ -17,12 +17,13 @@ import sys, time; sys.path.insert(0, ".")
 from mc.scenario import load_scenario
 from core.sim import simulate_batch  # the path every checkout has (core.flight in this one)
 n, reps = int(sys.argv[1]), int(sys.argv[2])
+clock = time.thread_time if sys.argv[3] == "cpu" else time.perf_counter
 for name in ("thesis-mc-nominal", "thesis-comparison", "thesis-mc-nominal-flight"):
     recs = load_scenario(f"campaigns/{name}.toml").records(n)
     simulate_batch(recs[:2])
     best = 1e9
     for _ in range(reps):
-        t0 = time.perf_counter(); simulate_batch(recs); best = min(best, time.perf_counter() - t0)
+        t0 = clock(); simulate_batch(recs); best = min(best, clock() - t0)
     print(name, f"{best / n * 1e3:.4f}")
 '''
 
@@ -33,13 +34,15 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--cpu", action="store_true",
+                    help="time the thread's CPU time instead of the wall clock (a loaded machine)")
     a = ap.parse_args(argv)
     here = Path(__file__).resolve().parents[1]
     dirs = {"this": here, "other": Path(a.other).resolve()}
     res = {}
     for _ in range(a.rounds):
         for label, d in dirs.items():
-            out = subprocess.run([sys.executable, "-c", CODE, str(a.runs), str(a.repeats)], cwd=d,
+            out = subprocess.run([sys.executable, "-c", CODE, str(a.runs), str(a.repeats), "cpu" if a.cpu else "wall"], cwd=d,
                                  capture_output=True, text=True, check=True).stdout
             for line in out.splitlines():
                 name, v = line.split()

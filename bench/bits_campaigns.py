@@ -8,8 +8,9 @@ checkout, with its own interpreter and kernels:
 * flies every scenario file of ``campaigns/`` (``mc simulate FILE --json --trajectory T``): every
   output and every row of the time history;
 * runs every campaign file of ``campaigns/`` and ``campaigns/envelope/`` (``mc run FILE --runs N
-  --jobs 1``; a grid campaign, whose size is its grid's, at its own size): every Parquet file of
-  the dataset (the runs, the samples, the recorded trajectories), row by row and column by column;
+  --jobs 1``; a grid campaign, whose size is its grid's, at its own size; a Saltelli or Morris
+  design at 16 base samples or 4 trajectories): every Parquet file of the dataset (the runs, the
+  samples, the recorded trajectories), row by row and column by column;
 * with ``--compare``, ``mc compare`` on the thesis's Table 4.1 case (IGM, PEG, E guidance and the
   optimum): its tables.
 
@@ -19,6 +20,7 @@ the largest difference of the float ones) and exits 1 if any differs.  NaN equal
 """
 import argparse
 import json
+import re
 import subprocess
 import sys
 import tempfile
@@ -38,6 +40,22 @@ def _kind(path):
     return None
 
 
+def _reduced(checkout, rel, out):
+    """A copy of a design campaign (Saltelli, Morris: ``--runs`` does not apply) at a small size:
+    ``base_samples`` 16, ``trajectories`` 4, its scenario by absolute path; None if not one."""
+    text = (checkout / rel).read_text()
+    new = re.sub(r"(?m)^base_samples\s*=\s*\d+", "base_samples = 16", text)
+    new = re.sub(r"(?m)^trajectories\s*=\s*\d+", "trajectories = 4", new)
+    if new == text:
+        return None
+    scen = tomllib.loads(text)["scenario"]
+    new = re.sub(r'(?m)^scenario\s*=\s*"[^"]*"', f'scenario = "{(checkout / rel).parent / scen}"', new)
+    path = out / "reduced.toml"
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(new)
+    return str(path)
+
+
 def _fly(checkout, rel, kind, out, runs):
     """Run one file in ``checkout``; return (ok, what it wrote or printed)."""
     py = checkout / ".venv" / "bin" / "python"
@@ -53,7 +71,8 @@ def _fly(checkout, rel, kind, out, runs):
     out.mkdir(parents=True, exist_ok=True)
     p = subprocess.run(cmd, cwd=checkout, capture_output=True, text=True)
     if p.returncode != 0 and kind == "campaign" and runs and "runs" in (p.stderr + p.stdout):
-        return _fly(checkout, rel, kind, out, None)  # a grid campaign: its own size
+        small = _reduced(checkout, rel, out)  # a Saltelli or Morris design: at a small size
+        return _fly(checkout, small or rel, kind, out, None)  # else a grid campaign: its own size
     (out / "stdout.txt").write_text(p.stdout)
     return p.returncode == 0, p.stderr.strip().splitlines()[-1:] if p.returncode else []
 
@@ -83,8 +102,13 @@ def _tables(root):
     return out
 
 
+#: columns that hold timings (mc compare's wall time, and its notes, which quote seconds): not compared
+TIMINGS = {"wall_time", "note"}
+
+
 def _compare(a_root, b_root):
-    """Lines saying what differs between the two output trees (none: they are the same)."""
+    """Lines saying what differs between the two output trees (none: they are the same); the
+    columns of :data:`TIMINGS` are left out."""
     ta, tb = _tables(a_root), _tables(b_root)
     lines = []
     for name in sorted(set(ta) | set(tb)):
@@ -97,6 +121,8 @@ def _compare(a_root, b_root):
             continue
         bad = []
         for c in a.columns:
+            if c in TIMINGS:
+                continue
             eq, d = _equal(a[c], b[c])
             if not eq:
                 bad.append(f"{c} ({d:.3g})" if d else c)

@@ -31,11 +31,11 @@ Two thrust models, one step each:
   ``[fmin, fmax]``, with the mass flow ``F / vex``; the mass and both thrust
   integrals are integrated by RK4.
 
-:func:`step` dispatches between them: the one step every part of the run loop takes.
+:func:`advance` dispatches between them (inlined in the run loop); :func:`step` is the same
+dispatch out of line, for the loop's rare paths.
 """
 import math
 
-import numpy as np
 
 from ._jit import jit, jit_noalloc
 from .guidance import igm_angle_form, igm_law, step_directions
@@ -469,14 +469,15 @@ def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, ins, W):
     return k1[10], k1[11], k1[12], k1[13], k4[14], k1[9], k2[9], k3[9], k4[9]
 
 
-@jit_noalloc
-def step(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo, ins, W):
+@jit(inline="always")
+def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo, nav_on, ins, W):
     """One RK4 step of the phase's thrust model from ``(t, s)`` into ``out``: every step of a run.
 
     ``cmd`` (commanded thrust, E guidance) while an engine burns: :func:`_rk4_cmd` (with an INS,
-    ``ins[I_ON]`` set: :func:`_rk4_cmd_ins`); otherwise the held-thrust step :func:`_rk4`
-    (:func:`_rk4_ins`), a coast when not ``thrusting``.  Compiled without reference counting
-    (:func:`core._jit.jit_noalloc`): the call costs no atomic operations on its arrays.
+    ``nav_on``: :func:`_rk4_cmd_ins`); otherwise the held-thrust step :func:`_rk4`
+    (:func:`_rk4_ins`), a coast when not ``thrusting``.  Inlined (numba's IR) into the run loop,
+    which is compiled without reference counting (:func:`core.flight.loop._loop`): the branch
+    costs nothing beside the step it takes.  The loop's rare paths take it through :func:`step`.
 
     Returns
     -------
@@ -488,14 +489,22 @@ def step(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law,
         Thrust commanded at the four stages (N; held thrust: ``F``).
     """
     if cmd and thrusting:
-        if ins[I_ON] != 0.0:
+        if nav_on:
             return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, ins, W)
         return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out)
-    if ins[I_ON] != 0.0:
+    if nav_on:
         ax, ay, az, q, m4 = _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W)
     else:
         ax, ay, az, q, m4 = _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid)
     return ax, ay, az, q, m4, F, F, F, F
+
+
+@jit_noalloc
+def step(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo, ins, W):
+    """:func:`advance` out of line, the INS on when ``ins[I_ON]`` is set: the step of the loop's
+    rare paths (a step split at a kink, the cut-off's search, a depletion's bisection)."""
+    return advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo,
+                   ins[I_ON] != 0.0, ins, W)
 
 
 @jit_noalloc

@@ -142,24 +142,30 @@ def brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out, ins, W):
 
 
 @jit_noalloc
-def predict_cutoff(rec, s, tau, vex):
-    """Time (s) until the velocity error reaches zero, from the current state.
+def predict_cutoff(rec, s, o, tau, vex):
+    """Time (s) until the velocity error reaches zero, from the state held from ``s[o]``.
 
     Velocity to be gained ``dV = v_f(r_c) - v - g dt`` where ``v_f`` is the
     target velocity at the predicted insertion point ``r_c = r + v dt``; the
     burn gains ``vex ln(tau / (tau - dt))``, so ``dt = tau (1 - exp(-|dV| / vex))``
     (fixed point, three passes).
     """
-    gx, gy, gz = gravity(s[0], s[1], s[2], rec.mu)
+    x = s[o]
+    y = s[o + 1]
+    z = s[o + 2]
+    vx = s[o + 3]
+    vy = s[o + 4]
+    vz = s[o + 5]
+    gx, gy, gz = gravity(x, y, z, rec.mu)
     vfk = rec.tgt_v * math.cos(rec.tgt_fpa)
     vfl = rec.tgt_v * math.sin(rec.tgt_fpa)
     dtc = 0.0
     for _ in range(3):
-        gam = math.atan2(s[0] + s[3] * dtc, s[1] + s[4] * dtc)
+        gam = math.atan2(x + vx * dtc, y + vy * dtc)
         fx, fy, fz = from_klm(gam, vfk, vfl, 0.0)
-        dx = fx - s[3] - gx * dtc
-        dy = fy - s[4] - gy * dtc
-        dz = fz - s[5] - gz * dtc
+        dx = fx - vx - gx * dtc
+        dy = fy - vy - gy * dtc
+        dz = fz - vz - gz * dtc
         dv = math.sqrt(dx * dx + dy * dy + dz * dz)
         dtc = tau * (1.0 - math.exp(-dv / vex))
     return dtc

@@ -97,7 +97,7 @@ def _mach_bounds(rec, m):
     return lo, math.inf
 
 
-@jit
+@jit_noalloc
 def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_new, s_x, s_y, ins, W):
     """Re-take a step ``(t, s) -> s_new`` of length ``h`` that crossed a kink, split at each crossing.
 
@@ -198,7 +198,8 @@ def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, c
             step(rec, lid, tc, start, h1, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_x, rec.atmo_on != 0, ins, W)
             extra += 2
             mx = mk_sel  # reached to ~1e-9: counted as on the breakpoint, not crossed again
-        s_y[:] = s_x
+        for j in range(s_y.shape[0]):
+            s_y[j] = s_x[j]
         start = s_y
         tc = tc + h1
         hc = hc - h1

@@ -30,8 +30,8 @@ import math
 
 import numpy as np
 
-from .._jit import jit
-from ..dynamics import I_CNT, NS, NSI, aero_force, rhs_cmd, sensed_accel, step
+from .._jit import jit, jit_noalloc
+from ..dynamics import I_CNT, I_IMP, NS, NSI, advance, aero_force, rhs_cmd, sensed_accel, step
 from ..guidance import (
     NLAW, NWORK, commands_thrust, cutoff_mode, failure_status, final_time, init_law,
     law_outputs, resolves_at_ignition, senses_tau, solve, time_to_go,
@@ -40,7 +40,8 @@ from ..guidance.igm import guidance_mass
 from ..models.propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX
 from ..nav.accelerometer import sensed_mean_accel, tau_from_dv
 from ..nav.ins import I_DR0, I_DV0, I_ON, NI, fill_to, ins_setup
-from ..params import CUT_MINIMUM, CUT_PREDICTED, STATUS_DEPLETED, STATUS_GROUND, STATUS_NONFINITE, STATUS_OK, STATUS_TIMEOUT
+from ..params import (CUT_MINIMUM, CUT_PREDICTED, STATUS_DEPLETED, STATUS_GROUND, STATUS_NONFINITE, STATUS_OK,
+                      STATUS_TIMEOUT)
 from .cutoff import _ev2o, brent_cutoff, guidance_phase, predict_cutoff
 from .kinks import Z_ATMO_TOP, kink_bounds, resolve_kinks
 from .outputs import finish, limits, out_of_range, thrust_outputs_commanded, thrust_outputs_held
@@ -67,7 +68,7 @@ def _initial_state(rec, ins, nav_on):
     return s
 
 
-@jit
+@jit_noalloc
 def _sensed_tau(rec, t, s, o, gph, gnph, gjett, t_cyc, c_cyc, nupd):
     """The burning stage's tau (s) for a law that senses it (flight IGM): from the accelerometer's
     mean over the last guidance cycle (:func:`core.nav.accelerometer.tau_from_dv`), blended with
@@ -93,7 +94,7 @@ def _sensed_tau(rec, t, s, o, gph, gnph, gjett, t_cyc, c_cyc, nupd):
     return tau_now
 
 
-@jit
+@jit_noalloc
 def _deplete(rec, lid, t, s, h, vex, fmin, fmax, clip, law, m_stage0, prop, out, atmo, ins, W):
     """Length of the commanded-thrust step from ``(t, s)`` at whose end the stage has burned
     ``prop`` (bisection, ~1e-10 s); the step of that length is left in ``out``."""
@@ -121,111 +122,281 @@ def _thrust_at(rec, law, t, s, o, F, cmd, vex, fmin, fmax, clip):
     return rhs_cmd(rec, law, t, s[o], s[o + 1], s[o + 2], s[3], s[4], s[5], s[6], True, vex, fmin, fmax, clip)[7]
 
 
+#: the loop's state that its helpers share (one record per run; the values every step touches --
+#: the time, the step count, the extrema, the impulse, the kink bounds -- stay locals of :func:`fly`)
+LOOP = np.dtype([
+    ("kph", "i8"),  # the phase being flown (row of the phase table)
+    ("m_ign", "f8"),  # mass at ignition, kg
+    ("m_stage0", "f8"),  # mass at the burning stage's ignition, kg
+    ("jettisoned", "f8"),  # mass dropped so far, kg
+    ("nupd", "i8"),  # guidance solutions so far
+    ("itmax", "i8"),  # largest iteration count of a solution
+    ("itlast", "i8"),  # iteration count of the last solution
+    ("next_guid", "f8"),  # time of the next guidance cycle, s
+    ("t_cyc", "f8"),  # time of the previous guidance cycle, s
+    ("c_cyc", "f8", (3,)),  # the sensed-velocity counter at the previous cycle, m/s
+    ("tau_true", "f8"),  # the true m / mdot at the last solution, s
+    ("t_cut", "f8"),  # the cut-off's time when known (the law's final time, the predicted one), s
+    ("solve_now", "b1"),  # solve at the next pass whatever the cycle (an ignition)
+    ("ignited", "b1"),  # a stage has just ignited
+    ("dry", "b1"),  # the burning stage ran out of propellant before its burnout time (commanded thrust)
+    ("armed", "i8"),  # armed step ends seen (the cut-off's bracket)
+    ("fb", "f8"),  # |eps_v|^2 at the bracket's first point
+    ("ta", "f8"),  # time of the bracket's first point, s
+    ("status", "i8"),  # the run's status (core.params.STATUS)
+    ("tof", "f8"),  # time of flight (cut-off), s
+    ("cut_it", "i8"),  # iterations of the cut-off's location
+    ("nrec", "i8"),  # time-history rows written
+    ("acc", "f8", (5,)),  # commanded thrust: smallest, largest (N), as fractions of rated; time out of range (s)
+])
+
+
+@jit_noalloc
+def _phase_ends(rec, lid, ph, jett, nph, t, s, o, L):
+    """The phase ends due at ``t``: a burn's jettison, the drop's end (ignition at ``t = 0``), the
+    next stage's ignition.  Returns the time (``0.0`` exactly at the drop's end)."""
+    while L.kph < nph and t >= ph[L.kph, PH_T1] - EPS_T:
+        k = L.kph
+        if ph[k, PH_MDOT] > 0.0:
+            s[6] -= jett[k]
+            s[o + 6] = s[6]
+            L.jettisoned += jett[k]
+        if k == 0:  # the end of the drop: ignition of the first stage
+            t = 0.0
+            L.m_ign = s[6]
+        L.kph = k + 1
+        L.armed = 0
+        L.dry = False
+        if k + 1 < nph and ph[k + 1, PH_MDOT] > 0.0:
+            L.m_stage0 = s[6]
+            L.solve_now = resolves_at_ignition(lid)
+            L.ignited = True
+    return t
+
+
 @jit
-def fly(recs, i, out, traj, do_rec):
-    """Fly run ``i`` of ``recs`` into ``out[i]`` (and its time history into ``traj`` if ``do_rec``);
-    return the number of time-history rows."""
-    rec = recs[i]
-    lid = rec.law
-    cmd = commands_thrust(lid)
-    cmode = cutoff_mode(rec, lid)
-    sense_tau = senses_tau(rec)
+def _cut_at_time(rec, lid, cmd, ph, nph, t, s, law, traj, do_rec, L, maxa):
+    """The cut-off at a known time (the law's final time, or the predicted one) reached at ``t``;
+    returns the maximum sensed acceleration with the cut-off state's."""
+    stage = ph[min(L.kph, nph - 1), PH_STAGE]
+    if cmd:  # after the step that reached it: the engine is off
+        if do_rec:
+            L.nrec = record(rec, lid, traj, L.nrec, t, s, law, False, 0.0, stage)
+        return maxa
+    F = ph[L.kph, PH_MDOT] * ph[L.kph, PH_VEX]
+    aa, qq = sensed_accel(rec, t, s, F, law, True)
+    if do_rec:
+        L.nrec = record(rec, lid, traj, L.nrec, t, s, law, True, F, stage)
+    return max(maxa, aa)
+
+
+@jit_noalloc
+def _guidance_cycle(rec, lid, cmd, t, s, o, gph, gnph, gjett, law, law_try, work, mdot, thrusting, L):
+    """A guidance cycle at ``t``: tau sensed for a law that senses it, the solution (not once less
+    than ``rec.hold`` is left), the next cycle's time.  Returns False if the solution failed."""
+    tgo_est = time_to_go(lid, t, law)
+    tau_now = math.nan
+    if senses_tau(rec) and L.nupd > 0:
+        tau_now = _sensed_tau(rec, t, s, o, gph, gnph, gjett, L.t_cyc, L.c_cyc, L.nupd)
+    L.t_cyc = t
+    for j in range(3):
+        L.c_cyc[j] = s[o + I_CNT + j]
+    if L.nupd == 0 or tgo_est >= rec.hold:
+        ok, nit = solve(rec, lid, t, s[o:], gph, gnph, gjett, tau_now, L.nupd, law, law_try, work)
+        L.nupd += 1
+        L.itlast = nit
+        L.itmax = max(L.itmax, nit)
+        for j in range(law.shape[0]):
+            law[j] = law_try[j]
+        if not cmd:
+            L.tau_true = s[6] / mdot if thrusting else math.nan
+        if not ok:
+            L.status = failure_status(lid)
+            return False
+    while L.next_guid <= t + EPS_T:
+        L.next_guid += rec.upd
+    L.solve_now = False
+    return True
+
+
+@jit_noalloc
+def _drop_extrema(rec, cmd, tn, s_new, law, sq, sax, say, saz, maxq, maxa):
+    """``(max q, max sensed acceleration)`` with a step of the drop's: at its end (E guidance: at
+    its start too); a powered step's are taken at its start (its first RK4 stage)."""
+    if cmd:
+        dx, dy, dz, qq, _ = aero_force(rec, s_new[0], s_new[1], s_new[2], s_new[3], s_new[4], s_new[5])
+        return (max(maxq, qq, sq), max(maxa, math.sqrt(dx * dx + dy * dy + dz * dz) / s_new[6],
+                                       math.sqrt(sax * sax + say * say + saz * saz)))
+    aa, qq = sensed_accel(rec, tn, s_new, 0.0, law, False)
+    return max(maxq, qq), max(maxa, aa)
+
+
+@jit_noalloc
+def _sample_thrust(acc, h, F, fmin, fmax, f1, f2, f3, f4):
+    """The commanded thrust's extrema and time out of the engine's range, with a step's four
+    right-hand-side evaluations (``F``: the rated thrust; RK4 quadrature of the indicator)."""
+    acc[0] = min(acc[0], f1, f2, f3, f4)
+    acc[1] = max(acc[1], f1, f2, f3, f4)
+    acc[2] = min(acc[2], min(f1, f2, f3, f4) / F)
+    acc[3] = max(acc[3], max(f1, f2, f3, f4) / F)
+    acc[4] += h / 6.0 * (out_of_range(f1, fmin, fmax) + 2.0 * out_of_range(f2, fmin, fmax)
+                         + 2.0 * out_of_range(f3, fmin, fmax) + out_of_range(f4, fmin, fmax))
+
+
+@jit_noalloc
+def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, F, mdot, law, ins, W, L):
+    """The cut-off at the minimum of ``|eps_v|`` (thesis eq 4.4), once armed: a step end where it
+    grew brackets the minimum by the last three step ends (or ``[t, tn]`` on the first armed pair),
+    located inside the step (:func:`core.flight.cutoff.brent_cutoff`) into ``s_new``.  Returns the
+    cut-off's time, or nan while it still decreases."""
+    L.armed += 1
+    if L.armed == 1:
+        L.fb = _ev2o(rec, s, o)
+    fc = _ev2o(rec, s_new, o)
+    if L.armed >= 2 and fc > L.fb:
+        if L.armed >= 3:
+            t0 = L.ta
+            for j in range(s_b.shape[0]):
+                s_b[j] = s_a[j]
+        else:
+            t0 = t
+            for j in range(s_b.shape[0]):
+                s_b[j] = s[j]
+        hc, cit = brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new, ins, W)
+        L.cut_it = cit
+        return t0 + hc
+    # still decreasing: this step's start becomes the bracket's first point
+    for j in range(s_a.shape[0]):
+        s_a[j] = s[j]
+    L.ta = t
+    L.fb = fc
+    return math.nan
+
+
+@jit_noalloc
+def _minor_loop(rec, tn, h, s, s_new, o, gph, gnph, nsteps, tgo_now):
+    """Flight IGM's minor loop (``cut_mode = "predicted"``): the cut-off's time from the sensed
+    acceleration of the step just taken when it falls within the next step, else inf."""
+    gk = guidance_phase(gph, gnph, tn)
+    if gk == gnph - 1 and tgo_now < rec.arm:
+        vexg = gph[gk, PH_VEX]
+        a_m = sensed_mean_accel(rec, s_new[o + I_CNT] - s[o + I_CNT], s_new[o + I_CNT + 1] - s[o + I_CNT + 1],
+                                s_new[o + I_CNT + 2] - s[o + I_CNT + 2], h, 1000000000 + nsteps)
+        tau_e = tau_from_dv(a_m * h, h, vexg)
+        dtc = predict_cutoff(rec, s_new, o, tau_e, vexg)
+        if dtc <= rec.dt:
+            return tn + dtc
+    return math.inf
+
+
+@jit
+def _setup(rec, cmd):
+    """A run's tables, law state, INS and loop state at release:
+    ``(ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, L)``."""
     ph = np.zeros((NPHASES, NPH))
     jett = np.zeros(NPHASES)
     nph = flight_phases(rec, not cmd, ph, jett)
-    last_burn = nph - 1
     gph = np.zeros((NPHASES, NPH))
     gjett = np.zeros(NPHASES)
     gnph = guidance_phases(rec, gph, gjett)
     work = np.zeros((NPHASES, NWORK))
     law = np.zeros(NLAW)
     law_try = np.zeros(NLAW)
-    init_law(rec, lid, law, law_try)
-    # the INS (core.nav.ins): with one, the state carries its view beside the truth and the
-    # guidance is given that view, from o = NS; with perfect navigation o = 0 (the truth)
+    init_law(rec, rec.law, law, law_try)
     ins = np.empty(NI)
     W = ins_setup(rec, ins)
+    s = _initial_state(rec, ins, ins[I_ON] != 0.0)
+    Ls = np.zeros(1, dtype=LOOP)
+    L = Ls[0]
+    L.m_ign = rec.m0
+    L.m_stage0 = rec.m0
+    L.tau_true = math.nan
+    L.t_cut = final_time(rec, rec.law)
+    L.status = STATUS_OK
+    L.tof = math.nan
+    L.acc[0] = math.inf
+    L.acc[1] = -math.inf
+    L.acc[2] = math.inf
+    L.acc[3] = -math.inf
+    return ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, Ls
+
+
+@jit
+def _finish_run(rec, out, i, cmd, t, s, ph, nph, law, L, maxq, maxa, impulse, nsteps):
+    """The output record of the run that ended at ``(t, s)`` (:func:`core.flight.outputs.finish`
+    and the thrust outputs of its thrust model)."""
+    gam, tgo, tau = law_outputs(rec.law, law)
+    finish(rec, out, i, L.status, t, s, L.m_ign, L.jettisoned, impulse + s[I_IMP], maxq, maxa, L.nupd, L.itmax,
+           L.itlast, gam, tgo, tau, L.cut_it, nsteps, L.tof, L.tau_true)
+    if cmd:
+        thrust_outputs_commanded(rec, out, i, s, ph, nph, L.kph, L.m_stage0, L.acc)
+    else:
+        thrust_outputs_held(rec, out, i)
+
+
+@jit
+def fly(recs, i, out, traj, do_rec):
+    """Fly run ``i`` of ``recs`` into ``out[i]`` (and its time history into ``traj`` if ``do_rec``);
+    return the number of time-history rows.
+
+    Allocates the run's arrays (:func:`_setup`), flies it (:func:`_loop`, compiled without
+    reference counting: nothing in it allocates) and writes its outputs (:func:`_finish_run`).
+    """
+    rec = recs[i]
+    cmd = commands_thrust(rec.law)
+    ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, Ls = _setup(rec, cmd)
+    n = s.shape[0]
+    s_new = np.zeros(n)
+    s_a = np.zeros(n)
+    s_b = np.zeros(n)
+    s_x = np.zeros(n)
+    s_y = np.zeros(n)
+    s_end = np.zeros(n)
+    L = Ls[0]
+    t, maxq, maxa, impulse, nsteps = _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try,
+                                           ins, W, s, s_new, s_a, s_b, s_x, s_y, s_end, L)
+    _finish_run(rec, out, i, cmd, t, s_end, ph, nph, law, L, maxq, maxa, impulse, nsteps)
+    return L.nrec
+
+
+@jit_noalloc
+def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, s_new, s_a, s_b,
+          s_x, s_y, s_end, L):
+    """The run from release to its end: the state at the end into ``s_end``, the loop's state in
+    ``L``; returns ``(t, max q, max sensed acceleration, impulse, steps)`` at the end."""
+    lid = rec.law
+    cmd = commands_thrust(lid)
+    cmode = cutoff_mode(rec, lid)
+    # with an INS the state carries its view beside the truth, from o = NS, which the guidance is
+    # given; with perfect navigation o = 0 (the truth)
     nav_on = ins[I_ON] != 0.0
     o = NS if nav_on else 0
     horizon = fill_to(ins, W, rec.seed, -rec.drop) if nav_on else math.inf  # noise nodes filled up to here
-    s = _initial_state(rec, ins, nav_on)
-    n_s = s.shape[0]
-    s_new = np.zeros(n_s)
-    s_a = np.zeros(n_s)
-    s_b = np.zeros(n_s)
-    s_x = np.zeros(n_s)
-    s_y = np.zeros(n_s)
-    dt = rec.dt
     atmo = rec.atmo_on != 0
-    # bounds of the current altitude zone and Cd-slope interval (a step that leaves them may
-    # have crossed a kink of the right-hand side: resolve_kinks)
+    clip = rec.eg_clip != 0
+    # the altitude zone and Cd-slope interval of the state: a step that leaves them may have crossed
+    # a kink of the right-hand side (resolve_kinks)
     zlo, zhi, mlo, mhi = kink_bounds(rec, s)
-    acc = np.array([math.inf, -math.inf, math.inf, -math.inf, 0.0])  # commanded thrust's extrema (outputs)
-    nrec = 0
     nsteps = 0
     maxq = 0.0
     maxa = 0.0
-    tau_true = math.nan
-    kph = 0
-    m_ign = rec.m0
-    m_stage0 = rec.m0
-    jettisoned = 0.0
     impulse = 0.0
-    nupd = 0
-    itmax = 0
-    itlast = 0
-    next_guid = 0.0
-    solve_now = False
-    ignited = False
-    dry = False  # the burning stage ran out of propellant before its burnout time (commanded thrust)
-    armed = 0  # armed step ends seen (the cut-off's bracket)
-    fb = 0.0
-    ta = 0.0
-    t_cyc = 0.0  # time of the previous guidance cycle
-    c_cyc = np.zeros(3)  # sensed-velocity counter at the previous guidance cycle
-    t_cut = final_time(rec, lid)  # the cut-off's time, when known (E guidance; the predicted cut-off)
-    status = STATUS_OK
-    tof = math.nan
-    cut_it = 0
     t = -rec.drop
     if do_rec:
-        nrec = record(rec, lid, traj, nrec, t, s, law, False, 0.0, -1.0)
+        L.nrec = record(rec, lid, traj, L.nrec, t, s, law, False, 0.0, -1.0)
     while True:
-        # ---- phase ends that are due: jettison, ignition ---------------------------------
-        while kph < nph and t >= ph[kph, PH_T1] - EPS_T:
-            if ph[kph, PH_MDOT] > 0.0:
-                s[6] -= jett[kph]
-                s[o + 6] = s[6]
-                jettisoned += jett[kph]
-            if kph == 0:  # the end of the drop: ignition of the first stage
-                t = 0.0
-                m_ign = s[6]
-            kph += 1
-            armed = 0
-            dry = False
-            if kph < nph and ph[kph, PH_MDOT] > 0.0:
-                m_stage0 = s[6]
-                solve_now = resolves_at_ignition(lid)
-                ignited = True
-        # ---- the run's end at t ---------------------------------------------------------
-        if t >= t_cut - EPS_T:  # the cut-off at a time: the law's final time, or the predicted one
-            stage = ph[min(kph, nph - 1), PH_STAGE]
-            if cmd:  # after the step that reached it: the engine is off
-                if do_rec:
-                    nrec = record(rec, lid, traj, nrec, t, s, law, False, 0.0, stage)
-            else:
-                F = ph[kph, PH_MDOT] * ph[kph, PH_VEX]
-                aa, qq = sensed_accel(rec, t, s, F, law, True)
-                maxa = max(maxa, aa)
-                if do_rec:
-                    nrec = record(rec, lid, traj, nrec, t, s, law, True, F, stage)
-            tof = t
+        if L.kph < nph and t >= ph[L.kph, PH_T1] - EPS_T:
+            t = _phase_ends(rec, lid, ph, jett, nph, t, s, o, L)
+        kph = L.kph
+        if t >= L.t_cut - EPS_T:
+            maxa = _cut_at_time(rec, lid, cmd, ph, nph, t, s, law, traj, do_rec, L, maxa)
+            L.tof = t
             break
         if kph >= nph:
-            status = STATUS_DEPLETED
+            L.status = STATUS_DEPLETED
             break
         mdot = ph[kph, PH_MDOT]
-        thrusting = mdot > 0.0 and not dry
+        thrusting = mdot > 0.0 and not L.dry
         vex = ph[kph, PH_VEX]
         F = mdot * vex
         stage = int(ph[kph, PH_STAGE])
@@ -233,72 +404,42 @@ def fly(recs, i, out, traj, do_rec):
         fmax = 0.0
         if cmd and mdot > 0.0:
             fmin, fmax = limits(rec, stage, F)
-        # ---- guidance cycle ----------------------------------------------------------------
-        if t >= next_guid - EPS_T or solve_now:
-            tgo_est = time_to_go(lid, t, law)
-            tau_now = math.nan
-            if sense_tau and nupd > 0:
-                tau_now = _sensed_tau(rec, t, s, o, gph, gnph, gjett, t_cyc, c_cyc, nupd)
-            t_cyc = t
-            for j in range(3):
-                c_cyc[j] = s[o + I_CNT + j]
-            if nupd == 0 or tgo_est >= rec.hold:
-                ok, nit = solve(rec, lid, t, s[o:], gph, gnph, gjett, tau_now, nupd, law, law_try, work)
-                nupd += 1
-                itlast = nit
-                itmax = max(itmax, nit)
-                law[:] = law_try
-                if not cmd:
-                    tau_true = s[6] / mdot if thrusting else math.nan
-                if not ok:
-                    status = failure_status(lid)
-                    break
-            while next_guid <= t + EPS_T:
-                next_guid += rec.upd
-            solve_now = False
-        if cmd and ignited and do_rec and thrusting:
-            # a second row at the ignition time, with the thrust now on (the jump of the history)
-            nrec = record(rec, lid, traj, nrec, t, s, law, True,
-                          _thrust_at(rec, law, t, s, o, F, cmd, vex, fmin, fmax, rec.eg_clip != 0), stage)
-        ignited = False
+        if t >= L.next_guid - EPS_T or L.solve_now:
+            if not _guidance_cycle(rec, lid, cmd, t, s, o, gph, gnph, gjett, law, law_try, work, mdot, thrusting, L):
+                break
+        if cmd and L.ignited and do_rec and thrusting:  # a second row at ignition, the thrust on
+            L.nrec = record(rec, lid, traj, L.nrec, t, s, law, True,
+                            _thrust_at(rec, law, t, s, o, F, cmd, vex, fmin, fmax, clip), stage)
+        L.ignited = False
         if t >= rec.tmax - EPS_T:
-            status = STATUS_TIMEOUT
+            L.status = STATUS_TIMEOUT
             break
-        # ---- the next step, shortened to land on the next event -----------------------------------
-        t_ev = ph[kph, PH_T1]
-        if next_guid < t_ev:
-            t_ev = next_guid
-        if rec.tmax < t_ev:
-            t_ev = rec.tmax
-        if t_cut < t_ev:
-            t_ev = t_cut
-        if t_ev - t <= dt * (1.0 + 1e-9):
+        # ---- the next step, shortened to land on the next event ------------------------------
+        t_ev = min(ph[kph, PH_T1], L.next_guid, rec.tmax, L.t_cut)
+        if t_ev - t <= rec.dt * (1.0 + 1e-9):
             h = t_ev - t
             tn = t_ev
         else:
-            h = dt
-            tn = t + dt
+            h = rec.dt
+            tn = t + rec.dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        clip = rec.eg_clip != 0
-        sax, say, saz, sq, m4, f1, f2, f3, f4 = step(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax,
-                                                     clip, law, s_new, atmo, ins, W)
+        sax, say, saz, sq, m4, f1, f2, f3, f4 = advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin,
+                                                        fmax, clip, law, s_new, atmo, nav_on, ins, W)
         nsteps += 1
         if not math.isfinite(s_new[0] + s_new[1] + s_new[2] + s_new[3] + s_new[4] + s_new[5] + s_new[6]):
             # a NaN or inf anywhere (e.g. a drag scale of 1e300) is the run's failure
             maxq = max(maxq, sq)
             maxa = max(maxa, math.sqrt(sax * sax + say * say + saz * saz))
-            status = STATUS_NONFINITE
+            L.status = STATUS_NONFINITE
             break
-        flameout = False
-        if cmd and thrusting and m_stage0 - s_new[6] > rec.st_prop[stage]:
-            # the stage runs dry inside this step: end the step there
-            h = _deplete(rec, lid, t, s, h, vex, fmin, fmax, clip, law, m_stage0, rec.st_prop[stage], s_new,
+        flameout = cmd and thrusting and L.m_stage0 - s_new[6] > rec.st_prop[stage]
+        if flameout:  # the stage runs dry inside this step: end the step there
+            h = _deplete(rec, lid, t, s, h, vex, fmin, fmax, clip, law, L.m_stage0, rec.st_prop[stage], s_new,
                          atmo, ins, W)
             sax, say, saz, sq, m4, f1, f2, f3, f4 = step(rec, lid, t, s, h, F, mdot, True, True, vex, fmin, fmax,
                                                          clip, law, s_new, atmo, ins, W)
             tn = t + h
-            flameout = True
         r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])  # |r| at the step end
         if atmo and zlo < Z_ATMO_TOP and not cmd:
             z1 = r1 - rec.re
@@ -307,103 +448,56 @@ def fly(recs, i, out, traj, do_rec):
                                         s_new, s_x, s_y, ins, W)
                 zlo, zhi, mlo, mhi = kink_bounds(rec, s_new)
                 r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
-        # q and sensed acceleration at the step start (from k1); the values before this step are
-        # kept in case the cut-off turns out to lie before its start
-        maxq_prev = maxq
+        maxq_prev = maxq  # kept in case the cut-off turns out to lie before this step's start
         maxa_prev = maxa
         if kph == 0:
-            # the drop: the state at the step's end (E guidance: and at its start)
-            if cmd:
-                dx, dy, dz, qq, _ = aero_force(rec, s_new[0], s_new[1], s_new[2], s_new[3], s_new[4], s_new[5])
-                maxq = max(maxq, qq, sq)
-                maxa = max(maxa, math.sqrt(dx * dx + dy * dy + dz * dz) / s_new[6],
-                           math.sqrt(sax * sax + say * say + saz * saz))
-            else:
-                aa, qq = sensed_accel(rec, tn, s_new, 0.0, law, False)
-                maxq = max(maxq, qq)
-                maxa = max(maxa, aa)
-        else:
+            maxq, maxa = _drop_extrema(rec, cmd, tn, s_new, law, sq, sax, say, saz, maxq, maxa)
+        else:  # at the step's start (its first RK4 stage)
             maxq = max(maxq, sq)
             maxa = max(maxa, math.sqrt(sax * sax + say * say + saz * saz))
         if cmd and thrusting and h > 0.0:
-            acc[0] = min(acc[0], f1, f2, f3, f4)
-            acc[1] = max(acc[1], f1, f2, f3, f4)
-            acc[2] = min(acc[2], min(f1, f2, f3, f4) / F)
-            acc[3] = max(acc[3], max(f1, f2, f3, f4) / F)
-            acc[4] += h / 6.0 * (out_of_range(f1, fmin, fmax) + 2.0 * out_of_range(f2, fmin, fmax)
-                                 + 2.0 * out_of_range(f3, fmin, fmax) + out_of_range(f4, fmin, fmax))
-        # ---- the cut-off: the minimum of |eps_v| (armed in the last burn when the time to go is short)
+            _sample_thrust(L.acc, h, F, fmin, fmax, f1, f2, f3, f4)
+        # ---- the cut-off: the minimum of |eps_v|, armed in the last burn when the time to go is short
         tgo_now = time_to_go(lid, tn, law)
-        if thrusting and kph == last_burn and tgo_now < rec.arm and cmode == CUT_MINIMUM:
-            armed += 1
-            if armed == 1:
-                fb = _ev2o(rec, s, o)
-            fc = _ev2o(rec, s_new, o)
-            if armed >= 2 and fc > fb:
-                # thesis eq 4.4: the minimum of |eps_v| is bracketed in [ta, tn] by the last three
-                # step ends (or in [t, tn] on the first armed pair); locate it inside the step
-                if armed >= 3:
-                    t0 = ta
-                    s_b[:] = s_a
-                else:
-                    t0 = t
-                    s_b[:] = s
-                hc, cit = brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new, ins, W)
-                tcut = t0 + hc
+        if thrusting and kph == nph - 1 and tgo_now < rec.arm and cmode == CUT_MINIMUM:
+            tcut = _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, F, mdot, law, ins, W, L)
+            if not math.isnan(tcut):
                 impulse += F * (tcut - t)  # negative when the cut-off is before t
-                if tcut < t:
-                    # the step end at t was never reached: forget it
+                if tcut < t:  # the step end at t was never reached: forget it
                     maxq = maxq_prev
                     maxa = maxa_prev
-                    while do_rec and nrec > 0 and traj[nrec - 1, 0] > tcut:
-                        nrec -= 1
-                s[:] = s_new
+                    while do_rec and L.nrec > 0 and traj[L.nrec - 1, 0] > tcut:
+                        L.nrec -= 1
+                for j in range(s.shape[0]):
+                    s[j] = s_new[j]
                 aa, qq = sensed_accel(rec, tcut, s, F, law, True)
                 maxa = max(maxa, aa)
                 if do_rec:
-                    nrec = record(rec, lid, traj, nrec, tcut, s, law, True, F, ph[kph, PH_STAGE])
+                    L.nrec = record(rec, lid, traj, L.nrec, tcut, s, law, True, F, ph[kph, PH_STAGE])
                 t = tcut
-                tof = tcut
-                cut_it = cit
+                L.tof = tcut
                 break
-            # still decreasing: this step's start becomes the bracket's first point
-            s_a[:] = s
-            ta = t
-            fb = fc
         else:
-            armed = 0
-        if cmode == CUT_PREDICTED and thrusting and h > EPS_T and math.isinf(t_cut):
-            gk = guidance_phase(gph, gnph, tn)
-            if gk == gnph - 1 and tgo_now < rec.arm:
-                # minor loop: time the cut-off from the sensed acceleration of this step
-                vexg = gph[gk, PH_VEX]
-                a_m = sensed_mean_accel(rec, s_new[o + I_CNT] - s[o + I_CNT], s_new[o + I_CNT + 1] - s[o + I_CNT + 1],
-                                        s_new[o + I_CNT + 2] - s[o + I_CNT + 2], h, 1000000000 + nsteps)
-                tau_e = tau_from_dv(a_m * h, h, vexg)
-                dtc = predict_cutoff(rec, s_new[o:], tau_e, vexg)
-                if dtc <= dt:
-                    t_cut = tn + dtc
+            L.armed = 0
+        if cmode == CUT_PREDICTED and thrusting and h > EPS_T and math.isinf(L.t_cut):
+            L.t_cut = _minor_loop(rec, tn, h, s, s_new, o, gph, gnph, nsteps, tgo_now)
         if not cmd:
             impulse += F * h
         s, s_new = s_new, s
         t = tn
         if do_rec and (kph == 0 or nsteps % rec.rec_every == 0 or abs(t - t_ev) < EPS_T or flameout):
             on = thrusting and not flameout
-            nrec = record(rec, lid, traj, nrec, t, s, law, on,
-                          _thrust_at(rec, law, t, s, o, F, cmd, vex, fmin, fmax, clip) if on else 0.0, ph[kph, PH_STAGE])
+            L.nrec = record(rec, lid, traj, L.nrec, t, s, law, on,
+                            _thrust_at(rec, law, t, s, o, F, cmd, vex, fmin, fmax, clip) if on else 0.0,
+                            ph[kph, PH_STAGE])
         if flameout:
             if kph == nph - 1 or not math.isfinite(ph[kph, PH_T1]):
-                status = STATUS_DEPLETED
+                L.status = STATUS_DEPLETED
                 break
-            dry = True
+            L.dry = True
         if r1 < rec.re:
-            status = STATUS_GROUND
+            L.status = STATUS_GROUND
             break
-    gam, tgo, tau = law_outputs(lid, law)
-    finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse + s[10], maxq, maxa, nupd, itmax, itlast,
-           gam, tgo, tau, cut_it, nsteps, tof, tau_true)
-    if cmd:
-        thrust_outputs_commanded(rec, out, i, s, ph, nph, kph, m_stage0, acc)
-    else:
-        thrust_outputs_held(rec, out, i)
-    return nrec
+    for j in range(s.shape[0]):
+        s_end[j] = s[j]
+    return t, maxq, maxa, impulse, nsteps
