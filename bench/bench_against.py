@@ -14,7 +14,7 @@ from pathlib import Path
 
 CODE = r'''
 import sys, time; sys.path.insert(0, ".")
-from mc.scenario import load_scenario
+from mc import load_scenario
 from core.sim import simulate_batch
 n, reps = int(sys.argv[1]), int(sys.argv[2])
 for name in ("thesis-mc-nominal", "thesis-comparison", "thesis-mc-nominal-flight"):

@@ -49,7 +49,7 @@ _CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
 sys.path.insert(0, {root!r})
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 from core.sim import simulate_batch
 t1 = time.perf_counter()
 recs = load_scenario({scn!r}).records(1)
@@ -88,7 +88,7 @@ def main():
     import numba
 
     from core.sim import simulate_batch
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
 
     sc = load_scenario(SCENARIO)

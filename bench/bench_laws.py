@@ -34,7 +34,7 @@ def scenario_with_law(name, law):
     (with the thesis's Table 4.3 coefficients on another case it runs out of propellant, a time that
     says nothing of the law's cost).
     """
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     path = ROOT / "campaigns" / f"{name}.toml"
     if law == "e-guidance":

@@ -48,7 +48,7 @@ FLIGHT = {"guidance.law": "igm-flight", "guidance.update_period_s": 2.0, "guidan
 def scenario(law, nav):
     import tomllib
 
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     base = ROOT / "campaigns" / ("thesis-comparison-e-guidance.toml" if law == "e-guidance" else "thesis-mc-nominal.toml")
     ov = dict(FLIGHT) if law == "igm-flight" else {}

@@ -2,8 +2,8 @@
 
     python bench/bench_sampling.py [--runs 100000] [--dims 20] [--repeat 5]
 
-Prints the median wall time of ``mc.sampling.unit_cube`` (random, lhs, sobol) and of
-``mc.sampling.run_seeds`` for the given number of runs and dimensions.  The engine draws every
+Prints the median wall time of ``mc.inputs.sampling.unit_cube`` (random, lhs, sobol) and of
+``mc.inputs.sampling.run_seeds`` for the given number of runs and dimensions.  The engine draws every
 input before the first run flies, so this time is paid once per campaign.
 """
 import argparse
@@ -16,7 +16,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mc.sampling import run_seeds, unit_cube  # noqa: E402
+from mc.inputs.sampling import run_seeds, unit_cube  # noqa: E402
 
 
 def _median(f, repeat):

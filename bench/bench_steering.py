@@ -26,7 +26,7 @@ if str(ROOT) not in sys.path:
 
 from core.params import LAW_IGM_FLIGHT, STATUS, STEERINGS  # noqa: E402
 from core.sim import simulate_batch  # noqa: E402
-from mc.scenario import load_scenario  # noqa: E402
+from mc.inputs.scenario import load_scenario  # noqa: E402
 
 CASES = [("thesis-mc-nominal", "igm-thesis"), ("thesis-comparison", "igm-thesis"),
          ("thesis-mc-nominal-flight", "igm-flight")]

@@ -33,7 +33,7 @@ def main():
 
     from core.params import STATUS
     from core.sim import simulate_batch
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     for name in CASES:
         sc = load_scenario(ROOT / "campaigns" / f"{name}.toml")

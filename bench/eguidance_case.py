@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 
 from core.sim import simulate_batch  # noqa: E402
 from mc.eguidance_design import design_e_guidance, e_guidance_scenario, fly  # noqa: E402
-from mc.scenario import load_scenario  # noqa: E402
+from mc.inputs.scenario import load_scenario  # noqa: E402
 from mc.single import outputs_dict  # noqa: E402
 
 TABLE_4_3 = (352.56, -4.02, 0.117)

@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from core.sim import simulate_batch  # noqa: E402
-from mc.scenario import load_scenario  # noqa: E402
+from mc.inputs.scenario import load_scenario  # noqa: E402
 
 MDOT = ("vehicle.stage[1].mass_flow_kg_s", "vehicle.stage[2].mass_flow_kg_s")
 

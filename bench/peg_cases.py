@@ -30,7 +30,7 @@ for p in (ROOT, ROOT / "tests"):
 
 from core.params import LAWS, PEG_DOWNRANGES, STATUS, STEERINGS  # noqa: E402
 from core.sim import simulate_batch, simulate_one  # noqa: E402
-from mc.scenario import load_scenario  # noqa: E402
+from mc.inputs.scenario import load_scenario  # noqa: E402
 
 CASES = ["thesis-comparison", "thesis-scenario-1", "thesis-scenario-2", "thesis-mc-nominal"]
 #: the free optimum (core.optimal, 105 intervals; docs/steering.md), s / kg

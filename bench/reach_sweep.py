@@ -36,7 +36,7 @@ if str(ROOT) not in sys.path:
 
 from core.params import CUTOFFS, LAWS, STATUS, STEERINGS  # noqa: E402
 from core.sim import simulate_batch  # noqa: E402
-from mc.scenario import EARTH_OMEGA, load_scenario  # noqa: E402
+from mc.inputs.scenario import EARTH_OMEGA, load_scenario  # noqa: E402
 
 ALT = (8e3, 11e3, 14e3)
 SPEED = (150.0, 300.0, 500.0, 800.0)

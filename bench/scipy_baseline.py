@@ -309,7 +309,7 @@ def simulate_scipy(rec, method="DOP853", rtol=1e-10, atol=1e-7, atmosphere="tabl
 
 
 def main(argv=None):
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     argv = sys.argv[1:] if argv is None else argv
     f = argv[0] if argv else ROOT / "campaigns" / "thesis-mc-nominal.toml"

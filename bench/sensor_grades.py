@@ -18,7 +18,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mc.campaign import parse_campaign  # noqa: E402
+from mc.inputs.campaign import parse_campaign  # noqa: E402
 from mc.engine import run_campaign  # noqa: E402
 from mc.dataset import load_dataset  # noqa: E402
 

@@ -29,7 +29,7 @@ if str(ROOT) not in sys.path:
 
 from core.params import CUTOFFS, LAWS, STATUS, STEERINGS  # noqa: E402
 from core.sim import simulate_batch  # noqa: E402
-from mc.scenario import Scenario, load_scenario  # noqa: E402
+from mc.inputs.scenario import Scenario, load_scenario  # noqa: E402
 
 # thesis (tof, kg) and the independent code's (tof s, kg) for the angle and the tangent form
 CASES = {

@@ -13,7 +13,7 @@ sys.path.insert(0, str(ROOT))
 
 from core.params import CUT_PREDICTED, LAW_IGM_FLIGHT, STATUS  # noqa: E402
 from core.sim import simulate_batch  # noqa: E402
-from mc.scenario import load_scenario  # noqa: E402
+from mc.inputs.scenario import load_scenario  # noqa: E402
 
 # thesis values: (table, time of flight s, fuel kg, eps_rl, eps_rm, eps_vk, eps_vl, eps_vm)
 THESIS = {

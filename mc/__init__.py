@@ -6,6 +6,6 @@ and hands them to :func:`core.sim.simulate_batch`.
 __version__ = "0.1.0"
 
 from .errors import InputError  # noqa: F401
-from .scenario import load_scenario  # noqa: F401
+from .inputs.scenario import load_scenario  # noqa: F401
 from .engine import run_campaign  # noqa: F401
 from .dataset import load_dataset  # noqa: F401

@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .campaign import Campaign, apply_overrides, budget_groups, load_campaign, parse_campaign
+from .inputs.campaign import Campaign, apply_overrides, budget_groups, load_campaign, parse_campaign
 from .errors import InputError
 
 SUBDIR = "budget"
@@ -97,8 +97,8 @@ class GroupCampaign(Campaign):
 
 def _scenario_with(camp, extra):
     """The campaign's scenario with more overrides (and the overrides it was built with)."""
-    from .campaign import _validate_with_overrides
-    from .scenario import Scenario
+    from .inputs.campaign import _validate_with_overrides
+    from .inputs.scenario import Scenario
 
     ov = {**camp.overrides, **extra}
     raw = tomllib.loads(camp.text)["scenario"] if camp.scenario_inline else tomllib.loads(camp.scenario_text)
@@ -108,7 +108,7 @@ def _scenario_with(camp, extra):
 
 def members(camp):
     """The family of a campaign: ``[(name, directory, GroupCampaign)]``, the all-together member first."""
-    from .navigation import ins_groups
+    from .inputs.navigation import ins_groups
 
     groups = budget_groups(camp.dispersions, camp.scenario)
     order = camp.budget.get("groups") or list(groups)
@@ -173,7 +173,7 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
     from . import dataset as ds
     from . import jobs as jobs_mod
     from .engine import _is_auto, _resolve_backend, _resolve_jobs, check_out_dir, run_campaign
-    from .sampling import METHODS
+    from .inputs.sampling import METHODS
 
     out = Path(out)
     auto = _is_auto(jobs)

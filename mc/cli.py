@@ -102,7 +102,7 @@ def _thrust_lines(d):
 
 
 def cmd_simulate(args):
-    from .scenario import load_scenario
+    from .inputs.scenario import load_scenario
     from .single import outputs_dict, simulate_scenario, write_trajectory
 
     sc = load_scenario(args.file)

@@ -63,7 +63,7 @@ def one_line_warnings():
     (no source line), for the commands that fly a campaign (``mc run``, ``mc budget``)."""
     import warnings
 
-    from .campaign import DomainWarning
+    from .inputs.campaign import DomainWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("always", DomainWarning)
@@ -107,7 +107,7 @@ def rerun(dataset, run_id, trajectory=False):
     from core.sim import simulate_batch, simulate_one
 
     from . import dataset as ds
-    from .campaign import RecordBuilder, scenario_from_manifest
+    from .inputs.campaign import RecordBuilder, scenario_from_manifest
     from .errors import InputError
 
     d = Path(dataset)

@@ -9,7 +9,7 @@ from .errors import InputError
 
 def cmd_compare(args):
     from .compare import METHODS, check_out, compare, write
-    from .scenario import load_scenario
+    from .inputs.scenario import load_scenario
 
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     bad = [m for m in methods if m not in METHODS]

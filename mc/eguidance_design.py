@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .scenario import IGMReference, _with_guidance, igm_reference  # noqa: F401  (the E-guidance API)
+from .inputs.scenario import IGMReference, _with_guidance, igm_reference  # noqa: F401  (the E-guidance API)
 
 #: penalty cost (m/s) of a flight that does not end ``ok``
 FAILED_COST = 1e9

@@ -62,7 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .campaign import Campaign, RecordBuilder, load_campaign, parse_campaign
+from .inputs.campaign import Campaign, RecordBuilder, load_campaign, parse_campaign
 from .errors import InputError
 from . import dataset as ds
 from . import jobs as jobs_mod

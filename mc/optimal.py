@@ -14,7 +14,7 @@ import numpy as np
 
 from core.params import RUN_DTYPE
 
-from .scenario import Scenario, load_scenario
+from .inputs.scenario import Scenario, load_scenario
 
 
 def solve_optimal_reference(scenario, n_intervals=105, step=None, insertion="orbit", tol=1e-10,

@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from . import dataset as ds
-from .campaign import RecordBuilder, load_campaign
+from .inputs.campaign import RecordBuilder, load_campaign
 from .errors import InputError
 
 KIND = "optimal-reach"

@@ -87,7 +87,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .sampling import salib_problem, saltelli_step, stream_key
+from .inputs.sampling import salib_problem, saltelli_step, stream_key
 
 #: the sampling methods of this module
 METHODS = ("sobol-indices", "morris")

@@ -178,7 +178,7 @@ class Dataset:
         flight: :func:`failure_rate` gives no interval for it, :func:`evaluate_requirement` does not judge
         it (``NOT EVALUATED``) and the report leaves the Wilks bounds out.
         """
-        from .sampling import METHODS
+        from .inputs.sampling import METHODS
 
         m = METHODS.get(self.manifest.get("sampling"))
         return m.name if m is not None and m.design else None

@@ -54,7 +54,7 @@ def warm_kernels(in_worker=False, nominal=None):
     """
     from core.params import RUN_DTYPE
     from core.sim import simulate_batch
-    from . import scenario  # noqa: F401
+    from .inputs import scenario  # noqa: F401
     from core import frames
 
     simulate_batch(np.zeros(0, dtype=RUN_DTYPE) if nominal is None else nominal)

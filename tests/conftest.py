@@ -15,7 +15,7 @@ THESIS_CASES = ("thesis-comparison", "thesis-scenario-1", "thesis-scenario-2", "
 
 def scenario_records(name, n=1, **overrides):
     """Run records of a scenario in campaigns/, with record fields overridden (``dt=0.2``)."""
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     recs = load_scenario(CAMPAIGNS / f"{name}.toml").records(n)
     for k, v in overrides.items():

@@ -78,7 +78,7 @@ def _runs(d):
 
 
 def test_members_fly_their_group_with_the_others_at_nominal(family):
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     camp, out = family
     fam = json.loads((out / "budget" / "family.json").read_text())

@@ -30,7 +30,7 @@ if sys.argv[2] == "sub-kernels-first":
     peg._conic(3.986004418e14, 7.0e6, 0.0, 0.0, 0.0, 7.6e3, 10.0, 100.0)
 from core.params import LAWS
 from core.sim import simulate_batch
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 camp = root / "campaigns"
 cases = []
 for law in sorted(LAWS):

@@ -84,7 +84,7 @@ name = "x0"
 path = "release.x_m"
 distribution = { dist = "uniform", half_width = 200.0 }
 """)
-    from mc.campaign import load_campaign
+    from mc.inputs.campaign import load_campaign
     va, sa = load_campaign(a).sample()
     vb, sb = load_campaign(b).sample()
     for c in va:
@@ -128,7 +128,7 @@ distribution = { dist = "uniform", low = 600.0, high = 1550.0 }
     assert main(["rerun", str(d), "--run", "3", "--trajectory", str(traj)]) == 0
     t = pd.read_parquet(traj)
     # the full history: every integrator step up to the run's end
-    step = mc.campaign.scenario_from_manifest(ds.read_manifest(d)).data["simulation"]["step_s"]
+    step = mc.inputs.campaign.scenario_from_manifest(ds.read_manifest(d)).data["simulation"]["step_s"]
     assert (t["run_id"] == 3).all() and len(t) >= df.loc[3, "t_event"] / step
     assert "reproduces the stored row exactly" in capsys.readouterr().out
     assert main(["rerun", str(d), "--run", "16"]) == 2
@@ -278,7 +278,7 @@ def test_correlated_lhs_knowledge_example_campaign(tmp_path):
 
 def test_task_split_never_changes_the_dataset(tmp_path):
     # parts flown as several tasks (any size, one or two jobs) are byte-identical to one task per part
-    from mc.campaign import load_campaign
+    from mc.inputs.campaign import load_campaign
     from mc.engine import plan_tasks
     camp = write_campaign(tmp_path, runs=40, chunk=10)
     c = load_campaign(camp)

@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 
 import mc
-from mc.campaign import parse_campaign
+from mc.inputs.campaign import parse_campaign
 from mc.cli import main
-from mc.sampling import GRID_ORDER, grid_points
+from mc.inputs.sampling import GRID_ORDER, grid_points
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"

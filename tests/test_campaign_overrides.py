@@ -7,7 +7,7 @@ import numpy as np
 
 import mc
 from mc import dataset as ds
-from mc.campaign import load_campaign, scenario_from_manifest
+from mc.inputs.campaign import load_campaign, scenario_from_manifest
 from mc.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +58,7 @@ def test_overrides_reach_the_records_and_the_physics(tmp_path):
     assert plain.scenario.data["guidance"]["law"] == "igm-thesis"
     # the dispersions start from the overridden nominal; the other override values are in every record
     from core.params import LAWS
-    from mc.campaign import RecordBuilder
+    from mc.inputs.campaign import RecordBuilder
     values, seeds = camp.sample()
     cols = [i["column"] for i in camp.inputs()]
     R = RecordBuilder(camp.scenario, camp.inputs())(np.column_stack([values[c] for c in cols]), seeds)

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mc.distributions import make_distribution
+from mc.inputs.distributions import make_distribution
 from mc.errors import InputError
-from mc.sampling import gaussian_copula, run_seeds, uniforms, unit_cube
+from mc.inputs.sampling import gaussian_copula, run_seeds, uniforms, unit_cube
 
 
 def test_uniforms_depend_only_on_seed_name_and_run_id():

@@ -169,7 +169,7 @@ def test_max_accel_is_at_cutoff():
 def _rotating_records(name, n=1):
     import tomllib
 
-    from mc.scenario import Scenario, validate
+    from mc.inputs.scenario import Scenario, validate
 
     data = tomllib.loads((CAMPAIGNS / f"{name}.toml").read_text())
     data["environment"]["earth_rotation"] = True

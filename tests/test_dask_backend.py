@@ -389,7 +389,7 @@ def test_workers_must_see_the_dataset_directory(tmp_path):
 def test_tasks_cover_every_part_once_and_a_written_part_is_not_flown_again(tmp_path):
     import numpy as np
 
-    from mc.campaign import RecordBuilder, load_campaign
+    from mc.inputs.campaign import RecordBuilder, load_campaign
     from mc.dask_support import PartSpec, check_probe, fly_parts, probe_name
 
     for todo, threads in ((list(range(800)), 2), (list(range(40)), 2), ([0, 1, 2, 5, 6, 9], 1), ([], 4)):

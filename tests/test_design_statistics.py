@@ -91,7 +91,7 @@ def test_design_withholds_probability_statements_and_random_gives_them(tmp_path)
 
 
 def test_every_design_method_is_flagged_and_no_random_one():
-    from mc.sampling import METHODS
+    from mc.inputs.sampling import METHODS
 
     for name, m in METHODS.items():
         ds = stats.Dataset(path="x", runs=None, manifest={"sampling": name})

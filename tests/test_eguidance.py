@@ -26,7 +26,7 @@ TABLE_4_4 = {"eps_rx": 2.35, "eps_ry": 2.62, "eps_rz": 0.005, "eps_vx": 0.02, "e
 
 
 def _scenario(path=EG_CASE):
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     return load_scenario(path)
 
@@ -292,7 +292,7 @@ def test_clipping_keeps_the_thrust_in_range_and_costs_accuracy():
 
 def test_scenario_keys_are_validated(tmp_path):
     from mc.errors import InputError
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     text = EG_CASE.read_text()
     bad = {

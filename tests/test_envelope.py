@@ -176,7 +176,7 @@ def test_envelope_one_axis_line_plot_and_three_axes_panels(tmp_path):
 
 
 def test_shipped_envelope_campaigns_validate_and_the_optimum_grids_are_subgrids():
-    from mc.campaign import load_campaign
+    from mc.inputs.campaign import load_campaign
 
     files = sorted((ROOT / "campaigns" / "envelope").glob("*.toml"))
     camps = {f.stem: load_campaign(f) for f in files}

@@ -8,7 +8,7 @@ import pytest
 from core import rng
 from core.params import CUT_MINIMUM, CUT_PREDICTED, LAW_IGM_FLIGHT, LAW_IGM_THESIS, STATUS
 from core.sim import simulate_batch, tau_from_dv
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIGHT = ROOT / "campaigns" / "thesis-mc-nominal-flight.toml"

@@ -2,7 +2,7 @@
 flown, the campaign goes on); a dispersion that puts probability outside a domain is warned about
 at load with that probability (from its cdf), and refused if all of it is outside.
 
-The domains are one table (``mc.scenario.SECTIONS`` holds ``Domain`` objects, which the loader, the
+The domains are one table (``mc.inputs.scenario.SECTIONS`` holds ``Domain`` objects, which the loader, the
 sampled-value check and the load-time warning all use); the references here are plain numpy and
 ``math.erfc``, not that code.
 """
@@ -47,7 +47,7 @@ def test_status_is_new_and_last():
 
 def test_one_domain_table():
     # the loader's check of a key and the sampled-value check are the same object
-    from mc.scenario import SECTIONS, Domain, parameter_domain
+    from mc.inputs.scenario import SECTIONS, Domain, parameter_domain
 
     assert parameter_domain("vehicle.stage[2].mass_flow_kg_s") is SECTIONS["stage"]["mass_flow_kg_s"][3]
     assert parameter_domain("vehicle.stage[1].isp_s", "guidance") is SECTIONS["knowledge_stage"]["isp_s"][3]
@@ -140,7 +140,7 @@ names = ["mdot", "isp"]
 matrix = [[1.0, 0.8], [0.8, 1.0]]
 """
     camp = _campaign(tmp_path, body, runs=200)
-    from mc.campaign import load_campaign
+    from mc.inputs.campaign import load_campaign
 
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
@@ -150,7 +150,7 @@ matrix = [[1.0, 0.8], [0.8, 1.0]]
     assert len(msgs) == 1 and f"{p:.3g}" in msgs[0], msgs
     # the correlated draws: the rows flagged are exactly those with mdot <= 0
     values, seeds = c.sample()
-    from mc.campaign import RecordBuilder
+    from mc.inputs.campaign import RecordBuilder
 
     inputs = c.inputs()
     X = np.column_stack([values[i["column"]] for i in inputs])
@@ -173,7 +173,7 @@ def test_all_probability_outside_is_refused(tmp_path):
 
 def test_no_warning_for_the_shipped_campaigns():
     # the thesis's normal laws reach their domain's edge only 15 sigma or more away
-    from mc.campaign import load_campaign
+    from mc.inputs.campaign import load_campaign
 
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
@@ -183,7 +183,7 @@ def test_no_warning_for_the_shipped_campaigns():
 
 
 def test_non_finite_draw_is_invalid():
-    from mc.scenario import SampleCheck, load_scenario
+    from mc.inputs.scenario import SampleCheck, load_scenario
 
     sc = load_scenario(SCEN)
     chk = SampleCheck(sc, [{"column": "release.velocity_m_s.x", "path": "release.velocity_m_s.x", "target": "truth"},

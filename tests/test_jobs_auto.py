@@ -118,9 +118,9 @@ def test_e_guidance_workers_do_not_fly_the_igm_reference(monkeypatch):
     # the record builder shipped to workers carries the resolved target: "from IGM" is flown once, here
     import pickle
 
-    import mc.scenario as scn
-    from mc.campaign import RecordBuilder
-    from mc.scenario import load_scenario
+    import mc.inputs.scenario as scn
+    from mc.inputs.campaign import RecordBuilder
+    from mc.inputs.scenario import load_scenario
 
     sc = load_scenario(CAMPAIGNS / "thesis-comparison-e-guidance.toml")
     inputs = [{"column": "vehicle.liftoff_mass_kg", "path": "vehicle.liftoff_mass_kg", "target": "truth"}]

@@ -14,7 +14,7 @@ from core import nav
 from core.frames import from_klm, to_klm
 from core.params import LAWS, OUTPUTS
 from core.sim import simulate_batch, simulate_one
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 from bench.nav_convergence import BA, DV0, against_reference, case_errors
 
 ROOT = Path(__file__).resolve().parents[1]

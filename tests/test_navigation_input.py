@@ -7,7 +7,7 @@ import pytest
 
 from core import nav
 from mc.cli import main
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
@@ -165,7 +165,7 @@ def test_bad_campaign_one_line_exit_2_nothing_created(tmp_path, capsys, case, co
 
 
 def test_groups_of_a_campaign():
-    from mc.campaign import budget_groups, parse_campaign
+    from mc.inputs.campaign import budget_groups, parse_campaign
 
     c = parse_campaign(GOOD, "good.toml")
     ins = ["ins:" + k for k in ("alignment_tilt_mrad", "alignment_heading_mrad", "gyro_bias_deg_h",
@@ -191,7 +191,7 @@ def test_groups_of_a_campaign():
 
 
 def test_units_of_navigation_paths():
-    from mc.campaign import unit_of
+    from mc.inputs.campaign import unit_of
 
     assert unit_of("navigation.fixed.accel_bias_micro_g.x") == "micro-g"
     assert unit_of("navigation.fixed.accel_misalignment_mrad.zy") == "mrad"

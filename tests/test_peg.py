@@ -93,7 +93,7 @@ def test_short_time_to_go_and_hold(upd, hold):
 def _vehicle(kind):
     import tomllib
 
-    from mc.scenario import Scenario, validate
+    from mc.inputs.scenario import Scenario, validate
 
     f = CAMPAIGNS / "thesis-comparison-peg.toml"
     d = tomllib.loads(f.read_text())

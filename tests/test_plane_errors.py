@@ -5,7 +5,7 @@ import numpy as np
 
 from core.frames import axes_eci
 from core.sim import simulate_batch
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 from conftest import CAMPAIGNS
 
 

@@ -29,7 +29,7 @@ levels = [0.0, 100.0]    # the Table 4.1 case and the same release 100 m downran
 
 
 def _rec():
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     return load_scenario(COMPARISON).records(1)[0]
 

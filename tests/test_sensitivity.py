@@ -18,7 +18,7 @@ import pytest
 from core.params import OUT_DTYPE, OUTPUTS, STATUS, STATUS_MISSED
 from mc import dataset as dsm
 from mc import stats
-from mc.campaign import parse_campaign
+from mc.inputs.campaign import parse_campaign
 from mc.engine import write_part
 from mc.errors import InputError
 

@@ -328,7 +328,7 @@ def test_reach_beyond_the_angle_form(flight):
 # ---------------------------------------------------------------- scenario key
 def test_scenario_steering_key(tmp_path, capsys):
     from mc.cli import main
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     sc = load_scenario(CAMPAIGNS / "thesis-comparison.toml")
     assert sc.data["guidance"]["steering"] == "linear-angle"

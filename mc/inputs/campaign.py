@@ -113,7 +113,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .sampling import GRID_ORDER, METHODS, design_seeds, gaussian_copula, unit_cube
 from .scenario import OVERRIDE_SEGMENT, apply_overrides  # noqa: F401  (apply_overrides: re-exported)
 

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import InputError
+from ..errors import InputError
 
 _NUM = (int, float)
 

@@ -67,7 +67,7 @@ import numpy as np
 from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, PEG_DOWNRANGES, RUN_DTYPE, STEERINGS
 
 from . import navigation
-from .errors import InputError
+from ..errors import InputError
 
 SCHEMA_VERSION = 1
 EARTH_OMEGA = 7.2921159e-5  # rad/s
@@ -926,7 +926,7 @@ def igm_reference(scenario):
     """
     from core.sim import simulate_batch
 
-    from .single import outputs_dict
+    from ..single import outputs_dict
 
     d = copy.deepcopy(scenario.data)
     d["guidance"]["e_guidance"] = None

@@ -44,7 +44,7 @@ import re
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 MODELS = ("perfect", "ins")
 G_STD = 9.80665  # m/s^2: the g of micro-g

@@ -65,7 +65,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 _M64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
