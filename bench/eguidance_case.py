@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 from core.sim import simulate_batch  # noqa: E402
 from mc.eguidance_design import design_e_guidance, e_guidance_scenario, fly  # noqa: E402
 from mc.inputs.scenario import load_scenario  # noqa: E402
-from mc.single import outputs_dict  # noqa: E402
+from mc.dataset import outputs_dict  # noqa: E402
 
 TABLE_4_3 = (352.56, -4.02, 0.117)
 XYZ = ("eps_rx", "eps_ry", "eps_rz", "eps_vx", "eps_vy", "eps_vz")

@@ -223,7 +223,7 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
             results.append((name, res))
             if name == "all" and not fam_path.is_file():
                 (out / SUBDIR).mkdir(exist_ok=True)
-                ds._atomic(fam_path, lambda p: Path(p).write_text(json.dumps(_family(camp, mem, outputs), indent=1)))
+                ds.atomic_write(fam_path, lambda p: Path(p).write_text(json.dumps(_family(camp, mem, outputs), indent=1)))
             if echo is not None:
                 echo(f"{name:>14}: {res.summary()}")
     finally:
@@ -304,8 +304,8 @@ def write_table(df, out):
     from . import dataset as ds
 
     base = Path(out) / SUBDIR / TABLE
-    ds._atomic(base.with_suffix(".csv"), lambda p: df.to_csv(p, index=False))
-    ds._atomic(base.with_suffix(".parquet"), lambda p: df.to_parquet(p, index=False))
+    ds.atomic_write(base.with_suffix(".csv"), lambda p: df.to_csv(p, index=False))
+    ds.atomic_write(base.with_suffix(".parquet"), lambda p: df.to_parquet(p, index=False))
 
 
 def read_table(dataset):

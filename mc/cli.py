@@ -23,7 +23,7 @@ PLUGINS = ("mc.cli_campaign", "mc.cli_report", "mc.cli_compare", "mc.reach", "mc
 
 
 def _fmt_outputs(name, row):
-    """Readable summary of one run's outputs (a dict of :func:`mc.single.outputs_dict`), for any status.
+    """Readable summary of one run's outputs (a dict of :func:`mc.dataset.outputs_dict`), for any status.
 
     A value that is not finite (``None`` in the dict: no cut-off, a hyperbolic
     apogee, a run that was not flown) prints as ``-``.
@@ -103,7 +103,8 @@ def _thrust_lines(d):
 
 def cmd_simulate(args):
     from .inputs.scenario import load_scenario
-    from .single import outputs_dict, simulate_scenario, write_trajectory
+    from .dataset import outputs_dict, write_trajectory
+    from .single import simulate_scenario
 
     sc = load_scenario(args.file)
     if args.trajectory:

@@ -127,10 +127,9 @@ def rerun(dataset, run_id, trajectory=False):
     rec = build(X, np.array([row["seed"]], dtype=np.int64))
     invalid = build.invalid(X)  # the engine's check: an impossible input is not flown
     if invalid:
-        from .engine import _failed_out
         from core.params import STATUS_INVALID
 
-        out = _failed_out(1, STATUS_INVALID)[0]
+        out = ds.failed_rows(1, STATUS_INVALID)[0]
         trajectory = False
     else:
         out = simulate_batch(rec)[0]  # the engine's code path: one batch call
@@ -160,7 +159,7 @@ def rerun(dataset, run_id, trajectory=False):
 
 def cmd_rerun(args):
     from .cli import _check_writable
-    from .single import outputs_dict, write_trajectory
+    from .dataset import outputs_dict, write_trajectory
 
     if args.trajectory:
         _check_writable(args.trajectory)

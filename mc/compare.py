@@ -112,7 +112,7 @@ def _fly(scenario):
     """Fly a scenario's nominal with a time history at every step; (outputs dict, traj, rec, out)."""
     from core.sim import simulate_one
 
-    from .single import outputs_dict
+    from .dataset import outputs_dict
 
     rec = scenario.records(1)
     rec["rec_every"] = 1

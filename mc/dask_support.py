@@ -214,10 +214,8 @@ def _prepare(spec, k, X, seeds):
     by construction (rename), so it is read back, not flown again.
     """
     from . import dataset as ds
-    from .worker import _chunk_counts
-
     if ds.part_path(spec.out, k).is_file():
-        return "written", _chunk_counts(spec.out, k)
+        return "written", ds.part_status_counts(spec.out, k)
     try:
         return "fly", (spec.build(X, seeds), spec.build.invalid(X))
     except Exception:
@@ -238,7 +236,8 @@ def fly_parts(spec, parts, traj_every):
     ``(k, status counts, runs, failed runs, kernel s, write s, (worker, start, end))``
     (``time.time`` stamps: hosts share no monotonic clock).
     """
-    from .worker import _failed_out, simulate_chunk, status_counts, write_part
+    from . import dataset as ds
+    from .worker import simulate_chunk, write_part
 
     if (spec.out, spec.token) not in _SEEN:  # a worker that joined after the client's check
         why = check_probe(spec.out, spec.token)
@@ -274,8 +273,8 @@ def fly_parts(spec, parts, traj_every):
                 if what == "fly":
                     _, out, errors, kt, trajs = simulate_chunk(k, got[0], rows, traj_every, got[1])
                 else:  # the records could not be built: every run of the part is an exception row
-                    out, errors, kt, trajs = _failed_out(n), {j: got for j in range(n)}, 0.0, []
-                res = [k, status_counts(out["status"]), n, int(np.count_nonzero(out["status"] != 0)), kt, 0.0,
+                    out, errors, kt, trajs = ds.failed_rows(n), {j: got for j in range(n)}, 0.0, []
+                res = [k, ds.status_counts(out["status"]), n, int(np.count_nonzero(out["status"] != 0)), kt, 0.0,
                        (me, t0, None)]
             results.append(res)
             nxt = _prepare(spec, parts[i + 1][0], parts[i + 1][2], parts[i + 1][3]) if i + 1 < len(parts) else None

@@ -1,4 +1,8 @@
-"""The campaign dataset on disk: schema, atomic part files, manifest, reading.
+"""The campaign dataset on disk: the one reader and writer of datasets.
+
+Schema, atomic part files, manifest, samples, time histories, reading; and what a run's output row
+means as data (its status name, the reason in words, its outputs as a dict: :func:`outputs_dict`).
+Every other module reads and writes datasets through this one.
 
 Layout of a dataset directory ``DIR``::
 
@@ -31,6 +35,12 @@ as one table, one row per run, columns in this order (the schema is
   left in the stage burning at the end (``propellant_margin``, kg) and its
   delta-v at that stage's exhaust velocity (``dv_margin``, m/s).
 
+Reading (:func:`load_dataset`) takes the finished part files and nothing else in ``runs/``.  A
+directory with no part is not a dataset of 0 runs: unless its manifest plans no run at all
+(``n_runs = 0``) it is refused (:class:`mc.errors.InputError`: a campaign whose first part is
+not written yet, or not a dataset); a dataset with some parts missing (interrupted, running)
+reads as the runs of its finished parts, and its manifest says it is incomplete.
+
 Every file is written to a temporary name in the same directory and renamed
 into place (``os.replace``), so a part file either exists complete or not at
 all; an interrupted campaign keeps every finished chunk.  The temporary name
@@ -39,7 +49,9 @@ shared directory never write the same temporary file.
 """
 from __future__ import annotations
 
+import datetime as _dt
 import json
+import math
 import os
 import re
 import uuid
@@ -47,7 +59,9 @@ from pathlib import Path
 
 import numpy as np
 
-from core.params import OUTPUTS, STATUS, TRAJ_COLUMNS
+from core.params import OUT_DTYPE, OUTPUTS, STATUS, STATUS_ERROR, TRAJ_COLUMNS
+
+from .errors import InputError
 
 DATASET_VERSION = 1
 MANIFEST = "manifest.json"
@@ -64,6 +78,112 @@ HEAD = [
     ("reason", "string", "-", "why the run ended when it is not ok (traceback text for exceptions)"),
     ("status_code", "int32", "-", "numeric status code (core.params.STATUS)"),
 ]
+
+
+# ---- a run's output row: its status name, its reason in words, its outputs as a dict ---------------
+_REASON_FMT = {
+    1: "guidance did not converge at t = {t:.2f} s after {it} iterations",
+    2: "last stage ran out of propellant at t = {t:.2f} s before cut-off",
+    3: "vehicle fell below the ground at t = {t:.2f} s",
+    4: "state became non-finite at t = {t:.2f} s",
+    5: "time limit reached at t = {t:.2f} s without cut-off",
+    7: ("cut off at t = {t:.2f} s on an orbit whose perigee is {p:.1f} km"
+        " (below the scenario's floor): orbit not reached"),
+    8: ("E guidance: its matrix F (eqs 3.27-3.30) was singular or non-finite at t = {t:.2f} s"
+        " (y1 changes sign, or no burn time is left before the final time)"),
+}
+
+
+def reason(row):
+    """A sentence saying why a run ended (from its output row, ``core.params.OUT_DTYPE``); "" for ``ok``."""
+    code = int(row["status"])
+    if code == 0:
+        return ""
+    fmt = _REASON_FMT.get(code)
+    if fmt is None:
+        return STATUS.get(code, "unknown")
+    return fmt.format(t=float(row["t_event"]), it=int(row["iter_last"]) if code == 1 else 0,
+                      p=float(row["perigee_alt"]) / 1e3)
+
+
+def reasons(out):
+    """:func:`reason` of every row of an output array (the same strings; columns read once): the
+    ``reason`` column of the runs table."""
+    codes = out["status"].tolist()
+    if not any(codes):
+        return [""] * len(codes)
+    t = out["t_event"].tolist()
+    it = out["iter_last"].tolist()
+    per = (out["perigee_alt"] / 1e3).tolist()
+    res = []
+    for c, ti, ii, pi in zip(codes, t, it, per):
+        if c == 0:
+            res.append("")
+        elif c in _REASON_FMT:
+            res.append(_REASON_FMT[c].format(t=ti, it=int(ii), p=pi))
+        else:
+            res.append(STATUS.get(c, "unknown"))
+    return res
+
+
+def outputs_dict(row):
+    """One output row as a plain dict: stable keys, SI units (see :data:`core.params.OUTPUTS`).
+
+    ``status`` is the status name, with ``status_code`` and ``reason`` (:func:`reason`); a value
+    that is not finite is ``None``; the counters (``n_updates``, ``iter_max``, ``iter_last``,
+    ``cutoff_iter``, ``n_steps``) are ints.
+    """
+    d = {}
+    for name, _, _ in OUTPUTS:
+        v = row[name]
+        if name == "status":
+            d["status"] = STATUS[int(v)]
+            d["status_code"] = int(v)
+            d["reason"] = reason(row)
+        else:
+            v = float(v)
+            d[name] = v if math.isfinite(v) else None
+    for k in ("n_updates", "iter_max", "iter_last", "cutoff_iter", "n_steps"):
+        if d[k] is not None:
+            d[k] = int(d[k])
+    return d
+
+
+def failed_rows(n, status=None):
+    """Output rows of ``n`` runs that produced no outputs: every value NaN, ``status`` (default ``exception``)."""
+    out = np.zeros(n, dtype=OUT_DTYPE)
+    for name in OUT_DTYPE.names:
+        if name != "status":
+            out[name] = np.nan
+    out["status"] = STATUS_ERROR if status is None else status
+    return out
+
+
+def status_counts(codes):
+    """``{status code: runs}`` of an array of status codes (what the engine keeps of a part)."""
+    c, n = np.unique(np.asarray(codes, dtype=np.int64), return_counts=True)
+    return {int(a): int(b) for a, b in zip(c, n)}
+
+
+def status_totals(counts_by_part):
+    """``{status name: runs}`` (every name of ``core.params.STATUS``) summed over ``{part: {code: runs}}``."""
+    tot = {}
+    for cnt in counts_by_part.values():
+        for c, n in cnt.items():
+            tot[c] = tot.get(c, 0) + n
+    return {s: int(tot.get(c, 0)) for c, s in STATUS.items()}
+
+
+def manifest_outputs():
+    """The manifest's ``outputs`` and ``status_names`` entries: every output's name, unit and description,
+    and the status names by code (``core.params.OUTPUTS``, ``STATUS``)."""
+    return {"outputs": [{"name": n, "unit": u, "description": d} for n, u, d in OUTPUTS],
+            "status_names": {str(c): s for c, s in STATUS.items()}}
+
+
+def now():
+    """The time now as the manifest writes it (local ISO 8601 with its UTC offset, to the second)."""
+    return _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds")
 
 
 def _field(name, typ, unit, desc):
@@ -103,6 +223,26 @@ def samples_schema(inputs):
     s = runs_schema(inputs)
     keep = ["run_id"] + [i["column"] for i in inputs] + ["seed"]
     return pa.schema([s.field(n) for n in keep], metadata=s.metadata)
+
+
+def samples_table(inputs, values, seeds):
+    """The ``samples.parquet`` table: ``run_id`` (0 .. n - 1), one float64 column per sampled input, ``seed``."""
+    import pyarrow as pa
+
+    n = len(seeds)
+    cols = [num_array(np.arange(n, dtype=np.int64), np.int64)]
+    cols += [num_array(values[i["column"]]) for i in inputs]
+    cols.append(num_array(seeds, np.int64))
+    return pa.Table.from_arrays(cols, schema=samples_schema(inputs))
+
+
+def read_samples(d, inputs):
+    """``(values, seeds)`` of ``DIR/samples.parquet``: column -> float64 array, and the int64 seeds."""
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(Path(d) / SAMPLES)
+    values = {i["column"]: t.column(i["column"]).to_numpy() for i in inputs}
+    return values, t.column("seed").to_numpy()
 
 
 def num_array(x, dtype=np.float64):
@@ -170,7 +310,8 @@ def _tmp(path):
     return path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:12]}")
 
 
-def _atomic(path, write):
+def atomic_write(path, write):
+    """Write ``path`` atomically: ``write(temporary path)`` beside it, then a rename (a file exists complete or not at all)."""
     path = Path(path)
     tmp = _tmp(path)
     try:
@@ -190,7 +331,7 @@ def write_table(table, path):
     """Write a pyarrow table to Parquet atomically (temporary file in the same directory, rename)."""
     import pyarrow.parquet as pq
 
-    _atomic(path, lambda t: pq.write_table(table, t, **PARQUET_OPTIONS))
+    atomic_write(path, lambda t: pq.write_table(table, t, **PARQUET_OPTIONS))
 
 
 class PartWriter:
@@ -231,6 +372,14 @@ def part_path(d, k):
     return Path(d) / RUNS / f"part-{k:05d}.parquet"
 
 
+def part_status_counts(d, k):
+    """``{status code: runs}`` of part ``k`` of dataset ``d``, read back from its file."""
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(part_path(d, k), columns=["status_code"])
+    return status_counts(t.column(0).combine_chunks().to_numpy(zero_copy_only=False))
+
+
 def done_chunks(d):
     """Chunk numbers whose part file exists (complete by construction: parts appear by rename)."""
     p = Path(d) / RUNS
@@ -263,7 +412,7 @@ def remove_temporaries(d):
 def write_manifest(d, man):
     """Write ``manifest.json`` atomically."""
     text = json.dumps(man, indent=1, allow_nan=False, default=_json_default)
-    _atomic(Path(d) / MANIFEST, lambda t: Path(t).write_text(text + "\n"))
+    atomic_write(Path(d) / MANIFEST, lambda t: Path(t).write_text(text + "\n"))
 
 
 def _json_default(o):
@@ -276,37 +425,103 @@ def read_manifest(d):
     return json.loads((Path(d) / MANIFEST).read_text())
 
 
-def write_trajectory(d, run_id, traj):
-    """Write one run's time history to ``DIR/trajectories/run_id=N/part-0.parquet`` atomically."""
+def trajectory_path(d, run_id):
+    """Where a dataset ``d`` stores run ``run_id``'s time history: ``DIR/trajectories/run_id=N/part-0.parquet``."""
+    return Path(d) / TRAJ / f"run_id={int(run_id)}" / "part-0.parquet"
+
+
+def trajectory_table(traj, run_id=None):
+    """A pyarrow table of one time history: the columns of ``core.params.TRAJ_COLUMNS`` (float64, each
+    field's unit in its metadata).
+
+    With ``run_id`` (a standalone file: ``mc simulate --trajectory``, ``mc rerun --trajectory``) an
+    int64 ``run_id`` column comes first and the units are also in the schema metadata (``unit.t``,
+    ``unit.x``, ...); without it (a dataset's ``trajectories/run_id=N/``, whose directory names the
+    run) the table is the time history alone.
+    """
     import pyarrow as pa
 
-    p = Path(d) / TRAJ / f"run_id={int(run_id)}"
-    p.mkdir(parents=True, exist_ok=True)
     fields = [pa.field(n, pa.float64(), nullable=False, metadata={"unit": u}) for n, u in TRAJ_COLUMNS]
-    table = pa.Table.from_arrays([num_array(traj[:, j]) for j in range(len(fields))],
-                                 schema=pa.schema(fields))
-    write_table(table, p / "part-0.parquet")
+    cols = [num_array(traj[:, j]) for j in range(len(fields))]
+    if run_id is None:
+        return pa.Table.from_arrays(cols, schema=pa.schema(fields))
+    fields.insert(0, pa.field("run_id", pa.int64(), nullable=False, metadata={"unit": "-"}))
+    cols.insert(0, num_array(np.full(traj.shape[0], int(run_id), dtype=np.int64), np.int64))
+    return pa.Table.from_arrays(cols, schema=pa.schema(fields, metadata={f"unit.{n}": u for n, u in TRAJ_COLUMNS}))
+
+
+def write_trajectory(traj, path, run_id=None):
+    """Write one run's time history to the Parquet file ``path`` atomically (the one writer of time histories).
+
+    Parameters
+    ----------
+    traj : ndarray (n, len(TRAJ_COLUMNS))
+        The time history (:func:`core.sim.simulate_one` with ``trajectory=True``).
+    path : path
+        The file; its directory is created if missing.  A dataset's: :func:`trajectory_path`.
+    run_id : int, optional
+        Given for a standalone file (see :func:`trajectory_table`).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_table(trajectory_table(traj, run_id), path)
+
+
+def part_files(d):
+    """The finished part files of dataset ``d`` (``runs/part-NNNNN.parquet``), in part order."""
+    p = Path(d) / RUNS
+    if not p.is_dir():
+        return []
+    parts = [(int(m.group(1)), f) for f in p.iterdir() if (m := _PART_RE.match(f.name))]
+    return [f for _, f in sorted(parts)]
 
 
 def load_dataset(d, columns=None):
     """Read a campaign dataset's runs table as one :class:`pandas.DataFrame`, sorted by ``run_id``.
+
+    The one reader of runs tables (the statistics, the report and the notebook read through it).
+    It reads the finished part files (``runs/part-NNNNN.parquet``, nothing else in ``runs/``): an
+    interrupted or running campaign gives the runs of its finished parts (the manifest's
+    ``complete`` and ``n_runs`` say how many are missing; the report says so too).
 
     Parameters
     ----------
     d : path of the dataset directory (``--out DIR``)
     columns : list of str, optional
         Read only these columns.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run.  A dataset of no run at all (its manifest plans ``n_runs = 0``) gives an
+        empty table with the columns of its schema.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``d`` is not a directory.
+    mc.errors.InputError
+        ``d`` holds no finished part: not a dataset (no ``manifest.json``, no ``runs/``), or a
+        campaign whose first part is not written yet (its manifest plans runs): an empty ``runs/``
+        is not a dataset of 0 runs.
     """
-    import pandas as pd
     import pyarrow.parquet as pq
 
-    p = Path(d) / RUNS
-    if not p.is_dir():
-        raise FileNotFoundError(f"{str(d)!r} holds no campaign dataset (no {RUNS}/ directory)")
-    parts = sorted(p.glob("part-*.parquet"))
+    d = Path(d)
+    if not d.is_dir():
+        raise FileNotFoundError(f"dataset directory {str(d)!r} does not exist")
+    parts = part_files(d)
     if not parts:
-        return runs_schema(read_manifest(d)["inputs"]).empty_table().to_pandas()
-    df = pq.ParquetDataset(parts).read(columns=columns).to_pandas() if columns else pd.read_parquet(p)
+        man = read_manifest(d) if (d / MANIFEST).is_file() else None
+        if man is None:
+            raise InputError(str(d), "", f"holds no campaign dataset (no {MANIFEST}, no {RUNS}/part-*.parquet)")
+        if man.get("n_runs") != 0:
+            raise InputError(str(d), "", f"no run is written yet: {RUNS}/ holds no part of the "
+                                         f"{man.get('n_runs')} runs planned (an interrupted or running campaign: "
+                                         "the same command with --resume finishes it)")
+        t = runs_schema(man.get("inputs") or []).empty_table()
+        return (t.select(columns) if columns else t).to_pandas()
+    df = pq.ParquetDataset(parts).read(columns=columns, use_pandas_metadata=True).to_pandas()
     if "run_id" in df:
         df = df.sort_values("run_id", kind="stable").reset_index(drop=True)
     return df

@@ -67,7 +67,7 @@ class EGuidanceDesign:
     message : str
         The optimiser's message.
     outputs : dict
-        The designed flight's outputs (:func:`mc.single.outputs_dict`), with
+        The designed flight's outputs (:func:`mc.dataset.outputs_dict`), with
         the real propellant loads.
     """
 
@@ -274,7 +274,7 @@ def design_e_guidance(scenario, start=None, time_of_flight=None, range_angle=Non
 
     from core.sim import simulate_batch, simulate_one
 
-    from .single import outputs_dict
+    from .dataset import outputs_dict
 
     if constrain not in ("none", "loads", "engine"):
         raise ValueError(f"constrain must be 'none', 'loads' or 'engine', got {constrain!r}")

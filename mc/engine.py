@@ -52,7 +52,6 @@ written by a helper thread of the parent as soon as a part's tasks are back.
 from __future__ import annotations
 
 import contextlib
-import datetime as _dt
 import os
 import sys
 import time
@@ -66,8 +65,7 @@ from .inputs.campaign import Campaign, RecordBuilder, load_campaign, parse_campa
 from .errors import InputError
 from . import dataset as ds
 from . import jobs as jobs_mod
-from .worker import (_chunk_counts, _failed_out, compiled_here, simulate_chunk, simulate_task,  # noqa: F401
-                     status_counts, versions, warm_kernels, write_part)
+from .worker import compiled_here, simulate_chunk, simulate_task, versions, warm_kernels, write_part
 
 
 class CampaignInterrupted(RuntimeError):
@@ -103,10 +101,6 @@ class CampaignResult:
 
     def __str__(self):
         return self.summary()
-
-
-def _now():
-    return _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds")
 
 
 class Balance:
@@ -248,34 +242,6 @@ def check_out_dir(out, camp, resume):
     if not os.access(p, os.W_OK | os.X_OK):
         raise InputError("command line", key, f"cannot create {str(out)!r}: {str(p)!r} is not writable")
     return "new"
-
-
-def _samples_table(camp, values, seeds):
-    import pyarrow as pa
-
-    inputs = camp.inputs()
-    cols = [ds.num_array(np.arange(camp.runs, dtype=np.int64), np.int64)]
-    cols += [ds.num_array(values[i["column"]]) for i in inputs]
-    cols.append(ds.num_array(seeds, np.int64))
-    return pa.Table.from_arrays(cols, schema=ds.samples_schema(inputs))
-
-
-def _read_samples(out, camp):
-    import pyarrow.parquet as pq
-
-    t = pq.read_table(Path(out) / ds.SAMPLES)
-    values = {i["column"]: t.column(i["column"]).to_numpy() for i in camp.inputs()}
-    return values, t.column("seed").to_numpy()
-
-
-def _count(counts_by_chunk):
-    from core.params import STATUS
-
-    tot = {}
-    for cnt in counts_by_chunk.values():
-        for c, n in cnt.items():
-            tot[c] = tot.get(c, 0) + n
-    return {s: int(tot.get(c, 0)) for c, s in STATUS.items()}
 
 
 def _progress(total, initial, quiet):
@@ -500,17 +466,15 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
     # --- everything drawn up front ------------------------------------------------------------
     t0 = time.perf_counter()
     if mode == "resume" and (out / ds.SAMPLES).is_file():
-        values, seeds = _read_samples(out, camp)
+        values, seeds = ds.read_samples(out, camp.inputs())
         fresh = False
     else:
         values, seeds = camp.sample()
         fresh = True
     t_sample = time.perf_counter() - t0
-    from core.params import OUTPUTS, STATUS
     from core.sim import simulate_batch
-    from .single import outputs_dict
 
-    nominal = outputs_dict(simulate_batch(camp.scenario.records(1))[0])
+    nominal = ds.outputs_dict(simulate_batch(camp.scenario.records(1))[0])
 
     inputs = camp.inputs()
     import pyarrow.parquet  # noqa: F401  (a fixed cost, paid before the timed fan-out)
@@ -526,19 +490,17 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
     (out / ds.RUNS).mkdir(parents=True, exist_ok=True)
     if mode == "resume":
         man = ds.read_manifest(out)
-        man.setdefault("resumed", []).append(_now())
+        man.setdefault("resumed", []).append(ds.now())
         man["finished"] = None
         man["complete"] = False
         ds.remove_temporaries(out)
     else:
-        man = {"dataset_version": ds.DATASET_VERSION, **camp.manifest_fields(),
-               "outputs": [{"name": n, "unit": u, "description": d} for n, u, d in OUTPUTS],
-               "status_names": {str(c): s for c, s in STATUS.items()},
-               "nominal": nominal, "versions": versions(), "started": _now(), "finished": None,
+        man = {"dataset_version": ds.DATASET_VERSION, **camp.manifest_fields(), **ds.manifest_outputs(),
+               "nominal": nominal, "versions": versions(), "started": ds.now(), "finished": None,
                "resumed": [], "status_counts": {}, "complete": False, "timing": {}}
     ds.write_manifest(out, man)
     if fresh:
-        ds.write_table(_samples_table(camp, values, seeds), out / ds.SAMPLES)
+        ds.write_table(ds.samples_table(camp.inputs(), values, seeds), out / ds.SAMPLES)
     # the inputs are held once, as one (runs, columns) matrix; the per-column arrays are released
     cols = [i["column"] for i in inputs]
     X = np.column_stack([values[c] for c in cols]) if cols else np.zeros((camp.runs, 0))
@@ -624,8 +586,8 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
     finished = (ds.done_chunks(out) | set(counts)) & set(range(camp.n_chunks))
     for k in finished:
         if k not in counts:
-            counts[k] = _chunk_counts(out, k)
-    total = _count(counts)
+            counts[k] = ds.part_status_counts(out, k)
+    total = ds.status_totals(counts)
     complete = len(finished) == camp.n_chunks
     timing = {"total_s": time.perf_counter() - t_begin, "parse_s": t_parse, "sample_s": t_sample, "warm_s": t_warm,
               "worker_wait_s": t_wait, "fanout_s": t_fan, "kernel_s": stats["kernel_s"], "write_s": stats["write_s"],
@@ -635,7 +597,7 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
               "peak_rss_parent_mb": _peak_rss_mb()}
     man["status_counts"] = total
     man["complete"] = complete
-    man["finished"] = _now() if complete else None
+    man["finished"] = ds.now() if complete else None
     man["timing"] = timing
     ds.write_manifest(out, man)
     return CampaignResult(out, camp.name, camp.runs, total, complete, len(todo), reused, timing)
@@ -715,7 +677,7 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
         outk = got[0][1] if len(got) == 1 else np.concatenate([g[1] for g in got])
         errk = {g[0] - base + i: tb for g in got for i, tb in g[2].items()}
         trk = [(g[0] - base + i, tr) for g in got for i, tr in g[3]]
-        counts[k] = status_counts(outk["status"])
+        counts[k] = ds.status_counts(outk["status"])
         return k, outk, errk, trk
 
     def build_or_fail(t):
@@ -774,7 +736,7 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
                     ts = time.perf_counter()
                     if recs is None:
                         n = hi - lo
-                        res = (k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [])
+                        res = (k, lo, ds.failed_rows(n), {i: tb for i in range(n)}, 0.0, [])
                     else:
                         res = (k, lo) + simulate_chunk(k, recs, rows, traj_every, build.invalid(X[lo:hi]))[1:]
                     job = handle(res + ((os.getpid(), ts, time.perf_counter()),))

@@ -68,10 +68,7 @@ def _outputs_record(rec, res):
     """One OUT_DTYPE row from an optimal solution (NaN where the optimum has no such output)."""
     from core.params import OUT_DTYPE, STATUS_DEPLETED, STATUS_NOT_CONVERGED, STATUS_OK
 
-    out = np.zeros(1, dtype=OUT_DTYPE)
-    for n in OUT_DTYPE.names:
-        if n != "status":
-            out[n] = np.nan
+    out = ds.failed_rows(1)
     last = int(rec["n_stages"]) - 1
     loaded = float(rec["st_prop"][last])
     mdot = float(rec["st_mdot"][last])
@@ -107,20 +104,13 @@ def _outputs_record(rec, res):
 
 def solve_point(rec, n_intervals=N_INTERVALS, max_iter=MAX_ITER):
     """Solve the optimum of one run record; ``(OUT_DTYPE row, reason, solver info dict)``."""
-    from core.params import OUT_DTYPE, STATUS_ERROR
-
     from .optimal import solve_optimal_reference
 
     t0 = time.perf_counter()
     try:
         res = solve_optimal_reference(rec.reshape(1), n_intervals=n_intervals, max_iter=max_iter)
-    except Exception:  # a failed point is a recorded row, not a dead study
-        out = np.zeros(1, dtype=OUT_DTYPE)
-        for n in OUT_DTYPE.names:
-            if n != "status":
-                out[n] = np.nan
-        out["status"] = STATUS_ERROR
-        return out, traceback.format_exc(limit=6).strip(), {"ipopt_status": "exception",
+    except Exception:  # a failed point is a row of its own, not a dead study
+        return ds.failed_rows(1), traceback.format_exc(limit=6).strip(), {"ipopt_status": "exception",
                                                             "wall_s": time.perf_counter() - t0}
     out, reason = _outputs_record(rec, res)
     rp = getattr(res, "replay", None)
@@ -179,9 +169,7 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
     -------
     dict : ``{status: points}`` of the whole dataset.
     """
-    from core.params import OUTPUTS, STATUS
-
-    from .engine import _chunk_counts, _count, _now, _samples_table, versions
+    from .worker import versions
 
     camp = campaign if hasattr(campaign, "sample") else load_campaign(campaign)
     if camp.sampling != "grid":
@@ -201,7 +189,7 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
     (out / ds.RUNS).mkdir(parents=True, exist_ok=True)
     if mode == "resume":
         man = ds.read_manifest(out)
-        man.setdefault("resumed", []).append(_now())
+        man.setdefault("resumed", []).append(ds.now())
         man["complete"], man["finished"] = False, None
         ds.remove_temporaries(out)
     else:
@@ -209,12 +197,11 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
                "guidance_law": "optimum", "chunk_size": 1,
                "optimal": {"n_intervals": n_intervals, "max_iter": max_iter, "insertion": "orbit",
                            "solver": "CasADi + Ipopt"},
-               "outputs": [{"name": n, "unit": u, "description": d} for n, u, d in OUTPUTS],
-               "status_names": {str(c): s for c, s in STATUS.items()},
-               "nominal": {}, "versions": versions(), "started": _now(), "finished": None, "resumed": [],
+               **ds.manifest_outputs(),
+               "nominal": {}, "versions": versions(), "started": ds.now(), "finished": None, "resumed": [],
                "status_counts": {}, "complete": False}
         ds.write_manifest(out, man)
-        ds.write_table(_samples_table(camp, values, seeds), out / ds.SAMPLES)
+        ds.write_table(ds.samples_table(inputs, values, seeds), out / ds.SAMPLES)
     info_dir = out / "optimal"
     info_dir.mkdir(exist_ok=True)
     todo = [k for k in range(camp.runs) if k not in ds.done_chunks(out)]
@@ -247,8 +234,8 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
             done += 1
             if progress:
                 progress(done, camp.runs)
-    man["status_counts"] = _count({k: _chunk_counts(out, k) for k in range(camp.runs)})
-    man["complete"], man["finished"] = True, _now()
+    man["status_counts"] = ds.status_totals({k: ds.part_status_counts(out, k) for k in range(camp.runs)})
+    man["complete"], man["finished"] = True, ds.now()
     ds.write_manifest(out, man)
     _combine_info(out)
     return man["status_counts"]

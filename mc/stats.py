@@ -43,7 +43,6 @@ bounds.
 from __future__ import annotations
 
 import functools
-import json
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -52,6 +51,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from scipy import special as _sp
+
+from .dataset import MANIFEST, load_dataset, read_manifest
 
 # scipy.special, not scipy.stats: the same functions (binomial CDF, inverse regularized incomplete beta,
 # Student t quantile) without scipy.stats' import (about 1 s on the shared machine: every report pays it).
@@ -91,44 +92,6 @@ def _output_units():
 
 
 # ----------------------------------------------------------------------------- reading
-
-
-def read_dataset(path):
-    """Read a dataset directory.
-
-    Returns
-    -------
-    (pandas.DataFrame, dict)
-        All runs (every part file, sorted by ``run_id``) and the manifest.  A
-        directory with no ``runs/`` parts gives an empty table with the meta
-        columns; a missing ``manifest.json`` gives ``{}``.
-
-    Raises
-    ------
-    FileNotFoundError
-        If ``path`` is not a directory.
-    """
-    path = Path(path)
-    if not path.is_dir():
-        raise FileNotFoundError(f"dataset directory {str(path)!r} does not exist")
-    mpath = path / "manifest.json"
-    manifest = json.loads(mpath.read_text()) if mpath.is_file() else {}
-    runs = path / "runs"
-    parts = sorted(runs.glob("*.parquet")) if runs.is_dir() else []
-    if parts:
-        df = pd.read_parquet(runs)
-    else:
-        df = pd.DataFrame({"run_id": pd.Series([], dtype="int64"), "status": pd.Series([], dtype=object),
-                           "reason": pd.Series([], dtype=object)})
-    if "status" not in df.columns:
-        df["status"] = OK
-    df["status"] = df["status"].astype(str)
-    if "reason" not in df.columns:
-        df["reason"] = ""
-    df["reason"] = df["reason"].fillna("").astype(str)
-    if "run_id" in df.columns:
-        df = df.sort_values("run_id", kind="stable").reset_index(drop=True)
-    return df, manifest
 
 
 @dataclass
@@ -222,9 +185,22 @@ class Dataset:
 
 
 def load(path):
-    """Read a dataset directory into a :class:`Dataset` (inputs, outputs and units resolved)."""
-    df, man = read_dataset(path)
-    return from_frame(df, man, path=str(path))
+    """Read a dataset directory into a :class:`Dataset` (inputs, outputs and units resolved).
+
+    The runs table is :func:`mc.dataset.load_dataset`'s (every finished part, sorted by ``run_id``;
+    its errors for a directory that holds no run); ``manifest.json`` may be missing (``{}``: the
+    report says so).  A runs table without ``status`` is all ``ok``, and a missing ``reason`` is "".
+    """
+    path = Path(path)
+    df = load_dataset(path)
+    manifest = read_manifest(path) if (path / MANIFEST).is_file() else {}
+    if "status" not in df.columns:
+        df["status"] = OK
+    df["status"] = df["status"].astype(str)
+    if "reason" not in df.columns:
+        df["reason"] = ""
+    df["reason"] = df["reason"].fillna("").astype(str)
+    return from_frame(df, manifest, path=str(path))
 
 
 def from_frame(df, manifest=None, path="<memory>"):

@@ -90,18 +90,6 @@ def compiled_here():
     return False
 
 
-def _failed_out(n, status=None):
-    """Output records of ``n`` runs that produced no outputs: every value NaN, ``status`` (default ``exception``)."""
-    from core.params import OUT_DTYPE, STATUS_ERROR
-
-    out = np.zeros(n, dtype=OUT_DTYPE)
-    for name in OUT_DTYPE.names:
-        if name != "status":
-            out[name] = np.nan
-    out["status"] = STATUS_ERROR if status is None else status
-    return out
-
-
 def _fly(recs):
     """The kernel on some records: ``(out, {row: traceback})`` (a run that raises is isolated and retried alone)."""
     errors = {}
@@ -109,7 +97,7 @@ def _fly(recs):
         out = _kernel(recs)
     except Exception:
         # isolate the failing run(s): retry one by one, keep the others' results
-        out = _failed_out(len(recs))
+        out = ds.failed_rows(len(recs))
         for i in range(len(recs)):
             try:
                 out[i] = _kernel(recs[i:i + 1])[0]
@@ -136,7 +124,7 @@ def simulate_chunk(k, recs, traj_rows=(), traj_every=1, invalid=None):
         from core.params import STATUS_INVALID
 
         fly = np.array([i for i in range(len(recs)) if i not in invalid], dtype=np.int64)
-        out = _failed_out(len(recs), STATUS_INVALID)
+        out = ds.failed_rows(len(recs), STATUS_INVALID)
         errors = dict(invalid)
         if fly.size:
             o, e = _fly(recs[fly])
@@ -173,7 +161,7 @@ def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
         # the records could not be built: every run of the task is an exception row
         tb = traceback.format_exc()
         n = len(seeds)
-        return k, lo, _failed_out(n), {i: tb for i in range(n)}, 0.0, [], (os.getpid(), t0, time.perf_counter())
+        return k, lo, ds.failed_rows(n), {i: tb for i in range(n)}, 0.0, [], (os.getpid(), t0, time.perf_counter())
     _, out, errors, kt, trajs = simulate_chunk(k, recs, traj_rows, traj_every, build.invalid(X))
     return k, lo, out, errors, kt, trajs, (os.getpid(), t0, time.perf_counter())
 
@@ -199,27 +187,11 @@ def write_part(out, k, inputs, ids, values, seeds, outrec, errors, trajs, writer
     writer : ds.PartWriter, optional
         The part's file opened ahead (else opened here).
     """
-    from .single import reasons as single_reasons
-
-    reasons = single_reasons(outrec)
+    reasons = ds.reasons(outrec)
     for i, tb in errors.items():
         reasons[i] = tb
     for i, tr in trajs:
-        ds.write_trajectory(out, ids[i], tr)
+        ds.write_trajectory(tr, ds.trajectory_path(out, ids[i]))
     table = ds.runs_table(inputs, ids, values, seeds, outrec, reasons)
     w = writer or ds.PartWriter(ds.part_path(out, k), ds.runs_schema(inputs))
     w.finish(table)
-
-
-def status_counts(codes):
-    """``{status code: runs}`` of an array of status codes (what the parent keeps of a part)."""
-    c, n = np.unique(np.asarray(codes, dtype=np.int64), return_counts=True)
-    return {int(a): int(b) for a, b in zip(c, n)}
-
-
-def _chunk_counts(out, k):
-    """Status counts of part ``k`` read back from its file (chunks finished by an earlier process)."""
-    import pyarrow.parquet as pq
-
-    t = pq.read_table(ds.part_path(out, k), columns=["status_code"])
-    return status_counts(t.column(0).combine_chunks().to_numpy(zero_copy_only=False))

@@ -104,11 +104,10 @@ def test_summary_of_a_run_that_was_not_flown(status):
     # the rows the engine writes without a flight (invalid_input, exception) have no outputs at all
     from core.params import STATUS
     from mc.cli import _fmt_outputs
-    from mc.engine import _failed_out
-    from mc.single import outputs_dict
+    from mc.dataset import failed_rows, outputs_dict
 
     code = {v: k for k, v in STATUS.items()}[status]
-    text = _fmt_outputs("x", outputs_dict(_failed_out(1, code)[0]))
+    text = _fmt_outputs("x", outputs_dict(failed_rows(1, code)[0]))
     assert f"status            {status}" in text and "- (no flight)" in text
 
 

@@ -94,7 +94,7 @@ def test_forced_time_limit():
 
 
 def test_reasons_in_words():
-    from mc.single import outputs_dict
+    from mc.dataset import outputs_dict
 
     rec = np.concatenate([scenario_records("thesis-comparison", tmax=50.0),
                           scenario_records("thesis-comparison", maxit=1)])

@@ -145,7 +145,7 @@ def test_singular_and_degenerate_solutions_are_statuses():
     assert eg.solve(100.0, r, v, r, v, 100.0, 1.0, 0.0, 0.0, ph, nph, MU, law) == eg.EG_NO_TIME
     assert np.all(law == -7.0)  # untouched on failure
     # in the run loop: a record with y1 = 0 ends with the guidance_singular status and a reason
-    from mc.single import outputs_dict
+    from mc.dataset import outputs_dict
 
     recs = _scenario().records(1)
     recs["eg_coef"] = 0.0
@@ -156,7 +156,7 @@ def test_singular_and_degenerate_solutions_are_statuses():
 # ---- the thesis case (Table 4.1) ------------------------------------------------------------
 @pytest.fixture(scope="module")
 def thesis_case():
-    from mc.single import outputs_dict
+    from mc.dataset import outputs_dict
 
     sc = _scenario()
     igm = simulate_batch(_scenario(CAMPAIGNS / "thesis-comparison.toml").records(1))[0]

@@ -288,7 +288,8 @@ def test_not_a_sensitivity_dataset_is_refused(tmp_path):
 def test_incomplete_or_tampered_dataset_is_refused(tmp_path):
     camp = parse_campaign(campaign_text(table="base_samples = 64"), "ishigami.toml")
     p = write_design_dataset(tmp_path / "ds", camp, _ish_outputs())
-    runs, man = stats.read_dataset(p)
+    loaded = stats.load(p)
+    runs, man = loaded.runs, loaded.manifest
     with pytest.raises(InputError, match="holds 300"):
         stats.sensitivity(stats.from_frame(runs.iloc[:300], man, str(p)))
     swapped = runs.copy()

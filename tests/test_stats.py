@@ -173,7 +173,8 @@ def test_reader_joins_parts_and_summary_matches_numpy_over_ok_runs(tmp_path):
     df = S.make_runs(150, fail_every=7)
     S.write_dataset(tmp_path / "d", df.sample(frac=1.0, random_state=0), chunk=40)  # shuffled, 4 parts
     assert len(list((tmp_path / "d" / "runs").glob("part-*.parquet"))) == 4
-    runs, man = stats.read_dataset(tmp_path / "d")
+    d = stats.load(tmp_path / "d")
+    runs, man = d.runs, d.manifest
     assert runs["run_id"].tolist() == list(range(150)) and man["dataset_version"] == 1
     sm = stats.summary(tmp_path / "d", ["eps_vk", "time_of_flight"])
     ok = df[df["status"] == "ok"]
@@ -188,6 +189,37 @@ def test_reader_joins_parts_and_summary_matches_numpy_over_ok_runs(tmp_path):
         assert sm.loc[c, "mean+3sigma"] == pytest.approx(x.mean() + 3 * x.std(ddof=1))
     assert sm.loc["time_of_flight", "nominal"] == 201.0
     assert sm.loc["time_of_flight", "min"] > 0  # the failed runs' -5000 is not an insertion
+
+
+def test_one_reader_for_every_dataset_and_an_empty_runs_directory_is_no_dataset(tmp_path, capsys):
+    # mc.dataset.load_dataset is the one reader: the statistics read the same table, and only the part files
+    import mc
+    from mc.cli import main
+    from mc.errors import InputError
+
+    df = S.make_runs(30, fail_every=4)
+    d = S.write_dataset(tmp_path / "d", df, chunk=8)
+    pd.DataFrame({"x": [1.0]}).to_parquet(d / "runs" / "notes.parquet")  # not a part: not read
+    pd.testing.assert_frame_equal(stats.load(d).runs.drop(columns=["status", "reason"]),
+                                  mc.load_dataset(d).drop(columns=["status", "reason"]), check_dtype=False)
+    assert len(mc.load_dataset(d)) == 30 and "x" not in mc.load_dataset(d)
+    # a campaign whose first part is not written yet: an error naming the directory, not a 0-run dataset
+    e = S.write_dataset(tmp_path / "e", df)
+    for f in (e / "runs").iterdir():
+        f.unlink()
+    for read in (mc.load_dataset, stats.load):
+        with pytest.raises(InputError, match="no run is written yet"):
+            read(e)
+    assert main(["report", str(e)]) == 2 and "no run is written yet" in capsys.readouterr().err
+    # a dataset that plans no run at all is one: an empty table with the schema's columns
+    z = S.write_dataset(tmp_path / "z", df.head(0))
+    assert len(mc.load_dataset(z)) == 0 and "eps_vk" in mc.load_dataset(z) and len(stats.load(z).runs) == 0
+    # neither a manifest nor a part: not a dataset
+    (tmp_path / "n" / "runs").mkdir(parents=True)
+    with pytest.raises(InputError, match="holds no campaign dataset"):
+        mc.load_dataset(tmp_path / "n")
+    with pytest.raises(FileNotFoundError):
+        mc.load_dataset(tmp_path / "missing")
 
 
 def test_summary_of_degenerate_columns():

@@ -897,7 +897,7 @@ class IGMReference:
 
     time_of_flight: float  # s from ignition to cut-off
     range_angle: float  # rad, Gamma of the insertion point: atan2(x, y) of the final position
-    outputs: dict  # the run's outputs (mc.single.outputs_dict)
+    outputs: dict  # the run's outputs (mc.dataset.outputs_dict)
 
 
 def _with_guidance(scenario, law, e_guidance=None):
@@ -926,7 +926,7 @@ def igm_reference(scenario):
     """
     from core.sim import simulate_batch
 
-    from ..single import outputs_dict
+    from ..dataset import outputs_dict
 
     d = copy.deepcopy(scenario.data)
     d["guidance"]["e_guidance"] = None
