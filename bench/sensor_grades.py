@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mc.inputs.campaign import parse_campaign  # noqa: E402
-from mc.engine import run_campaign  # noqa: E402
+from mc.engine.run import run_campaign  # noqa: E402
 from mc.dataset import load_dataset  # noqa: E402
 
 G = 9.80665

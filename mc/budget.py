@@ -171,15 +171,16 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
         A member stopped; the finished parts are kept (``resume=True`` completes the family).
     """
     from . import dataset as ds
-    from . import jobs as jobs_mod
-    from .engine import _is_auto, _resolve_backend, _resolve_jobs, check_out_dir, run_campaign
+    from .engine import jobs as jobs_mod
+    from .engine.planning import check_out_dir, is_auto, resolve_backend, resolve_jobs
+    from .engine.run import run_campaign
     from .inputs.sampling import METHODS
 
     out = Path(out)
-    auto = _is_auto(jobs)
-    _resolve_backend(backend, scheduler, None if auto else jobs)
+    auto = is_auto(jobs)
+    resolve_backend(backend, scheduler, None if auto else jobs)
     if not auto:
-        jobs = _resolve_jobs(jobs)
+        jobs = resolve_jobs(jobs)
     camp = campaign if isinstance(campaign, Campaign) else load_campaign(campaign, runs=runs, seed=seed)
     if isinstance(campaign, Campaign) and (runs is not None or seed is not None):
         camp = parse_campaign(camp.text, camp.file, runs=runs, seed=seed)
@@ -207,8 +208,8 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
         # one local cluster for the whole family (each member would start its own)
         import threading
 
-        from .dask_support import DaskSession
-        from .engine import warm_kernels
+        from .engine.dask import DaskSession
+        from .engine.worker import warm_kernels
 
         warm_kernels()
         ev = threading.Event()

@@ -104,7 +104,7 @@ def _thrust_lines(d):
 def cmd_simulate(args):
     from .inputs.scenario import load_scenario
     from .dataset import outputs_dict, write_trajectory
-    from .single import simulate_scenario
+    from .engine.single import simulate_scenario
 
     sc = load_scenario(args.file)
     if args.trajectory:

@@ -34,7 +34,7 @@ def register(sub):
 def cmd_budget(args):
     from .budget import format_table, run_budget
     from .cli_campaign import interrupted_status, one_line_warnings
-    from .engine import CampaignInterrupted
+    from .engine.run import CampaignInterrupted
 
     try:
         with one_line_warnings():  # as mc run

@@ -169,7 +169,7 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
     -------
     dict : ``{status: points}`` of the whole dataset.
     """
-    from .worker import versions
+    from .engine.worker import versions
 
     camp = campaign if hasattr(campaign, "sample") else load_campaign(campaign)
     if camp.sampling != "grid":

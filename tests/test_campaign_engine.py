@@ -156,7 +156,7 @@ distribution = { dist = "uniform", low = 300.0, high = 1550.0 }
 
 
 def test_python_exception_becomes_exception_rows(tmp_path, monkeypatch):
-    import mc.worker as wk
+    import mc.engine.worker as wk
 
     real = wk._kernel
 
@@ -279,7 +279,7 @@ def test_correlated_lhs_knowledge_example_campaign(tmp_path):
 def test_task_split_never_changes_the_dataset(tmp_path):
     # parts flown as several tasks (any size, one or two jobs) are byte-identical to one task per part
     from mc.inputs.campaign import load_campaign
-    from mc.engine import plan_tasks
+    from mc.engine.planning import plan_tasks
     camp = write_campaign(tmp_path, runs=40, chunk=10)
     c = load_campaign(camp)
     tasks = plan_tasks(c, range(c.n_chunks), 2, task_runs=3)

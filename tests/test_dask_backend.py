@@ -25,7 +25,7 @@ distributed = pytest.importorskip("distributed")
 import mc  # noqa: E402
 from mc import dataset as ds  # noqa: E402
 from mc.cli import main  # noqa: E402
-from mc.dask_support import group_parts, kernel_loads, task_key  # noqa: E402
+from mc.engine.dask import group_parts, kernel_loads, task_key  # noqa: E402
 
 from conftest import write_campaign as _write_campaign  # noqa: E402
 
@@ -375,7 +375,7 @@ def test_a_worker_that_cannot_see_the_dataset_directory_is_refused_and_nothing_i
 
 
 def test_workers_must_see_the_dataset_directory(tmp_path):
-    from mc.dask_support import check_probe, probe_name
+    from mc.engine.dask import check_probe, probe_name
 
     d = tmp_path / "shared"
     d.mkdir()
@@ -390,7 +390,7 @@ def test_tasks_cover_every_part_once_and_a_written_part_is_not_flown_again(tmp_p
     import numpy as np
 
     from mc.inputs.campaign import RecordBuilder, load_campaign
-    from mc.dask_support import PartSpec, check_probe, fly_parts, probe_name
+    from mc.engine.dask import PartSpec, check_probe, fly_parts, probe_name
 
     for todo, threads in ((list(range(800)), 2), (list(range(40)), 2), ([0, 1, 2, 5, 6, 9], 1), ([], 4)):
         groups = group_parts(todo, threads)

@@ -91,7 +91,7 @@ def test_mass_flow_30_pm_40_is_not_flown_where_negative(tmp_path):
 
 
 def test_same_rows_with_two_jobs_and_with_dask_parts(tmp_path):
-    from mc.engine import run_campaign
+    from mc.engine.run import run_campaign
 
     camp = _campaign(tmp_path, MDOT, runs=30, chunk=7)
     with warnings.catch_warnings():
@@ -112,7 +112,7 @@ path = "vehicle.liftoff_mass_kg"
 distribution = { dist = "normal", mean = 6400.0, sigma = 100.0 }
 """
     camp = _campaign(tmp_path, body, runs=30)
-    from mc.engine import run_campaign
+    from mc.engine.run import run_campaign
 
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")

@@ -17,7 +17,7 @@ from conftest import CAMPAIGNS, ROOT, write_campaign
 @pytest.mark.parametrize("n,c,s,j", [(500, 0.17e-3, 1.0, 2), (20000, 0.17e-3, 1.0, 2), (100000, 0.16e-3, 0.9, 2),
                                      (8000, 0.17e-3, 0.5, 4), (10 ** 6, 0.2e-3, 1.0, 1), (0, 0.2e-3, 1.0, 8)])
 def test_choice_follows_the_model(n, c, s, j):
-    from mc.jobs import choose
+    from mc.engine.jobs import choose
 
     jobs, f = choose(n, c, s, j)
     t1, tj = n * c, s + n * c / j
@@ -41,7 +41,7 @@ def test_thesis_campaign_default_is_auto_and_in_process_at_500_runs(tmp_path):
 
 def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, monkeypatch):
     import mc
-    import mc.jobs as jobs_mod
+    import mc.engine.jobs as jobs_mod
 
     monkeypatch.setattr(jobs_mod, "cores", lambda: 2)
     monkeypatch.setattr(jobs_mod, "recorded_start", lambda j, c: 1e-6)  # workers that start for free
@@ -60,7 +60,7 @@ def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, 
 
 
 def test_worker_starts_are_recorded_per_host(tmp_path, monkeypatch):
-    import mc.jobs as jobs_mod
+    import mc.engine.jobs as jobs_mod
 
     monkeypatch.setattr(jobs_mod, "_store", lambda: tmp_path / "worker-start.json")
     assert jobs_mod.recorded_start(2, 1e-3) is None

@@ -19,7 +19,7 @@ from core.params import OUT_DTYPE, OUTPUTS, STATUS, STATUS_MISSED
 from mc import dataset as dsm
 from mc import stats
 from mc.inputs.campaign import parse_campaign
-from mc.engine import write_part
+from mc.engine.worker import write_part
 from mc.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 import mc
-import mc.engine as eng
+import mc.engine.run as eng
 from bench.bench_suite import process_tree, rss_bytes
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -820,8 +820,7 @@ class Scenario:
         R["lat"] = lat
         R["lon"] = lon
         R["azimuth"] = az
-        from core.frames import axes_eci
-        ax = axes_eci(lat, lon, az)
+        ax = _axes_eci(lat, lon, az)
         w = EARTH_OMEGA * ax[:, 2]  # (0, 0, Omega) in ECI resolved on the xyz axes
         rot = bool(env["earth_rotation"])
         R["rot_on"] = 1 if rot else 0
@@ -885,6 +884,18 @@ class Scenario:
         R["tmax"] = sim["max_time_s"]
         R["rec_every"] = sim["record_every"]
         return R
+
+
+def _axes_eci(lat, lon, az):
+    from core.frames import axes_eci
+
+    return axes_eci(lat, lon, az)
+
+
+def load_record_kernels():
+    """Load (or compile) the kernel that :meth:`Scenario.records` calls (:func:`core.frames.axes_eci`),
+    so that a worker's first records pay no load."""
+    _axes_eci(0.7, 0.5, 1.5)
 
 
 # ---- the IGM reference flight of E guidance's "from IGM" ------------------------------------------

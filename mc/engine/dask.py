@@ -58,7 +58,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 try:
     from distributed.diagnostics.plugin import WorkerPlugin
@@ -137,20 +137,21 @@ def kernel_loads():
 
 
 def source_hash():
-    """sha256 of the project's sources (``core/*.py`` and ``mc/*.py``): the code that makes the numbers."""
+    """sha256 of the project's sources (every ``.py`` file of ``core/`` and ``mc/``, subpackages
+    included): the code that makes the numbers."""
     import core
 
     h = hashlib.sha256()
-    for pkg in (Path(core.__file__).parent, Path(__file__).parent):
-        for f in sorted(pkg.glob("*.py")):
-            h.update(f"{pkg.name}/{f.name}".encode())
+    for pkg in (Path(core.__file__).resolve().parent, Path(__file__).resolve().parents[1]):
+        for f in sorted(pkg.rglob("*.py")):
+            h.update(f"{pkg.name}/{f.relative_to(pkg).as_posix()}".encode())
             h.update(f.read_bytes())
     return h.hexdigest()
 
 
 def project_info():
     """Python (major.minor), project version and source hash of this process (the scheduler checks these)."""
-    from . import __version__
+    from .._version import __version__
 
     return {"python": ".".join(sys.version.split()[0].split(".")[:2]), "project": __version__,
             "source": source_hash()}
@@ -158,8 +159,7 @@ def project_info():
 
 def worker_info():
     """What must match between the client and a worker (:data:`SAME_VERSIONS`), and where the worker is."""
-    from core import sim
-
+    from .single import kernels_loaded
     from .worker import versions
 
     v = versions()
@@ -171,7 +171,7 @@ def worker_info():
         cpu = "?"
     return {**{k: v.get(k) for k in ("numpy", "numba", "pyarrow")}, **project_info(), "cpu": cpu,
             "host": socket.gethostname(), "pid": os.getpid(),
-            "kernels_loaded": bool(getattr(getattr(sim, "_batch", None), "signatures", None))}
+            "kernels_loaded": kernels_loaded()}
 
 
 _SEEN = set()  # probe tokens this worker process has checked
@@ -213,7 +213,7 @@ def _prepare(spec, k, X, seeds):
     same task, on a worker that died before reporting it: its file is complete
     by construction (rename), so it is read back, not flown again.
     """
-    from . import dataset as ds
+    from .. import dataset as ds
     if ds.part_path(spec.out, k).is_file():
         return "written", ds.part_status_counts(spec.out, k)
     try:
@@ -236,7 +236,7 @@ def fly_parts(spec, parts, traj_every):
     ``(k, status counts, runs, failed runs, kernel s, write s, (worker, start, end))``
     (``time.time`` stamps: hosts share no monotonic clock).
     """
-    from . import dataset as ds
+    from .. import dataset as ds
     from .worker import simulate_chunk, write_part
 
     if (spec.out, spec.token) not in _SEEN:  # a worker that joined after the client's check
@@ -497,7 +497,7 @@ class DaskSession:
         if remove_on_failure is True:
             shutil.rmtree(out, ignore_errors=True)
         elif remove_on_failure is False:
-            from . import dataset as ds
+            from .. import dataset as ds
 
             for name in (ds.MANIFEST, ds.SAMPLES):
                 (out / name).unlink(missing_ok=True)

@@ -8,11 +8,11 @@ of one part each: their sampled values as one compact float matrix) -> workers
 written by a helper thread of the parent as soon as a part's tasks are back.
 
 * Load balance: with several jobs a part is flown as several tasks (about
-  ``TASKS_PER_WORKER`` per worker over the campaign), so the last tasks are
+  :data:`mc.engine.planning.TASKS_PER_WORKER` per worker over the campaign), so the last tasks are
   short and no worker idles long while another finishes; a part is still
   written whole, from the same rows, so the dataset does not depend on the
   tasks.  With one job the records of every run are built once, in one
-  vectorised call (per block of ``BLOCK_RUNS``), and sliced per task; the
+  vectorised call (per block of :data:`mc.engine.planning.BLOCK_RUNS`), and sliced per task; the
   helper thread writes the finished parts (the next part's file opened ahead)
   while the kernel flies (it releases the GIL), and is handed work only right
   before the kernel starts.
@@ -27,7 +27,7 @@ written by a helper thread of the parent as soon as a part's tasks are back.
   ``samples.parquet``) needs up to about 2.5 times that for a moment.
 * ``backend="dask"``: the parts are tasks on a dask.distributed cluster, each
   flown and written by a worker into the shared dataset directory -- see
-  :mod:`mc.dask_support`.  The same parts, the same rows, the same bytes.
+  :mod:`mc.engine.dask`.  The same parts, the same rows, the same bytes.
 * ``timing`` in the manifest: per worker the tasks flown, busy seconds and when
   its last task ended, ``tail_idle_s`` (the first worker done waiting for the
   last) -- ``bench/bench_campaign.py`` reports them.
@@ -61,10 +61,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .inputs.campaign import Campaign, RecordBuilder, load_campaign, parse_campaign
-from .errors import InputError
-from . import dataset as ds
+from ..inputs.campaign import Campaign, RecordBuilder, load_campaign, parse_campaign
+from .. import dataset as ds
 from . import jobs as jobs_mod
+from .planning import (BLOCK_RUNS, block_tasks, check_out_dir, is_auto, is_complete, plan_tasks,
+                       resolve_backend, resolve_jobs, runs_left)
 from .worker import compiled_here, simulate_chunk, simulate_task, versions, warm_kernels, write_part
 
 
@@ -128,122 +129,7 @@ class Balance:
                 "last_task_end_s": max(ends) if ends else 0.0}
 
 
-#: with several jobs, parts are flown as about this many tasks per worker (load balance at the end)
-TASKS_PER_WORKER = 8
-#: with one job, the records of this many runs (at most; at least one task) are built in one call
-BLOCK_RUNS = 4096
-
-
-def plan_tasks(camp, todo, jobs, task_runs=None):
-    """Split the parts to run into tasks ``(k, lo, hi)``: run ids ``[lo, hi)`` of part ``k``.
-
-    A task never spans two parts, so a part's rows are the same whichever tasks
-    flew them (each run's outputs depend on its own record only): the dataset is
-    identical for any ``jobs``.  One task per part with one job; with several,
-    about ``TASKS_PER_WORKER`` tasks per worker so that no worker is left with a
-    long last task while the others idle.
-    """
-    parts = [(k, camp.chunk_ids(k)) for k in todo]
-    if task_runs is None:
-        total = sum(len(ids) for _, ids in parts)
-        task_runs = camp.chunk_size if jobs == 1 else max(1, -(-total // (jobs * TASKS_PER_WORKER)))
-    task_runs = max(1, min(int(task_runs), camp.chunk_size))
-    out = []
-    for k, ids in parts:
-        lo0, hi0 = int(ids[0]), int(ids[-1]) + 1
-        m = -(-(hi0 - lo0) // task_runs)
-        edges = [lo0 + (hi0 - lo0) * i // m for i in range(m + 1)]  # m nearly equal tasks
-        out += [(k, a, b) for a, b in zip(edges, edges[1:])]
-    return out
-
-
-def block_tasks(tasks, block_runs=BLOCK_RUNS):
-    """Group consecutive tasks into blocks of at most ``block_runs`` runs (at least one task each)."""
-    out, n = [], 0
-    for t in tasks:
-        m = t[2] - t[1]
-        if not out or n + m > block_runs:
-            out.append([])
-            n = 0
-        out[-1].append(t)
-        n += m
-    return out
-
-
 # ---- parent side ----------------------------------------------------------------------------
-def _same_campaign(man, camp):
-    diffs = []
-    if man.get("campaign_sha256") != camp.sha256:
-        diffs.append(f"campaign {man.get('campaign_name')!r} (file {man.get('campaign_file')!r}, "
-                     f"sha256 {str(man.get('campaign_sha256'))[:12]}...)")
-    for key, mine in (("seed", camp.seed), ("n_runs", camp.runs), ("chunk_size", camp.chunk_size)):
-        if man.get(key) != mine:
-            diffs.append(f"{key} {man.get(key)!r} (this campaign: {mine!r})")
-    group = getattr(camp, "budget_group", None)  # a member of an error-budget family (mc.budget)
-    if man.get("budget_group") != group:
-        diffs.append(f"error-budget group {man.get('budget_group')!r} (this one: {group!r})")
-    # the same campaign file flown by a version of the code with other per-run outputs: its parts
-    # and new ones would not share a schema
-    from core.params import OUTPUTS
-
-    have = [o.get("name") for o in man.get("outputs", [])]
-    want = [n for n, _, _ in OUTPUTS]
-    if have != want:
-        added = [n for n in want if n not in have]
-        dropped = [n for n in have if n not in want]
-        diffs.append("outputs written by another version of the code ("
-                     + (f"this version adds {', '.join(added)}" if added else "")
-                     + ("; " if added and dropped else "")
-                     + (f"drops {', '.join(dropped)}" if dropped else "")
-                     + ("" if added or dropped else "in another order") + ")")
-    return diffs
-
-
-def check_out_dir(out, camp, resume):
-    """Decide what to do with ``out`` before anything is created; raise InputError if refused.
-
-    Returns ``"new"`` or ``"resume"``.
-    """
-    out = Path(out)
-    key = "--out"
-    if out.exists():
-        if not out.is_dir():
-            raise InputError("command line", key, f"{str(out)!r} exists and is not a directory")
-        if not any(out.iterdir()):
-            if not os.access(out, os.W_OK | os.X_OK):
-                raise InputError("command line", key, f"directory {str(out)!r} is not writable")
-            return "new"
-        mf = out / ds.MANIFEST
-        if not mf.is_file():
-            raise InputError("command line", key, f"{str(out)!r} is not empty and holds no campaign dataset; "
-                                                  "choose a new or empty directory")
-        try:
-            man = ds.read_manifest(out)
-        except (OSError, ValueError) as e:
-            raise InputError("command line", key, f"{str(mf)!r} is unreadable ({e})") from None
-        diffs = _same_campaign(man, camp)
-        if diffs:
-            raise InputError("command line", key, f"{str(out)!r} holds the dataset of another campaign: "
-                                                  + "; ".join(diffs) + ". Choose another directory")
-        if not os.access(out, os.W_OK | os.X_OK):
-            raise InputError("command line", key, f"directory {str(out)!r} is not writable")
-        if not resume:
-            what = "a complete" if man.get("complete") else "an incomplete"
-            hint = "choose another directory" if man.get("complete") else "pass --resume to finish it"
-            raise InputError("command line", key, f"{str(out)!r} already holds {what} dataset of this "
-                                                  f"campaign; {hint}")
-        return "resume"
-    # a new directory: the nearest existing ancestor must be a writable directory
-    p = out.absolute().parent
-    while not p.exists():
-        p = p.parent
-    if not p.is_dir():
-        raise InputError("command line", key, f"cannot create {str(out)!r}: {str(p)!r} is not a directory")
-    if not os.access(p, os.W_OK | os.X_OK):
-        raise InputError("command line", key, f"cannot create {str(out)!r}: {str(p)!r} is not writable")
-    return "new"
-
-
 def _progress(total, initial, quiet):
     from tqdm import tqdm
 
@@ -252,51 +138,9 @@ def _progress(total, initial, quiet):
                 desc="runs", smoothing=0.1)
 
 
-def _resolve_jobs(jobs):
-    """A job count (``"auto"`` is resolved by the caller); ``-1``: all cores."""
-    if isinstance(jobs, str) and jobs.strip().lstrip("-").isdigit():
-        jobs = int(jobs)
-    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
-        raise InputError("command line", "--jobs", f"must be auto, a positive integer or -1 (all cores), "
-                                                   f"got {jobs!r}")
-    return jobs_mod.cores() if jobs == -1 else jobs
-
-
-def _is_auto(jobs):
-    return jobs is None or (isinstance(jobs, str) and jobs.strip().lower() == "auto")
-
-
-def _runs_left(out, camp, mode):
-    """Runs of the parts not yet in ``out``."""
-    if mode != "resume":
-        return camp.runs
-    done = ds.done_chunks(out)
-    return int(sum(len(camp.chunk_ids(k)) for k in range(camp.n_chunks) if k not in done))
-
-
-#: backends of :func:`run_campaign`
-BACKENDS = ("local", "dask")
 #: with one job, the helper thread is handed at most this many part writes before the kernel waits
 #: for the oldest (a slow disk then slows the campaign instead of holding finished parts in memory)
 MAX_PENDING_WRITES = 4
-
-
-def _resolve_backend(backend, scheduler, jobs):
-    """Validate ``backend`` / ``scheduler`` / ``jobs``; for Dask, check that it is importable."""
-    if backend not in BACKENDS:
-        raise InputError("command line", "--backend", f"must be one of {', '.join(map(repr, BACKENDS))} "
-                                                       f"(got {backend!r})")
-    if backend == "local":
-        if scheduler is not None:
-            raise InputError("command line", "--scheduler", "is for --backend dask only")
-        return
-    from . import dask_support
-
-    dask_support.require_dask()
-    if scheduler is not None and jobs is not None:
-        raise InputError("command line", "--jobs", "not used with --scheduler: the cluster's workers run the "
-                                                   "chunks (--jobs sets the size of the local cluster started "
-                                                   "when no scheduler is given)")
 
 
 def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False, quiet=True, task_runs=None,
@@ -325,11 +169,11 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
         No progress bar (it is also off when stderr is not a terminal).
     task_runs : int, optional
         Local backend: runs per fan-out task (default: a whole part with one
-        job, about ``TASKS_PER_WORKER`` tasks per worker otherwise); never
+        job, about :data:`mc.engine.planning.TASKS_PER_WORKER` tasks per worker otherwise); never
         changes the dataset.  The Dask backend flies one part per task.
     backend : {"local", "dask"}
         ``"local"``: joblib (loky) processes on this machine.  ``"dask"``: the
-        parts are tasks on a dask.distributed cluster (see :mod:`mc.dask_support`).
+        parts are tasks on a dask.distributed cluster (see :mod:`mc.engine.dask`).
     scheduler : str or distributed.Client, optional
         Dask backend: the scheduler's address (``tcp://host:8786``), a scheduler
         file (JSON, as written by ``dask scheduler --scheduler-file``) or a
@@ -351,21 +195,21 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
         finished chunks are kept, ``resume=True`` completes the dataset.
     """
     t_begin = time.perf_counter()
-    auto = _is_auto(jobs)
-    _resolve_backend(backend, scheduler, None if auto else jobs)
+    auto = is_auto(jobs)
+    resolve_backend(backend, scheduler, None if auto else jobs)
     if backend == "dask":
-        from .dask_support import DaskPlan
+        from .dask import DaskPlan
 
-        jobs = jobs_mod.cores() if auto else _resolve_jobs(jobs)
+        jobs = jobs_mod.cores() if auto else resolve_jobs(jobs)
         # the kernels are loaded in _run, while the cluster starts
         return _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, None, None, None, task_runs,
                     DaskPlan(scheduler, jobs))
     if not auto:
-        jobs = _resolve_jobs(jobs)
+        jobs = resolve_jobs(jobs)
     with contextlib.ExitStack() as stack:
         camp = _load(campaign, runs, seed)
         mode = check_out_dir(out, camp, resume)
-        left = _runs_left(out, camp, mode)
+        left = runs_left(out, camp, mode)
         # the campaign's kernels loaded (or compiled) in this process first, by flying its nominal: only
         # the kernels its law uses, and the workers only load numba's cache (no race to write it)
         cpu0 = time.process_time()
@@ -412,12 +256,6 @@ def _load(campaign, runs, seed):
     return load_campaign(campaign, runs=runs, seed=seed)
 
 
-def _complete(out, camp):
-    """Every part of the campaign is in ``out`` (and its samples): nothing to run."""
-    return (Path(out, ds.SAMPLES).is_file()
-            and len(ds.done_chunks(out) & set(range(camp.n_chunks))) == camp.n_chunks)
-
-
 def _close_quietly(gen):
     """Close a joblib result generator without its "tasks ... have been cancelled" warning."""
     import warnings
@@ -444,7 +282,7 @@ def _run(campaign, out, runs, jobs, seed, resume, quiet, t_begin, t_warm, par, w
     t_parse = time.perf_counter() - t0
     try:
         if plan is not None:
-            if not (mode == "resume" and _complete(out, camp)):
+            if not (mode == "resume" and is_complete(out, camp)):
                 # connect to the scheduler / start the local cluster while this process loads the kernels
                 # and draws the inputs; the workers load the kernels once this process has them (cache)
                 plan.start()
@@ -472,7 +310,7 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
         values, seeds = camp.sample()
         fresh = True
     t_sample = time.perf_counter() - t0
-    from core.sim import simulate_batch
+    from .single import simulate_batch
 
     nominal = ds.outputs_dict(simulate_batch(camp.scenario.records(1))[0])
 

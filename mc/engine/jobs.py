@@ -64,7 +64,7 @@ def per_run_cost(nominal):
     """Seconds per run of the kernel on ``nominal`` (a (1,) record array), its kernels already loaded."""
     import numpy as np
 
-    from core.sim import simulate_batch
+    from .single import simulate_batch
 
     recs = np.repeat(nominal, PROBE_RUNS)
     t0 = time.perf_counter()

@@ -14,14 +14,14 @@ import traceback
 
 import numpy as np
 
-from . import dataset as ds
+from .. import dataset as ds
 
 
 def versions():
     """Versions of Python, the libraries and the project (read without importing pandas)."""
     from importlib.metadata import PackageNotFoundError, version
 
-    from . import __version__
+    from .._version import __version__
 
     out = {"python": sys.version.split()[0]}
     for name in ("numpy", "scipy", "numba", "pandas", "pyarrow", "joblib"):
@@ -37,7 +37,7 @@ def versions():
 # ---- worker side --------------------------------------------------------------------------
 def _kernel(recs):
     """The one compiled call per chunk (a module attribute so tests can inject faults)."""
-    from core.sim import simulate_batch
+    from .single import simulate_batch
 
     return simulate_batch(recs)
 
@@ -49,16 +49,17 @@ def warm_kernels(in_worker=False, nominal=None):
     exactly the kernels its guidance law uses (the E-guidance kernel only for E
     guidance), through :func:`core.sim.simulate_batch`'s own dispatch.  Without
     it, zero IGM runs are "flown" (types only: the IGM kernels).  Also imports
-    what a worker needs to build records (:mod:`mc.scenario`), so the first task
-    of a worker pays no import.
+    what a worker needs to build records (:mod:`mc.inputs.scenario`, and the
+    kernel it calls: :func:`mc.inputs.scenario.load_record_kernels`), so the first
+    task of a worker pays no import.
     """
     from core.params import RUN_DTYPE
-    from core.sim import simulate_batch
-    from .inputs import scenario  # noqa: F401
-    from core import frames
+
+    from ..inputs import scenario
+    from .single import simulate_batch
 
     simulate_batch(np.zeros(0, dtype=RUN_DTYPE) if nominal is None else nominal)
-    frames.axes_eci(0.7, 0.5, 1.5)
+    scenario.load_record_kernels()
     fresh = not _WARMED
     _WARMED.append(True)
     if in_worker:
@@ -135,7 +136,7 @@ def simulate_chunk(k, recs, traj_rows=(), traj_every=1, invalid=None):
     kt = time.perf_counter() - t0
     trajs = []
     if len(traj_rows):
-        from core.sim import simulate_one
+        from .single import simulate_one
 
         for i in traj_rows:
             if i in errors:

@@ -1,0 +1,22 @@
+"""One run: the kernels' two entry points, and a scenario's nominal flown.
+
+:func:`simulate_batch` (many records, outputs only) and :func:`simulate_one` (one record, with its
+time history) are :mod:`core.sim`'s: the engine and the studies fly through these names, so this
+module is where ``mc`` meets the flight core.
+"""
+from __future__ import annotations
+
+from core.sim import simulate_batch, simulate_one  # noqa: F401  (the kernels' entry points)
+
+
+def simulate_scenario(scenario, trajectory=False):
+    """Fly a scenario's nominal; return its output row and (optionally) its time history."""
+    out, traj = simulate_one(scenario.records(1), trajectory=trajectory)
+    return out[0], traj
+
+
+def kernels_loaded():
+    """True once this process has loaded (or compiled) the batch kernel for a record type."""
+    from core import sim
+
+    return bool(getattr(getattr(sim, "_batch", None), "signatures", None))
