@@ -103,7 +103,8 @@ import sys, time
 t0 = time.perf_counter()
 import matplotlib; matplotlib.use("Agg")
 import mc.report as R
-from mc import stats, render
+from mc.analysis import stats
+from mc import render
 t1 = time.perf_counter()
 rows = [("imports (matplotlib, pandas, pyarrow, scipy.special, mc)", t1 - t0)]
 orig = R.Section.write

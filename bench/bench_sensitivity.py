@@ -1,4 +1,4 @@
-"""Sobol' indices with bootstrap intervals: SALib's ``analyze`` beside ``mc.sensitivity.sobol_indices``.
+"""Sobol' indices with bootstrap intervals: SALib's ``analyze`` beside ``mc.analysis.sensitivity.sobol_indices``.
 
     python bench/bench_sensitivity.py [--sizes 4096,16384] [--ours 65536] [--d 9] [--resamples 1000]
                                       [--repeat 3]
@@ -7,7 +7,7 @@ For each base sample N of ``--sizes``, on a Saltelli design of ``--d`` factors (
 ``sample.sobol``, outputs of a 9-input Ishigami-like function, no model flown), both
 computations run side by side in fresh processes, alternating within each repeat: SALib's
 ``analyze.sobol.analyze(..., calc_second_order=False, num_resamples=R, seed=...)`` and this
-project's :func:`mc.sensitivity.sobol_indices` (SALib's estimators, the bootstrap by resample
+project's :func:`mc.analysis.sensitivity.sobol_indices` (SALib's estimators, the bootstrap by resample
 weights in chunks).  Printed per N: median and best wall time of the computation (the design and
 outputs made before the clock starts), the process's peak resident memory, the ratio of the
 medians, and the largest difference of the point estimates (0: the same estimators) and of the
@@ -42,7 +42,7 @@ if which == "salib":
     S = sa.analyze(problem, y, calc_second_order=False, num_resamples=R, seed=7)
     out = {{k: list(map(float, S[k])) for k in ("S1", "S1_conf", "ST", "ST_conf")}}
 else:
-    from mc.sensitivity import sobol_indices
+    from mc.analysis.sensitivity import sobol_indices
     S = sobol_indices(y, d, False, 0.95, R, 7)
     out = {{k: list(map(float, S[k])) for k in ("S1", "S1_conf", "ST", "ST_conf")}}
 wall = time.perf_counter() - t
@@ -74,7 +74,7 @@ def main(argv=None):
     ours = [int(x) for x in a.ours.split(",") if x]
     print(f"Sobol' indices, D = {a.d}, {a.resamples} bootstrap resamples, {a.repeat} repeats "
           f"({time.strftime('%Y-%m-%d %H:%M')}, provisional: shared machine)")
-    print(f"{'N':>7} {'runs':>8}  {'SALib analyze':>22}  {'mc.sensitivity':>22}  {'ratio':>6}  "
+    print(f"{'N':>7} {'runs':>8}  {'SALib analyze':>22}  {'mc.analysis.sensitivity':>22}  {'ratio':>6}  "
           f"{'max |dS|':>9} {'max rel d(conf)':>15}")
     for n in sizes + ours:
         res = {"salib": [], "ours": []}

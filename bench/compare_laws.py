@@ -24,7 +24,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mc import stats  # noqa: E402
+from mc.analysis import stats  # noqa: E402
 
 OUTS = ("time_of_flight", "propellant_used", "eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm")
 UNITS = {"time_of_flight": "s", "propellant_used": "kg", "eps_rl": "m", "eps_rm": "m", "eps_vk": "m/s",

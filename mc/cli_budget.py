@@ -3,7 +3,7 @@
 budget CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] [--quiet]
                      [--backend local|dask] [--scheduler ADDRESS]
     Fly the campaign all together into DIR and each error-budget group alone
-    into DIR/budget/GROUP (same run ids and seeds; see :mod:`mc.budget`), then
+    into DIR/budget/GROUP (same run ids and seeds; see :mod:`mc.studies.budget`), then
     write the budget table DIR/budget/table.csv (and .parquet) and print it.
     ``mc report DIR`` shows it with a stacked figure.  Exit status as ``mc run``:
     0 complete, 2 bad input (nothing created), 130 interrupted, 1 a worker died
@@ -32,7 +32,8 @@ def register(sub):
 
 
 def cmd_budget(args):
-    from .budget import format_table, run_budget
+    from .analysis.budget import format_table
+    from .studies.budget import run_budget
     from .cli_campaign import interrupted_status, one_line_warnings
     from .engine.run import CampaignInterrupted
 

@@ -26,7 +26,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from . import stats  # noqa: E402
+from .analysis import stats  # noqa: E402
 
 LABELS = {
     "time_of_flight": "time of flight",

@@ -63,9 +63,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from . import plots, render, stats  # noqa: E402
+from . import plots, render  # noqa: E402
+from .analysis import stats  # noqa: E402
 from . import tables as T  # noqa: E402
-from .thesis_reference import THESIS_RUNS, match_inputs, table_4_11  # noqa: E402
+from .analysis.thesis_reference import THESIS_RUNS, match_inputs, table_4_11  # noqa: E402
 
 #: outputs tabulated besides time of flight and the klm errors (when present)
 EXTRA_OUTPUTS = ("perigee_alt", "apogee_alt", "inc_target", "propellant_used", "final_mass", "max_q", "max_accel")
@@ -939,7 +940,7 @@ SECTIONS = [
     Section("requirements", "Requirements", _sec_requirements),
     Section("failures", "Failures", _sec_failures),
     Section("summary", "Output statistics", _sec_summary),
-    Section("envelope", "Envelope", "mc.envelope:report_section", applies="mc.envelope:report_applies"),
+    Section("envelope", "Envelope", "mc.report_envelope:report_section", applies="mc.report_envelope:report_applies"),
     Section("correlations", "Correlations", _sec_correlations),
     Section("sensitivity", "Sensitivity", "mc.report_sensitivity:build", applies="mc.report_sensitivity:applies"),
     Section("figures", "Figures", _sec_figures),

@@ -1,4 +1,4 @@
-"""The report's "Error budget" section (a plug-in of :mod:`mc.report`): the table of :mod:`mc.budget` and a stacked figure.
+"""The report's "Error budget" section (a plug-in of :mod:`mc.report`): the table of :mod:`mc.analysis.budget` and a stacked figure.
 
 It applies to the all-together dataset of a budget family (``mc budget CAMPAIGN
 --out DIR``, then ``mc report DIR``), whose ``DIR/budget/table.parquet`` it reads.
@@ -16,7 +16,7 @@ DISPLAY = {"rad": ("mrad", 1e3), "m": ("m", 1.0), "m/s": ("m/s", 1.0)}
 
 
 def report_applies(r, ds):
-    from .budget import read_table
+    from .analysis.budget import read_table
 
     return read_table(ds.path) is not None
 
@@ -41,7 +41,7 @@ def _wide(t, col):
 
 
 def report_section(r, ds):
-    from .budget import read_table
+    from .analysis.budget import read_table
 
     t = read_table(ds.path)
     groups = [n for n in dict.fromkeys(t.loc[t["row"] == "group", "name"])]

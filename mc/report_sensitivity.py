@@ -16,8 +16,8 @@ import html
 import numpy as np
 import pandas as pd
 
-from . import sensitivity as sens
-from . import stats
+from .analysis import sensitivity as sens
+from .analysis import stats
 
 #: the indicator's label in tables and figures
 FAILED_LABEL = "failed (0/1)"

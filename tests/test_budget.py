@@ -179,7 +179,7 @@ def test_report_shows_the_budget(family, tmp_path):
 
 def test_budget_on_a_dask_local_cluster_is_bit_identical(family, tmp_path):
     pytest.importorskip("distributed")
-    from mc.budget import run_budget
+    from mc.studies.budget import run_budget
 
     camp, out = family
     res = run_budget(camp, tmp_path / "dask", backend="dask", jobs=1)

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 
 import mc  # noqa: E402
-from mc import stats  # noqa: E402
+from mc.analysis import stats  # noqa: E402
 from mc.report import write_report  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,8 +11,9 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 import mc  # noqa: E402
-from mc import envelope as env  # noqa: E402
-from mc import stats  # noqa: E402
+from mc.analysis import envelope as env  # noqa: E402
+import mc.report_envelope as env_section  # noqa: E402
+from mc.analysis import stats  # noqa: E402
 from mc.report import write_report  # noqa: E402
 
 from conftest import write_campaign  # noqa: E402
@@ -87,15 +88,15 @@ def test_gridding_reach_table_from_hand_made_runs():
     keep = ~((ds.runs["release.speed_m_s"] == 200.0) & (ds.runs["target.altitude_m"] == 1.0))
     st2 = env.status_grid(g, ds.runs[keep])
     assert st2[0, 0] == env.MISSING and st2[1, 2] == "ok"
-    assert env.report_applies(None, ds)
-    assert not env.report_applies(None, stats.from_frame(df, {"sampling": "random", "inputs": man["inputs"]}))
+    assert env_section.report_applies(None, ds)
+    assert not env_section.report_applies(None, stats.from_frame(df, {"sampling": "random", "inputs": man["inputs"]}))
 
 
 def test_status_colours_fixed_and_distinct():
-    c = env.colours_for(["missed_orbit", "ok", "something_new", "other_new"])
-    assert c["ok"] == env.STATUS_COLOURS["ok"] and c["missed_orbit"] == env.STATUS_COLOURS["missed_orbit"]
+    c = env_section.colours_for(["missed_orbit", "ok", "something_new", "other_new"])
+    assert c["ok"] == env_section.STATUS_COLOURS["ok"] and c["missed_orbit"] == env_section.STATUS_COLOURS["missed_orbit"]
     assert len(set(c.values())) == 4
-    assert len(set(env.STATUS_COLOURS.values())) == len(env.STATUS_COLOURS)
+    assert len(set(env_section.STATUS_COLOURS.values())) == len(env_section.STATUS_COLOURS)
 
 
 # ---- the section in real reports -----------------------------------------------------------------
@@ -168,7 +169,7 @@ def test_envelope_one_axis_line_plot_and_three_axes_panels(tmp_path):
     three = grid_dataset(tmp_path, "three", SPEED + ALT + FPA)
     g = env.grid_of(stats.load(three))
     assert g.shape == (2, 2, 2)
-    fig = env.status_map(g, env.status_grid(g, stats.load(three).runs))
+    fig = env_section.status_map(g, env.status_grid(g, stats.load(three).runs))
     assert len([ax for ax in fig.axes if ax.get_title()]) == 2  # one panel per FPA level
     rep3 = tmp_path / "rep3"
     page = write_report(three, rep3).read_text()

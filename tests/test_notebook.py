@@ -33,7 +33,7 @@ def _text(nb):
 
 
 def test_notebook_executes_against_a_small_campaign(small_campaign, monkeypatch, tmp_path):
-    from mc import stats
+    from mc.analysis import stats
     from mc.cli import main
 
     nb = nbformat.read(NOTEBOOK, as_version=4)

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 import synth_dataset as S
-from mc import stats
+from mc.analysis import stats
 from mc.cli import main
 from mc.report import write_report
 

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 import synth_dataset as S
-from mc import stats
+from mc.analysis import stats
 from mc import tables as T
 from mc.report import write_report
 

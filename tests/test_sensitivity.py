@@ -1,4 +1,4 @@
-"""Sensitivity designs and indices (mc.sensitivity, stats.sensitivity) against known answers.
+"""Sensitivity designs and indices (mc.analysis.sensitivity, stats.sensitivity) against known answers.
 
 The datasets here are written by the engine's own part writer (``engine.write_part``)
 from the inputs a parsed campaign draws (``Campaign.sample``: the design the
@@ -17,7 +17,7 @@ import pytest
 
 from core.params import OUT_DTYPE, OUTPUTS, STATUS, STATUS_MISSED
 from mc import dataset as dsm
-from mc import stats
+from mc.analysis import stats
 from mc.inputs.campaign import parse_campaign
 from mc.engine.worker import write_part
 from mc.errors import InputError
@@ -419,7 +419,7 @@ def test_weighted_bootstrap_agrees_with_salib_analyze():
     from SALib.analyze import sobol as salib_sobol
     from SALib.sample import sobol as salib_sample
 
-    from mc import sensitivity as sens
+    from mc.analysis import sensitivity as sens
 
     problem = {"num_vars": 3, "names": ["a", "b", "c"], "bounds": [[-math.pi, math.pi]] * 3}
     X = salib_sample.sample(problem, 1024, calc_second_order=True, seed=np.random.default_rng(4))

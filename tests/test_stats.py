@@ -8,7 +8,7 @@ import pytest
 from scipy import stats as sst
 
 import synth_dataset as S
-from mc import stats
+from mc.analysis import stats
 
 
 def exact_pmf(i, n, p):

@@ -1,10 +1,10 @@
-"""mc.stats computes its binomial and Beta quantities with scipy.special (no scipy.stats import in a report):
+"""mc.analysis.stats computes its binomial and Beta quantities with scipy.special (no scipy.stats import in a report):
 they agree with scipy.stats' own functions, the independent reference here."""
 import numpy as np
 import pytest
 from scipy import optimize, stats as sst
 
-from mc import stats
+from mc.analysis import stats
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 59, 500, 1109, 100_000])

@@ -66,8 +66,9 @@ def main(argv=None):
 
     matplotlib.use("Agg")
     import mc
-    from mc import stats
-    from mc.envelope import reach_figure, reach_lines
+    from mc.analysis import stats
+    from mc.analysis.envelope import reach_lines
+    from mc.report_envelope import reach_figure
     from mc.reach import run_reach
     from mc.report import write_report
 

@@ -86,8 +86,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError
-from .inputs.sampling import salib_problem, saltelli_step, stream_key
+from ..errors import InputError
+from ..inputs.sampling import salib_problem, saltelli_step, stream_key
 
 #: the sampling methods of this module
 METHODS = ("sobol-indices", "morris")
