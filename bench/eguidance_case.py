@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from core.sim import simulate_batch  # noqa: E402
-from mc.eguidance_design import design_e_guidance, e_guidance_scenario, fly  # noqa: E402
+from mc.studies.eguidance_design import design_e_guidance, e_guidance_scenario, fly  # noqa: E402
 from mc.inputs.scenario import load_scenario  # noqa: E402
 from mc.dataset import outputs_dict  # noqa: E402
 

@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT))
 
 from core.optimal import replay_optimal  # noqa: E402
 from core.sim import simulate_one  # noqa: E402
-from mc.optimal import solve_optimal_reference  # noqa: E402
+from mc.studies.optimal_reference import solve_optimal_reference  # noqa: E402
 from mc.inputs.scenario import load_scenario  # noqa: E402
 
 EPS = ("eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm")

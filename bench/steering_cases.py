@@ -64,7 +64,7 @@ def ind(x):
 
 
 def optimum(sc, n):
-    from mc.optimal import solve_optimal_reference
+    from mc.studies.optimal_reference import solve_optimal_reference
 
     res = solve_optimal_reference(sc, n_intervals=n)
     txt = f"{res.time_of_flight:.3f} s / {res.propellant_used:.1f} kg" if res.converged else "not converged"

@@ -19,7 +19,7 @@ import sys
 from .errors import InputError
 
 #: modules that add sub-commands: each has ``register(subparsers)`` and sets ``func``
-PLUGINS = ("mc.cli_campaign", "mc.cli_report", "mc.cli_compare", "mc.reach", "mc.cli_budget")
+PLUGINS = ("mc.cli_campaign", "mc.cli_report", "mc.cli_compare", "mc.cli_reach", "mc.cli_budget")
 
 
 def _fmt_outputs(name, row):

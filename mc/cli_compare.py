@@ -8,7 +8,7 @@ from .errors import InputError
 
 
 def cmd_compare(args):
-    from .compare import METHODS, check_out, compare, write
+    from .studies.compare_methods import METHODS, check_out, compare_methods, write
     from .inputs.scenario import load_scenario
 
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
@@ -25,7 +25,7 @@ def cmd_compare(args):
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
 
-    results = compare(sc, methods=methods, e_constrain=args.e_constrain, n_intervals=args.intervals,
+    results = compare_methods(sc, methods=methods, e_constrain=args.e_constrain, n_intervals=args.intervals,
                       progress=say)
     _, text = write(results, args.out)
     print(text)

@@ -209,7 +209,7 @@ def test_thesis_case_cost_beside_igm(thesis_case):
 
 # ---- the design (Nelder-Mead on eq 3.17) ----------------------------------------------------
 def test_design_lowers_eq_3_17_from_its_start():
-    from mc.eguidance_design import design_cost, design_e_guidance, fly
+    from mc.studies.eguidance_design import design_cost, design_e_guidance, fly
 
     sc = _scenario()
     d = design_e_guidance(sc, start=(352.56, -4.02, 0.117))
@@ -234,7 +234,7 @@ def test_design_lowers_eq_3_17_from_its_start():
 
 
 def test_design_rejects_bad_arguments():
-    from mc.eguidance_design import design_e_guidance
+    from mc.studies.eguidance_design import design_e_guidance
 
     with pytest.raises(ValueError, match="constrain"):
         design_e_guidance(_scenario(), constrain="everything")

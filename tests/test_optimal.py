@@ -305,7 +305,7 @@ def test_optimum_uses_no_more_propellant_than_igm(case):
 # ---- API: the scenario-level entry point, flags and bad input --------------------------------
 def test_solve_optimal_reference_from_a_file_and_yaw():
     """A scenario with a release heading (yaw steering) solved from its file."""
-    from mc.optimal import solve_optimal_reference
+    from mc.studies.optimal_reference import solve_optimal_reference
 
     res = solve_optimal_reference(CAMPAIGNS / "thesis-scenario-1.toml", **GRID)
     assert res.converged
@@ -330,7 +330,7 @@ def test_not_converged_is_a_flag_not_an_exception(case):
 def test_bad_arguments():
     from core.optimal import solve_optimal
     from mc.errors import InputError
-    from mc.optimal import solve_optimal_reference
+    from mc.studies.optimal_reference import solve_optimal_reference
 
     rec = scenario_records("thesis-comparison")[0]
     with pytest.raises(ValueError, match="n_intervals"):

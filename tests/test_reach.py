@@ -10,7 +10,7 @@ import pytest
 import mc
 from mc import dataset as ds
 from mc.cli import main
-from mc.reach import _outputs_record
+from mc.studies.reach import _output_row
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPARISON = ROOT / "campaigns" / "thesis-comparison.toml"
@@ -43,18 +43,18 @@ def fake(converged=True, last_burn=40.0, status="Solve_Succeeded"):
 def test_status_and_margins_of_an_optimal_solution():
     rec = _rec()
     loaded, mdot = rec["st_prop"][1], rec["st_mdot"][1]  # 1550 kg at 30 kg/s: 51.67 s of burn
-    out, reason = _outputs_record(rec, fake(last_burn=40.0))
+    out, reason = _output_row(rec, fake(last_burn=40.0))
     assert out["status"][0] == 0 and reason == ""
     assert out["propellant_margin"][0] == pytest.approx(loaded - 40.0 * mdot)
     m = loaded - 40.0 * mdot
     vex = rec["g0"] * rec["st_isp"][1]
     assert out["dv_margin"][0] == pytest.approx(vex * math.log(500.0 / (500.0 - m)))
     # a solution that needs more than loaded: out of reach, with the shortfall
-    out, reason = _outputs_record(rec, fake(last_burn=loaded / mdot + 1.0))
+    out, reason = _output_row(rec, fake(last_burn=loaded / mdot + 1.0))
     assert out["status"][0] == 2 and "needs 30.0 kg more than the 1550 kg loaded" in reason
     # a failed solve says nothing about reach, even with the last burn at its propellant bound
     for lb in (30.0, loaded / mdot):
-        out, reason = _outputs_record(rec, fake(False, lb, "Infeasible_Problem_Detected"))
+        out, reason = _output_row(rec, fake(False, lb, "Infeasible_Problem_Detected"))
         assert out["status"][0] == 1 and "did not converge (Ipopt: Infeasible_Problem_Detected" in reason
 
 

@@ -69,7 +69,7 @@ def main(argv=None):
     from mc.analysis import stats
     from mc.analysis.envelope import reach_lines
     from mc.report_envelope import reach_figure
-    from mc.reach import run_reach
+    from mc.studies.reach import run_reach
     from mc.report import write_report
 
     out = Path(a.out)

@@ -911,7 +911,7 @@ class IGMReference:
     outputs: dict  # the run's outputs (mc.dataset.outputs_dict)
 
 
-def _with_guidance(scenario, law, e_guidance=None):
+def with_guidance(scenario, law, e_guidance=None):
     """A copy of a validated scenario with another law and E-guidance settings (validated)."""
     data = copy.deepcopy(scenario.data)
     g = data["guidance"]
@@ -945,7 +945,7 @@ def igm_reference(scenario):
     hit = _IGM_CACHE.get(key)
     if hit is not None:
         return hit
-    ref = _with_guidance(scenario, law="igm-thesis")
+    ref = with_guidance(scenario, law="igm-thesis")
     row = simulate_batch(ref.records(1))[0]
     out = outputs_dict(row)
     if out["status"] != "ok":

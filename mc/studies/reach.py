@@ -1,10 +1,11 @@
 """The free optimum's reach over a grid campaign: the vehicle's performance limit, as a dataset.
 
 ``python -m mc reach CAMPAIGN.toml --out DIR [--jobs N] [--resume] [--intervals N]``
+(:mod:`mc.cli.reach`, :func:`run_reach`).
 
 For every grid point of a grid campaign (``sampling = "grid"``, the same file
 format and the same grid as a guidance law's envelope campaign) it solves the
-minimum-propellant ascent (:func:`mc.optimal.solve_optimal_reference`, thesis
+minimum-propellant ascent (:func:`mc.studies.optimal_reference.solve_optimal_reference`, thesis
 Section 4.1.3: direct multiple shooting, CasADi + Ipopt; the guidance law of
 the campaign plays no part but the initial guess) and writes a dataset in the
 campaign layout (``manifest.json``, ``samples.parquet``, ``runs/part-*.parquet``
@@ -50,9 +51,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import dataset as ds
-from .inputs.campaign import RecordBuilder, load_campaign
-from .errors import InputError
+from .. import dataset as ds
+from ..inputs.campaign import RecordBuilder, load_campaign
+from ..errors import InputError
 
 KIND = "optimal-reach"
 #: default shooting intervals per point (fewer than mc compare's 105: the reach needs the propellant to ~0.1 kg)
@@ -64,7 +65,7 @@ MAX_ITER = 150
 FIT_TOL_KG = 1e-3
 
 
-def _outputs_record(rec, res):
+def _output_row(rec, res):
     """One OUT_DTYPE row from an optimal solution (NaN where the optimum has no such output)."""
     from core.params import OUT_DTYPE, STATUS_DEPLETED, STATUS_NOT_CONVERGED, STATUS_OK
 
@@ -104,7 +105,7 @@ def _outputs_record(rec, res):
 
 def solve_point(rec, n_intervals=N_INTERVALS, max_iter=MAX_ITER):
     """Solve the optimum of one run record; ``(OUT_DTYPE row, reason, solver info dict)``."""
-    from .optimal import solve_optimal_reference
+    from .optimal_reference import solve_optimal_reference
 
     t0 = time.perf_counter()
     try:
@@ -112,7 +113,7 @@ def solve_point(rec, n_intervals=N_INTERVALS, max_iter=MAX_ITER):
     except Exception:  # a failed point is a row of its own, not a dead study
         return ds.failed_rows(1), traceback.format_exc(limit=6).strip(), {"ipopt_status": "exception",
                                                             "wall_s": time.perf_counter() - t0}
-    out, reason = _outputs_record(rec, res)
+    out, reason = _output_row(rec, res)
     rp = getattr(res, "replay", None)
     info = {"ipopt_status": str(res.status), "converged": bool(res.converged), "iterations": int(res.iterations),
             "build_s": float(res.build_time), "solve_s": float(res.solve_time), "wall_s": time.perf_counter() - t0,
@@ -159,7 +160,7 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
     jobs : int
         Points solved at once (joblib worker processes; 1: in this process).
     n_intervals : int
-        Multiple-shooting intervals per solve (:func:`mc.optimal.solve_optimal_reference`).
+        Multiple-shooting intervals per solve (:func:`mc.studies.optimal_reference.solve_optimal_reference`).
     max_iter : int
         Ipopt's iteration limit per point.
     progress : callable, optional
@@ -169,7 +170,7 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
     -------
     dict : ``{status: points}`` of the whole dataset.
     """
-    from .engine.worker import versions
+    from ..engine.worker import versions
 
     camp = campaign if hasattr(campaign, "sample") else load_campaign(campaign)
     if camp.sampling != "grid":
@@ -248,39 +249,3 @@ def _combine_info(out):
     if files:
         pd.concat([pd.read_parquet(f) for f in files], ignore_index=True).to_parquet(
             Path(out) / "optimal.parquet", index=False)
-
-
-# ---- command line -------------------------------------------------------------------------------
-def cmd_reach(args):
-    import sys
-
-    t0 = time.perf_counter()
-
-    def progress(done, total):
-        if not args.quiet:
-            print(f"\r{done}/{total} points ({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
-
-    counts = run_reach(args.campaign, args.out, jobs=args.jobs, resume=args.resume, n_intervals=args.intervals,
-                       max_iter=args.max_iter, progress=progress)
-    if not args.quiet:
-        print(file=sys.stderr)
-    n = sum(counts.values())
-    print(f"{Path(args.out).name}: the optimum at {n} grid points, {counts.get('ok', 0)} within reach"
-          + "".join(f", {v} {k}" for k, v in counts.items() if k != "ok" and v)
-          + f" ({time.perf_counter() - t0:.0f} s) -> {args.out}")
-    return 0
-
-
-def register(subparsers):
-    s = subparsers.add_parser("reach", help="the free optimum at every point of a grid campaign "
-                                            "(the performance limit), as a dataset mc report can map")
-    s.add_argument("campaign", metavar="CAMPAIGN.toml", help="a campaign with sampling = \"grid\"")
-    s.add_argument("--out", required=True, metavar="DIR", help="dataset directory")
-    s.add_argument("--jobs", type=int, default=1, metavar="N", help="points solved at once (default 1)")
-    s.add_argument("--resume", action="store_true", help="solve only the points missing from DIR")
-    s.add_argument("--intervals", type=int, default=N_INTERVALS, metavar="N",
-                   help=f"multiple-shooting intervals per solve (default {N_INTERVALS})")
-    s.add_argument("--max-iter", type=int, default=MAX_ITER, metavar="N",
-                   help=f"Ipopt's iteration limit per point (default {MAX_ITER})")
-    s.add_argument("--quiet", action="store_true", help="no progress line")
-    s.set_defaults(func=cmd_reach)

@@ -8,11 +8,11 @@
 * with PEG, the Shuttle's Unified Powered Flight Guidance (``peg``, :mod:`core.peg`: row
   ``PEG``), the scenario's other guidance settings and its ``[guidance.peg]`` kept,
 * with varying-thrust E guidance (thesis Section 3.2), its polynomial coefficients
-  chosen by Nelder-Mead on eq 3.17 (:func:`mc.eguidance_design.design_e_guidance`),
+  chosen by Nelder-Mead on eq 3.17 (:func:`mc.studies.eguidance_design.design_e_guidance`),
   to the reference IGM's time of flight and insertion point as the thesis did (the
   reference IGM: ``IGM`` if it reaches the orbit, else ``IGM linear-tangent``),
 * and computes the minimum-propellant optimal reference (thesis Section 4.1.3,
-  :func:`mc.optimal.solve_optimal_reference`) twice: with the insertion point
+  :func:`mc.studies.optimal_reference.solve_optimal_reference`) twice: with the insertion point
   free, warm-started from the IGM row that reaches the orbit with the least
   propellant (or, if none does, from :func:`core.optimal.choose_warm_start`'s own
   guess), and held at the reference IGM's insertion point (the thesis's "same end
@@ -31,7 +31,7 @@ and writes into ``DIR``:
     Every method's time history (one row per integration step): ``method``, ``t``,
     position, velocity, mass, altitude, Mach, dynamic pressure, thrust, stage, and
     the thrust direction in xyz (``pitch_xyz``, ``yaw_xyz``, from the motion itself
-    by :func:`core.optimal.steering_angles_xyz`, the same estimate for every method).
+    by :func:`mc.studies.optimal_reference.steering_angles_xyz`, the same estimate for every method).
 ``position.png``, ``velocity.png``
     The Figs 4.9 / 4.10 overlays of the x, y, z components.
 ``steering.png``, ``thrust.png``
@@ -55,7 +55,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .errors import InputError
+from ..errors import InputError
 
 METHODS = ("igm", "peg", "e-guidance", "optimal")
 #: the IGM rows: (method name, steering form); the first that reaches the orbit is the reference
@@ -110,9 +110,9 @@ def _from_outputs(method, d, wall, note=""):
 
 def _fly(scenario):
     """Fly a scenario's nominal with a time history at every step; (outputs dict, traj, rec, out)."""
-    from core.sim import simulate_one
+    from ..engine.single import simulate_one
 
-    from .dataset import outputs_dict
+    from ..dataset import outputs_dict
 
     rec = scenario.records(1)
     rec["rec_every"] = 1
@@ -122,10 +122,10 @@ def _fly(scenario):
 
 def run_igm(scenario, steering="linear-angle", name="IGM"):
     """Fly the scenario with ``igm-thesis`` and the given steering form (its other guidance keys kept)."""
-    from .eguidance_design import _with_guidance
+    from ..inputs.scenario import with_guidance
 
     t0 = time.perf_counter()
-    sc = _with_guidance(scenario, law="igm-thesis")
+    sc = with_guidance(scenario, law="igm-thesis")
     sc.data["guidance"]["steering"] = steering
     d, traj, rec, out = _fly(sc)
     wall = time.perf_counter() - t0
@@ -136,10 +136,10 @@ def run_igm(scenario, steering="linear-angle", name="IGM"):
 
 def run_peg(scenario):
     """Fly the scenario with PEG (``peg``; its other guidance keys and ``[guidance.peg]`` kept)."""
-    from .eguidance_design import _with_guidance
+    from ..inputs.scenario import with_guidance
 
     t0 = time.perf_counter()
-    sc = _with_guidance(scenario, law="peg")
+    sc = with_guidance(scenario, law="peg")
     d, traj, rec, out = _fly(sc)
     wall = time.perf_counter() - t0
     peg = sc.data["guidance"]["peg"]
@@ -170,7 +170,7 @@ def run_e_guidance(scenario, constrain="loads"):
 def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None, warm_name=None):
     """The optimal reference; ``igm_warm``: a guidance run (``MethodResult`` of :func:`run_igm`) to start
     from (``None``: :func:`core.optimal.choose_warm_start`)."""
-    from .optimal import solve_optimal_reference
+    from .optimal_reference import solve_optimal_reference
 
     t0 = time.perf_counter()
     warm = None if igm_warm is None else (igm_warm.out, igm_warm.traj)
@@ -206,7 +206,7 @@ def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None, warm_name=N
     return MethodResult(name, row, res.trajectory(), rec)
 
 
-def compare(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, progress=None):
+def compare_methods(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, progress=None):
     """Run the comparison on a validated scenario; return the list of :class:`MethodResult`."""
     say = progress or (lambda msg: None)
     igms = []
@@ -248,7 +248,7 @@ def table(results):
 
 def trajectories(results):
     """Every method's time history, long format, with the xyz steering estimate."""
-    from core.optimal import steering_angles_xyz
+    from .optimal_reference import steering_angles_xyz
 
     frames = []
     for r in results:

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .inputs.scenario import IGMReference, _with_guidance, igm_reference  # noqa: F401  (the E-guidance API)
+from ..inputs.scenario import IGMReference, igm_reference, with_guidance  # noqa: F401  (the E-guidance API)
 
 #: penalty cost (m/s) of a flight that does not end ``ok``
 FAILED_COST = 1e9
@@ -122,7 +122,7 @@ def e_guidance_scenario(scenario, design=None, coefficients=None, time_of_flight
         eg["insertion_range_angle_deg"] = math.degrees(float(range_angle))
     if clip_throttle is not None:
         eg["clip_throttle"] = bool(clip_throttle)
-    return _with_guidance(scenario, law="e-guidance", e_guidance=eg)
+    return with_guidance(scenario, law="e-guidance", e_guidance=eg)
 
 
 def fly(scenario, coefficients=None, trajectory=False):
@@ -134,7 +134,7 @@ def fly(scenario, coefficients=None, trajectory=False):
     traj : ndarray or None
         Time history (columns core.params.TRAJ_COLUMNS) if ``trajectory``.
     """
-    from core.sim import simulate_one
+    from ..engine.single import simulate_one
 
     sc = e_guidance_scenario(scenario, coefficients=coefficients)
     out, traj = simulate_one(sc.records(1), trajectory=trajectory)
@@ -272,9 +272,9 @@ def design_e_guidance(scenario, start=None, time_of_flight=None, range_angle=Non
     """
     from scipy.optimize import minimize
 
-    from core.sim import simulate_batch, simulate_one
+    from ..engine.single import simulate_batch, simulate_one
 
-    from .dataset import outputs_dict
+    from ..dataset import outputs_dict
 
     if constrain not in ("none", "loads", "engine"):
         raise ValueError(f"constrain must be 'none', 'loads' or 'engine', got {constrain!r}")

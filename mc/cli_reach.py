@@ -1,0 +1,42 @@
+"""Sub-command ``reach`` of ``python -m mc``: the free optimum at every point of a grid campaign (:mod:`mc.studies.reach`)."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .studies.reach import MAX_ITER, N_INTERVALS, run_reach
+
+
+def cmd_reach(args):
+    import sys
+
+    t0 = time.perf_counter()
+
+    def progress(done, total):
+        if not args.quiet:
+            print(f"\r{done}/{total} points ({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
+
+    counts = run_reach(args.campaign, args.out, jobs=args.jobs, resume=args.resume, n_intervals=args.intervals,
+                       max_iter=args.max_iter, progress=progress)
+    if not args.quiet:
+        print(file=sys.stderr)
+    n = sum(counts.values())
+    print(f"{Path(args.out).name}: the optimum at {n} grid points, {counts.get('ok', 0)} within reach"
+          + "".join(f", {v} {k}" for k, v in counts.items() if k != "ok" and v)
+          + f" ({time.perf_counter() - t0:.0f} s) -> {args.out}")
+    return 0
+
+
+def register(subparsers):
+    s = subparsers.add_parser("reach", help="the free optimum at every point of a grid campaign "
+                                            "(the performance limit), as a dataset mc report can map")
+    s.add_argument("campaign", metavar="CAMPAIGN.toml", help="a campaign with sampling = \"grid\"")
+    s.add_argument("--out", required=True, metavar="DIR", help="dataset directory")
+    s.add_argument("--jobs", type=int, default=1, metavar="N", help="points solved at once (default 1)")
+    s.add_argument("--resume", action="store_true", help="solve only the points missing from DIR")
+    s.add_argument("--intervals", type=int, default=N_INTERVALS, metavar="N",
+                   help=f"multiple-shooting intervals per solve (default {N_INTERVALS})")
+    s.add_argument("--max-iter", type=int, default=MAX_ITER, metavar="N",
+                   help=f"Ipopt's iteration limit per point (default {MAX_ITER})")
+    s.add_argument("--quiet", action="store_true", help="no progress line")
+    s.set_defaults(func=cmd_reach)
