@@ -104,7 +104,7 @@ t0 = time.perf_counter()
 import matplotlib; matplotlib.use("Agg")
 import mc.report as R
 from mc.analysis import stats
-from mc import render
+from mc.report import render
 t1 = time.perf_counter()
 rows = [("imports (matplotlib, pandas, pyarrow, scipy.special, mc)", t1 - t0)]
 orig = R.Section.write

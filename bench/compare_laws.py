@@ -92,7 +92,7 @@ def main(argv):
         print(f"| {r} | " + " | ".join(cells) + " |")
     for d in D[1:]:
         print()
-        cmp = stats.compare(D[0], d, outputs=list(OUTS))
+        cmp = stats.compare_datasets(D[0], d, outputs=list(OUTS))
         print(f"{label(d)} against {label(D[0])}, pairing:", cmp["pairing"].to_dict("records")
               if hasattr(cmp["pairing"], "to_dict") else cmp["pairing"])
         print("status cross-table (rows: first dataset):")

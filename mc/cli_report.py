@@ -54,7 +54,7 @@ def cmd_report(args):
     except OSError as e:
         raise InputError("command line", "--out", f"cannot create {str(out)!r} ({e.strerror or e})") from None
     outputs = [o.strip() for o in args.outputs.split(",") if o.strip()] if args.outputs else None
-    path = write_report(ds, out, compare=other, outputs=outputs, coverage=coverage, confidence=confidence,
+    path = write_report(ds, out, other=other, outputs=outputs, coverage=coverage, confidence=confidence,
                         workers=workers)
     print(f"wrote {path}")
     return 0

@@ -244,7 +244,7 @@ def test_the_ins_sources_split_among_groups(tmp_path, capsys):
 
 def test_the_budget_tables_headers_give_the_unit_of_their_cells():
     """The report's generic tables (the budget's) print 27,789 m as 27.79 under [km], not under [m]."""
-    from mc import tables as T
+    from mc.report import tables as T
 
     df = pd.DataFrame({"perigee_alt [m]": [27789.0, 34.4], "eps_rl [m]": [1770.0, 1.2]}, index=["gyro", "mass"])
     page = T.render(T.generic(df))

@@ -12,7 +12,7 @@ import pytest  # noqa: E402
 
 import mc  # noqa: E402
 from mc.analysis import envelope as env  # noqa: E402
-import mc.report_envelope as env_section  # noqa: E402
+import mc.report.sections.envelope as env_section  # noqa: E402
 from mc.analysis import stats  # noqa: E402
 from mc.report import write_report  # noqa: E402
 
@@ -88,8 +88,8 @@ def test_gridding_reach_table_from_hand_made_runs():
     keep = ~((ds.runs["release.speed_m_s"] == 200.0) & (ds.runs["target.altitude_m"] == 1.0))
     st2 = env.status_grid(g, ds.runs[keep])
     assert st2[0, 0] == env.MISSING and st2[1, 2] == "ok"
-    assert env_section.report_applies(None, ds)
-    assert not env_section.report_applies(None, stats.from_frame(df, {"sampling": "random", "inputs": man["inputs"]}))
+    assert env_section.applies(None, ds)
+    assert not env_section.applies(None, stats.from_frame(df, {"sampling": "random", "inputs": man["inputs"]}))
 
 
 def test_status_colours_fixed_and_distinct():
@@ -151,13 +151,13 @@ def test_envelope_section_only_in_grid_reports_and_compare_maps(tmp_path):
     # --compare with the same grid flown by igm-flight: side-by-side maps and their difference
     b = grid_dataset(tmp_path, "b", SPEED + ALT, over='[overrides]\n"guidance.law" = "igm-flight"\n')
     rep2 = tmp_path / "rep_ab"
-    page = write_report(a, rep2, compare=b).read_text()
+    page = write_report(a, rep2, other=b).read_text()
     assert "This section could not be computed" not in page
     assert (rep2 / "figures" / "envelope_compare_status.png").is_file()
     cmp_ = pd.read_csv(rep2 / "tables" / "envelope_compare.csv")
     assert len(cmp_) == 4 and {"status A", "status B", "B - A (kg)"} <= set(cmp_.columns)
     # --compare with a dataset that is no grid: said so, no maps
-    page = write_report(a, tmp_path / "rep_arnd", compare=rnd).read_text()
+    page = write_report(a, tmp_path / "rep_arnd", other=rnd).read_text()
     assert "not a grid over the same axes" in page
 
 

@@ -160,7 +160,7 @@ def test_registry_places_applies_and_isolates_sections(tmp_path):
     register(Section("skipped", "Never shown", _plugin, applies=lambda r, ds: False), sections=secs)
     register(Section("broken", "Broken", _broken), before="files", sections=secs)
     # a "module:function" hook is imported when the report is written
-    register(Section("lazy", "Lazily imported", "mc.report:_sec_files", applies="builtins:callable"),
+    register(Section("lazy", "Lazily imported", "mc.report.document:_sec_files", applies="builtins:callable"),
              before="broken", sections=secs)
     assert [s.key for s in SECTIONS].count("plugin") == 0  # the default list is left alone
     html = write_report(tmp_path / "d", tmp_path / "out", sections=secs).read_text()

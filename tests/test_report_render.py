@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 import synth_dataset as S  # noqa: E402
-from mc import render  # noqa: E402
+from mc.report import render  # noqa: E402
 from mc.report import SECTIONS, Section, register, write_report  # noqa: E402
 
 

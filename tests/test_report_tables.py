@@ -9,7 +9,7 @@ import pytest
 
 import synth_dataset as S
 from mc.analysis import stats
-from mc import tables as T
+from mc.report import tables as T
 from mc.report import write_report
 
 TABLE = re.compile(r"<table.*?</table>", re.S)
@@ -37,7 +37,7 @@ def report(tmp_path_factory):
     b = df.copy()
     b["eps_vk"] *= 0.5
     S.write_dataset(d / "b", b, name="other")
-    path = write_report(d / "a", d / "out", compare=d / "b")
+    path = write_report(d / "a", d / "out", other=d / "b")
     return d, df, path.read_text()
 
 

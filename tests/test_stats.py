@@ -387,7 +387,7 @@ def test_compare_pairs_runs_with_the_same_inputs():
     b["eps_vk"] = a["eps_vk"] * 0.5
     A = stats.from_frame(a, S.manifest_for(a, name="A"))
     B = stats.from_frame(b, S.manifest_for(b, name="B"))
-    res = stats.compare(A, B)
+    res = stats.compare_datasets(A, B)
     assert res["pairing"].loc[0, "paired"] == 190  # ok in both
     ok = a["status"] == "ok"
     d = (b.loc[ok, "eps_vk"] - a.loc[ok, "eps_vk"])
@@ -400,5 +400,5 @@ def test_compare_pairs_runs_with_the_same_inputs():
     assert res["status"].loc["propellant_depleted", "ok"] == 10
     # different sampled inputs: nothing is paired
     c = S.make_runs(200, seed=99)
-    res2 = stats.compare(A, stats.from_frame(c, S.manifest_for(c, name="C")))
+    res2 = stats.compare_datasets(A, stats.from_frame(c, S.manifest_for(c, name="C")))
     assert res2["pairing"].loc[0, "paired"] == 0 and res2["paired"].empty

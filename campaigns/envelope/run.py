@@ -68,7 +68,7 @@ def main(argv=None):
     import mc
     from mc.analysis import stats
     from mc.analysis.envelope import reach_lines
-    from mc.report_envelope import reach_figure
+    from mc.report.sections.envelope import reach_figure
     from mc.studies.reach import run_reach
     from mc.report import write_report
 
@@ -95,7 +95,7 @@ def main(argv=None):
         for name, ds in loaded.items():
             law, suffix = _study(name)
             other = loaded.get(f"optimum-{suffix}") if not name.startswith("optimum-") else None
-            path = write_report(ds, out / name / "report", compare=other)
+            path = write_report(ds, out / name / "report", other=other)
             print(f"wrote {path}")
     panels, rows = [], []
     for title, suffix in PANELS:

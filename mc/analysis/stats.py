@@ -890,10 +890,10 @@ def worst_runs(data, outputs=None, k=3):
     return pd.concat(parts, ignore_index=True)
 
 
-# ----------------------------------------------------------------------------- comparison
+# ----------------------------------------------------------------------------- two datasets
 
 
-def compare(a, b, outputs=None, rtol=1e-9):
+def compare_datasets(a, b, outputs=None, rtol=1e-9):
     """Compare two datasets (e.g. two guidance laws flown on the same sampled inputs).
 
     Returns

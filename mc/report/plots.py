@@ -26,7 +26,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from .analysis import stats  # noqa: E402
+from ..analysis import stats  # noqa: E402
 
 LABELS = {
     "time_of_flight": "time of flight",
@@ -311,7 +311,7 @@ def failures(data, max_inputs=9):
     return fig
 
 
-def compare_histograms(a, b, outputs=None, bins=30):
+def overlaid_histograms(a, b, outputs=None, bins=30):
     """Overlaid histograms of two datasets' successful runs."""
     A, B = stats._ds(a), stats._ds(b)
     outputs = list(outputs) if outputs is not None else [c for c in stats.KLM_OUTPUTS if c in A.outputs and c in B.outputs]
@@ -344,10 +344,10 @@ def compare_histograms(a, b, outputs=None, bins=30):
 def paired_differences(a, b, outputs=None, bins=30, result=None):
     """Histograms of B - A over runs with the same run id and inputs, successful in both.
 
-    ``result``: :func:`mc.stats.compare` of the two datasets, if already computed.
+    ``result``: :func:`mc.analysis.stats.compare_datasets` of the two datasets, if already computed.
     """
     A, B = stats._ds(a), stats._ds(b)
-    res = result if result is not None else stats.compare(A, B, outputs)
+    res = result if result is not None else stats.compare_datasets(A, B, outputs)
     ids = res["paired_ids"]
     outputs = list(res["paired"].index) if len(res["paired"]) else []
     if not outputs:

@@ -1,11 +1,10 @@
 """The report's **Sensitivity** section (sensitivity campaigns only: ``sampling = "sobol-indices"`` or ``"morris"``).
 
-Plugged into :data:`mc.report.SECTIONS` as
-``Section("sensitivity", "Sensitivity", "mc.report_sensitivity:build", applies="mc.report_sensitivity:applies")``;
-this module (and SALib) is imported only when a sensitivity dataset's report is written.
+Plugged into :data:`mc.report.SECTIONS` as ``Section.from_module("sensitivity", "Sensitivity",
+"mc.report.sections.sensitivity")``; this module (and SALib) is imported only when a report is written.
 
-The section gives what :func:`mc.stats.sensitivity` computes: how each output's
-failed runs were treated (:mod:`mc.sensitivity`), the indices of every output
+The section gives what :func:`mc.analysis.stats.sensitivity` computes: how each output's
+failed runs were treated (:mod:`mc.analysis.sensitivity`), the indices of every output
 and of the failure indicator as tables (inputs as columns, ``value +/- half-width``
 of the bootstrap interval), and one bar figure per output with the intervals.
 """
@@ -16,8 +15,8 @@ import html
 import numpy as np
 import pandas as pd
 
-from .analysis import sensitivity as sens
-from .analysis import stats
+from ...analysis import sensitivity as sens
+from ...analysis import stats
 
 #: the indicator's label in tables and figures
 FAILED_LABEL = "failed (0/1)"

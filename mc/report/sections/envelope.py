@@ -3,7 +3,7 @@
 A grid campaign (``sampling = "grid"``, :mod:`mc.campaign`) flies every
 combination of a few parameters' levels.  When one to three of its dispersions
 have more than one level (the *axes*; a single-level dimension is a constant),
-:func:`report_section` maps over them
+:func:`build` maps over them
 
 * the **run status** of every grid point: ``ok`` and each failure reason, in
   fixed categorical colours (:data:`STATUS_COLOURS`) with a legend;
@@ -36,7 +36,7 @@ import html
 import numpy as np
 import pandas as pd
 
-from .analysis.envelope import (MARGIN, MISSING, boundary_points, boundary_segments, cell_edges, common_grid,
+from ...analysis.envelope import (MARGIN, MISSING, boundary_points, boundary_segments, cell_edges, common_grid,
                                 difference_table, grid_of, gridded, reach_lines, reach_table, reached, status_grid)
 
 #: fixed colours of the statuses (the same in every figure and report); others get the spare colours
@@ -339,13 +339,13 @@ def _describe(grid):
                             for a in grid.axes)
 
 
-def report_applies(r, ds):
+def applies(r, ds):
     """The section belongs in reports of grid campaigns over one to three axes."""
     g = grid_of(ds)
     return g is not None and 1 <= len(g.axes) <= 3
 
 
-def report_section(r, ds):
+def build(r, ds):
     """The Envelope section (see the module docstring); ``r.other`` is the ``--compare`` dataset or ``None``."""
     grid = grid_of(ds)
     runs = ds.runs

@@ -281,6 +281,16 @@ def yes_no(v):
 # ----------------------------------------------------------------------------- tables
 
 
+def unit_cell(u):
+    """A unit column's cell: the unit, or ``-`` for none."""
+    return u if u and u != "-" else "-"
+
+
+def row_scale(values, unit, spread=None):
+    """The :class:`Scale` of one table row (a unit of ``-`` or ``None`` is no unit)."""
+    return Scale(values, "" if unit in (None, "-") else unit, spread=spread)
+
+
 @dataclass
 class Col:
     """A displayed column: header text (the unit in brackets if it has one), group header, formatter, alignment."""

@@ -1,4 +1,4 @@
-"""The report's "Error budget" section (a plug-in of :mod:`mc.report`): the table of :mod:`mc.analysis.budget` and a stacked figure.
+"""The report's "Error budget" section: the table of :mod:`mc.analysis.budget` and a stacked figure.
 
 It applies to the all-together dataset of a budget family (``mc budget CAMPAIGN
 --out DIR``, then ``mc report DIR``), whose ``DIR/budget/table.parquet`` it reads.
@@ -15,8 +15,8 @@ import pandas as pd
 DISPLAY = {"rad": ("mrad", 1e3), "m": ("m", 1.0), "m/s": ("m/s", 1.0)}
 
 
-def report_applies(r, ds):
-    from .analysis.budget import read_table
+def applies(r, ds):
+    from ...analysis.budget import read_table
 
     return read_table(ds.path) is not None
 
@@ -40,8 +40,8 @@ def _wide(t, col):
     return df
 
 
-def report_section(r, ds):
-    from .analysis.budget import read_table
+def build(r, ds):
+    from ...analysis.budget import read_table
 
     t = read_table(ds.path)
     groups = [n for n in dict.fromkeys(t.loc[t["row"] == "group", "name"])]

@@ -10,41 +10,13 @@
 The report leads with what a reviewer asks first (runs, failures,
 requirements pass/fail), then the statistics, the tolerance bounds, the
 correlation matrices and the figures, then the comparison with the thesis
-and (``compare=``) with a second dataset.  A dataset with no successful run,
+and (``other=``, ``mc report --compare``) with a second dataset.  A dataset with no successful run,
 a single run, constant columns or missing outputs still gives a report, with
 the problem stated where the numbers would be.
 
-Sections: a small registry
---------------------------
-The report is the ordered list :data:`SECTIONS` of :class:`Section` entries.
-Each entry has a ``key`` (the HTML anchor ``<h2 id="key">``), a ``title``
-and two callables, both given the :class:`Report` being written and the
-:class:`mc.stats.Dataset`:
-
-* ``applies(r, ds) -> bool`` (optional): whether the section belongs in this
-  report (e.g. only for grid campaigns, only when a second dataset is given);
-  a section that does not apply leaves no heading;
-* ``build(r, ds)``: writes the section's body with ``r.p``, ``r.h(3, ...)``,
-  ``r.warn``, ``r.table(df, name)`` and ``r.figure(fig, name, caption)``.
-
-Both may be given as ``"module:function"`` strings, imported only when a
-report is written (so a feature's report code and its imports cost nothing
-to reports that do not use it, and :mod:`mc.report` imports no feature
-module).  An exception inside a section is shown in its place and the rest of
-the report is still written.  What a section may read from ``r``: ``r.other``
-(the ``--compare`` dataset or ``None``), ``r.coverage``, ``r.confidence``,
-``r.outputs`` (extra outputs asked for), ``r.table_outputs``,
-``r.corr_cols``, ``r.klm``, ``r.requirements`` (evaluated requirements,
-DataFrame), ``r.failure_rate`` (dict), ``r.out`` (the output directory).
-
-To add a section, insert one line in :data:`SECTIONS` where it belongs::
-
-    Section("budget", "Navigation error budget", "mc.budget:report_section",
-            applies="mc.budget:report_applies"),
-
-or, from code that cannot edit this file (a notebook, a plug-in), call
-:func:`register` with ``after=``/``before=`` an existing key.  See
-``docs/report.md``.
+The sections are the ordered list :data:`SECTIONS` (:class:`Section`, :func:`register`); how a
+section plugs in is the package's docstring (:mod:`mc.report`).  The sections every report has are
+written here; each optional one is a module of :mod:`mc.report.sections`.
 """
 from __future__ import annotations
 
@@ -64,9 +36,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from . import plots, render  # noqa: E402
-from .analysis import stats  # noqa: E402
+from ..analysis import stats  # noqa: E402
 from . import tables as T  # noqa: E402
-from .analysis.thesis_reference import THESIS_RUNS, match_inputs, table_4_11  # noqa: E402
+from ..analysis.thesis_reference import THESIS_RUNS, match_inputs, table_4_11  # noqa: E402
 
 #: outputs tabulated besides time of flight and the klm errors (when present)
 EXTRA_OUTPUTS = ("perigee_alt", "apogee_alt", "inc_target", "propellant_used", "final_mass", "max_q", "max_accel")
@@ -127,14 +99,6 @@ def _flat(df):
 _PCT_HEAD = {0.135: "0.135 %", 2.5: "2.5 %", 50.0: "50 %", 97.5: "97.5 %", 99.865: "99.865 %"}
 
 
-def _unit_cell(u):
-    return u if u and u != "-" else "-"
-
-
-def _row_scale(values, unit, spread=None):
-    return T.Scale(values, "" if unit in (None, "-") else unit, spread=spread)
-
-
 def _show_summary(sm):
     """The per-output summary: one unit (with its SI prefix) and one resolution per row."""
     pct = [c for c in sm.columns if c.startswith("p") and c[1:].replace(".", "").isdigit()]
@@ -147,7 +111,7 @@ def _show_summary(sm):
     num = ["mean", "std", "min"] + pct + ["max", "mean-3sigma", "mean+3sigma", "nominal"]
     for o, r in sm.iterrows():
         n = int(r["n"])
-        sc = _row_scale([r[c] for c in num], r["unit"], spread=r["std"])
+        sc = T.row_scale([r[c] for c in num], r["unit"], spread=r["std"])
         why = r["note"] or ("no successful run has a finite value" if n == 0 else "")
         cells = []
         for c in num:
@@ -165,7 +129,7 @@ def _show_summary(sm):
         note = r["note"]
         if int(r.get("n_nonfinite", 0) or 0):
             note = (note + "; " if note else "") + f"{int(r['n_nonfinite'])} non-finite values left out"
-        t.add(o, _unit_cell(sc.unit or T.pretty_unit(r["unit"])), n, *cells, note)
+        t.add(o, T.unit_cell(sc.unit or T.pretty_unit(r["unit"])), n, *cells, note)
     return t
 
 
@@ -180,7 +144,7 @@ def _show_tolerance(tt, coverage, confidence):
     t = T.Table(cols)
     for o, r in tt.iterrows():
         n = int(r["n"])
-        sc = _row_scale([r["two_sided_lower"], r["two_sided_upper"], r["lower_bound"], r["upper_bound"]], r["unit"])
+        sc = T.row_scale([r["two_sided_lower"], r["two_sided_upper"], r["lower_bound"], r["upper_bound"]], r["unit"])
         if n == 0:
             why2 = why1 = f"{o}: no successful run with a finite value"
         else:
@@ -196,7 +160,7 @@ def _show_tolerance(tt, coverage, confidence):
             return T.Missing(why) if T.is_missing(k) else f"X({int(k)})"
 
         two_r = r["two_sided_ranks"] or T.Missing(why2)
-        t.add(o, _unit_cell(sc.unit or T.pretty_unit(r["unit"])), n, two_r,
+        t.add(o, T.unit_cell(sc.unit or T.pretty_unit(r["unit"])), n, two_r,
               val(r["two_sided_lower"], why2), val(r["two_sided_upper"], why2),
               T.Missing(why2) if T.is_missing(r["two_sided_confidence"]) else r["two_sided_confidence"],
               int(r["two_sided_runs_needed"]),
@@ -350,12 +314,12 @@ def _show_ranges(rt):
     t = T.Table(cols)
     keys = ["thesis_low", "thesis_high", "min", "p0.135", "p50", "p99.865", "max"]
     for o, r in rt.iterrows():
-        sc = _row_scale([r[k] for k in keys], r["unit"])
+        sc = T.row_scale([r[k] for k in keys], r["unit"])
         nodata = T.Missing(f"{o}: no successful run")
         vals = [nodata if T.is_missing(r[k]) else sc(r[k]) for k in keys]
         inside = nodata if int(r["n"]) == 0 else bool(r["within_thesis_range"])
         frac = nodata if T.is_missing(r["fraction_in_thesis_range"]) else r["fraction_in_thesis_range"]
-        t.add(o, _unit_cell(sc.unit or T.pretty_unit(r["unit"])), vals[0], vals[1], r["n"], *vals[2:], inside, frac)
+        t.add(o, T.unit_cell(sc.unit or T.pretty_unit(r["unit"])), vals[0], vals[1], r["n"], *vals[2:], inside, frac)
     return t
 
 
@@ -377,7 +341,7 @@ def _show_inputs(inputs):
     t = T.Table(cols)
     for i in inputs:
         t.add(T.Html(f"<code>{html.escape(str(i.get('column')))}</code>"), i.get("applies_to") or "",
-              _unit_cell(T.pretty_unit(i.get("unit") or "")), _distribution_text(i.get("distribution"), i.get("unit")))
+              T.unit_cell(T.pretty_unit(i.get("unit") or "")), _distribution_text(i.get("distribution"), i.get("unit")))
     return t
 
 
@@ -397,87 +361,6 @@ def _distribution_text(d, unit=None):
         return T.plain(x) + (f" {u}" if u and not shape else "")
     parts = [f"{k.replace('_', ' ')} {v(k, x)}" for k, x in d.items()]
     return f"{kind}: " + ", ".join(parts) if parts else str(kind)
-
-
-def _show_compare_failures(fa, fb, na, nb):
-    t = T.Table([T.Col("", align="l"), T.Col(na, align="r"), T.Col(nb, align="r")])
-    t.add("runs", T.integer(fa["n_runs"]), T.integer(fb["n_runs"]))
-    t.add("failed runs", T.integer(fa["n_failed"]), T.integer(fb["n_failed"]))
-    t.add("failure rate", *(T.percent(f["rate"]) if f["n_runs"] else T.Missing("no runs") for f in (fa, fb)))
-    def ci(f):
-        if not f["n_runs"]:
-            return T.Missing("no runs")
-        if not np.isfinite(f["ci_low"]):  # a design's points (stats.failure_rate): not independent draws
-            return T.Missing("a design's points are not independent draws: no interval")
-        return f"{T.percent(f['ci_low'])[:-2]} \u2013 {T.percent(f['ci_high'])}"
-
-    t.add(f"{T.percent(fa['confidence'])} interval (Clopper-Pearson)", ci(fa), ci(fb))
-    return t
-
-
-def _show_compare_side(side, a, b):
-    names = list(dict.fromkeys(side.columns.get_level_values(0)))
-    stat = ["n", "mean", "std", "min", "p0.135", "p50", "p99.865", "max"]
-    cols = [T.Col("output", align="l"), T.Col("dataset", align="l"), T.Col("unit", align="l"),
-            T.Col("runs", T.integer), T.Col("mean"), T.Col("std"), T.Col("min"),
-            T.Col("0.135 %", group="sample percentiles"), T.Col("50 %", group="sample percentiles"),
-            T.Col("99.865 %", group="sample percentiles"), T.Col("max")]
-    t = T.Table(cols)
-    for o in side.index:
-        vals = [side.loc[o, (nm, s)] for nm in names for s in stat[1:]]
-        sc = _row_scale(vals, a.unit(o) or b.unit(o))
-        for k, nm in enumerate(names):
-            n = side.loc[o, (nm, "n")]
-            cells = []
-            for s in stat[1:]:
-                v = side.loc[o, (nm, s)]
-                if T.is_missing(v):
-                    v = T.Missing(f"{nm}: {o}: " + ("no successful run" if not n else "one value: no spread"))
-                cells.append(sc(v) if not T.is_missing(v) else v)
-            t.add(o if k == 0 else "", nm, _unit_cell(sc.unit or T.pretty_unit(a.unit(o))), n, *cells)
-    return t
-
-
-def _show_ks(ks, na, nb):
-    cols = [T.Col("output", align="l"), T.Col(f"runs in {na}", T.integer), T.Col(f"runs in {nb}", T.integer),
-            T.Col("KS statistic D", lambda v: T.fixed(float(v), 3)), T.Col("p-value", T.p_value)]
-    t = T.Table(cols)
-    for o, r in ks.iterrows():
-        why = T.Missing(f"{o}: no successful run in one of the datasets")
-        t.add(o, r["n_a"], r["n_b"], why if T.is_missing(r["ks_statistic"]) else r["ks_statistic"],
-              why if T.is_missing(r["p_value"]) else r["p_value"])
-    return t
-
-
-def _show_status(st):
-    t = T.Table([T.Col("A \\ B", align="l")] + [T.Col(str(c), T.integer) for c in st.columns])
-    for i, row in st.iterrows():
-        t.add(T.Html(f"<code>{html.escape(str(i))}</code>"), *row.tolist())
-    return t
-
-
-def _show_pairing(pr):
-    cols = [T.Col("shared run ids", T.integer), T.Col("inputs in common", T.integer),
-            T.Col("runs with the same inputs", T.integer), T.Col("of them successful in both", T.integer),
-            T.Col("paired", T.integer), T.Col("note", align="l")]
-    t = T.Table(cols)
-    for _, r in pr.iterrows():
-        t.add(r["shared_run_ids"], r["common_inputs"], r["same_inputs"], r["ok_in_both"], r["paired"], r["note"])
-    return t
-
-
-def _show_paired(pd_, a):
-    g = "B - A over the paired runs"
-    cols = [T.Col("output", align="l"), T.Col("unit", align="l"), T.Col("pairs", T.integer),
-            T.Col("mean", group=g), T.Col("std", group=g), T.Col("min", group=g), T.Col("median", group=g),
-            T.Col("max", group=g), T.Col("share of runs with |B| < |A|", T.percent)]
-    t = T.Table(cols)
-    keys = ["mean_diff", "std_diff", "min_diff", "p50_diff", "max_diff"]
-    for o, r in pd_.iterrows():
-        sc = _row_scale([r[k] for k in keys], a.unit(o), spread=r["std_diff"])
-        cells = [T.Missing("one pair: no spread") if T.is_missing(r[k]) else sc(r[k]) for k in keys]
-        t.add(o, _unit_cell(sc.unit or T.pretty_unit(a.unit(o))), r["n_pairs"], *cells, r["fraction_B_smaller_abs"])
-    return t
 
 
 class _PendingFigure:
@@ -634,6 +517,15 @@ class Section:
     title: Union[str, None]
     build: Hook
     applies: Union[Hook, None] = None
+
+    @classmethod
+    def from_module(cls, key, title, module):
+        """The section written by ``module``'s ``build(r, ds)``, where its ``applies(r, ds)`` says so.
+
+        ``module`` (a dotted name: ``"mc.report.sections.envelope"``) is imported when a report is
+        written, not before: a feature's report code costs nothing to the reports without it.
+        """
+        return cls(key, title, f"{module}:build", applies=f"{module}:applies")
 
     def write(self, r, ds):
         if self.applies is not None:
@@ -885,35 +777,6 @@ def _sec_thesis(r, ds):
     r.table(rt, "thesis_fig_4_15_ranges", show=_show_ranges(rt))
 
 
-def _sec_compare(r, ds):
-    other = r.other
-    res = stats.compare(ds, other)
-    na, nb = res["names"]
-    r.p(f"A = <code>{html.escape(ds.path)}</code> ({html.escape(na)}, guidance "
-        f"{html.escape(str(ds.manifest.get('guidance_law', '?')))}), B = <code>{html.escape(other.path)}</code> "
-        f"({html.escape(nb)}, guidance {html.escape(str(other.manifest.get('guidance_law', '?')))}).")
-    fa, fb = stats.failure_rate(ds), stats.failure_rate(other)
-    t = pd.DataFrame({"A": fa, "B": fb}).loc[["n_runs", "n_failed", "rate", "ci_low", "ci_high"]]
-    r.h(3, "Failures")
-    r.table(t.astype(float), "compare_failures", show=_show_compare_failures(fa, fb, "A", "B"))
-    r.h(3, "Statistics side by side (successful runs)")
-    r.table(res["side_by_side"], "compare_side_by_side", show=_show_compare_side(res["side_by_side"], ds, other))
-    r.h(3, "Two-sample Kolmogorov-Smirnov test")
-    r.table(res["ks"], "compare_ks", show=_show_ks(res["ks"], "A", "B"))
-    r.p("A small p-value says the two output distributions differ; the test treats the samples as independent.",
-        "note")
-    r.h(3, "Status of the shared run ids (A rows, B columns)")
-    r.table(res["status"], "compare_status", show=_show_status(res["status"]))
-    r.h(3, "Paired differences B - A")
-    r.table(res["pairing"], "compare_pairing", show=_show_pairing(res["pairing"]))
-    if len(res["paired"]):
-        r.table(res["paired"], "compare_paired", show=_show_paired(res["paired"], ds))
-        r.figure(partial(plots.paired_differences, ds, other, result=res), "compare_paired", weight=6)
-    else:
-        r.p("No pairs: the datasets share no run id with the same sampled inputs, successful in both.")
-    r.figure(partial(plots.compare_histograms, ds, other), "compare_histograms", weight=6)
-
-
 def _sec_files(r, ds):
     r.p("Written beside this report (tables as CSV and Parquet, figures as PNG):")
     r.add("<ul>" + "".join(f"<li><code>{html.escape(f)}</code></li>" for f in r.files) + "</ul>")
@@ -933,20 +796,20 @@ def _sec_campaign_text(r, ds):
 
 # ----------------------------------------------------------------------------- the registry
 
-#: the report's sections, in order (see the module docstring); a feature adds one line where it belongs.
+#: the report's sections, in order (see :mod:`mc.report`); a feature adds one line where it belongs.
 #: "files" lists every file written before it: keep it after every section that writes tables or figures.
 SECTIONS = [
     Section("glance", "At a glance", _sec_glance),
     Section("requirements", "Requirements", _sec_requirements),
     Section("failures", "Failures", _sec_failures),
     Section("summary", "Output statistics", _sec_summary),
-    Section("envelope", "Envelope", "mc.report_envelope:report_section", applies="mc.report_envelope:report_applies"),
+    Section.from_module("envelope", "Envelope", "mc.report.sections.envelope"),
     Section("correlations", "Correlations", _sec_correlations),
-    Section("sensitivity", "Sensitivity", "mc.report_sensitivity:build", applies="mc.report_sensitivity:applies"),
+    Section.from_module("sensitivity", "Sensitivity", "mc.report.sections.sensitivity"),
     Section("figures", "Figures", _sec_figures),
     Section("thesis", "Comparison with the thesis (Section 4.2.2)", _sec_thesis),
-    Section("budget", "Error budget", "mc.report_budget:report_section", applies="mc.report_budget:report_applies"),
-    Section("compare", "Comparison with a second dataset", _sec_compare, applies=lambda r, ds: r.other is not None),
+    Section.from_module("budget", "Error budget", "mc.report.sections.budget"),
+    Section.from_module("compare", "Comparison with a second dataset", "mc.report.sections.compare_datasets"),
     Section("inputs", "Dispersed inputs", _sec_inputs, applies=lambda r, ds: bool(ds.manifest.get("inputs"))),
     Section("files", "Files", _sec_files),
     Section("campaign", None, _sec_campaign_text, applies=lambda r, ds: bool(ds.manifest.get("campaign_text"))),
@@ -978,7 +841,7 @@ def register(section, after=None, before=None, sections=None):
 # ----------------------------------------------------------------------------- entry point
 
 
-def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=stats.COVERAGE,
+def write_report(dataset, out_dir=None, other=None, outputs=None, coverage=stats.COVERAGE,
                  confidence=stats.CONFIDENCE, sections=None, workers=None):
     """Write ``report.html``, ``figures/`` and ``tables/`` for a dataset; return the report's path.
 
@@ -986,8 +849,9 @@ def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=sta
     ----------
     dataset : path or :class:`mc.stats.Dataset`
     out_dir : path, default ``DATASET/report``
-    compare : path or Dataset, optional
-        A second dataset (e.g. the other guidance law on the same inputs).
+    other : path or Dataset, optional
+        A second dataset to set beside this one (e.g. the other guidance law on the same inputs;
+        ``mc report --compare``): the section ``compare`` and the envelope's maps read it as ``r.other``.
     outputs : list of str, optional
         Outputs besides time of flight and the klm errors to put in the
         correlation matrices and the summary.
@@ -1001,9 +865,8 @@ def write_report(dataset, out_dir=None, compare=None, outputs=None, coverage=sta
     """
     ds = dataset if isinstance(dataset, stats.Dataset) else stats.load(dataset)
     out_dir = Path(out_dir) if out_dir is not None else Path(ds.path) / "report"
-    other = None
-    if compare is not None:
-        other = compare if isinstance(compare, stats.Dataset) else stats.load(compare)
+    if other is not None and not isinstance(other, stats.Dataset):
+        other = stats.load(other)
     r = Report(out_dir, ds, other=other, outputs=outputs, coverage=coverage, confidence=confidence)
     m = ds.manifest
     r.add(f"<h1>Statistical review: {html.escape(str(ds.name))}</h1>")
