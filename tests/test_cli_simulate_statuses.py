@@ -103,7 +103,7 @@ def test_failure_figures_against_analytic_values(tmp_path, capsys):
 def test_summary_of_a_run_that_was_not_flown(status):
     # the rows the engine writes without a flight (invalid_input, exception) have no outputs at all
     from core.params import STATUS
-    from mc.cli import _fmt_outputs
+    from mc.cli.simulate import _fmt_outputs
     from mc.dataset import failed_rows, outputs_dict
 
     code = {v: k for k, v in STATUS.items()}[status]

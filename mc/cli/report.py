@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def _fraction(text):
@@ -43,7 +43,7 @@ def cmd_report(args):
     import matplotlib
 
     matplotlib.use("Agg")  # files only, no display needed
-    from .report import write_report
+    from ..report import write_report
 
     ds = _check_dataset(args.dataset, "DATASET")
     other = _check_dataset(args.compare, "--compare") if args.compare else None

@@ -4,7 +4,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .studies.reach import MAX_ITER, N_INTERVALS, run_reach
+from ..studies.reach import MAX_ITER, N_INTERVALS, run_reach
 
 
 def cmd_reach(args):

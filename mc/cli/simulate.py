@@ -1,25 +1,15 @@
-"""Command line: ``python -m mc COMMAND ...``.
+"""Sub-command ``simulate`` of ``python -m mc``.
 
-Commands
---------
 simulate FILE [--json] [--trajectory OUT.parquet]
-    Fly one scenario and print its outputs.
-
-Bad input prints one line ``error: FILE: KEY: problem`` and exits with status 2,
-writing nothing.
+    Fly one scenario and print its outputs: a readable summary, or (``--json``) one JSON object of
+    the outputs in SI units; ``--trajectory`` writes its time history to a Parquet file.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
 import json
 import math
-import sys
 
-from .errors import InputError
-
-#: modules that add sub-commands: each has ``register(subparsers)`` and sets ``func``
-PLUGINS = ("mc.cli_campaign", "mc.cli_report", "mc.cli_compare", "mc.cli_reach", "mc.cli_budget")
+from ..errors import InputError
 
 
 def _fmt_outputs(name, row):
@@ -102,13 +92,13 @@ def _thrust_lines(d):
 
 
 def cmd_simulate(args):
-    from .inputs.scenario import load_scenario
-    from .dataset import outputs_dict, write_trajectory
-    from .engine.single import simulate_scenario
+    from ..dataset import outputs_dict, write_trajectory
+    from ..engine.single import simulate_scenario
+    from ..inputs.scenario import load_scenario
 
     sc = load_scenario(args.file)
     if args.trajectory:
-        _check_writable(args.trajectory)
+        check_writable(args.trajectory)
     row, traj = simulate_scenario(sc, trajectory=bool(args.trajectory))
     if args.trajectory:
         write_trajectory(traj, args.trajectory, run_id=0)
@@ -119,7 +109,8 @@ def cmd_simulate(args):
     return 0
 
 
-def _check_writable(path):
+def check_writable(path):
+    """Refuse (:class:`mc.errors.InputError`) a ``--trajectory`` file whose directory is missing or not writable."""
     import os
     from pathlib import Path
 
@@ -131,38 +122,9 @@ def _check_writable(path):
         raise InputError("command line", "--trajectory", f"directory {str(parent)!r} is not writable")
 
 
-def build_parser():
-    p = argparse.ArgumentParser(prog="python -m mc", description=__doc__.split("\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
-
+def register(sub):
     s = sub.add_parser("simulate", help="fly one scenario file and print its outputs")
     s.add_argument("file", help="scenario TOML file")
     s.add_argument("--json", action="store_true", help="print one JSON object of the outputs (SI units)")
     s.add_argument("--trajectory", metavar="OUT.parquet", help="write the time history to a Parquet file")
     s.set_defaults(func=cmd_simulate)
-    for modname in PLUGINS:
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError as e:
-            if e.name != modname:
-                raise
-            continue
-        mod.register(sub)
-    return p
-
-
-def main(argv=None):
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args) or 0
-    except InputError as e:
-        print(f"error: {e.line()}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

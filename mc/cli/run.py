@@ -62,7 +62,7 @@ def one_line_warnings():
     (no source line), for the commands that fly a campaign (``mc run``, ``mc budget``)."""
     import warnings
 
-    from .inputs.campaign import DomainWarning
+    from ..inputs.campaign import DomainWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("always", DomainWarning)
@@ -77,7 +77,7 @@ def interrupted_status(e):
 
 
 def cmd_run(args):
-    from .engine.run import CampaignInterrupted, run_campaign
+    from ..engine.run import CampaignInterrupted, run_campaign
 
     try:
         with one_line_warnings():
@@ -91,12 +91,12 @@ def cmd_run(args):
 
 
 def cmd_rerun(args):
-    from .cli import _check_writable
-    from .engine.rerun import rerun
-    from .dataset import outputs_dict, write_trajectory
+    from .simulate import check_writable
+    from ..engine.rerun import rerun
+    from ..dataset import outputs_dict, write_trajectory
 
     if args.trajectory:
-        _check_writable(args.trajectory)
+        check_writable(args.trajectory)
     row, out, traj, mism, reason = rerun(args.dataset, args.run, trajectory=bool(args.trajectory))
     if args.trajectory and traj is not None:
         write_trajectory(traj, args.trajectory, run_id=args.run)

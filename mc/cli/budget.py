@@ -32,10 +32,10 @@ def register(sub):
 
 
 def cmd_budget(args):
-    from .analysis.budget import format_table
-    from .studies.budget import run_budget
-    from .cli_campaign import interrupted_status, one_line_warnings
-    from .engine.run import CampaignInterrupted
+    from ..analysis.budget import format_table
+    from ..studies.budget import run_budget
+    from .run import interrupted_status, one_line_warnings
+    from ..engine.run import CampaignInterrupted
 
     try:
         with one_line_warnings():  # as mc run

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import sys
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def cmd_compare(args):
-    from .studies.compare_methods import METHODS, check_out, compare_methods, write
-    from .inputs.scenario import load_scenario
+    from ..studies.compare_methods import METHODS, check_out, compare_methods, write
+    from ..inputs.scenario import load_scenario
 
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     bad = [m for m in methods if m not in METHODS]
