@@ -44,8 +44,8 @@ def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, 
     import mc.engine.jobs as jobs_mod
 
     monkeypatch.setattr(jobs_mod, "cores", lambda: 2)
-    monkeypatch.setattr(jobs_mod, "recorded_start", lambda j, c: 1e-6)  # workers that start for free
-    monkeypatch.setattr(jobs_mod, "record_start", lambda j, s, c: None)
+    monkeypatch.setattr(jobs_mod, "logged_start", lambda j, c: 1e-6)  # workers that start for free
+    monkeypatch.setattr(jobs_mod, "log_start", lambda j, s, c: None)
     camp = write_campaign(tmp_path, runs=24, chunk=8)
     res = mc.run_campaign(camp, tmp_path / "o")  # jobs defaults to "auto"
     assert res.timing["jobs"] == 2 and res.timing["workers_warmed"] >= 1  # a reused pool: one may warm both
@@ -63,16 +63,16 @@ def test_worker_starts_are_recorded_per_host(tmp_path, monkeypatch):
     import mc.engine.jobs as jobs_mod
 
     monkeypatch.setattr(jobs_mod, "_store", lambda: tmp_path / "worker-start.json")
-    assert jobs_mod.recorded_start(2, 1e-3) is None
+    assert jobs_mod.logged_start(2, 1e-3) is None
     for s in (1.0, 5.0, 2.0, 3.0, 0.5, 4.0):
-        jobs_mod.record_start(2, s, 1e-3)
+        jobs_mod.log_start(2, s, 1e-3)
     # the last five kept (5, 2, 3, 0.5, 4): median ratio 3 s per 1 ms of kernel per run
-    assert jobs_mod.recorded_start(2, 1e-3) == pytest.approx(3.0) and jobs_mod.recorded_start(4, 1e-3) is None
+    assert jobs_mod.logged_start(2, 1e-3) == pytest.approx(3.0) and jobs_mod.logged_start(4, 1e-3) is None
     # measured now on a machine twice as fast (a load gone): the start expected is halved too
-    assert jobs_mod.recorded_start(2, 0.5e-3) == pytest.approx(1.5)
+    assert jobs_mod.logged_start(2, 0.5e-3) == pytest.approx(1.5)
     # a start recorded under a load that also slowed the kernel 5 times counts as the same ratio
-    jobs_mod.record_start(2, 15.0, 5e-3)
-    assert jobs_mod.recorded_start(2, 1e-3) == pytest.approx(3.0)
+    jobs_mod.log_start(2, 15.0, 5e-3)
+    assert jobs_mod.logged_start(2, 1e-3) == pytest.approx(3.0)
 
 
 _LOADED = """

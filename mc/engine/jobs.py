@@ -17,21 +17,21 @@ parts) is the same either way and does not enter the choice.
 
 ``s`` is measured too:
 
-* after every campaign flown on local workers, the engine records how long
+* after every campaign flown on local workers, the engine logs how long
   they took to be ready (from the pool's start to the last worker's kernels
   loaded) in ``worker-start.json`` next to numba's cache of :mod:`core`
   (one line per host and worker count), together with the per-run kernel cost
   ``c`` measured at the same time.  What is used is the median of the last five
-  ratios ``s / c`` times the ``c`` measured now: a start recorded while the
+  ratios ``s / c`` times the ``c`` measured now: a start logged while the
   machine was loaded (both slow) is scaled back when it is quiet (both fast),
-  so the record does not keep the choice where the load of one day put it;
-* before any such record, it is what this process itself spent to get where a
+  so the log does not keep the choice where the load of one day put it;
+* before any such log, it is what this process itself spent to get where a
   worker must get: its CPU time since it started, up to its kernels loaded (a
   command-line process has done exactly a worker's work, plus parsing the
   campaign).  If this process compiled the kernels (a fresh installation), the
   workers will only load them: the compile time is replaced by the imports'
   cost.  In a long-running Python session (a notebook) the process's CPU time
-  overstates ``s`` until the first parallel campaign has been recorded: pass
+  overstates ``s`` until the first parallel campaign has been logged: pass
   ``jobs`` explicitly there.
 
 The choice, and the figures it was made from, are in the manifest's
@@ -48,7 +48,7 @@ from pathlib import Path
 
 #: copies of the nominal flown to measure the per-run cost (a few milliseconds)
 PROBE_RUNS = 16
-#: measured worker starts kept per host
+#: measured worker starts logged per host and worker count
 KEEP = 5
 
 
@@ -82,9 +82,9 @@ def _key(j):
     return f"{socket.gethostname()}/{j}"
 
 
-def recorded_start(j, per_run_s):
-    """Worker start expected now (s): median of the recorded ``s / c`` of ``j`` local workers on this host
-    times the per-run cost ``per_run_s`` measured now; None without a record."""
+def logged_start(j, per_run_s):
+    """Worker start expected now (s): median of the logged ``s / c`` of ``j`` local workers on this host
+    times the per-run cost ``per_run_s`` measured now; None without a log (:func:`log_start`)."""
     try:
         got = json.loads(_store().read_text()).get(_key(j), [])
     except (OSError, ValueError):
@@ -98,9 +98,10 @@ def recorded_start(j, per_run_s):
     return med * per_run_s
 
 
-def record_start(j, seconds, per_run_s):
-    """Add a measured start of ``j`` local workers, with the per-run cost measured with it (best effort:
-    a read-only cache is left alone)."""
+def log_start(j, seconds, per_run_s):
+    """Log a measured start of ``j`` local workers, with the per-run cost measured with it, in
+    ``worker-start.json`` (the last :data:`KEEP` per host and worker count; best effort: a read-only
+    cache is left alone)."""
     if not ((seconds or 0.0) > 0 and (per_run_s or 0.0) > 0):
         return
     p = _store()

@@ -222,7 +222,7 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
         per_run = jobs_mod.per_run_cost(nominal) if left and (auto or jobs > 1) else None
         if auto:
             j = jobs_mod.cores()
-            start = jobs_mod.recorded_start(j, per_run)
+            start = jobs_mod.logged_start(j, per_run)
             source = "recorded worker starts on this host"
             if start is None:
                 start = jobs_mod.own_start_cost(cpu0, cpu_load, compiled_here())
@@ -409,7 +409,7 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
             # --jobs auto weighs the next campaign's work against
             extra["worker_start_s"] = t_fan - t_pool
             if per_run:
-                jobs_mod.record_start(jobs, t_fan - t_pool, per_run)
+                jobs_mod.log_start(jobs, t_fan - t_pool, per_run)
         if auto is not None:
             extra["jobs_auto"] = auto
     bar.close()
@@ -481,11 +481,11 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
             writers[k] = ds.PartWriter(ds.part_path(out, k), schema)
         stats["write_s"] += time.perf_counter() - tw
 
-    def write(k, outrec, errors, trajs):
+    def write(k, out_rows, errors, trajs):
         tw = time.perf_counter()
         ids = camp.chunk_ids(k)
         lo, hi = int(ids[0]), int(ids[-1]) + 1
-        write_part(out, k, inputs, ids, {c: X[lo:hi, j] for j, c in enumerate(cols)}, seeds[lo:hi], outrec,
+        write_part(out, k, inputs, ids, {c: X[lo:hi, j] for j, c in enumerate(cols)}, seeds[lo:hi], out_rows,
                    errors, trajs, writers.pop(k, None))
         stats["write_s"] += time.perf_counter() - tw
         open_ahead(after.get(k))  # the next part's file, opened while its runs fly
@@ -498,15 +498,15 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
 
     def handle(res):
         """Book a task's results; return the write of its part once the part is complete (else None)."""
-        k, lo, outrec, errors, kt, trajs, stamp = res
+        k, lo, out_rows, errors, kt, trajs, stamp = res
         stats["kernel_s"] += kt
         balance.add(*stamp)
         if not bar.disable:
-            stats["failures"] += int(np.count_nonzero(outrec["status"] != 0))
-            bar.update(len(outrec))
+            stats["failures"] += int(np.count_nonzero(out_rows["status"] != 0))
+            bar.update(len(out_rows))
             bar.set_postfix(failed=stats["failures"], refresh=False)
         got = pieces.setdefault(k, [])
-        got.append((lo, outrec, errors, trajs))
+        got.append((lo, out_rows, errors, trajs))
         if len(got) < n_tasks_of[k]:
             return None
         del pieces[k]

@@ -167,7 +167,7 @@ def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
     return k, lo, out, errors, kt, trajs, (os.getpid(), t0, time.perf_counter())
 
 
-def write_part(out, k, inputs, ids, values, seeds, outrec, errors, trajs, writer=None):
+def write_part(out, k, inputs, ids, values, seeds, out_rows, errors, trajs, writer=None):
     """Write part ``k`` of the dataset in ``out`` (atomically) from its runs' inputs and outputs.
 
     The one writer of part files, used by the parent's helper thread (local
@@ -181,18 +181,18 @@ def write_part(out, k, inputs, ids, values, seeds, outrec, errors, trajs, writer
     ids : int64 array (n,), the part's run ids
     values : dict column -> float64 array (n,), the part's sampled inputs
     seeds : int64 array (n,)
-    outrec : ndarray of core.params.OUT_DTYPE (n,)
+    out_rows : ndarray of core.params.OUT_DTYPE (n,), the runs' output rows
     errors : dict row -> reason text replacing the one derived from the status (the traceback of
         an ``exception`` row, the broken rule of an ``invalid_input`` row)
     trajs : list of (row, time history) to store under ``trajectories/``
     writer : ds.PartWriter, optional
         The part's file opened ahead (else opened here).
     """
-    reasons = ds.reasons(outrec)
+    reasons = ds.reasons(out_rows)
     for i, tb in errors.items():
         reasons[i] = tb
     for i, tr in trajs:
         ds.write_trajectory(tr, ds.trajectory_path(out, ids[i]))
-    table = ds.runs_table(inputs, ids, values, seeds, outrec, reasons)
+    table = ds.runs_table(inputs, ids, values, seeds, out_rows, reasons)
     w = writer or ds.PartWriter(ds.part_path(out, k), ds.runs_schema(inputs))
     w.finish(table)

@@ -276,7 +276,7 @@ class RecordBuilder:
     The engine sends each worker a compact ``(n, n_columns)`` float64 matrix of
     sampled values (columns in :meth:`Campaign.inputs` order) instead of the
     ~1.3 kB-per-run record arrays; the worker builds the records with the same
-    :func:`records` that ``rerun`` uses.
+    :func:`sampled_records` that ``rerun`` uses.
     """
 
     def __init__(self, scenario, inputs):
@@ -292,7 +292,7 @@ class RecordBuilder:
 
     def __call__(self, X, seeds):
         values = {inp["column"]: X[:, j] for j, inp in enumerate(self.inputs)}
-        return records(self.scenario, self.inputs, values, seeds)
+        return sampled_records(self.scenario, self.inputs, values, seeds)
 
     def invalid(self, X):
         """``{row: reason}`` of the runs of ``X`` whose sampled values the scenario loader would refuse.
@@ -303,7 +303,7 @@ class RecordBuilder:
         return self.sample_check.check(X)
 
 
-def records(scenario, inputs, values, seeds):
+def sampled_records(scenario, inputs, values, seeds):
     """Run records of a scenario with sampled inputs (shared by the engine and ``rerun``).
 
     Parameters

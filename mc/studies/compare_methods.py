@@ -81,7 +81,7 @@ class MethodResult:
     row: dict
     traj: np.ndarray | None = field(default=None, repr=False)  # TRAJ_COLUMNS, one row per step
     rec: object = field(default=None, repr=False)  # the run record flown (for the steering estimate)
-    out: object = field(default=None, repr=False)  # the kernel's output record (guidance laws)
+    out: object = field(default=None, repr=False)  # the kernel's output rows (guidance laws)
     scenario: object = field(default=None, repr=False)  # the scenario flown (guidance laws)
 
 

@@ -130,7 +130,7 @@ def fly(scenario, coefficients=None, trajectory=False):
 
     Returns
     -------
-    row : record of core.params.OUT_DTYPE
+    row : output row of core.params.OUT_DTYPE
     traj : ndarray or None
         Time history (columns core.params.TRAJ_COLUMNS) if ``trajectory``.
     """
