@@ -1,6 +1,6 @@
 """Campaign engine: scenario and campaign files, sampling, fan-out, datasets, statistics, reports.
 
-The engine knows no physics: it builds run records through :mod:`mc.scenario`
+The engine knows no physics: it builds run records through :mod:`mc.inputs.scenario`
 and hands them to :func:`core.sim.simulate_batch`.
 """
 from ._version import __version__  # noqa: F401

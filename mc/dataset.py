@@ -311,7 +311,8 @@ def _tmp(path):
 
 
 def atomic_write(path, write):
-    """Write ``path`` atomically: ``write(temporary path)`` beside it, then a rename (a file exists complete or not at all)."""
+    """Write ``path`` atomically: ``write(temporary path)`` beside it, then a rename (the file exists
+    complete or not at all)."""
     path = Path(path)
     tmp = _tmp(path)
     try:

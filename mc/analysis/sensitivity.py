@@ -1,48 +1,9 @@
-"""Sensitivity analysis with SALib: the designs (Saltelli, Morris) and their indices.
+"""Sensitivity indices with SALib: Sobol' indices (S1, ST, S2) and Morris screening (mu*, sigma).
 
-Two values of a campaign file's ``sampling`` key (rows of
-:data:`mc.sampling.METHODS`) fly a design instead of a plain sample, with
-their options in a ``[sensitivity]`` table::
-
-    sampling = "sobol-indices"     # Saltelli's design for Sobol' indices
-    [sensitivity]
-    base_samples = 4096            # N: a power of two, at least the number of indices estimated
-    second_order = false           # optional (default false); true: S2 as well
-
-    sampling = "morris"            # Morris screening (elementary effects)
-    [sensitivity]
-    trajectories = 20              # r >= 2
-    levels = 4                     # p: even, >= 2
-
-The run count follows from the design (``runs`` may be omitted; if given it
-must agree): ``N (D + 2)`` runs for first-order and total indices, ``N (2D + 2)``
-with second order (Saltelli 2002, Comput. Phys. Commun. 145:280; SALib's
-``sample.sobol``), ``r (D + 1)`` for Morris, ``D`` being the number of
-dispersions.  A dispersion is one factor, whatever the number of paths it
-sets (one draw applied to every path).
-
-Points and distributions
-------------------------
-SALib draws the design in the unit hypercube (bounds [0, 1] for every
-factor); each coordinate is mapped through the dispersion's own ``ppf``, as in
-a plain campaign, so a dispersion means the same thing whatever the sampling.
-SALib's Morris levels ``k / (p - 1)`` (``k = 0 .. p - 1``) include 0 and 1,
-whose quantiles are infinite for unbounded laws; they are mapped to the
-centres of ``p`` equal-probability strata, ``q = (k + 1/2) / p``.  That is an
-affine map of the level grid, so an elementary effect's step (``Delta = p /
-(2 (p - 1))`` of the grid) always moves the input by half of its probability
-range (from the 1/8 to the 5/8 quantile with ``p = 4``).
-
-Noise seeds
------------
-A run's sensor-noise seed is part of its inputs.  Saltelli's estimators
-compare runs that share all inputs but one (matrix A and its columns swapped
-from B), so the seed is held fixed with the matrix it belongs to: the runs of
-``A`` and of every ``AB_j`` share block i's A-seed, those of ``B`` and every
-``BA_j`` its B-seed.  The noise is then a factor that is never swapped: its
-share of the variance stays in ``1 - sum(S1)`` and does not inflate any
-``ST_j``.  The points of a Morris trajectory share one seed, so an elementary
-effect does not difference two noise realisations.
+The designs are drawn by :mod:`mc.inputs.sampling` (``sampling = "sobol-indices"`` or
+``"morris"`` in a campaign file; its docstring gives the ``[sensitivity]`` options, the run counts,
+how the points map to the dispersions and how the noise seeds are held).  Here their runs are
+analysed (:func:`analyze`, :func:`sobol_indices`).
 
 Failed runs (:func:`analyze`)
 -----------------------------
@@ -65,7 +26,7 @@ needed, and a failed run has no insertion value.  So:
   ``(A_i, B_i)`` pairs are independent draws of the inputs *conditioned on a
   successful ascent*: the indices are then exactly the Sobol' indices of the
   output over the successful flights -- the population the correlations and
-  tolerance bounds of :mod:`mc.stats` describe.  ``cross_failures`` counts the
+  tolerance bounds of :mod:`mc.analysis.stats` describe.  ``cross_failures`` counts the
   blocks whose ``A_i`` and ``B_i`` succeeded but a cross point failed: when it
   is not zero, success depends on a combination of inputs (the success region
   is not a product set), the conditioned inputs are no longer independent, and
@@ -255,8 +216,8 @@ def analyze(ds, outputs=None, conf_level=CONF_LEVEL, num_resamples=NUM_RESAMPLES
 
     Parameters
     ----------
-    ds : :class:`mc.stats.Dataset`
-        (:func:`mc.stats.sensitivity` takes a path too.)
+    ds : :class:`mc.analysis.stats.Dataset`
+        (:func:`mc.analysis.stats.sensitivity` takes a path too.)
     outputs : list of str, optional
         Default: every output of the dataset.
     conf_level : float

@@ -971,10 +971,10 @@ def sensitivity(data, outputs=None, conf_level=0.95, num_resamples=1000, failure
     sensitivity campaign's outputs and of its failure indicator.
 
     The dataset must come from a campaign with ``sampling = "sobol-indices"`` or
-    ``"morris"``; failed runs are handled as :mod:`mc.sensitivity` documents
+    ``"morris"``; failed runs are handled as :mod:`mc.analysis.sensitivity` documents
     (the failure indicator over the whole design, continuous outputs over the
     complete blocks, with the counts stated).  Returns a
-    :class:`mc.sensitivity.SensitivityResult`.
+    :class:`mc.analysis.sensitivity.SensitivityResult`.
     """
     from .sensitivity import analyze
 

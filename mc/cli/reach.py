@@ -1,4 +1,8 @@
-"""Sub-command ``reach`` of ``python -m mc``: the free optimum at every point of a grid campaign (:mod:`mc.studies.reach`)."""
+"""Sub-command ``reach`` of ``python -m mc``: the free optimum at every point of a grid campaign.
+
+reach CAMPAIGN.toml --out DIR [--jobs N] [--resume] [--intervals N] [--max-iter N] [--quiet]
+    :func:`mc.studies.reach.run_reach`; prints one line of the points within reach.
+"""
 from __future__ import annotations
 
 import time

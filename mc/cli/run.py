@@ -9,7 +9,7 @@ run CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] [--
     finished chunks are kept: ``--resume`` completes the dataset).
     ``--backend dask`` runs the parts on a dask.distributed cluster: the one at
     ``--scheduler`` (an address or a scheduler file), else a local cluster of
-    ``--jobs`` single-threaded worker processes (see :mod:`mc.dask_support`;
+    ``--jobs`` single-threaded worker processes (see :mod:`mc.engine.dask`;
     DIR must then be on a filesystem every worker sees at the same path).
 
 rerun DATASET --run ID [--json] [--trajectory OUT.parquet]
@@ -58,7 +58,7 @@ def _print_warning(message, category, *args, **kwargs):
 
 @contextlib.contextmanager
 def one_line_warnings():
-    """Every :class:`mc.campaign.DomainWarning` shown, each as one ``warning: ...`` line on stderr
+    """Every :class:`mc.inputs.campaign.DomainWarning` shown, each as one ``warning: ...`` line on stderr
     (no source line), for the commands that fly a campaign (``mc run``, ``mc budget``)."""
     import warnings
 
@@ -71,7 +71,7 @@ def one_line_warnings():
 
 
 def interrupted_status(e):
-    """Print a :class:`mc.engine.CampaignInterrupted` as one line; its exit status (130: Ctrl-C)."""
+    """Print a :class:`mc.engine.run.CampaignInterrupted` as one line; its exit status (130: Ctrl-C)."""
     print(f"error: {e}", file=sys.stderr)
     return 130 if str(e).startswith("interrupted") else 1
 

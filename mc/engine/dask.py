@@ -18,7 +18,7 @@ What happens
   ids ``[k * chunk_size, (k + 1) * chunk_size)``): it receives their sampled
   values, builds the records, flies them part by part, and **writes each part
   file itself** into ``DIR/runs`` (temporary name, then rename: atomic) with
-  the same :func:`mc.worker.write_part` as the local backend, so the dataset is
+  the same :func:`mc.engine.worker.write_part` as the local backend, so the dataset is
   the same, byte for byte.  Only a few numbers per part go back to the client.
   Tasks are large while much is left and single parts at the end
   (:func:`group_parts`, guided scheduling).

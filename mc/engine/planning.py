@@ -70,7 +70,7 @@ def _same_campaign(man, camp):
     for key, mine in (("seed", camp.seed), ("n_runs", camp.runs), ("chunk_size", camp.chunk_size)):
         if man.get(key) != mine:
             diffs.append(f"{key} {man.get(key)!r} (this campaign: {mine!r})")
-    group = getattr(camp, "budget_group", None)  # a member of an error-budget family (mc.budget)
+    group = getattr(camp, "budget_group", None)  # a member of an error-budget family (mc.studies.budget)
     if man.get("budget_group") != group:
         diffs.append(f"error-budget group {man.get('budget_group')!r} (this one: {group!r})")
     # the same campaign file flown by a version of the code with other per-run outputs: its parts

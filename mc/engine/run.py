@@ -1,9 +1,9 @@
 """Run a campaign: draw every input, fan chunks of runs out (joblib, or Dask), write the dataset.
 
-Flow (one way): campaign file -> :class:`mc.campaign.Campaign` -> sample table
+Flow (one way): campaign file -> :class:`mc.inputs.campaign.Campaign` -> sample table
 (all inputs drawn up front, stored in ``samples.parquet``) -> tasks (a few runs
 of one part each: their sampled values as one compact float matrix) -> workers
-(build the records with :class:`mc.campaign.RecordBuilder`, one
+(build the records with :class:`mc.inputs.campaign.RecordBuilder`, one
 :func:`core.sim.simulate_batch` call per task) -> ``runs/part-NNNNN.parquet``
 written by a helper thread of the parent as soon as a part's tasks are back.
 
@@ -149,7 +149,7 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
 
     Parameters
     ----------
-    campaign : path of a campaign TOML file, or a :class:`mc.campaign.Campaign`
+    campaign : path of a campaign TOML file, or a :class:`mc.inputs.campaign.Campaign`
     out : path of the dataset directory (created; see :mod:`mc.dataset`).  With
         the Dask backend it must be a path that every worker sees as the same
         directory (a shared POSIX filesystem: local disk for a local cluster,
@@ -160,7 +160,7 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
         Local backend: worker processes (1: in this process; -1: all cores);
         ``"auto"`` (the default, also ``None``): in this process while the
         estimated kernel work is below what starting the workers costs, on
-        every core above it (:mod:`mc.jobs`).  Dask backend without
+        every core above it (:mod:`mc.engine.jobs`).  Dask backend without
         ``scheduler``: the number of workers of the local cluster (processes of
         one thread each; ``"auto"``: one per core).
     resume : bool

@@ -1,7 +1,7 @@
 """The worker side of a campaign: build a task's records, fly them, write a part file.
 
 Shared by the local backend (this process, or joblib/loky workers: :mod:`mc.engine`)
-and the Dask backend's workers (:mod:`mc.dask_support`), so that both fly the same
+and the Dask backend's workers (:mod:`mc.engine.dask`), so that both fly the same
 code and write the same bytes.  It imports neither of them (the data flow reads one
 way: engine -> backends -> worker).
 """
@@ -111,7 +111,7 @@ def simulate_chunk(k, recs, traj_rows=(), traj_every=1, invalid=None):
     """Simulate one chunk (runs in a worker process).
 
     ``invalid``: ``{row: reason}`` of the runs whose sampled inputs are outside
-    the scenario's domain (:meth:`mc.campaign.RecordBuilder.invalid`): they are
+    the scenario's domain (:meth:`mc.inputs.campaign.RecordBuilder.invalid`): they are
     not flown and become ``invalid_input`` rows.
 
     Returns ``(k, out, reasons, kernel_seconds, trajectories)``: the output
@@ -151,7 +151,7 @@ def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
     """Build the records of some runs of part ``k`` from their sampled values and fly them (in a worker).
 
     ``X`` is the ``(n, n_columns)`` float64 matrix of the runs' sampled inputs
-    and ``seeds`` their noise seeds; ``build`` a :class:`mc.campaign.RecordBuilder`.
+    and ``seeds`` their noise seeds; ``build`` a :class:`mc.inputs.campaign.RecordBuilder`.
     Returns ``(k, lo, out, errors, kernel_seconds, trajectories, (pid, start, end))``
     (``time.perf_counter`` stamps: one clock for every process on Linux).
     """

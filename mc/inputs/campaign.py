@@ -11,7 +11,7 @@ of runs, a seed, a sampling method and its dispersions::
     runs = 500                           # > 0 (omitted when the sampling method's design fixes it)
     seed = 20240501                      # integer >= 0
     sampling = "random"                  # "random" | "lhs" | "sobol" | "sobol-indices" | "morris" | "grid"
-                                         # (see mc.sampling.METHODS)
+                                         # (see mc.inputs.sampling.METHODS)
     chunk_size = 50                      # optional: runs per chunk / part file
 
     [overrides]                          # optional: fixed scenario values (see below)
@@ -24,9 +24,9 @@ of runs, a seed, a sampling method and its dispersions::
     paths = ["vehicle.stage[1].isp_s", "vehicle.stage[2].isp_s"]  # or path = "..."
     applies_to = "truth"                 # "truth" (default) | "guidance" | "both"
     distribution = { dist = "normal", mean = 405.0, sigma = 5.0 }
-    group = "propulsion"                 # optional: its error-budget group (mc budget; see mc.budget)
+    group = "propulsion"                 # optional: its error-budget group (mc budget; see mc.studies.budget)
 
-    [sensitivity]                        # sampling = "sobol-indices" or "morris" only (mc.sensitivity)
+    [sensitivity]                        # sampling = "sobol-indices" or "morris" only (mc.analysis.sensitivity)
     base_samples = 1024                  # sobol-indices: N, a power of two; runs = N (D + 2)
     second_order = false                 # sobol-indices: true for S2 (runs = N (2D + 2))
     # trajectories = 20; levels = 4      # morris: r trajectories on a p-level grid; runs = r (D + 1)
@@ -52,7 +52,7 @@ of runs, a seed, a sampling method and its dispersions::
     groups = ["propulsion", "release", "navigation"]   # the table's order; each carried by something
     outputs = ["eps_vk", "inc_error"]    # the table's outputs (default: the insertion errors)
 
-Parameter paths are those of :mod:`mc.scenario` (``Scenario.parameters()`` for
+Parameter paths are those of :mod:`mc.inputs.scenario` (``Scenario.parameters()`` for
 the truth, ``Scenario.knowledge()`` for the guidance's knowledge).  One draw of a
 dispersion is applied to every path it lists (e.g. one engine type's Isp on
 both stages).  Drawn values replace the nominal (they are not offsets), in the
@@ -88,7 +88,7 @@ its *levels* instead of a distribution, in the parameter's units::
     num = 9
 
 The runs are the full factorial of the levels, the first dispersion varying
-slowest and the last fastest (:func:`mc.sampling.grid_points`; run ``i`` holds
+slowest and the last fastest (:func:`mc.inputs.sampling.grid_points`; run ``i`` holds
 level ``numpy.unravel_index(i, shape)``); the run count is the product of the
 level counts, so ``runs`` may be left out (a ``runs`` in the file or ``--runs``
 on the command line that disagrees with it is refused).  Each level must lie in
@@ -121,7 +121,7 @@ SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
        "overrides", "dispersion", "correlation", "output", "requirement", "budget"} | {
        m.table for m in METHODS.values() if m.table}
-#: ``runs`` is required unless the sampling method's design fixes it (see mc.sampling.METHODS)
+#: ``runs`` is required unless the sampling method's design fixes it (see mc.inputs.sampling.METHODS)
 REQUIRED = ("schema_version", "scenario", "seed", "sampling", "dispersion")
 APPLIES = ("truth", "guidance", "both")
 TRAJ_MODES = ("none", "decimated", "selected")
@@ -173,7 +173,7 @@ class Campaign:
     sha256: str
     name: str
     description: str
-    scenario: object  # mc.scenario.Scenario
+    scenario: object  # mc.inputs.scenario.Scenario
     scenario_file: str
     scenario_text: str
     scenario_inline: bool
@@ -218,7 +218,7 @@ class Campaign:
     def sample(self):
         """Draw every input of every run up front.
 
-        The method's points (:data:`mc.sampling.METHODS`) are unit-cube points
+        The method's points (:data:`mc.inputs.sampling.METHODS`) are unit-cube points
         mapped through each dispersion's ``ppf``, or, for a method whose
         dispersions give levels (``grid``), the values themselves.
 
@@ -298,7 +298,7 @@ class RecordBuilder:
         """``{row: reason}`` of the runs of ``X`` whose sampled values the scenario loader would refuse.
 
         Those runs are not flown: they are ``invalid_input`` rows
-        (:class:`mc.scenario.SampleCheck`, the loader's own rules).
+        (:class:`mc.inputs.scenario.SampleCheck`, the loader's own rules).
         """
         return self.sample_check.check(X)
 
@@ -308,7 +308,7 @@ def sampled_records(scenario, inputs, values, seeds):
 
     Parameters
     ----------
-    scenario : mc.scenario.Scenario
+    scenario : mc.inputs.scenario.Scenario
     inputs : list of dict
         The manifest's ``inputs`` (``column``, ``path`` and ``target`` or ``applies_to``).
     values : dict column -> array (n,)
@@ -551,7 +551,7 @@ def budget_groups(dispersions, scenario):
 
     Returns ``{group: [members]}``: each dispersion's name under its ``group``
     (an ungrouped dispersion is a group of its own, named after it), and the
-    INS's own random draws (:mod:`mc.navigation`) as ``"ins:<1-sigma key>"``
+    INS's own random draws (:mod:`mc.inputs.navigation`) as ``"ins:<1-sigma key>"``
     under the group ``navigation.group`` gives that source (default ``"navigation"``).
     """
     from .navigation import ins_groups
@@ -630,10 +630,10 @@ def _check_domain(file, key, columns, dist, runs, scenario):
     The probability is the law's own (``cdf`` below the domain plus ``sf``
     above it), i.e. the marginal of a correlated dispersion (a Gaussian copula
     keeps the marginals).  The domains are the scenario loader's
-    (:func:`mc.scenario.parameter_domain`); the runs that draw outside them are
-    ``invalid_input`` rows, not flown (:class:`mc.scenario.SampleCheck`).  A rule
+    (:func:`mc.inputs.scenario.parameter_domain`); the runs that draw outside them are
+    ``invalid_input`` rows, not flown (:class:`mc.inputs.scenario.SampleCheck`).  A rule
     between parameters (liftoff mass above the propellant, target above the
-    release, ...; :func:`mc.scenario.cross_rules`) counts as the bound it sets
+    release, ...; :func:`mc.inputs.scenario.cross_rules`) counts as the bound it sets
     on this dispersion's value with the other parameters at their nominal.
     """
     import warnings

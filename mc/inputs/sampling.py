@@ -36,8 +36,8 @@ uncorrelated dispersions.
 Methods that fix their own design (the run count and the per-run noise seeds
 follow from options in the campaign file) are rows of the same table,
 :data:`METHODS`: ``sobol-indices`` (Saltelli's design for Sobol' indices) and
-``morris`` (Morris screening), drawn by SALib (imported only by them) and
-analysed by :mod:`mc.sensitivity`, whose docstring describes both.  Each row says
+``morris`` (Morris screening), drawn by SALib (imported only by them; see
+*Sensitivity designs* below) and analysed by :mod:`mc.analysis.sensitivity`.  Each row says
 how its points are drawn, which campaign-file table holds its options, how
 many runs its design has, the noise seeds of its runs, and whether a
 ``[correlation]`` block can apply.
@@ -55,6 +55,48 @@ many runs its design has, the noise seeds of its runs, and whether a
     x target altitude, ...) are grids.
 
 No global random state is used anywhere.
+
+Sensitivity designs
+-------------------
+Two values of a campaign file's ``sampling`` key (rows of
+:data:`METHODS`) fly a design instead of a plain sample, with
+their options in a ``[sensitivity]`` table::
+
+    sampling = "sobol-indices"     # Saltelli's design for Sobol' indices
+    [sensitivity]
+    base_samples = 4096            # N: a power of two, at least the number of indices estimated
+    second_order = false           # optional (default false); true: S2 as well
+
+    sampling = "morris"            # Morris screening (elementary effects)
+    [sensitivity]
+    trajectories = 20              # r >= 2
+    levels = 4                     # p: even, >= 2
+
+The run count follows from the design (``runs`` may be omitted; if given it
+must agree): ``N (D + 2)`` runs for first-order and total indices, ``N (2D + 2)``
+with second order (Saltelli 2002, Comput. Phys. Commun. 145:280; SALib's
+``sample.sobol``), ``r (D + 1)`` for Morris, ``D`` being the number of
+dispersions.  A dispersion is one factor, whatever the number of paths it
+sets (one draw applied to every path).
+
+**Points and distributions.**  SALib draws the design in the unit hypercube (bounds [0, 1] for every
+factor); each coordinate is mapped through the dispersion's own ``ppf``, as in
+a plain campaign, so a dispersion means the same thing whatever the sampling.
+SALib's Morris levels ``k / (p - 1)`` (``k = 0 .. p - 1``) include 0 and 1,
+whose quantiles are infinite for unbounded laws; they are mapped to the
+centres of ``p`` equal-probability strata, ``q = (k + 1/2) / p``.  That is an
+affine map of the level grid, so an elementary effect's step (``Delta = p /
+(2 (p - 1))`` of the grid) always moves the input by half of its probability
+range (from the 1/8 to the 5/8 quantile with ``p = 4``).
+
+**Noise seeds.**  A run's sensor-noise seed is part of its inputs.  Saltelli's estimators
+compare runs that share all inputs but one (matrix A and its columns swapped
+from B), so the seed is held fixed with the matrix it belongs to: the runs of
+``A`` and of every ``AB_j`` share block i's A-seed, those of ``B`` and every
+``BA_j`` its B-seed.  The noise is then a factor that is never swapped: its
+share of the variance stays in ``1 - sum(S1)`` and does not inflate any
+``ST_j``.  The points of a Morris trajectory share one seed, so an elementary
+effect does not difference two noise realisations.
 """
 from __future__ import annotations
 

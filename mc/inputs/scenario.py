@@ -50,7 +50,7 @@ The guidance knows the vehicle parameters (``vehicle.liftoff_mass_kg`` and the
 stage ``isp_s``, ``mass_flow_kg_s``, ``burn_time_s``, ``jettison_mass_kg``,
 ``coast_after_s``).  It knows the state exactly unless ``[navigation]`` gives it
 an INS (``model = "ins"``): then it flies on the INS's navigated state, and the
-INS's errors are dispersible by path (``navigation.*``, see :mod:`mc.navigation`).
+INS's errors are dispersible by path (``navigation.*``, see :mod:`mc.inputs.navigation`).
 """
 from __future__ import annotations
 
@@ -412,7 +412,7 @@ def parameter_domain(path, target="truth"):
     ``target`` is ``"truth"`` or ``"guidance"`` (the guidance's knowledge, checked by
     ``[guidance.knowledge]``'s rules).  The same objects as in :data:`SECTIONS`.
     """
-    if navigation.is_path(path):  # the INS's (mc.navigation): a 1-sigma figure, a fixed error, its gravity
+    if navigation.is_path(path):  # the INS's (mc.inputs.navigation): a 1-sigma figure, a fixed error, its gravity
         key = path.split(".")[1]
         return ANY if key == "fixed" else POSITIVE if key == "gravity_mu_m3_s2" else NONNEG
     m = _STAGE_RE.match(path)
@@ -582,14 +582,14 @@ def _e_guidance(file, table, law, stages):
     return eg
 
 
-#: one segment of a dotted override key: a name, optionally indexed (``stage[1]``); mc.campaign
+#: one segment of a dotted override key: a name, optionally indexed (``stage[1]``); mc.inputs.campaign
 #: checks a campaign's ``[overrides]`` keys with it
 OVERRIDE_SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
 
 def apply_overrides(data, overrides, file="<campaign>"):
     """A copy of a parsed scenario (dict) with dotted-key overrides set (a campaign's ``[overrides]``,
-    :mod:`mc.campaign`'s module docstring): ``"guidance.law"``, ``"vehicle.stage[2].propellant_kg"``."""
+    :mod:`mc.inputs.campaign`'s module docstring): ``"guidance.law"``, ``"vehicle.stage[2].propellant_kg"``."""
     data = copy.deepcopy(data)
     for key, value in overrides.items():
         where = f'overrides."{key}"'
@@ -744,7 +744,7 @@ class Scenario:
         scenario's nominal flown with ``igm-thesis`` (its time of flight, and
         the range angle of its insertion point): :func:`igm_reference`.
         """
-        done = getattr(self, "resolved_e_guidance_target", None)  # set by mc.campaign.RecordBuilder
+        done = getattr(self, "resolved_e_guidance_target", None)  # set by mc.inputs.campaign.RecordBuilder
         if done is not None:
             return done
         eg = self.data["guidance"]["e_guidance"]

@@ -417,10 +417,10 @@ class Report:
     def table(self, df, name=None, index=True, save=None, show=None, missing="not available"):
         """Show a table; write ``save`` (default ``df``) as ``tables/NAME.csv`` and ``.parquet``.
 
-        ``show`` is the :class:`mc.tables.Table` to display (units in the
+        ``show`` is the :class:`mc.report.tables.Table` to display (units in the
         headers, engineering numbers, missing values as a dash with a footnote
         saying why); without it ``df`` is shown through
-        :func:`mc.tables.generic`, NaN cells footnoted with ``missing``.
+        :func:`mc.report.tables.generic`, NaN cells footnoted with ``missing``.
         """
         keep = save if save is not None else df
         if name is not None and keep is not None:
@@ -441,7 +441,7 @@ class Report:
         ``fig`` is a :class:`matplotlib.figure.Figure` (drawn now and closed)
         or a callable returning one: that is drawn when the report is
         finished, with the report's other figures, in two processes where two
-        cores are free (:mod:`mc.render`); ``weight`` (its number of panels,
+        cores are free (:mod:`mc.report.render`); ``weight`` (its number of panels,
         say) helps balance them.  The figure keeps its place on the page.
         """
         self.files.append(f"figures/{name}.png")
@@ -847,7 +847,7 @@ def write_report(dataset, out_dir=None, other=None, outputs=None, coverage=stats
 
     Parameters
     ----------
-    dataset : path or :class:`mc.stats.Dataset`
+    dataset : path or :class:`mc.analysis.stats.Dataset`
     out_dir : path, default ``DATASET/report``
     other : path or Dataset, optional
         A second dataset to set beside this one (e.g. the other guidance law on the same inputs;
@@ -861,7 +861,7 @@ def write_report(dataset, out_dir=None, other=None, outputs=None, coverage=stats
         The sections to write, in order (default :data:`SECTIONS`).
     workers : int, optional
         Processes drawing the figures: 1, or 2 (the default where two cores
-        are available; see :mod:`mc.render`).  The report is the same either way.
+        are available; see :mod:`mc.report.render`).  The report is the same either way.
     """
     ds = dataset if isinstance(dataset, stats.Dataset) else stats.load(dataset)
     out_dir = Path(out_dir) if out_dir is not None else Path(ds.path) / "report"

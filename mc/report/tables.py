@@ -1,6 +1,6 @@
 """Report tables as a GNC engineer reads them: units in the headers, engineering numbers, explained gaps.
 
-The statistics (:mod:`mc.stats`) return full-precision pandas objects, and the
+The statistics (:mod:`mc.analysis.stats`) return full-precision pandas objects, and the
 report saves those as CSV/Parquet.  This module only decides how they are
 *shown* in ``report.html``:
 

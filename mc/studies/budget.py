@@ -2,7 +2,7 @@
 
 ``python -m mc budget CAMPAIGN --out DIR`` (:func:`run_budget`) flies, as one
 resumable family of datasets written by the campaign engine
-(:func:`mc.engine.run_campaign`: ``--jobs``, ``--resume`` and the Dask backend as
+(:func:`mc.engine.run.run_campaign`: ``--jobs``, ``--resume`` and the Dask backend as
 for ``mc run``)::
 
     DIR/                     the campaign all together (an ordinary dataset: mc report DIR)
@@ -15,7 +15,7 @@ dispersion is a group of its own (named after it).  The INS's own random
 draws (alignment, sensor errors, noise, hand-over: :mod:`core.nav`) join the
 groups ``navigation.group`` of the scenario gives them: one name for every
 source (default ``"navigation"``) or a table by 1-sigma key with a ``default``
-(:func:`mc.navigation.ins_groups`).  ``[budget] groups = [...]`` fixes the
+(:func:`mc.inputs.navigation.ins_groups`).  ``[budget] groups = [...]`` fixes the
 order of the table (every name must be carried by something).
 
 **A group alone** is the same campaign -- same run ids, seeds, sample table --
@@ -148,7 +148,7 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
                scheduler=None, task_runs=None, echo=None):
     """Fly (or resume) a campaign's error-budget family into ``out`` and write its table.
 
-    Parameters are those of :func:`mc.engine.run_campaign`; ``echo(text)``, if
+    Parameters are those of :func:`mc.engine.run.run_campaign`; ``echo(text)``, if
     given, is called with one line as each member finishes.
 
     Raises
@@ -212,7 +212,8 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
             results.append((name, res))
             if name == "all" and not fam_path.is_file():
                 (out / SUBDIR).mkdir(exist_ok=True)
-                ds.atomic_write(fam_path, lambda p: Path(p).write_text(json.dumps(_family(camp, mem, outputs), indent=1)))
+                text = json.dumps(_family(camp, mem, outputs), indent=1)
+                ds.atomic_write(fam_path, lambda p: Path(p).write_text(text))
             if echo is not None:
                 echo(f"{name:>14}: {res.summary()}")
     finally:

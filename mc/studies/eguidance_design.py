@@ -9,7 +9,7 @@ method), each evaluation being a whole closed-loop flight of the simulator
 (drag, coasts, the 1 Hz re-solutions, throttle clipping if set), so that the
 cost is the flown ``int |a_T| dt`` (output ``thrust_dv``), not a model of it.
 
-Functions (all take a validated :class:`mc.scenario.Scenario`, whatever its law):
+Functions (all take a validated :class:`mc.inputs.scenario.Scenario`, whatever its law):
 
 * :func:`igm_reference` -- the scenario flown with ``igm-thesis``: time of
   flight and insertion range angle (what ``"from IGM"`` means);
@@ -94,7 +94,7 @@ def e_guidance_scenario(scenario, design=None, coefficients=None, time_of_flight
 
     Parameters
     ----------
-    scenario : mc.scenario.Scenario
+    scenario : mc.inputs.scenario.Scenario
         Any law; its ``[guidance.e_guidance]`` settings are kept unless given here.
     design : EGuidanceDesign, optional
         Take the coefficients, time of flight and range angle from it.
@@ -108,7 +108,7 @@ def e_guidance_scenario(scenario, design=None, coefficients=None, time_of_flight
 
     Returns
     -------
-    mc.scenario.Scenario
+    mc.inputs.scenario.Scenario
     """
     eg = {}
     if design is not None:
@@ -244,7 +244,7 @@ def design_e_guidance(scenario, start=None, time_of_flight=None, range_angle=Non
 
     Parameters
     ----------
-    scenario : mc.scenario.Scenario
+    scenario : mc.inputs.scenario.Scenario
         Any law (e.g. the IGM scenario of a comparison).
     start : sequence of 3 floats, optional
         Starting ``(a0, a1, a2)`` (default: the scenario's ``coefficients``,

@@ -153,7 +153,7 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
 
     Parameters
     ----------
-    campaign : path or mc.campaign.Campaign
+    campaign : path or mc.inputs.campaign.Campaign
         A campaign with ``sampling = "grid"``.
     out : path
         The dataset directory (new, empty, or this study's with ``resume``).

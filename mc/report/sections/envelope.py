@@ -1,6 +1,6 @@
 """The Envelope section of the report: where a grid campaign reaches orbit, and with what margin.
 
-A grid campaign (``sampling = "grid"``, :mod:`mc.campaign`) flies every
+A grid campaign (``sampling = "grid"``, :mod:`mc.inputs.campaign`) flies every
 combination of a few parameters' levels.  When one to three of its dispersions
 have more than one level (the *axes*; a single-level dimension is a constant),
 :func:`build` maps over them
@@ -25,9 +25,10 @@ margins (B - A where both reach orbit) and the grid points only one of them
 reaches.  B may be the free optimum's reach over the same grid
 (``python -m mc reach``, :mod:`mc.studies.reach`), the vehicle's performance limit.
 
-The maths (grids, boundary, reach table) is :mod:`mc.analysis.envelope`'s; the reach table gives, along the y axis (or the single axis) for every other
-combination of levels, the lowest and highest level that reached orbit and the
-margin there: "where the law stops", at the grid's resolution.
+The maths (grids, boundary, reach table) is :mod:`mc.analysis.envelope`'s.  The reach table
+gives, along the y axis (or the single axis) for every other combination of levels, the lowest and
+highest level that reached orbit and the margin there: "where the law stops", at the grid's
+resolution.  :func:`reach_figure` draws several laws' reach beside the free optimum's limit.
 """
 from __future__ import annotations
 

@@ -179,7 +179,7 @@ def build(r, ds):
         draw = _sobol_figure if res.method == "sobol-indices" else _morris_figure
         cap = ("S1 (blue) and ST (orange) with their intervals; dotted line: 0.05."
                if res.method == "sobol-indices" else "mu* with its interval (blue), sigma (purple).")
-        # a callable: drawn with the report's other figures (mc.render), in its place on the page
+        # a callable: drawn with the report's other figures (mc.report.render), in its place on the page
         r.figure(lambda o=out: draw(res, o, units.get(o)), f"sensitivity_{out}",
                  html.escape(f"{_label(out)}: ") + cap)
     r.add("</div>")
