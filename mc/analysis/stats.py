@@ -55,8 +55,8 @@ from scipy import special as _sp
 from ..dataset import MANIFEST, load_dataset, read_manifest
 
 # scipy.special, not scipy.stats: the same functions (binomial CDF, inverse regularized incomplete beta,
-# Student t quantile) without scipy.stats' import (about 1 s on the shared machine: every report pays it).
-# scipy.stats is imported only for the two-sample KS test of a comparison.
+# Student t quantile) without scipy.stats' import, which every report would pay (docs/performance.md).
+# scipy.stats is imported only for the two-sample KS test of two datasets.
 
 
 def _binom_cdf(k, n, p):

@@ -64,7 +64,7 @@ def warm_kernels(in_worker=False, nominal=None):
     _WARMED.append(True)
     if in_worker:
         # loky runs a full gc.collect() after a worker's first task and then every second or so;
-        # with numba loaded that takes ~20 ms, during which the worker takes no task.  What is
+        # with numba loaded the worker takes no task while it runs (docs/performance.md).  What is
         # loaded by now lives as long as the worker: move it out of the collector's sight.
         import gc
 

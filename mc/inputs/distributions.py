@@ -29,7 +29,7 @@ sampling method (random, LHS, Sobol) works with any distribution.
 ``normal`` and ``uniform`` (the thesis's laws) are :class:`LocScaleLaw` objects:
 their ``ppf`` is the exact arithmetic of scipy's (``ndtri(q) * scale + loc``,
 ``q * scale + loc``; bit-identical, tested) without scipy.stats' per-call
-argument handling and without importing scipy.stats (0.4-0.8 s) at all; every
+argument handling and without importing scipy.stats at all; every
 other attribute (``mean``, ``var``, ``rvs``...) is the frozen scipy.stats law's.
 """
 from __future__ import annotations

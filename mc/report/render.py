@@ -32,8 +32,9 @@ import warnings
 
 #: PNG resolution of every report figure (the report page is 1250 px wide at most; figures are 8-16 in)
 DPI = 100
-#: matplotlib settings of the report's figures: glyphs not hinted (FreeType's auto-hinter costs about a third of
-#: drawing a text, and at 100 dpi and 7-11 pt the difference is a fraction of a pixel in the letters' spacing)
+#: matplotlib settings of the report's figures: glyphs not hinted (FreeType's auto-hinter is a large part of
+#: drawing a text, docs/performance.md; at 100 dpi and 7-11 pt the difference is a fraction of a pixel in the
+#: letters' spacing)
 RC = {"text.hinting": "no_hinting"}
 #: how long the parent waits for the child's next figure before drawing the rest itself (s)
 CHILD_TIMEOUT_S = 300.0
