@@ -63,11 +63,19 @@ def resolves(name):
 
 
 def stale(text):
-    """What a text cites that is not there (or is an old path), one line each."""
+    """What a text cites that is not there (or is an old path), one line each.
+
+    An old path is fine in a paragraph that cites its new path too (one that says it is kept).
+    """
     names, paths = cited(text)
+    explained = set()
+    for para in re.split(r"\n\s*\n", text):
+        explained |= {o for o, n in OLD_PATHS.items() if o in para and n in para}
     bad = []
     for n in sorted(names):
         old = next((o for o in OLD_PATHS if n == o or n.startswith(o + ".") or n.startswith(o + ":")), None)
+        if old in explained:
+            continue
         if old is not None:
             bad.append(f"{n}: an old path, cite {OLD_PATHS[old]}{n[len(old):]}")
         elif not resolves(n):
@@ -105,6 +113,7 @@ def test_checker_reports_stale_names():
         "mc.report.document", "mc.stats.load", "mc/nope.py", "mc/stats.py"], bad
     assert "mc.report.document:nope: no such module or attribute" in bad
     assert "mc.stats.load: an old path, cite mc.analysis.stats.load" in bad
+    assert stale("`mc.stats` is kept as the old path of `mc.analysis.stats`.") == []
 
 
 def test_old_paths_are_the_new_modules_and_the_facade_holds():
