@@ -102,10 +102,10 @@ def test_the_pages_cite_names_at_all():
 
 
 def test_checker_reports_stale_names():
-    text = ("`mc.analysis.stats.summary` and `mc.analysis.stats.no_such_function`; mc.nope.x; mc.stats.load\n"
+    text = ("`mc.analysis.stats.summary` and `mc.analysis.stats.no_such_function`; mc.nope.x\n\nmc.stats.load\n\n"
             "```python\nfrom mc.analysis.stats import load, missing_one\nfrom mc import run_campaign, nothing\n```\n"
             "`Section.from_module(..., \"mc.report.sections.budget\")`, `mc.report.document:_sec_files`, "
-            "`mc.report.document:nope`; `mc/dataset.py`, `mc/engine/`, `mc/nope.py`, `mc/stats.py`; "
+            "`mc.report.document:nope`; `mc/dataset.py`, `mc/engine/`, `mc/nope.py`\n\n`mc/stats.py`; "
             "runs/thesis-mc.toml")
     bad = stale(text)
     assert [b.split(":")[0] for b in bad] == [
