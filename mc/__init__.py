@@ -1,7 +1,13 @@
-"""Campaign engine: scenario and campaign files, sampling, fan-out, datasets, statistics, reports.
+"""Campaigns: scenario and campaign files, sampling, fan-out, datasets, statistics, reports.
 
-The engine knows no physics: it builds run records through :mod:`mc.inputs.scenario`
-and hands them to :func:`core.sim.simulate_batch`.
+The package in layers, each importing only the ones below it (``docs/development.md``):
+:mod:`mc.cli` -> :mod:`mc.report` -> :mod:`mc.studies` -> :mod:`mc.analysis` | :mod:`mc.engine` ->
+:mod:`mc.inputs` -> :mod:`mc.dataset` -> :mod:`core`.  The engine knows no physics: it builds run
+records through :mod:`mc.inputs.scenario` and hands them to the flight core
+(:mod:`mc.engine.single`).
+
+This module is the facade: :func:`load_scenario`, :func:`run_campaign`, :func:`load_dataset`,
+:class:`InputError` (and ``__version__``).
 """
 from ._version import __version__  # noqa: F401
 

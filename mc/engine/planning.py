@@ -20,8 +20,6 @@ from . import jobs as jobs_mod
 
 #: with several jobs, parts are flown as about this many tasks per worker (load balance at the end)
 TASKS_PER_WORKER = 8
-
-
 #: with one job, the records of this many runs (at most; at least one task) are built in one call
 BLOCK_RUNS = 4096
 

@@ -1,8 +1,9 @@
 """One run: the kernels' two entry points, and a scenario's nominal flown.
 
 :func:`simulate_batch` (many records, outputs only) and :func:`simulate_one` (one record, with its
-time history) are :mod:`core.sim`'s: the engine and the studies fly through these names, so this
-module is where ``mc`` meets the flight core.
+time history) are :mod:`core.sim`'s: the engine and the studies fly through these names, so they
+import the flight core here only (the one other flight is the record builder's own: E guidance's
+IGM reference, :func:`mc.inputs.scenario.igm_reference`, below the engine).
 """
 from __future__ import annotations
 
