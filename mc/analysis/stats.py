@@ -52,7 +52,7 @@ import numpy as np
 import pandas as pd
 from scipy import special as _sp
 
-from ..dataset import MANIFEST, load_dataset, read_manifest
+from ..dataset import MANIFEST, load_dataset, manifest_outputs, read_manifest
 
 # scipy.special, not scipy.stats: the same functions (binomial CDF, inverse regularized incomplete beta,
 # Student t quantile) without scipy.stats' import, which every report would pay (docs/performance.md).
@@ -84,11 +84,9 @@ CONFIDENCE = 0.95
 
 
 def _output_units():
-    try:
-        from core.params import OUTPUTS
-    except Exception:  # pragma: no cover - core always importable in this repo
-        return {}, {}
-    return {n: u for n, u, _ in OUTPUTS}, {n: d for n, _, d in OUTPUTS}
+    """``({output: unit}, {output: description})`` of every per-run output (the manifest's ``outputs``)."""
+    outs = manifest_outputs()["outputs"]
+    return {o["name"]: o["unit"] for o in outs}, {o["name"]: o["description"] for o in outs}
 
 
 # ----------------------------------------------------------------------------- reading

@@ -1,4 +1,4 @@
-"""Sub-command ``budget`` of ``python -m mc`` (a plugin of :mod:`mc.cli`).
+"""Sub-command ``budget`` of ``python -m mc`` (a module of :mod:`mc.cli`).
 
 budget CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] [--quiet]
                      [--backend local|dask] [--scheduler ADDRESS]

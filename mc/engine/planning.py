@@ -73,10 +73,8 @@ def _same_campaign(man, camp):
         diffs.append(f"error-budget group {man.get('budget_group')!r} (this one: {group!r})")
     # the same campaign file flown by a version of the code with other per-run outputs: its parts
     # and new ones would not share a schema
-    from core.params import OUTPUTS
-
     have = [o.get("name") for o in man.get("outputs", [])]
-    want = [n for n, _, _ in OUTPUTS]
+    want = [o["name"] for o in ds.manifest_outputs()["outputs"]]
     if have != want:
         added = [n for n in want if n not in have]
         dropped = [n for n in have if n not in want]

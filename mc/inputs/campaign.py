@@ -567,7 +567,7 @@ def budget_groups(dispersions, scenario):
 def _budget(file, data, dispersions, scenario):
     """Validate the optional ``[budget]`` table: ``groups`` (their order; every one carried by something)
     and ``outputs`` (the budget table's outputs)."""
-    from core.params import OUTPUTS
+    from ..dataset import OUTPUT_COLUMNS
 
     b = data.get("budget")
     if b is None:
@@ -602,7 +602,7 @@ def _budget(file, data, dispersions, scenario):
                                                         "which draws the INS's errors)")
         out["groups"] = list(g)
     if "outputs" in b:
-        names = [n for n, _, _ in OUTPUTS if n != "status"]
+        names = [n for n, _, _ in OUTPUT_COLUMNS]
         o = b["outputs"]
         if not isinstance(o, list) or not o or not all(isinstance(x, str) for x in o):
             raise InputError(file, "budget.outputs", "must be a non-empty array of output names")
@@ -734,12 +734,12 @@ def _output(file, data, runs):
 
 
 def _requirements(file, data):
-    from core.params import OUTPUTS
+    from ..dataset import OUTPUT_COLUMNS
 
     lst = data.get("requirement", [])
     if not isinstance(lst, list) or not all(isinstance(r, dict) for r in lst):
         raise InputError(file, "requirement", "must be an array of tables ([[requirement]])")
-    outputs = [n for n, _, _ in OUTPUTS if n != "status"]
+    outputs = [n for n, _, _ in OUTPUT_COLUMNS]
     allowed = ("name", "output", "abs", "min", "max", "coverage", "confidence")
     out, names = [], set()
     for i, r in enumerate(lst, start=1):
