@@ -14,8 +14,8 @@ from pathlib import Path
 
 CODE = r'''
 import sys, time; sys.path.insert(0, ".")
-from mc.scenario import load_scenario
-from core.sim import simulate_batch  # the path every checkout has (core.flight in this one)
+from mc import load_scenario
+from core.sim import simulate_batch
 n, reps = int(sys.argv[1]), int(sys.argv[2])
 clock = time.thread_time if sys.argv[3] == "cpu" else time.perf_counter
 for name in ("thesis-mc-nominal", "thesis-comparison", "thesis-mc-nominal-flight"):

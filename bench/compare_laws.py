@@ -24,7 +24,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mc import stats  # noqa: E402
+from mc.analysis import stats  # noqa: E402
 
 OUTS = ("time_of_flight", "propellant_used", "eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm")
 UNITS = {"time_of_flight": "s", "propellant_used": "kg", "eps_rl": "m", "eps_rm": "m", "eps_vk": "m/s",
@@ -92,7 +92,7 @@ def main(argv):
         print(f"| {r} | " + " | ".join(cells) + " |")
     for d in D[1:]:
         print()
-        cmp = stats.compare(D[0], d, outputs=list(OUTS))
+        cmp = stats.compare_datasets(D[0], d, outputs=list(OUTS))
         print(f"{label(d)} against {label(D[0])}, pairing:", cmp["pairing"].to_dict("records")
               if hasattr(cmp["pairing"], "to_dict") else cmp["pairing"])
         print("status cross-table (rows: first dataset):")

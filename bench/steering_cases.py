@@ -29,7 +29,7 @@ if str(ROOT) not in sys.path:
 
 from core.params import CUTOFFS, LAWS, STATUS, STEERINGS  # noqa: E402
 from core.flight import simulate_batch  # noqa: E402
-from mc.scenario import Scenario, load_scenario  # noqa: E402
+from mc.inputs.scenario import Scenario, load_scenario  # noqa: E402
 
 # thesis (tof, kg) and the independent code's (tof s, kg) for the angle and the tangent form
 CASES = {
@@ -64,7 +64,7 @@ def ind(x):
 
 
 def optimum(sc, n):
-    from mc.optimal import solve_optimal_reference
+    from mc.studies.optimal_reference import solve_optimal_reference
 
     res = solve_optimal_reference(sc, n_intervals=n)
     txt = f"{res.time_of_flight:.3f} s / {res.propellant_used:.1f} kg" if res.converged else "not converged"

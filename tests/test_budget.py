@@ -78,7 +78,7 @@ def _runs(d):
 
 
 def test_members_fly_their_group_with_the_others_at_nominal(family):
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     camp, out = family
     fam = json.loads((out / "budget" / "family.json").read_text())
@@ -179,7 +179,7 @@ def test_report_shows_the_budget(family, tmp_path):
 
 def test_budget_on_a_dask_local_cluster_is_bit_identical(family, tmp_path):
     pytest.importorskip("distributed")
-    from mc.budget import run_budget
+    from mc.studies.budget import run_budget
 
     camp, out = family
     res = run_budget(camp, tmp_path / "dask", backend="dask", jobs=1)
@@ -244,7 +244,7 @@ def test_the_ins_sources_split_among_groups(tmp_path, capsys):
 
 def test_the_budget_tables_headers_give_the_unit_of_their_cells():
     """The report's generic tables (the budget's) print 27,789 m as 27.79 under [km], not under [m]."""
-    from mc import tables as T
+    from mc.report import tables as T
 
     df = pd.DataFrame({"perigee_alt [m]": [27789.0, 34.4], "eps_rl [m]": [1770.0, 1.2]}, index=["gyro", "mass"])
     page = T.render(T.generic(df))

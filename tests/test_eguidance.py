@@ -26,7 +26,7 @@ TABLE_4_4 = {"eps_rx": 2.35, "eps_ry": 2.62, "eps_rz": 0.005, "eps_vx": 0.02, "e
 
 
 def _scenario(path=EG_CASE):
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     return load_scenario(path)
 
@@ -145,7 +145,7 @@ def test_singular_and_degenerate_solutions_are_statuses():
     assert eg.solve(100.0, r, v, r, v, 100.0, 1.0, 0.0, 0.0, ph, nph, MU, law) == eg.EG_NO_TIME
     assert np.all(law == -7.0)  # untouched on failure
     # in the run loop: a record with y1 = 0 ends with the guidance_singular status and a reason
-    from mc.single import outputs_dict
+    from mc.dataset import outputs_dict
 
     recs = _scenario().records(1)
     recs["eg_coef"] = 0.0
@@ -156,7 +156,7 @@ def test_singular_and_degenerate_solutions_are_statuses():
 # ---- the thesis case (Table 4.1) ------------------------------------------------------------
 @pytest.fixture(scope="module")
 def thesis_case():
-    from mc.single import outputs_dict
+    from mc.dataset import outputs_dict
 
     sc = _scenario()
     igm = simulate_batch(_scenario(CAMPAIGNS / "thesis-comparison.toml").records(1))[0]
@@ -209,7 +209,7 @@ def test_thesis_case_cost_beside_igm(thesis_case):
 
 # ---- the design (Nelder-Mead on eq 3.17) ----------------------------------------------------
 def test_design_lowers_eq_3_17_from_its_start():
-    from mc.eguidance_design import design_cost, design_e_guidance, fly
+    from mc.studies.eguidance_design import design_cost, design_e_guidance, fly
 
     sc = _scenario()
     d = design_e_guidance(sc, start=(352.56, -4.02, 0.117))
@@ -234,7 +234,7 @@ def test_design_lowers_eq_3_17_from_its_start():
 
 
 def test_design_rejects_bad_arguments():
-    from mc.eguidance_design import design_e_guidance
+    from mc.studies.eguidance_design import design_e_guidance
 
     with pytest.raises(ValueError, match="constrain"):
         design_e_guidance(_scenario(), constrain="everything")
@@ -292,7 +292,7 @@ def test_clipping_keeps_the_thrust_in_range_and_costs_accuracy():
 
 def test_scenario_keys_are_validated(tmp_path):
     from mc.errors import InputError
-    from mc.scenario import load_scenario
+    from mc.inputs.scenario import load_scenario
 
     text = EG_CASE.read_text()
     bad = {

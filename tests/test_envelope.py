@@ -11,8 +11,9 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 import mc  # noqa: E402
-from mc import envelope as env  # noqa: E402
-from mc import stats  # noqa: E402
+from mc.analysis import envelope as env  # noqa: E402
+import mc.report.sections.envelope as env_section  # noqa: E402
+from mc.analysis import stats  # noqa: E402
 from mc.report import write_report  # noqa: E402
 
 from conftest import write_campaign  # noqa: E402
@@ -87,15 +88,15 @@ def test_gridding_reach_table_from_hand_made_runs():
     keep = ~((ds.runs["release.speed_m_s"] == 200.0) & (ds.runs["target.altitude_m"] == 1.0))
     st2 = env.status_grid(g, ds.runs[keep])
     assert st2[0, 0] == env.MISSING and st2[1, 2] == "ok"
-    assert env.report_applies(None, ds)
-    assert not env.report_applies(None, stats.from_frame(df, {"sampling": "random", "inputs": man["inputs"]}))
+    assert env_section.applies(None, ds)
+    assert not env_section.applies(None, stats.from_frame(df, {"sampling": "random", "inputs": man["inputs"]}))
 
 
 def test_status_colours_fixed_and_distinct():
-    c = env.colours_for(["missed_orbit", "ok", "something_new", "other_new"])
-    assert c["ok"] == env.STATUS_COLOURS["ok"] and c["missed_orbit"] == env.STATUS_COLOURS["missed_orbit"]
+    c = env_section.colours_for(["missed_orbit", "ok", "something_new", "other_new"])
+    assert c["ok"] == env_section.STATUS_COLOURS["ok"] and c["missed_orbit"] == env_section.STATUS_COLOURS["missed_orbit"]
     assert len(set(c.values())) == 4
-    assert len(set(env.STATUS_COLOURS.values())) == len(env.STATUS_COLOURS)
+    assert len(set(env_section.STATUS_COLOURS.values())) == len(env_section.STATUS_COLOURS)
 
 
 # ---- the section in real reports -----------------------------------------------------------------
@@ -150,13 +151,13 @@ def test_envelope_section_only_in_grid_reports_and_compare_maps(tmp_path):
     # --compare with the same grid flown by igm-flight: side-by-side maps and their difference
     b = grid_dataset(tmp_path, "b", SPEED + ALT, over='[overrides]\n"guidance.law" = "igm-flight"\n')
     rep2 = tmp_path / "rep_ab"
-    page = write_report(a, rep2, compare=b).read_text()
+    page = write_report(a, rep2, other=b).read_text()
     assert "This section could not be computed" not in page
     assert (rep2 / "figures" / "envelope_compare_status.png").is_file()
     cmp_ = pd.read_csv(rep2 / "tables" / "envelope_compare.csv")
     assert len(cmp_) == 4 and {"status A", "status B", "B - A (kg)"} <= set(cmp_.columns)
     # --compare with a dataset that is no grid: said so, no maps
-    page = write_report(a, tmp_path / "rep_arnd", compare=rnd).read_text()
+    page = write_report(a, tmp_path / "rep_arnd", other=rnd).read_text()
     assert "not a grid over the same axes" in page
 
 
@@ -168,7 +169,7 @@ def test_envelope_one_axis_line_plot_and_three_axes_panels(tmp_path):
     three = grid_dataset(tmp_path, "three", SPEED + ALT + FPA)
     g = env.grid_of(stats.load(three))
     assert g.shape == (2, 2, 2)
-    fig = env.status_map(g, env.status_grid(g, stats.load(three).runs))
+    fig = env_section.status_map(g, env.status_grid(g, stats.load(three).runs))
     assert len([ax for ax in fig.axes if ax.get_title()]) == 2  # one panel per FPA level
     rep3 = tmp_path / "rep3"
     page = write_report(three, rep3).read_text()
@@ -176,7 +177,7 @@ def test_envelope_one_axis_line_plot_and_three_axes_panels(tmp_path):
 
 
 def test_shipped_envelope_campaigns_validate_and_the_optimum_grids_are_subgrids():
-    from mc.campaign import load_campaign
+    from mc.inputs.campaign import load_campaign
 
     files = sorted((ROOT / "campaigns" / "envelope").glob("*.toml"))
     camps = {f.stem: load_campaign(f) for f in files}

@@ -9,7 +9,7 @@ from core.models import rng
 from core.params import CUT_MINIMUM, CUT_PREDICTED, LAW_IGM_FLIGHT, LAW_IGM_THESIS, STATUS
 from core.flight import simulate_batch
 from core.nav.accelerometer import tau_from_dv
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIGHT = ROOT / "campaigns" / "thesis-mc-nominal-flight.toml"

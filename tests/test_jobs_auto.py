@@ -17,7 +17,7 @@ from conftest import CAMPAIGNS, ROOT, write_campaign
 @pytest.mark.parametrize("n,c,s,j", [(500, 0.17e-3, 1.0, 2), (20000, 0.17e-3, 1.0, 2), (100000, 0.16e-3, 0.9, 2),
                                      (8000, 0.17e-3, 0.5, 4), (10 ** 6, 0.2e-3, 1.0, 1), (0, 0.2e-3, 1.0, 8)])
 def test_choice_follows_the_model(n, c, s, j):
-    from mc.jobs import choose
+    from mc.engine.jobs import choose
 
     jobs, f = choose(n, c, s, j)
     t1, tj = n * c, s + n * c / j
@@ -41,11 +41,11 @@ def test_thesis_campaign_default_is_auto_and_in_process_at_500_runs(tmp_path):
 
 def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, monkeypatch):
     import mc
-    import mc.jobs as jobs_mod
+    import mc.engine.jobs as jobs_mod
 
     monkeypatch.setattr(jobs_mod, "cores", lambda: 2)
-    monkeypatch.setattr(jobs_mod, "recorded_start", lambda j, c: 1e-6)  # workers that start for free
-    monkeypatch.setattr(jobs_mod, "record_start", lambda j, s, c: None)
+    monkeypatch.setattr(jobs_mod, "logged_start", lambda j, c: 1e-6)  # workers that start for free
+    monkeypatch.setattr(jobs_mod, "log_start", lambda j, s, c: None)
     camp = write_campaign(tmp_path, runs=24, chunk=8)
     res = mc.run_campaign(camp, tmp_path / "o")  # jobs defaults to "auto"
     assert res.timing["jobs"] == 2 and res.timing["workers_warmed"] >= 1  # a reused pool: one may warm both
@@ -60,19 +60,19 @@ def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, 
 
 
 def test_worker_starts_are_recorded_per_host(tmp_path, monkeypatch):
-    import mc.jobs as jobs_mod
+    import mc.engine.jobs as jobs_mod
 
     monkeypatch.setattr(jobs_mod, "_store", lambda: tmp_path / "worker-start.json")
-    assert jobs_mod.recorded_start(2, 1e-3) is None
+    assert jobs_mod.logged_start(2, 1e-3) is None
     for s in (1.0, 5.0, 2.0, 3.0, 0.5, 4.0):
-        jobs_mod.record_start(2, s, 1e-3)
+        jobs_mod.log_start(2, s, 1e-3)
     # the last five kept (5, 2, 3, 0.5, 4): median ratio 3 s per 1 ms of kernel per run
-    assert jobs_mod.recorded_start(2, 1e-3) == pytest.approx(3.0) and jobs_mod.recorded_start(4, 1e-3) is None
+    assert jobs_mod.logged_start(2, 1e-3) == pytest.approx(3.0) and jobs_mod.logged_start(4, 1e-3) is None
     # measured now on a machine twice as fast (a load gone): the start expected is halved too
-    assert jobs_mod.recorded_start(2, 0.5e-3) == pytest.approx(1.5)
+    assert jobs_mod.logged_start(2, 0.5e-3) == pytest.approx(1.5)
     # a start recorded under a load that also slowed the kernel 5 times counts as the same ratio
-    jobs_mod.record_start(2, 15.0, 5e-3)
-    assert jobs_mod.recorded_start(2, 1e-3) == pytest.approx(3.0)
+    jobs_mod.log_start(2, 15.0, 5e-3)
+    assert jobs_mod.logged_start(2, 1e-3) == pytest.approx(3.0)
 
 
 _LOADED = """
@@ -118,9 +118,9 @@ def test_e_guidance_workers_do_not_fly_the_igm_reference(monkeypatch):
     # the record builder shipped to workers carries the resolved target: "from IGM" is flown once, here
     import pickle
 
-    import mc.scenario as scn
-    from mc.campaign import RecordBuilder
-    from mc.scenario import load_scenario
+    import mc.inputs.scenario as scn
+    from mc.inputs.campaign import RecordBuilder
+    from mc.inputs.scenario import load_scenario
 
     sc = load_scenario(CAMPAIGNS / "thesis-comparison-e-guidance.toml")
     inputs = [{"column": "vehicle.liftoff_mass_kg", "path": "vehicle.liftoff_mass_kg", "target": "truth"}]

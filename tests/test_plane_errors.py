@@ -5,7 +5,7 @@ import numpy as np
 
 from core.models.frames import axes_eci
 from core.flight import simulate_batch
-from mc.scenario import load_scenario
+from mc.inputs.scenario import load_scenario
 from conftest import CAMPAIGNS
 
 

@@ -1,4 +1,4 @@
-"""Sensitivity designs and indices (mc.sensitivity, stats.sensitivity) against known answers.
+"""Sensitivity designs and indices (mc.analysis.sensitivity, stats.sensitivity) against known answers.
 
 The datasets here are written by the engine's own part writer (``engine.write_part``)
 from the inputs a parsed campaign draws (``Campaign.sample``: the design the
@@ -17,9 +17,9 @@ import pytest
 
 from core.params import OUT_DTYPE, OUTPUTS, STATUS, STATUS_MISSED
 from mc import dataset as dsm
-from mc import stats
-from mc.campaign import parse_campaign
-from mc.engine import write_part
+from mc.analysis import stats
+from mc.inputs.campaign import parse_campaign
+from mc.engine.worker import write_part
 from mc.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -288,7 +288,8 @@ def test_not_a_sensitivity_dataset_is_refused(tmp_path):
 def test_incomplete_or_tampered_dataset_is_refused(tmp_path):
     camp = parse_campaign(campaign_text(table="base_samples = 64"), "ishigami.toml")
     p = write_design_dataset(tmp_path / "ds", camp, _ish_outputs())
-    runs, man = stats.read_dataset(p)
+    loaded = stats.load(p)
+    runs, man = loaded.runs, loaded.manifest
     with pytest.raises(InputError, match="holds 300"):
         stats.sensitivity(stats.from_frame(runs.iloc[:300], man, str(p)))
     swapped = runs.copy()
@@ -418,7 +419,7 @@ def test_weighted_bootstrap_agrees_with_salib_analyze():
     from SALib.analyze import sobol as salib_sobol
     from SALib.sample import sobol as salib_sample
 
-    from mc import sensitivity as sens
+    from mc.analysis import sensitivity as sens
 
     problem = {"num_vars": 3, "names": ["a", "b", "c"], "bounds": [[-math.pi, math.pi]] * 3}
     X = salib_sample.sample(problem, 1024, calc_second_order=True, seed=np.random.default_rng(4))

@@ -66,9 +66,10 @@ def main(argv=None):
 
     matplotlib.use("Agg")
     import mc
-    from mc import stats
-    from mc.envelope import reach_figure, reach_lines
-    from mc.reach import run_reach
+    from mc.analysis import stats
+    from mc.analysis.envelope import reach_lines
+    from mc.report.sections.envelope import reach_figure
+    from mc.studies.reach import run_reach
     from mc.report import write_report
 
     out = Path(a.out)
@@ -94,7 +95,7 @@ def main(argv=None):
         for name, ds in loaded.items():
             law, suffix = _study(name)
             other = loaded.get(f"optimum-{suffix}") if not name.startswith("optimum-") else None
-            path = write_report(ds, out / name / "report", compare=other)
+            path = write_report(ds, out / name / "report", other=other)
             print(f"wrote {path}")
     panels, rows = [], []
     for title, suffix in PANELS:
