@@ -284,10 +284,185 @@ def _small_rotation(c, s, d):
     return c * cd - s * sd, s * cd + c * sd
 
 
+@jit_noalloc(inline="always")
+def _burn_segments(t, m0, ph, nph, jett_at_end, seg, tau_now):
+    """The burn segments ahead of ``t`` into ``seg`` (:func:`_burn_profile`), with the burning
+    stage's ``tau`` replaced by ``tau_now`` when that is finite and a burn is under way.
+
+    Returns the number of segments (0: no burn ahead).  Allocates nothing; shared by
+    :func:`igm_solve` and :func:`core.guidance.peg.peg_solve`.
+    """
+    nseg = _burn_profile(t, m0, ph, nph, jett_at_end, seg)
+    if nseg > 0 and math.isfinite(tau_now) and seg[0, 0] <= 0.0:
+        seg[0, 2] = tau_now
+        _segment_totals(seg, nseg)
+    return nseg
+
+
+@jit(inline="always")
+def _first_guess(r0, r1, v0, v1, v2, gam_guess, tgo_guess, vfk, seg, nseg):
+    """Starting Gamma (rad) and time to go (s) of the iteration.
+
+    The guesses when they are usable (``gam_guess`` finite, ``tgo_guess > 0``), else the range
+    angle of the position, ``atan2(x, y)``, and the time to gain ``|(v_fk, 0, 0) - v|`` by
+    thrust alone (no gravity loss, :func:`_tgo_from_dv`).
+    """
+    gam = gam_guess
+    if not math.isfinite(gam):
+        gam = math.atan2(r0, r1)
+    T = tgo_guess
+    if not (T > 0.0):
+        dx = vfk - v0
+        T = _tgo_from_dv(math.sqrt(dx * dx + v1 * v1 + v2 * v2), seg, nseg)
+    return gam, T
+
+
+@jit(inline="always")
+def _klm_state(c, s, r0, r1, r2, v0, v1, v2, gi_x, gi_y, gi_z, gf):
+    """Position (m), velocity (m/s) and average gravity ``gbar`` (m/s^2) in the klm frame.
+
+    ``c, s``: cos and sin of Gamma (eq 3.57: klm is xyz rotated by Gamma about z);
+    ``gbar = (g_i + g_f) / 2`` with ``g_i`` the gravity at the position (xyz) and ``g_f`` the
+    gravity at the target point, ``-mu / r_f^2`` along l (eqs 3.61, 3.62).
+    """
+    rk = c * r0 - s * r1
+    rl = s * r0 + c * r1
+    vk = c * v0 - s * v1
+    vl = s * v0 + c * v1
+    gbk = 0.5 * (c * gi_x - s * gi_y)
+    gbl = 0.5 * (s * gi_x + c * gi_y + gf)
+    gbm = 0.5 * gi_z
+    return rk, rl, r2, vk, vl, v2, gbk, gbl, gbm
+
+
+@jit(inline="always")
+def _velocity_to_gain(vfk, vfl, vk, vl, vm, gbk, gbl, gbm, T):
+    """Velocity to be gained by thrust ``dV = v_f - v - gbar T`` (klm, m/s) and ``|dV|``
+    (eqs 3.45, 3.46 corrected: a 3-vector)."""
+    dvk = vfk - vk - gbk * T
+    dvl = vfl - vl - gbl * T
+    dvm = -vm - gbm * T
+    return dvk, dvl, dvm, math.sqrt(dvk * dvk + dvl * dvl + dvm * dvm)
+
+
+@jit(inline="always")
+def _velocity_only(rk, rl, rm, vk, vl, vm, gbk, gbl, gbm, T, dvk, dvl, dvm, dv, S):
+    """Direction of ``dV`` and the insertion point velocity-only steering reaches at ``T``.
+
+    Returns ``cos gp0, sin gp0, cos gy0, sin gy0`` of ``u0 = dV / |dV|`` (eq 3.49 with its signs
+    corrected; no trigonometry), ``|dV_kl|`` (m/s) and the point
+    ``x = r + v T + gbar T^2 / 2 + S u0`` (klm, m; ``S`` the thrust integral, m).
+    """
+    dkl = math.sqrt(dvk * dvk + dvl * dvl)
+    cp = dvk / dkl
+    sp = dvl / dkl
+    cy = dkl / dv
+    sy = dvm / dv
+    u0k = cp * cy
+    u0l = sp * cy
+    half = 0.5 * T * T
+    xk = rk + vk * T + gbk * half + S * u0k
+    xl = rl + vl * T + gbl * half + S * u0l
+    xm = rm + vm * T + gbm * half + S * sy
+    return cp, sp, cy, sy, dkl, xk, xl, xm
+
+
+@jit(inline="always")
+def _k_tangent(tp, ty, dv, dvk, tgt_r, xk, xl, xm):
+    """``K2 D``, ``K4 D`` of the tangent form and the insertion point they move ``x`` to (m).
+
+    ``e_p = (-tp, 1 + ty^2, -tp ty) / n^3``, ``e_y = (-ty, -tp ty, 1 + tp^2) / n^3`` with
+    ``n = |dV| / dV_k``; the l, m rows of ``[e_p e_y]`` have determinant ``1 / n^4``, so
+    ``[Dp, Dy] = n^4 adj [dr_l, dr_m]`` (module docstring, eqs 3.65-3.68 re-derived).  The point
+    moves to ``l = r_f``, ``m = 0`` and along k by ``-(tp Dp + ty Dy) / n^3``.
+    """
+    n = dv / dvk
+    drl = tgt_r - xl
+    drm = 0.0 - xm
+    Dp = n * ((1.0 + tp * tp) * drl + tp * ty * drm)
+    Dy = n * ((1.0 + ty * ty) * drm + tp * ty * drl)
+    n3 = 1.0 / (n * n * n)
+    xk -= (tp * Dp + ty * Dy) * n3
+    return Dp, Dy, xk, tgt_r, 0.0
+
+
+@jit(inline="always")
+def _k_angle(cp, sp, cy, sy, tgt_r, xk, xl, xm):
+    """``K2 D``, ``K4 D`` of the angle form and the insertion point they move ``x`` to (m).
+
+    ``e_p = du/dgp = (-sin gp0 cos gy0, cos gp0 cos gy0, 0)``, ``e_y = du/dgy = (-cos gp0 sin gy0,
+    -sin gp0 sin gy0, cos gy0)``; ``Dy = dr_m / e_y,m``, ``Dp = (dr_l - e_y,l Dy) / e_p,l``
+    (eqs 3.66-3.68 corrected); the K terms displace the point by ``e_p Dp + e_y Dy``.
+    """
+    epk = -sp * cy
+    epl = cp * cy
+    eyk = -cp * sy
+    eyl = -sp * sy
+    eym = cy
+    Dy = (0.0 - xm) / eym
+    Dp = ((tgt_r - xl) - eyl * Dy) / epl
+    # displacement of the K terms: e_p (-K1 S + K2 Q) + e_y (-K3 S + K4 Q) = e_p Dp + e_y Dy
+    xk += epk * Dp + eyk * Dy
+    xl += epl * Dp + eyl * Dy
+    xm += eym * Dy
+    return Dp, Dy, xk, xl, xm
+
+
+@jit(inline="always")
+def _position_constraints(tangent, tp, ty, cp, sp, cy, sy, dv, dvk, tgt_r, xk, xl, xm, L, J, S, Q):
+    """K1..K4 that put the insertion point on ``l = r_f``, ``m = 0``, and the point they give (m).
+
+    ``D = Q - J S / L``; ``K2 = Dp / D``, ``K4 = Dy / D``, ``K1 = K2 J / L``, ``K3 = K4 J / L``
+    (eqs 3.65-3.68 corrected: the velocity gained stays ``dV``); ``Dp``, ``Dy`` from
+    :func:`_k_tangent` or :func:`_k_angle`.  K1, K3 in rad (tangent form: -), K2, K4 in rad/s
+    (tangent form: 1/s).
+    """
+    D = Q - J * S / L
+    if tangent:
+        Dp, Dy, xk, xl, xm = _k_tangent(tp, ty, dv, dvk, tgt_r, xk, xl, xm)
+    else:
+        Dp, Dy, xk, xl, xm = _k_angle(cp, sp, cy, sy, tgt_r, xk, xl, xm)
+    K2 = Dp / D
+    K4 = Dy / D
+    K1 = K2 * J / L
+    K3 = K4 * J / L
+    return K1, K2, K3, K4, xk, xl, xm
+
+
+@jit(inline="always")
+def _insertion_angle(xk, xl):
+    """Angle (rad) of the predicted insertion point ``(xk, xl)`` from the l axis, ``atan2(xk, xl)``.
+
+    By its series for the small angles of a warm start (``xl > 0``, ``|xk / xl| < 1e-3``: the
+    next term is below 2e-22).
+    """
+    if xl > 0.0 and abs(xk) < 1e-3 * xl:
+        zz = xk / xl
+        z2 = zz * zz
+        return zz * (1.0 - z2 * ((1.0 / 3.0) - z2 * 0.2))
+    return math.atan2(xk, xl)
+
+
+@jit(inline="always")
+def _law_origin(tangent, tp, ty, dvk, dvl, dvm, dkl, K1, K3):
+    """The steering law's pitch and yaw terms at the solution, ``gamma_p0 - K1``, ``gamma_y0 - K3``
+    (rad; tangent form: ``tan gp0 - K1``, ``tan gy0 - K3``, -)."""
+    if tangent:
+        return tp - K1, ty - K3
+    return math.atan2(dvl, dvk) - K1, math.atan2(dvm, dkl) - K3
+
+
 @jit_noalloc
 def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
               gam_guess, tgo_guess, use_k, maxit, tol, seg, law, tau_now, steering):
     """One IGM solution: iterate Gamma, T and gbar; return the steering law.
+
+    Each iteration (module docstring): the klm state and ``gbar`` for the current Gamma
+    (:func:`_klm_state`), ``dV`` and the time to go ``L(T) = |dV|`` (:func:`_velocity_to_gain`,
+    :func:`_tgo_x`), the velocity-only insertion point (:func:`_velocity_only`), the K terms
+    (:func:`_position_constraints`, if ``use_k``) and the move of Gamma to the predicted
+    insertion point (:func:`_insertion_angle`).  Converged when ``T`` moves by less than ``tol``
+    and Gamma by less than ``1e-3 m / tgt_r``.
 
     Parameters
     ----------
@@ -298,7 +473,7 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
     m0 : float
         Guidance's mass at ignition, kg.
     ph : ndarray (nph, NPH)
-        Guidance's stage sequence (:func:`core.propulsion.stage_phases`).
+        Guidance's stage sequence (:func:`core.models.propulsion.stage_phases`).
     nph : int
     jett_at_end : ndarray (nph,)
         Guidance's jettison mass at the end of each phase, kg.
@@ -317,7 +492,9 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
     seg : ndarray (>= nph, SEG_COLS)
         Work array.
     law : ndarray (NSL,)
-        Filled with the steering law on return.
+        The steering law (:func:`_store`), written when the iteration converges or reaches
+        ``maxit``; left as it was when it fails (no burn ahead, a non-positive or non-finite
+        time to go, ``dV_k <= 0`` in the tangent form, a non-finite K term).
     tau_now : float
         If finite, the burning stage's ``tau`` (s) to use instead of the one
         from the guidance's mass model (the flight-style law passes the value
@@ -331,26 +508,24 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
     -------
     converged : bool
     iterations : int
+        Never raises: a failed iteration returns ``(False, its number)``.
     """
-    nseg = _burn_profile(t, m0, ph, nph, jett_at_end, seg)
+    nseg = _burn_segments(t, m0, ph, nph, jett_at_end, seg, tau_now)
     if nseg == 0:
         return False, 0
-    if math.isfinite(tau_now) and seg[0, 0] <= 0.0:
-        seg[0, 2] = tau_now
-        _segment_totals(seg, nseg)
-    gi_x, gi_y, gi_z = gravity(r[0], r[1], r[2], mu)
+    r0 = r[0]
+    r1 = r[1]
+    r2 = r[2]
+    v0 = v[0]
+    v1 = v[1]
+    v2 = v[2]
+    gi_x, gi_y, gi_z = gravity(r0, r1, r2, mu)
     gf = -mu / (tgt_r * tgt_r)
     vfk = tgt_v * math.cos(tgt_fpa)
     vfl = tgt_v * math.sin(tgt_fpa)
-    gam = gam_guess
-    if not math.isfinite(gam):
-        gam = math.atan2(r[0], r[1])
-    T = tgo_guess
-    if not (T > 0.0):
-        # first guess: no gravity loss
-        dx = vfk - v[0]
-        T = _tgo_from_dv(math.sqrt(dx * dx + v[1] * v[1] + v[2] * v[2]), seg, nseg)
+    gam, T = _first_guess(r0, r1, v0, v1, v2, gam_guess, tgo_guess, vfk, seg, nseg)
     gtol = 1e-3 / tgt_r
+    tangent = steering == STEER_TANGENT
     gam_used = gam
     p0 = 0.0
     p1 = 0.0
@@ -362,47 +537,16 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
     c_used = c
     s_used = s
     for it in range(1, maxit + 1):
-        rk = c * r[0] - s * r[1]
-        rl = s * r[0] + c * r[1]
-        rm = r[2]
-        vk = c * v[0] - s * v[1]
-        vl = s * v[0] + c * v[1]
-        vm = v[2]
-        gbk = 0.5 * (c * gi_x - s * gi_y)
-        gbl = 0.5 * (s * gi_x + c * gi_y + gf)
-        gbm = 0.5 * gi_z
-        dvk = vfk - vk - gbk * T
-        dvl = vfl - vl - gbl * T
-        dvm = -vm - gbm * T
-        dv = math.sqrt(dvk * dvk + dvl * dvl + dvm * dvm)
+        rk, rl, rm, vk, vl, vm, gbk, gbl, gbm = _klm_state(c, s, r0, r1, r2, v0, v1, v2, gi_x, gi_y, gi_z, gf)
+        dvk, dvl, dvm, dv = _velocity_to_gain(vfk, vfl, vk, vl, vm, gbk, gbl, gbm, T)
         Tn, xlog = _tgo_x(dv, seg, nseg)
         if not (Tn > 0.0) or not math.isfinite(Tn):
             return False, it
         # re-evaluate dV at the new T for a consistent direction
-        dvk = vfk - vk - gbk * Tn
-        dvl = vfl - vl - gbl * Tn
-        dvm = -vm - gbm * Tn
-        dv = math.sqrt(dvk * dvk + dvl * dvl + dvm * dvm)
-        # direction of dV: cos/sin of gp0 (eq 3.49) and gy0 from its components, no trigonometry
-        dkl = math.sqrt(dvk * dvk + dvl * dvl)
-        cp = dvk / dkl
-        sp = dvl / dkl
-        cy = dkl / dv
-        sy = dvm / dv
+        dvk, dvl, dvm, dv = _velocity_to_gain(vfk, vfl, vk, vl, vm, gbk, gbl, gbm, Tn)
         L, J, S, Q = _integrals_x(Tn, seg, nseg, xlog)
-        u0k = cp * cy
-        u0l = sp * cy
-        u0m = sy
-        half = 0.5 * Tn * Tn
-        # position reached with velocity-only steering
-        xk = rk + vk * Tn + gbk * half + S * u0k
-        xl = rl + vl * Tn + gbl * half + S * u0l
-        xm = rm + vm * Tn + gbm * half + S * u0m
-        K1 = 0.0
-        K2 = 0.0
-        K3 = 0.0
-        K4 = 0.0
-        tangent = steering == STEER_TANGENT
+        cp, sp, cy, sy, dkl, xk, xl, xm = _velocity_only(rk, rl, rm, vk, vl, vm, gbk, gbl, gbm, Tn,
+                                                         dvk, dvl, dvm, dv, S)
         tp = 0.0
         ty = 0.0
         if tangent:
@@ -410,46 +554,14 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
                 return False, it  # u ~ (1, tan gp, tan gy) has u_k > 0: dV pointing back is out of its reach
             tp = dvl / dvk  # tan gp0 = dV_l / dV_k (eq 3.49)
             ty = dvm / dvk  # tan gy0 = dV_m / dV_k: yaw in the km plane
+        K1 = 0.0
+        K2 = 0.0
+        K3 = 0.0
+        K4 = 0.0
         if use_k:
-            D = Q - J * S / L
-            if tangent:
-                # e_p = du/d(tan gp) = (-tp, 1 + ty^2, -tp ty) / n^3, e_y = du/d(tan gy) =
-                # (-ty, -tp ty, 1 + tp^2) / n^3 with n = |dV| / dV_k; the l, m rows of [e_p e_y] have
-                # determinant 1 / n^4, so [Dp, Dy] = n^4 adj [dr_l, dr_m] (module docstring)
-                n = dv / dvk
-                drl = tgt_r - xl
-                drm = 0.0 - xm
-                Dp = n * ((1.0 + tp * tp) * drl + tp * ty * drm)
-                Dy = n * ((1.0 + ty * ty) * drm + tp * ty * drl)
-                n3 = 1.0 / (n * n * n)
-                xk -= (tp * Dp + ty * Dy) * n3
-                xl = tgt_r
-                xm = 0.0
-            else:
-                epk = -sp * cy
-                epl = cp * cy
-                eyk = -cp * sy
-                eyl = -sp * sy
-                eym = cy
-                Dy = (0.0 - xm) / eym
-                Dp = ((tgt_r - xl) - eyl * Dy) / epl
-            K2 = Dp / D
-            K4 = Dy / D
-            K1 = K2 * J / L
-            K3 = K4 * J / L
-            if not tangent:
-                # displacement of the K terms: e_p (-K1 S + K2 Q) + e_y (-K3 S + K4 Q) = e_p Dp + e_y Dy
-                xk += epk * Dp + eyk * Dy
-                xl += epl * Dp + eyl * Dy
-                xm += eym * Dy
-        # angle of the predicted insertion point from the l axis; atan by its series for the
-        # small angles of a warm start (|z| < 1e-3: the next term is below 2e-22)
-        if xl > 0.0 and abs(xk) < 1e-3 * xl:
-            zz = xk / xl
-            z2 = zz * zz
-            dgam = zz * (1.0 - z2 * ((1.0 / 3.0) - z2 * 0.2))
-        else:
-            dgam = math.atan2(xk, xl)
+            K1, K2, K3, K4, xk, xl, xm = _position_constraints(tangent, tp, ty, cp, sp, cy, sy, dv, dvk,
+                                                               tgt_r, xk, xl, xm, L, J, S, Q)
+        dgam = _insertion_angle(xk, xl)
         ok = abs(Tn - T) < tol and abs(dgam) < gtol
         gam_used = gam
         c_used = c
@@ -461,12 +573,7 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
                 and math.isfinite(dkl) and dkl > 0.0):
             return False, it
         if ok or it == maxit:
-            if tangent:
-                p0 = tp - K1
-                y0 = ty - K3
-            else:
-                p0 = math.atan2(dvl, dvk) - K1
-                y0 = math.atan2(dvm, dkl) - K3
+            p0, y0 = _law_origin(tangent, tp, ty, dvk, dvl, dvm, dkl, K1, K3)
             p1 = K2
             y1 = K4
         if ok:
@@ -478,6 +585,10 @@ def igm_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa,
 
 @jit
 def _store(law, gam, t, p0, p1, y0, y1, T, tau, cg, sg, steering):
+    """Write a solution into the law array (:data:`NSL`): Gamma (rad) and its cos/sin as the
+    iteration carried them, the solution's time (s) and time to go (s), the steering terms
+    ``p0, p1, y0, y1`` (rad, rad/s; tangent form: -, 1/s), the burning stage's ``tau`` (s) and
+    the steering form; the integrator's caches (:func:`step_directions`) emptied."""
     law[SL_GAMMA] = gam
     law[SL_TS] = t
     law[SL_P0] = p0

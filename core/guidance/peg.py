@@ -108,7 +108,7 @@ import numpy as np
 from .._jit import jit, jit_noalloc
 from ..models.gravity import gravity
 from ..params import PEG_DOWNRANGE_SHUTTLE
-from .igm import _burn_profile, _integrals_x, _segment_totals, _tgo_x
+from .igm import _burn_segments, _integrals_x, _tgo_x
 
 # layout of PEG's law state
 PL_TS = 0  # time of the solution, s from ignition
@@ -311,10 +311,166 @@ def _target_point(px, py, tgt_r, tgt_v, tgt_fpa):
     return tgt_r * ex, tgt_r * ey, c * ey + s * ex, -c * ex + s * ey, ey, -ex
 
 
+@jit(inline="always")
+def _warm_iterate(law, t, vx, vy, vz, gx, gy, gz):
+    """The iterate carried from the previous solution ``law`` to ``t`` (block 2, the corrector).
+
+    ``v_go`` less the velocity gained by thrust and drag since the solution,
+    ``(v - v_prev) - (g + g_prev) dt / 2`` (m/s; ``g`` the gravity at the current position,
+    m/s^2), the stored ``r_d``, ``r_bias``, ``r_grav`` (m) and the time to go ``T_prev - dt`` (s).
+    Returns ``v_go (3), r_d (3), r_bias (3), r_grav (3)``, the time to go ``r_grav`` is for (s)
+    and the time to go (s).
+    """
+    dt = t - law[PL_TS]
+    hdt = 0.5 * dt
+    vgx = law[PL_VGO] - (vx - law[PL_VPREV] - hdt * (gx + law[PL_GPREV]))
+    vgy = law[PL_VGO + 1] - (vy - law[PL_VPREV + 1] - hdt * (gy + law[PL_GPREV + 1]))
+    vgz = law[PL_VGO + 2] - (vz - law[PL_VPREV + 2] - hdt * (gz + law[PL_GPREV + 2]))
+    return (vgx, vgy, vgz, law[PL_RD], law[PL_RD + 1], law[PL_RD + 2],
+            law[PL_RBIAS], law[PL_RBIAS + 1], law[PL_RBIAS + 2],
+            law[PL_RGRAV], law[PL_RGRAV + 1], law[PL_RGRAV + 2], law[PL_TGRAV], law[PL_TGO] - dt)
+
+
+@jit(inline="always")
+def _cold_iterate(rx, ry, vx, vy, vz, gx, gy, gz, tgt_r, tgt_v, tgt_fpa, seg, nseg):
+    """The first iterate without a previous solution: ``r_d`` above the current position
+    (:func:`_target_point`), the time to go ``T`` from ``L(T) = |v_d - v|`` (s),
+    ``v_go = v_d - v - g T`` (m/s), no biases, ``r_grav = g T^2 / 2`` (m), with ``g`` the gravity
+    at the current position (m/s^2).  Returns what :func:`_warm_iterate` returns; ``T`` is
+    not positive or not finite when the stage list cannot give the velocity.
+    """
+    rdx, rdy, vdx, vdy, _, _ = _target_point(rx, ry, tgt_r, tgt_v, tgt_fpa)
+    dx = vdx - vx
+    dy = vdy - vy
+    dz = -vz
+    T, _ = _tgo_x(math.sqrt(dx * dx + dy * dy + dz * dz), seg, nseg)
+    return (dx - gx * T, dy - gy * T, dz - gz * T, rdx, rdy, 0.0, 0.0, 0.0, 0.0,
+            0.5 * gx * T * T, 0.5 * gy * T * T, 0.5 * gz * T * T, T, T)
+
+
+@jit(inline="always")
+def _range_to_go(rx, ry, rz, vx, vy, vz, rdx, rdy, rdz, rgx, rgy, rgz, rbx, rby, rbz,
+                 lx, ly, lz, T, S, Q, slam, shuttle):
+    """Range to go ``r_go`` (m) and the steering rate ``lambda_dot`` (1/s) of block 5.
+
+    ``r_go = r_d - (r + v T + r_grav) + r_bias`` with its downrange component (along
+    ``i_d = (i_r,y, -i_r,x, 0)`` at ``r_d``) replaced: ``S lambda . i_d`` (transversality,
+    ``lambda_dot . i_d = 0``) or, ``shuttle``, the one that makes ``lambda . r_go = S``
+    (``lambda . lambda_dot = 0``; Jaggers 1977); then
+    ``lambda_dot = (r_go - S lambda) / (Q - S J / L)`` (``slam = J / L``, s).  Returns
+    ``r_go (3), lambda_dot (3)`` and False when ``lambda`` is (nearly) orthogonal to the
+    downrange direction (``|lambda . i_d| <= 1e-6``: the values are then meaningless).
+    """
+    gox = rdx - (rx + vx * T + rgx) + rbx
+    goy = rdy - (ry + vy * T + rgy) + rby
+    goz = rdz - (rz + vz * T + rgz) + rbz
+    nr = math.sqrt(rdx * rdx + rdy * rdy)
+    idx = rdy / nr
+    idy = -rdx / nr
+    ld = lx * idx + ly * idy
+    c = gox * idx + goy * idy
+    gox -= c * idx
+    goy -= c * idy
+    if shuttle:
+        rz_ = (S - (lx * gox + ly * goy + lz * goz)) / ld
+    else:
+        rz_ = S * ld
+    gox += rz_ * idx
+    goy += rz_ * idy
+    D = Q - S * slam
+    return gox, goy, goz, (gox - S * lx) / D, (goy - S * ly) / D, (goz - S * lz) / D, abs(ld) > 1e-6
+
+
+@jit(inline="always")
+def _gravity_gains(mu, rx, ry, rz, vx, vy, vz, vtx, vty, vtz, ptx, pty, ptz, T):
+    """``v_grav`` (m/s) and ``r_grav`` (m) over the time to go ``T`` (s), block 7.
+
+    The conic (:func:`_conic`) of the fictitious state ``r_c1 = r - r_thrust / 10 - v_thrust T / 30``,
+    ``v_c1 = v + 1.2 r_thrust / T - v_thrust / 10`` (Brand et al.):
+    ``v_grav = v_c2 - v_c1``, ``r_grav = r_c2 - r_c1 - v_c1 T``.
+    """
+    c1x = rx - 0.1 * ptx - vtx * T / 30.0
+    c1y = ry - 0.1 * pty - vty * T / 30.0
+    c1z = rz - 0.1 * ptz - vtz * T / 30.0
+    w1x = vx + 1.2 * ptx / T - 0.1 * vtx
+    w1y = vy + 1.2 * pty / T - 0.1 * vty
+    w1z = vz + 1.2 * ptz / T - 0.1 * vtz
+    c2x, c2y, c2z, w2x, w2y, w2z = _conic(mu, c1x, c1y, c1z, w1x, w1y, w1z, T)
+    return (w2x - w1x, w2y - w1y, w2z - w1z,
+            c2x - c1x - w1x * T, c2y - c1y - w1y * T, c2z - c1z - w1z * T)
+
+
+@jit(inline="always")
+def _aitken(c, x, y, z, qx, qy, qz):
+    """``X + c (X - X_prev)`` of a 3-vector of :func:`peg_solve`'s iterate, ``c = rho / (1 - rho)``.
+
+    The iteration contracts linearly, its slowest mode dominating (the ratio ``rho`` of
+    successive changes of ``T`` settles at 0.7-0.8 on the thesis's cases): once two successive
+    ratios agree (within 0.03, ``0 < rho < 0.95``), the whole iterate jumps to the limit of
+    that mode (Aitken's delta-squared) and the ratios are counted again.
+    """
+    x += c * (x - qx)
+    y += c * (y - qy)
+    z += c * (z - qz)
+    return x, y, z
+
+
+@jit(inline="always")
+def _aitken_target(c, rdx, rdy, qdx, qdy, tgt_r):
+    """:func:`_aitken` of ``r_d`` (in the target plane, m), scaled back to the target radius ``tgt_r``."""
+    rdx += c * (rdx - qdx)
+    rdy += c * (rdy - qdy)
+    f = tgt_r / math.sqrt(rdx * rdx + rdy * rdy)
+    rdx *= f
+    rdy *= f
+    return rdx, rdy
+
+
+@jit(inline="always")
+def _put3(a, k, x, y, z):
+    """``a[k:k + 3] = (x, y, z)`` without a slice (nothing allocated)."""
+    a[k] = x
+    a[k + 1] = y
+    a[k + 2] = z
+
+
+@jit(inline="always")
+def _store(law_try, t, T, slam, lx, ly, lz, ldx, ldy, ldz, vgx, vgy, vgz, rdx, rdy, rdz,
+           rbx, rby, rbz, rgx, rgy, rgz, vx, vy, vz, gx, gy, gz, tau):
+    """Write a solution into the law state (:data:`NPEG`): its time and time to go (s), the
+    time of ``lambda`` (``t + J / L``, s), ``lambda``, ``lambda_dot`` (1/s), ``v_go`` (m/s),
+    ``r_d``, ``r_bias``, ``r_grav`` (m), the velocity (m/s) and gravity (m/s^2) at the solution
+    (for the next corrector), Gamma of ``r_d`` with its cos/sin, ``tau`` (s) and ``PL_OK = 1``."""
+    law_try[PL_TS] = t
+    law_try[PL_TGO] = T
+    law_try[PL_TLAM] = t + slam
+    _put3(law_try, PL_LAM, lx, ly, lz)
+    _put3(law_try, PL_LDOT, ldx, ldy, ldz)
+    _put3(law_try, PL_VGO, vgx, vgy, vgz)
+    _put3(law_try, PL_RD, rdx, rdy, rdz)
+    _put3(law_try, PL_RBIAS, rbx, rby, rbz)
+    _put3(law_try, PL_RGRAV, rgx, rgy, rgz)
+    _put3(law_try, PL_VPREV, vx, vy, vz)
+    _put3(law_try, PL_GPREV, gx, gy, gz)
+    gam = math.atan2(rdx, rdy)
+    law_try[PL_GAM] = gam
+    law_try[PL_CG] = math.cos(gam)
+    law_try[PL_SG] = math.sin(gam)
+    law_try[PL_TAU] = tau
+    law_try[PL_TGRAV] = T
+    law_try[PL_OK] = 1.0
+
+
 @jit_noalloc
 def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxit, tol,
               seg, law, law_try, tau_now, warm, shuttle):
     """One UPFG solution from the state ``(r, v)`` at ``t``; the new law state in ``law_try``.
+
+    Blocks 2-8 of the module docstring: the iterate from the previous solution
+    (:func:`_warm_iterate`) or from none (:func:`_cold_iterate`); then, until ``T`` moves by less
+    than ``tol``, the time to go and thrust integrals, the steering (:func:`_range_to_go`), the
+    thrust-rotation biases (:func:`_thrust_gains`), gravity (:func:`_gravity_gains`), the new
+    ``r_d`` and ``v_go`` (:func:`_target_point`), with Aitken's extrapolation (:func:`_aitken`).
 
     Parameters
     ----------
@@ -325,7 +481,7 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
     m0 : float
         The guidance's mass at ignition, kg.
     ph, nph, jett_at_end : ndarray, int, ndarray
-        The guidance's stage sequence (:func:`core.propulsion.stage_phases` of the ``g_*``
+        The guidance's stage sequence (:func:`core.models.propulsion.stage_phases` of the ``g_*``
         fields) and the jettison mass at the end of each phase, kg.
     mu : float
         Gravitational parameter, m^3/s^2.
@@ -338,7 +494,8 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
     seg : ndarray (>= 2 MAX_STAGES + 1, >= 7)
         Work array (burn segments).
     law, law_try : ndarray (NPEG,)
-        The previous solution (read if ``warm``) and where the new one goes.
+        The previous solution (read if ``warm``) and where the new one goes (a copy of ``law``,
+        overwritten by the solution when the iteration converges or reaches ``maxit``).
     tau_now : float
         ``m / mdot`` (s) of the burning stage from the sensed acceleration, or nan (the mass
         model's).
@@ -352,15 +509,13 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
     -------
     converged : bool
     iterations : int
+        Never raises: a non-finite iteration returns ``(False, its number)``.
     """
     for k in range(NPEG):
         law_try[k] = law[k]
-    nseg = _burn_profile(t, m0, ph, nph, jett_at_end, seg)
+    nseg = _burn_segments(t, m0, ph, nph, jett_at_end, seg, tau_now)
     if nseg == 0:
         return False, 0
-    if math.isfinite(tau_now) and seg[0, 0] <= 0.0:
-        seg[0, 2] = tau_now
-        _segment_totals(seg, nseg)
     rx = r[0]
     ry = r[1]
     rz = r[2]
@@ -370,62 +525,25 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
     gx, gy, gz = gravity(rx, ry, rz, mu)
     warm = warm and law[PL_OK] == 1.0
     if warm:
-        dt = t - law[PL_TS]
-        # block 2: v_go less the velocity gained by thrust and drag since the last solution
-        hdt = 0.5 * dt
-        vgx = law[PL_VGO] - (vx - law[PL_VPREV] - hdt * (gx + law[PL_GPREV]))
-        vgy = law[PL_VGO + 1] - (vy - law[PL_VPREV + 1] - hdt * (gy + law[PL_GPREV + 1]))
-        vgz = law[PL_VGO + 2] - (vz - law[PL_VPREV + 2] - hdt * (gz + law[PL_GPREV + 2]))
-        rdx = law[PL_RD]
-        rdy = law[PL_RD + 1]
-        rdz = law[PL_RD + 2]
-        rbx = law[PL_RBIAS]
-        rby = law[PL_RBIAS + 1]
-        rbz = law[PL_RBIAS + 2]
-        rgx = law[PL_RGRAV]
-        rgy = law[PL_RGRAV + 1]
-        rgz = law[PL_RGRAV + 2]
-        tgrav = law[PL_TGRAV]
-        T = law[PL_TGO] - dt
+        (vgx, vgy, vgz, rdx, rdy, rdz, rbx, rby, rbz, rgx, rgy, rgz,
+         tgrav, T) = _warm_iterate(law, t, vx, vy, vz, gx, gy, gz)
     else:
-        # cold start: r_d above the current position, no biases, gravity of the current point
-        rdx, rdy, vdx, vdy, _, _ = _target_point(rx, ry, tgt_r, tgt_v, tgt_fpa)
-        rdz = 0.0
-        dx = vdx - vx
-        dy = vdy - vy
-        dz = -vz
-        T, _ = _tgo_x(math.sqrt(dx * dx + dy * dy + dz * dz), seg, nseg)
+        (vgx, vgy, vgz, rdx, rdy, rdz, rbx, rby, rbz, rgx, rgy, rgz,
+         tgrav, T) = _cold_iterate(rx, ry, vx, vy, vz, gx, gy, gz, tgt_r, tgt_v, tgt_fpa, seg, nseg)
         if not (T > 0.0 and math.isfinite(T)):
             return False, 0
-        vgx = dx - gx * T
-        vgy = dy - gy * T
-        vgz = dz - gz * T
-        rbx = rby = rbz = 0.0
-        rgx = 0.5 * gx * T * T
-        rgy = 0.5 * gy * T * T
-        rgz = 0.5 * gz * T * T
-        tgrav = T
     keep_rate = warm and T < RATE_HOLD_S
     ldx = law[PL_LDOT]
     ldy = law[PL_LDOT + 1]
     ldz = law[PL_LDOT + 2]
-    lx = ly = lz = 0.0
-    slam = 0.0
     dprev = math.nan  # change of T in the previous iteration, s
     rprev = math.nan  # ratio of the last two changes
     for it in range(1, maxit + 1):
         # the iterate at the start of this iteration (for the extrapolation below)
-        qgx = vgx
-        qgy = vgy
-        qgz = vgz
-        qbx = rbx
-        qby = rby
-        qbz = rbz
-        qrx = rgx
-        qry = rgy
-        qrz = rgz
-        qdx = rdx
-        qdy = rdy
+        qgx, qgy, qgz = vgx, vgy, vgz
+        qbx, qby, qbz = rbx, rby, rbz
+        qrx, qry, qrz = rgx, rgy, rgz
+        qdx, qdy = rdx, rdy
         # block 3: time to go from |v_go| over the stage list
         vgo = math.sqrt(vgx * vgx + vgy * vgy + vgz * vgz)
         Tn, xlog = _tgo_x(vgo, seg, nseg)
@@ -445,30 +563,11 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
         tgrav = Tn
         slam = J / L
         if not keep_rate:
-            gox = rdx - (rx + vx * Tn + rgx) + rbx
-            goy = rdy - (ry + vy * Tn + rgy) + rby
-            goz = rdz - (rz + vz * Tn + rgz) + rbz
-            # downrange at r_d: i_d = (i_r,y, -i_r,x, 0); its component of r_go made such that
-            # lambda . r_go = S (lambda_dot orthogonal to lambda)
-            nr = math.sqrt(rdx * rdx + rdy * rdy)
-            idx = rdy / nr
-            idy = -rdx / nr
-            ld = lx * idx + ly * idy
-            if not (abs(ld) > 1e-6):
+            gox, goy, goz, ldx, ldy, ldz, aims = _range_to_go(rx, ry, rz, vx, vy, vz, rdx, rdy, rdz, rgx, rgy,
+                                                              rgz, rbx, rby, rbz, lx, ly, lz, Tn, S, Q, slam,
+                                                              shuttle)
+            if not aims:
                 return False, it
-            c = gox * idx + goy * idy
-            gox -= c * idx
-            goy -= c * idy
-            if shuttle:
-                rz_ = (S - (lx * gox + ly * goy + lz * goz)) / ld
-            else:
-                rz_ = S * ld
-            gox += rz_ * idx
-            goy += rz_ * idy
-            D = Q - S * slam
-            ldx = (gox - S * lx) / D
-            ldy = (goy - S * ly) / D
-            ldz = (goz - S * lz) / D
         vtx, vty, vtz, ptx, pty, ptz = _thrust_gains(Tn, seg, nseg, lx, ly, lz, ldx, ldy, ldz, slam)
         vbx = vgx - vtx
         vby = vgy - vty
@@ -478,23 +577,10 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
             rby = goy - pty
             rbz = goz - ptz
         # block 7: gravity from the conic of the fictitious state
-        c1x = rx - 0.1 * ptx - vtx * Tn / 30.0
-        c1y = ry - 0.1 * pty - vty * Tn / 30.0
-        c1z = rz - 0.1 * ptz - vtz * Tn / 30.0
-        w1x = vx + 1.2 * ptx / Tn - 0.1 * vtx
-        w1y = vy + 1.2 * pty / Tn - 0.1 * vty
-        w1z = vz + 1.2 * ptz / Tn - 0.1 * vtz
-        c2x, c2y, c2z, w2x, w2y, w2z = _conic(mu, c1x, c1y, c1z, w1x, w1y, w1z, Tn)
-        vrx = w2x - w1x
-        vry = w2y - w1y
-        vrz = w2z - w1z
-        rgx = c2x - c1x - w1x * Tn
-        rgy = c2y - c1y - w1y * Tn
-        rgz = c2z - c1z - w1z * Tn
+        vrx, vry, vrz, rgx, rgy, rgz = _gravity_gains(mu, rx, ry, rz, vx, vy, vz, vtx, vty, vtz, ptx, pty, ptz, Tn)
         # block 8: predicted cut-off point, r_d in the target plane, v_d, the new v_go
-        pxx = rx + vx * Tn + rgx + ptx
-        pyy = ry + vy * Tn + rgy + pty
-        rdx, rdy, vdx, vdy, idx, idy = _target_point(pxx, pyy, tgt_r, tgt_v, tgt_fpa)
+        rdx, rdy, vdx, vdy, _, _ = _target_point(rx + vx * Tn + rgx + ptx, ry + vy * Tn + rgy + pty,
+                                                 tgt_r, tgt_v, tgt_fpa)
         rdz = 0.0
         vgx = vdx - vx - vrx + vbx
         vgy = vdy - vy - vry + vby
@@ -505,62 +591,17 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
         if not math.isfinite(vgx + vgy + vgz + ldx + ldy + ldz + rgx + rgy + rgz):
             return False, it
         if ok or it == maxit:
-            law_try[PL_TS] = t
-            law_try[PL_TGO] = T
-            law_try[PL_TLAM] = t + slam
-            law_try[PL_LAM] = lx
-            law_try[PL_LAM + 1] = ly
-            law_try[PL_LAM + 2] = lz
-            law_try[PL_LDOT] = ldx
-            law_try[PL_LDOT + 1] = ldy
-            law_try[PL_LDOT + 2] = ldz
-            law_try[PL_VGO] = vgx
-            law_try[PL_VGO + 1] = vgy
-            law_try[PL_VGO + 2] = vgz
-            law_try[PL_RD] = rdx
-            law_try[PL_RD + 1] = rdy
-            law_try[PL_RD + 2] = rdz
-            law_try[PL_RBIAS] = rbx
-            law_try[PL_RBIAS + 1] = rby
-            law_try[PL_RBIAS + 2] = rbz
-            law_try[PL_RGRAV] = rgx
-            law_try[PL_RGRAV + 1] = rgy
-            law_try[PL_RGRAV + 2] = rgz
-            law_try[PL_VPREV] = vx
-            law_try[PL_VPREV + 1] = vy
-            law_try[PL_VPREV + 2] = vz
-            law_try[PL_GPREV] = gx
-            law_try[PL_GPREV + 1] = gy
-            law_try[PL_GPREV + 2] = gz
-            gam = math.atan2(rdx, rdy)
-            law_try[PL_GAM] = gam
-            law_try[PL_CG] = math.cos(gam)
-            law_try[PL_SG] = math.sin(gam)
-            law_try[PL_TAU] = seg[0, 2] if seg[0, 0] <= 0.0 else math.nan
-            law_try[PL_TGRAV] = T
-            law_try[PL_OK] = 1.0
+            _store(law_try, t, T, slam, lx, ly, lz, ldx, ldy, ldz, vgx, vgy, vgz, rdx, rdy, rdz, rbx, rby, rbz,
+                   rgx, rgy, rgz, vx, vy, vz, gx, gy, gz, seg[0, 2] if seg[0, 0] <= 0.0 else math.nan)
             return ok, it
-        # The iteration contracts linearly, its slowest mode dominating (the ratio of successive
-        # changes of T settles at 0.7-0.8 on the thesis's cases): once two successive ratios
-        # agree, jump to the limit of that mode, X + rho / (1 - rho) (X - X_prev) (Aitken's
-        # delta-squared applied to the whole iterate), and start counting again.
+        # two successive ratios of the changes of T agree: jump to the limit of the slowest mode
         rho = dT / dprev
         if abs(rho - rprev) < 0.03 and 0.0 < rho < 0.95:
             c = rho / (1.0 - rho)
-            vgx += c * (vgx - qgx)
-            vgy += c * (vgy - qgy)
-            vgz += c * (vgz - qgz)
-            rbx += c * (rbx - qbx)
-            rby += c * (rby - qby)
-            rbz += c * (rbz - qbz)
-            rgx += c * (rgx - qrx)
-            rgy += c * (rgy - qry)
-            rgz += c * (rgz - qrz)
-            rdx += c * (rdx - qdx)
-            rdy += c * (rdy - qdy)
-            f = tgt_r / math.sqrt(rdx * rdx + rdy * rdy)
-            rdx *= f
-            rdy *= f
+            vgx, vgy, vgz = _aitken(c, vgx, vgy, vgz, qgx, qgy, qgz)
+            rbx, rby, rbz = _aitken(c, rbx, rby, rbz, qbx, qby, qbz)
+            rgx, rgy, rgz = _aitken(c, rgx, rgy, rgz, qrx, qry, qrz)
+            rdx, rdy = _aitken_target(c, rdx, rdy, qdx, qdy, tgt_r)
             T += c * dT
             tgrav = T
             dprev = math.nan
