@@ -715,6 +715,352 @@ def choose_warm_start(rec, n_intervals=105, step=None, tol=1e-10, max_iter=500, 
     return (res if res is not None else (out, traj)), info
 
 
+@dataclass
+class _Grid:
+    """The transcription's grid (:func:`_grid`): one entry per phase of the stage sequence."""
+
+    dur: np.ndarray  # phase durations, s (the last burn's: the reference ``T_ref``)
+    N: np.ndarray  # shooting intervals per phase
+    nsub: np.ndarray  # RK4 steps per interval
+    burn: np.ndarray  # the phase burns (bool)
+    mdot: np.ndarray  # mass flow, kg/s
+    F: np.ndarray  # thrust, N
+    jett: np.ndarray  # mass jettisoned at the phase's end, kg
+    xref: np.ndarray  # (6,) the state the NLP's scaled state is measured from: (0, re, 0) m, 0 m/s
+    sc: np.ndarray  # (6,) scales of the NLP's state: L_SCALE m, V_SCALE m/s
+    ntot: int  # intervals in all
+
+
+def _checked(rec, n_intervals, step, insertion, propellant):
+    """:func:`solve_optimal`'s arguments checked: the record, the longest RK4 step (s) and the
+    stage sequence (:func:`_phases`); raises TypeError or ValueError as it documents."""
+    rec = _one(rec)
+    if isinstance(n_intervals, bool) or not isinstance(n_intervals, (int, np.integer)):
+        raise TypeError(f"n_intervals must be an integer, got {n_intervals!r}")
+    step = float(rec["dt"]) if step is None else float(step)
+    if not (step > 0.0 and math.isfinite(step)):
+        raise ValueError(f"step must be a positive number of seconds, got {step!r}")
+    ph = _phases(rec)
+    nph = ph.shape[0]
+    if n_intervals < nph:
+        raise ValueError(f"n_intervals must be at least the number of phases ({nph}), got {n_intervals}")
+    if not ph[-1, PH_MDOT] > 0.0:
+        raise ValueError("the last phase of the stage sequence must be a burn")
+    if isinstance(insertion, str):
+        if insertion not in ("orbit", "igm"):
+            raise ValueError(f"insertion must be 'orbit', 'igm' or a range angle in rad, got {insertion!r}")
+    elif isinstance(insertion, bool) or not isinstance(insertion, (int, float, np.floating)) \
+            or not math.isfinite(float(insertion)):
+        raise ValueError(f"insertion must be 'orbit', 'igm' or a finite range angle in rad, got {insertion!r}")
+    if propellant not in ("relaxed", "loaded"):
+        raise ValueError(f"propellant must be 'relaxed' or 'loaded', got {propellant!r}")
+    return rec, step, ph
+
+
+def _warm_run(warm):
+    """The output record (or its three figures: ``time_of_flight``, ``propellant_used``,
+    ``status``) and the time history of a warm start: a guidance run ``(out, traj)``, or an
+    :class:`OptimalResult` (its same-step re-flight)."""
+    if isinstance(warm, OptimalResult):
+        wtraj = warm.replay.traj
+        wout = {"time_of_flight": warm.time_of_flight, "propellant_used": warm.propellant_used, "status": 0}
+    else:
+        wout, wtraj = warm
+        wout = np.atleast_1d(wout)[0]
+    return wout, wtraj
+
+
+def _last_burn(rec, ph, wtraj, propellant):
+    """The ignition state and the last burn's duration: its reference and its bound.
+
+    Returns ``s_ign`` (7: position m, velocity m/s, mass kg at ignition: the warm start's
+    ``t = 0`` row, else the release drop flown here, :func:`ignition_state`), ``T_ref`` (s: the
+    warm start's last burn, within the bound; the NLP's variable is ``T / T_ref``) and ``T_max``
+    (s: the load's depletion if ``propellant == "loaded"``, else the time to burn 99 % of the
+    mass left at the last ignition).
+    """
+    nph = ph.shape[0]
+    t_last0 = ph[-1, PH_T0]
+    t_dep = ph[-1, PH_T1] - t_last0  # depletion of the last stage (inf if unlimited)
+    # the simulator's ignition state (the warm start's t = 0 row), else the drop flown here
+    at0 = np.flatnonzero(wtraj[:, 0] == 0.0)
+    s_ign = wtraj[at0[-1], 1:8].copy() if at0.size else ignition_state(rec)
+    # mass at the last ignition: the vehicle's at ignition less the earlier burns and jettisons
+    m_last = float(s_ign[6])
+    for k in range(nph - 1):
+        if ph[k, PH_MDOT] > 0.0:
+            m_last -= ph[k, PH_MDOT] * (ph[k, PH_T1] - ph[k, PH_T0]) + float(rec["st_jett"][int(ph[k, PH_STAGE])])
+    T_mass = 0.99 * m_last / ph[-1, PH_MDOT]  # the relaxation's bound: 1 % of the mass left
+    T_ref = float(wtraj[-1, 0]) - t_last0
+    if not (T_ref > 1.0):
+        T_ref = 0.5 * t_dep if math.isfinite(t_dep) else 10.0
+    T_max = t_dep if (propellant == "loaded" and math.isfinite(t_dep)) else T_mass
+    T_ref = min(T_ref, T_max)
+    return s_ign, T_ref, T_max
+
+
+def _grid(rec, ph, T_ref, n_intervals, step):
+    """The shooting grid: ``n_intervals`` spread over the phases in proportion to their durations
+    (the last burn's taken as ``T_ref``, s; :func:`_allocate`), each interval in RK4 steps of at
+    most ``step`` (s), and the phases' thrust, mass flow and jettison masses."""
+    nph = ph.shape[0]
+    dur = ph[:, PH_T1] - ph[:, PH_T0]
+    dur[-1] = T_ref
+    N = _allocate(dur, int(n_intervals))
+    burn = ph[:, PH_MDOT] > 0.0
+    nsub = np.maximum(1, np.ceil(dur / N / step - 1e-9).astype(int))
+    vex = ph[:, PH_VEX]
+    mdot = ph[:, PH_MDOT]
+    F = mdot * vex
+    jett = np.array([float(rec["st_jett"][int(ph[k, PH_STAGE])]) if burn[k] else 0.0
+                     for k in range(nph)])
+    xref = np.array([0.0, float(rec["re"]), 0.0, 0.0, 0.0, 0.0])
+    sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
+    return _Grid(dur=dur, N=N, nsub=nsub, burn=burn, mdot=mdot, F=F, jett=jett, xref=xref, sc=sc,
+                 ntot=int(N.sum()))
+
+
+def _shooting(ca, rec, g, T_ref, m_ign):
+    """The NLP's variables and its continuity constraints (direct multiple shooting).
+
+    Variables: the scaled state at every node ``Z`` (6 x (ntot + 1)), the pitch and yaw at the
+    nodes of each burn ``U[k]`` (2 x (N[k] + 1), rad; None for a coast) and ``tau = T / T_ref``,
+    the last burn's scaled duration.  Constraints: the state at each interval's end, propagated
+    by :func:`_interval_function` from the node at its start (mass exactly linear from
+    ``m_ign``, kg, less the jettisons), equals the next node.  Returns ``Z, U, tau, cons``.
+    """
+    nph = g.N.shape[0]
+    Z = ca.MX.sym("Z", 6, g.ntot + 1)
+    U = [ca.MX.sym(f"U{k}", 2, int(g.N[k]) + 1) if g.burn[k] else None for k in range(nph)]
+    tau = ca.MX.sym("tau")
+    T = T_ref * tau
+    cons = []
+    cache = {}
+    node0 = 0
+    m_start = m_ign
+    for k in range(nph):
+        n_k = int(g.N[k])
+        Dk = T if k == nph - 1 else float(g.dur[k])
+        h_k = Dk / n_k
+        fn = _interval_function(rec, int(g.nsub[k]), bool(g.burn[k]), cache).map(n_k)
+        j = np.arange(n_k)
+        if k == nph - 1:
+            m_iv = m_start - g.mdot[k] * h_k * ca.DM(j.reshape(1, -1))
+            h_row = ca.repmat(h_k, 1, n_k)
+        else:
+            m_iv = ca.DM((m_start - g.mdot[k] * h_k * j).reshape(1, -1))
+            h_row = ca.DM(np.full((1, n_k), h_k))
+        if g.burn[k]:
+            Uk = U[k]
+            args = [Z[:, node0:node0 + n_k], m_iv, h_row, ca.DM(np.full((1, n_k), g.F[k])),
+                    ca.DM(np.full((1, n_k), g.mdot[k])), Uk[0, 0:n_k], Uk[0, 1:n_k + 1],
+                    Uk[1, 0:n_k], Uk[1, 1:n_k + 1]]
+        else:
+            zero = ca.DM.zeros(1, n_k)
+            args = [Z[:, node0:node0 + n_k], m_iv, h_row, zero, zero, zero, zero, zero, zero]
+        Zend = fn(*args)
+        cons.append(ca.vec(Zend - Z[:, node0 + 1:node0 + n_k + 1]))
+        m_start = m_start - g.mdot[k] * Dk - g.jett[k]
+        node0 += n_k
+    return Z, U, tau, cons
+
+
+def _terminal(ca, rec, zf, xref, insertion, wtraj):
+    """The insertion conditions on the last node's scaled state ``zf`` (module docstring), scaled
+    like the state: radius in the target plane ``sqrt(x^2 + y^2) = r_f``, ``z = 0``,
+    ``v_k = v_f cos fpa_f``, ``v_l = v_f sin fpa_f``, ``v_z = 0``; with a fixed insertion point
+    (``insertion`` ``"igm"``: the warm start's final range angle, or a float: that angle, rad)
+    also its downrange position in that point's klm frame, ``k = 0`` (eq 3.58a).
+
+    Returns the list of constraint expressions and the fixed range angle (rad; nan: free).
+    """
+    rf = xref[0:3] + L_SCALE * zf[0:3]
+    vf = V_SCALE * zf[3:6]
+    rxy = ca.sqrt(rf[0] ** 2 + rf[1] ** 2)
+    vk = (rf[1] * vf[0] - rf[0] * vf[1]) / rxy
+    vl = (rf[0] * vf[0] + rf[1] * vf[1]) / rxy
+    Vt = float(rec["tgt_v"])
+    fpa = float(rec["tgt_fpa"])
+    cons = [ca.vertcat((rxy - float(rec["tgt_r"])) / L_SCALE, rf[2] / L_SCALE,
+                       (vk - Vt * math.cos(fpa)) / V_SCALE, (vl - Vt * math.sin(fpa)) / V_SCALE,
+                       vf[2] / V_SCALE)]
+    if insertion == "orbit":
+        return cons, math.nan
+    gam_f = (math.atan2(float(wtraj[-1, 1]), float(wtraj[-1, 2])) if insertion == "igm"
+             else float(insertion))
+    cons.append((math.cos(gam_f) * rf[0] - math.sin(gam_f) * rf[1]) / L_SCALE)
+    return cons, gam_f
+
+
+def _initial_guess(rec, ph, g, wtraj, s_ign, T_ref):
+    """The NLP's initial guess, in its variables' order (``Z``, each burn's ``U``, ``tau``): the
+    warm start's states and steering angles at the node times (:func:`_warm_start`; the last
+    burn's nodes over ``T_ref``, s), the first node at the ignition state, ``tau = 1``."""
+    nph = ph.shape[0]
+    t_nodes = []
+    for k in range(nph):
+        Dk = T_ref if k == nph - 1 else float(g.dur[k])
+        t_nodes.append(ph[k, PH_T0] + Dk * np.arange(int(g.N[k]) + 1) / g.N[k])
+    st_guess, ang_guess = _warm_start(rec, wtraj, ph, t_nodes, g.burn)
+    Z0 = np.zeros((6, g.ntot + 1))
+    node0 = 0
+    for k in range(nph):
+        Z0[:, node0:node0 + int(g.N[k]) + 1] = ((st_guess[k].T - g.xref) / g.sc).T
+        node0 += int(g.N[k])
+    Z0[:, 0] = (s_ign[:6] - g.xref) / g.sc
+    x0 = [Z0.ravel(order="F")]
+    for k in range(nph):
+        if g.burn[k]:
+            x0.append(ang_guess[k].ravel(order="F"))
+    x0.append([1.0])
+    return np.concatenate(x0)
+
+
+def _bounds(g, s_ign, T_ref, T_max):
+    """Lower and upper bounds of the NLP's variables: the first node fixed at the ignition state,
+    the other states free, pitch within +-2 pi and yaw within +-pi/2 (rad), the last burn between
+    1 ms and ``T_max`` (s; ``tau`` scaled by ``T_ref``)."""
+    z_ign = (s_ign[:6] - g.xref) / g.sc
+    lbZ = np.full((6, g.ntot + 1), -np.inf)
+    ubZ = np.full((6, g.ntot + 1), np.inf)
+    lbZ[:, 0] = ubZ[:, 0] = z_ign
+    lbx = [lbZ.ravel(order="F")]
+    ubx = [ubZ.ravel(order="F")]
+    for k in range(g.N.shape[0]):
+        if g.burn[k]:
+            lb = np.empty((2, int(g.N[k]) + 1))
+            ub = np.empty((2, int(g.N[k]) + 1))
+            lb[0] = -2.0 * math.pi
+            ub[0] = 2.0 * math.pi
+            lb[1] = -0.5 * math.pi
+            ub[1] = 0.5 * math.pi
+            lbx.append(lb.ravel(order="F"))
+            ubx.append(ub.ravel(order="F"))
+    lbx.append([1e-3 / T_ref])
+    ubx.append([T_max / T_ref])
+    return np.concatenate(lbx), np.concatenate(ubx)
+
+
+def _ipopt(ca, wsym, tau, gsym, x0, lbx, ubx, tol, max_iter, print_level, t_build):
+    """Minimise ``tau`` subject to ``gsym = 0`` and the bounds with Ipopt (exact Hessian).
+
+    Returns the solution vector, Ipopt's statistics, the build time (s: from ``t_build``, a
+    ``time.perf_counter()``, to the solver's creation) and the solve time (s).
+    """
+    nlp = {"x": wsym, "f": tau, "g": gsym}
+    opts = {"ipopt.print_level": int(print_level), "print_time": False, "ipopt.sb": "yes",
+            "ipopt.tol": float(tol), "ipopt.max_iter": int(max_iter)}
+    solver = ca.nlpsol("optimal_ascent", "ipopt", nlp, opts)
+    build_time = time.perf_counter() - t_build
+    t0 = time.perf_counter()
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+    solve_time = time.perf_counter() - t0
+    return np.asarray(sol["x"]).ravel(), solver.stats(), build_time, solve_time
+
+
+def _unpack(xs, g, T_ref):
+    """The solution vector as node states (``(ntot + 1, 6)``: m, m/s, xyz), each burn's node
+    angles (2 x (N[k] + 1), rad; None for a coast) and the last burn's duration (s)."""
+    nz = 6 * (g.ntot + 1)
+    Zs = xs[:nz].reshape((6, g.ntot + 1), order="F")
+    off = nz
+    Us = []
+    for k in range(g.N.shape[0]):
+        if g.burn[k]:
+            n_u = 2 * (int(g.N[k]) + 1)
+            Us.append(xs[off:off + n_u].reshape((2, int(g.N[k]) + 1), order="F"))
+            off += n_u
+        else:
+            Us.append(None)
+    T_opt = float(xs[off]) * T_ref
+    return (Zs.T * g.sc + g.xref), Us, T_opt
+
+
+def _histories(ph, g, X, Us, T_opt, m_ign):
+    """The node histories and the steering intervals of a solution.
+
+    Returns ``nodes`` (``t``, ``position``, ``velocity``, ``mass``, ``pitch``, ``yaw``,
+    ``phase``: :class:`OptimalResult`'s, a node shared by two phases twice), the intervals
+    :func:`core.reference.replay.replay` flies, and the final mass (kg: the last burn's
+    jettison happens after insertion).
+    """
+    rows_t, rows_r, rows_v, rows_m, rows_p, rows_y, rows_k = [], [], [], [], [], [], []
+    iv = {k: [] for k in ("t0", "h", "nsub", "F", "mdot", "p0", "p1", "y0", "y1", "jett", "stage")}
+    nph = ph.shape[0]
+    node0 = 0
+    m_start = m_ign
+    t_start = 0.0
+    for k in range(nph):
+        n_k = int(g.N[k])
+        Dk = T_opt if k == nph - 1 else float(g.dur[k])
+        h_k = Dk / n_k
+        j = np.arange(n_k + 1)
+        rows_t.append(t_start + h_k * j)
+        rows_r.append(X[node0:node0 + n_k + 1, 0:3])
+        rows_v.append(X[node0:node0 + n_k + 1, 3:6])
+        rows_m.append(m_start - g.mdot[k] * h_k * j)
+        if g.burn[k]:
+            rows_p.append(Us[k][0])
+            rows_y.append(Us[k][1])
+        else:
+            rows_p.append(np.full(n_k + 1, np.nan))
+            rows_y.append(np.full(n_k + 1, np.nan))
+        rows_k.append(np.full(n_k + 1, k))
+        iv["t0"].append(t_start + h_k * j[:-1])
+        iv["h"].append(np.full(n_k, h_k))
+        iv["nsub"].append(np.full(n_k, int(g.nsub[k])))
+        iv["F"].append(np.full(n_k, g.F[k] if g.burn[k] else 0.0))
+        iv["mdot"].append(np.full(n_k, g.mdot[k]))
+        iv["p0"].append(rows_p[-1][:-1])
+        iv["p1"].append(rows_p[-1][1:])
+        iv["y0"].append(rows_y[-1][:-1])
+        iv["y1"].append(rows_y[-1][1:])
+        jj = np.zeros(n_k)
+        if k > 0:
+            jj[0] = g.jett[k - 1]
+        iv["jett"].append(jj)
+        iv["stage"].append(np.full(n_k, ph[k, PH_STAGE]))
+        m_start = m_start - g.mdot[k] * Dk - g.jett[k]
+        t_start += Dk
+        node0 += n_k
+    nodes = {"t": rows_t, "position": rows_r, "velocity": rows_v, "mass": rows_m, "pitch": rows_p,
+             "yaw": rows_y, "phase": rows_k}
+    return ({k: np.concatenate(v) for k, v in nodes.items()}, {k: np.concatenate(v) for k, v in iv.items()},
+            m_start + g.jett[-1])
+
+
+def _result(rec, ph, g, xs, stats, times, T_ref, m_ign, gam_f, wout, chosen, propellant):
+    """The :class:`OptimalResult` of Ipopt's solution ``xs`` (``times``: build and solve time, s),
+    with its same-step re-flight (:func:`replay_optimal`)."""
+    X, Us, T_opt = _unpack(xs, g, T_ref)
+    nodes, iv, m_final = _histories(ph, g, X, Us, T_opt, m_ign)
+    nph = ph.shape[0]
+    burn = g.burn
+    rF = X[-1, 0:3]
+    vF = X[-1, 3:6]
+    impulse = float(np.sum(g.F[burn] * np.where(np.arange(nph)[burn] == nph - 1, T_opt, g.dur[burn])))
+    used = float(np.sum(g.mdot * np.where(np.arange(nph) == nph - 1, T_opt, g.dur)))
+    phases_out = ph.copy()
+    phases_out[-1, PH_T1] = phases_out[-1, PH_T0] + T_opt
+    res = OptimalResult(
+        converged=bool(stats.get("success", False)), status=str(stats.get("return_status", "")),
+        iterations=int(stats.get("iter_count", -1)), solve_time=times[1], build_time=times[0],
+        time_of_flight=float(ph[-1, PH_T0] + T_opt), last_burn=float(T_opt), propellant_used=used,
+        final_mass=float(m_final), total_impulse=impulse, residuals=insertion_errors(rec, rF, vF),
+        **nodes, intervals=iv, n_intervals=g.ntot,
+        step=float(np.max(np.where(np.arange(nph) == nph - 1, T_opt, g.dur) / g.N / g.nsub)),
+        phases=phases_out, insertion_range_angle=gam_f,
+        final_range_angle=math.atan2(float(rF[0]), float(rF[1])),
+        warm_start={"time_of_flight": float(wout["time_of_flight"]),
+                    "propellant_used": float(wout["propellant_used"]), "status": int(wout["status"]),
+                    **chosen},
+        last_stage_load=float(rec["st_prop"][int(ph[-1, PH_STAGE])]),
+        last_stage_burned=float(g.mdot[-1] * T_opt),
+        propellant_bound=used)  # as before this split: the propellant used (kg), not the mode
+    res.replay = replay_optimal(rec, res, refine=1)
+    return res
+
+
 def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None, tol=1e-10,
                   max_iter=500, print_level=0, propellant="relaxed"):
     """Solve the minimum-propellant ascent of a run record (see the module docstring).
@@ -740,7 +1086,7 @@ def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None,
         (the thesis's "same end conditions" as IGM and E guidance).  A float:
         that range angle, rad.
     warm : (out, traj) or OptimalResult, optional
-        A guidance run of ``rec`` (:func:`core.sim.simulate_one` with
+        A guidance run of ``rec`` (:func:`core.flight.simulate_one` with
         ``trajectory=True``, one row per step), or another optimum (of a
         nearby problem: its same-step re-flight), to start from.  When not
         given, :func:`choose_warm_start` picks the best law that reaches the
@@ -771,31 +1117,18 @@ def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None,
     ValueError, TypeError
         Bad arguments (not a run record, ``n_intervals`` below the number of
         phases, ``step`` not positive).
+
+    Notes
+    -----
+    The steps: the arguments (:func:`_checked`), the warm start (:func:`choose_warm_start`,
+    :func:`_warm_run`), the ignition state and the last burn's bounds (:func:`_last_burn`), the
+    grid (:func:`_grid`), the transcription (:func:`_shooting`, :func:`_terminal`), the initial
+    guess and bounds (:func:`_initial_guess`, :func:`_bounds`), the solve (:func:`_ipopt`) and
+    the result (:func:`_result`).
     """
-    rec = _one(rec)
-    if isinstance(n_intervals, bool) or not isinstance(n_intervals, (int, np.integer)):
-        raise TypeError(f"n_intervals must be an integer, got {n_intervals!r}")
-    step = float(rec["dt"]) if step is None else float(step)
-    if not (step > 0.0 and math.isfinite(step)):
-        raise ValueError(f"step must be a positive number of seconds, got {step!r}")
-    ph = _phases(rec)
-    nph = ph.shape[0]
-    if n_intervals < nph:
-        raise ValueError(f"n_intervals must be at least the number of phases ({nph}), got {n_intervals}")
-    if not ph[-1, PH_MDOT] > 0.0:
-        raise ValueError("the last phase of the stage sequence must be a burn")
-    if isinstance(insertion, str):
-        if insertion not in ("orbit", "igm"):
-            raise ValueError(f"insertion must be 'orbit', 'igm' or a range angle in rad, got {insertion!r}")
-    elif isinstance(insertion, bool) or not isinstance(insertion, (int, float, np.floating)) \
-            or not math.isfinite(float(insertion)):
-        raise ValueError(f"insertion must be 'orbit', 'igm' or a finite range angle in rad, got {insertion!r}")
-    if propellant not in ("relaxed", "loaded"):
-        raise ValueError(f"propellant must be 'relaxed' or 'loaded', got {propellant!r}")
+    rec, step, ph = _checked(rec, n_intervals, step, insertion, propellant)
     ca = _ca()
     t_build = time.perf_counter()
-
-    # ---- warm start: a guidance run of the same record, or another optimum -------------------
     chosen = {}
     if warm is None:
         warm, chosen = choose_warm_start(rec, n_intervals=n_intervals, step=step, tol=tol, max_iter=max_iter,
@@ -805,231 +1138,20 @@ def solve_optimal(rec, n_intervals=105, step=None, insertion="orbit", warm=None,
             # the continuation's last step was this very problem
             solved.warm_start = {**solved.warm_start, **chosen}
             return solved
-    if isinstance(warm, OptimalResult):
-        wtraj = warm.replay.traj
-        wout = {"time_of_flight": warm.time_of_flight, "propellant_used": warm.propellant_used, "status": 0}
-    else:
-        wout, wtraj = warm
-        wout = np.atleast_1d(wout)[0]
-    t_last0 = ph[-1, PH_T0]
-    t_dep = ph[-1, PH_T1] - t_last0  # depletion of the last stage (inf if unlimited)
-    # the simulator's ignition state (the warm start's t = 0 row), else the drop flown here
-    at0 = np.flatnonzero(wtraj[:, 0] == 0.0)
-    s_ign = wtraj[at0[-1], 1:8].copy() if at0.size else ignition_state(rec)
-    # mass at the last ignition: the vehicle's at ignition less the earlier burns and jettisons
-    m_last = float(s_ign[6])
-    for k in range(nph - 1):
-        if ph[k, PH_MDOT] > 0.0:
-            m_last -= ph[k, PH_MDOT] * (ph[k, PH_T1] - ph[k, PH_T0]) + float(rec["st_jett"][int(ph[k, PH_STAGE])])
-    T_mass = 0.99 * m_last / ph[-1, PH_MDOT]  # the relaxation's bound: 1 % of the mass left
-    T_ref = float(wtraj[-1, 0]) - t_last0
-    if not (T_ref > 1.0):
-        T_ref = 0.5 * t_dep if math.isfinite(t_dep) else 10.0
-    T_max = t_dep if (propellant == "loaded" and math.isfinite(t_dep)) else T_mass
-    T_ref = min(T_ref, T_max)
-
-    # ---- grid --------------------------------------------------------------------------------
-    dur = ph[:, PH_T1] - ph[:, PH_T0]
-    dur[-1] = T_ref
-    N = _allocate(dur, int(n_intervals))
-    burn = ph[:, PH_MDOT] > 0.0
-    nsub = np.maximum(1, np.ceil(dur / N / step - 1e-9).astype(int))
-    vex = ph[:, PH_VEX]
-    mdot = ph[:, PH_MDOT]
-    F = mdot * vex
-    jett = np.array([float(rec["st_jett"][int(ph[k, PH_STAGE])]) if burn[k] else 0.0
-                     for k in range(nph)])
-
-    xref = np.array([0.0, float(rec["re"]), 0.0, 0.0, 0.0, 0.0])
-    sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
-
-    # ---- decision variables -------------------------------------------------------------------
-    ntot = int(N.sum())
-    Z = ca.MX.sym("Z", 6, ntot + 1)
-    U = [ca.MX.sym(f"U{k}", 2, int(N[k]) + 1) if burn[k] else None for k in range(nph)]
-    tau = ca.MX.sym("tau")
-    T = T_ref * tau
-    g = []
-    cache = {}
-    node0 = 0
-    m_start = s_ign[6]
-    mass_nodes = []  # per phase: list of expressions (numbers or MX) of node masses
-    for k in range(nph):
-        n_k = int(N[k])
-        Dk = T if k == nph - 1 else float(dur[k])
-        h_k = Dk / n_k
-        fn = _interval_function(rec, int(nsub[k]), bool(burn[k]), cache).map(n_k)
-        j = np.arange(n_k)
-        if k == nph - 1:
-            m_iv = m_start - mdot[k] * h_k * ca.DM(j.reshape(1, -1))
-            h_row = ca.repmat(h_k, 1, n_k)
-        else:
-            m_iv = ca.DM((m_start - mdot[k] * h_k * j).reshape(1, -1))
-            h_row = ca.DM(np.full((1, n_k), h_k))
-        if burn[k]:
-            Uk = U[k]
-            args = [Z[:, node0:node0 + n_k], m_iv, h_row, ca.DM(np.full((1, n_k), F[k])),
-                    ca.DM(np.full((1, n_k), mdot[k])), Uk[0, 0:n_k], Uk[0, 1:n_k + 1],
-                    Uk[1, 0:n_k], Uk[1, 1:n_k + 1]]
-        else:
-            zero = ca.DM.zeros(1, n_k)
-            args = [Z[:, node0:node0 + n_k], m_iv, h_row, zero, zero, zero, zero, zero, zero]
-        Zend = fn(*args)
-        g.append(ca.vec(Zend - Z[:, node0 + 1:node0 + n_k + 1]))
-        mass_nodes.append((m_start, h_k))
-        m_start = m_start - mdot[k] * Dk - jett[k]
-        node0 += n_k
-    # terminal conditions at the last node (scaled like the state)
-    zf = Z[:, ntot]
-    rf = xref[0:3] + L_SCALE * zf[0:3]
-    vf = V_SCALE * zf[3:6]
-    rxy = ca.sqrt(rf[0] ** 2 + rf[1] ** 2)
-    vk = (rf[1] * vf[0] - rf[0] * vf[1]) / rxy
-    vl = (rf[0] * vf[0] + rf[1] * vf[1]) / rxy
-    Vt = float(rec["tgt_v"])
-    fpa = float(rec["tgt_fpa"])
-    g.append(ca.vertcat((rxy - float(rec["tgt_r"])) / L_SCALE, rf[2] / L_SCALE,
-                        (vk - Vt * math.cos(fpa)) / V_SCALE, (vl - Vt * math.sin(fpa)) / V_SCALE,
-                        vf[2] / V_SCALE))
-    if insertion == "orbit":
-        gam_f = math.nan
-    else:
-        gam_f = (math.atan2(float(wtraj[-1, 1]), float(wtraj[-1, 2])) if insertion == "igm"
-                 else float(insertion))
-        # downrange position in the klm frame of the fixed insertion point: k = 0 (eq 3.58a)
-        g.append((math.cos(gam_f) * rf[0] - math.sin(gam_f) * rf[1]) / L_SCALE)
-    w = [ca.vec(Z)] + [ca.vec(U[k]) for k in range(nph) if burn[k]] + [tau]
+    wout, wtraj = _warm_run(warm)
+    s_ign, T_ref, T_max = _last_burn(rec, ph, wtraj, propellant)
+    g = _grid(rec, ph, T_ref, n_intervals, step)
+    Z, U, tau, cons = _shooting(ca, rec, g, T_ref, s_ign[6])
+    terminal, gam_f = _terminal(ca, rec, Z[:, g.ntot], g.xref, insertion, wtraj)
+    w = [ca.vec(Z)] + [ca.vec(U[k]) for k in range(ph.shape[0]) if g.burn[k]] + [tau]
     wsym = ca.vertcat(*w)
-    gsym = ca.vertcat(*g)
-
-    # ---- bounds and initial guess ---------------------------------------------------------
-    t_nodes = []
-    for k in range(nph):
-        Dk = T_ref if k == nph - 1 else float(dur[k])
-        t_nodes.append(ph[k, PH_T0] + Dk * np.arange(int(N[k]) + 1) / N[k])
-    st_guess, ang_guess = _warm_start(rec, wtraj, ph, t_nodes, burn)
-    Z0 = np.zeros((6, ntot + 1))
-    node0 = 0
-    for k in range(nph):
-        Z0[:, node0:node0 + int(N[k]) + 1] = ((st_guess[k].T - xref) / sc).T
-        node0 += int(N[k])
-    z_ign = (s_ign[:6] - xref) / sc
-    Z0[:, 0] = z_ign
-    lbZ = np.full((6, ntot + 1), -np.inf)
-    ubZ = np.full((6, ntot + 1), np.inf)
-    lbZ[:, 0] = ubZ[:, 0] = z_ign
-    x0 = [Z0.ravel(order="F")]
-    lbx = [lbZ.ravel(order="F")]
-    ubx = [ubZ.ravel(order="F")]
-    for k in range(nph):
-        if burn[k]:
-            a = ang_guess[k]
-            x0.append(a.ravel(order="F"))
-            lb = np.empty_like(a)
-            ub = np.empty_like(a)
-            lb[0] = -2.0 * math.pi
-            ub[0] = 2.0 * math.pi
-            lb[1] = -0.5 * math.pi
-            ub[1] = 0.5 * math.pi
-            lbx.append(lb.ravel(order="F"))
-            ubx.append(ub.ravel(order="F"))
-    x0.append([1.0])
-    lbx.append([1e-3 / T_ref])
-    ubx.append([T_max / T_ref])
-    x0 = np.concatenate(x0)
-    lbx = np.concatenate(lbx)
-    ubx = np.concatenate(ubx)
-
-    nlp = {"x": wsym, "f": tau, "g": gsym}
-    opts = {"ipopt.print_level": int(print_level), "print_time": False, "ipopt.sb": "yes",
-            "ipopt.tol": float(tol), "ipopt.max_iter": int(max_iter)}
-    solver = ca.nlpsol("optimal_ascent", "ipopt", nlp, opts)
-    build_time = time.perf_counter() - t_build
-    t0 = time.perf_counter()
-    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
-    solve_time = time.perf_counter() - t0
-    stats = solver.stats()
-    xs = np.asarray(sol["x"]).ravel()
-
-    # ---- unpack ------------------------------------------------------------------------------
-    nz = 6 * (ntot + 1)
-    Zs = xs[:nz].reshape((6, ntot + 1), order="F")
-    off = nz
-    Us = []
-    for k in range(nph):
-        if burn[k]:
-            n_u = 2 * (int(N[k]) + 1)
-            Us.append(xs[off:off + n_u].reshape((2, int(N[k]) + 1), order="F"))
-            off += n_u
-        else:
-            Us.append(None)
-    T_opt = float(xs[off]) * T_ref
-    X = (Zs.T * sc + xref)
-    rows_t, rows_r, rows_v, rows_m, rows_p, rows_y, rows_k = [], [], [], [], [], [], []
-    iv = {k: [] for k in ("t0", "h", "nsub", "F", "mdot", "p0", "p1", "y0", "y1", "jett", "stage")}
-    node0 = 0
-    m_start = s_ign[6]
-    t_start = 0.0
-    for k in range(nph):
-        n_k = int(N[k])
-        Dk = T_opt if k == nph - 1 else float(dur[k])
-        h_k = Dk / n_k
-        j = np.arange(n_k + 1)
-        rows_t.append(t_start + h_k * j)
-        rows_r.append(X[node0:node0 + n_k + 1, 0:3])
-        rows_v.append(X[node0:node0 + n_k + 1, 3:6])
-        rows_m.append(m_start - mdot[k] * h_k * j)
-        if burn[k]:
-            rows_p.append(Us[k][0])
-            rows_y.append(Us[k][1])
-        else:
-            rows_p.append(np.full(n_k + 1, np.nan))
-            rows_y.append(np.full(n_k + 1, np.nan))
-        rows_k.append(np.full(n_k + 1, k))
-        iv["t0"].append(t_start + h_k * j[:-1])
-        iv["h"].append(np.full(n_k, h_k))
-        iv["nsub"].append(np.full(n_k, int(nsub[k])))
-        iv["F"].append(np.full(n_k, F[k] if burn[k] else 0.0))
-        iv["mdot"].append(np.full(n_k, mdot[k]))
-        iv["p0"].append(rows_p[-1][:-1])
-        iv["p1"].append(rows_p[-1][1:])
-        iv["y0"].append(rows_y[-1][:-1])
-        iv["y1"].append(rows_y[-1][1:])
-        jj = np.zeros(n_k)
-        if k > 0:
-            jj[0] = jett[k - 1]
-        iv["jett"].append(jj)
-        iv["stage"].append(np.full(n_k, ph[k, PH_STAGE]))
-        m_start = m_start - mdot[k] * Dk - jett[k]
-        t_start += Dk
-        node0 += n_k
-    iv = {k: np.concatenate(v) for k, v in iv.items()}
-    m_final = m_start + jett[-1]  # the last burn's jettison happens after insertion
-    rF = X[-1, 0:3]
-    vF = X[-1, 3:6]
-    impulse = float(np.sum(F[burn] * np.where(np.arange(nph)[burn] == nph - 1, T_opt, dur[burn])))
-    propellant = float(np.sum(mdot * np.where(np.arange(nph) == nph - 1, T_opt, dur)))
-    phases_out = ph.copy()
-    phases_out[-1, PH_T1] = phases_out[-1, PH_T0] + T_opt
-    res = OptimalResult(
-        converged=bool(stats.get("success", False)), status=str(stats.get("return_status", "")),
-        iterations=int(stats.get("iter_count", -1)), solve_time=solve_time, build_time=build_time,
-        time_of_flight=float(ph[-1, PH_T0] + T_opt), last_burn=float(T_opt), propellant_used=propellant,
-        final_mass=float(m_final), total_impulse=impulse, residuals=insertion_errors(rec, rF, vF),
-        t=np.concatenate(rows_t), position=np.concatenate(rows_r), velocity=np.concatenate(rows_v),
-        mass=np.concatenate(rows_m), pitch=np.concatenate(rows_p), yaw=np.concatenate(rows_y),
-        phase=np.concatenate(rows_k), intervals=iv, n_intervals=ntot,
-        step=float(np.max(np.where(np.arange(nph) == nph - 1, T_opt, dur) / N / nsub)),
-        phases=phases_out, insertion_range_angle=gam_f,
-        final_range_angle=math.atan2(float(rF[0]), float(rF[1])),
-        warm_start={"time_of_flight": float(wout["time_of_flight"]),
-                    "propellant_used": float(wout["propellant_used"]), "status": int(wout["status"]),
-                    **chosen},
-        last_stage_load=float(rec["st_prop"][int(ph[-1, PH_STAGE])]),
-        last_stage_burned=float(mdot[-1] * T_opt),
-        propellant_bound=propellant)
-    res.replay = replay_optimal(rec, res, refine=1)
-    return res
+    gsym = ca.vertcat(*(cons + terminal))
+    x0 = _initial_guess(rec, ph, g, wtraj, s_ign, T_ref)
+    lbx, ubx = _bounds(g, s_ign, T_ref, T_max)
+    xs, stats, build_time, solve_time = _ipopt(ca, wsym, tau, gsym, x0, lbx, ubx, tol, max_iter, print_level,
+                                               t_build)
+    return _result(rec, ph, g, xs, stats, (build_time, solve_time), T_ref, s_ign[6], gam_f, wout, chosen,
+                   propellant)
 
 
 def replay_optimal(rec, result, refine=1):
