@@ -151,6 +151,7 @@ def test_final_state_meets_target(case, which):
     assert res.propellant_used == pytest.approx(30.0 * (160.0 + res.last_burn), rel=1e-12)
     assert res.total_impulse == pytest.approx(res.propellant_used * 400.0 * rec["g0"], rel=1e-12)
     assert res.final_mass == pytest.approx(rec["m0"] - res.propellant_used, rel=1e-12)
+    assert res.propellant_bound == "relaxed"  # the mode, not a mass (it was the propellant used, kg)
 
 
 def test_insertion_point_fixed_at_igm(case):

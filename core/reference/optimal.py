@@ -1056,7 +1056,7 @@ def _result(rec, ph, g, xs, stats, times, T_ref, m_ign, gam_f, wout, chosen, pro
                     **chosen},
         last_stage_load=float(rec["st_prop"][int(ph[-1, PH_STAGE])]),
         last_stage_burned=float(g.mdot[-1] * T_opt),
-        propellant_bound=used)  # as before this split: the propellant used (kg), not the mode
+        propellant_bound=propellant)
     res.replay = replay_optimal(rec, res, refine=1)
     return res
 
