@@ -44,7 +44,7 @@ trajectory.
 
 Thrust magnitude ``F_T = |a_T| m`` (eqs 3.39, 3.40), flown as a throttle
 command; the mass flow follows the thrust at the stage's Isp (the run loop,
-:mod:`core.sim_eguidance`).
+:func:`core.flight.loop.fly`).
 
 *Coasts* (an extension: the thesis's Chapter 4 vehicle coasts 5 s between its
 stages and the thesis does not say how its E guidance treats it).  While no
@@ -147,7 +147,7 @@ def solve(t, r, v, rf, vf, tf, a0, a1, a2, ph, nph, mu, law):
     a0, a1, a2 : float
         Coefficients of ``y1`` (eq 4.5).
     ph : ndarray (nph, NPH)
-        The guidance's stage sequence (:func:`core.propulsion.stage_phases`):
+        The guidance's stage sequence (:func:`core.models.propulsion.stage_phases`):
         the polynomial is flown over its burn phases, gravity alone over its
         coasts.
     nph : int

@@ -43,7 +43,7 @@ high targets (its ``gp0 - K1`` reaches 119 deg at ignition on the 270 km case).
 No trigonometry is needed to fly it: ``u`` follows from the tangents by one
 square root (:func:`step_directions`).
 
-Thrust integrals (Table 3.1, corrected; see :func:`core.propulsion.thrust_integrals`)
+Thrust integrals (Table 3.1, corrected; see :func:`core.models.propulsion.thrust_integrals`)
 over the stage sequence with coasts counted as zero thrust::
 
     L = int a ds,  J = int a s ds,  S = T L - J,  Q = T J - int a s^2 ds
@@ -717,7 +717,7 @@ def _tangent_direction(s, law):
 
     ``tan gp = p0 + p1 s``, ``tan gy = y0 + y1 s`` (eqs 3.63, 3.64) and
     ``u = (1, tan gp, tan gy) / sqrt(1 + tan^2 gp + tan^2 gy)``
-    (:mod:`core.igm`): one square root, no trigonometry.
+    (:mod:`core.guidance.igm`): one square root, no trigonometry.
     """
     tp = law[SL_P0] + law[SL_P1] * s
     ty = law[SL_Y0] + law[SL_Y1] * s

@@ -21,7 +21,7 @@ default form below its downrange component is the constant ``lambda . i_d > 0``;
 Shuttle's, ``lambda_dot`` is orthogonal to ``lambda``).
 
 *Thrust integrals* (Brand et al., block 4; the thesis's Table 3.1, corrected, in
-:func:`core.propulsion.thrust_integrals`) over the burns of the stage list from now to ``T``,
+:func:`core.models.propulsion.thrust_integrals`) over the burns of the stage list from now to ``T``,
 each burn with ``a = vex / (tau - u)`` (``tau = m / mdot`` at its start, ``u`` its local
 time), the coasts as gaps::
 

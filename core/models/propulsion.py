@@ -121,7 +121,7 @@ def thrust_integrals_from_l(vex, tau, d, s0, l):
     """:func:`thrust_integrals` with ``L = vex ln(tau / (tau - d))`` already known (m/s).
 
     The time-to-go solution knows ``ln(tau / (tau - d))`` of the segment it
-    ends in exactly (:func:`core.igm._tgo_x`), so the integrals there need no
+    ends in exactly (:func:`core.guidance.igm._tgo_x`), so the integrals there need no
     logarithm.
     """
     j = tau * l - vex * d

@@ -13,7 +13,7 @@ random variables", J. Stat. Software 5(8), 2000; 256 layers, with 64-bit draws
 whose layer, sign and abscissa bits are disjoint, which avoids the correlation
 Doornik, "An improved ziggurat method to generate normal random samples", 2005,
 found in the 32-bit original).  It needs one hash in 99 % of the draws and no
-logarithm or trigonometry there: the INS's noise nodes (:func:`core.nav.fill_to`)
+logarithm or trigonometry there: the INS's noise nodes (:func:`core.nav.ins.fill_to`)
 take it.  Its stream is ``splitmix64(base + k golden)``, ``k = 0, 1, ...``, with
 ``base = seed ^ splitmix64(counter)``; its first draw is the hash of
 :func:`uniform` ``(seed, counter)``, so a counter serves one of the two uses only.

@@ -36,13 +36,13 @@ unit: the axes do not turn with the vehicle's pitch).
 * **Navigated state**: integrated from the hand-over state
   ``r0 + dr0, v0 + dv0`` with the INS's own inverse-square gravity,
   ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)``, in the same
-  RK4 step as the truth (:func:`core.flight._rk4_ins`: carried as its
+  RK4 step as the truth (:func:`core.dynamics._rk4_ins`: carried as its
   difference from the truth, with the attitude's rotation and error matrix
   of the noise-node interval of the step's midpoint, held over each interval
   at their exact values at its midpoint (:func:`node_matrices`), the pointing
   error of the step's midpoint held over the step (:func:`point_step`), and
-  the INS's gravity to first order about the truth's; the run loops of
-  :mod:`core.sim` and :mod:`core.sim_eguidance`).
+  the INS's gravity to first order about the truth's; the run loop,
+  :func:`core.flight.loop.fly`).
 
 Noise processes: ``W_a`` and the accelerometer's white noise (velocity random
 walk ``N_v`` m/s/sqrt(s): ``delta v = N_v W_v``) are Wiener processes sampled at
@@ -58,7 +58,7 @@ W_v(t0))`` on the velocity and the sensed-velocity counter, ``+ N_v
 int_t0^t1 (W_v - W_v(t0))`` on the position, exact for the interpolated ``W_v``).
 Either way it is inside the step, whatever takes it (a plain step, one split at
 a kink, Brent's cut-off).  The nodes are generated as the flight
-goes (:func:`fill_to`, called by the run loops before a step that needs new
+goes (:func:`fill_to`, called by the run loop before a step that needs new
 ones) and read without a branch; every node also holds, for the interval
 from it to the next, the attitude's rotation ``R(phi)`` and error matrix
 ``R^T A - I`` at the interval's midpoint (with noise or without), which the
@@ -87,8 +87,8 @@ from ..models.rng import normal_pair, stream_base, zig_next
 #: the walks' content above 0.25 Hz is left out (their values at the nodes are exact)
 NOISE_DT = 2.0
 #: counters of the run's constant draws (Box-Muller pairs: uniform counters 2^40 .. 2^40 + 23) and of the
-#: noise nodes' streams (node ``j``: ``NOISE_COUNTER + j``; :func:`core.rng.stream_base`), disjoint from
-#: each other and from the sensor model's (core.sim: below 2^36)
+#: noise nodes' streams (node ``j``: ``NOISE_COUNTER + j``; :func:`core.models.rng.stream_base`), disjoint from
+#: each other and from the accelerometer model's (core.nav.accelerometer: below 2^36)
 CONST_COUNTER = 1 << 39
 NOISE_COUNTER = 3 << 40
 DRAW_ALL = (1 << 10) - 1  # the nav_draw mask that draws every source
@@ -233,7 +233,7 @@ def fill_to(ins, W, seed, t):
     """Generate the nodes the look-ups up to time ``t`` (s from ignition) need; return the time
     (s from ignition) up to which the nodes are filled.
 
-    The run loops call it before a step that ends beyond the returned time:
+    The run loop calls it before a step that ends beyond the returned time:
     :func:`node_matrices`, :func:`attitude_error` and :func:`vrw_terms` read the nodes without
     a check.  Nodes are generated in order from the run's seed, so the values do not depend on
     when they are asked for.  Without noise the walks stay zero and only the attitude's matrices
@@ -250,7 +250,7 @@ def fill_to(ins, W, seed, t):
     nv = ins[I_VRW] * sq
     for j in range(nf, k + 1):
         if noisy:
-            # the node's six normals, in this order, from its own stream (ziggurat: core.rng.zig_next)
+            # the node's six normals, in this order, from its own stream (ziggurat: core.models.rng.zig_next)
             base = stream_base(seed, NOISE_COUNTER + j)
             a0, q = zig_next(base, 0)
             a1, q = zig_next(base, q)
@@ -397,7 +397,7 @@ def step_bias(ins, W, t, h, k):
 def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, gz,
                Fwx, Fwy, Fwz, h, out, o):
     """RK4 of the INS's error state over one step, from the truth's stage forces
-    (:func:`core.flight._rk4_ins` derives it; E guidance's step takes it too).
+    (:func:`core.dynamics._rk4_ins` derives it; E guidance's step, :func:`core.dynamics._rk4_cmd_ins`, takes it too).
 
     ``xm, ym, zm``: the truth's second RK4 stage position, ``r + v h/2`` (the step's midpoint to
     ``O(h^2)``), and ``g`` the truth's gravity there (m/s^2); ``q, w``: the INS's position and velocity

@@ -7,7 +7,7 @@ The one module of :mod:`core` that is not numba: it is not in the hot path
 Problem (thesis Section 4.1.3, eqs 3.6, 3.7)
 --------------------------------------------
 From the ignition state (the release drop is flown first, as the simulator
-flies it), fly the stage sequence of :func:`core.propulsion.stage_phases` --
+flies it), fly the stage sequence of :func:`core.models.propulsion.stage_phases` --
 for the thesis's vehicle *stage 1 burn* (160 s), *coast* (5 s), *stage 2 burn*
 -- with the thrust direction as the control, and reach the target orbit with
 the least propellant.  The burns of all but the last stage and the coasts have
@@ -21,10 +21,10 @@ same, and where it does not the optimum still exists and says how much more
 propellant the orbit needs (``within_propellant``, ``propellant_margin``) --
 an answer, where a bounded NLP would only fail as infeasible.
 
-Dynamics: the simulator's (:func:`core.sim._rhs`, thesis eqs 2.27-2.29):
+Dynamics: the simulator's (:func:`core.dynamics._rhs`, thesis eqs 2.27-2.29):
 inverse-square gravity (eq 2.37), drag ``D = -1/2 rho |v_a| S Cd(M) v_a``
 against the air-relative velocity (eqs 2.31, 2.32, rotating Earth if the
-record says so), the 1976 standard atmosphere (:mod:`core.atmosphere`, eqs
+record says so), the 1976 standard atmosphere (:mod:`core.models.atmosphere`, eqs
 2.38-2.55 corrected) written symbolically with the same layer equations
 (:func:`atmosphere_casadi`; the simulator interpolates a 5 m table of them,
 within 1e-7 relative), the same piecewise-linear ``Cd(Mach)`` table clamped at
@@ -37,11 +37,11 @@ Control: pitch ``gp`` and yaw ``gy`` of the thrust direction in the xyz frame,
 continuous and piecewise linear in time within each burn (values at the
 nodes are the unknowns; they may jump between burns).  That is exactly a
 sequence of the simulator's own steering laws (linear angles over an
-interval), so the solution can be flown by :func:`core.sim.rk4_step`
-unchanged (:func:`core.replay.replay`).
+interval), so the solution can be flown by :func:`core.dynamics.rk4_step`
+unchanged (:func:`core.reference.replay.replay`).
 
 Terminal constraints: the insertion conditions the simulator's IGM targets,
-in the klm frame placed at the final position (:func:`core.sim.velocity_error`,
+in the klm frame placed at the final position (:func:`core.flight.cutoff.velocity_error`,
 eq 4.2 with 4.2c corrected): radius in the target plane ``sqrt(x^2 + y^2) =
 r_f``, out-of-plane position ``z = 0``, horizontal and radial velocity
 ``v_k = v_f cos fpa_f``, ``v_l = v_f sin fpa_f``, out-of-plane velocity
@@ -52,7 +52,7 @@ Transcription: direct multiple shooting.  The flight is cut into
 ``n_intervals`` intervals spread over the phases in proportion to their
 durations; across each interval the state (position, velocity; scaled by
 100 km and 1 km/s) is propagated by classical RK4 steps of the same form as
-the simulator's (:func:`core.sim.rk4_step`: mass exact, angles evaluated at the
+the simulator's (:func:`core.dynamics.rk4_step`: mass exact, angles evaluated at the
 step's start, middle and end), at most ``step`` long (default: the scenario's
 ``dt``); continuity at the nodes is a constraint.  The last burn's intervals
 scale with ``T``.  Ipopt (bundled with CasADi) solves the NLP with exact
@@ -86,10 +86,12 @@ RESIDUALS = ("eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm")
 
 
 def _ca():
+    """The ``casadi`` module, imported on first use (``import core`` does not need it); ImportError
+    with the install command if it is missing."""
     try:
         import casadi
     except ImportError as e:  # pragma: no cover - casadi is a declared dependency
-        raise ImportError("core.optimal needs CasADi (pip install 'casadi>=3.6')") from e
+        raise ImportError("core.reference.optimal needs CasADi (pip install 'casadi>=3.6')") from e
     return casadi
 
 
@@ -99,7 +101,7 @@ def _ca():
 def atmosphere_casadi(h):
     """Density (kg/m^3) and speed of sound (m/s) of the 1976 atmosphere, CasADi-symbolic.
 
-    The layer equations of :func:`core.atmosphere.atmosphere` (thesis eqs
+    The layer equations of :func:`core.models.atmosphere.atmosphere` (thesis eqs
     2.38-2.55 corrected; NOAA-S/T 76-1562) in geopotential altitude
     ``H = r0 h / (r0 + h)``, selected by ``if_else``; density zero at and above
     ``H = 84 852 m`` (86 km geometric).  Each layer's formula is evaluated at
@@ -147,7 +149,7 @@ def atmosphere_casadi(h):
 def cd_casadi(mach, mach_tab, cd_tab):
     """Linear interpolation of a Cd table clamped at both ends, CasADi-symbolic.
 
-    The same function as :func:`core.aero.cd_lookup`, written as a sum of
+    The same function as :func:`core.models.aero.cd_lookup`, written as a sum of
     clamped ramps ``Cd = Cd_0 + sum_i s_i clamp(M - M_i, 0, M_{i+1} - M_i)``.
 
     Parameters
@@ -170,7 +172,7 @@ def cd_casadi(mach, mach_tab, cd_tab):
 def drag_casadi(rec, r, v):
     """Drag force (N), dynamic pressure (Pa) and Mach number (-), CasADi-symbolic.
 
-    :func:`core.sim.aero_force` in CasADi: ``D = -1/2 rho |v_a| S Cd(M) v_a``
+    :func:`core.dynamics.aero_force` in CasADi: ``D = -1/2 rho |v_a| S Cd(M) v_a``
     with ``v_a = v - omega x r`` (eqs 2.31, 2.32), ``rho`` and ``Cd`` scaled by
     the record's ``rho_scale`` and ``cd_scale``; zero when the record has no
     atmosphere.
@@ -204,7 +206,7 @@ def drag_casadi(rec, r, v):
 # ---------------------------------------------------------------------------------------------
 @dataclass
 class Replay:
-    """Re-flight of a steering history with the simulator's integrator (:func:`core.replay.replay`).
+    """Re-flight of a steering history with the simulator's integrator (:func:`core.reference.replay.replay`).
 
     Attributes
     ----------
@@ -263,7 +265,7 @@ class OptimalResult:
         Integral of thrust, N s.
     residuals : dict
         Insertion errors of the NLP's final state in the klm frame (as
-        :func:`core.sim` reports them): ``eps_rl, eps_rm`` (m), ``eps_vk,
+        :func:`core.flight.outputs.finish` reports them): ``eps_rl, eps_rm`` (m), ``eps_vk,
         eps_vl, eps_vm`` (m/s).
     t, position, velocity, mass, pitch, yaw, phase : ndarray
         Node histories of the NLP: time from ignition (s), xyz position (m,
@@ -272,13 +274,13 @@ class OptimalResult:
         phases appears twice (its controls and mass may differ across the
         boundary).
     intervals : dict of ndarray
-        The steering history in the form :func:`core.replay.replay` flies.
+        The steering history in the form :func:`core.reference.replay.replay` flies.
     n_intervals : int
         Shooting intervals (all phases).
     step : float
         Longest RK4 step of the transcription, s.
     phases : ndarray (nph, 6)
-        The stage sequence (:func:`core.propulsion.stage_phases`), last burn
+        The stage sequence (:func:`core.models.propulsion.stage_phases`), last burn
         end set to the solution's cut-off.
     insertion_range_angle : float
         The range angle the insertion point was held at, rad (nan: free).
@@ -291,7 +293,7 @@ class OptimalResult:
         ``law``, ``steering`` and ``continuation`` (the targets stepped
         through, m, if any).
     replay : Replay
-        The same-step re-flight with :func:`core.sim.rk4_step`.
+        The same-step re-flight with :func:`core.dynamics.rk4_step`.
     last_stage_load, last_stage_burned : float
         Propellant loaded in the last stage, and what the optimum burns of it, kg.
     propellant_bound : str
@@ -337,11 +339,12 @@ class OptimalResult:
 
     @property
     def propellant_margin(self):
+        """``last_stage_load - last_stage_burned``, kg (negative: what the orbit needs beyond the load)."""
         return self.last_stage_load - self.last_stage_burned
 
     @property
     def within_propellant(self):
-        # the load within round-off of the solve (1e-6 kg)
+        """The optimum burns at most the last stage's load, within the solve's round-off (1e-6 kg)."""
         return bool(self.propellant_margin >= -1e-6)
 
     @property
@@ -392,7 +395,7 @@ class OptimalResult:
 # Helpers
 # ---------------------------------------------------------------------------------------------
 def insertion_errors(rec, r, v):
-    """klm insertion errors of a state, as the simulator reports them (``_finish``, eq 4.2).
+    """klm insertion errors of a state, as the simulator reports them (:func:`core.flight.outputs.finish`, eq 4.2).
 
     Parameters
     ----------
@@ -466,6 +469,7 @@ def steering_angles_xyz(rec, traj):
 
 
 def _phases(rec):
+    """The record's stage sequence (:func:`core.models.propulsion.stage_phases`), one row per phase."""
     ph = np.zeros((2 * MAX_STAGES + 1, 6))
     n = stage_phases(int(rec["n_stages"]), rec["st_isp"], rec["st_mdot"], rec["st_burn"],
                      rec["st_prop"], rec["st_coast"], float(rec["g0"]), ph)

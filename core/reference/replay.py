@@ -1,6 +1,6 @@
 """Open-loop re-flight of a steering history with the simulator's own integrator.
 
-Used to verify an optimal reference trajectory (:mod:`core.optimal`): the
+Used to verify an optimal reference trajectory (:mod:`core.reference.optimal`): the
 steering history is flown with :func:`core.dynamics.rk4_step` -- the same
 right-hand side (gravity eq 2.37, drag eqs 2.31-2.32 with the tabulated 1976
 atmosphere, thrust eqs 2.35-2.36) and the same RK4 step the simulator uses --
@@ -15,7 +15,7 @@ its start to ``(p1, y1)`` at its end::
 
     u = (cos gp cos gy, sin gp cos gy, sin gy)
 
-which is :func:`core.igm.thrust_direction` with ``Gamma = 0`` (klm = xyz), so
+which is :func:`core.guidance.igm.thrust_direction` with ``Gamma = 0`` (klm = xyz), so
 each interval is one steering law of the simulator's own form.  ``jett[i]``
 (kg) is dropped at the start of interval ``i`` (stage jettison).  The flight
 starts at ignition from a given state or, by default, after the release drop
@@ -104,6 +104,8 @@ def ignition_state(rec):
 
 
 def _one(rec):
+    """The one :data:`core.params.RUN_DTYPE` record in ``rec`` (a record or an array of one);
+    TypeError for another dtype, ValueError for another count."""
     arr = np.atleast_1d(np.asarray(rec))
     if arr.dtype != RUN_DTYPE:
         raise TypeError("rec must be a core.params.RUN_DTYPE record")
