@@ -90,7 +90,7 @@ it.  Blocks 3-8 are iterated from the current state until ``T`` moves by less th
 solution (``r_d`` above the current position, ``v_go = v_d - v - g T``, no biases).  The
 iteration contracts linearly with one slow mode (successive changes of ``T`` in a ratio of
 0.7-0.8): once two successive ratios agree, the whole iterate is extrapolated to that mode's
-limit (Aitken's delta-squared), which halves the iterations of a cold start.
+limit (Aitken's delta-squared; :func:`_aitken`).
 
 *Near cut-off*: once the time to go is below ``rec.hold`` the run loop stops re-solving and
 the last ``u(s)`` is flown open loop; the cut-off is the run loop's (minimum of the velocity

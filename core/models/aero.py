@@ -29,8 +29,9 @@ def cd_lookup(mach, mach_tab, cd_tab, n):
 
     Notes
     -----
-    A bracket search written out by hand: ``np.interp`` inside the right-hand
-    side costs about half of an integration step.
+    A bracket search written out by hand rather than ``np.interp``, whose cost
+    inside the right-hand side is in docs/performance.md.  Exactly the linear
+    interpolation: ``cd_tab[lo] + (mach - mach_tab[lo]) * slope``.
     """
     if n == 1 or mach <= mach_tab[0]:
         return cd_tab[0]

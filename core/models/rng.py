@@ -105,8 +105,8 @@ def normal(seed, counter):
 def normal_pair(seed, counter):
     """Two independent standard normal deviates from ``(seed, counter)`` (both Box-Muller outputs).
 
-    The first equals :func:`normal` ``(seed, counter)``.  (Marsaglia's polar method,
-    without trigonometry, measured four times slower here: its rejection loop.)
+    The first equals :func:`normal` ``(seed, counter)``.  Box-Muller rather than Marsaglia's polar
+    method, which avoids the trigonometry but not a rejection loop (docs/performance.md).
     """
     u1 = uniform(seed, 2 * counter)
     u2 = uniform(seed, 2 * counter + 1)

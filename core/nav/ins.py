@@ -63,11 +63,11 @@ ones) and read without a branch; every node also holds, for the interval
 from it to the next, the attitude's rotation ``R(phi)`` and error matrix
 ``R^T A - I`` at the interval's midpoint (with noise or without), which the
 steps in the interval read instead of computing them.  Every draw comes from the run's seed through the counter-based generator
-(:mod:`core.rng`): the constant errors at fixed counters per component
+(:mod:`core.models.rng`): the constant errors at fixed counters per component
 (Box-Muller, :func:`constant_errors`), each noise node's six normals from the
-node's own stream (ziggurat, :func:`core.rng.zig_next`: five times cheaper than
-Box-Muller, whose draws were about a sixth of the INS's cost), so a run replays
-bit-identically and one component's draw does not depend on the others' sigmas.
+node's own stream (ziggurat, :func:`core.models.rng.zig_next`: no logarithm or
+trigonometry in almost every draw), so a run replays bit-identically and one
+component's draw does not depend on the others' sigmas.
 
 Not modelled: gyro scale factor and g-sensitivity (their product with the
 ~1 rad of steering over the ascent is a few 1e-4 rad for a tactical unit: add
@@ -306,13 +306,10 @@ def node_matrices(W, k):
     value, it is off by at most ``|dphi| / 2`` inside the interval and by nothing on average where the
     force is smooth (the interval's force integral is then off by ``~ |dphi| |df/dt| NOISE_DT^2 / 12``);
     where the force jumps inside an interval (an ignition, a cut-off), by up to ``|dphi| / 2`` times the
-    jump's impulse over half the interval.  Against the linear interpolation between the nodes' exact
-    values (the form before 2026-12-17) the navigation errors at cut-off of ``bench/bench_nav.py``'s 300
-    tactical runs moved by at most 1.4e-3 m/s with the constant errors alone and 8e-3 m/s with the
-    random walks (their rms: 18-24 m/s), the order by which either form departs from the continuous
-    walk between the nodes (the Brownian bridge both drop: ``N_a sqrt(NOISE_DT) / 2``, 3e-5 rad for a
-    tactical unit; ``docs/navigation.md``).  Wherever the attitude is constant (alignment alone) the
-    values are exact; with every error zero ``R = I`` and ``D = 0`` exactly.  One row of look-ups
+    jump's impulse over half the interval.  That is the order by which any interpolation between the
+    nodes departs from the continuous walk (the Brownian bridge it drops: ``N_a sqrt(NOISE_DT) / 2``,
+    3e-5 rad for a tactical unit; ``docs/navigation.md``).  Wherever the attitude is constant (alignment
+    alone) the values are exact; with every error zero ``R = I`` and ``D = 0`` exactly.  One row of look-ups
     instead of a rotation (trigonometry or its series) and a matrix product per step, and no
     interpolation.
     """
@@ -417,9 +414,7 @@ def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, g
     RK4's ``h^2/6 (D (f1 + f2 + f3) + 3 b)``, is taken as ``h^2/12 (D Fw + 6 b)``: the same for a
     constant force, off by ``h^3 D (f1 - f4) / 12 ~ h^3 D df/dt / 12`` a step (7e-7 m at ``|D|`` =
     2e-3 and 0.5 m/s^3; second order too), and one matrix product a step fewer.  ``g`` and ``K`` at the step's
-    start instead (the form before 2026-12-17) left a first-order term, ``h/2 int dK/dt q``: 3.5e-5 m/s
-    (1.3e-5 of the error) at a 0.2 s step in ``bench/nav_convergence.py``'s case, halving with the
-    step (``docs/navigation.md``).
+    start instead would leave a first-order term, ``h/2 int dK/dt q`` (``docs/navigation.md``).
     """
     d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
     w = h / 6.0
