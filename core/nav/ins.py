@@ -36,13 +36,13 @@ unit: the axes do not turn with the vehicle's pitch).
 * **Navigated state**: integrated from the hand-over state
   ``r0 + dr0, v0 + dv0`` with the INS's own inverse-square gravity,
   ``dr_nav/dt = v_nav``, ``dv_nav/dt = f_nav + g_ins(r_nav)``, in the same
-  RK4 step as the truth (:func:`core.flight._rk4_ins`: carried as its
+  RK4 step as the truth (:func:`core.dynamics._rk4_ins`: carried as its
   difference from the truth, with the attitude's rotation and error matrix
   of the noise-node interval of the step's midpoint, held over each interval
   at their exact values at its midpoint (:func:`node_matrices`), the pointing
   error of the step's midpoint held over the step (:func:`point_step`), and
-  the INS's gravity to first order about the truth's; the run loops of
-  :mod:`core.sim` and :mod:`core.sim_eguidance`).
+  the INS's gravity to first order about the truth's; the run loop,
+  :func:`core.flight.loop.fly`).
 
 Noise processes: ``W_a`` and the accelerometer's white noise (velocity random
 walk ``N_v`` m/s/sqrt(s): ``delta v = N_v W_v``) are Wiener processes sampled at
@@ -58,16 +58,16 @@ W_v(t0))`` on the velocity and the sensed-velocity counter, ``+ N_v
 int_t0^t1 (W_v - W_v(t0))`` on the position, exact for the interpolated ``W_v``).
 Either way it is inside the step, whatever takes it (a plain step, one split at
 a kink, Brent's cut-off).  The nodes are generated as the flight
-goes (:func:`fill_to`, called by the run loops before a step that needs new
+goes (:func:`fill_to`, called by the run loop before a step that needs new
 ones) and read without a branch; every node also holds, for the interval
 from it to the next, the attitude's rotation ``R(phi)`` and error matrix
 ``R^T A - I`` at the interval's midpoint (with noise or without), which the
 steps in the interval read instead of computing them.  Every draw comes from the run's seed through the counter-based generator
-(:mod:`core.rng`): the constant errors at fixed counters per component
+(:mod:`core.models.rng`): the constant errors at fixed counters per component
 (Box-Muller, :func:`constant_errors`), each noise node's six normals from the
-node's own stream (ziggurat, :func:`core.rng.zig_next`: five times cheaper than
-Box-Muller, whose draws were about a sixth of the INS's cost), so a run replays
-bit-identically and one component's draw does not depend on the others' sigmas.
+node's own stream (ziggurat, :func:`core.models.rng.zig_next`: no logarithm or
+trigonometry in almost every draw), so a run replays bit-identically and one
+component's draw does not depend on the others' sigmas.
 
 Not modelled: gyro scale factor and g-sensitivity (their product with the
 ~1 rad of steering over the ascent is a few 1e-4 rad for a tactical unit: add
@@ -87,8 +87,8 @@ from ..models.rng import normal_pair, stream_base, zig_next
 #: the walks' content above 0.25 Hz is left out (their values at the nodes are exact)
 NOISE_DT = 2.0
 #: counters of the run's constant draws (Box-Muller pairs: uniform counters 2^40 .. 2^40 + 23) and of the
-#: noise nodes' streams (node ``j``: ``NOISE_COUNTER + j``; :func:`core.rng.stream_base`), disjoint from
-#: each other and from the sensor model's (core.sim: below 2^36)
+#: noise nodes' streams (node ``j``: ``NOISE_COUNTER + j``; :func:`core.models.rng.stream_base`), disjoint from
+#: each other and from the accelerometer model's (core.nav.accelerometer: below 2^36)
 CONST_COUNTER = 1 << 39
 NOISE_COUNTER = 3 << 40
 DRAW_ALL = (1 << 10) - 1  # the nav_draw mask that draws every source
@@ -233,7 +233,7 @@ def fill_to(ins, W, seed, t):
     """Generate the nodes the look-ups up to time ``t`` (s from ignition) need; return the time
     (s from ignition) up to which the nodes are filled.
 
-    The run loops call it before a step that ends beyond the returned time:
+    The run loop calls it before a step that ends beyond the returned time:
     :func:`node_matrices`, :func:`attitude_error` and :func:`vrw_terms` read the nodes without
     a check.  Nodes are generated in order from the run's seed, so the values do not depend on
     when they are asked for.  Without noise the walks stay zero and only the attitude's matrices
@@ -250,7 +250,7 @@ def fill_to(ins, W, seed, t):
     nv = ins[I_VRW] * sq
     for j in range(nf, k + 1):
         if noisy:
-            # the node's six normals, in this order, from its own stream (ziggurat: core.rng.zig_next)
+            # the node's six normals, in this order, from its own stream (ziggurat: core.models.rng.zig_next)
             base = stream_base(seed, NOISE_COUNTER + j)
             a0, q = zig_next(base, 0)
             a1, q = zig_next(base, q)
@@ -306,13 +306,10 @@ def node_matrices(W, k):
     value, it is off by at most ``|dphi| / 2`` inside the interval and by nothing on average where the
     force is smooth (the interval's force integral is then off by ``~ |dphi| |df/dt| NOISE_DT^2 / 12``);
     where the force jumps inside an interval (an ignition, a cut-off), by up to ``|dphi| / 2`` times the
-    jump's impulse over half the interval.  Against the linear interpolation between the nodes' exact
-    values (the form before 2026-12-17) the navigation errors at cut-off of ``bench/bench_nav.py``'s 300
-    tactical runs moved by at most 1.4e-3 m/s with the constant errors alone and 8e-3 m/s with the
-    random walks (their rms: 18-24 m/s), the order by which either form departs from the continuous
-    walk between the nodes (the Brownian bridge both drop: ``N_a sqrt(NOISE_DT) / 2``, 3e-5 rad for a
-    tactical unit; ``docs/navigation.md``).  Wherever the attitude is constant (alignment alone) the
-    values are exact; with every error zero ``R = I`` and ``D = 0`` exactly.  One row of look-ups
+    jump's impulse over half the interval.  That is the order by which any interpolation between the
+    nodes departs from the continuous walk (the Brownian bridge it drops: ``N_a sqrt(NOISE_DT) / 2``,
+    3e-5 rad for a tactical unit; ``docs/navigation.md``).  Wherever the attitude is constant (alignment
+    alone) the values are exact; with every error zero ``R = I`` and ``D = 0`` exactly.  One row of look-ups
     instead of a rotation (trigonometry or its series) and a matrix product per step, and no
     interpolation.
     """
@@ -397,7 +394,7 @@ def step_bias(ins, W, t, h, k):
 def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, gz,
                Fwx, Fwy, Fwz, h, out, o):
     """RK4 of the INS's error state over one step, from the truth's stage forces
-    (:func:`core.flight._rk4_ins` derives it; E guidance's step takes it too).
+    (:func:`core.dynamics._rk4_ins` derives it; E guidance's step, :func:`core.dynamics._rk4_cmd_ins`, takes it too).
 
     ``xm, ym, zm``: the truth's second RK4 stage position, ``r + v h/2`` (the step's midpoint to
     ``O(h^2)``), and ``g`` the truth's gravity there (m/s^2); ``q, w``: the INS's position and velocity
@@ -417,9 +414,7 @@ def error_step(ins, D, bx, by, bz, xm, ym, zm, qx, qy, qz, wx, wy, wz, gx, gy, g
     RK4's ``h^2/6 (D (f1 + f2 + f3) + 3 b)``, is taken as ``h^2/12 (D Fw + 6 b)``: the same for a
     constant force, off by ``h^3 D (f1 - f4) / 12 ~ h^3 D df/dt / 12`` a step (7e-7 m at ``|D|`` =
     2e-3 and 0.5 m/s^3; second order too), and one matrix product a step fewer.  ``g`` and ``K`` at the step's
-    start instead (the form before 2026-12-17) left a first-order term, ``h/2 int dK/dt q``: 3.5e-5 m/s
-    (1.3e-5 of the error) at a 0.2 s step in ``bench/nav_convergence.py``'s case, halving with the
-    step (``docs/navigation.md``).
+    start instead would leave a first-order term, ``h/2 int dK/dt q`` (``docs/navigation.md``).
     """
     d00, d01, d02, d10, d11, d12, d20, d21, d22 = D
     w = h / 6.0
