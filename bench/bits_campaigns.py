@@ -9,7 +9,7 @@ checkout, with its own interpreter and kernels:
   output and every row of the time history;
 * runs every campaign file of ``campaigns/`` and ``campaigns/envelope/`` (``mc run FILE --runs N
   --jobs 1``; a grid campaign, whose size is its grid's, at its own size; a Saltelli or Morris
-  design at 16 base samples or 4 trajectories): every Parquet file of the dataset (the runs, the
+  design at 32 base samples or 4 trajectories): every Parquet file of the dataset (the runs, the
   samples, the recorded trajectories), row by row and column by column;
 * with ``--compare``, ``mc compare`` on the thesis's Table 4.1 case (IGM, PEG, E guidance and the
   optimum): its tables.
@@ -42,9 +42,9 @@ def _kind(path):
 
 def _reduced(checkout, rel, out):
     """A copy of a design campaign (Saltelli, Morris: ``--runs`` does not apply) at a small size:
-    ``base_samples`` 16, ``trajectories`` 4, its scenario by absolute path; None if not one."""
+    ``base_samples`` 32, ``trajectories`` 4, its scenario by absolute path; None if not one."""
     text = (checkout / rel).read_text()
-    new = re.sub(r"(?m)^base_samples\s*=\s*\d+", "base_samples = 16", text)
+    new = re.sub(r"(?m)^base_samples\s*=\s*\d+", "base_samples = 32", text)
     new = re.sub(r"(?m)^trajectories\s*=\s*\d+", "trajectories = 4", new)
     if new == text:
         return None

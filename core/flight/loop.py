@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from .._jit import jit, jit_noalloc
-from ..dynamics import I_CNT, I_IMP, NS, NSI, advance, aero_force, rhs_cmd, sensed_accel, step
+from ..dynamics import I_CNT, I_IMP, NS, NSI, advance, rhs_cmd, sensed_accel, step
 from ..guidance import (
     NLAW, NWORK, commands_thrust, cutoff_mode, failure_status, final_time, init_law,
     law_outputs, resolves_at_ignition, senses_tau, solve, time_to_go,
@@ -220,18 +220,6 @@ def _guidance_cycle(rec, lid, cmd, t, s, o, gph, gnph, gjett, law, law_try, work
 
 
 @jit_noalloc
-def _drop_extrema(rec, cmd, tn, s_new, law, sq, sax, say, saz, maxq, maxa):
-    """``(max q, max sensed acceleration)`` with a step of the drop's: at its end (E guidance: at
-    its start too); a powered step's are taken at its start (its first RK4 stage)."""
-    if cmd:
-        dx, dy, dz, qq, _ = aero_force(rec, s_new[0], s_new[1], s_new[2], s_new[3], s_new[4], s_new[5])
-        return (max(maxq, qq, sq), max(maxa, math.sqrt(dx * dx + dy * dy + dz * dz) / s_new[6],
-                                       math.sqrt(sax * sax + say * say + saz * saz)))
-    aa, qq = sensed_accel(rec, tn, s_new, 0.0, law, False)
-    return max(maxq, qq), max(maxa, aa)
-
-
-@jit_noalloc
 def _sample_thrust(acc, h, F, fmin, fmax, f1, f2, f3, f4):
     """The commanded thrust's extrema and time out of the engine's range, with a step's four
     right-hand-side evaluations (``F``: the rated thrust; RK4 quadrature of the indicator)."""
@@ -325,6 +313,12 @@ def _setup(rec, cmd):
 def _finish_run(rec, out, i, cmd, t, s, ph, nph, law, L, maxq, maxa, impulse, nsteps):
     """The output record of the run that ended at ``(t, s)`` (:func:`core.flight.outputs.finish`
     and the thrust outputs of its thrust model)."""
+    if L.status != STATUS_GROUND and L.status != STATUS_NONFINITE:
+        # the extrema with the state where the run ended (not one below the ground): its q, and its
+        # drag (the thrust at a cut-off is counted where the cut-off is found)
+        aa, qq = sensed_accel(rec, t, s, 0.0, law, False)
+        maxq = max(maxq, qq)
+        maxa = max(maxa, aa)
     gam, tgo, tau = law_outputs(rec.law, law)
     finish(rec, out, i, L.status, t, s, L.m_ign, L.jettisoned, impulse + s[I_IMP], maxq, maxa, L.nupd, L.itmax,
            L.itlast, gam, tgo, tau, L.cut_it, nsteps, L.tof, L.tau_true)
@@ -450,11 +444,8 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
                 r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
         maxq_prev = maxq  # kept in case the cut-off turns out to lie before this step's start
         maxa_prev = maxa
-        if kph == 0:
-            maxq, maxa = _drop_extrema(rec, cmd, tn, s_new, law, sq, sax, say, saz, maxq, maxa)
-        else:  # at the step's start (its first RK4 stage)
-            maxq = max(maxq, sq)
-            maxa = max(maxa, math.sqrt(sax * sax + say * say + saz * saz))
+        maxq = max(maxq, sq)  # at the step's start (its first RK4 stage)
+        maxa = max(maxa, math.sqrt(sax * sax + say * say + saz * saz))
         if cmd and thrusting and h > 0.0:
             _sample_thrust(L.acc, h, F, fmin, fmax, f1, f2, f3, f4)
         # ---- the cut-off: the minimum of |eps_v|, armed in the last burn when the time to go is short
