@@ -122,7 +122,7 @@ def _campaign(n):
     src = (ROOT / "campaigns" / "thesis-monte-carlo.toml").read_text()
     src = src.replace('scenario = "thesis-mc-nominal.toml"', f'scenario = "{ROOT / "campaigns" / "thesis-mc-nominal.toml"}"')
     src += ('\n[overrides]\n"guidance.law" = "e-guidance"\n'
-            '"guidance.e_guidance.coefficients" = [352.56, -5.453561111118723, 0.024791368176236162]\n')
+            '"guidance.e_guidance.coefficients" = [352.56, -5.453594056158754, 0.02479167421763324]\n')
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "eg-mc.toml"
         f.write_text(src)

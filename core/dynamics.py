@@ -298,7 +298,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
 
 
 @jit(inline="always")
-def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fmin, fmax, clip, pointed, R):
+def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fmin, fmax, clip, pointed, R, atmo):
     """Derivatives of the state with the E-guidance thrust commanded from the position ``p``.
 
     ``p`` is where the guidance believes the vehicle is (the truth ``e0..e2`` with perfect
@@ -316,7 +316,10 @@ def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fm
     r2 = e0 * e0 + e1 * e1 + e2 * e2
     r = math.sqrt(r2)
     kg = -rec.mu / (r2 * r)
-    dx, dy, dz, q, mach = aero_force(rec, e0, e1, e2, e3, e4, e5)
+    if atmo:
+        dx, dy, dz, q, mach = aero_force(rec, e0, e1, e2, e3, e4, e5)
+    else:
+        dx = dy = dz = q = mach = 0.0
     im = 1.0 / m
     sx = dx * im
     sy = dy * im
@@ -353,12 +356,13 @@ _NO_R = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 @jit
 def rhs_cmd(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip):
-    """:func:`_rhs_at` with the command from the true position (perfect navigation)."""
-    return _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, e0, e1, e2, burning, vex, fmin, fmax, clip, False, _NO_R)
+    """:func:`_rhs_at` with the command from the position given (the navigated one with an INS)."""
+    return _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, e0, e1, e2, burning, vex, fmin, fmax, clip, False, _NO_R,
+                   rec.atmo_on != 0)
 
 
 @jit(inline="always")
-def _stage(rec, law, tc, e, c, k, burning, vex, fmin, fmax, clip, pointed, R, qx, qy, qz, wx, wy, wz):
+def _stage(rec, law, tc, e, c, k, burning, vex, fmin, fmax, clip, pointed, R, qx, qy, qz, wx, wy, wz, atmo):
     """One later RK4 stage of :func:`_rk4_cmd` / :func:`_rk4_cmd_ins`: :func:`_rhs_at` at time ``tc``
     and the state ``e + c k`` (``k`` the previous stage's derivatives, ``c`` = h/2 or h), the
     command from the navigated position ``e + c k + (q + c w)`` with an INS (``pointed``) or from
@@ -375,7 +379,7 @@ def _stage(rec, law, tc, e, c, k, burning, vex, fmin, fmax, clip, pointed, R, qx
         n1 = a1
         n2 = a2
     return _rhs_at(rec, law, tc, a0, a1, a2, e[3] + c * k[3], e[4] + c * k[4], e[5] + c * k[5], e[6] + c * k[6],
-                   n0, n1, n2, burning, vex, fmin, fmax, clip, pointed, R)
+                   n0, n1, n2, burning, vex, fmin, fmax, clip, pointed, R, atmo)
 
 
 @jit(inline="always")
@@ -396,7 +400,7 @@ def _combine(e, h, k1, k2, k3, k4, out):
 
 
 @jit_noalloc
-def _rk4_cmd(rec, law, t, e, h, vex, fmin, fmax, clip, out):
+def _rk4_cmd(rec, law, t, e, h, vex, fmin, fmax, clip, out, atmo):
     """Classical RK4 step of a burn under commanded thrust, ``e`` -> ``out`` (thrust re-evaluated at each stage).
 
     Returns
@@ -413,16 +417,20 @@ def _rk4_cmd(rec, law, t, e, h, vex, fmin, fmax, clip, out):
     a0 = e[0]
     a1 = e[1]
     a2 = e[2]
-    k1 = _rhs_at(rec, law, t, a0, a1, a2, e[3], e[4], e[5], e[6], a0, a1, a2, True, vex, fmin, fmax, clip, False, _NO_R)
-    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    k1 = _rhs_at(rec, law, t, a0, a1, a2, e[3], e[4], e[5], e[6], a0, a1, a2, True, vex, fmin, fmax, clip, False, _NO_R,
+                 atmo)
+    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                atmo)
+    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                atmo)
+    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                atmo)
     _combine(e, h, k1, k2, k3, k4, out)
     return k1[10], k1[11], k1[12], k1[13], k4[14], k1[9], k2[9], k3[9], k4[9]
 
 
 @jit_noalloc
-def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, ins, W):
+def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, atmo, ins, W):
     """:func:`_rk4_cmd` with the INS beside the truth (its view from ``e[NS]``).
 
     The INS is integrated in the error form of :func:`_rk4_ins` (its difference from
@@ -449,10 +457,10 @@ def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, ins, W):
     wy = e[o + 4] - e[4]
     wz = e[o + 5] - e[5]
     k1 = _rhs_at(rec, law, t, x, y, z, e[3], e[4], e[5], e[6], x + qx, y + qy, z + qz,
-                 True, vex, fmin, fmax, clip, True, R)
-    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
-    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
-    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
+                 True, vex, fmin, fmax, clip, True, R, atmo)
+    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz, atmo)
+    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz, atmo)
+    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz, atmo)
     Fwx, Fwy, Fwz = _combine(e, h, k1, k2, k3, k4, out)
     # the INS in the error form (core.nav.ins.error_step, as _rk4_ins)
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
@@ -490,8 +498,8 @@ def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, l
     """
     if cmd and thrusting:
         if nav_on:
-            return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, ins, W)
-        return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out)
+            return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo, ins, W)
+        return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo)
     if nav_on:
         ax, ay, az, q, m4 = _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W)
     else:

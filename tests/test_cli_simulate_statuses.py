@@ -27,7 +27,7 @@ CASES = {
     "guidance_not_converged": ("thesis-comparison", [("max_iterations = 100", "max_iterations = 1")]),
     # y1 = tau - 105 changes sign within the flight: det F < 0 (Cauchy-Schwarz fails for a weight of both signs)
     "guidance_singular": ("thesis-comparison-e-guidance",
-                          [("coefficients = [352.56, -5.453561111118723, 0.024791368176236162]",
+                          [("coefficients = [352.56, -5.453594056158754, 0.02479167421763324]",
                             "coefficients = [-105.0, 1.0, 0.0]")]),
     # a finite but absurd drag multiplier: the drag overflows to inf in the first step
     "non_finite_state": ("thesis-mc-nominal", [("diameter_m = 0.8 ", "diameter_m = 0.8\ncd_scale = 1e300 ")]),

@@ -152,3 +152,20 @@ def test_guided_flight_converges_at_the_default_step():
     assert np.linalg.norm(r[1] - r[0]) < 1e-4
     assert np.linalg.norm(v[1] - v[0]) < 1e-7
     assert math.isclose(out["time_of_flight"][0], out["time_of_flight"][1], abs_tol=1e-6)
+
+
+def test_e_guidance_converges_at_the_default_step():
+    """E guidance (commanded thrust, throttled) crosses the same kinks through the same loop: its
+    insertion state at 0.2 s within 0.1 mm and 1e-6 m/s of the flight at 0.0125 s steps (before the
+    one loop split its steps at no kink: 7.7 mm and 2e-4 m/s), its propellant within 1e-6 kg."""
+    from core.flight import simulate_batch
+
+    recs = scenario_records("thesis-comparison-e-guidance", 2)
+    recs["dt"] = [0.0125, 0.2]
+    out = simulate_batch(recs)
+    assert np.all(out["status"] == 0)
+    r = np.stack([out["rx"], out["ry"], out["rz"]], axis=1)
+    v = np.stack([out["vx"], out["vy"], out["vz"]], axis=1)
+    assert np.linalg.norm(r[1] - r[0]) < 1e-4
+    assert np.linalg.norm(v[1] - v[0]) < 1e-6
+    assert abs(out["propellant_used"][1] - out["propellant_used"][0]) < 1e-6

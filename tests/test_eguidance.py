@@ -296,7 +296,7 @@ def test_scenario_keys_are_validated(tmp_path):
 
     text = EG_CASE.read_text()
     bad = {
-        "guidance.e_guidance.coefficients": ("coefficients = [352.56, -5.453561111118723, 0.024791368176236162]",
+        "guidance.e_guidance.coefficients": ("coefficients = [352.56, -5.453594056158754, 0.02479167421763324]",
                                              "coefficients = [1.0, 2.0]"),
         "guidance.e_guidance.time_of_flight_s": ('time_of_flight_s = "from IGM"', 'time_of_flight_s = "from igm"'),
         "vehicle.stage[1].min_throttle": ("min_throttle = 0.0             #", "min_throttle = 2.0             #"),
@@ -334,7 +334,7 @@ chunk_size = 8
 
 [overrides]
 "guidance.law" = "e-guidance"
-"guidance.e_guidance.coefficients" = [352.56, -5.453561111118723, 0.024791368176236162]
+"guidance.e_guidance.coefficients" = [352.56, -5.453594056158754, 0.02479167421763324]
 
 [[dispersion]]
 name = "mdot"

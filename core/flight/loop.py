@@ -435,7 +435,7 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
                                                          clip, law, s_new, atmo, ins, W)
             tn = t + h
         r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])  # |r| at the step end
-        if atmo and zlo < Z_ATMO_TOP and not cmd:
+        if atmo and zlo < Z_ATMO_TOP:
             z1 = r1 - rec.re
             if not (zlo <= z1 < zhi and (mlo <= m4 < mhi or z1 >= Z_ATMO_TOP)):
                 nsteps += resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law,
