@@ -12,10 +12,9 @@ first.  With value-changing flags (``contract``: fused multiply-add; ``arcp``:
 LLVM optimises each copy in its own context, and a PEG flight differed by 3 ulp
 between a process that had just compiled the kernels and one that loaded them
 (an optimum solved in one and resumed in the other differed in its last bits).
-``tests/test_cache_identity.py`` flies every law both ways.  The price: 2-4 % of
-the kernel's time per run on a quiet machine (``bench/bench_against.py`` against a
-checkout with the old flags, side by side; 8-10 % under load).  ``nnan``/``ninf`` were never set: non-finite
-states are detected.  ``error_model="numpy"``: a division by zero gives inf/nan
+``tests/test_cache_identity.py`` flies every law both ways (what strict arithmetic
+costs: ``docs/performance.md``).  ``nnan``/``ninf`` are not set: non-finite states are
+detected.  ``error_model="numpy"``: a division by zero gives inf/nan
 (caught by the run loop's finiteness check and recorded as a status) instead of
 raising out of the kernel -- and saves a branch per division.
 """
@@ -43,17 +42,16 @@ NO_NRT = {"_nrt": False}
 
 def jit_noalloc(func=None, **kwargs):
     """:func:`jit` without numba's reference counting, for a kernel that allocates nothing and is
-    called often with array arguments: the RK4 steps (truth, INS, E guidance) and their dispatchers,
-    the guidance solvers and their integrals, the cut-off's functions of the state.
+    called often with array arguments: the run loop (:func:`core.flight.loop._loop`) and its
+    helpers, the RK4 steps (truth, INS, commanded thrust) and their dispatcher, the guidance solvers
+    and their integrals, the cut-off's functions of the state.
 
-    Called out of line, a function with reference counting pays an atomic increment and decrement
-    per array argument and call (numba cannot prune them across the function's branches): the INS
-    step's five arrays cost ten atomic operations a step, half of what the INS then added to a run,
-    and the truth's step and the IGM's solver (each of its time-to-go iterations calls the burn's
-    integrals with arrays) 8-11 % of a perfect-navigation run (docs/performance.md, side by side).  Such a
-    function must not create arrays or lists, nor assign to a slice (numba refuses to compile one
-    that does: ``NRT required but not enabled``).  Reference counting changes no arithmetic: the
-    same bits.
+    A function with reference counting pays an atomic increment and decrement per array argument
+    and call when called out of line, and per array argument bound to a new variable when inlined
+    (numba cannot prune them across the function's branches); without it, neither (what they cost:
+    ``docs/performance.md``).  Such a function must not create arrays or lists, nor assign to a
+    slice (numba refuses to compile one that does: ``NRT required but not enabled``); views are
+    allowed.  Reference counting changes no arithmetic: the same bits.
     """
     return jit(func, **NO_NRT, **kwargs)
 

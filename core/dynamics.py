@@ -105,7 +105,7 @@ def _rhs(rec, x, y, z, vx, vy, vz, m, F, ux, uy, uz, thrusting, atmo):
         pressure and Mach number (0 outside the atmosphere).  The mass rate
         is ``-mdot`` while thrusting (held by the caller).
         ``atmo`` False leaves drag out (the caller's flag, for the part of a
-        split step beyond the top of the atmosphere: see :func:`_resolve_kinks`).
+        split step beyond the top of the atmosphere: see :func:`core.flight.kinks.resolve_kinks`).
     """
     r2 = x * x + y * y + z * z
     r = math.sqrt(r2)
@@ -134,8 +134,8 @@ def rk4_step(rec, t, s, h, F, mdot, law, thrusting, out, lid=LAW_IGM_THESIS):
     mass, the accelerometer's velocity counter (3, the integral of the sensed
     acceleration) and the integral of the dynamic pressure (unused).  The mass
     is integrated exactly (constant mass flow).  The thrust direction is
-    evaluated once per distinct stage time (:func:`step_directions`).  Written
-    with scalars only: array views per stage cost about three times as much.
+    evaluated once per distinct stage time (:func:`core.guidance.step_directions`).
+    Written with scalars only (no array views per stage).
 
     Returns
     -------
@@ -205,9 +205,8 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
 
     Returns :func:`rk4_step`'s values and the Mach number of the fourth stage
     (the predicted end state; 0 outside the atmosphere), which flags a step
-    that may have crossed a Cd breakpoint (:func:`_resolve_kinks`).  Compiled without numba's
-    reference counting (:func:`core._jit.jit_noalloc`): with it, the run loop's call of every step
-    cost six atomic operations on its three arrays, 6-7 % of a perfect-navigation run.
+    that may have crossed a Cd breakpoint (:func:`core.flight.kinks.resolve_kinks`).  Compiled without numba's
+    reference counting (:func:`core._jit.jit_noalloc`): a call costs no atomic operations on its arrays.
     """
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
@@ -223,9 +222,9 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
 
     The steering law commands ``u_cmd`` in the navigated frame; the thrust lies
     along ``u_true = R(phi) u_cmd``, with the pointing error of the step's midpoint held over
-    the step (:func:`core.nav.point_step`).  The INS senses
+    the step (:func:`core.nav.ins.point_step`).  The INS senses
     the truth's specific force, ``f_nav = R^T A f_true + b_a``
-    (:func:`core.nav.sense`), and integrates ``dr_nav/dt = v_nav``,
+    (:func:`core.nav.ins.sense`), and integrates ``dr_nav/dt = v_nav``,
     ``dv_nav/dt = f_nav + g_ins(r_nav)`` and its sensed-velocity counter.
 
     The INS's state is carried as its difference from the truth,
@@ -239,13 +238,13 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     over the ascent).  This is RK4 on that equation with the truth's four stage
     forces ``f_1 .. f_4``, summed by linearity: ``D`` is one matrix over the step
     (those of the noise-node interval of the step's midpoint: the attitude at the interval's
-    midpoint, held over the interval, :func:`core.nav.node_matrices`), so::
+    midpoint, held over the interval, :func:`core.nav.ins.node_matrices`), so::
 
         w(t + h) = w + h/6 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h Gam(q + w h/2)
         q(t + h) = q + h w + h^2/12 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h^2/2 Gam(q + w h/2)
 
     with ``Gam`` linear in the error state, taken at its midpoint with the gravity and its gradient at
-    the truth's midpoint (:func:`core.nav.error_step`: second order over the flight; with the gradient
+    the truth's midpoint (:func:`core.nav.ins.error_step`: second order over the flight; with the gradient
     at the start, a first-order term was left: 3.5e-5 m/s at a 0.2 s step in
     ``bench/nav_convergence.py``'s case).
     One matrix product a step instead of four stages of the INS's equations:
@@ -254,24 +253,20 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     truth, bit for bit.
 
     The velocity random walk is in the step: inside a node interval a constant force
-    added to ``b_a`` (:func:`core.nav.vrw_slope`), across a node its increments in closed
-    form (:func:`core.nav.vrw_step`).  ``s`` and ``out`` have :data:`NSI` entries (the INS's
+    added to ``b_a`` (:func:`core.nav.ins.vrw_slope`), across a node its increments in closed
+    form (:func:`core.nav.ins.vrw_step`).  ``s`` and ``out`` have :data:`NSI` entries (the INS's
     view from index :data:`NS`).
 
-    Compiled once, without numba's reference counting (:func:`core._jit.jit_noalloc`: it allocates nothing),
-    and called by the run loops directly (:func:`core.sim._run`'s drop and powered loops) or
-    through :func:`step`.  Inlined at numba's IR level instead (as it was), its five array
-    arguments were bound to new variables whose reference counts numba could not prune across
-    the step's branches: ten atomic increments and decrements a step, half of what the INS cost
-    (``bench/bench_nav.py``).
+    Compiled once, without numba's reference counting (:func:`core._jit.jit_noalloc`: it
+    allocates nothing), and called by the run loop through :func:`advance` or :func:`step`.
     """
     h2 = 0.5 * h
-    kn, _xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.nav.node_matrices)
+    kn, _xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.nav.ins.node_matrices)
     R, D = node_matrices(W, kn)
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
         cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2 = step_directions(lid, t, h, law)
-        # the pointing error at the midpoint, R u1 - u1, held over the step (core.nav.point_step)
+        # the pointing error at the midpoint, R u1 - u1, held over the step (core.nav.ins.point_step)
         ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = point_step(R, cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2)
     # the truth: _rk4's arithmetic (the same text, _truth)
     g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz = _truth(
@@ -282,7 +277,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     vx = s[3]
     vy = s[4]
     vz = s[5]
-    # the INS's error state over the step (core.nav.error_step), its sensed-velocity counter here
+    # the INS's error state over the step (core.nav.ins.error_step), its sensed-velocity counter here
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
     o = NS
     DWx, DWy, DWz = error_step(ins, D, bx, by, bz, xm, ym, zm, s[o] - x, s[o + 1] - y, s[o + 2] - z,
@@ -303,7 +298,7 @@ def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fm
 
     ``p`` is where the guidance believes the vehicle is (the truth ``e0..e2`` with perfect
     navigation, the navigated position with an INS).  With ``pointed`` the command ``c``
-    (in the navigated frame) is flown along ``R c`` (:func:`core.nav.point`: the rotation keeps
+    (in the navigated frame) is flown along ``R c`` (:func:`core.nav.ins.point`: the rotation keeps
     its length, so the commanded thrust ``|c| m`` is unchanged).
 
     Returns
@@ -413,7 +408,7 @@ def _rk4_cmd(rec, law, t, e, h, vex, fmin, fmax, clip, out, atmo):
         Commanded thrust (N) at the four evaluations.
     """
     h2 = 0.5 * h
-    # the stages inlined (numba's IR): out-of-line calls of the right-hand side are slower
+    # the stages inlined (numba's IR)
     a0 = e[0]
     a1 = e[1]
     a2 = e[2]

@@ -30,19 +30,19 @@ NAV_NFIX = 24
 #: guidance law identifiers (field ``law``)
 LAW_IGM_THESIS = 0
 LAW_IGM_FLIGHT = 1
-LAW_E_GUIDANCE = 2  # varying-thrust E guidance (thesis Section 3.2; core.eguidance, core.sim_eguidance)
-LAW_PEG = 3  # Powered Explicit Guidance, the Shuttle's UPFG (core.peg)
+LAW_E_GUIDANCE = 2  # varying-thrust E guidance (thesis Section 3.2; core.guidance.eguidance, flown by core.flight.loop)
+LAW_PEG = 3  # Powered Explicit Guidance, the Shuttle's UPFG (core.guidance.peg)
 LAWS = {"igm-thesis": LAW_IGM_THESIS, "igm-flight": LAW_IGM_FLIGHT, "e-guidance": LAW_E_GUIDANCE,
         "peg": LAW_PEG}
 #: cut-off modes (field ``cut_mode``)
 CUT_MINIMUM = 0
 CUT_PREDICTED = 1
 CUTOFFS = {"minimum": CUT_MINIMUM, "predicted": CUT_PREDICTED}
-#: IGM steering forms (field ``steering``; core.igm): angles or their tangents linear in time
+#: IGM steering forms (field ``steering``; core.guidance.igm): angles or their tangents linear in time
 STEER_LINEAR_ANGLE = 0
 STEER_LINEAR_TANGENT = 1
 STEERINGS = {"linear-angle": STEER_LINEAR_ANGLE, "linear-tangent": STEER_LINEAR_TANGENT}
-#: PEG's use of the free downrange position (field ``peg_downrange``; core.peg)
+#: PEG's use of the free downrange position (field ``peg_downrange``; core.guidance.peg)
 PEG_DOWNRANGE_TRANSVERSALITY = 0  # lambda_dot has no downrange component (the optimum's transversality)
 PEG_DOWNRANGE_SHUTTLE = 1  # lambda . lambda_dot = 0 (the Shuttle's UPFG, Jaggers 1977)
 PEG_DOWNRANGES = {"transversality": PEG_DOWNRANGE_TRANSVERSALITY, "shuttle": PEG_DOWNRANGE_SHUTTLE}
@@ -125,7 +125,7 @@ RUN_DTYPE = np.dtype(
         ("nav_mu", "f8"),  # the INS's gravity model: gravitational parameter, m^3/s^2
         # --- IGM steering form (both IGM laws) ---------------------------------------
         ("steering", "i8"),  # STEER_LINEAR_ANGLE (eq 3.52) or STEER_LINEAR_TANGENT (eqs 3.63, 3.64)
-        # --- PEG (law 3, core.peg) ----------------------------------------------------------
+        # --- PEG (law 3, core.guidance.peg) ----------------------------------------------------------
         ("peg_sense_tau", "i8"),  # 1: tau of the burning stage from the sensed acceleration (as igm-flight)
         ("peg_downrange", "i8"),  # PEG_DOWNRANGE_TRANSVERSALITY or PEG_DOWNRANGE_SHUTTLE
     ]

@@ -1,9 +1,11 @@
-"""Every ``mc`` name the README, docs/*.md and the notebook cite resolves: ``mc.x.y`` dotted names,
-``from mc.x import a, b`` lines, ``module:function`` hooks and ``mc/...py`` paths.
+"""Every ``mc`` and ``core`` name the README, docs/*.md and the notebook cite resolves: ``mc.x.y``
+and ``core.x.y`` dotted names, ``from mc.x import a, b`` lines, ``module:function`` hooks and
+``mc/...py``, ``core/...py`` paths.
 
 The pages teach the current paths: an old path kept for users' own code (``mc.stats``,
-``mc.optimal``: the same modules as ``mc.analysis.stats``, ``mc.studies.optimal_reference``) is
-reported too.  The checker is shown to fail on stale names.
+``mc.optimal``: the same modules as ``mc.analysis.stats``, ``mc.studies.optimal_reference``;
+``core.sim``: the entry points of ``core.flight``) is reported too.  The checker is shown to fail
+on stale names.
 """
 import importlib
 import json
@@ -15,11 +17,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md")) + sorted((ROOT / "notebooks").glob("*.ipynb"))
 #: old module paths kept as the same module for users' code, and the path the pages cite instead
-OLD_PATHS = {"mc.stats": "mc.analysis.stats", "mc.optimal": "mc.studies.optimal_reference"}
+OLD_PATHS = {"mc.stats": "mc.analysis.stats", "mc.optimal": "mc.studies.optimal_reference", "core.sim": "core.flight"}
 
-_NAME = re.compile(r"(?<![\w./-])mc(?:\.[A-Za-z_]\w*)+(?::[A-Za-z_]\w*)?")
-_FROM = re.compile(r"\bfrom (mc(?:\.[\w.]+)?) import \(?([\w ,]+)")
-_PATH = re.compile(r"(?<![\w./-])mc/[\w/]*\w(?:\.py)?")
+_NAME = re.compile(r"(?<![\w./-])(?:mc|core)(?:\.[A-Za-z_]\w*)+(?::[A-Za-z_]\w*)?")
+_FROM = re.compile(r"\bfrom ((?:mc|core)(?:\.[\w.]+)?) import \(?([\w ,]+)")
+_PATH = re.compile(r"(?<![\w./-])(?:mc|core)/[\w/]*\w(?:\.py)?")
 _FILES = (".toml", ".py", ".md", ".json", ".parquet", ".csv", ".png", ".txt", ".html", ".ipynb")
 
 
@@ -31,7 +33,8 @@ def page_text(path):
 
 
 def cited(text):
-    """``(names, paths)`` a text cites: dotted ``mc`` names (``mc.x.y``, ``mc.x:f``) and ``mc/...`` paths."""
+    """``(names, paths)`` a text cites: dotted ``mc`` and ``core`` names (``mc.x.y``, ``mc.x:f``) and
+    ``mc/...``, ``core/...`` paths."""
     names = {m.group(0).rstrip(".") for m in _NAME.finditer(text)}
     names = {n for n in names if not n.endswith(_FILES)}
     for line in text.splitlines():
@@ -114,6 +117,10 @@ def test_checker_reports_stale_names():
     assert "mc.report.document:nope: no such module or attribute" in bad
     assert "mc.stats.load: an old path, cite mc.analysis.stats.load" in bad
     assert stale("`mc.stats` is kept as the old path of `mc.analysis.stats`.") == []
+    # core's names and paths likewise
+    bad = stale("`core.flight.loop.fly`, `core.dynamics.rk4_step`, `core/flight/loop.py`, `core.flight.step`, "
+                "`core/sim_eguidance.py`\n\n`core.sim.simulate_batch`")
+    assert [b.split(":")[0] for b in bad] == ["core.flight.step", "core.sim.simulate_batch", "core/sim_eguidance.py"], bad
 
 
 def test_old_paths_are_the_new_modules_and_the_facade_holds():

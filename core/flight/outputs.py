@@ -116,9 +116,9 @@ def _plane_errors(out, i, ax, inc, raan):
 
     The target orbit lies in the ``xy`` plane and moves from ``y`` towards ``x``: its
     angular momentum is along ``-z``, in ECI ``h_t = -ax[2]`` (rows of ``ax``: the xyz
-    axes in ECI, :func:`core.frames.site_axes`); ``i_t = acos(h_tz)``,
+    axes in ECI, :func:`core.models.frames.site_axes`); ``i_t = acos(h_tz)``,
     ``Omega_t = atan2(h_tx, -h_ty)`` (the node vector ``z x h_t``, as in
-    :func:`core.frames.rv2coe`).
+    :func:`core.models.frames.rv2coe`).
     """
     hx = -ax[2, 0]
     hy = -ax[2, 1]

@@ -19,7 +19,7 @@ def sensed_mean_accel(rec, dvx, dvy, dvz, window, counter):
     ``a_m = (1 + k) dv / window + b + sigma n`` per axis, with scale-factor
     error ``k`` (``acc_scale``), bias ``b`` (``acc_bias``, m/s^2) and white
     noise of standard deviation ``sigma`` (``acc_noise``, m/s^2 per reading)
-    drawn from the run's seed and the reading's counter (:mod:`core.rng`).
+    drawn from the run's seed and the reading's counter (:mod:`core.models.rng`).
 
     Returns
     -------
