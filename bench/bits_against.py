@@ -6,7 +6,8 @@ Each checkout flies, in its own interpreter (its own compiled kernels), the reco
 ``bench/bench_nav.py`` (the Monte Carlo nominal with release dispersions and per-run seeds) for
 igm-thesis, igm-flight and E guidance, each with perfect navigation, the tactical INS and the INS
 with every error zero, and PEG on the thesis's two scenarios (``bench/bench_laws.py``'s, with the same release dispersions).
-Prints, per case, the output fields that differ (NaN equal to NaN) and, where they do, the largest
+Prints, per case, the output fields that differ (NaN equal to NaN; fields only this checkout has are
+named, not compared) and, where they do, the largest
 difference of a few insertion outputs over the runs that ended ``ok`` in both.  Exit status 1 if
 any field differs.  Used to show that a change meant to keep the bits (compilation flags, inlining,
 a kernel split) does.
@@ -74,13 +75,17 @@ def main(argv=None):
     differ = False
     for case, x in res["this"].items():
         y = res["other"].get(case)
-        if y is None or x.dtype != y.dtype or x.shape != y.shape:
-            print(f"  {case:32s} not comparable (missing, or another output layout)")
+        if y is None or x.shape != y.shape:
+            print(f"  {case:32s} not comparable (missing, or another number of runs)")
             differ = True
             continue
-        fields = [f for f in x.dtype.names
+        common = [f for f in x.dtype.names if f in y.dtype.names]
+        new = [f for f in x.dtype.names if f not in y.dtype.names]
+        fields = [f for f in common
                   if not np.array_equal(x[f], y[f], equal_nan=np.issubdtype(x[f].dtype, np.floating))]
         line = f"  {case:32s} {len(x)} runs, fields differing: {len(fields)}"
+        if new:
+            line += f" (fields only in this: {', '.join(new)})"
         if fields:
             differ = True
             ok = (x["status"] == y["status"]) & (x["status"] == 0)

@@ -16,7 +16,8 @@ checkout, with its own interpreter and kernels:
 
 The optimum's envelope studies (``optimum-*``: ``mc reach``, minutes of Ipopt) are left out;
 ``--compare`` checks the optimum itself.  Prints one line per file (the fields that differ, with
-the largest difference of the float ones) and exits 1 if any differs.  NaN equals NaN.
+the largest difference of the float ones) and exits 1 if any differs.  NaN equals NaN; columns
+only this checkout writes (new outputs) are named and not compared.
 """
 import argparse
 import json
@@ -116,11 +117,14 @@ def _compare(a_root, b_root):
             lines.append(f"{name}: only in {'this' if name in ta else 'other'}")
             continue
         a, b = ta[name], tb[name]
-        if list(a.columns) != list(b.columns) or len(a) != len(b):
+        if len(a) != len(b) or not set(b.columns) <= set(a.columns):
             lines.append(f"{name}: columns or rows differ ({a.shape} vs {b.shape})")
             continue
+        new = [c for c in a.columns if c not in b.columns]
+        if new:
+            print(f"      {name}: columns only in this: {', '.join(new)} (not compared)")
         bad = []
-        for c in a.columns:
+        for c in b.columns:
             if c in TIMINGS:
                 continue
             eq, d = _equal(a[c], b[c])

@@ -43,9 +43,10 @@ from .guidance import thrust_xyz as law_xyz
 from .guidance.igm import _angle_direction, _tangent_xyz
 from .guidance.eguidance import thrust_accel
 from .models.aero import cd_lookup
-from .models.atmosphere import density_isound
+from .models.atmosphere import density_isound, pressure
+from .models.propulsion import set_thrust
 from .nav.ins import I_ON, error_step, node_at, node_matrices, point, point_step, step_bias, vrw_step
-from .params import LAW_IGM_THESIS
+from .params import ATMO_EXPONENTIAL, ATMO_US1976, LAW_IGM_THESIS, MAX_GROUPS, P0_EXPONENTIAL
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
 #: state layout (entries of a state array)
@@ -78,12 +79,22 @@ def _air_velocity(rec, x, y, z, vx, vy, vz):
 
 @jit
 def _aero(rec, r, x, y, z, vx, vy, vz):
-    """:func:`aero_force` with the radius ``|r|`` (m) already known."""
+    """:func:`aero_force` with the radius ``|r|`` (m) already known.
+
+    The 1976 atmosphere (``atmo_on`` 1; no drag at and above 86 km) or the exponential one
+    (``atmo_on`` 2: ``rho0 exp(-h / h_scale)`` at every altitude, its Mach numbers from the 1976
+    speed of sound).
+    """
     h = r - rec.re
-    if rec.atmo_on == 0 or h >= H_ATMO_TOP:
+    if rec.atmo_on == ATMO_EXPONENTIAL:
+        vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
+        rho = rec.rho0 * math.exp(-h / rec.h_scale)
+        isnd = density_isound(h)[1]
+    elif rec.atmo_on == 0 or h >= H_ATMO_TOP:
         return 0.0, 0.0, 0.0, 0.0, 0.0
-    vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
-    rho, isnd = density_isound(h)
+    else:
+        vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
+        rho, isnd = density_isound(h)
     rho *= rec.rho_scale
     V = math.sqrt(vax * vax + vay * vay + vaz * vaz)
     mach = V * isnd
@@ -111,7 +122,7 @@ def _rhs(rec, x, y, z, vx, vy, vz, m, F, ux, uy, uz, thrusting, atmo):
     r = math.sqrt(r2)
     kg = -rec.mu / (r2 * r)  # inverse-square gravity (eq 2.37), inlined to share |r|
     im = 1.0 / m
-    if atmo and r - rec.re < H_ATMO_TOP:
+    if atmo and (r - rec.re < H_ATMO_TOP or rec.atmo_on == ATMO_EXPONENTIAL):
         dx, dy, dz, q, mach = _aero(rec, r, x, y, z, vx, vy, vz)
         ax = dx * im
         ay = dy * im
@@ -473,14 +484,20 @@ def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, atmo, ins, W):
 
 
 @jit(inline="always")
-def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo, nav_on, ins, W):
+def advance(rec, lid, t, s, h, thr, law, out, atmo, nav_on, ins, W, t_ign):
     """One RK4 step of the phase's thrust model from ``(t, s)`` into ``out``: every step of a run.
 
-    ``cmd`` (commanded thrust, E guidance) while an engine burns: :func:`_rk4_cmd` (with an INS,
-    ``nav_on``: :func:`_rk4_cmd_ins`); otherwise the held-thrust step :func:`_rk4`
-    (:func:`_rk4_ins`), a coast when not ``thrusting``.  Inlined (numba's IR) into the run loop,
-    which is compiled without reference counting (:func:`core.flight.loop._loop`): the branch
-    costs nothing beside the step it takes.  The loop's rare paths take it through :func:`step`.
+    ``thr = (F, mdot, vex, fmin, fmax, thrusting, cmd, clip, gen, open_loop, mask)``: the phase's
+    held thrust (N) and mass flow (kg/s), exhaust velocity (m/s) and engine range (N) of a
+    commanded thrust, whether an engine burns, whether the law commands the thrust (E guidance),
+    clips it, whether the thrust comes from the engine model (``gen``: an exit area or a thrust
+    table of the engine sets ``mask``, ignited at ``t_ign``) or the direction from the open-loop
+    steering.  While an engine burns: ``cmd``, :func:`_rk4_cmd` (with an INS, ``nav_on``:
+    :func:`_rk4_cmd_ins`); ``gen`` or ``open_loop``, :func:`_rk4_gen`; otherwise the held-thrust
+    step :func:`_rk4` (:func:`_rk4_ins`), a coast when no engine burns.  Inlined (numba's IR) into
+    the run loop, which is compiled without reference counting (:func:`core.flight.loop._loop`): the
+    branches cost nothing beside the step they take.  The loop's rare paths take it through
+    :func:`step`.
 
     Returns
     -------
@@ -489,12 +506,16 @@ def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, l
     mach : float
         Mach number of the fourth stage (the kink test, :mod:`core.flight.kinks`).
     f1, f2, f3, f4 : float
-        Thrust commanded at the four stages (N; held thrust: ``F``).
+        Thrust at the four stages (N; held thrust: ``F``).
     """
-    if cmd and thrusting:
-        if nav_on:
-            return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo, ins, W)
-        return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo)
+    F, mdot, vex, fmin, fmax, thrusting, cmd, clip, gen, open_loop, mask = thr
+    if thrusting:
+        if cmd:
+            if nav_on:
+                return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo, ins, W)
+            return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo)
+        if gen or open_loop:
+            return _rk4_gen(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo)
     if nav_on:
         ax, ay, az, q, m4 = _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W)
     else:
@@ -503,11 +524,10 @@ def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, l
 
 
 @jit_noalloc
-def step(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo, ins, W):
+def step(rec, lid, t, s, h, thr, law, out, atmo, ins, W, t_ign):
     """:func:`advance` out of line, the INS on when ``ins[I_ON]`` is set: the step of the loop's
-    rare paths (a step split at a kink, the cut-off's search, a depletion's bisection)."""
-    return advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo,
-                   ins[I_ON] != 0.0, ins, W)
+    rare paths (a step split at a kink, the cut-off's search, an event located in a step)."""
+    return advance(rec, lid, t, s, h, thr, law, out, atmo, ins[I_ON] != 0.0, ins, W, t_ign)
 
 
 @jit_noalloc
@@ -557,3 +577,142 @@ def _sensed_accel_law(rec, t, s, F, law):
     ay = dy / m + fm * uy
     az = dz / m + fm * uz
     return math.sqrt(ax * ax + ay * ay + az * az), q
+
+
+# ---- the engine model and the open-loop steering (vehicle description 2) ---------------------
+@jit
+def ambient_pressure(rec, h):
+    """Ambient pressure (Pa) at altitude ``h`` (m): the 1976 atmosphere's, the exponential one's
+    ``p0 rho / rho0`` (isothermal, ``p0`` = 101 325 Pa), none in vacuum."""
+    if rec.atmo_on == ATMO_US1976:
+        return pressure(h)
+    if rec.atmo_on == ATMO_EXPONENTIAL:
+        return P0_EXPONENTIAL * math.exp(-h / rec.h_scale)
+    return 0.0
+
+
+@jit_noalloc
+def engine_thrust(rec, mask, t, t_ign, h):
+    """Thrust (N) and mass flow (kg/s) of the engine sets of ``mask`` (a bit each) at ``t`` (s from
+    lift-off) and altitude ``h`` (m): :func:`core.models.propulsion.set_thrust` summed, at the
+    ambient pressure there (:func:`ambient_pressure`)."""
+    p = ambient_pressure(rec, h)
+    F = 0.0
+    md = 0.0
+    for g in range(MAX_GROUPS):
+        if (mask >> g) & 1:
+            f, m = set_thrust(rec, g, t - t_ign[g], p)
+            F += f
+            md += m
+    return F, md
+
+
+@jit_noalloc
+def open_loop_direction(rec, t, x, y, z, vx, vy, vz):
+    """Unit thrust direction (xyz) of the open-loop steering before closed-loop guidance starts.
+
+    A vertical rise (along the radius) for ``ol_rise`` s from lift-off, then a pitch-over: the
+    direction tilts from the vertical towards the downrange horizontal (the ``x`` axis's azimuth,
+    projected on the local horizontal) at a constant rate to ``ol_kick`` in ``ol_kick_time`` s;
+    then it holds that tilt until the air-relative velocity is tilted as much, and follows the
+    air-relative velocity from there (a gravity turn: zero angle of attack).
+    """
+    r = math.sqrt(x * x + y * y + z * z)
+    ux = x / r
+    uy = y / r
+    uz = z / r
+    tk = t - rec.ol_rise
+    if tk <= 0.0 or rec.ol_kick == 0.0:
+        return ux, uy, uz
+    # the downrange horizontal: x minus its radial part
+    dx = 1.0 - ux * ux
+    dy = -ux * uy
+    dz = -ux * uz
+    dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+    dx /= dn
+    dy /= dn
+    dz /= dn
+    th = rec.ol_kick * (min(1.0, tk / rec.ol_kick_time) if rec.ol_kick_time > 0.0 else 1.0)
+    if tk >= rec.ol_kick_time:
+        ax, ay, az = _air_velocity(rec, x, y, z, vx, vy, vz)
+        va = math.sqrt(ax * ax + ay * ay + az * az)
+        if va > 0.0:
+            vr = (ax * ux + ay * uy + az * uz) / va  # cos of the velocity's tilt from the vertical
+            if vr <= math.cos(rec.ol_kick):
+                return ax / va, ay / va, az / va
+    c = math.cos(th)
+    sn = math.sin(th)
+    return c * ux + sn * dx, c * uy + sn * dy, c * uz + sn * dz
+
+
+@jit(inline="always")
+def _gen_stage(rec, lid, law, mask, t_ign, open_loop, tc, x, y, z, vx, vy, vz, m, dirs, j, atmo):
+    """One RK4 stage of :func:`_rk4_gen`: the derivatives at ``(tc, x..vz, m)`` with the engine
+    model's thrust along the open-loop direction or the law's (``dirs``, its ``j``-th)."""
+    r2 = x * x + y * y + z * z
+    r = math.sqrt(r2)
+    kg = -rec.mu / (r2 * r)
+    im = 1.0 / m
+    if atmo and (r - rec.re < H_ATMO_TOP or rec.atmo_on == ATMO_EXPONENTIAL):
+        dx, dy, dz, q, mach = _aero(rec, r, x, y, z, vx, vy, vz)
+    else:
+        dx = dy = dz = q = mach = 0.0
+    F, md = engine_thrust(rec, mask, tc, t_ign, r - rec.re)
+    if open_loop:
+        ux, uy, uz = open_loop_direction(rec, tc, x, y, z, vx, vy, vz)
+    else:
+        ux = dirs[3 * j]
+        uy = dirs[3 * j + 1]
+        uz = dirs[3 * j + 2]
+    f = F * im
+    ax = dx * im + f * ux
+    ay = dy * im + f * uy
+    az = dz * im + f * uz
+    return vx, vy, vz, ax + kg * x, ay + kg * y, az + kg * z, -md, ax, ay, az, q, mach, F, f
+
+
+@jit_noalloc
+def _rk4_gen(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo):
+    """Classical RK4 step of a burn whose thrust comes from the engine model at each stage (an exit
+    area, a thrust table: :func:`engine_thrust`) or whose direction from the state (the open-loop
+    steering, :func:`open_loop_direction`); the mass and the thrust integrals ``int F dt``,
+    ``int F/m dt`` integrated by RK4.  Perfect navigation.
+
+    Returns
+    -------
+    ax, ay, az, q : float
+        Sensed acceleration (m/s^2) and dynamic pressure (Pa) at the step start.
+    mach : float
+        Mach number at the fourth stage.
+    f1, f2, f3, f4 : float
+        Thrust (N) at the four stages.
+    """
+    h2 = 0.5 * h
+    if open_loop:
+        d0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    else:
+        d0 = step_directions(lid, t, h, law)
+    # the law's directions at t, t + h/2 (stages 2 and 3), t + h
+    dirs = (d0[0], d0[1], d0[2], d0[3], d0[4], d0[5], d0[3], d0[4], d0[5], d0[6], d0[7], d0[8])
+    x = s[0]
+    y = s[1]
+    z = s[2]
+    vx = s[3]
+    vy = s[4]
+    vz = s[5]
+    m = s[6]
+    k1 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t, x, y, z, vx, vy, vz, m, dirs, 0, atmo)
+    k2 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t + h2, x + h2 * k1[0], y + h2 * k1[1], z + h2 * k1[2],
+                    vx + h2 * k1[3], vy + h2 * k1[4], vz + h2 * k1[5], m + h2 * k1[6], dirs, 1, atmo)
+    k3 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t + h2, x + h2 * k2[0], y + h2 * k2[1], z + h2 * k2[2],
+                    vx + h2 * k2[3], vy + h2 * k2[4], vz + h2 * k2[5], m + h2 * k2[6], dirs, 2, atmo)
+    k4 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t + h, x + h * k3[0], y + h * k3[1], z + h * k3[2],
+                    vx + h * k3[3], vy + h * k3[4], vz + h * k3[5], m + h * k3[6], dirs, 3, atmo)
+    w = h / 6.0
+    for j in range(7):
+        out[j] = s[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    for j in range(3):
+        out[7 + j] = s[7 + j] + w * (k1[7 + j] + 2.0 * k2[7 + j] + 2.0 * k3[7 + j] + k4[7 + j])
+    out[I_IMP] = s[I_IMP] + w * (k1[12] + 2.0 * k2[12] + 2.0 * k3[12] + k4[12])
+    out[I_DVT] = s[I_DVT] + w * (k1[13] + 2.0 * k2[13] + 2.0 * k3[13] + k4[13])
+    return k1[7], k1[8], k1[9], k1[10], k4[11], k1[12], k2[12], k3[12], k4[12]

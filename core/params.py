@@ -23,6 +23,10 @@ import numpy as np
 
 MAX_STAGES = 4
 MAX_CD = 32
+#: sizes of the vehicle description of engine sets and events (``v2``; core.flight.phases)
+MAX_GROUPS = 6  # engine sets: a stage's engines, a set of boosters
+MAX_TAB = 16  # points of a set's thrust table over burn time
+MAX_EVENTS = 16
 #: sizes of the navigation fields (their layout is core.nav's)
 NAV_NSIG = 10
 NAV_NFIX = 24
@@ -32,12 +36,39 @@ LAW_IGM_THESIS = 0
 LAW_IGM_FLIGHT = 1
 LAW_E_GUIDANCE = 2  # varying-thrust E guidance (thesis Section 3.2; core.guidance.eguidance, flown by core.flight.loop)
 LAW_PEG = 3  # Powered Explicit Guidance, the Shuttle's UPFG (core.guidance.peg)
+LAW_OPEN_LOOP = 4  # no closed-loop guidance: the open-loop steering (ol_*) to burnout (vehicle description 2)
 LAWS = {"igm-thesis": LAW_IGM_THESIS, "igm-flight": LAW_IGM_FLIGHT, "e-guidance": LAW_E_GUIDANCE,
         "peg": LAW_PEG}
+#: the laws of a vehicle of description 2: the closed-loop ones, and the open-loop steering alone
+LAWS_V2 = {**LAWS, "open-loop": LAW_OPEN_LOOP}
+#: events of the vehicle description ``v2`` (fields ``ev_*``; core.flight.phases)
+EV_IGNITE = 0  # engine set ``ev_group`` ignites
+EV_JETTISON = 1  # engine set ``ev_group`` is dropped (its dry mass and any propellant left)
+EV_DROP = 2  # a mass ``ev_mass`` is dropped (a fairing, an interstage)
+EV_GUIDE = 3  # closed-loop guidance starts (before it: the open-loop steering, fields ``ol_*``)
+EVENTS = {"ignite": EV_IGNITE, "jettison": EV_JETTISON, "drop": EV_DROP, "guidance": EV_GUIDE}
+#: what triggers an event (field ``ev_trig``)
+TR_TIME = 0  # at ``ev_value`` s from lift-off (first ignition)
+TR_AFTER = 1  # ``ev_value`` s after event ``ev_ref``
+TR_BURNOUT = 2  # ``ev_value`` s after engine set ``ev_ref`` burns out
+TR_ALTITUDE = 3  # when the altitude first reaches ``ev_value`` m (located in flight)
+TR_Q = 4  # when the dynamic pressure falls below ``ev_value`` Pa after its maximum (located in flight)
+TRIGGERS = {"time": TR_TIME, "after": TR_AFTER, "burnout": TR_BURNOUT, "altitude": TR_ALTITUDE,
+            "dynamic_pressure": TR_Q}
+#: atmosphere models (field ``atmo_on``)
+ATMO_NONE = 0
+ATMO_US1976 = 1
+ATMO_EXPONENTIAL = 2  # rho0 exp(-h / h_scale); pressure p0 rho / rho0 (isothermal)
+P0_EXPONENTIAL = 101325.0  # Pa: the exponential atmosphere's sea-level pressure
+#: target kinds (field ``tgt_kind``)
+TGT_CIRCULAR_XY = 0  # radius, speed, flight-path angle in the xy plane (tgt_r, tgt_v, tgt_fpa)
+TGT_ELEMENTS = 1  # an orbit by its elements: tgt_a, tgt_e, plane normal tgt_h, periapsis direction tgt_p
+
 #: cut-off modes (field ``cut_mode``)
 CUT_MINIMUM = 0
 CUT_PREDICTED = 1
 CUTOFFS = {"minimum": CUT_MINIMUM, "predicted": CUT_PREDICTED}
+CUT_NONE = 3  # no cut-off: the engines burn to the end of the last phase (law "open-loop")
 #: IGM steering forms (field ``steering``; core.guidance.igm): angles or their tangents linear in time
 STEER_LINEAR_ANGLE = 0
 STEER_LINEAR_TANGENT = 1
@@ -128,6 +159,45 @@ RUN_DTYPE = np.dtype(
         # --- PEG (law 3, core.guidance.peg) ----------------------------------------------------------
         ("peg_sense_tau", "i8"),  # 1: tau of the burning stage from the sensed acceleration (as igm-flight)
         ("peg_downrange", "i8"),  # PEG_DOWNRANGE_TRANSVERSALITY or PEG_DOWNRANGE_SHUTTLE
+        # --- vehicle description 2: engine sets and an event sequence (core.flight.phases) ----------
+        ("v2", "i8"),  # 1: the vehicle is the gr_* sets and the ev_* events; 0: the st_* stages
+        ("gr_count", "i8"),  # engine sets in use
+        ("gr_n", "f8", (MAX_GROUPS,)),  # engines in the set
+        ("gr_tvac", "f8", (MAX_GROUPS,)),  # vacuum thrust per engine, N (constant thrust)
+        ("gr_mdot", "f8", (MAX_GROUPS,)),  # mass flow per engine, kg/s (constant thrust)
+        ("gr_isp", "f8", (MAX_GROUPS,)),  # vacuum Isp, s (a thrust table's mass flow is T / (Isp g0))
+        ("gr_ae", "f8", (MAX_GROUPS,)),  # nozzle exit area per engine, m^2: thrust T_vac - p A_e
+        ("gr_prop", "f8", (MAX_GROUPS,)),  # propellant of the whole set, kg
+        ("gr_dry", "f8", (MAX_GROUPS,)),  # mass the set drops when jettisoned, kg
+        ("gr_ntab", "i8", (MAX_GROUPS,)),  # points of its thrust table (0: constant thrust)
+        ("gr_tab_t", "f8", (MAX_GROUPS, MAX_TAB)),  # table times from the set's ignition, s
+        ("gr_tab_f", "f8", (MAX_GROUPS, MAX_TAB)),  # vacuum thrust per engine at those times, N
+        ("g_gr_tvac", "f8", (MAX_GROUPS,)),  # the guidance's knowledge of each set's vacuum thrust, N
+        ("g_gr_mdot", "f8", (MAX_GROUPS,)),  # ... mass flow per engine, kg/s
+        ("g_gr_prop", "f8", (MAX_GROUPS,)),  # ... propellant, kg
+        ("g_gr_dry", "f8", (MAX_GROUPS,)),  # ... jettisoned mass, kg
+        ("ev_count", "i8"),  # events in use
+        ("ev_kind", "i8", (MAX_EVENTS,)),  # EV_IGNITE, EV_JETTISON, EV_DROP, EV_GUIDE
+        ("ev_group", "i8", (MAX_EVENTS,)),  # the engine set of an ignition or a jettison
+        ("ev_mass", "f8", (MAX_EVENTS,)),  # the mass of an EV_DROP, kg
+        ("ev_trig", "i8", (MAX_EVENTS,)),  # TR_TIME, TR_AFTER, TR_BURNOUT, TR_ALTITUDE, TR_Q
+        ("ev_ref", "i8", (MAX_EVENTS,)),  # the event (TR_AFTER) or engine set (TR_BURNOUT) it follows
+        ("ev_value", "f8", (MAX_EVENTS,)),  # s (TR_TIME, TR_AFTER, TR_BURNOUT), m (TR_ALTITUDE), Pa (TR_Q)
+        # --- open-loop steering before closed-loop guidance starts (a pad launch) --------------------
+        ("ol_rise", "f8"),  # vertical rise, s from lift-off
+        ("ol_kick", "f8"),  # pitch-over angle from the vertical, towards the x axis's azimuth, rad
+        ("ol_kick_time", "f8"),  # time to pitch over, s; then a gravity turn (thrust along the air-relative velocity)
+        # --- exponential atmosphere (atmo_on == ATMO_EXPONENTIAL) -------------------------------------
+        ("rho0", "f8"),  # density at zero altitude, kg/m^3
+        ("h_scale", "f8"),  # scale height, m
+        # --- target by elements (tgt_kind == TGT_ELEMENTS) ---------------------------------------------
+        ("tgt_kind", "i8"),  # TGT_CIRCULAR_XY or TGT_ELEMENTS
+        ("tgt_a", "f8"),  # semi-major axis, m
+        ("tgt_e", "f8"),  # eccentricity
+        ("tgt_h", "f8", (3,)),  # unit normal of the target plane (along the angular momentum), xyz
+        ("tgt_p", "f8", (3,)),  # unit vector to the periapsis, xyz (argp fixed; any in-plane unit if e = 0)
+        ("tgt_argp_free", "i8"),  # 1: the periapsis is where the insertion puts it (insertion at true anomaly tgt_nu)
+        ("tgt_nu", "f8"),  # insertion true anomaly when tgt_argp_free, rad
     ]
 )
 
@@ -225,6 +295,10 @@ OUTPUTS = [
     ("inc_error", "rad", "inclination (ECI) of the final orbit minus the target plane's"),
     ("node_error", "rad", "right ascension of the ascending node minus the target plane's, in (-pi, pi] "
                           "(nan for an equatorial target)"),
+    ("sma_error", "m", "semi-major axis minus the target's (circular target: its radius)"),
+    ("ecc_error", "-", "eccentricity minus the target's"),
+    ("argp_error", "rad", "argument of periapsis minus the target's, in (-pi, pi] (nan when the target's is "
+                          "free or undefined, e = 0)"),
 ]
 
 OUT_DTYPE = np.dtype(

@@ -50,8 +50,9 @@ def _law(pitch):
 
 def _resolve(rec, s, F, mdot, law, thrusting, out, sx, sy):
     """The step of length H from (0, s) in ``out`` re-taken at its kinks (held thrust, perfect navigation)."""
-    return sim.resolve_kinks(rec, int(rec["law"]), 0.0, s, H, F, mdot, thrusting, False, 0.0, 0.0, 0.0, False,
-                             law, out, sx, sy, np.zeros(NI), np.zeros((1, 1)))
+    thr = (F, mdot, 0.0, 0.0, 0.0, thrusting, False, False, False, False, 0)  # held thrust
+    return sim.resolve_kinks(rec, int(rec["law"]), 0.0, s, H, thr, law, out, sx, sy, np.zeros(NI), np.zeros((1, 1)),
+                             np.zeros(6))
 
 
 def _fine(rec, s, law, thrusting, n=20000):

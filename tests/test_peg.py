@@ -185,7 +185,7 @@ def _solve_at(rec, t, r, v, law=None):
     new = np.zeros(peg.NPEG)
     ok, it = peg.peg_solve(t, np.asarray(r, float), np.asarray(v, float), rec["g_m0"], ph, n, jett, rec["mu"],
                            rec["tgt_r"], rec["tgt_v"], rec["tgt_fpa"], 200, 1e-9, work, prev, new, math.nan,
-                           law is not None, False)
+                           law is not None, False, (0.0,) * 11)  # the circular target of the xy plane
     return ok, it, new
 
 

@@ -10,9 +10,10 @@ import math
 
 from .._jit import jit, jit_noalloc
 from ..dynamics import NS, step
-from ..models.frames import from_klm, to_klm
+from ..models.frames import from_klm, target_state, to_klm
 from ..models.gravity import gravity
 from ..models.propulsion import PH_T1
+from ..params import TGT_ELEMENTS
 
 
 @jit_noalloc
@@ -36,6 +37,16 @@ def velocity_error(rec, s):
 
 @jit_noalloc
 def _ev2(rec, s):
+    """``|eps_v|^2`` (m^2/s^2): against the circular target (:func:`velocity_error`) or, for a target
+    by its elements, against its velocity on the radius of ``s``
+    (:func:`core.models.frames.target_state`)."""
+    if rec.tgt_kind == TGT_ELEMENTS:
+        ts = target_state(rec.tgt_a, rec.tgt_e, rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2], rec.tgt_p[0],
+                          rec.tgt_p[1], rec.tgt_p[2], rec.tgt_argp_free != 0, rec.tgt_nu, rec.mu, s[0], s[1], s[2])
+        a = s[3] - ts[3]
+        b = s[4] - ts[4]
+        c = s[5] - ts[5]
+        return a * a + b * b + c * c
     a, b, c = velocity_error(rec, s)
     return a * a + b * b + c * c
 
@@ -49,7 +60,7 @@ def _ev2o(rec, s, o):
 
 
 @jit
-def brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out, ins, W):
+def brent_cutoff(rec, t0, s0, hmax, thr, law, out, ins, W, t_ign):
     """Minimise ``|eps_v|^2`` over a single RK4 step of length ``h`` in ``[0, hmax]``.
 
     Brent's method (golden section with parabolic steps; Press et al.,
@@ -73,7 +84,7 @@ def brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out, ins, W):
     xx = a + cg * (b - a)
     w = xx
     v = xx
-    step(rec, rec.law, t0, s0, xx, F, mdot, True, False, 0.0, 0.0, 0.0, False, law, out, atmo, ins, W)
+    step(rec, rec.law, t0, s0, xx, thr, law, out, atmo, ins, W, t_ign)
     fx = _ev2o(rec, out, o)
     fw = fx
     fv = fx
@@ -111,7 +122,7 @@ def brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out, ins, W):
             u = xx + d
         else:
             u = xx + (tol1 if d >= 0.0 else -tol1)
-        step(rec, rec.law, t0, s0, u, F, mdot, True, False, 0.0, 0.0, 0.0, False, law, out, atmo, ins, W)
+        step(rec, rec.law, t0, s0, u, thr, law, out, atmo, ins, W, t_ign)
         fu = _ev2o(rec, out, o)
         if fu <= fx:
             if u >= xx:
@@ -137,7 +148,7 @@ def brent_cutoff(rec, t0, s0, hmax, F, mdot, law, out, ins, W):
             elif fu <= fv or v == xx or v == w:
                 v = u
                 fv = fu
-    step(rec, rec.law, t0, s0, xx, F, mdot, True, False, 0.0, 0.0, 0.0, False, law, out, atmo, ins, W)
+    step(rec, rec.law, t0, s0, xx, thr, law, out, atmo, ins, W, t_ign)
     return xx, it
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from .._jit import jit, jit_noalloc
 from ..dynamics import H_ATMO_TOP, _air_velocity, step
 from ..models.atmosphere import _HB, H_TOP, R0_GEOPOT, density_isound
+from ..params import ATMO_EXPONENTIAL
 
 KINK_Z = np.array([R0_GEOPOT * hb / (R0_GEOPOT - hb) for hb in _HB[1:]])  # m geometric: layer bases
 Z_ATMO_TOP = min(H_ATMO_TOP, R0_GEOPOT * H_TOP / (R0_GEOPOT - H_TOP))  # m geometric: density jump
@@ -98,7 +99,7 @@ def _mach_bounds(rec, m):
 
 
 @jit_noalloc
-def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_new, s_x, s_y, ins, W):
+def resolve_kinks(rec, lid, t, s, h, thr, law, s_new, s_x, s_y, ins, W, t_ign):
     """Re-take a step ``(t, s) -> s_new`` of length ``h`` that crossed a kink, split at each crossing.
 
     Crossings: the geometric altitudes of the 1976 layer bases and of the
@@ -111,9 +112,9 @@ def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, c
     trial-step Mach is within ~1e-4 of the breakpoint, the quadratic's within
     ~1e-9).  The earliest crossing is taken first; the rest of the step is
     checked again.  ``s`` is not modified; ``s_x`` and ``s_y`` are work
-    states.  Every part is a step of the phase's thrust model
-    (:func:`core.dynamics.step`: its arguments after ``lid``), with an INS
-    (``ins[I_ON]`` set) of the truth and the INS together.
+    states.  Every part is a step of the phase's thrust model ``thr``
+    (:func:`core.dynamics.step`), with an INS (``ins[I_ON]`` set) of the truth and
+    the INS together.
 
     Returns
     -------
@@ -141,7 +142,7 @@ def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, c
         at_top = False
         lo = min(z0, z1)
         hi = max(z0, z1)
-        if lo < Z_ATMO_TOP <= hi or (lo < KINK_Z[-1] and hi > KINK_Z[0]):
+        if rec.atmo_on != ATMO_EXPONENTIAL and (lo < Z_ATMO_TOP <= hi or (lo < KINK_Z[-1] and hi > KINK_Z[0])):
             _, rd0 = _radius_rate(start)
             _, rd1 = _radius_rate(s_new)
             for k in range(KINK_Z.shape[0] + 1):
@@ -173,15 +174,15 @@ def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, c
             h1 = xa * hc
             up = z1 > z0
             # at the top, the part of the step outside the atmosphere is flown without drag
-            step(rec, lid, tc, start, h1, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_x, not (at_top and not up), ins, W)
+            step(rec, lid, tc, start, h1, thr, law, s_x, not (at_top and not up), ins, W, t_ign)
             extra += 1
             if at_top and up:
-                step(rec, lid, tc + h1, s_x, hc - h1, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_new, False, ins, W)
+                step(rec, lid, tc + h1, s_x, hc - h1, thr, law, s_new, False, ins, W, t_ign)
                 return extra + 1
             mx = mach_at(rec, s_x)
         else:
             # trial step at the linear estimate, then the quadratic through (0, m0), (xm, mt), (1, m1)
-            step(rec, lid, tc, start, xm * hc, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_x, rec.atmo_on != 0, ins, W)
+            step(rec, lid, tc, start, xm * hc, thr, law, s_x, rec.atmo_on != 0, ins, W, t_ign)
             mt = mach_at(rec, s_x)
             x = xm
             # Newton on the quadratic q(x) = m0 + b x + c x^2 through the three points
@@ -195,7 +196,7 @@ def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, c
             if not (x > 0.0 and x < 1.0):
                 x = xm
             h1 = x * hc
-            step(rec, lid, tc, start, h1, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_x, rec.atmo_on != 0, ins, W)
+            step(rec, lid, tc, start, h1, thr, law, s_x, rec.atmo_on != 0, ins, W, t_ign)
             extra += 2
             mx = mk_sel  # reached to ~1e-9: counted as on the breakpoint, not crossed again
         for j in range(s_y.shape[0]):
@@ -204,15 +205,19 @@ def resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, c
         tc = tc + h1
         hc = hc - h1
         m0 = mx
-        step(rec, lid, tc, start, hc, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, s_new, rec.atmo_on != 0, ins, W)
+        step(rec, lid, tc, start, hc, thr, law, s_new, rec.atmo_on != 0, ins, W, t_ign)
         extra += 1
     return extra
 
 
 @jit_noalloc
 def kink_bounds(rec, s):
-    """:func:`_zone_bounds` and :func:`_mach_bounds` at a state."""
-    zlo, zhi = _zone_bounds(math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - rec.re)
+    """:func:`_zone_bounds` and :func:`_mach_bounds` at a state (the exponential atmosphere has no
+    altitude kinks)."""
+    if rec.atmo_on == ATMO_EXPONENTIAL:
+        zlo, zhi = -math.inf, math.inf
+    else:
+        zlo, zhi = _zone_bounds(math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - rec.re)
     mlo, mhi = _mach_bounds(rec, mach_at(rec, s))
     return zlo, zhi, mlo, mhi
 

@@ -31,21 +31,23 @@ import math
 import numpy as np
 
 from .._jit import jit, jit_noalloc
-from ..dynamics import I_CNT, I_IMP, NS, NSI, advance, rhs_cmd, sensed_accel, step
+from ..dynamics import I_CNT, I_IMP, NS, NSI, advance, aero_force, rhs_cmd, sensed_accel, step
 from ..guidance import (
     NLAW, NWORK, commands_thrust, cutoff_mode, failure_status, final_time, init_law,
     law_outputs, resolves_at_ignition, senses_tau, solve, time_to_go,
 )
 from ..guidance.igm import guidance_mass
-from ..models.propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX
+from ..models.propulsion import NPH, PH_F, PH_MASK, PH_MDOT, PH_MODEL, PH_STAGE, PH_T0, PH_T1, PH_VEX
 from ..nav.accelerometer import sensed_mean_accel, tau_from_dv
 from ..nav.ins import I_DR0, I_DV0, I_ON, NI, fill_to, ins_setup
-from ..params import (CUT_MINIMUM, CUT_PREDICTED, STATUS_DEPLETED, STATUS_GROUND, STATUS_NONFINITE, STATUS_OK,
-                      STATUS_TIMEOUT)
+from ..params import (CUT_MINIMUM, CUT_PREDICTED, EV_DROP, EV_GUIDE, LAW_OPEN_LOOP, MAX_EVENTS, MAX_GROUPS,
+                      STATUS_DEPLETED,
+                      STATUS_GROUND, STATUS_NONFINITE, STATUS_OK, STATUS_TIMEOUT, TR_ALTITUDE, TR_Q)
 from .cutoff import _ev2o, brent_cutoff, guidance_phase, predict_cutoff
 from .kinks import Z_ATMO_TOP, kink_bounds, resolve_kinks
-from .outputs import finish, limits, out_of_range, thrust_outputs_commanded, thrust_outputs_held
+from .outputs import finish, limits, out_of_range, thrust_outputs_commanded, thrust_outputs_held, thrust_outputs_sets
 from .phases import NPHASES, flight_phases, guidance_phases
+from .sequence import NPHASES_V2, condition_events, guidance_start, sequence_phases
 from .record import record
 
 EPS_T = 1e-9  # s: an event this close to a step's end is at it
@@ -95,7 +97,7 @@ def _sensed_tau(rec, t, s, o, gph, gnph, gjett, t_cyc, c_cyc, nupd):
 
 
 @jit_noalloc
-def _deplete(rec, lid, t, s, h, vex, fmin, fmax, clip, law, m_stage0, prop, out, atmo, ins, W):
+def _deplete(rec, lid, t, s, h, thr, law, m_stage0, prop, out, atmo, ins, W, t_ign):
     """Length of the commanded-thrust step from ``(t, s)`` at whose end the stage has burned
     ``prop`` (bisection, ~1e-10 s); the step of that length is left in ``out``."""
     lo = 0.0
@@ -104,12 +106,12 @@ def _deplete(rec, lid, t, s, h, vex, fmin, fmax, clip, law, m_stage0, prop, out,
         if hi - lo <= 1e-10 * (1.0 + h):
             break
         mid = 0.5 * (lo + hi)
-        step(rec, lid, t, s, mid, 0.0, 0.0, True, True, vex, fmin, fmax, clip, law, out, atmo, ins, W)
+        step(rec, lid, t, s, mid, thr, law, out, atmo, ins, W, t_ign)
         if m_stage0 - out[6] > prop:
             hi = mid
         else:
             lo = mid
-    step(rec, lid, t, s, lo, 0.0, 0.0, True, True, vex, fmin, fmax, clip, law, out, atmo, ins, W)
+    step(rec, lid, t, s, lo, thr, law, out, atmo, ins, W, t_ign)
     return lo
 
 
@@ -148,6 +150,12 @@ LOOP = np.dtype([
     ("cut_it", "i8"),  # iterations of the cut-off's location
     ("nrec", "i8"),  # time-history rows written
     ("acc", "f8", (5,)),  # commanded thrust: smallest, largest (N), as fractions of rated; time out of range (s)
+    ("dvt", "f8"),  # int F/m dt over the held-thrust steps of a vehicle of description 2, m/s
+    ("ncond", "i8"),  # events located in flight (description 2)
+    ("cond", "i8", (MAX_EVENTS,)),  # their indices
+    ("cfired", "i8", (MAX_EVENTS,)),  # 1: fired
+    ("carmed", "i8", (MAX_EVENTS,)),  # 1: a dynamic-pressure event armed (q reached its value)
+    ("pending", "i8"),  # the event located in the step just taken, to fire at its end (-1: none)
 ])
 
 
@@ -157,7 +165,7 @@ def _phase_ends(rec, lid, ph, jett, nph, t, s, o, L):
     next stage's ignition.  Returns the time (``0.0`` exactly at the drop's end)."""
     while L.kph < nph and t >= ph[L.kph, PH_T1] - EPS_T:
         k = L.kph
-        if ph[k, PH_MDOT] > 0.0:
+        if jett[k] != 0.0:  # what the phase's end drops (a burnt-out stage, a set of boosters, a fairing)
             s[6] -= jett[k]
             s[o + 6] = s[6]
             L.jettisoned += jett[k]
@@ -232,7 +240,7 @@ def _sample_thrust(acc, h, F, fmin, fmax, f1, f2, f3, f4):
 
 
 @jit_noalloc
-def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, F, mdot, law, ins, W, L):
+def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, thr, law, ins, W, L, t_ign):
     """The cut-off at the minimum of ``|eps_v|`` (thesis eq 4.4), once armed: a step end where it
     grew brackets the minimum by the last three step ends (or ``[t, tn]`` on the first armed pair),
     located inside the step (:func:`core.flight.cutoff.brent_cutoff`) into ``s_new``.  Returns the
@@ -250,7 +258,7 @@ def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, F, mdot, law, ins, W, L):
             t0 = t
             for j in range(s_b.shape[0]):
                 s_b[j] = s[j]
-        hc, cit = brent_cutoff(rec, t0, s_b, tn - t0, F, mdot, law, s_new, ins, W)
+        hc, cit = brent_cutoff(rec, t0, s_b, tn - t0, thr, law, s_new, ins, W, t_ign)
         L.cut_it = cit
         return t0 + hc
     # still decreasing: this step's start becomes the bracket's first point
@@ -259,6 +267,22 @@ def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, F, mdot, law, ins, W, L):
     L.ta = t
     L.fb = fc
     return math.nan
+
+
+@jit
+def _at_minimum(rec, lid, traj, do_rec, tcut, s, s_new, law, F, stage, L, maxa):
+    """The run cut off at the minimum located at ``tcut`` (its state in ``s_new``, copied to ``s``):
+    the time history's rows past it dropped and its row written, the time of flight set; returns
+    the maximum sensed acceleration with the cut-off state's (the thrust still on)."""
+    while do_rec and L.nrec > 0 and traj[L.nrec - 1, 0] > tcut:
+        L.nrec -= 1
+    for j in range(s.shape[0]):
+        s[j] = s_new[j]
+    aa, qq = sensed_accel(rec, tcut, s, F, law, True)
+    if do_rec:
+        L.nrec = record(rec, lid, traj, L.nrec, tcut, s, law, True, F, stage)
+    L.tof = tcut
+    return max(maxa, aa)
 
 
 @jit_noalloc
@@ -277,17 +301,92 @@ def _minor_loop(rec, tn, h, s, s_new, o, gph, gnph, nsteps, tgo_now):
     return math.inf
 
 
+@jit_noalloc
+def _condition_value(rec, e, x):
+    """How far a state ``x`` is past the condition of event ``e``: the altitude less its value (m),
+    or the dynamic pressure's value less the pressure (Pa); the condition is met at >= 0."""
+    r = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    if rec.ev_trig[e] == TR_ALTITUDE:
+        return r - rec.re - rec.ev_value[e]
+    q = aero_force(rec, x[0], x[1], x[2], x[3], x[4], x[5])[3]
+    return rec.ev_value[e] - q
+
+
+@jit_noalloc
+def _locate_condition(rec, lid, t, s, h, thr, law, s_new, s_x, atmo, ins, W, t_ign, L):
+    """The events of description 2 met in flight, checked over the step ``(t, s) -> s_new`` of
+    length ``h``: an altitude reached, or the dynamic pressure fallen below its value after reaching
+    it.  The earliest one met is located inside the step (bisection on the step's length, ~1e-9 s)
+    and the step re-taken to it into ``s_new``; ``L.pending`` is its index (-1 if none).  Returns
+    the step's length."""
+    L.pending = -1
+    first = -1
+    for c in range(L.ncond):
+        e = L.cond[c]
+        if L.cfired[c] != 0:
+            continue
+        if rec.ev_trig[e] == TR_Q and L.carmed[c] == 0:
+            if _condition_value(rec, e, s_new) <= 0.0:
+                L.carmed[c] = 1  # q has reached its value: from now on its fall below it is the event
+            continue
+        if _condition_value(rec, e, s_new) >= 0.0:
+            first = c if first < 0 else first
+    if first < 0:
+        return h
+    e = L.cond[first]
+    lo = 0.0
+    hi = h
+    for _ in range(60):
+        if hi - lo <= 1e-9 * (1.0 + h):
+            break
+        mid = 0.5 * (lo + hi)
+        step(rec, lid, t, s, mid, thr, law, s_x, atmo, ins, W, t_ign)
+        if _condition_value(rec, e, s_x) >= 0.0:
+            hi = mid
+        else:
+            lo = mid
+    step(rec, lid, t, s, hi, thr, law, s_new, atmo, ins, W, t_ign)
+    L.cfired[first] = 1
+    L.pending = e
+    return hi
+
+
+@jit_noalloc
+def _fire(rec, e, t, s, o, L):
+    """The action of event ``e`` located in flight, at ``t``: a mass dropped from ``s``, or the
+    closed-loop guidance started (its first cycle at ``t``)."""
+    if rec.ev_kind[e] == EV_DROP:
+        s[6] -= rec.ev_mass[e]
+        s[o + 6] = s[6]
+        L.jettisoned += rec.ev_mass[e]
+    elif rec.ev_kind[e] == EV_GUIDE:
+        L.next_guid = t
+
+
 @jit
 def _setup(rec, cmd):
     """A run's tables, law state, INS and loop state at release:
-    ``(ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, L)``."""
-    ph = np.zeros((NPHASES, NPH))
-    jett = np.zeros(NPHASES)
-    nph = flight_phases(rec, not cmd, ph, jett)
-    gph = np.zeros((NPHASES, NPH))
-    gjett = np.zeros(NPHASES)
-    gnph = guidance_phases(rec, gph, gjett)
-    work = np.zeros((NPHASES, NWORK))
+    ``(ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, L, t_ign)``.
+
+    The phases of the stages (:func:`core.flight.phases.flight_phases`) or, for a vehicle of
+    description 2, of its engine sets and events (:func:`core.flight.sequence.sequence_phases`),
+    the truth's and the guidance's; ``t_ign``: each engine set's ignition time (s)."""
+    rows = NPHASES_V2 if rec.v2 != 0 else NPHASES
+    ph = np.zeros((rows, NPH))
+    jett = np.zeros(rows)
+    gph = np.zeros((rows, NPH))
+    gjett = np.zeros(rows)
+    t_ign = np.zeros(MAX_GROUPS)
+    if rec.v2 != 0:
+        t_bo = np.zeros(MAX_GROUPS)
+        nph = sequence_phases(rec, rec.gr_prop, rec.gr_mdot, rec.gr_tvac, rec.gr_dry, True, ph, jett, t_ign, t_bo)
+        g_ign = np.zeros(MAX_GROUPS)
+        gnph = sequence_phases(rec, rec.g_gr_prop, rec.g_gr_mdot, rec.g_gr_tvac, rec.g_gr_dry, False, gph, gjett,
+                               g_ign, t_bo)
+    else:
+        nph = flight_phases(rec, not cmd, ph, jett)
+        gnph = guidance_phases(rec, gph, gjett)
+    work = np.zeros((rows, NWORK))
     law = np.zeros(NLAW)
     law_try = np.zeros(NLAW)
     init_law(rec, rec.law, law, law_try)
@@ -306,11 +405,15 @@ def _setup(rec, cmd):
     L.acc[1] = -math.inf
     L.acc[2] = math.inf
     L.acc[3] = -math.inf
-    return ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, Ls
+    L.pending = -1
+    if rec.v2 != 0:
+        L.next_guid = guidance_start(rec) if rec.law != LAW_OPEN_LOOP else math.inf
+        L.ncond = condition_events(rec, L.cond)
+    return ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, Ls, t_ign
 
 
 @jit
-def _finish_run(rec, out, i, cmd, t, s, ph, nph, law, L, maxq, maxa, impulse, nsteps):
+def _finish_run(rec, out, i, cmd, t, s, ph, nph, law, L, maxq, maxa, impulse, nsteps, t_ign):
     """The output record of the run that ended at ``(t, s)`` (:func:`core.flight.outputs.finish`
     and the thrust outputs of its thrust model)."""
     if L.status != STATUS_GROUND and L.status != STATUS_NONFINITE:
@@ -322,7 +425,9 @@ def _finish_run(rec, out, i, cmd, t, s, ph, nph, law, L, maxq, maxa, impulse, ns
     gam, tgo, tau = law_outputs(rec.law, law)
     finish(rec, out, i, L.status, t, s, L.m_ign, L.jettisoned, impulse + s[I_IMP], maxq, maxa, L.nupd, L.itmax,
            L.itlast, gam, tgo, tau, L.cut_it, nsteps, L.tof, L.tau_true)
-    if cmd:
+    if rec.v2 != 0:
+        thrust_outputs_sets(rec, out, i, s, ph, nph, L.dvt, t_ign)
+    elif cmd:
         thrust_outputs_commanded(rec, out, i, s, ph, nph, L.kph, L.m_stage0, L.acc)
     else:
         thrust_outputs_held(rec, out, i)
@@ -338,7 +443,7 @@ def fly(recs, i, out, traj, do_rec):
     """
     rec = recs[i]
     cmd = commands_thrust(rec.law)
-    ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, Ls = _setup(rec, cmd)
+    ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, Ls, t_ign = _setup(rec, cmd)
     n = s.shape[0]
     s_new = np.zeros(n)
     s_a = np.zeros(n)
@@ -348,14 +453,14 @@ def fly(recs, i, out, traj, do_rec):
     s_end = np.zeros(n)
     L = Ls[0]
     t, maxq, maxa, impulse, nsteps = _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try,
-                                           ins, W, s, s_new, s_a, s_b, s_x, s_y, s_end, L)
-    _finish_run(rec, out, i, cmd, t, s_end, ph, nph, law, L, maxq, maxa, impulse, nsteps)
+                                           ins, W, s, s_new, s_a, s_b, s_x, s_y, s_end, L, t_ign)
+    _finish_run(rec, out, i, cmd, t, s_end, ph, nph, law, L, maxq, maxa, impulse, nsteps, t_ign)
     return L.nrec
 
 
 @jit_noalloc
 def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, s_new, s_a, s_b,
-          s_x, s_y, s_end, L):
+          s_x, s_y, s_end, L, t_ign):
     """The run from release to its end: the state at the end into ``s_end``, the loop's state in
     ``L``; returns ``(t, max q, max sensed acceleration, impulse, steps)`` at the end."""
     lid = rec.law
@@ -368,6 +473,7 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
     horizon = fill_to(ins, W, rec.seed, -rec.drop) if nav_on else math.inf  # noise nodes filled up to here
     atmo = rec.atmo_on != 0
     clip = rec.eg_clip != 0
+    v2 = rec.v2 != 0  # a vehicle of engine sets and events (core.flight.sequence)
     # the altitude zone and Cd-slope interval of the state: a step that leaves them may have crossed
     # a kink of the right-hand side (resolve_kinks)
     zlo, zhi, mlo, mhi = kink_bounds(rec, s)
@@ -392,12 +498,23 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
         mdot = ph[kph, PH_MDOT]
         thrusting = mdot > 0.0 and not L.dry
         vex = ph[kph, PH_VEX]
-        F = mdot * vex
+        F = ph[kph, PH_F]
         stage = int(ph[kph, PH_STAGE])
         fmin = 0.0
         fmax = 0.0
         if cmd and mdot > 0.0:
             fmin, fmax = limits(rec, stage, F)
+        # the thrust model: the engine model's at each RK4 stage (description 2: an exit area, a
+        # thrust table), and the open-loop steering before the guidance's first solution
+        gen = False
+        open_loop = False
+        mask = 0
+        if v2:
+            gen = ph[kph, PH_MODEL] != 0.0
+            open_loop = thrusting and L.nupd == 0
+            mask = int(ph[kph, PH_MASK])
+        held = not cmd and not (thrusting and (gen or open_loop))
+        thr = (F, mdot, vex, fmin, fmax, thrusting, cmd, clip, gen, open_loop, mask)
         if t >= L.next_guid - EPS_T or L.solve_now:
             if not _guidance_cycle(rec, lid, cmd, t, s, o, gph, gnph, gjett, law, law_try, work, mdot, thrusting, L):
                 break
@@ -418,8 +535,8 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
             tn = t + rec.dt
         if t + h >= horizon:
             horizon = fill_to(ins, W, rec.seed, t + h)
-        sax, say, saz, sq, m4, f1, f2, f3, f4 = advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin,
-                                                        fmax, clip, law, s_new, atmo, nav_on, ins, W)
+        sax, say, saz, sq, m4, f1, f2, f3, f4 = advance(rec, lid, t, s, h, thr, law, s_new, atmo, nav_on, ins, W,
+                                                        t_ign)
         nsteps += 1
         if not math.isfinite(s_new[0] + s_new[1] + s_new[2] + s_new[3] + s_new[4] + s_new[5] + s_new[6]):
             # a NaN or inf anywhere (e.g. a drag scale of 1e300) is the run's failure
@@ -429,17 +546,17 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
             break
         flameout = cmd and thrusting and L.m_stage0 - s_new[6] > rec.st_prop[stage]
         if flameout:  # the stage runs dry inside this step: end the step there
-            h = _deplete(rec, lid, t, s, h, vex, fmin, fmax, clip, law, L.m_stage0, rec.st_prop[stage], s_new,
-                         atmo, ins, W)
-            sax, say, saz, sq, m4, f1, f2, f3, f4 = step(rec, lid, t, s, h, F, mdot, True, True, vex, fmin, fmax,
-                                                         clip, law, s_new, atmo, ins, W)
+            h = _deplete(rec, lid, t, s, h, thr, law, L.m_stage0, rec.st_prop[stage], s_new, atmo, ins, W, t_ign)
+            sax, say, saz, sq, m4, f1, f2, f3, f4 = step(rec, lid, t, s, h, thr, law, s_new, atmo, ins, W, t_ign)
+            tn = t + h
+        if v2 and L.ncond > 0:  # events of description 2 met in flight: the step ends at the first
+            h = _locate_condition(rec, lid, t, s, h, thr, law, s_new, s_x, atmo, ins, W, t_ign, L)
             tn = t + h
         r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])  # |r| at the step end
         if atmo and zlo < Z_ATMO_TOP:
             z1 = r1 - rec.re
             if not (zlo <= z1 < zhi and (mlo <= m4 < mhi or z1 >= Z_ATMO_TOP)):
-                nsteps += resolve_kinks(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law,
-                                        s_new, s_x, s_y, ins, W)
+                nsteps += resolve_kinks(rec, lid, t, s, h, thr, law, s_new, s_x, s_y, ins, W, t_ign)
                 zlo, zhi, mlo, mhi = kink_bounds(rec, s_new)
                 r1 = math.sqrt(s_new[0] * s_new[0] + s_new[1] * s_new[1] + s_new[2] * s_new[2])
         maxq_prev = maxq  # kept in case the cut-off turns out to lie before this step's start
@@ -451,31 +568,27 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
         # ---- the cut-off: the minimum of |eps_v|, armed in the last burn when the time to go is short
         tgo_now = time_to_go(lid, tn, law)
         if thrusting and kph == nph - 1 and tgo_now < rec.arm and cmode == CUT_MINIMUM:
-            tcut = _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, F, mdot, law, ins, W, L)
+            tcut = _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, thr, law, ins, W, L, t_ign)
             if not math.isnan(tcut):
                 impulse += F * (tcut - t)  # negative when the cut-off is before t
                 if tcut < t:  # the step end at t was never reached: forget it
                     maxq = maxq_prev
                     maxa = maxa_prev
-                    while do_rec and L.nrec > 0 and traj[L.nrec - 1, 0] > tcut:
-                        L.nrec -= 1
-                for j in range(s.shape[0]):
-                    s[j] = s_new[j]
-                aa, qq = sensed_accel(rec, tcut, s, F, law, True)
-                maxa = max(maxa, aa)
-                if do_rec:
-                    L.nrec = record(rec, lid, traj, L.nrec, tcut, s, law, True, F, ph[kph, PH_STAGE])
+                maxa = _at_minimum(rec, lid, traj, do_rec, tcut, s, s_new, law, F, ph[kph, PH_STAGE], L, maxa)
                 t = tcut
-                L.tof = tcut
                 break
         else:
             L.armed = 0
         if cmode == CUT_PREDICTED and thrusting and h > EPS_T and math.isinf(L.t_cut):
             L.t_cut = _minor_loop(rec, tn, h, s, s_new, o, gph, gnph, nsteps, tgo_now)
-        if not cmd:
+        if held:
             impulse += F * h
+            if v2 and thrusting:
+                L.dvt += vex * math.log(s[6] / s_new[6])
         s, s_new = s_new, s
         t = tn
+        if v2 and L.pending >= 0:
+            _fire(rec, L.pending, t, s, o, L)
         if do_rec and (kph == 0 or nsteps % rec.rec_every == 0 or abs(t - t_ev) < EPS_T or flameout):
             on = thrusting and not flameout
             L.nrec = record(rec, lid, traj, L.nrec, t, s, law, on,

@@ -13,9 +13,9 @@ import numpy as np
 
 from .._jit import jit
 from ..dynamics import I_DVT, NS
-from ..models.frames import from_klm, rv2coe, site_axes, to_klm
-from ..models.propulsion import NPH, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
-from ..params import MAX_STAGES, STATUS_MISSED, STATUS_OK
+from ..models.frames import from_klm, rv2coe, site_axes, target_state, to_klm
+from ..models.propulsion import NPH, PH_F, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX, stage_phases
+from ..params import MAX_STAGES, STATUS_MISSED, STATUS_OK, TGT_ELEMENTS
 
 RANGE_TOL = 1e-9  # relative: a commanded thrust within this of a limit is in range
 
@@ -95,9 +95,59 @@ def finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
     out[i].altitude = r - rec.re
     out[i].tau_guidance = tau_law
     out[i].tau_true = tau_true
-    _plane_errors(out, i, ax, inc, raan)
+    _plane_errors(out, i, ax, inc, raan, rec)
+    if rec.tgt_kind == TGT_ELEMENTS:
+        _element_errors(rec, out, i, s)
+    else:
+        out[i].sma_error = a - rec.tgt_r
+        out[i].ecc_error = e
+        out[i].argp_error = math.nan
     if s.shape[0] > NS:
         _nav_errors(out, i, s, s.shape[0] - NS)
+
+
+@jit
+def _element_errors(rec, out, i, s):
+    """The errors against a target by its elements (``tgt_kind == TGT_ELEMENTS``).
+
+    Position and velocity errors against the target orbit's state on the radius of the final
+    position (:func:`core.models.frames.target_state`), resolved on its radial ``l``, downrange
+    ``k`` and normal ``m`` axes (the klm errors of a circular target, generalised): ``eps_rl`` the
+    radius less the target's there, ``eps_rm`` the height above the target plane, ``eps_vk``,
+    ``eps_vl``, ``eps_vm`` the velocity less the target's; semi-major axis and eccentricity less the
+    target's; the argument of periapsis error, the angle from the target's periapsis to the final
+    orbit's about the target plane's normal (nan with the periapsis free, or ``e`` = 0).
+    """
+    hx, hy, hz = rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2]
+    ts = target_state(rec.tgt_a, rec.tgt_e, hx, hy, hz, rec.tgt_p[0], rec.tgt_p[1], rec.tgt_p[2],
+                      rec.tgt_argp_free != 0, rec.tgt_nu, rec.mu, s[0], s[1], s[2])
+    irx, iry, irz, idx, idy, idz = ts[6], ts[7], ts[8], ts[9], ts[10], ts[11]
+    r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    rt = math.sqrt(ts[0] * ts[0] + ts[1] * ts[1] + ts[2] * ts[2])
+    dvx = s[3] - ts[3]
+    dvy = s[4] - ts[4]
+    dvz = s[5] - ts[5]
+    out[i].eps_rl = (s[0] * irx + s[1] * iry + s[2] * irz) - rt if r > 0.0 else math.nan
+    out[i].eps_rm = s[0] * hx + s[1] * hy + s[2] * hz
+    out[i].eps_vk = dvx * idx + dvy * idy + dvz * idz
+    out[i].eps_vl = dvx * irx + dvy * iry + dvz * irz
+    out[i].eps_vm = dvx * hx + dvy * hy + dvz * hz
+    a, e, _, _, _, _ = rv2coe(s[0], s[1], s[2], s[3], s[4], s[5], rec.mu)
+    out[i].sma_error = a - rec.tgt_a
+    out[i].ecc_error = e - rec.tgt_e
+    out[i].argp_error = math.nan
+    if rec.tgt_argp_free == 0 and rec.tgt_e > 0.0 and e > 0.0:
+        # the final orbit's eccentricity vector ((v^2 - mu/r) r - (r.v) v) / mu, its direction
+        v2 = s[3] * s[3] + s[4] * s[4] + s[5] * s[5]
+        rv = s[0] * s[3] + s[1] * s[4] + s[2] * s[5]
+        ex = (v2 - rec.mu / r) * s[0] - rv * s[3]
+        ey = (v2 - rec.mu / r) * s[1] - rv * s[4]
+        ez = (v2 - rec.mu / r) * s[2] - rv * s[5]
+        px, py, pz = rec.tgt_p[0], rec.tgt_p[1], rec.tgt_p[2]
+        cx = py * ez - pz * ey
+        cy = pz * ex - px * ez
+        cz = px * ey - py * ex
+        out[i].argp_error = math.atan2(cx * hx + cy * hy + cz * hz, px * ex + py * ey + pz * ez)
 
 
 @jit
@@ -111,11 +161,12 @@ def _nav_errors(out, i, s, o):
 
 
 @jit
-def _plane_errors(out, i, ax, inc, raan):
+def _plane_errors(out, i, ax, inc, raan, rec):
     """Inclination and node errors of the final orbit (ECI ``inc``, ``raan``, rad) against the target plane.
 
-    The target orbit lies in the ``xy`` plane and moves from ``y`` towards ``x``: its
-    angular momentum is along ``-z``, in ECI ``h_t = -ax[2]`` (rows of ``ax``: the xyz
+    The circular target orbit lies in the ``xy`` plane and moves from ``y`` towards ``x``: its
+    angular momentum is along ``-z``, in ECI ``h_t = -ax[2]`` (an orbit by its elements: its
+    normal ``tgt_h`` resolved in ECI; rows of ``ax``: the xyz
     axes in ECI, :func:`core.models.frames.site_axes`); ``i_t = acos(h_tz)``,
     ``Omega_t = atan2(h_tx, -h_ty)`` (the node vector ``z x h_t``, as in
     :func:`core.models.frames.rv2coe`).
@@ -123,6 +174,10 @@ def _plane_errors(out, i, ax, inc, raan):
     hx = -ax[2, 0]
     hy = -ax[2, 1]
     hz = -ax[2, 2]
+    if rec.tgt_kind == TGT_ELEMENTS:  # the target plane's normal, resolved in ECI
+        hx = rec.tgt_h[0] * ax[0, 0] + rec.tgt_h[1] * ax[1, 0] + rec.tgt_h[2] * ax[2, 0]
+        hy = rec.tgt_h[0] * ax[0, 1] + rec.tgt_h[1] * ax[1, 1] + rec.tgt_h[2] * ax[2, 1]
+        hz = rec.tgt_h[0] * ax[0, 2] + rec.tgt_h[1] * ax[1, 2] + rec.tgt_h[2] * ax[2, 2]
     out[i].inc_error = inc - math.acos(min(1.0, max(-1.0, hz)))
     if hx * hx + hy * hy < 1e-18:
         out[i].node_error = math.nan
@@ -285,3 +340,40 @@ def thrust_outputs_commanded(rec, out, i, s, ph, nph, kph, m_stage0, acc):
     margin_fields(out, i, left, vex)
 
 
+@jit
+def thrust_outputs_sets(rec, out, i, s, ph, nph, dvt, t_ign):
+    """Thrust outputs of a run of a vehicle of description 2 (engine sets and events).
+
+    The thrust extrema are those of the phases begun before the run's end (the sets' vacuum
+    thrust; the engines burn at their rated thrust: throttle 1, never out of range);
+    ``thrust_dv`` is ``int F/m dt``: the held-thrust steps' exact ``vex ln(m_a / m_b)`` (``dvt``)
+    and the engine-model steps' RK4 integral; the target errors in xyz are those of a circular
+    target (nan for a target by its elements: the klm errors say it); the margin is the
+    propellant left in the main set burning at the end (its constant mass flow since its
+    ignition; nan with a thrust table or outside a burn).
+    """
+    t_end = out[i].t_event
+    fcmin = math.inf
+    fcmax = -math.inf
+    for k in range(1, nph):
+        if not (t_end > ph[k, PH_T0]):
+            break
+        if ph[k, PH_MDOT] > 0.0:
+            fcmin = min(fcmin, ph[k, PH_F])
+            fcmax = max(fcmax, ph[k, PH_F])
+    _throttle_fields(out, i, fcmin, fcmax, 1.0, 1.0, 0.0, dvt + s[I_DVT])
+    if rec.tgt_kind == TGT_ELEMENTS:
+        out[i].eps_rx = out[i].eps_ry = out[i].eps_rz = math.nan
+        out[i].eps_vx = out[i].eps_vy = out[i].eps_vz = math.nan
+    else:
+        target_errors(rec, out, i, out[i].gamma)
+    left = math.nan
+    vex = math.nan
+    for k in range(1, nph):
+        if ph[k, PH_MDOT] > 0.0 and ph[k, PH_T0] <= t_end <= ph[k, PH_T1] + 1e-9:
+            g = int(ph[k, PH_STAGE])
+            if g >= 0 and rec.gr_ntab[g] == 0:
+                left = rec.gr_prop[g] - rec.gr_n[g] * rec.gr_mdot[g] * (min(t_end, ph[k, PH_T1]) - t_ign[g])
+                vex = rec.gr_tvac[g] / rec.gr_mdot[g]
+            break
+    margin_fields(out, i, left, vex)

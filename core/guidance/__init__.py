@@ -28,7 +28,9 @@ and, for the held-thrust laws, whose direction is a function of time alone::
     thrust_direction(lid, t, law) -> (ux, uy, uz, pitch, yaw)
     thrust_xyz(lid, t, law) -> (ux, uy, uz)         the direction alone (sensed acceleration)
 
-What a law asks of the loop is said by its properties: :func:`commands_thrust`
+The open-loop law (``open-loop``, vehicle description 2) never solves: the run flies the
+open-loop steering (:func:`core.dynamics.open_loop_direction`) to burnout.  What a law asks of the
+loop is said by its properties: :func:`commands_thrust`
 (E guidance commands the thrust's magnitude too, from the state: the loop
 integrates it with :func:`core.dynamics.advance`'s commanded-thrust step),
 :func:`resolves_at_ignition`, :func:`cutoff_mode` (the minimum of the velocity
@@ -55,7 +57,7 @@ from .igm import step_directions as igm_step_directions
 from .igm import thrust_direction as igm_thrust_direction
 from .igm import thrust_xyz as igm_thrust_xyz
 from .igm import time_to_go as igm_time_to_go
-from ..params import (LAW_E_GUIDANCE, LAW_IGM_FLIGHT, LAW_IGM_THESIS, LAW_PEG,
+from ..params import (CUT_NONE, LAW_E_GUIDANCE, LAW_IGM_FLIGHT, LAW_IGM_THESIS, LAW_OPEN_LOOP, LAW_PEG,
                       STATUS_NOT_CONVERGED, STATUS_SINGULAR)
 from .eguidance import NEG
 from .eguidance import init_law as eg_init_law
@@ -112,10 +114,13 @@ def resolves_at_ignition(lid):
 
 @jit(inline="always")
 def cutoff_mode(rec, lid):
-    """How the run is cut off: ``CUT_FINAL_TIME`` (E guidance), else the run's ``cut_mode``
-    (:data:`core.params.CUT_MINIMUM` or :data:`core.params.CUT_PREDICTED`)."""
+    """How the run is cut off: ``CUT_FINAL_TIME`` (E guidance), ``CUT_NONE`` (the open-loop law: to
+    burnout), else the run's ``cut_mode`` (:data:`core.params.CUT_MINIMUM` or
+    :data:`core.params.CUT_PREDICTED`)."""
     if lid == LAW_E_GUIDANCE:
         return CUT_FINAL_TIME
+    if lid == LAW_OPEN_LOOP:
+        return CUT_NONE
     return rec.cut_mode
 
 
@@ -182,7 +187,9 @@ def thrust_xyz(lid, t, law):
 
 @jit(inline="always")
 def time_to_go(lid, t, law):
-    """Time to go (s) of law ``lid`` at ``t`` (s from ignition)."""
+    """Time to go (s) of law ``lid`` at ``t`` (s from ignition; the open-loop law: inf)."""
+    if lid == LAW_OPEN_LOOP:
+        return math.inf
     if lid == LAW_E_GUIDANCE:
         return eg_time_to_go(t, law)
     if lid == LAW_PEG:
@@ -192,7 +199,10 @@ def time_to_go(lid, t, law):
 
 @jit(inline="always")
 def law_outputs(lid, law):
-    """Gamma (rad), time to go (s) and tau (s) of law ``lid``'s last solution, for the output record."""
+    """Gamma (rad), time to go (s) and tau (s) of law ``lid``'s last solution, for the output record
+    (the open-loop law has none: nan)."""
+    if lid == LAW_OPEN_LOOP:
+        return math.nan, math.nan, math.nan
     if lid == LAW_E_GUIDANCE:
         return eg_law_outputs(law)
     if lid == LAW_PEG:

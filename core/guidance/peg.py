@@ -106,8 +106,9 @@ import math
 import numpy as np
 
 from .._jit import jit, jit_noalloc
+from ..models.frames import target_state
 from ..models.gravity import gravity
-from ..params import PEG_DOWNRANGE_SHUTTLE
+from ..params import PEG_DOWNRANGE_SHUTTLE, TGT_ELEMENTS
 from .igm import _burn_segments, _integrals_x, _tgo_x
 
 # layout of PEG's law state
@@ -312,6 +313,35 @@ def _target_point(px, py, tgt_r, tgt_v, tgt_fpa):
 
 
 @jit(inline="always")
+def _target_any(tgt, mu, tgt_r, tgt_v, tgt_fpa, px, py, pz):
+    """``r_d`` (m) and ``v_d`` (m/s) at the predicted cut-off point ``p`` (m): the circular target of
+    the xy plane (:func:`_target_point`, ``r_d`` with no z) or, for an orbit by its elements
+    (``tgt[0] == TGT_ELEMENTS``), the point of the target orbit on the radius through ``p``
+    (:func:`core.models.frames.target_state`: its plane's normal ``tgt[3:6]``, periapsis
+    ``tgt[6:9]``).  Returns ``rdx, rdy, rdz, vdx, vdy, vdz``."""
+    if tgt[0] == TGT_ELEMENTS:
+        ts = target_state(tgt[1], tgt[2], tgt[3], tgt[4], tgt[5], tgt[6], tgt[7], tgt[8], tgt[9] != 0.0, tgt[10],
+                          mu, px, py, pz)
+        return ts[0], ts[1], ts[2], ts[3], ts[4], ts[5]
+    rdx, rdy, vdx, vdy, _, _ = _target_point(px, py, tgt_r, tgt_v, tgt_fpa)
+    return rdx, rdy, 0.0, vdx, vdy, 0.0
+
+
+@jit(inline="always")
+def _downrange(tgt, rdx, rdy, rdz):
+    """The unit downrange direction at ``r_d``: ``-z x i_r`` in the xy plane (circular target), or
+    ``h x i_r`` with the target plane's normal ``h`` (elements)."""
+    if tgt[0] == TGT_ELEMENTS:
+        nr = math.sqrt(rdx * rdx + rdy * rdy + rdz * rdz)
+        ix = rdx / nr
+        iy = rdy / nr
+        iz = rdz / nr
+        return tgt[4] * iz - tgt[5] * iy, tgt[5] * ix - tgt[3] * iz, tgt[3] * iy - tgt[4] * ix
+    nr = math.sqrt(rdx * rdx + rdy * rdy)
+    return rdy / nr, -rdx / nr, 0.0
+
+
+@jit(inline="always")
 def _warm_iterate(law, t, vx, vy, vz, gx, gy, gz):
     """The iterate carried from the previous solution ``law`` to ``t`` (block 2, the corrector).
 
@@ -332,29 +362,29 @@ def _warm_iterate(law, t, vx, vy, vz, gx, gy, gz):
 
 
 @jit(inline="always")
-def _cold_iterate(rx, ry, vx, vy, vz, gx, gy, gz, tgt_r, tgt_v, tgt_fpa, seg, nseg):
+def _cold_iterate(rx, ry, rz, vx, vy, vz, gx, gy, gz, tgt, mu, tgt_r, tgt_v, tgt_fpa, seg, nseg):
     """The first iterate without a previous solution: ``r_d`` above the current position
-    (:func:`_target_point`), the time to go ``T`` from ``L(T) = |v_d - v|`` (s),
+    (:func:`_target_any`), the time to go ``T`` from ``L(T) = |v_d - v|`` (s),
     ``v_go = v_d - v - g T`` (m/s), no biases, ``r_grav = g T^2 / 2`` (m), with ``g`` the gravity
     at the current position (m/s^2).  Returns what :func:`_warm_iterate` returns; ``T`` is
     not positive or not finite when the stage list cannot give the velocity.
     """
-    rdx, rdy, vdx, vdy, _, _ = _target_point(rx, ry, tgt_r, tgt_v, tgt_fpa)
+    rdx, rdy, rdz, vdx, vdy, vdz = _target_any(tgt, mu, tgt_r, tgt_v, tgt_fpa, rx, ry, rz)
     dx = vdx - vx
     dy = vdy - vy
-    dz = -vz
+    dz = vdz - vz
     T, _ = _tgo_x(math.sqrt(dx * dx + dy * dy + dz * dz), seg, nseg)
-    return (dx - gx * T, dy - gy * T, dz - gz * T, rdx, rdy, 0.0, 0.0, 0.0, 0.0,
+    return (dx - gx * T, dy - gy * T, dz - gz * T, rdx, rdy, rdz, 0.0, 0.0, 0.0,
             0.5 * gx * T * T, 0.5 * gy * T * T, 0.5 * gz * T * T, T, T)
 
 
 @jit(inline="always")
 def _range_to_go(rx, ry, rz, vx, vy, vz, rdx, rdy, rdz, rgx, rgy, rgz, rbx, rby, rbz,
-                 lx, ly, lz, T, S, Q, slam, shuttle):
+                 lx, ly, lz, T, S, Q, slam, shuttle, tgt):
     """Range to go ``r_go`` (m) and the steering rate ``lambda_dot`` (1/s) of block 5.
 
     ``r_go = r_d - (r + v T + r_grav) + r_bias`` with its downrange component (along
-    ``i_d = (i_r,y, -i_r,x, 0)`` at ``r_d``) replaced: ``S lambda . i_d`` (transversality,
+    ``i_d = (i_r,y, -i_r,x, 0)`` at ``r_d``, :func:`_downrange`) replaced: ``S lambda . i_d`` (transversality,
     ``lambda_dot . i_d = 0``) or, ``shuttle``, the one that makes ``lambda . r_go = S``
     (``lambda . lambda_dot = 0``; Jaggers 1977); then
     ``lambda_dot = (r_go - S lambda) / (Q - S J / L)`` (``slam = J / L``, s).  Returns
@@ -364,6 +394,19 @@ def _range_to_go(rx, ry, rz, vx, vy, vz, rdx, rdy, rdz, rgx, rgy, rgz, rbx, rby,
     gox = rdx - (rx + vx * T + rgx) + rbx
     goy = rdy - (ry + vy * T + rgy) + rby
     goz = rdz - (rz + vz * T + rgz) + rbz
+    if tgt[0] == TGT_ELEMENTS:
+        idx, idy, idz = _downrange(tgt, rdx, rdy, rdz)
+        ld = lx * idx + ly * idy + lz * idz
+        c = gox * idx + goy * idy + goz * idz
+        gox -= c * idx
+        goy -= c * idy
+        goz -= c * idz
+        rz_ = (S - (lx * gox + ly * goy + lz * goz)) / ld if shuttle else S * ld
+        gox += rz_ * idx
+        goy += rz_ * idy
+        goz += rz_ * idz
+        D = Q - S * slam
+        return gox, goy, goz, (gox - S * lx) / D, (goy - S * ly) / D, (goz - S * lz) / D, abs(ld) > 1e-6
     nr = math.sqrt(rdx * rdx + rdy * rdy)
     idx = rdy / nr
     idy = -rdx / nr
@@ -416,14 +459,19 @@ def _aitken(c, x, y, z, qx, qy, qz):
 
 
 @jit(inline="always")
-def _aitken_target(c, rdx, rdy, qdx, qdy, tgt_r):
-    """:func:`_aitken` of ``r_d`` (in the target plane, m), scaled back to the target radius ``tgt_r``."""
+def _aitken_target(c, rdx, rdy, rdz, qdx, qdy, qdz, tgt, mu, tgt_r, tgt_v, tgt_fpa):
+    """:func:`_aitken` of ``r_d`` (m), put back on the target: scaled to the target radius ``tgt_r``
+    in the xy plane (circular target), or onto the target orbit (:func:`_target_any`)."""
+    if tgt[0] == TGT_ELEMENTS:
+        rdx, rdy, rdz = _aitken(c, rdx, rdy, rdz, qdx, qdy, qdz)
+        rdx, rdy, rdz, _, _, _ = _target_any(tgt, mu, tgt_r, tgt_v, tgt_fpa, rdx, rdy, rdz)
+        return rdx, rdy, rdz
     rdx += c * (rdx - qdx)
     rdy += c * (rdy - qdy)
     f = tgt_r / math.sqrt(rdx * rdx + rdy * rdy)
     rdx *= f
     rdy *= f
-    return rdx, rdy
+    return rdx, rdy, rdz
 
 
 @jit(inline="always")
@@ -463,7 +511,7 @@ def _store(law_try, t, T, slam, lx, ly, lz, ldx, ldy, ldz, vgx, vgy, vgz, rdx, r
 
 @jit_noalloc
 def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxit, tol,
-              seg, law, law_try, tau_now, warm, shuttle):
+              seg, law, law_try, tau_now, warm, shuttle, tgt):
     """One UPFG solution from the state ``(r, v)`` at ``t``; the new law state in ``law_try``.
 
     Blocks 2-8 of the module docstring: the iterate from the previous solution
@@ -504,6 +552,10 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
     shuttle : bool
         Use the free downrange position as the Shuttle does (``lambda . lambda_dot = 0``) instead
         of the transversality condition (``lambda_dot`` without a downrange component).
+    tgt : tuple of 11 floats
+        ``(kind, a, e, h (3), p (3), argp_free, nu)``: with ``kind == TGT_ELEMENTS`` the target is
+        the orbit of these elements (:func:`core.models.frames.target_state`) and ``tgt_r``,
+        ``tgt_v``, ``tgt_fpa`` are not used; else the circular target of the xy plane.
 
     Returns
     -------
@@ -529,7 +581,7 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
          tgrav, T) = _warm_iterate(law, t, vx, vy, vz, gx, gy, gz)
     else:
         (vgx, vgy, vgz, rdx, rdy, rdz, rbx, rby, rbz, rgx, rgy, rgz,
-         tgrav, T) = _cold_iterate(rx, ry, vx, vy, vz, gx, gy, gz, tgt_r, tgt_v, tgt_fpa, seg, nseg)
+         tgrav, T) = _cold_iterate(rx, ry, rz, vx, vy, vz, gx, gy, gz, tgt, mu, tgt_r, tgt_v, tgt_fpa, seg, nseg)
         if not (T > 0.0 and math.isfinite(T)):
             return False, 0
     keep_rate = warm and T < RATE_HOLD_S
@@ -543,7 +595,7 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
         qgx, qgy, qgz = vgx, vgy, vgz
         qbx, qby, qbz = rbx, rby, rbz
         qrx, qry, qrz = rgx, rgy, rgz
-        qdx, qdy = rdx, rdy
+        qdx, qdy, qdz = rdx, rdy, rdz
         # block 3: time to go from |v_go| over the stage list
         vgo = math.sqrt(vgx * vgx + vgy * vgy + vgz * vgz)
         Tn, xlog = _tgo_x(vgo, seg, nseg)
@@ -565,7 +617,7 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
         if not keep_rate:
             gox, goy, goz, ldx, ldy, ldz, aims = _range_to_go(rx, ry, rz, vx, vy, vz, rdx, rdy, rdz, rgx, rgy,
                                                               rgz, rbx, rby, rbz, lx, ly, lz, Tn, S, Q, slam,
-                                                              shuttle)
+                                                              shuttle, tgt)
             if not aims:
                 return False, it
         vtx, vty, vtz, ptx, pty, ptz = _thrust_gains(Tn, seg, nseg, lx, ly, lz, ldx, ldy, ldz, slam)
@@ -579,12 +631,11 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
         # block 7: gravity from the conic of the fictitious state
         vrx, vry, vrz, rgx, rgy, rgz = _gravity_gains(mu, rx, ry, rz, vx, vy, vz, vtx, vty, vtz, ptx, pty, ptz, Tn)
         # block 8: predicted cut-off point, r_d in the target plane, v_d, the new v_go
-        rdx, rdy, vdx, vdy, _, _ = _target_point(rx + vx * Tn + rgx + ptx, ry + vy * Tn + rgy + pty,
-                                                 tgt_r, tgt_v, tgt_fpa)
-        rdz = 0.0
+        rdx, rdy, rdz, vdx, vdy, vdz = _target_any(tgt, mu, tgt_r, tgt_v, tgt_fpa, rx + vx * Tn + rgx + ptx,
+                                                   ry + vy * Tn + rgy + pty, rz + vz * Tn + rgz + ptz)
         vgx = vdx - vx - vrx + vbx
         vgy = vdy - vy - vry + vby
-        vgz = 0.0 - vz - vrz + vbz
+        vgz = vdz - vz - vrz + vbz
         dT = Tn - T
         ok = abs(dT) < tol
         T = Tn
@@ -601,7 +652,7 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
             vgx, vgy, vgz = _aitken(c, vgx, vgy, vgz, qgx, qgy, qgz)
             rbx, rby, rbz = _aitken(c, rbx, rby, rbz, qbx, qby, qbz)
             rgx, rgy, rgz = _aitken(c, rgx, rgy, rgz, qrx, qry, qrz)
-            rdx, rdy = _aitken_target(c, rdx, rdy, qdx, qdy, tgt_r)
+            rdx, rdy, rdz = _aitken_target(c, rdx, rdy, rdz, qdx, qdy, qdz, tgt, mu, tgt_r, tgt_v, tgt_fpa)
             T += c * dT
             tgrav = T
             dprev = math.nan
@@ -616,6 +667,8 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
 def solve(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work):
     """One guidance cycle: :func:`peg_solve` from the state ``s`` the guidance knows, warm-started
     from the previous solution ``law`` after the first cycle (``nupd > 0``)."""
+    tgt = (float(rec.tgt_kind), rec.tgt_a, rec.tgt_e, rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2],
+           rec.tgt_p[0], rec.tgt_p[1], rec.tgt_p[2], float(rec.tgt_argp_free), rec.tgt_nu)
     return peg_solve(t, s[0:3], s[3:6], rec.g_m0, gph, gnph, gjett, rec.mu, rec.tgt_r, rec.tgt_v,
                      rec.tgt_fpa, rec.maxit, rec.tol, work, law, law_try, tau_now, nupd > 0,
-                     rec.peg_downrange == PEG_DOWNRANGE_SHUTTLE)
+                     rec.peg_downrange == PEG_DOWNRANGE_SHUTTLE, tgt)

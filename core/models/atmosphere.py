@@ -113,10 +113,10 @@ def _build_table():
     with np.errstate(divide="ignore", invalid="ignore"):
         p = np.where(iso, pb * np.exp(-G0_ATM * dh / (R_AIR * tb)),
                      pb * (T / tb) ** (-G0_ATM / (R_AIR * np.where(iso, 1.0, lb))))
-    return p / (R_AIR * T), np.sqrt(GAMMA * R_AIR * T)
+    return p / (R_AIR * T), np.sqrt(GAMMA * R_AIR * T), p
 
 
-_RHO_TAB, _SND_TAB = _build_table()
+_RHO_TAB, _SND_TAB, _P_TAB = _build_table()
 _ISND_TAB = 1.0 / _SND_TAB  # the reciprocal, for Mach numbers without a division (density_isound)
 _INV_STEP = 1.0 / TAB_STEP
 
@@ -140,6 +140,21 @@ def density_sound(h):
     w = x - i
     return (_RHO_TAB[i] + w * (_RHO_TAB[i + 1] - _RHO_TAB[i]),
             _SND_TAB[i] + w * (_SND_TAB[i + 1] - _SND_TAB[i]))
+
+
+@jit
+def pressure(h):
+    """Pressure (Pa) at geometric altitude ``h`` (m), tabulated as :func:`density_sound` (zero at and
+    above 86 km, as the density)."""
+    H = R0_GEOPOT * h / (R0_GEOPOT + h)
+    if H >= H_TOP:
+        return 0.0
+    x = H * _INV_STEP
+    i = int(x)
+    if i < 0:
+        i = 0
+    w = x - i
+    return _P_TAB[i] + w * (_P_TAB[i + 1] - _P_TAB[i])
 
 
 @jit

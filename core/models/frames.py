@@ -154,3 +154,78 @@ def axes_eci(lat, lon, azimuth):
     out = np.empty((3, 3))
     site_axes(lat, lon, azimuth, out)
     return out
+
+
+@jit
+def target_state(a, e, hx, hy, hz, px, py, pz, argp_free, nu_fixed, mu, x, y, z):
+    """The target orbit's position and velocity where the radius through ``(x, y, z)`` meets its plane.
+
+    The target is an orbit by its elements: semi-major axis ``a`` (m), eccentricity ``e``, the
+    unit normal of its plane ``h`` (along its angular momentum) and the unit vector to its
+    periapsis ``p`` (in the plane), all resolved in the simulation frame.  The point ``(x, y,
+    z)`` is projected on the plane; its true anomaly is the angle from ``p`` to it about ``h``
+    (or ``nu_fixed`` when ``argp_free``: the insertion is at that true anomaly and the periapsis
+    where that puts it).  There (Vallado, *Fundamentals of Astrodynamics*, eqs 2-47, 2-73)::
+
+        r_t = a (1 - e^2) / (1 + e cos nu),   v_t = sqrt(mu (2 / r_t - 1 / a)),
+        tan fpa = e sin nu / (1 + e cos nu)
+
+    and ``v_t`` lies along ``cos fpa i_d + sin fpa i_r`` with ``i_r`` the radial and
+    ``i_d = h x i_r`` the downrange unit vectors.
+
+    Returns
+    -------
+    tuple
+        ``(r_t (3), v_t (3), i_r (3), i_d (3), nu)``: m, m/s, unit vectors, rad.
+    """
+    c = x * hx + y * hy + z * hz
+    qx = x - c * hx
+    qy = y - c * hy
+    qz = z - c * hz
+    qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+    irx = qx / qn
+    iry = qy / qn
+    irz = qz / qn
+    idx = hy * irz - hz * iry
+    idy = hz * irx - hx * irz
+    idz = hx * iry - hy * irx
+    if argp_free:
+        nu = nu_fixed
+    else:
+        # angle from p to i_r about h
+        cx = py * irz - pz * iry
+        cy = pz * irx - px * irz
+        cz = px * iry - py * irx
+        nu = math.atan2(cx * hx + cy * hy + cz * hz, px * irx + py * iry + pz * irz)
+    cn = math.cos(nu)
+    sn = math.sin(nu)
+    rt = a * (1.0 - e * e) / (1.0 + e * cn)
+    vt = math.sqrt(mu * (2.0 / rt - 1.0 / a))
+    den = math.sqrt(1.0 + 2.0 * e * cn + e * e)
+    cg = (1.0 + e * cn) / den
+    sg = e * sn / den
+    vdx = vt * (cg * idx + sg * irx)
+    vdy = vt * (cg * idy + sg * iry)
+    vdz = vt * (cg * idz + sg * irz)
+    return (rt * irx, rt * iry, rt * irz, vdx, vdy, vdz, irx, iry, irz, idx, idy, idz, nu)
+
+
+def elements_to_vectors(a, e, inc, raan, argp, nu, mu):
+    """Position (m) and velocity (m/s) of an orbit at true anomaly ``nu`` from its classical
+    elements (rad), in the frame the elements are measured in (Vallado, Algorithm 10); and its
+    unit angular-momentum and periapsis vectors.
+
+    Returns
+    -------
+    r, v, h_hat, p_hat : ndarray (3,)
+    """
+    p = a * (1.0 - e * e)
+    r_pf = np.array([p * math.cos(nu) / (1.0 + e * math.cos(nu)), p * math.sin(nu) / (1.0 + e * math.cos(nu)), 0.0])
+    v_pf = np.array([-math.sqrt(mu / p) * math.sin(nu), math.sqrt(mu / p) * (e + math.cos(nu)), 0.0])
+    cO, sO = math.cos(raan), math.sin(raan)
+    ci, si = math.cos(inc), math.sin(inc)
+    cw, sw = math.cos(argp), math.sin(argp)
+    R = np.array([[cO * cw - sO * sw * ci, -cO * sw - sO * cw * ci, sO * si],
+                  [sO * cw + cO * sw * ci, -sO * sw + cO * cw * ci, -cO * si],
+                  [sw * si, cw * si, ci]])
+    return R @ r_pf, R @ v_pf, R[:, 2].copy(), R[:, 0].copy()

@@ -20,7 +20,11 @@ PH_MDOT = 2  # mass flow, kg/s (0 in a coast)
 PH_VEX = 3  # exhaust velocity, m/s
 PH_STAGE = 4  # stage index (0-based)
 PH_DEPLETE = 5  # 1 if the phase ends by propellant depletion of the last stage
-NPH = 6
+PH_F = 6  # thrust, N (vacuum; held over the phase unless PH_MODEL says otherwise): mdot vex for the stages
+PH_AE = 7  # nozzle exit area of the engines burning, m^2 (thrust falls by p A_e)
+PH_MASK = 8  # engine sets burning, a bit each (vehicle description 2; 0 for the stages)
+PH_MODEL = 9  # 1: thrust from the engine model at each RK4 stage (exit area, a thrust table); 0: held
+NPH = 10
 
 
 @jit
@@ -61,6 +65,7 @@ def stage_phases(n_stages, isp, mdot, burn, prop, coast, g0, out):
         out[k, PH_VEX] = isp[s] * g0
         out[k, PH_STAGE] = s
         out[k, PH_DEPLETE] = dep
+        out[k, PH_F] = mdot[s] * out[k, PH_VEX]
         k += 1
         t = t + tb
         if s < n_stages - 1 and coast[s] > 0.0:
@@ -127,3 +132,36 @@ def thrust_integrals_from_l(vex, tau, d, s0, l):
     j = tau * l - vex * d
     p = tau * j - 0.5 * vex * d * d
     return l, s0 * l + j, s0 * s0 * l + 2.0 * s0 * j + p
+
+
+@jit
+def set_thrust(rec, g, tau, p):
+    """Thrust (N) and mass flow (kg/s) of engine set ``g`` of a run record (vehicle description 2,
+    fields ``gr_*``) ``tau`` s after its ignition at ambient pressure ``p`` (Pa).
+
+    ``F = n (T_vac(tau) - p A_e)`` (never below zero: an overexpanded nozzle at sea level gives
+    no negative thrust), ``mdot = n mdot_1`` at a constant vacuum thrust, or ``n T_vac(tau) /
+    (Isp g0)`` with a thrust table (linear between its points, clamped at its ends): the mass
+    flow follows the vacuum thrust at the vacuum Isp, so the table integrates to the propellant
+    (``int T_vac dtau = m_p Isp g0 / n``, checked at load).
+    """
+    n = rec.gr_n[g]
+    nt = rec.gr_ntab[g]
+    if nt > 0:
+        tt = rec.gr_tab_t[g]
+        ff = rec.gr_tab_f[g]
+        if tau <= tt[0]:
+            tv = ff[0]
+        elif tau >= tt[nt - 1]:
+            tv = ff[nt - 1]
+        else:
+            lo = 0
+            while tt[lo + 1] < tau:
+                lo += 1
+            tv = ff[lo] + (tau - tt[lo]) * (ff[lo + 1] - ff[lo]) / (tt[lo + 1] - tt[lo])
+        md = n * tv / (rec.gr_isp[g] * rec.g0)
+    else:
+        tv = rec.gr_tvac[g]
+        md = n * rec.gr_mdot[g]
+    F = n * (tv - p * rec.gr_ae[g])
+    return (F if F > 0.0 else 0.0), md
