@@ -11,12 +11,13 @@ Checks:
 (c) a vacuum constant-thrust burn of the model against the rocket equation, to 1e-9;
 (d) elements -> (r, v) -> elements in all four RAAN quadrants and argp on both sides of 180 deg,
     and the target's h and e vectors as the notes give them;
-(e) sea-level thrust ``T_vac - p0 A_e``; the altitude floor where it binds; no exception on
-    non-convergence; bad arguments.
+(e) sea-level thrust ``T_vac - p0 A_e``; the CasADi and numpy equations alike; the altitude floor
+    where it binds; no exception on non-convergence; bad arguments.
 
 The Delta III solve is one session fixture on the module's default grid (60 intervals, RK4 steps
-of at most 4 s): about 3-6 s on this shared 2-core machine (1 s to build, 2-4 s of Ipopt in 20
-iterations, 1 s of replay); the file takes about 20 s.  The thesis's optimum
+of at most 4 s): 3-7 s on this shared 2-core machine (1 s to build, 2-4 s of Ipopt in 20
+iterations, 1-1.5 s of replay); the file takes 8-25 s, a third of it the altitude floor's three
+solves.  The thesis's optimum
 (:func:`core.reference.optimal.solve_optimal`) is not touched: tests/test_optimal.py covers it.
 """
 import math
@@ -206,6 +207,29 @@ def test_sea_level_thrust_falls_by_p0_exit_area(atmo):
     rs, vs = ca.SX.sym("r", 3), ca.SX.sym("v", 3)
     f = ca.Function("a", [rs, vs], [acceleration_casadi(env, rs, vs, 1000.0, 1.0e6, 1.0, ca.DM(u))])
     np.testing.assert_allclose(np.asarray(f(r, v)).ravel(), a, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("atmo", [("exponential", 1.225, 7200.0), ("us1976",), ("none",)])
+@pytest.mark.parametrize("cd", [0.5, ((0.0, 0.8, 1.2, 3.0, 10.0), (0.3, 0.35, 0.6, 0.4, 0.3))])
+def test_casadi_and_numpy_equations_agree(atmo, cd):
+    """The NLP's right-hand side (CasADi; the 1976 layers of optimal.atmosphere_casadi, the clamped
+    Cd ramps of optimal.cd_casadi) against the replay's (numpy; the numba layer equations,
+    np.interp), with drag, rotation and a nozzle exit area, from the ground to 120 km and Mach 0.3
+    to 25 (the drag's 1 mm/s smoothing is below 1e-10 relative at these speeds)."""
+    env = Environment(mu=3.986012e14, re=6_378_145.0, omega=7.29211585e-5, atmosphere=atmo, cd=cd,
+                      area_m2=4.0 * math.pi)
+    rs, vs = ca.SX.sym("r", 3), ca.SX.sym("v", 3)
+    u = np.array([0.3, 0.9, 0.3]) / np.linalg.norm([0.3, 0.9, 0.3])
+    f = ca.Function("a", [rs, vs], [acceleration_casadi(env, rs, vs, 50_000.0, 2.0e6, 3.0, ca.DM(u))])
+    rng = np.random.default_rng(7)
+    for h in (0.0, 5_000.0, 11_000.0, 25_000.0, 47_000.0, 60_000.0, 85_000.0, 90_000.0, 120_000.0):
+        for speed in (100.0, 300.0, 900.0, 2500.0, 7500.0):
+            d = rng.normal(size=3)
+            r = (env.re + h) * d / np.linalg.norm(d)
+            va = rng.normal(size=3)
+            v = np.cross(env.omega_vec, r) + speed * va / np.linalg.norm(va)
+            a_np = acceleration_numpy(env, r, v, 50_000.0, 2.0e6, 3.0, u)
+            np.testing.assert_allclose(np.asarray(f(r, v)).ravel(), a_np, rtol=1e-9, atol=1e-12)
 
 
 def _floor_case(min_altitude):
