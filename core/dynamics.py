@@ -82,14 +82,14 @@ def _aero(rec, r, x, y, z, vx, vy, vz):
     """:func:`aero_force` with the radius ``|r|`` (m) already known.
 
     The 1976 atmosphere (``atmo_on`` 1; no drag at and above 86 km) or the exponential one
-    (``atmo_on`` 2: ``rho0 exp(-h / h_scale)`` at every altitude, its Mach numbers from the 1976
-    speed of sound).
+    (``atmo_on`` 2: ``rho0 exp(-h / h_scale)`` at every altitude; isothermal, its pressure
+    ``p0 rho / rho0`` and its speed of sound ``sqrt(1.4 p0 / rho0)``, ``p0`` = 101 325 Pa).
     """
     h = r - rec.re
     if rec.atmo_on == ATMO_EXPONENTIAL:
         vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
         rho = rec.rho0 * math.exp(-h / rec.h_scale)
-        isnd = density_isound(h)[1]
+        isnd = math.sqrt(rec.rho0 / (1.4 * P0_EXPONENTIAL))  # isothermal: a^2 = 1.4 p0 / rho0
     elif rec.atmo_on == 0 or h >= H_ATMO_TOP:
         return 0.0, 0.0, 0.0, 0.0, 0.0
     else:

@@ -1393,3 +1393,81 @@ __all__ = ["AscentReplay", "AscentResult", "CircularTarget", "DELTA_III_PUBLISHE
            "acceleration_numpy", "air_casadi", "boundary_masses", "delta_iii_problem", "element_errors",
            "elements_to_rv", "fly_intervals", "guess_flight", "orbit_vectors", "pad_start", "reflight",
            "replay_ascent", "rv_to_elements", "solve_ascent"]
+
+
+def ascent_problem(rec):
+    """The :func:`solve_ascent` problem of a run record of vehicle description 2 (the truth's vehicle).
+
+    The phases follow from the record's engine sets and events (:func:`core.flight.sequence.sequence_phases`),
+    the last burn free (at most its burn time and its propellant); a thrust table's phases carry
+    their mean thrust (:func:`core.flight.sequence.sequence_phases` splits them at every table
+    point); the environment and start are the record's, resolved in ECI (the simulation frame's
+    axes, :func:`core.models.frames.axes_eci`), the start's altitude floor 0; the target the record's
+    elements (argp fixed: :class:`ElementTarget`).
+
+    Parameters
+    ----------
+    rec : record or ndarray (1,) of :data:`core.params.RUN_DTYPE` with ``v2 == 1``
+
+    Returns
+    -------
+    dict
+        ``phases``, ``environment``, ``start``, ``target``.
+
+    Raises
+    ------
+    ValueError
+        The record is not of description 2, its target is not an orbit by its elements with its
+        periapsis fixed, or the drag has scales other than 1 (what the optimum does not model).
+    """
+    from ..flight.sequence import NPHASES_V2, sequence_phases
+    from ..models.frames import axes_eci
+    from ..models.propulsion import NPH, PH_AE, PH_F, PH_MDOT, PH_STAGE, PH_T0, PH_T1
+    from ..params import ATMO_EXPONENTIAL, ATMO_US1976, MAX_GROUPS, TGT_ELEMENTS
+
+    r = np.atleast_1d(rec)[0]
+    if int(r["v2"]) != 1:
+        raise ValueError("ascent_problem: the record is not of vehicle description 2 (engine sets, events)")
+    if int(r["tgt_kind"]) != TGT_ELEMENTS or int(r["tgt_argp_free"]) != 0:
+        raise ValueError("ascent_problem: the optimum needs a target by its elements with its periapsis fixed")
+    ph = np.zeros((NPHASES_V2, NPH))
+    jett = np.zeros(NPHASES_V2)
+    t_ign = np.zeros(MAX_GROUPS)
+    t_bo = np.zeros(MAX_GROUPS)
+    n = sequence_phases(r, r["gr_prop"], r["gr_mdot"], r["gr_tvac"], r["gr_dry"], True, ph, jett, t_ign, t_bo)
+    phases = []
+    drop = 0.0
+    last = max(k for k in range(1, n) if ph[k, PH_MDOT] > 0.0)
+    for k in range(1, last + 1):
+        d = float(ph[k, PH_T1] - ph[k, PH_T0])
+        if d <= 0.0:
+            drop += float(jett[k])
+            continue
+        common = dict(thrust_n=float(ph[k, PH_F]), mass_flow_kg_s=float(ph[k, PH_MDOT]),
+                      exit_area_m2=float(ph[k, PH_AE]), mass_drop_kg=drop, name=f"phase {k}")
+        if k == last:
+            g = int(ph[k, PH_STAGE])
+            phases.append(Phase(free=True, max_duration_s=d, propellant_kg=float(ph[k, PH_MDOT]) * d, **common))
+        else:
+            phases.append(Phase(duration_s=d, **common))
+        drop = float(jett[k])
+    if float(r["rho_scale"]) != 1.0 or float(r["cd_scale"]) != 1.0:
+        raise ValueError("ascent_problem: the optimum models no density or drag scale (rho_scale, cd_scale = 1)")
+    kind = int(r["atmo_on"])
+    atmo = (("exponential", float(r["rho0"]), float(r["h_scale"])) if kind == ATMO_EXPONENTIAL
+            else ("us1976",) if kind == ATMO_US1976 else ("none",))
+    ncd = int(r["n_cd"])
+    cd = float(r["cd_val"][0]) if ncd == 1 else (np.array(r["cd_mach"][:ncd]), np.array(r["cd_val"][:ncd]))
+    ax = axes_eci(float(r["lat"]), float(r["lon"]), float(r["azimuth"]))  # rows: the xyz axes in ECI
+    omega = float(np.linalg.norm(r["omega"])) if int(r["rot_on"]) else 0.0
+    env = Environment(mu=float(r["mu"]), re=float(r["re"]), omega=omega, atmosphere=atmo, cd=cd,
+                      area_m2=float(r["area"]))
+    start = Start(tuple(ax.T @ np.asarray(r["r0"])), tuple(ax.T @ np.asarray(r["v0"])), float(r["m0"]), 0.0)
+    h = ax.T @ np.asarray(r["tgt_h"])
+    p = ax.T @ np.asarray(r["tgt_p"])
+    i = math.acos(max(-1.0, min(1.0, h[2])))
+    raan = math.atan2(h[0], -h[1]) % (2.0 * math.pi)
+    node = np.array([math.cos(raan), math.sin(raan), 0.0])
+    argp = math.atan2(float(np.dot(np.cross(node, p), h)), float(np.dot(node, p))) % (2.0 * math.pi)
+    target = ElementTarget(float(r["tgt_a"]), float(r["tgt_e"]), i, raan, argp)
+    return {"phases": phases, "environment": env, "start": start, "target": target}
