@@ -52,8 +52,8 @@ of runs, a seed, a sampling method and its dispersions::
     groups = ["propulsion", "release", "navigation"]   # the table's order; each carried by something
     outputs = ["eps_vk", "inc_error"]    # the table's outputs (default: the insertion errors)
 
-Parameter paths are those of :mod:`mc.inputs.scenario` (``Scenario.parameters()`` for
-the truth, ``Scenario.knowledge()`` for the guidance's knowledge).  One draw of a
+Parameter paths are those of :mod:`mc.inputs.scenario` (``Scenario.paths("truth")`` for
+the truth, ``Scenario.paths("guidance")`` for the guidance's knowledge).  One draw of a
 dispersion is applied to every path it lists (e.g. one engine type's Isp on
 both stages).  Drawn values replace the nominal (they are not offsets), in the
 parameter's units.  ``applies_to = "both"`` gives the truth and the guidance the
@@ -101,6 +101,13 @@ In the dataset each (path, target) pair is one column: the truth parameter is
 named by its path (``vehicle.stage[1].isp_s``), the guidance's knowledge by
 ``knowledge.`` + path.  The manifest's ``inputs`` list gives for each column its
 dispersion name, so the columns of one shared draw can be grouped.
+
+Validation reads one way: the scenario first, complete (:mod:`mc.inputs.scenario`:
+the file or the inline table, with the overrides set, into a validated
+:class:`mc.inputs.scenario.Scenario`), then this file against it.  Every question
+about a parameter (does the path exist for the truth or the guidance, its nominal,
+domain, unit and column, the rules between parameters) is asked of that scenario;
+the scenario module imports nothing from here.
 """
 from __future__ import annotations
 
@@ -108,14 +115,18 @@ import hashlib
 import math
 import re
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..dataset import OUTPUT_COLUMNS
 from ..errors import InputError
+from .distributions import make_distribution
 from .sampling import GRID_ORDER, METHODS, design_seeds, gaussian_copula, unit_cube
-from .scenario import OVERRIDE_SEGMENT, apply_overrides  # noqa: F401  (apply_overrides: re-exported)
+from .scenario import (Scenario, apply_overrides, campaign_scenario, check_overrides, column_of,  # noqa: F401
+                       target_of, unit_of)  # (apply_overrides: re-exported)
 
 SCHEMA_VERSION = 1
 TOP = {"schema_version", "name", "description", "scenario", "runs", "seed", "sampling", "chunk_size",
@@ -129,21 +140,6 @@ DEFAULT_CHUNK = 50
 _NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-\[\]]*$")
 
 
-def unit_of(path):
-    """The unit of a parameter, read from its path's key name (``release.velocity_m_s.x`` -> m/s)."""
-    key = path.rsplit(".", 2)
-    leaf = path.split(".")[-1]
-    if leaf in ("x", "y", "z", "xy", "xz", "yx", "yz", "zx", "zy") and len(key) > 1:
-        leaf = path.split(".")[-2]
-    for suffix, unit in (("_m_s_rt_h", "m/s/sqrt(h)"), ("_deg_rt_h", "deg/sqrt(h)"), ("_deg_h", "deg/h"),
-                         ("_micro_g", "micro-g"), ("_ppm", "ppm"), ("_mrad", "mrad"),
-                         ("_m3_s2", "m^3/s^2"), ("_m_s2", "m/s^2"), ("_kg_s", "kg/s"), ("_m_s", "m/s"),
-                         ("_kg", "kg"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
-        if leaf.endswith(suffix):
-            return unit
-    return "-"
-
-
 @dataclass
 class Dispersion:
     name: str
@@ -155,12 +151,13 @@ class Dispersion:
     group: object = None  # error-budget group (mc budget), or None
 
     def columns(self):
-        """(column, path, target) of every dataset column this dispersion fills."""
+        """(column, path, target) of every dataset column this dispersion fills: the truth's, then the
+        guidance's knowledge's (:func:`mc.inputs.scenario.column_of`)."""
         out = []
         if self.applies_to in ("truth", "both"):
-            out += [(p, p, "truth") for p in self.paths]
+            out += [(column_of(p, "truth"), p, "truth") for p in self.paths]
         if self.applies_to in ("guidance", "both"):
-            out += [("knowledge." + p, p, "guidance") for p in self.paths]
+            out += [(column_of(p, "guidance"), p, "guidance") for p in self.paths]
         return out
 
 
@@ -257,7 +254,7 @@ class Campaign:
             "n_runs": self.runs,
             "chunk_size": self.chunk_size,
             "overrides": self.overrides,
-            "guidance_law": self.scenario.data["guidance"]["law"],
+            "guidance_law": self.scenario.law,
             "inputs": self.inputs(),
             "correlation": {"names": self.corr_names, "matrix": self.corr_matrix} if self.corr_names else None,
             "requirements": self.requirements,
@@ -280,15 +277,11 @@ class RecordBuilder:
     """
 
     def __init__(self, scenario, inputs):
-        from .scenario import SampleCheck, Scenario
-
-        self.scenario = Scenario(scenario.data, scenario.file, "")  # the text is not needed to fly
+        # E guidance's target resolved here, once ("from IGM" flies the IGM reference): a worker then needs,
+        # and loads, only the E-guidance kernel; the scenario's text is not needed to fly
+        self.scenario = scenario.for_flight()
         self.inputs = [{"column": i["column"], "path": i["path"], "target": i.get("target")} for i in inputs]
-        self.sample_check = SampleCheck(self.scenario, self.inputs)
-        if scenario.data["guidance"]["law"] == "e-guidance":
-            # E guidance's target resolved here, once ("from IGM" flies the IGM reference): a worker then
-            # needs, and loads, only the E-guidance kernel
-            self.scenario.resolved_e_guidance_target = scenario.e_guidance_target()
+        self.sample_check = self.scenario.sample_check(self.inputs)
 
     def __call__(self, X, seeds):
         values = {inp["column"]: X[:, j] for j, inp in enumerate(self.inputs)}
@@ -298,7 +291,7 @@ class RecordBuilder:
         """``{row: reason}`` of the runs of ``X`` whose sampled values the scenario loader would refuse.
 
         Those runs are not flown: they are ``invalid_input`` rows
-        (:class:`mc.inputs.scenario.SampleCheck`, the loader's own rules).
+        (:meth:`mc.inputs.scenario.Scenario.sample_check`, the loader's own rules).
         """
         return self.sample_check.check(X)
 
@@ -317,8 +310,7 @@ def sampled_records(scenario, inputs, values, seeds):
     seeds = np.asarray(seeds, dtype=np.int64)
     truth, know = {}, {}
     for inp in inputs:
-        target = inp.get("target") or ("guidance" if inp["column"].startswith("knowledge.") else "truth")
-        (know if target == "guidance" else truth)[inp["path"]] = values[inp["column"]]
+        (know if target_of(inp) == "guidance" else truth)[inp["path"]] = values[inp["column"]]
     return scenario.records(len(seeds), truth=truth, knowledge=know, seeds=seeds)
 
 
@@ -339,45 +331,14 @@ def _str(file, key, v, choices=None):
     return v
 
 
-def check_overrides(file, ov):
-    """Validate the ``[overrides]`` table's form (its values are checked by the scenario's validation)."""
-    if ov is None:
-        return {}
-    if not isinstance(ov, dict):
-        raise InputError(file, "overrides", "must be a table of quoted dotted scenario keys, "
-                                            "e.g. \"guidance.law\" = \"igm-flight\"")
-    for k, v in ov.items():
-        segs = k.split(".")
-        if len(segs) < 2 or not all(OVERRIDE_SEGMENT.match(x) for x in segs):
-            hint = (f" (write the dotted key in quotes: \"{k}.KEY\" = ...)" if isinstance(v, dict) else "")
-            raise InputError(file, f"overrides.{k}" if "." not in k else f'overrides."{k}"',
-                             "must be a quoted dotted scenario key such as \"guidance.law\" or "
-                             "\"vehicle.stage[2].propellant_kg\"" + hint)
-    return dict(ov)
-
-
-def _validate_with_overrides(file, raw, sfile, overrides):
-    """Validate a parsed scenario, then with the overrides; errors of the latter name the campaign file."""
-    from .scenario import validate
-
-    base = validate(raw, sfile)  # the scenario's own errors name the scenario
-    if not overrides:
-        return base
-    data = apply_overrides(raw, overrides, file)
-    try:
-        return validate(data, sfile)
-    except InputError as e:
-        k = e.key or ""
-        hit = [o for o in overrides if o == k or o.startswith(k + ".") or k.startswith(o + ".")
-               or k.startswith(o + "[")] if k else []
-        if hit:
-            raise InputError(file, f'overrides."{hit[0]}"', e.message) from None
-        raise InputError(file, "overrides", f"{k or 'the scenario'}: {e.message}") from None
-
-
 def _load_scenario(file, data, overrides=None):
-    from .scenario import Scenario
+    """The campaign's scenario, validated with its overrides (:func:`mc.inputs.scenario.campaign_scenario`).
 
+    Returns ``(scenario, scenario_file, scenario_text, inline)``.  Finding and reading the
+    file that ``scenario = "..."`` names (relative to the campaign file) is this file's
+    business, and so are its errors; an inline ``[scenario]``'s errors name the campaign
+    file and ``scenario.KEY``.
+    """
     overrides = overrides or {}
     sc = data["scenario"]
     if isinstance(sc, str):
@@ -394,16 +355,15 @@ def _load_scenario(file, data, overrides=None):
             raw = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             raise InputError(p, "", f"not valid TOML ({e})") from None
-        v = _validate_with_overrides(file, raw, str(p), overrides)
-        return Scenario(v, str(p), text), str(p), text, False
+        return campaign_scenario(raw, str(p), text, overrides, file), str(p), text, False
     if isinstance(sc, dict):
         try:
-            v = _validate_with_overrides(file, sc, file, overrides)
+            scenario = campaign_scenario(sc, file, "", overrides, file)
         except InputError as e:
             if e.key.startswith("overrides"):
                 raise
             raise InputError(file, f"scenario.{e.key}" if e.key else "scenario", e.message) from None
-        return Scenario(v, file, ""), str(file), "", True
+        return scenario, str(file), "", True
     raise InputError(file, "scenario", f"must be a path (string) or an inline table, got {type(sc).__name__}")
 
 
@@ -411,15 +371,9 @@ def _number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _domain_error(path, target, value):
-    """The scenario loader's rule that ``value`` breaks for parameter ``path``, or ``None`` (its Domain)."""
-    from .scenario import parameter_domain
-
-    return parameter_domain(path, target)(float(value))
-
-
-def _levels(file, key, d, columns, scenario):
-    """The levels of a grid dispersion: ``levels = [...]`` or ``start``/``stop``/``num`` (linspace)."""
+def _levels(file, key, d, params):
+    """The levels of a grid dispersion: ``levels = [...]`` or ``start``/``stop``/``num`` (linspace), each
+    in the domain of every parameter of ``params`` (:class:`mc.inputs.scenario.Parameter`)."""
     if "distribution" in d:
         raise InputError(file, f"{key}.distribution", "sampling = \"grid\" takes levels, not a distribution "
                                                       "(give levels = [...] or start/stop/num)")
@@ -464,17 +418,17 @@ def _levels(file, key, d, columns, scenario):
     else:
         raise InputError(file, f"{key}.levels", "missing: sampling = \"grid\" needs levels = [...] or "
                                                 "start/stop/num")
-    for _, p, target in columns:
+    for prm in params:
         for v in lv:
-            msg = _domain_error(p, target, v)
+            msg = prm.domain(float(v))
             if msg:
-                raise InputError(file, where, f"level {v!r} is outside the domain of {p!r} ({msg})")
+                raise InputError(file, where, f"level {v!r} is outside the domain of {prm.path!r} ({msg})")
     return lv
 
 
 def _dispersions(file, data, scenario, gives="distribution", runs=None):
-    from .distributions import make_distribution
-
+    """The ``[[dispersion]]`` tables, validated against the scenario (which answers every question about
+    their parameters: :meth:`mc.inputs.scenario.Scenario.parameter_problem`, ``parameter``)."""
     lst = data["dispersion"]
     if not isinstance(lst, list) or not all(isinstance(d, dict) for d in lst):
         raise InputError(file, "dispersion", "must be an array of tables ([[dispersion]])")
@@ -484,7 +438,6 @@ def _dispersions(file, data, scenario, gives="distribution", runs=None):
     allowed |= {"distribution"} if gives == "distribution" else {"levels", "start", "stop", "num"}
     names, seen = set(), {}
     out = []
-    truth_nom, know_nom = scenario.parameters(), scenario.knowledge()
     for i, d in enumerate(lst, start=1):
         key = f"dispersion[{i}]"
         for k in d:
@@ -506,7 +459,9 @@ def _dispersions(file, data, scenario, gives="distribution", runs=None):
                 raise InputError(file, f"{key}.paths", "lists a path twice")
         applies = _str(file, f"{key}.applies_to", d.get("applies_to", "truth"), APPLIES)
         for p in paths:
-            scenario.check_parameter(p, applies, file, f"{key}.path" if "path" in d else f"{key}.paths")
+            problem = scenario.parameter_problem(p, applies)
+            if problem:
+                raise InputError(file, f"{key}.path" if "path" in d else f"{key}.paths", problem)
         name = _str(file, f"{key}.name", d.get("name", paths[0]))
         if not _NAME_RE.match(name):
             raise InputError(file, f"{key}.name", f"must be letters, digits, _ . - [ ] (got {name!r})")
@@ -526,19 +481,18 @@ def _dispersions(file, data, scenario, gives="distribution", runs=None):
                 raise InputError(file, f"{key}.path", f"{target} parameter {p!r} is already dispersed by "
                                                       f"dispersion {seen[col]!r}")
             seen[col] = name
+        params = [scenario.parameter(p, target) for _, p, target in tmp.columns()]
         if gives == "levels":
-            lv = _levels(file, key, d, tmp.columns(), scenario)
+            lv = _levels(file, key, d, params)
             out.append(Dispersion(name, list(paths), applies, {"levels": lv}, None, lv, group))
             continue
-        noms = set()
-        for _, p, target in tmp.columns():
-            noms.add((truth_nom if target == "truth" else know_nom)[p])
+        noms = {prm.nominal for prm in params}
         nominal = noms.pop() if len(noms) == 1 else None
         if "distribution" not in d:
             raise InputError(file, f"{key}.distribution", "missing required key")
         spec = d["distribution"]
         dist = make_distribution(spec, nominal, file, f"{key}.distribution")
-        _check_domain(file, f"{key}.distribution", tmp.columns(), dist, runs, scenario)
+        _check_domain(file, f"{key}.distribution", params, dist, runs, scenario)
         out.append(Dispersion(name, list(paths), applies, dict(spec), dist, group=group))
     return out
 
@@ -554,12 +508,10 @@ def budget_groups(dispersions, scenario):
     INS's own random draws (:mod:`mc.inputs.navigation`) as ``"ins:<1-sigma key>"``
     under the group ``navigation.group`` gives that source (default ``"navigation"``).
     """
-    from .navigation import ins_groups
-
     groups = {}
     for d in dispersions:
         groups.setdefault(d.group if d.group is not None else d.name, []).append(d.name)
-    for g, keys in ins_groups(scenario.data["navigation"]).items():
+    for g, keys in scenario.ins_groups().items():
         groups.setdefault(g, []).extend("ins:" + k for k in keys)
     return groups
 
@@ -567,8 +519,6 @@ def budget_groups(dispersions, scenario):
 def _budget(file, data, dispersions, scenario):
     """Validate the optional ``[budget]`` table: ``groups`` (their order; every one carried by something)
     and ``outputs`` (the budget table's outputs)."""
-    from ..dataset import OUTPUT_COLUMNS
-
     b = data.get("budget")
     if b is None:
         return {}
@@ -589,7 +539,7 @@ def _budget(file, data, dispersions, scenario):
             if name not in carried:
                 raise InputError(file, "budget.groups", f"group {name!r} is on nothing: no [[dispersion]] carries "
                                                         f"group = {name!r}" + (" (nor is it the INS's navigation.group)"
-                                                                               if scenario.data["navigation"]["model"]
+                                                                               if scenario.navigation_model
                                                                                == "ins" else ""))
         for i, d in enumerate(dispersions, start=1):
             if (d.group or d.name) not in g:
@@ -623,32 +573,24 @@ class DomainWarning(UserWarning):
     """A dispersion puts some probability outside its parameter's domain (those runs become ``invalid_input``)."""
 
 
-def _check_domain(file, key, columns, dist, runs, scenario):
+def _check_domain(file, key, params, dist, runs, scenario):
     """Warn (one line) when a dispersion's law puts probability outside a parameter's domain; refuse it
     when all of it is outside.
 
     The probability is the law's own (``cdf`` below the domain plus ``sf``
     above it), i.e. the marginal of a correlated dispersion (a Gaussian copula
-    keeps the marginals).  The domains are the scenario loader's
-    (:func:`mc.inputs.scenario.parameter_domain`); the runs that draw outside them are
-    ``invalid_input`` rows, not flown (:class:`mc.inputs.scenario.SampleCheck`).  A rule
-    between parameters (liftoff mass above the propellant, target above the
-    release, ...; :func:`mc.inputs.scenario.cross_rules`) counts as the bound it sets
-    on this dispersion's value with the other parameters at their nominal.
+    keeps the marginals).  The domains are the scenario loader's (each
+    :class:`mc.inputs.scenario.Parameter`'s ``domain``); the runs that draw outside
+    them are ``invalid_input`` rows, not flown (:class:`mc.inputs.scenario.SampleCheck`).
+    A rule between parameters (liftoff mass above the propellant, target above the
+    release, ...) counts as the bound it sets on this dispersion's value with the
+    other parameters at their nominal (:meth:`mc.inputs.scenario.Scenario.rule_bounds`).
     """
-    import warnings
-
-    from .scenario import cross_rules, parameter_domain
-
-    checks = [(col, parameter_domain(path, target)) for col, path, target in columns]
-    truth = [path for _, path, target in columns if target == "truth"]
-    if truth:
-        P = scenario.parameters()
-        for rule in cross_rules(len(scenario.data["vehicle"]["stage"])):
-            dom = rule.domain_for(P, truth) if rule.reads(truth) else None
-            if dom is not None:
-                label = ", ".join(truth) + " with the other parameters nominal"
-                checks.append((label if rule.key in truth else f"{label} (rule of {rule.key})", dom))
+    checks = [(prm.column, prm.domain) for prm in params]
+    truth = [prm.path for prm in params if prm.target == "truth"]
+    for rule, dom in scenario.rule_bounds(truth):
+        label = ", ".join(truth) + " with the other parameters nominal"
+        checks.append((label if rule.key in truth else f"{label} (rule of {rule.key})", dom))
     hits = {}
     for col, dom in checks:
         p = dom.probability_outside(dist)
@@ -734,8 +676,6 @@ def _output(file, data, runs):
 
 
 def _requirements(file, data):
-    from ..dataset import OUTPUT_COLUMNS
-
     lst = data.get("requirement", [])
     if not isinstance(lst, list) or not all(isinstance(r, dict) for r in lst):
         raise InputError(file, "requirement", "must be an array of tables ([[requirement]])")
@@ -872,11 +812,9 @@ def load_campaign(path, runs=None, seed=None):
 
 def scenario_from_manifest(man):
     """Rebuild the nominal scenario from a dataset manifest (its stored text, not the file, and overrides)."""
-    from .scenario import Scenario, validate
-
     ov = man.get("overrides") or {}
     if man.get("scenario_inline"):
-        data = apply_overrides(tomllib.loads(man["campaign_text"])["scenario"], ov, man["campaign_file"])
-        return Scenario(validate(data, man["campaign_file"]), man["campaign_file"], "")
-    data = apply_overrides(tomllib.loads(man["scenario_text"]), ov, man["campaign_file"])
-    return Scenario(validate(data, man["scenario_file"]), man["scenario_file"], man["scenario_text"])
+        return Scenario.from_data(tomllib.loads(man["campaign_text"])["scenario"], man["campaign_file"], "",
+                                  ov, man["campaign_file"])
+    return Scenario.from_data(tomllib.loads(man["scenario_text"]), man["scenario_file"], man["scenario_text"],
+                              ov, man["campaign_file"])

@@ -51,6 +51,18 @@ stage ``isp_s``, ``mass_flow_kg_s``, ``burn_time_s``, ``jettison_mass_kg``,
 ``coast_after_s``).  It knows the state exactly unless ``[navigation]`` gives it
 an INS (``model = "ins"``): then it flies on the INS's navigated state, and the
 INS's errors are dispersible by path (``navigation.*``, see :mod:`mc.inputs.navigation`).
+
+A loaded :class:`Scenario` is complete and validated, and answers every question a
+campaign asks about its parameters: which paths exist for the truth and for the
+guidance's knowledge (:meth:`Scenario.paths`), each one's nominal value, domain,
+unit and dataset column (:meth:`Scenario.parameter`), why a path cannot be dispersed
+(:meth:`Scenario.parameter_problem`), the rules between parameters
+(:meth:`Scenario.rules`, :meth:`Scenario.rule_bounds`), which sampled runs break
+them (:meth:`Scenario.sample_check`) and the INS's budget groups.  Inputs are read one
+way, the scenario first: this module imports nothing from :mod:`mc.inputs.campaign`,
+which asks, and this module answers.  The overrides a campaign sets are scenario
+keys: their form is checked, they are applied and their errors are worded here
+(:func:`check_overrides`, :func:`campaign_scenario`).
 """
 from __future__ import annotations
 
@@ -273,6 +285,24 @@ XYZ = ("x", "y", "z")
 
 #: parameters the guidance has knowledge of (stage fields appear as stage[N].field)
 KNOWLEDGE_FIELDS = ("isp_s", "mass_flow_kg_s", "burn_time_s", "jettison_mass_kg", "coast_after_s")
+#: whose parameter: the vehicle flown (``"truth"``) or the guidance's knowledge of it (``"guidance"``)
+TARGETS = ("truth", "guidance")
+#: a dataset column of the guidance's knowledge is this prefix + the parameter's path
+KNOWLEDGE_COLUMN = "knowledge."
+
+
+def column_of(path, target="truth"):
+    """The dataset column of a parameter: its path (truth), or ``knowledge.`` + its path (guidance)."""
+    return KNOWLEDGE_COLUMN + path if target == "guidance" else path
+
+
+def target_of(inp):
+    """Whose parameter a sampled input is, ``"truth"`` or ``"guidance"``.
+
+    ``inp`` is an entry of a manifest's ``inputs`` (``column``, ``path``, and
+    ``target`` unless the manifest predates it: then the column's prefix says).
+    """
+    return inp.get("target") or ("guidance" if inp["column"].startswith(KNOWLEDGE_COLUMN) else "truth")
 
 
 def _type_name(t):
@@ -406,6 +436,21 @@ def cross_rules(n_stages):
     return rules
 
 
+def unit_of(path):
+    """The unit of a parameter, read from its path's key name (``release.velocity_m_s.x`` -> m/s)."""
+    key = path.rsplit(".", 2)
+    leaf = path.split(".")[-1]
+    if leaf in ("x", "y", "z", "xy", "xz", "yx", "yz", "zx", "zy") and len(key) > 1:
+        leaf = path.split(".")[-2]
+    for suffix, unit in (("_m_s_rt_h", "m/s/sqrt(h)"), ("_deg_rt_h", "deg/sqrt(h)"), ("_deg_h", "deg/h"),
+                         ("_micro_g", "micro-g"), ("_ppm", "ppm"), ("_mrad", "mrad"),
+                         ("_m3_s2", "m^3/s^2"), ("_m_s2", "m/s^2"), ("_kg_s", "kg/s"), ("_m_s", "m/s"),
+                         ("_kg", "kg"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
+        if leaf.endswith(suffix):
+            return unit
+    return "-"
+
+
 def parameter_domain(path, target="truth"):
     """The :class:`Domain` the scenario loader enforces on a dispersible parameter.
 
@@ -445,12 +490,12 @@ class SampleCheck:
         self.columns = []  # (j, column, domain)
         truth_cols = {}
         for j, inp in enumerate(inputs):
-            target = inp.get("target") or ("guidance" if inp["column"].startswith("knowledge.") else "truth")
+            target = target_of(inp)
             self.columns.append((j, inp["column"], parameter_domain(inp["path"], target)))
             if target != "guidance":
                 truth_cols[inp["path"]] = j
         self.truth_cols = truth_cols
-        self.rules = [r for r in cross_rules(len(scenario.data["vehicle"]["stage"])) if r.reads(truth_cols)]
+        self.rules = [r for r in scenario.rules() if r.reads(truth_cols)]
         self.nominal = scenario.parameters() if self.rules else {}
 
     def check(self, X):
@@ -582,14 +627,39 @@ def _e_guidance(file, table, law, stages):
     return eg
 
 
-#: one segment of a dotted override key: a name, optionally indexed (``stage[1]``); mc.inputs.campaign
-#: checks a campaign's ``[overrides]`` keys with it
+#: one segment of a dotted override key: a name, optionally indexed (``stage[1]``)
 OVERRIDE_SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
 
+def check_overrides(file, ov):
+    """Check the form of an ``[overrides]`` table: quoted dotted scenario keys (``None``: no overrides).
+
+    Returns a copy of the table (``{}`` for ``None``).  Only the keys' form is
+    checked here (every segment a name, optionally indexed ``[N]``, at least two
+    segments): whether a key exists and its value is right is the scenario's
+    validation, with the overrides applied (:func:`campaign_scenario`).  Errors
+    name ``file``, the file that gave the table.
+    """
+    if ov is None:
+        return {}
+    if not isinstance(ov, dict):
+        raise InputError(file, "overrides", "must be a table of quoted dotted scenario keys, "
+                                            "e.g. \"guidance.law\" = \"igm-flight\"")
+    for k, v in ov.items():
+        segs = k.split(".")
+        if len(segs) < 2 or not all(OVERRIDE_SEGMENT.match(x) for x in segs):
+            hint = (f" (write the dotted key in quotes: \"{k}.KEY\" = ...)" if isinstance(v, dict) else "")
+            raise InputError(file, f"overrides.{k}" if "." not in k else f'overrides."{k}"',
+                             "must be a quoted dotted scenario key such as \"guidance.law\" or "
+                             "\"vehicle.stage[2].propellant_kg\"" + hint)
+    return dict(ov)
+
+
 def apply_overrides(data, overrides, file="<campaign>"):
-    """A copy of a parsed scenario (dict) with dotted-key overrides set (a campaign's ``[overrides]``,
-    :mod:`mc.inputs.campaign`'s module docstring): ``"guidance.law"``, ``"vehicle.stage[2].propellant_kg"``."""
+    """A copy of a parsed scenario (dict) with dotted-key overrides set: ``"guidance.law"``,
+    ``"vehicle.stage[2].propellant_kg"`` (a campaign's ``[overrides]``, their form checked by
+    :func:`check_overrides`).  A key that does not fit the scenario's tables raises
+    :class:`InputError` naming ``file`` and ``overrides."KEY"``; the values are not checked here."""
     data = copy.deepcopy(data)
     for key, value in overrides.items():
         where = f'overrides."{key}"'
@@ -637,16 +707,68 @@ def load_scenario(path, overrides=None):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise InputError(path, "", f"not valid TOML ({e})") from None
-    if overrides:
-        data = apply_overrides(data, overrides, str(path))
-    return Scenario(validate(data, str(path)), str(path), text)
+    return Scenario.from_data(data, str(path), text, overrides, str(path))
+
+
+def campaign_scenario(raw, file, text, overrides, overrides_file):
+    """The validated scenario of a campaign: a parsed scenario with the campaign's overrides set.
+
+    Parameters
+    ----------
+    raw : dict
+        The scenario's parsed TOML (a scenario file's, or a campaign's inline ``[scenario]``).
+    file, text : str
+        Where the scenario came from, and its text ("" for an inline one).
+    overrides : dict
+        The campaign's ``[overrides]``, their form checked (:func:`check_overrides`).
+    overrides_file : str
+        The campaign file, which the overrides' errors name.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    InputError
+        The scenario alone is validated first: its own errors name ``file`` and the
+        scenario key.  Then with the overrides set: an error they cause names
+        ``overrides_file`` and the override to blame (``overrides."KEY"``), or
+        ``overrides`` with the scenario key in the message when none of them is
+        that key or holds it (a rule between keys, such as the liftoff mass).
+    """
+    base = validate(raw, file)
+    if not overrides:
+        return Scenario(base, file, text)
+    data = apply_overrides(raw, overrides, overrides_file)
+    try:
+        return Scenario(validate(data, file), file, text)
+    except InputError as e:
+        k = e.key or ""
+        hit = [o for o in overrides if o == k or o.startswith(k + ".") or k.startswith(o + ".")
+               or k.startswith(o + "[")] if k else []
+        if hit:
+            raise InputError(overrides_file, f'overrides."{hit[0]}"', e.message) from None
+        raise InputError(overrides_file, "overrides", f"{k or 'the scenario'}: {e.message}") from None
 
 
 _STAGE_RE = re.compile(r"^vehicle\.stage\[(\d+)\]\.(\w+)$")
 
 
+@dataclass(frozen=True)
+class Parameter:
+    """One dispersible parameter of a validated scenario (:meth:`Scenario.parameter`)."""
+
+    path: str  # its path, e.g. "vehicle.stage[1].isp_s"
+    target: str  # "truth" (the vehicle flown) or "guidance" (the guidance's knowledge of it)
+    nominal: float  # its value in the scenario (NaN: target.speed_m_s left to the circular speed)
+    domain: Domain  # the rule the loader enforces on its key (the object of SECTIONS)
+    unit: str  # read from its key's name (unit_of)
+    column: str  # its dataset column (column_of): the path, or "knowledge." + the path
+
+
 class Scenario:
-    """A validated scenario and the map from its parameters to run records.
+    """A validated scenario, the questions a campaign asks about its parameters, and its run records.
 
     Attributes
     ----------
@@ -658,14 +780,121 @@ class Scenario:
         The file's text (stored in campaign manifests).
     """
 
-    def __init__(self, data, file="<scenario>", text=""):
+    def __init__(self, data, file="<scenario>", text="", *, e_guidance_target=None):
         self.data = data
         self.file = file
         self.text = text
+        self._e_guidance_target = e_guidance_target  # (tf, Gamma) resolved by for_flight, or None
+
+    @classmethod
+    def from_data(cls, data, file="<scenario>", text="", overrides=None, overrides_file="<campaign>"):
+        """Validate a parsed scenario (dict), with ``overrides`` set first, into a :class:`Scenario`.
+
+        An override that does not fit the scenario's tables names ``overrides_file``
+        (:func:`apply_overrides`); every other error names ``file`` and the scenario key.
+        """
+        if overrides:
+            data = apply_overrides(data, overrides, overrides_file)
+        return cls(validate(data, file), file, text)
 
     @property
     def name(self):
         return self.data["name"]
+
+    @property
+    def law(self):
+        """The guidance law flown (``guidance.law``)."""
+        return self.data["guidance"]["law"]
+
+    @property
+    def navigation_model(self):
+        """``"perfect"`` or ``"ins"`` (``navigation.model``)."""
+        return self.data["navigation"]["model"]
+
+    def ins_groups(self):
+        """The error-budget groups of the INS's own draws, ``{group: [1-sigma keys]}`` (empty unless an INS)."""
+        return navigation.ins_groups(self.data["navigation"])
+
+    # ---- the questions a campaign asks about the parameters --------------------------
+    def paths(self, target="truth"):
+        """The dispersible parameter paths of ``target`` (``"truth"`` or ``"guidance"``), in record order."""
+        return list(self.parameters() if target == "truth" else self.knowledge())
+
+    def parameter(self, path, target="truth"):
+        """The :class:`Parameter` at ``path`` for ``target``.
+
+        Raises
+        ------
+        KeyError
+            If the scenario has no such parameter for ``target``
+            (:meth:`parameter_problem` says why, in words).
+        """
+        table = self.parameters() if target == "truth" else self.knowledge()
+        if target not in TARGETS or path not in table:
+            raise KeyError(f"{path!r} is not a {target} parameter of this scenario")
+        return Parameter(path, target, table[path], parameter_domain(path, target), unit_of(path),
+                         column_of(path, target))
+
+    def parameter_problem(self, path, applies_to):
+        """Why ``path`` cannot be dispersed for ``applies_to`` (``"truth"``, ``"guidance"`` or ``"both"``).
+
+        Returns
+        -------
+        str or None
+            The reason in words (the INS's parameters need ``navigation.model =
+            "ins"`` and apply to the truth only; the accelerometer of ``[sensor]`` is
+            not dispersible with an INS; an unknown path lists the known ones), or
+            None if every :meth:`parameter` that ``applies_to`` names exists.
+        """
+        model = self.navigation_model
+        if navigation.is_path(path) and model != "ins":
+            return (f"{path!r} is a parameter of the INS, and this scenario's navigation is "
+                    f"{model!r} (set navigation.model = \"ins\")")
+        if path.startswith("sensor.") and model == "ins":
+            return (f"{path!r}: with navigation.model = \"ins\" the accelerometer is the "
+                    "INS's; disperse its navigation.* parameters instead")
+        if navigation.is_path(path) and applies_to != "truth":
+            return f"{path!r} is an error of the INS (truth): applies_to must be \"truth\""
+        if applies_to in ("truth", "both") and path not in (known := self.parameters()):
+            return f"unknown parameter path {path!r} for this scenario (known: {', '.join(known)})"
+        if applies_to in ("guidance", "both") and path not in (known := self.knowledge()):
+            return f"the guidance has no knowledge of {path!r} (it knows: {', '.join(known)})"
+        return None
+
+    def rules(self):
+        """The rules between this scenario's truth parameters (:func:`cross_rules`, the loader's order)."""
+        return cross_rules(len(self.data["vehicle"]["stage"]))
+
+    def rule_bounds(self, paths):
+        """The bounds the rules between parameters set on one value given to every truth path of ``paths``.
+
+        Returns
+        -------
+        list of (LinearRule, Domain)
+            For each rule (in :meth:`rules` order) that reads ``paths`` and bounds
+            their common value, the :class:`Domain` of that value with the other
+            parameters at their nominal (:meth:`LinearRule.domain_for`).
+        """
+        paths = list(paths)
+        if not paths:
+            return []
+        P = self.parameters()
+        out = []
+        for rule in self.rules():
+            dom = rule.domain_for(P, paths) if rule.reads(paths) else None
+            if dom is not None:
+                out.append((rule, dom))
+        return out
+
+    def sample_check(self, inputs):
+        """The :class:`SampleCheck` of sampled ``inputs`` (a manifest's ``inputs``) against this scenario."""
+        return SampleCheck(self, inputs)
+
+    def for_flight(self):
+        """A copy that builds the same records and needs nothing more to: no text, and E guidance's
+        target resolved here, once (``"from IGM"`` flies its reference now, not in every worker)."""
+        target = self.e_guidance_target() if self.law == "e-guidance" else None
+        return Scenario(self.data, self.file, "", e_guidance_target=target)
 
     # ---- parameters -----------------------------------------------------------
     def parameters(self):
@@ -718,35 +947,17 @@ class Scenario:
                 p[f"vehicle.stage[{n}].{k}"] = val if val is not None else st[k]
         return p
 
-    def check_parameter(self, path, applies_to, file, key):
-        """Raise :class:`InputError` unless ``path`` can be dispersed for ``applies_to``."""
-        model = self.data["navigation"]["model"]
-        if navigation.is_path(path) and model != "ins":
-            raise InputError(file, key, f"{path!r} is a parameter of the INS, and this scenario's navigation is "
-                                        f"{model!r} (set navigation.model = \"ins\")")
-        if path.startswith("sensor.") and model == "ins":
-            raise InputError(file, key, f"{path!r}: with navigation.model = \"ins\" the accelerometer is the "
-                                        "INS's; disperse its navigation.* parameters instead")
-        if navigation.is_path(path) and applies_to != "truth":
-            raise InputError(file, key, f"{path!r} is an error of the INS (truth): applies_to must be \"truth\"")
-        if applies_to in ("truth", "both") and path not in (known := self.parameters()):
-            raise InputError(file, key, f"unknown parameter path {path!r} for this scenario "
-                                        f"(known: {', '.join(known)})")
-        if applies_to in ("guidance", "both") and path not in (known := self.knowledge()):
-            raise InputError(file, key, f"the guidance has no knowledge of {path!r} "
-                                        f"(it knows: {', '.join(known)})")
-
     # ---- E guidance -------------------------------------------------------------------
     def e_guidance_target(self):
         """E guidance's final time from ignition (s) and insertion range angle Gamma (rad).
 
         Either is the scenario's number or, for ``"from IGM"``, taken from this
         scenario's nominal flown with ``igm-thesis`` (its time of flight, and
-        the range angle of its insertion point): :func:`igm_reference`.
+        the range angle of its insertion point): :func:`igm_reference`.  A scenario
+        made by :meth:`for_flight` returns the target it resolved.
         """
-        done = getattr(self, "resolved_e_guidance_target", None)  # set by mc.inputs.campaign.RecordBuilder
-        if done is not None:
-            return done
+        if self._e_guidance_target is not None:
+            return self._e_guidance_target
         eg = self.data["guidance"]["e_guidance"]
         tf = eg["time_of_flight_s"]
         gam = eg["insertion_range_angle_deg"]

@@ -46,6 +46,7 @@ import numpy as np
 from ..analysis.budget import FAMILY, SUBDIR, budget_table, write_table
 from ..errors import InputError
 from ..inputs.campaign import Campaign, budget_groups, load_campaign, parse_campaign
+from ..inputs.scenario import campaign_scenario
 
 #: the table's outputs unless [budget] outputs says otherwise (the nav_err_* follow with an INS)
 DEFAULT_OUTPUTS = ("eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm", "perigee_alt", "apogee_alt", "inc_error",
@@ -85,13 +86,9 @@ class GroupCampaign(Campaign):
 
 def _scenario_with(camp, extra):
     """The campaign's scenario with more overrides (and the overrides it was built with)."""
-    from ..inputs.campaign import _validate_with_overrides
-    from ..inputs.scenario import Scenario
-
     ov = {**camp.overrides, **extra}
     raw = tomllib.loads(camp.text)["scenario"] if camp.scenario_inline else tomllib.loads(camp.scenario_text)
-    data = _validate_with_overrides(camp.file, raw, camp.scenario_file, ov)
-    return Scenario(data, camp.scenario_file, camp.scenario_text), ov
+    return campaign_scenario(raw, camp.scenario_file, camp.scenario_text, ov, camp.file), ov
 
 
 def members(camp):
