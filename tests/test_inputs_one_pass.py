@@ -191,7 +191,9 @@ ERRORS = [
 ]
 
 
-@pytest.mark.parametrize("disp, overrides, head, key, message", ERRORS)
+@pytest.mark.parametrize("disp, overrides, head, key, message", ERRORS,
+                         ids=["ins-path-perfect", "sensor-path-ins", "ins-path-guidance", "all-outside",
+                              "all-outside-rule", "grid-level-knowledge", "grid-linspace", "override-rule"])
 def test_the_campaigns_errors_about_parameters_word_for_word(tmp_path, disp, overrides, head, key, message):
     f = _campaign(tmp_path, disp, overrides, head or 'sampling = "random"')
     with pytest.raises(InputError) as e:
@@ -216,7 +218,7 @@ WARNINGS = [
 ]
 
 
-@pytest.mark.parametrize("disp, text", WARNINGS)
+@pytest.mark.parametrize("disp, text", WARNINGS, ids=["rule-propellant", "both", "rule-throttle"])
 def test_the_campaigns_domain_warnings_word_for_word(tmp_path, disp, text):
     f = _campaign(tmp_path, disp)
     with warnings.catch_warnings(record=True) as w:
