@@ -27,7 +27,7 @@ def cmd_compare(args):
 
     results = compare_methods(sc, methods=methods, e_constrain=args.e_constrain, n_intervals=args.intervals,
                       progress=say)
-    _, text = write(results, args.out)
+    _, text = write(results, args.out, delivered=sc.data["schema_version"] == 2)
     print(text)
     print(f"written: {args.out}/comparison.csv, comparison.parquet, trajectories.parquet, "
           "position.png, velocity.png, steering.png, thrust.png, comparison.txt")

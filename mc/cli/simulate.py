@@ -12,11 +12,13 @@ import math
 from ..errors import InputError
 
 
-def _fmt_outputs(name, row):
+def _fmt_outputs(name, row, elements=False):
     """Readable summary of one run's outputs (a dict of :func:`mc.dataset.outputs_dict`), for any status.
 
     A value that is not finite (``None`` in the dict: no cut-off, a hyperbolic
-    apogee, a run that was not flown) prints as ``-``.
+    apogee, a run that was not flown) prints as ``-``.  ``elements``: the target is an orbit by
+    its elements (a scenario of schema version 2): the orbit's errors against it are shown, and
+    no errors in xyz.
     """
     d = row
     ok_cut = d["status"] in ("ok", "missed_orbit")  # cut off by the guidance: the errors are at insertion
@@ -45,16 +47,24 @@ def _fmt_outputs(name, row):
         "orbit:" if ok_cut else "osculating orbit of the final state:",
         f"  a {_num(_scaled(d.get('sma'), 1e-3), '.3f')} km   e {_num(d.get('ecc'), '.3e')}"
         f"   i {_num(_deg(d.get('inc')), '.4f')} deg"
-        f"   (to the target plane {_num(_deg(d.get('inc_target')), '.5f')} deg)",
+        + (f"   RAAN {_num(_deg(d.get('raan')), '.4f')} deg   argp {_num(_deg(d.get('argp')), '.4f')} deg"
+           if elements else f"   (to the target plane {_num(_deg(d.get('inc_target')), '.5f')} deg)"),
         f"  perigee {_num(_scaled(d.get('perigee_alt'), 1e-3), '.3f')} km"
         f"   apogee {_num(_scaled(d.get('apogee_alt'), 1e-3), '.3f')} km",
+    ]
+    if elements:
+        lines += [f"  against the target: a {_num(_scaled(d.get('sma_error'), 1e-3), '+.4f')} km"
+                  f"   e {_num(d.get('ecc_error'), '+.2e')}   i {_num(_deg(d.get('inc_error')), '+.5f')} deg"
+                  f"   RAAN {_num(_deg(d.get('node_error')), '+.5f')} deg"
+                  f"   argp {_num(_deg(d.get('argp_error')), '+.5f')} deg"]
+    lines += [
         f"max q             {_num(_scaled(d.get('max_q'), 1e-3), '.2f')} kPa",
         f"max acceleration  {_num(d.get('max_accel'), '.2f')} m/s^2"
         f" ({_num(_scaled(d.get('max_accel'), 1 / 9.80665), '.2f')} g)",
         f"guidance          {_num(d.get('n_updates'), 'd')} solutions, at most {_num(d.get('iter_max'), 'd')}"
         f" iterations, last Tgo {_num(d.get('tgo_last'), '.2f')} s",
     ]
-    lines += _thrust_lines(d)
+    lines += _thrust_lines(d, elements)
     return "\n".join(lines)
 
 
@@ -71,18 +81,20 @@ def _deg(v):
     return None if v is None else math.degrees(v)
 
 
-def _thrust_lines(d):
-    """Target errors in xyz (thesis Table 4.4), eq 3.17's cost and the commanded thrust range."""
+def _thrust_lines(d, elements=False):
+    """Target errors in xyz (thesis Table 4.4; not for a target by its elements), eq 3.17's cost and
+    the commanded thrust range."""
     if d.get("thrust_cmd_max") is None and d.get("eps_rx") is None:
         return []
     out = "left the engine's range for " + _num(d.get("time_out_of_range"), ".2f") + " s" \
         if d.get("throttle_out_of_range") else "within the engine's range"
-    return [
+    xyz = [] if elements else [
         "target errors (xyz, against the guidance's insertion point):",
         "  eps_rx " + _num(d.get("eps_rx"), "+.4f") + " m   eps_ry " + _num(d.get("eps_ry"), "+.4f")
         + " m   eps_rz " + _num(d.get("eps_rz"), "+.4f") + " m",
         "  eps_vx " + _num(d.get("eps_vx"), "+.5f") + " m/s eps_vy " + _num(d.get("eps_vy"), "+.5f")
-        + " m/s eps_vz " + _num(d.get("eps_vz"), "+.5f") + " m/s",
+        + " m/s eps_vz " + _num(d.get("eps_vz"), "+.5f") + " m/s"]
+    return xyz + [
         "int |a_T| dt      " + _num(d.get("thrust_dv"), ".1f") + " m/s (eq 3.17)",
         "commanded thrust  " + _num(None if d.get("thrust_cmd_min") is None else d["thrust_cmd_min"] / 1e3, ".2f")
         + " .. " + _num(None if d.get("thrust_cmd_max") is None else d["thrust_cmd_max"] / 1e3, ".2f")
@@ -105,7 +117,7 @@ def cmd_simulate(args):
     if args.json:
         print(json.dumps(outputs_dict(row)))
     else:
-        print(_fmt_outputs(sc.name, outputs_dict(row)))
+        print(_fmt_outputs(sc.name, outputs_dict(row), elements=sc.data["schema_version"] == 2))
     return 0
 
 

@@ -445,7 +445,8 @@ def unit_of(path):
     for suffix, unit in (("_m_s_rt_h", "m/s/sqrt(h)"), ("_deg_rt_h", "deg/sqrt(h)"), ("_deg_h", "deg/h"),
                          ("_micro_g", "micro-g"), ("_ppm", "ppm"), ("_mrad", "mrad"),
                          ("_m3_s2", "m^3/s^2"), ("_m_s2", "m/s^2"), ("_kg_s", "kg/s"), ("_m_s", "m/s"),
-                         ("_kg", "kg"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
+                         ("_kg", "kg"), ("_deg", "deg"), ("_m2", "m^2"), ("_pa", "Pa"), ("_n", "N"), ("_m", "m"),
+                         ("_s", "s")):
         if leaf.endswith(suffix):
             return unit
     return "-"
@@ -491,7 +492,7 @@ class SampleCheck:
         truth_cols = {}
         for j, inp in enumerate(inputs):
             target = target_of(inp)
-            self.columns.append((j, inp["column"], parameter_domain(inp["path"], target)))
+            self.columns.append((j, inp["column"], scenario.parameter(inp["path"], target).domain))
             if target != "guidance":
                 truth_cols[inp["path"]] = j
         self.truth_cols = truth_cols
@@ -517,8 +518,36 @@ class SampleCheck:
         return {i: "invalid input, not flown: " + "; ".join(w) for i, w in sorted(why.items())}
 
 
+#: the scenarios of other schema versions: version -> (validate, scenario class) (register_schema)
+_SCHEMAS: dict = {}
+
+
+def register_schema(version, validate_fn, scenario_cls):
+    """Make ``schema_version = version`` scenarios validate with ``validate_fn`` into ``scenario_cls``
+    (the vehicle description of :mod:`mc.inputs.launcher`, version 2; version 1 is this module's)."""
+    _SCHEMAS[version] = (validate_fn, scenario_cls)
+
+
+def _schema(data):
+    """The (validate, scenario class) of a parsed scenario's schema version (this module's for 1)."""
+    sv = data.get("schema_version") if isinstance(data, dict) else None
+    if isinstance(sv, int) and not isinstance(sv, bool) and sv in _SCHEMAS:
+        return _SCHEMAS[sv]
+    return _validate_v1, Scenario
+
+
 def validate(data, file="<scenario>"):
-    """Validate a parsed scenario (dict) and return it with defaults filled in."""
+    """Validate a parsed scenario (dict) of any schema version; return it with defaults filled in."""
+    return _schema(data)[0](data, file)
+
+
+def scenario_of(data, file="<scenario>", text=""):
+    """The validated scenario object of a validated scenario (dict): its schema version's class."""
+    return _schema(data)[1](data, file, text)
+
+
+def _validate_v1(data, file="<scenario>"):
+    """Validate a parsed scenario of schema version 1 (dict) and return it with defaults filled in."""
     if not isinstance(data, dict):
         raise InputError(file, "", "a scenario must be a TOML table")
     for key in data:
@@ -529,7 +558,8 @@ def validate(data, file="<scenario>"):
             raise InputError(file, key, "missing required section" if key != "schema_version" else "missing required key")
     sv = data["schema_version"]
     if not isinstance(sv, int) or isinstance(sv, bool) or sv != SCHEMA_VERSION:
-        raise InputError(file, "schema_version", f"must be {SCHEMA_VERSION}, got {sv!r}")
+        versions = " or ".join(str(v) for v in sorted({SCHEMA_VERSION, *_SCHEMAS}))
+        raise InputError(file, "schema_version", f"must be {versions}, got {sv!r}")
     out = {"schema_version": sv, "name": data.get("name", Path(str(file)).stem),
            "description": data.get("description", "")}
     for k in ("name", "description"):
@@ -739,10 +769,10 @@ def campaign_scenario(raw, file, text, overrides, overrides_file):
     """
     base = validate(raw, file)
     if not overrides:
-        return Scenario(base, file, text)
+        return scenario_of(base, file, text)
     data = apply_overrides(raw, overrides, overrides_file)
     try:
-        return Scenario(validate(data, file), file, text)
+        return scenario_of(validate(data, file), file, text)
     except InputError as e:
         k = e.key or ""
         hit = [o for o in overrides if o == k or o.startswith(k + ".") or k.startswith(o + ".")
@@ -795,7 +825,8 @@ class Scenario:
         """
         if overrides:
             data = apply_overrides(data, overrides, overrides_file)
-        return cls(validate(data, file), file, text)
+        valid = validate(data, file)
+        return scenario_of(valid, file, text)
 
     @property
     def name(self):

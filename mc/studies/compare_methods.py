@@ -206,9 +206,96 @@ def run_optimal(scenario, insertion, n_intervals=105, igm_warm=None, warm_name=N
     return MethodResult(name, row, res.trajectory(), rec)
 
 
+def run_law(scenario):
+    """Fly a scenario of schema version 2 with its own law (PEG after the open-loop phase)."""
+    t0 = time.perf_counter()
+    d, traj, rec, out = _fly(scenario)
+    wall = time.perf_counter() - t0
+    g = scenario.data["guidance"]
+    hand = next((ev for ev in scenario.data["sequence"] if ev["kind"] == "guidance"), None)
+    where = ("" if hand is None else f"; closed loop from the 'guidance' event ({_at_text(hand)})")
+    if "launch" in scenario.data:
+        la = scenario.data["launch"]
+        where = (f"; open loop before: {la['vertical_rise_s']:g} s vertical rise, {la['pitch_over_deg']:g} deg "
+                 f"pitch-over in {la['pitch_over_time_s']:g} s, then a gravity turn" + where)
+    name = g["law"].upper() if g["law"] == "peg" else g["law"]
+    note = f"{g['law']}" + (f", downrange {g['peg']['downrange']}" if g["law"] == "peg" else "") + where
+    row = _from_outputs(name, d, wall, note)
+    return MethodResult(name, row, traj, rec, out, scenario)
+
+
+def _at_text(ev):
+    """An event's trigger in words."""
+    from core.params import TR_AFTER, TR_ALTITUDE, TR_BURNOUT, TR_Q, TR_TIME
+
+    return {TR_TIME: f"at {ev['value']:g} s", TR_AFTER: f"{ev['value']:g} s after {ev['ref']!r}",
+            TR_BURNOUT: f"{ev['value']:g} s after {ev['ref']!r} burns out",
+            TR_ALTITUDE: f"at {ev['value']:g} m", TR_Q: f"when q falls below {ev['value']:g} Pa"}[ev["trig"]]
+
+
+def run_ascent_optimum(scenario, n_intervals=60):
+    """The minimum-propellant ascent of a scenario of schema version 2 (:func:`core.reference.ascent.solve_ascent`
+    on :func:`core.reference.ascent.ascent_problem` of its nominal record)."""
+    from core.models.frames import axes_eci
+    from core.reference.ascent import ascent_problem, solve_ascent
+
+    t0 = time.perf_counter()
+    rec = scenario.records(1)
+    res = solve_ascent(**ascent_problem(rec), n_intervals=n_intervals)
+    wall = time.perf_counter() - t0
+    r0 = rec[0]
+    row = {"method": "optimal"}
+    for c, _ in COLUMNS:
+        row[c] = None
+    row["status"] = ("ok" if res.converged else f"not converged: {res.status}")
+    row["time_of_flight"] = res.time_of_flight
+    row["final_mass"] = res.final_mass
+    row["propellant_used"] = float(r0["m0"]) - res.final_mass - float(np.sum(
+        [p.mass_drop_kg for p in ascent_problem(rec)["phases"]]))
+    burns = [ph.thrust_n for ph in ascent_problem(rec)["phases"] if ph.thrust_n > 0.0]
+    row["thrust_min"], row["thrust_max"] = min(burns), max(burns)
+    row["throttle_min"] = row["throttle_max"] = 1.0
+    row["out_of_engine_range"] = False
+    row["converged"] = bool(res.converged)
+    row["iterations"] = res.iterations
+    row["wall_time"] = wall
+    e = res.element_errors
+    row["note"] = (f"CasADi/Ipopt, {res.n_intervals} intervals, RK4 steps <= {res.step:g} s; "
+                   f"{res.residual_propellant:.1f} kg left in the last stage; element errors a "
+                   f"{e.get('a', float('nan')):.3g} m, e {e.get('e', float('nan')):.2g}")
+    # the history on the scenario's xyz axes, for the figures
+    ax = axes_eci(float(r0["lat"]), float(r0["lon"]), float(r0["azimuth"]))
+    pos = res.position @ ax.T
+    vel = res.velocity @ ax.T
+    from core.params import TRAJ_COLUMNS
+
+    cols = [c for c, _ in TRAJ_COLUMNS]
+    traj = np.full((len(res.t), len(cols)), np.nan)
+    traj[:, cols.index("t")] = res.t
+    for j, c in enumerate(("x", "y", "z")):
+        traj[:, cols.index(c)] = pos[:, j]
+        traj[:, cols.index("v" + c)] = vel[:, j]
+    traj[:, cols.index("mass")] = res.mass
+    traj[:, cols.index("altitude")] = np.linalg.norm(pos, axis=1) - float(r0["re"])
+    return MethodResult("optimal", row, traj, r0)
+
+
 def compare_methods(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, progress=None):
-    """Run the comparison on a validated scenario; return the list of :class:`MethodResult`."""
+    """Run the comparison on a validated scenario; return the list of :class:`MethodResult`.
+
+    A scenario of schema version 2 (a launcher of engine sets and events) is compared with the
+    multi-phase optimum: its own law's flight (``peg``) and :func:`run_ascent_optimum`.
+    """
     say = progress or (lambda msg: None)
+    if scenario.data.get("schema_version") == 2:
+        results = []
+        if "peg" in methods or "igm" in methods:
+            say(f"{scenario.law} ...")
+            results.append(run_law(scenario))
+        if "optimal" in methods:
+            say("the minimum-propellant ascent (CasADi/Ipopt) ...")
+            results.append(run_ascent_optimum(scenario, n_intervals=min(n_intervals, 60)))
+        return results
     igms = []
     for name, steering in IGM_ROWS:
         say(f"{name} ...")
@@ -266,9 +353,19 @@ def trajectories(results):
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["method"] + TRAJ_OUT)
 
 
-def format_table(df):
-    """Readable text of the table (the Table 4.5 figures and the errors)."""
+def format_table(df, delivered=False):
+    """Readable text of the table (the Table 4.5 figures and the errors; ``delivered``: with the
+    final mass delivered to orbit, the figure of a launcher's comparison)."""
     lines = []
+    if delivered:
+        lines.append(f"{'method':34} {'status':>8} {'tof s':>9} {'delivered kg':>12} {'prop kg':>10} {'wall s':>7}")
+        for _, r in df.iterrows():
+            def g(v, fmt):
+                return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+            lines.append(f"{r['method']:34} {str(r['status'])[:8]:>8} {g(r['time_of_flight'], '9.3f')} "
+                         f"{g(r['final_mass'], '12.2f')} {g(r['propellant_used'], '10.2f')} {g(r['wall_time'], '7.2f')}")
+        lines += [f"  {r['method']}: {r['note']}" for _, r in df.iterrows() if r["note"]]
+        return "\n".join(lines)
     hdr = (f"{'method':34} {'status':>8} {'tof s':>9} {'prop kg':>9} {'impulse MNs':>11} "
            f"{'eps_rl m':>9} {'eps_vk m/s':>10} {'eps_vl m/s':>10} {'eps_vm m/s':>10} "
            f"{'thrust kN':>15} {'wall s':>7}")
@@ -326,8 +423,9 @@ def plots(tdf, outdir):
     return files
 
 
-def write(results, out):
-    """Write the comparison into directory ``out`` atomically (temporary directory, then rename)."""
+def write(results, out, delivered=False):
+    """Write the comparison into directory ``out`` atomically (temporary directory, then rename);
+    ``delivered``: the table of a launcher's comparison (:func:`format_table`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -343,7 +441,7 @@ def write(results, out):
         plot_df = tdf.copy()
         plot_df["thrust"] = plot_df["thrust"] / 1e3
         plots(plot_df, tmp)
-        text = format_table(df)
+        text = format_table(df, delivered)
         (tmp / "comparison.txt").write_text(text + "\n")
         if out.exists():
             out.rmdir()  # checked empty before the work started
