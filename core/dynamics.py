@@ -615,12 +615,19 @@ def open_loop_direction(rec, t, x, y, z, vx, vy, vz):
     direction tilts from the vertical towards the downrange horizontal (the ``x`` axis's azimuth,
     projected on the local horizontal) at a constant rate to ``ol_kick`` in ``ol_kick_time`` s;
     then it holds that tilt until the air-relative velocity is tilted as much, and follows the
-    air-relative velocity from there (a gravity turn: zero angle of attack).
+    air-relative velocity from there (a gravity turn: zero angle of attack).  With ``ol_rise < 0``
+    (a carrier's release) it follows the air-relative velocity from the start.
     """
     r = math.sqrt(x * x + y * y + z * z)
     ux = x / r
     uy = y / r
     uz = z / r
+    if rec.ol_rise < 0.0:  # a carrier's release: along the air-relative velocity from the start
+        ax, ay, az = _air_velocity(rec, x, y, z, vx, vy, vz)
+        va = math.sqrt(ax * ax + ay * ay + az * az)
+        if va > 0.0:
+            return ax / va, ay / va, az / va
+        return ux, uy, uz
     tk = t - rec.ol_rise
     if tk <= 0.0 or rec.ol_kick == 0.0:
         return ux, uy, uz

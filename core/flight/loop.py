@@ -40,7 +40,7 @@ from ..guidance.igm import guidance_mass
 from ..models.propulsion import NPH, PH_F, PH_MASK, PH_MDOT, PH_MODEL, PH_STAGE, PH_T0, PH_T1, PH_VEX
 from ..nav.accelerometer import sensed_mean_accel, tau_from_dv
 from ..nav.ins import I_DR0, I_DV0, I_ON, NI, fill_to, ins_setup
-from ..params import (CUT_MINIMUM, CUT_PREDICTED, EV_DROP, EV_GUIDE, LAW_OPEN_LOOP, MAX_EVENTS, MAX_GROUPS,
+from ..params import (CUT_MINIMUM, CUT_NONE, CUT_PREDICTED, EV_DROP, EV_GUIDE, LAW_OPEN_LOOP, MAX_EVENTS, MAX_GROUPS,
                       STATUS_DEPLETED,
                       STATUS_GROUND, STATUS_NONFINITE, STATUS_OK, STATUS_TIMEOUT, TR_ALTITUDE, TR_Q)
 from .cutoff import _ev2o, brent_cutoff, guidance_phase, predict_cutoff
@@ -492,8 +492,11 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
             maxa = _cut_at_time(rec, lid, cmd, ph, nph, t, s, law, traj, do_rec, L, maxa)
             L.tof = t
             break
-        if kph >= nph:
-            L.status = STATUS_DEPLETED
+        if kph >= nph:  # the last phase is over: the propellant is gone
+            if cmode == CUT_NONE:  # the open-loop law burns to the end: that is its cut-off
+                L.tof = t
+            else:
+                L.status = STATUS_DEPLETED
             break
         mdot = ph[kph, PH_MDOT]
         thrusting = mdot > 0.0 and not L.dry

@@ -695,6 +695,7 @@ class LauncherScenario:
                 vel = vel + np.cross(np.broadcast_to(w, R["r0"].shape), R["r0"])
             R["v0"] = vel
             R["drop"] = P["release.drop_s"]
+            R["ol_rise"] = -1.0  # the open-loop steering of a release: along the air-relative velocity
         # the target: its plane and periapsis resolved on the xyz axes
         t = d["target"]
         h, p, free = self.target_vectors()
