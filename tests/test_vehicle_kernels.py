@@ -135,7 +135,9 @@ def test_a_vacuum_burn_meets_the_rocket_equation():
     r["m0"] = 23464.0
     r["tmax"] = 2000.0
     out = simulate_batch(r)[0]
-    assert STATUS[int(out["status"])] == "propellant_depleted" and out["t_event"] == pytest.approx(700.0)
+    # the open-loop law's cut-off is its last burnout: the state there is judged as an orbit (none here)
+    assert STATUS[int(out["status"])] == "missed_orbit" and out["t_event"] == pytest.approx(700.0)
+    assert out["time_of_flight"] == out["t_event"]
     vex = 110094.0 / (16820.0 / 700.0)
     assert vex == pytest.approx(4581.80, abs=0.01)
     assert out["final_mass"] == pytest.approx(23464.0 - 16820.0, rel=1e-12)
