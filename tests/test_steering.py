@@ -367,6 +367,9 @@ def test_every_shipped_file_states_its_steering():
         ov = data.get("overrides", {})
         scn = data["scenario"]
         inline = isinstance(scn, dict)
+        named = scn if inline else tomllib.loads((f.parent / scn).read_text())
+        if named.get("guidance", {}).get("law") == "peg" and "guidance.law" not in ov:
+            continue  # PEG has no IGM steering form (docs/peg.md)
         states = ("guidance.steering" in ov
                   or (inline and "steering" in scn.get("guidance", {}))
                   or (not inline and "steering" in tomllib.loads((f.parent / scn).read_text()).get("guidance", {})))
