@@ -49,7 +49,7 @@ def main(argv=None):
         sys.exit(f"bench_nav_ab.py: {a.other}: no core/sim.py there (give a checkout of this project)")
     tmp = Path(tempfile.gettempdir()) / "bench_nav_ab" / hashlib.sha1(str(src).encode()).hexdigest()[:12]
     dst = tmp / "core_other"
-    srcs = sorted(q.name for q in src.glob("*.py"))
+    srcs = sorted(str(q.relative_to(src)) for q in src.rglob("*.py") if "__pycache__" not in q.parts)
     if not dst.is_dir() or filecmp.cmpfiles(src, dst, srcs, shallow=False)[0] != srcs:
         shutil.rmtree(dst, ignore_errors=True)
         shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__"))
@@ -59,17 +59,25 @@ def main(argv=None):
     other = importlib.import_module("core_other.sim")
     laws = a.laws.split(",")
     recs = {(law, nav): bench_nav.records(law, nav, a.runs) for law in laws for nav in (None, "tactical")}
+    params = importlib.import_module("core_other.params")
+    orecs = {}
+    for k, r in recs.items():  # the other checkout's record layout: the fields it has (a layout may grow)
+        o = np.zeros(len(r), dtype=params.RUN_DTYPE)
+        for f in o.dtype.names:
+            o[f] = r[f]
+        orecs[k] = o
     for (law, nav), r in recs.items():  # compile or load, and compare the bits
-        oa, ob = this.simulate_batch(r), other.simulate_batch(r)
-        same = all(np.array_equal(oa[f], ob[f], equal_nan=True) for f in oa.dtype.names)
+        oa, ob = this.simulate_batch(r), other.simulate_batch(orecs[(law, nav)])
+        same = all(np.array_equal(oa[f], ob[f], equal_nan=True) for f in ob.dtype.names)
         print(f"{law:11s} {'perfect' if nav is None else 'INS':8s} outputs {'bit-identical' if same else 'differ'}")
     T = {(m, k): [] for m in ("this", "other") for k in recs}
     mods = (("this", this), ("other", other))
     for rnd in range(a.rounds):
         for k, r in recs.items():
             for m, mod in (mods if rnd % 2 == 0 else mods[::-1]):
+                rr = r if m == "this" else orecs[k]
                 t0 = time.process_time()
-                mod.simulate_batch(r)
+                mod.simulate_batch(rr)
                 T[(m, k)].append((time.process_time() - t0) / a.runs * 1e3)
     print(f"\nCPU ms per run, best (median) of {a.rounds} rounds; this = {ROOT}, other = {Path(a.other).resolve()}")
     for law in laws:

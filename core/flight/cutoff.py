@@ -182,7 +182,7 @@ def predict_cutoff(rec, s, o, tau, vex):
     return dtc
 
 
-@jit
+@jit_noalloc
 def guidance_phase(gph, gnph, t):
     """Index of the guidance's phase (of ``gph``) that holds ``t`` (the last one after its end)."""
     for k in range(gnph):

@@ -285,7 +285,7 @@ def _at_minimum(rec, lid, traj, do_rec, tcut, s, s_new, law, F, stage, L, maxa):
     return max(maxa, aa)
 
 
-@jit_noalloc
+@jit_noalloc(inline="always")
 def _minor_loop(rec, tn, h, s, s_new, o, gph, gnph, nsteps, tgo_now):
     """Flight IGM's minor loop (``cut_mode = "predicted"``): the cut-off's time from the sensed
     acceleration of the step just taken when it falls within the next step, else inf."""
