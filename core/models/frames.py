@@ -229,3 +229,60 @@ def elements_to_vectors(a, e, inc, raan, argp, nu, mu):
                   [sO * cw + cO * sw * ci, -sO * sw + cO * cw * ci, -cO * si],
                   [sw * si, cw * si, ci]])
     return R @ r_pf, R @ v_pf, R[:, 2].copy(), R[:, 0].copy()
+
+
+#: the Sun's mean motion along the ecliptic, rad/s: 360 deg per tropical year of 365.2421897 days
+#: (the node of a sun-synchronous orbit turns with it; Vallado, *Fundamentals of Astrodynamics*, sec. 11.4)
+SUN_MEAN_MOTION = 2.0 * math.pi / (365.2421897 * 86400.0)
+
+
+def sun_synchronous_inclination(a, e, mu, r_eq, j2):
+    """The inclination (rad) at which an orbit's node turns with the mean Sun, or NaN where none does.
+
+    The secular nodal rate of the J2 term (Vallado, eq. 9-41)::
+
+        dRAAN/dt = -3/2 n J2 (r_eq / p)^2 cos i,   n = sqrt(mu / a^3),  p = a (1 - e^2)
+
+    set equal to :data:`SUN_MEAN_MOTION` and solved for ``cos i`` (negative: the orbit is
+    retrograde).  NaN when ``|cos i| > 1`` (an orbit too high for J2 to turn its node that fast:
+    above about 5,970 km altitude for a circular orbit of the Earth).
+
+    Parameters
+    ----------
+    a : float
+        Semi-major axis, m.
+    e : float
+        Eccentricity.
+    mu : float
+        Gravitational parameter, m^3/s^2.
+    r_eq : float
+        The equatorial radius J2 is referred to, m.
+    j2 : float
+        The second zonal harmonic (dimensionless).
+    """
+    n = math.sqrt(mu / a ** 3)
+    p = a * (1.0 - e * e)
+    c = -SUN_MEAN_MOTION / (1.5 * n * j2 * (r_eq / p) ** 2)
+    return math.acos(c) if abs(c) <= 1.0 else math.nan
+
+
+def launch_heading(azimuth, v_orbit, v_site):
+    """The heading (rad from north) to fly relative to the rotating Earth so that the inertial
+    velocity, once the vehicle has gained ``v_orbit``, points along the inertial ``azimuth``.
+
+    The inertial velocity is the Earth-relative one plus the site's eastward speed ``v_site =
+    omega (r) cos(lat)``; resolved north and east (Vallado, sec. 6.8, the launch-azimuth
+    correction)::
+
+        tan(heading) = (v_orbit sin(azimuth) - v_site) / (v_orbit cos(azimuth))
+
+    Parameters
+    ----------
+    azimuth : float
+        The inertial azimuth of the target plane at the site, rad from north.
+    v_orbit : float
+        The inertial speed at insertion, m/s.
+    v_site : float
+        The site's eastward speed from the Earth's rotation, m/s.
+    """
+    return math.atan2(v_orbit * math.sin(azimuth) - v_site, v_orbit * math.cos(azimuth))

@@ -49,6 +49,7 @@ from .scenario import (ANY, AT_LEAST_ONE, EARTH_OMEGA, LATITUDE, NONNEG, POSITIV
 
 SCHEMA = 2
 WGS84_F = 1.0 / 298.257223563  # the ellipsoid's flattening, for a geodetic latitude
+J2_EARTH = 1.08262668e-3  # the second zonal harmonic of WGS 84 (EGM96), referred to environment.earth_radius_m
 FPA_RELEASE = Domain(-90.0, 90.0)
 INCLINATION = Domain(0.0, 180.0)
 ECC = Domain(0.0, 1.0, hi_open=True)
@@ -66,6 +67,7 @@ SECTIONS = {
         "sea_level_density_kg_m3": (_NUM, False, None, POSITIVE),
         "scale_height_m": (_NUM, False, None, POSITIVE),
         "density_scale": (_NUM, False, 1.0, NONNEG),
+        "j2": (_NUM, False, J2_EARTH, NONNEG),
     },
     "vehicle": {
         "payload_mass_kg": (_NUM, True, None, NONNEG),
@@ -125,6 +127,7 @@ SECTIONS = {
         "semi_major_axis_m": (_NUM, False, None, POSITIVE),
         "eccentricity": (_NUM, False, None, ECC),
         "inclination_deg": (_NUM, False, None, INCLINATION),
+        "sun_synchronous": (bool, False, False, lambda v: None),
         "raan_deg": (_NUM, False, None, ANY),
         "argument_of_perigee_deg": (_NUM, False, None, ANY),
         "min_perigee_altitude_m": (_NUM, False, 100000.0, ANY),
@@ -350,15 +353,33 @@ def _event_times(file, events, by_name, sets_data):
     return t_ev, t_ign, t_bo
 
 
-def _site(file, sec, site, target):
-    """Geocentric latitude, longitude (rad) and the launch azimuth (rad) of the site, the azimuth from
-    the target's inclination when not given (north or south); refuses an inclination the site
-    cannot reach."""
+def _site(file, sec, site, target, env, law):
+    """Geocentric latitude, longitude (rad) of the site, the heading flown from it and the inertial
+    azimuth of the target plane there (rad from north).
+
+    Without ``azimuth_deg`` the plane's azimuth follows from the target's inclination (north or
+    south: ``sin az = cos i / cos lat``), the inclination from the latitude when not given, or from
+    J2 when ``sun_synchronous``; the heading is that azimuth corrected for the Earth's rotation
+    (:func:`core.models.frames.launch_heading`, at the target's perigee speed) for the laws that
+    steer out of the launch plane (not the IGM laws, which fly in it).  Refuses an inclination the
+    site cannot reach, and a sun-synchronous target above J2's reach.
+    """
+    from core.models.frames import launch_heading, sun_synchronous_inclination
+
     lat = math.radians(site["latitude_deg"])
     if site.get("latitude_kind") == "geodetic":
         lat = math.atan((1.0 - WGS84_F) ** 2 * math.tan(lat))
     lon = math.radians(site["longitude_deg"])
     inc = target["inclination_deg"]
+    if target["sun_synchronous"]:
+        if inc is not None:
+            raise InputError(file, "target.sun_synchronous", "give inclination_deg or sun_synchronous = true, not both")
+        i_ss = sun_synchronous_inclination(target["a"], target["e"], env["mu_m3_s2"], env["earth_radius_m"], env["j2"])
+        if math.isnan(i_ss):
+            raise InputError(file, "target.sun_synchronous",
+                             f"no inclination makes this orbit sun-synchronous (a = {target['a']:.6g} m, e = "
+                             f"{target['e']:.4g}, J2 = {env['j2']:.6g}): J2 turns its node too slowly")
+        inc = target["inclination_deg"] = math.degrees(i_ss)
     if inc is None:
         inc = abs(math.degrees(lat))
         target["inclination_deg"] = inc
@@ -366,15 +387,21 @@ def _site(file, sec, site, target):
     cl = math.cos(lat)
     if abs(ci) > cl * (1.0 + 1e-12) and site["azimuth_deg"] is None:
         raise InputError(file, "target.inclination_deg",
-                         f"{inc:g} deg cannot be reached from latitude {math.degrees(lat):.4g} deg "
+                         f"{inc:.6g} deg cannot be reached from latitude {math.degrees(lat):.4g} deg "
                          f"(a direct launch reaches {abs(math.degrees(lat)):.4g} to {180 - abs(math.degrees(lat)):.4g} deg)")
     if site["azimuth_deg"] is not None:
         az = math.radians(site["azimuth_deg"])
-    else:
-        az = math.asin(max(-1.0, min(1.0, ci / cl)))
-        if site["direction"] == "south":
-            az = math.pi - az
-    return lat, lon, az
+        return lat, lon, az, az
+    az = math.asin(max(-1.0, min(1.0, ci / cl)))
+    if site["direction"] == "south":
+        az = math.pi - az
+    heading = az
+    if env["earth_rotation"] and not law.startswith("igm"):
+        a, e, mu = target["a"], target["e"], env["mu_m3_s2"]
+        v_ins = math.sqrt(mu * (2.0 / (a * (1.0 - e)) - 1.0 / a))
+        v_site = env["earth_rotation_rad_s"] * (env["earth_radius_m"] + site["altitude_m"]) * cl
+        heading = launch_heading(az, v_ins, v_site)
+    return lat, lon, heading, az
 
 
 def _target(file, t, env):
@@ -463,8 +490,8 @@ def validate(data, file="<scenario>"):
     tgt = out["target"]
     a, e = _target(file, tgt, env)
     tgt["a"], tgt["e"] = a, e
-    out["site"] = _site(file, where, out[where], tgt)
     g = out["guidance"]
+    out["site"] = _site(file, where, out[where], tgt, env, g["law"])
     g["peg"] = _check_section(file, "guidance.peg", g["peg"] or {}, SECTIONS["peg"])
     if g["law"].startswith("igm") and (e != 0.0 or tgt["raan_deg"] is not None):
         raise InputError(file, "guidance.law", f"{g['law']} flies a circular target in the launch plane (no raan_deg, "
@@ -576,20 +603,22 @@ class LauncherScenario:
         """The simulation frame: y up through the site at lift-off, x at the launch azimuth."""
         from core.models.frames import axes_eci
 
-        lat, lon, az = self.data["site"]
+        lat, lon, az, _ = self.data["site"]
         return _Frame(lat, lon, az, axes_eci(lat, lon, az))
 
     def target_vectors(self):
         """The target's unit plane normal and periapsis direction in ECI, and whether its periapsis is
-        free: the plane through the site at lift-off (launch azimuth) unless a RAAN is given."""
-        from core.models.frames import elements_to_vectors
+        free: the plane through the site at lift-off (at the plane's inertial azimuth, not the heading
+        corrected for the Earth's rotation) unless a RAAN is given."""
+        from core.models.frames import axes_eci, elements_to_vectors
 
         d = self.data
         t = d["target"]
-        fr = self.frame()
+        lat, lon, _, az_plane = d["site"]
+        ax = axes_eci(lat, lon, az_plane)
         inc = math.radians(t["inclination_deg"])
         if t["raan_deg"] is None:
-            h = np.cross(fr.axes[1], fr.axes[0])  # r_site x downrange: the plane through the site
+            h = np.cross(ax[1], ax[0])  # r_site x downrange: the plane through the site
             h = -h if np.dot(h, [0.0, 0.0, 1.0]) * math.cos(inc) < 0.0 else h
             raan = math.atan2(h[0], -h[1])
         else:
