@@ -607,6 +607,19 @@ def engine_thrust(rec, mask, t, t_ign, h):
     return F, md
 
 
+@jit_noalloc(inline="always")
+def _pitch_at(rec, t):
+    """The pitch table's value at ``t`` (rad): linear between points, held outside them."""
+    n = rec.ol_ntab
+    if t <= rec.ol_tab_t[0]:
+        return rec.ol_tab_pitch[0]
+    for k in range(1, n):
+        if t < rec.ol_tab_t[k]:
+            w = (t - rec.ol_tab_t[k - 1]) / (rec.ol_tab_t[k] - rec.ol_tab_t[k - 1])
+            return rec.ol_tab_pitch[k - 1] + w * (rec.ol_tab_pitch[k] - rec.ol_tab_pitch[k - 1])
+    return rec.ol_tab_pitch[n - 1]
+
+
 @jit_noalloc
 def open_loop_direction(rec, t, x, y, z, vx, vy, vz):
     """Unit thrust direction (xyz) of the open-loop steering before closed-loop guidance starts.
@@ -616,12 +629,24 @@ def open_loop_direction(rec, t, x, y, z, vx, vy, vz):
     projected on the local horizontal) at a constant rate to ``ol_kick`` in ``ol_kick_time`` s;
     then it holds that tilt until the air-relative velocity is tilted as much, and follows the
     air-relative velocity from there (a gravity turn: zero angle of attack).  With ``ol_rise < 0``
-    (a carrier's release) it follows the air-relative velocity from the start.
+    (a carrier's release) it follows the air-relative velocity from the start.  With a pitch table
+    (``ol_ntab > 0``, a pad's or a release's) the direction is pitched ``theta(t)`` above the
+    downrange horizontal instead, linear between the table's points, its first value before them
+    and its last after them (POST's pitch program).
     """
     r = math.sqrt(x * x + y * y + z * z)
     ux = x / r
     uy = y / r
     uz = z / r
+    if rec.ol_ntab > 0:
+        dx = 1.0 - ux * ux
+        dy = -ux * uy
+        dz = -ux * uz
+        dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+        th = _pitch_at(rec, t)
+        c = math.cos(th) / dn
+        sn = math.sin(th)
+        return c * dx + sn * ux, c * dy + sn * uy, c * dz + sn * uz
     if rec.ol_rise < 0.0:  # a carrier's release: along the air-relative velocity from the start
         ax, ay, az = _air_velocity(rec, x, y, z, vx, vy, vz)
         va = math.sqrt(ax * ax + ay * ay + az * az)

@@ -187,6 +187,9 @@ RUN_DTYPE = np.dtype(
         ("ol_rise", "f8"),  # vertical rise, s from lift-off
         ("ol_kick", "f8"),  # pitch-over angle from the vertical, towards the x axis's azimuth, rad
         ("ol_kick_time", "f8"),  # time to pitch over, s; then a gravity turn (thrust along the air-relative velocity)
+        ("ol_ntab", "i8"),  # points of a pitch table (0: none); it replaces the rise, pitch-over and gravity turn
+        ("ol_tab_t", "f8", (MAX_TAB,)),  # its times from lift-off (the first ignition), s, increasing
+        ("ol_tab_pitch", "f8", (MAX_TAB,)),  # the thrust's pitch above the local horizontal there, rad
         # --- exponential atmosphere (atmo_on == ATMO_EXPONENTIAL) -------------------------------------
         ("rho0", "f8"),  # density at zero altitude, kg/m^3
         ("h_scale", "f8"),  # scale height, m

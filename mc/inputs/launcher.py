@@ -109,6 +109,7 @@ SECTIONS = {
         "vertical_rise_s": (_NUM, False, 10.0, NONNEG),
         "pitch_over_deg": (_NUM, False, 5.0, Domain(0.0, 90.0)),
         "pitch_over_time_s": (_NUM, False, 5.0, NONNEG),
+        "pitch_table": (dict, False, None, None),
     },
     "release": {
         "altitude_m": (_NUM, True, None, NONNEG),
@@ -119,6 +120,7 @@ SECTIONS = {
         "longitude_deg": (_NUM, False, 0.0, ANY),
         "azimuth_deg": (_NUM, False, None, ANY),
         "direction": (str, False, "north", lambda v: None if v in ("north", "south") else "must be 'north' or 'south'"),
+        "pitch_table": (dict, False, None, None),
     },
     "target": {
         "altitude_m": (_NUM, False, None, POSITIVE),
@@ -404,6 +406,33 @@ def _site(file, sec, site, target, env, law):
     return lat, lon, heading, az
 
 
+def _pitch_table(file, where, raw, sec):
+    """The open-loop pitch program ``(times s, pitch rad)`` of ``[launch]`` or ``[release]``, or None."""
+    tab = sec["pitch_table"]
+    if tab is None:
+        return None
+    key = f"{where}.pitch_table"
+    if where == "launch":
+        for k in ("vertical_rise_s", "pitch_over_deg", "pitch_over_time_s"):
+            if k in raw:
+                raise InputError(file, f"launch.{k}", "a pitch_table replaces the vertical rise and pitch-over: give one of them")
+    for k in tab:
+        if k not in ("time_s", "pitch_deg"):
+            raise InputError(file, f"{key}.{k}", "unknown key (allowed: pitch_deg, time_s)")
+    for k in ("time_s", "pitch_deg"):
+        if k not in tab:
+            raise InputError(file, f"{key}.{k}", "missing required key")
+    t = _number_list(file, f"{key}.time_s", tab["time_s"])
+    p = _number_list(file, f"{key}.pitch_deg", tab["pitch_deg"])
+    if len(t) != len(p) or len(t) > MAX_TAB:
+        raise InputError(file, f"{key}.pitch_deg", f"needs as many values as time_s ({len(t)}), at most {MAX_TAB}")
+    if t[0] < 0.0 or any(b <= a for a, b in zip(t, t[1:])):
+        raise InputError(file, f"{key}.time_s", "must start at 0 s or later and increase strictly")
+    if any(not -90.0 <= v <= 90.0 for v in p):
+        raise InputError(file, f"{key}.pitch_deg", "every pitch must be within -90 .. 90 deg (above the local horizontal)")
+    return t, [math.radians(v) for v in p]
+
+
 def _target(file, t, env):
     """The target's semi-major axis (m), eccentricity, inclination (deg); refuses a target given
     twice, none, or a perigee above its apogee."""
@@ -487,6 +516,7 @@ def validate(data, file="<scenario>"):
         raise InputError(file, "launch", "give [launch] (a pad) or [release] (a carrier), one of them")
     where = "launch" if "launch" in data else "release"
     out[where] = _check_section(file, where, data[where], SECTIONS[where])
+    out[where]["pitch_table"] = _pitch_table(file, where, data[where], out[where])
     tgt = out["target"]
     a, e = _target(file, tgt, env)
     tgt["a"], tgt["e"] = a, e
@@ -716,6 +746,7 @@ class LauncherScenario:
             R["ol_kick"] = np.radians(P["launch.pitch_over_deg"])
             R["ol_kick_time"] = P["launch.pitch_over_time_s"]
         else:
+            la = d["release"]
             R["r0"][:, 1] = re_ + P["release.altitude_m"]
             V = P["release.speed_m_s"]
             fpa = np.radians(P["release.flight_path_angle_deg"])
@@ -725,6 +756,11 @@ class LauncherScenario:
             R["v0"] = vel
             R["drop"] = P["release.drop_s"]
             R["ol_rise"] = -1.0  # the open-loop steering of a release: along the air-relative velocity
+        if la["pitch_table"] is not None:  # or a pitch program, a pad's or a release's
+            tt, pp = la["pitch_table"]
+            R["ol_ntab"] = len(tt)
+            R["ol_tab_t"][:, :len(tt)] = tt
+            R["ol_tab_pitch"][:, :len(tt)] = pp
         # the target: its plane and periapsis resolved on the xyz axes
         t = d["target"]
         h, p, free = self.target_vectors()
