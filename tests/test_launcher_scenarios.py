@@ -101,3 +101,33 @@ def test_bad_input_is_one_line_naming_the_key(tmp_path, capsys, case, edit, key,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {f}: {key}: "), err
     assert words in err[0], err[0]
+
+
+@pytest.fixture(scope="module")
+def delta_optimum():
+    pytest.importorskip("casadi")
+    from core.reference.ascent import ascent_problem, solve_ascent
+
+    rec = load_scenario(DELTA).records(1)
+    return rec, solve_ascent(**ascent_problem(rec))
+
+
+def test_the_optimums_control_flown_by_the_simulators_rk4_reaches_the_orbit(delta_optimum):
+    """The optimum's control re-flown by the simulator's own equations and RK4 stage
+    (core.reference.replay.replay_ascent_record): at the transcription's own steps it lands on the
+    NLP's end state (one model, two codes: 0.4 um measured); at 1/8 of them it converges on the
+    DOP853 re-flight (3.1 cm, the transcription's RK4 error at its 4 s steps) and the orbit's
+    elements: a within 1 m, e 1.1e-8, i, RAAN, argp within 1e-6 deg."""
+    from core.reference.replay import replay_ascent_record
+
+    rec, res = delta_optimum
+    assert res.converged
+    same = replay_ascent_record(rec, res, refine=1)
+    assert same["position_diff"] < 1e-4 and same["velocity_diff"] < 1e-7 and abs(same["mass_diff"]) < 1e-6
+    fine = replay_ascent_record(rec, res, refine=8)
+    assert abs(fine["position_diff"] - res.replay.position_diff) < 1e-3 * res.replay.position_diff + 1e-3
+    e = fine["element_errors"]
+    assert abs(e["a"]) < 5.0 and abs(e["e"]) < 1e-6
+    for k in ("i", "raan", "argp"):
+        assert abs(math.degrees(e[k])) < 1e-6, k
+    assert fine["min_altitude"] >= -1e-6

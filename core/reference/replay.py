@@ -27,7 +27,7 @@ import numpy as np
 
 from .._jit import jit
 from ..guidance.igm import NSL, SL_CG, SL_HC, SL_P0, SL_P1, SL_TS, SL_Y0, SL_Y1
-from ..dynamics import NS, rk4_step
+from ..dynamics import NS, _gen_stage, rk4_step
 from ..flight import simulate_one
 from ..flight.record import traj_row as _row
 from ..params import NTRAJ, RUN_DTYPE
@@ -173,3 +173,131 @@ def replay(rec, intervals, s0=None, trajectory=True):
     nrow, impulse = _replay(rec, s_ign, a["t0"], a["h"], a["nsub"], a["F"], a["mdot"], a["p0"], a["p1"],
                             a["y0"], a["y1"], a["jett"], a["stage"], s, traj, drop_rows.shape[0], trajectory)
     return s[:7].copy(), float(impulse), (traj[:nrow].copy() if trajectory else None)
+
+
+# ---------------------------------------------------------------------------------------------
+# The multi-phase optimum (core.reference.ascent) re-flown by the simulator's own RK4 stage
+# ---------------------------------------------------------------------------------------------
+@jit
+def _replay_gen(rec, s0, t0, h, nsub, w0, w1, mask, drop, t_ign, t_shift, s_out):
+    """Fly the intervals from ``s0`` (xyz, 7) with :func:`core.dynamics._gen_stage` (the engine
+    model's thrust, the simulator's gravity and drag) and the interval's normalised linear
+    direction; ``drop[i]`` (kg) leaves at interval ``i``'s start; the engine model's time is
+    ``t - t_shift`` (s from lift-off).  Returns the lowest altitude over the step ends."""
+    s = np.empty(7)
+    for j in range(7):
+        s[j] = s0[j]
+    law = np.zeros(1)
+    dirs = np.zeros(12)
+    atmo = rec.atmo_on != 0
+    hmin = math.sqrt(s[0] ** 2 + s[1] ** 2 + s[2] ** 2) - rec.re
+    for i in range(t0.shape[0]):
+        s[6] -= drop[i]
+        hs = h[i] / nsub[i]
+        for j in range(nsub[i]):
+            ta = j * hs
+            for q in range(4):
+                f = (ta + (0.0, 0.5, 0.5, 1.0)[q] * hs) / h[i]
+                wx = w0[i, 0] + (w1[i, 0] - w0[i, 0]) * f
+                wy = w0[i, 1] + (w1[i, 1] - w0[i, 1]) * f
+                wz = w0[i, 2] + (w1[i, 2] - w0[i, 2]) * f
+                wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+                if not wn > 0.0:
+                    wn = 1.0
+                    wx = wy = wz = 0.0
+                dirs[3 * q] = wx / wn
+                dirs[3 * q + 1] = wy / wn
+                dirs[3 * q + 2] = wz / wn
+            t = t0[i] + ta - t_shift
+            k1 = _gen_stage(rec, 0, law, mask[i], t_ign, False, t, s[0], s[1], s[2], s[3], s[4], s[5], s[6],
+                            dirs, 0, atmo)
+            a = 0.5 * hs
+            k2 = _gen_stage(rec, 0, law, mask[i], t_ign, False, t + a, s[0] + a * k1[0], s[1] + a * k1[1],
+                            s[2] + a * k1[2], s[3] + a * k1[3], s[4] + a * k1[4], s[5] + a * k1[5],
+                            s[6] + a * k1[6], dirs, 1, atmo)
+            k3 = _gen_stage(rec, 0, law, mask[i], t_ign, False, t + a, s[0] + a * k2[0], s[1] + a * k2[1],
+                            s[2] + a * k2[2], s[3] + a * k2[3], s[4] + a * k2[4], s[5] + a * k2[5],
+                            s[6] + a * k2[6], dirs, 2, atmo)
+            k4 = _gen_stage(rec, 0, law, mask[i], t_ign, False, t + hs, s[0] + hs * k3[0], s[1] + hs * k3[1],
+                            s[2] + hs * k3[2], s[3] + hs * k3[3], s[4] + hs * k3[4], s[5] + hs * k3[5],
+                            s[6] + hs * k3[6], dirs, 3, atmo)
+            for c in range(7):
+                s[c] += hs / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+            alt = math.sqrt(s[0] ** 2 + s[1] ** 2 + s[2] ** 2) - rec.re
+            if alt < hmin:
+                hmin = alt
+    for j in range(7):
+        s_out[j] = s[j]
+    return hmin
+
+
+def replay_ascent_record(rec, result, refine=1):
+    """The optimum of :func:`core.reference.ascent.ascent_problem` ``(rec)`` re-flown open-loop by
+    the simulator's own equations and RK4 stage (:func:`core.dynamics._gen_stage`: the engine
+    sets' thrust at the ambient pressure, the run's gravity, atmosphere and drag), its control the
+    optimum's (the normalised linear direction of every interval), ``refine`` RK4 steps for each of
+    the transcription's.
+
+    With ``refine = 1`` the steps are the transcription's own, so what differs from the NLP's final
+    state is the two codes' arithmetic of one model; with ``refine > 1``, the transcription's
+    error (RK4 at its 4 s steps) as well.
+
+    Parameters
+    ----------
+    rec : record of :data:`core.params.RUN_DTYPE` (``v2 == 1``)
+        The run whose problem was solved.
+    result : core.reference.ascent.AscentResult
+        Its solution (``result.intervals``).
+    refine : int
+        RK4 steps per transcription step.
+
+    Returns
+    -------
+    dict
+        ``final`` (7: ECI position m, velocity m/s, mass kg), ``elements`` and ``element_errors``
+        (:func:`core.reference.ascent.rv_to_elements`, :func:`~core.reference.ascent.element_errors`),
+        ``position_diff`` (m), ``velocity_diff`` (m/s), ``mass_diff`` (kg) against the NLP's final
+        state, ``min_altitude`` (m, over the step ends).
+    """
+    from ..flight.sequence import NPHASES_V2, sequence_phases
+    from ..models.frames import axes_eci
+    from ..models.propulsion import NPH, PH_MASK, PH_T0, PH_T1
+    from ..params import MAX_GROUPS
+    from .ascent import element_errors, rv_to_elements
+
+    r = _one(rec)
+    if refine < 1 or int(refine) != refine:
+        raise ValueError(f"refine must be an integer >= 1, got {refine!r}")
+    ph = np.zeros((NPHASES_V2, NPH))
+    jett = np.zeros(NPHASES_V2)
+    t_ign = np.zeros(MAX_GROUPS)
+    t_bo = np.zeros(MAX_GROUPS)
+    n = sequence_phases(r, r["gr_prop"], r["gr_mdot"], r["gr_tvac"], r["gr_dry"], True, ph, jett, t_ign, t_bo)
+    # the optimum's phases are the table's rows of positive duration (ascent_problem), after the
+    # release drop when there is one (a coast of its own)
+    rows = [k for k in range(1, n) if ph[k, PH_T1] - ph[k, PH_T0] > 0.0]
+    phases = result.problem["phases"]
+    lead = len(phases) - len(rows)  # 1 with the drop as a phase, else 0
+    masks = [0] * lead + [int(ph[k, PH_MASK]) for k in rows]
+    iv = result.intervals
+    ax = axes_eci(float(r["lat"]), float(r["lon"]), float(r["azimuth"]))  # rows: xyz in ECI
+    pk = iv["phase"].astype(np.int64)
+    first = np.r_[True, pk[1:] != pk[:-1]]
+    drop = np.where(first, [phases[p].mass_drop_kg for p in pk], 0.0)
+    w0 = np.nan_to_num(iv["w0"] @ ax.T)
+    w1 = np.nan_to_num(iv["w1"] @ ax.T)
+    start = result.problem["start"]
+    st = np.asarray(start.state, dtype=float)
+    s0 = np.r_[ax @ st[:3], ax @ st[3:6], start.mass_kg]
+    out = np.empty(7)
+    t_shift = float(r["drop"]) if lead else 0.0
+    hmin = _replay_gen(r, s0, iv["t0"].astype(float), iv["h"].astype(float), iv["nsub"].astype(np.int64) * int(refine),
+                       w0, w1, np.array([masks[p] for p in pk], dtype=np.int64), drop, t_ign, t_shift, out)
+    rf, vf = ax.T @ out[:3], ax.T @ out[3:6]
+    mu = float(r["mu"])
+    el = rv_to_elements(rf, vf, mu)
+    return {"final": np.r_[rf, vf, out[6]], "elements": el,
+            "element_errors": element_errors(el, result.problem["target"]),
+            "position_diff": float(np.linalg.norm(rf - result.position[-1])),
+            "velocity_diff": float(np.linalg.norm(vf - result.velocity[-1])),
+            "mass_diff": float(out[6] - result.mass[-1]), "min_altitude": float(hmin)}

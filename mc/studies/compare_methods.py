@@ -214,8 +214,12 @@ def run_law(scenario):
     g = scenario.data["guidance"]
     hand = next((ev for ev in scenario.data["sequence"] if ev["kind"] == "guidance"), None)
     where = ("" if hand is None else f"; closed loop from the 'guidance' event ({_at_text(hand)})")
-    if "launch" in scenario.data:
-        la = scenario.data["launch"]
+    la = scenario.data.get("launch") or scenario.data.get("release")
+    if la.get("pitch_table") is not None:
+        tt, pp = la["pitch_table"]
+        where = ("; open loop before: the pitch table " + ", ".join(f"{math.degrees(p):g} deg at {t:g} s"
+                                                                   for t, p in zip(tt, pp)) + where)
+    elif "launch" in scenario.data:
         where = (f"; open loop before: {la['vertical_rise_s']:g} s vertical rise, {la['pitch_over_deg']:g} deg "
                  f"pitch-over in {la['pitch_over_time_s']:g} s, then a gravity turn" + where)
     name = g["law"].upper() if g["law"] == "peg" else g["law"]
@@ -238,11 +242,13 @@ def run_ascent_optimum(scenario, n_intervals=60):
     on :func:`core.reference.ascent.ascent_problem` of its nominal record)."""
     from core.models.frames import axes_eci
     from core.reference.ascent import ascent_problem, solve_ascent
+    from core.reference.replay import replay_ascent_record
 
     t0 = time.perf_counter()
     rec = scenario.records(1)
     res = solve_ascent(**ascent_problem(rec), n_intervals=n_intervals)
     wall = time.perf_counter() - t0
+    rp = replay_ascent_record(rec, res, refine=8) if res.converged else None
     r0 = rec[0]
     row = {"method": "optimal"}
     for c, _ in COLUMNS:
@@ -263,6 +269,11 @@ def run_ascent_optimum(scenario, n_intervals=60):
     row["note"] = (f"CasADi/Ipopt, {res.n_intervals} intervals, RK4 steps <= {res.step:g} s; "
                    f"{res.residual_propellant:.1f} kg left in the last stage; element errors a "
                    f"{e.get('a', float('nan')):.3g} m, e {e.get('e', float('nan')):.2g}")
+    if rp is not None:
+        q = rp["element_errors"]
+        row["note"] += (f"; its control re-flown by the simulator's RK4 at 1/8 of its steps: "
+                        f"{rp['position_diff']:.3g} m, {rp['velocity_diff'] * 1e3:.3g} mm/s from the NLP's end state, "
+                        f"a {q['a']:.3g} m, e {q['e']:.2g}, i {math.degrees(q['i']):.2g} deg off the target")
     # the history on the scenario's xyz axes, for the figures
     ax = axes_eci(float(r0["lat"]), float(r0["lon"]), float(r0["azimuth"]))
     pos = res.position @ ax.T
