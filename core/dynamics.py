@@ -515,6 +515,8 @@ def advance(rec, lid, t, s, h, thr, law, out, atmo, nav_on, ins, W, t_ign):
                 return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo, ins, W)
             return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo)
         if gen or open_loop:
+            if nav_on:
+                return _rk4_gen_ins(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo, ins, W)
             return _rk4_gen(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo)
     if nav_on:
         ax, ay, az, q, m4 = _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W)
@@ -748,3 +750,76 @@ def _rk4_gen(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo):
     out[I_IMP] = s[I_IMP] + w * (k1[12] + 2.0 * k2[12] + 2.0 * k3[12] + k4[12])
     out[I_DVT] = s[I_DVT] + w * (k1[13] + 2.0 * k2[13] + 2.0 * k3[13] + k4[13])
     return k1[7], k1[8], k1[9], k1[10], k4[11], k1[12], k2[12], k3[12], k4[12]
+
+
+@jit_noalloc
+def _rk4_gen_ins(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo, ins, W):
+    """:func:`_rk4_gen` with the INS beside the truth (its view from ``s[NS]``): the engine model's
+    thrust at each RK4 stage, the INS in the error form of :func:`_rk4_ins`.
+
+    The thrust lies along the command turned by the attitude error of the step's midpoint: the
+    law's three directions by :func:`core.nav.ins.point_step`, an open-loop direction (the pitch
+    program or the gravity turn, evaluated at each stage from the truth's state: the local
+    vertical and air-relative velocity the INS knows to its position error, below 1e-6 rad) by
+    ``R u`` (:func:`core.nav.ins.point`).  The INS senses the truth's four stage forces and
+    integrates its error state by :func:`core.nav.ins.error_step` (``D`` and ``R`` of the noise
+    interval of the step's midpoint, the velocity random walk in the step).  With every error
+    zero the INS's view is the truth, bit for bit, and the truth is :func:`_rk4_gen`'s.
+    """
+    h2 = 0.5 * h
+    kn, _xn = node_at(ins, W, t + h2)
+    R, D = node_matrices(W, kn)
+    o = NS
+    x = s[0]
+    y = s[1]
+    z = s[2]
+    vx = s[3]
+    vy = s[4]
+    vz = s[5]
+    m = s[6]
+    if open_loop:
+        d0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    else:
+        c = step_directions(lid, t, h, law)
+        d0 = point_step(R, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8])
+    dirs = (d0[0], d0[1], d0[2], d0[3], d0[4], d0[5], d0[3], d0[4], d0[5], d0[6], d0[7], d0[8])
+    k1 = _gen_stage_ins(rec, lid, law, mask, t_ign, open_loop, t, x, y, z, vx, vy, vz, m, dirs, 0, atmo, R)
+    k2 = _gen_stage_ins(rec, lid, law, mask, t_ign, open_loop, t + h2, x + h2 * k1[0], y + h2 * k1[1], z + h2 * k1[2],
+                        vx + h2 * k1[3], vy + h2 * k1[4], vz + h2 * k1[5], m + h2 * k1[6], dirs, 1, atmo, R)
+    k3 = _gen_stage_ins(rec, lid, law, mask, t_ign, open_loop, t + h2, x + h2 * k2[0], y + h2 * k2[1], z + h2 * k2[2],
+                        vx + h2 * k2[3], vy + h2 * k2[4], vz + h2 * k2[5], m + h2 * k2[6], dirs, 2, atmo, R)
+    k4 = _gen_stage_ins(rec, lid, law, mask, t_ign, open_loop, t + h, x + h * k3[0], y + h * k3[1], z + h * k3[2],
+                        vx + h * k3[3], vy + h * k3[4], vz + h * k3[5], m + h * k3[6], dirs, 3, atmo, R)
+    w = h / 6.0
+    for j in range(7):
+        out[j] = s[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    Fwx = k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]
+    Fwy = k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8]
+    Fwz = k1[9] + 2.0 * k2[9] + 2.0 * k3[9] + k4[9]
+    out[7] = s[7] + w * Fwx
+    out[8] = s[8] + w * Fwy
+    out[9] = s[9] + w * Fwz
+    out[I_IMP] = s[I_IMP] + w * (k1[12] + 2.0 * k2[12] + 2.0 * k3[12] + k4[12])
+    out[I_DVT] = s[I_DVT] + w * (k1[13] + 2.0 * k2[13] + 2.0 * k3[13] + k4[13])
+    bx, by, bz, inside = step_bias(ins, W, t, h, kn)
+    DWx, DWy, DWz = error_step(ins, D, bx, by, bz, x + h2 * k1[0], y + h2 * k1[1], z + h2 * k1[2],
+                               s[o] - x, s[o + 1] - y, s[o + 2] - z, s[o + 3] - vx, s[o + 4] - vy, s[o + 5] - vz,
+                               k2[3] - k2[7], k2[4] - k2[8], k2[5] - k2[9],  # the truth's gravity at stage 2
+                               Fwx, Fwy, Fwz, h, out, o)
+    out[o + 7] = s[o + 7] + w * (Fwx + DWx)  # the INS's sensed-velocity counter
+    out[o + 8] = s[o + 8] + w * (Fwy + DWy)
+    out[o + 9] = s[o + 9] + w * (Fwz + DWz)
+    if not inside:
+        vrw_step(ins, W, t, h, out, o)
+    return k1[7], k1[8], k1[9], k1[10], k4[11], k1[12], k2[12], k3[12], k4[12]
+
+
+@jit(inline="always")
+def _gen_stage_ins(rec, lid, law, mask, t_ign, open_loop, tc, x, y, z, vx, vy, vz, m, dirs, j, atmo, R):
+    """:func:`_gen_stage` with an open-loop direction turned by the attitude error ``R``."""
+    if open_loop:
+        ux, uy, uz = open_loop_direction(rec, tc, x, y, z, vx, vy, vz)
+        px, py, pz = point(R, ux, uy, uz)
+        d = (px, py, pz, px, py, pz, px, py, pz, px, py, pz)
+        return _gen_stage(rec, lid, law, mask, t_ign, False, tc, x, y, z, vx, vy, vz, m, d, j, atmo)
+    return _gen_stage(rec, lid, law, mask, t_ign, False, tc, x, y, z, vx, vy, vz, m, dirs, j, atmo)

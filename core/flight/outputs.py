@@ -103,7 +103,10 @@ def finish(rec, out, i, status, t, s, m_ign, jettisoned, impulse, maxq, maxa,
         out[i].ecc_error = e
         out[i].argp_error = math.nan
     if s.shape[0] > NS:
-        _nav_errors(out, i, s, s.shape[0] - NS)
+        if rec.tgt_kind == TGT_ELEMENTS:
+            _nav_errors_elements(rec, out, i, s, s.shape[0] - NS)
+        else:
+            _nav_errors(out, i, s, s.shape[0] - NS)
 
 
 @jit
@@ -158,6 +161,25 @@ def _nav_errors(out, i, s, o):
                                                                       s[o + 2] - s[2])
     out[i].nav_err_vk, out[i].nav_err_vl, out[i].nav_err_vm = to_klm(gam, s[o + 3] - s[3], s[o + 4] - s[4],
                                                                       s[o + 5] - s[5])
+
+
+@jit
+def _nav_errors_elements(rec, out, i, s, o):
+    """:func:`_nav_errors` on the axes of a target by its elements (those of :func:`_element_errors`
+    at the true position: radial ``l``, downrange ``k = h x l``, the target plane's normal ``m``),
+    so that an error of the INS and the insertion error it causes read on the same axes."""
+    hx, hy, hz = rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2]
+    ts = target_state(rec.tgt_a, rec.tgt_e, hx, hy, hz, rec.tgt_p[0], rec.tgt_p[1], rec.tgt_p[2],
+                      rec.tgt_argp_free != 0, rec.tgt_nu, rec.mu, s[0], s[1], s[2])
+    irx, iry, irz, idx, idy, idz = ts[6], ts[7], ts[8], ts[9], ts[10], ts[11]
+    dx, dy, dz = s[o] - s[0], s[o + 1] - s[1], s[o + 2] - s[2]
+    out[i].nav_err_rk = dx * idx + dy * idy + dz * idz
+    out[i].nav_err_rl = dx * irx + dy * iry + dz * irz
+    out[i].nav_err_rm = dx * hx + dy * hy + dz * hz
+    dx, dy, dz = s[o + 3] - s[3], s[o + 4] - s[4], s[o + 5] - s[5]
+    out[i].nav_err_vk = dx * idx + dy * idy + dz * idz
+    out[i].nav_err_vl = dx * irx + dy * iry + dz * irz
+    out[i].nav_err_vm = dx * hx + dy * hy + dz * hz
 
 
 @jit

@@ -44,8 +44,9 @@ from core.params import (
 )
 
 from ..errors import InputError
+from . import navigation
 from .scenario import (ANY, AT_LEAST_ONE, EARTH_OMEGA, LATITUDE, NONNEG, POSITIVE, Domain, Parameter, SampleCheck,
-                       _check_section, _NUM, column_of, register_schema, unit_of)
+                       _check_section, _NUM, column_of, parameter_domain, register_schema, unit_of)
 
 SCHEMA = 2
 WGS84_F = 1.0 / 298.257223563  # the ellipsoid's flattening, for a geodetic latitude
@@ -474,11 +475,8 @@ def validate(data, file="<scenario>"):
             raise InputError(file, k, "must be a string")
     for sec in ("environment", "vehicle", "target", "guidance", "simulation"):
         out[sec] = _check_section(file, sec, data.get(sec, {}), SECTIONS[sec])
-    nav = data.get("navigation")
-    if nav is not None and (not isinstance(nav, dict) or nav.get("model", "perfect") != "perfect"):
-        raise InputError(file, "navigation.model", "a scenario of schema version 2 flies with perfect navigation "
-                                                   "(the INS is not modelled for engine sets yet)")
     env = out["environment"]
+    out["navigation"] = navigation.validate(file, data.get("navigation"), env["mu_m3_s2"])
     if env["atmosphere"] == "exponential":
         for k in ("sea_level_density_kg_m3", "scale_height_m"):
             if env[k] is None:
@@ -565,10 +563,10 @@ class LauncherScenario:
 
     name = property(lambda self: self.data["name"])
     law = property(lambda self: self.data["guidance"]["law"])
-    navigation_model = property(lambda self: "perfect")
+    navigation_model = property(lambda self: self.data["navigation"]["model"])
 
     def ins_groups(self):
-        return {}
+        return navigation.ins_groups(self.data["navigation"])
 
     def paths(self, target="truth"):
         return list(self.parameters() if target == "truth" else self.knowledge())
@@ -577,10 +575,15 @@ class LauncherScenario:
         table = self.parameters() if target == "truth" else self.knowledge()
         if path not in table:
             raise KeyError(f"{path!r} is not a {target} parameter of this scenario")
-        return Parameter(path, target, table[path], DOMAINS[path.rsplit(".", 1)[-1]], unit_of(path),
-                         column_of(path, target))
+        dom = parameter_domain(path) if navigation.is_path(path) else DOMAINS[path.rsplit(".", 1)[-1]]
+        return Parameter(path, target, table[path], dom, unit_of(path), column_of(path, target))
 
     def parameter_problem(self, path, applies_to):
+        if navigation.is_path(path) and self.navigation_model != "ins":
+            return (f"{path!r} is a parameter of the INS, and this scenario's navigation is "
+                    f"{self.navigation_model!r} (set navigation.model = \"ins\")")
+        if navigation.is_path(path) and applies_to != "truth":
+            return f"{path!r} is an error of the INS (truth): applies_to must be \"truth\""
         if applies_to in ("truth", "both") and path not in (known := self.parameters()):
             return f"unknown parameter path {path!r} for this scenario (known: {', '.join(known)})"
         if applies_to in ("guidance", "both") and path not in (known := self.knowledge()):
@@ -618,6 +621,7 @@ class LauncherScenario:
         else:
             for f in ("altitude_m", "speed_m_s", "flight_path_angle_deg", "drop_s"):
                 p[f"release.{f}"] = d["release"][f]
+        p.update(navigation.parameters(d["navigation"]))
         return p
 
     def knowledge(self):
@@ -783,6 +787,7 @@ class LauncherScenario:
         R["peg_downrange"] = PEG_DOWNRANGES[g["peg"]["downrange"]]
         R["seed"] = 0 if seeds is None else np.asarray(seeds, dtype=np.int64)
         R["dt"], R["tmax"], R["rec_every"] = sim["step_s"], sim["max_time_s"], sim["record_every"]
+        navigation.fill_records(R, d["navigation"], P, seeded=seeds is not None)
         return R
 
 
