@@ -1402,8 +1402,9 @@ def ascent_problem(rec):
     the last burn free (at most its burn time and its propellant); a thrust table's phases carry
     their mean thrust (:func:`core.flight.sequence.sequence_phases` splits them at every table
     point); the environment and start are the record's, resolved in ECI (the simulation frame's
-    axes, :func:`core.models.frames.axes_eci`), the start's altitude floor 0; the target the record's
-    elements (argp fixed: :class:`ElementTarget`).
+    axes, :func:`core.models.frames.axes_eci`), the start's altitude floor 0 (a carrier's release:
+    the start is the release, its drop a coast of its own before the first ignition); the target
+    the record's elements (argp fixed: :class:`ElementTarget`; a circular one: :class:`CircularTarget`).
 
     Parameters
     ----------
@@ -1417,8 +1418,8 @@ def ascent_problem(rec):
     Raises
     ------
     ValueError
-        The record is not of description 2, its target is not an orbit by its elements with its
-        periapsis fixed, or the drag has scales other than 1 (what the optimum does not model).
+        The record is not of description 2, its target is neither circular nor an orbit by its
+        elements with its periapsis fixed, or the drag has scales other than 1 (what the optimum does not model).
     """
     from ..flight.sequence import NPHASES_V2, sequence_phases
     from ..models.frames import axes_eci
@@ -1428,14 +1429,18 @@ def ascent_problem(rec):
     r = np.atleast_1d(rec)[0]
     if int(r["v2"]) != 1:
         raise ValueError("ascent_problem: the record is not of vehicle description 2 (engine sets, events)")
-    if int(r["tgt_kind"]) != TGT_ELEMENTS or int(r["tgt_argp_free"]) != 0:
-        raise ValueError("ascent_problem: the optimum needs a target by its elements with its periapsis fixed")
+    circular = int(r["tgt_argp_free"]) != 0 and float(r["tgt_e"]) == 0.0
+    if int(r["tgt_kind"]) != TGT_ELEMENTS or (int(r["tgt_argp_free"]) != 0 and not circular):
+        raise ValueError("ascent_problem: the optimum needs a target by its elements with its periapsis fixed, "
+                         "or a circular one")
     ph = np.zeros((NPHASES_V2, NPH))
     jett = np.zeros(NPHASES_V2)
     t_ign = np.zeros(MAX_GROUPS)
     t_bo = np.zeros(MAX_GROUPS)
     n = sequence_phases(r, r["gr_prop"], r["gr_mdot"], r["gr_tvac"], r["gr_dry"], True, ph, jett, t_ign, t_bo)
     phases = []
+    if float(r["drop"]) > 0.0:  # a carrier's release: the drop is a coast before the first ignition
+        phases.append(Phase(duration_s=float(r["drop"]), thrust_n=0.0, mass_flow_kg_s=0.0, name="drop"))
     drop = 0.0
     last = max(k for k in range(1, n) if ph[k, PH_MDOT] > 0.0)
     for k in range(1, last + 1):
@@ -1468,6 +1473,9 @@ def ascent_problem(rec):
     i = math.acos(max(-1.0, min(1.0, h[2])))
     raan = math.atan2(h[0], -h[1]) % (2.0 * math.pi)
     node = np.array([math.cos(raan), math.sin(raan), 0.0])
-    argp = math.atan2(float(np.dot(np.cross(node, p), h)), float(np.dot(node, p))) % (2.0 * math.pi)
-    target = ElementTarget(float(r["tgt_a"]), float(r["tgt_e"]), i, raan, argp)
+    if circular:
+        target = CircularTarget(float(r["tgt_a"]), i, raan)
+    else:
+        argp = math.atan2(float(np.dot(np.cross(node, p), h)), float(np.dot(node, p))) % (2.0 * math.pi)
+        target = ElementTarget(float(r["tgt_a"]), float(r["tgt_e"]), i, raan, argp)
     return {"phases": phases, "environment": env, "start": start, "target": target}
