@@ -98,6 +98,7 @@ import numpy as np
 
 from ..models.atmosphere import GAMMA
 from ..models.atmosphere import atmosphere as atmosphere_1976
+from . import kepler
 from .optimal import L_SCALE, V_SCALE, _allocate, _ca, atmosphere_casadi, cd_casadi
 
 #: sea-level pressure of the exponential atmosphere unless given, Pa (its speed of sound is then
@@ -119,11 +120,17 @@ class Phase:
     Parameters
     ----------
     duration_s : float, optional
-        Fixed duration, s (every phase but a free last burn).
+        Fixed duration, s (every phase that is not free).
     free : bool
-        The duration is free (minimised with the propellant): only the last phase, a burn.
-    max_duration_s : float, optional
-        Upper bound of a free phase's duration, s (default: its propellant's burn time).
+        The duration is free, within ``[min_duration_s, max_duration]``: a burn (its length, and so
+        its propellant, chosen by the optimum; bounded by its stage's load) or a coast (a coast of
+        free length between burns).  A free burn that is not the last must share its stage with a
+        later burn (a restart: its propellant stays on board for the next burn; an earlier stage cut
+        short would carry its unburned propellant, which the fixed drop masses do not model).
+    min_duration_s, max_duration_s : float, optional
+        Bounds of a free phase's duration, s.  ``min_duration_s`` defaults to 1 ms for a burn and 0
+        for a coast; ``max_duration_s`` to the burn's propellant (``propellant_kg / mdot``) or, for a
+        coast, none.
     thrust_n : float
         Total vacuum thrust of the engines burning, N (0 in a coast).
     mass_flow_kg_s : float
@@ -134,10 +141,29 @@ class Phase:
     mass_drop_kg : float
         Mass dropped at the phase's start (boosters' cases, a stage's structure, a fairing), kg.
     propellant_kg : float, optional
-        Propellant available to a free last burn, kg: its duration is at most
-        ``propellant_kg / mass_flow_kg_s``, and what is left is the result's ``residual_propellant``.
+        Propellant of the burn's stage, kg: with ``stage`` unset, the burn's own load (its duration
+        at most ``propellant_kg / mass_flow_kg_s``); with ``stage`` set, the load that stage's burns
+        share (given on one or more of them, the same value wherever given).  What is left is the
+        result's ``residual_propellant`` (last phase) and ``stages[...]["residual"]``.
+    stage : str, optional
+        The stage a burn draws on.  Burns of one stage (a stage that is restarted) share its load:
+        the sum of their propellant, ignition costs included, is at most ``propellant_kg``.
+    ignition_propellant_kg, ignition_time_s : float
+        The cost of this burn's ignition (a restart: ullage and start), stated per ignition:
+        propellant taken from the stage at the burn's start (dropped from the mass there and counted
+        against the stage's load), and a fixed time before the thrust starts (flown unpowered, as a
+        coast, part of this phase; the thrust then lasts the phase's free or fixed duration).
+    propagator : {"auto", "rk4", "kepler"}
+        A coast's integrator in the NLP: ``"rk4"`` the RK4 steps of the burns (the full model,
+        drag included); ``"kepler"`` the exact two-body conic (universal variable,
+        :mod:`core.reference.kepler`; no drag: a vacuum coast, which in the 1976 atmosphere is
+        exact above 86 km); ``"auto"``: Kepler for a free coast when the environment has no drag,
+        RK4 otherwise.  The replay flies every coast on the full model.
+    guess_duration_s : float, optional
+        The initial guess of a free phase's duration, s (default: from the guessed flight,
+        :func:`solve_ascent`).
     name : str
-        A label.
+        A label (the name an :class:`AltitudeFloor` or :class:`CoastPerigee` refers to).
     """
 
     duration_s: float | None = None
@@ -149,24 +175,62 @@ class Phase:
     mass_drop_kg: float = 0.0
     propellant_kg: float | None = None
     name: str = ""
+    min_duration_s: float | None = None
+    stage: str | None = None
+    ignition_propellant_kg: float = 0.0
+    ignition_time_s: float = 0.0
+    propagator: str = "auto"
+    guess_duration_s: float | None = None
 
     def __post_init__(self):
-        for k in ("thrust_n", "mass_flow_kg_s", "exit_area_m2", "mass_drop_kg"):
+        for k in ("thrust_n", "mass_flow_kg_s", "exit_area_m2", "mass_drop_kg", "ignition_propellant_kg",
+                  "ignition_time_s"):
             x = float(getattr(self, k))
             if not (math.isfinite(x) and x >= 0.0):
                 raise ValueError(f"phase {self.name!r}: {k} must be a finite number >= 0, got {x!r}")
         if (self.thrust_n > 0.0) != (self.mass_flow_kg_s > 0.0):
             raise ValueError(f"phase {self.name!r}: a burn has thrust and mass flow, a coast neither")
+        if self.propagator not in ("auto", "rk4", "kepler"):
+            raise ValueError(f"phase {self.name!r}: propagator must be 'auto', 'rk4' or 'kepler', "
+                             f"got {self.propagator!r}")
+        if self.burn and self.propagator == "kepler":
+            raise ValueError(f"phase {self.name!r}: the Kepler propagator is for coasts, not burns")
+        if not self.burn:
+            for k in ("propellant_kg", "stage"):
+                if getattr(self, k) is not None:
+                    raise ValueError(f"phase {self.name!r}: a coast has no {k}")
+            if self.ignition_propellant_kg > 0.0 or self.ignition_time_s > 0.0:
+                raise ValueError(f"phase {self.name!r}: an ignition cost belongs to a burn, not a coast")
+        if self.propellant_kg is not None and not (float(self.propellant_kg) >= 0.0
+                                                   and math.isfinite(self.propellant_kg)):
+            raise ValueError(f"phase {self.name!r}: propellant_kg must be a finite number >= 0, "
+                             f"got {self.propellant_kg!r}")
         if self.free:
-            if self.thrust_n <= 0.0:
-                raise ValueError(f"phase {self.name!r}: a free phase must be a burn")
             if self.duration_s is not None:
-                raise ValueError(f"phase {self.name!r}: a free phase takes max_duration_s, not duration_s")
-            if self.max_duration_s is None and self.propellant_kg is None:
-                raise ValueError(f"phase {self.name!r}: a free phase needs max_duration_s or propellant_kg")
-        elif self.duration_s is None or not (float(self.duration_s) > 0.0 and math.isfinite(self.duration_s)):
-            raise ValueError(f"phase {self.name!r}: duration_s must be a positive number of seconds "
-                             f"(or free=True with max_duration_s), got {self.duration_s!r}")
+                raise ValueError(f"phase {self.name!r}: a free phase takes min_duration_s and max_duration_s, "
+                                 f"not duration_s")
+            if self.burn and self.max_duration_s is None and self.propellant_kg is None and self.stage is None:
+                raise ValueError(f"phase {self.name!r}: a free burn needs max_duration_s, propellant_kg or a "
+                                 f"stage (whose load another of its burns gives)")
+            lo = self.min_duration
+            hi = self.max_duration
+            if not (math.isfinite(lo) and lo >= 0.0) or (self.max_duration_s is not None
+                                                         and not float(self.max_duration_s) > 0.0):
+                raise ValueError(f"phase {self.name!r}: min_duration_s must be >= 0 and max_duration_s > 0, "
+                                 f"got {self.min_duration_s!r}, {self.max_duration_s!r}")
+            if not lo <= hi:
+                raise ValueError(f"phase {self.name!r}: min_duration_s ({lo:g} s) is above the longest "
+                                 f"duration ({hi:g} s: max_duration_s or the propellant's burn time)")
+            if self.guess_duration_s is not None and not (lo <= float(self.guess_duration_s) <= hi):
+                raise ValueError(f"phase {self.name!r}: guess_duration_s {self.guess_duration_s!r} is outside "
+                                 f"[{lo:g}, {hi:g}] s")
+        else:
+            if self.duration_s is None or not (float(self.duration_s) > 0.0 and math.isfinite(self.duration_s)):
+                raise ValueError(f"phase {self.name!r}: duration_s must be a positive number of seconds "
+                                 f"(or free=True with max_duration_s), got {self.duration_s!r}")
+            for k in ("min_duration_s", "max_duration_s", "guess_duration_s"):
+                if getattr(self, k) is not None:
+                    raise ValueError(f"phase {self.name!r}: {k} is for a free phase (free=True)")
 
     @property
     def burn(self):
@@ -174,12 +238,72 @@ class Phase:
         return self.thrust_n > 0.0
 
     @property
+    def min_duration(self):
+        """The shortest duration of a free phase, s (default 1 ms for a burn, 0 for a coast)."""
+        if self.min_duration_s is not None:
+            return float(self.min_duration_s)
+        return 1e-3 if self.burn else 0.0
+
+    @property
     def max_duration(self):
-        """The longest duration of a free phase, s: ``min(max_duration_s, propellant_kg / mdot)``."""
+        """The longest duration of a free phase, s: ``min(max_duration_s, (propellant_kg -
+        ignition_propellant_kg) / mdot)`` (inf for a coast without a bound)."""
         d = math.inf if self.max_duration_s is None else float(self.max_duration_s)
-        if self.propellant_kg is not None:
-            d = min(d, float(self.propellant_kg) / self.mass_flow_kg_s)
+        if self.propellant_kg is not None and self.burn:
+            d = min(d, (float(self.propellant_kg) - self.ignition_propellant_kg) / self.mass_flow_kg_s)
         return d
+
+
+@dataclass(frozen=True)
+class AltitudeFloor:
+    """A path constraint: no altitude below ``altitude_m`` from the start of the phase named
+    ``from_phase`` on (every RK4 step end, every node and the sampled points of every Kepler coast
+    from there to the insertion).
+
+    Parameters
+    ----------
+    altitude_m : float
+        Altitude above the spherical Earth (``re``), m.
+    from_phase : str
+        The name of the phase it starts with (e.g. stage 2's first ignition).
+    """
+
+    altitude_m: float
+    from_phase: str
+
+    def __post_init__(self):
+        if not math.isfinite(float(self.altitude_m)):
+            raise ValueError(f"altitude floor: altitude_m must be a finite number, got {self.altitude_m!r}")
+        if not isinstance(self.from_phase, str):
+            raise ValueError(f"altitude floor: from_phase must be a phase's name, got {self.from_phase!r}")
+
+
+@dataclass(frozen=True)
+class CoastPerigee:
+    """A path constraint: the osculating perigee of a coast arc at least ``altitude_m`` above the
+    Earth (the coast's conic must not dip into the atmosphere, whether or not the arc flown passes
+    its perigee), imposed at every node of the coast (a Kepler coast: its start; the conic is
+    fixed).
+
+    Parameters
+    ----------
+    altitude_m : float
+        Perigee altitude above ``re``, m.
+    phases : "free", "all" or tuple of str
+        The coasts it applies to: every coast of free length (``"free"``, the default: the coasts
+        between a stage's burns), every coast (``"all"``: a staging coast of a suborbital stage
+        would make the problem infeasible), or the coasts with these names.
+    """
+
+    altitude_m: float
+    phases: str | tuple = "free"
+
+    def __post_init__(self):
+        if not math.isfinite(float(self.altitude_m)):
+            raise ValueError(f"coast perigee: altitude_m must be a finite number, got {self.altitude_m!r}")
+        if isinstance(self.phases, str) and self.phases not in ("free", "all"):
+            raise ValueError(f"coast perigee: phases must be 'free', 'all' or a tuple of phase names, "
+                             f"got {self.phases!r}")
 
 
 @dataclass(frozen=True)
@@ -682,6 +806,12 @@ class AscentReplay:
         Lowest altitude over the dense output (m; every accepted step).
     nfev : int
         Right-hand-side evaluations.
+    states : ndarray (n + 1, 7)
+        The state (r, v, m) at the start and at the end of every interval.
+    min_altitude_by_phase : ndarray (nph,)
+        Lowest altitude over each phase's accepted steps, m (a floor's check).
+    coast_perigee_altitude : ndarray (nph,)
+        Lowest osculating perigee altitude over each coast's accepted steps, m (nan for a burn).
     """
 
     method: str
@@ -694,6 +824,9 @@ class AscentReplay:
     element_errors: dict
     min_altitude: float
     nfev: int
+    states: np.ndarray = field(default=None, repr=False)
+    min_altitude_by_phase: np.ndarray = field(default=None, repr=False)
+    coast_perigee_altitude: np.ndarray = field(default=None, repr=False)
 
 
 @dataclass
@@ -715,16 +848,32 @@ class AscentResult:
     time_of_flight : float
         ``t_f``, s from ``t = 0``.
     last_duration : float
-        The free last burn's duration, s.
+        The last burn's duration (its thrust time), s.
     residual_propellant : float
-        Propellant left in the last stage at ``t_f``, kg (``propellant_kg - mdot D_last``; nan
-        when the phase has no ``propellant_kg``).
+        Propellant left in the last burn's stage at ``t_f``, kg (its load less what its burns and
+        ignitions took; nan when it has no ``propellant_kg``).
     boundary_masses : ndarray (nph, 3)
-        Per phase: the mass before its drop, at its start (after the drop) and at its end, kg.
-    t, position, velocity, mass, direction, phase : ndarray
+        Per phase: the mass before its drop, at its start (after its drop and ignition
+        propellant) and at its end, kg.
+    t, position, velocity, mass, direction, phase, segment : ndarray
         Node histories: time (s), ECI position (m, (n, 3)), velocity (m/s, (n, 3)), mass (kg),
-        unit thrust direction ((n, 3), nan in coasts), phase index.  A node shared by two
-        phases appears twice (its mass and direction may differ across the boundary).
+        unit thrust direction ((n, 3), nan in coasts), phase index, segment index (a burn with
+        an ignition time is two segments).  A node shared by two segments appears twice (its mass
+        and direction may differ across the boundary).
+    durations, segment_durations : ndarray
+        Each phase's duration (a burn's ignition time included) and each segment's, s.
+    stages : dict
+        Per stage (its ``stage`` name, or the burn's name): ``load``, ``burned`` (its burns and
+        ignition propellant), ``ignition_propellant``, ``residual`` (kg), ``burns``.
+    coasts : list of dict
+        Per coast phase: ``phase``, ``name``, ``start``, ``duration`` (s), ``free``, and at its
+        start the osculating ``perigee_altitude``, ``apogee_altitude`` (m), the lowest node
+        ``min_altitude`` (m).
+    propellant_used : float
+        All the stages' propellant burned, ignition costs included, kg.
+    perigee_margin : float
+        Lowest osculating perigee above its :class:`CoastPerigee` bound over the constrained coast
+        nodes, m (nan without one).
     elements, element_errors : dict
         Elements of the NLP's final state (:func:`rv_to_elements`) and their errors
         (:func:`element_errors`: m, -, rad).
@@ -778,6 +927,13 @@ class AscentResult:
     passes: list = field(default_factory=list)
     floor_margin: float = math.nan
     problem: dict = field(default_factory=dict, repr=False)
+    segment: np.ndarray = field(default=None, repr=False)
+    durations: np.ndarray = field(default=None, repr=False)
+    segment_durations: np.ndarray = field(default=None, repr=False)
+    stages: dict = field(default_factory=dict)
+    coasts: list = field(default_factory=list)
+    propellant_used: float = math.nan
+    perigee_margin: float = math.nan
 
     def direction_at(self, t):
         """The thrust direction at time ``t`` (s): unit (3,), nan in a coast (the control as flown)."""
@@ -793,7 +949,8 @@ class AscentResult:
              "build_time": self.build_time, "solve_time": self.solve_time, "final_mass": self.final_mass,
              "time_of_flight": self.time_of_flight, "last_duration": self.last_duration,
              "residual_propellant": self.residual_propellant, "n_intervals": self.n_intervals,
-             "step": self.step, "min_altitude": self.min_altitude}
+             "step": self.step, "min_altitude": self.min_altitude,
+             "propellant_used": self.propellant_used}
         d.update({f"res_{k}": v for k, v in self.residuals.items()})
         d.update({f"err_{k}": v for k, v in self.element_errors.items()})
         if self.replay is not None:
@@ -808,15 +965,51 @@ class AscentResult:
 # The grid, the guess
 # ---------------------------------------------------------------------------------------------
 def _as_phases(phases):
-    """Phases as :class:`Phase` (mappings accepted), checked: at least one, only the last free, and
-    it a burn."""
+    """Phases as :class:`Phase` (mappings accepted), checked: at least one, the last a burn, a free
+    burn before the last sharing its stage with a later burn, one load per stage."""
     out = [p if isinstance(p, Phase) else Phase(**dict(p)) for p in phases]
     if not out:
         raise ValueError("phases: at least one phase is needed")
-    if any(p.free for p in out[:-1]):
-        raise ValueError("phases: only the last phase may be free")
     if not out[-1].burn:
         raise ValueError("phases: the last phase must be a burn (its end is the insertion)")
+    keys = [_stage_key(p, k) for k, p in enumerate(out)]
+    for k, p in enumerate(out[:-1]):
+        if p.free and p.burn and keys[k] not in keys[k + 1:]:
+            raise ValueError(f"phases: the free burn {p.name or k!r} is not the last and no later burn shares its "
+                             f"stage (give both the same stage=...: a restart); only the last burn, or a "
+                             f"burn its stage burns again after, may be free")
+    loads = {}
+    for p in out:
+        if p.burn and p.stage is not None and p.propellant_kg is not None:
+            if p.stage in loads and loads[p.stage] != float(p.propellant_kg):
+                raise ValueError(f"phases: stage {p.stage!r} is given two loads ({loads[p.stage]:g} and "
+                                 f"{float(p.propellant_kg):g} kg); its burns share one")
+            loads[p.stage] = float(p.propellant_kg)
+    for k, p in enumerate(out):
+        if p.burn and p.free and p.max_duration_s is None and p.propellant_kg is None and p.stage not in loads:
+            raise ValueError(f"phases: the free burn {p.name or k!r} has no bound: give max_duration_s, or "
+                             f"propellant_kg on a burn of its stage {p.stage!r}")
+    return out
+
+
+def _stage_key(p, k):
+    """The stage a phase draws on: its ``stage``, or (no stage given) a stage of its own; None in a coast."""
+    if not p.burn:
+        return None
+    return p.stage if p.stage is not None else f"#{k} {p.name}"
+
+
+def _stages(phases):
+    """Per stage (key: ``stage``, or the burn's own): its load (kg, None: unbounded), its phase indices."""
+    out = {}
+    for k, p in enumerate(phases):
+        key = _stage_key(p, k)
+        if key is None:
+            continue
+        st = out.setdefault(key, {"load": None, "phases": [], "name": p.stage if p.stage is not None else p.name})
+        st["phases"].append(k)
+        if p.propellant_kg is not None:
+            st["load"] = float(p.propellant_kg)
     return out
 
 
@@ -831,39 +1024,136 @@ def _as(obj, cls):
 
 
 def boundary_masses(phases, m0):
-    """Per phase: mass before its drop, at its start and at its end (kg); the free last burn at
-    its longest (its end is then the lower bound of the final mass).  Exact: they follow from the
-    data, not from the solve."""
+    """Per phase: mass before its drop, at its start (after its drop and its ignition propellant)
+    and at its end (kg); every free burn at its longest (the end of the last is then the lower
+    bound of the final mass).  Exact: they follow from the data, not from the solve."""
     phases = [p if isinstance(p, Phase) else Phase(**dict(p)) for p in phases]
     out = np.zeros((len(phases), 3))
     m = float(m0)
     for k, p in enumerate(phases):
         out[k, 0] = m
-        m -= p.mass_drop_kg
+        m -= p.mass_drop_kg + p.ignition_propellant_kg
         out[k, 1] = m
-        D = p.max_duration if p.free else float(p.duration_s)
-        m -= p.mass_flow_kg_s * D
+        if p.burn:
+            m -= p.mass_flow_kg_s * (p.max_duration if p.free else float(p.duration_s))
         out[k, 2] = m
     return out
 
 
 @dataclass
+class _Seg:
+    """One segment of the transcription: a phase, or a burn's unpowered ignition time before it."""
+
+    owner: int  # the phase (index) it belongs to
+    name: str
+    thrust_n: float
+    mass_flow_kg_s: float
+    exit_area_m2: float
+    mass_drop_kg: float  # at its start: the phase's drop and ignition propellant on its first segment
+    free: bool
+    duration: float | None  # fixed duration, s
+    lo: float  # bounds of a free one, s
+    hi: float
+    kepler: bool
+    ignition: bool  # the unpowered ignition time of a burn
+    guess: float | None
+
+    @property
+    def burn(self):
+        return self.thrust_n > 0.0
+
+
+def _has_drag(env):
+    return env.atmosphere[0] != "none" and env.area_m2 > 0.0
+
+
+def _segments(phases, env):
+    """The phases as segments: a burn with an ignition time is two (the unpowered ignition time,
+    then the thrust); a coast's propagator resolved (Kepler or RK4, :class:`Phase`)."""
+    segs = []
+    for k, p in enumerate(phases):
+        drop = p.mass_drop_kg + p.ignition_propellant_kg
+        if p.burn and p.ignition_time_s > 0.0:
+            kep = bool(segs) and segs[-1].kepler
+            segs.append(_Seg(k, f"{p.name} (ignition)", 0.0, 0.0, 0.0, drop, False, float(p.ignition_time_s), 0.0,
+                             0.0, kep, True, None))
+            drop = 0.0
+        kep = (not p.burn) and (p.propagator == "kepler" or (p.propagator == "auto" and p.free and not _has_drag(env)))
+        segs.append(_Seg(k, p.name, float(p.thrust_n), float(p.mass_flow_kg_s), float(p.exit_area_m2), drop,
+                         bool(p.free), None if p.free else float(p.duration_s), p.min_duration if p.free else 0.0,
+                         p.max_duration if p.free else 0.0, kep, False,
+                         None if p.guess_duration_s is None else float(p.guess_duration_s)))
+    return segs
+
+
+def _stage_bounds(phases, segs, stages):
+    """Each free burn segment's longest duration (its phase's and its stage's bound: the load less
+    the stage's fixed burns, ignition propellant and the other free burns' minimum), and the
+    stages whose burns share a load through a constraint (more than one free burn).  ValueError
+    for a stage whose fixed needs exceed its load (e.g. a restart with no propellant left)."""
+    hi = {}
+    shared = []
+    for key, st in stages.items():
+        if st["load"] is None:
+            continue
+        fixed = sum(phases[k].ignition_propellant_kg for k in st["phases"])
+        mins = 0.0
+        frees = []
+        for k in st["phases"]:
+            p = phases[k]
+            if p.free:
+                frees.append(k)
+                mins += p.mass_flow_kg_s * p.min_duration
+            else:
+                fixed += p.mass_flow_kg_s * float(p.duration_s)
+        if fixed + mins > st["load"] * (1.0 + 1e-12) + 1e-9:
+            raise ValueError(f"stage {st['name']!r}: its fixed burns, ignition propellant and shortest burns need "
+                             f"{fixed + mins:.3f} kg, more than its load of {st['load']:.3f} kg (no propellant "
+                             f"left for its burns)")
+        for k in frees:
+            p = phases[k]
+            own = p.mass_flow_kg_s * p.min_duration
+            hi[k] = (st["load"] - fixed - (mins - own)) / p.mass_flow_kg_s
+        if len(frees) > 1:
+            shared.append(key)
+    for s in segs:
+        if s.free and s.burn and s.owner in hi:
+            s.hi = min(s.hi, hi[s.owner])
+    return shared
+
+
+@dataclass
 class _Grid:
-    dur: np.ndarray  # phase durations, s (the free one's: its reference)
-    N: np.ndarray  # intervals per phase
-    nsub: np.ndarray  # RK4 steps per interval
-    t0: np.ndarray  # phase start times (with the reference duration), s
-    m_start: np.ndarray  # mass at each phase's start after its drop, kg
+    dur: np.ndarray  # segment durations, s (the free ones': their references)
+    N: np.ndarray  # intervals per segment
+    nsub: np.ndarray  # RK4 steps per interval (a Kepler coast: radius samples per interval)
+    t0: np.ndarray  # segment start times (with the reference durations), s
+    m_start: np.ndarray  # mass at each segment's start after its drop (reference durations), kg
+    kepler: np.ndarray  # segment is a Kepler coast
+    node0: np.ndarray  # first node of each segment
     ntot: int
 
 
-def _grid(phases, m0, T_ref, n_intervals, step):
-    dur = np.array([T_ref if p.free else float(p.duration_s) for p in phases])
-    N = _allocate(dur, int(n_intervals))
-    nsub = np.maximum(1, np.ceil(dur / N / step - 1e-9).astype(int))
+def _grid(segs, m0, T_refs, n_intervals, step, coast_intervals=1, coast_samples=16):
+    dur = np.array([T_refs[i] if s.free else float(s.duration) for i, s in enumerate(segs)])
+    kep = np.array([s.kepler for s in segs], dtype=bool)
+    N = np.zeros(len(segs), dtype=int)
+    nsub = np.zeros(len(segs), dtype=int)
+    if np.any(~kep):
+        d = dur[~kep]
+        N[~kep] = _allocate(d if d.sum() > 0.0 else np.ones_like(d), int(n_intervals))
+        nsub[~kep] = np.maximum(1, np.ceil(d / N[~kep] / step - 1e-9).astype(int))
+    N[kep] = int(coast_intervals)
+    nsub[kep] = int(coast_samples)
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
-    bm = boundary_masses(phases, m0)
-    return _Grid(dur=dur, N=N, nsub=nsub, t0=t0, m_start=bm[:, 1], ntot=int(N.sum()))
+    m = float(m0)
+    ms = np.zeros(len(segs))
+    for i, s in enumerate(segs):
+        m -= s.mass_drop_kg
+        ms[i] = m
+        m -= s.mass_flow_kg_s * dur[i]
+    node0 = np.concatenate([[0], np.cumsum(N)[:-1]]).astype(int)
+    return _Grid(dur=dur, N=N, nsub=nsub, t0=t0, m_start=ms, kepler=kep, node0=node0, ntot=int(N.sum()))
 
 
 def _node_times(g, k, D):
@@ -932,39 +1222,269 @@ def guess_flight(phases, environment, start, target, last_duration, turn_time=No
     return steer, np.array(xs), np.array(ts)
 
 
-def _initial_guess(phases, env, start, target, g, T_ref, warm, opts):
-    """Node states (6, ntot + 1; unscaled) and node directions (per burn, 3 x (N_k + 1))."""
+
+def _in_orbit(env, start):
+    """The start is on an orbit (its perigee above the Earth): its guess steers horizontally from
+    the first second."""
+    r = np.asarray(start.position_m, dtype=float)
+    v = np.asarray(start.velocity_m_s, dtype=float)
+    if env.mu <= 0.0:
+        return False
+    el = rv_to_elements(r, v, env.mu)
+    return el["e"] < 1.0 and el["r_p"] > env.re
+
+
+def _target_radii(target, mu):
+    """Apoapsis radius and specific energy of the target orbit (m, J/kg)."""
+    d = target.as_dict()
+    return d["a"] * (1.0 + d["e"]), -mu / (2.0 * d["a"])
+
+
+def _osculating(r, v, mu):
+    """Apoapsis radius (inf when not an ellipse) and specific energy of the state's conic."""
+    rn = math.sqrt(r @ r)
+    en = 0.5 * float(v @ v) - mu / rn
+    if en >= 0.0:
+        return math.inf, en
+    a = -mu / (2.0 * en)
+    h = np.cross(r, v)
+    e = float(np.linalg.norm(np.cross(v, h) / mu - r / rn))
+    return a * (1.0 + e), en
+
+
+def _steering_of(guide):
+    """A guess steering ``(t, r, v) -> unit vector or None`` from a callable or an
+    :class:`AscentResult` (its control as flown; None in its coasts)."""
+    if guide is None:
+        return None
+    if isinstance(guide, AscentResult):
+        def f(t, r, v):
+            u = guide.direction_at(t)
+            return None if not np.all(np.isfinite(u)) else u
+        return f
+    if callable(guide):
+        return guide
+    raise TypeError(f"options: guess_steering must be a callable (t, r, v) -> direction or an AscentResult, "
+                    f"got {type(guide).__name__}")
+
+
+def guess_events(phases, environment, start, target, options=None, step=1.0):
+    """The guessed flight of a problem with coasts and restarts: the free durations chosen by events.
+
+    A forward flight (RK4 at ``step`` s on the numpy equations; a Kepler coast exact) of a guessed
+    steering: ``options["guess_steering"]`` (a callable ``(t, r, v) -> unit vector`` or a previous
+    :class:`AscentResult`, e.g. the direct ascent's optimum) until the first free coast, else the
+    pitch program of :func:`guess_flight` (up the local vertical, turned to the horizontal of the
+    target plane by the end of the fixed phases before the first free one; horizontal from the
+    start when the start is already on an orbit); after the first free coast, horizontal in the
+    target plane.  A free phase without ``guess_duration_s`` lasts:
+
+    * a burn followed (later) by a free coast: until the osculating apoapsis reaches the target's
+      apoapsis radius (burn 1 of a transfer);
+    * a coast: to the next apoapsis of its conic (the half-period of a Hohmann ellipse started at
+      its perigee), within its bounds;
+    * any other free burn: until the orbit's energy reaches the target's (the circularisation);
+
+    each burn within its phase's bound and what its stage has left (less the later burns' minimum
+    and ignition propellant).
+
+    Returns
+    -------
+    durations : ndarray (nseg,)
+        Per segment (:func:`_segments`), s.
+    ts, xs : ndarray
+        The flight's times (s) and states (n, 7: r, v, m).
+    steer : callable
+        ``(segment, t, r, v) -> unit direction`` of the guessed control.
+    """
+    opts = dict(options or {})
+    phases = _as_phases(phases)
+    env = _as(environment, Environment)
+    start = _as(start, Start)
+    segs = _segments(phases, env)
+    stages = _stages(phases)
+    _stage_bounds(phases, segs, stages)
+    hstar = target.vectors(env.mu)[0]
+    W = hstar / np.linalg.norm(hstar)
+    r_apo, e_star = _target_radii(target, env.mu)
+    user = _steering_of(opts.get("guess_steering"))
+    first_free_coast = next((i for i, s in enumerate(segs) if s.free and not s.burn), len(segs))
+    first_free = next((i for i, s in enumerate(segs) if s.free), len(segs))
+    if opts.get("guess_turn_time") is not None:
+        tt = float(opts["guess_turn_time"])
+    elif _in_orbit(env, start):
+        tt = 0.0
+    else:
+        tt = sum(float(s.duration) for s in segs[:first_free])
+        tt = tt if tt > 0.0 else 60.0
+    th_f = math.radians(90.0) if opts.get("guess_final_pitch") is None else float(opts["guess_final_pitch"])
+
+    def horizontal(r, th):
+        rh = r / np.linalg.norm(r)
+        d = np.cross(W, rh)
+        if np.linalg.norm(d) < 1e-9:
+            d = np.cross([0.0, 0.0, 1.0], rh)
+        d = d / np.linalg.norm(d)
+        return math.cos(th) * rh + math.sin(th) * d
+
+    def steer(i, t, r, v):
+        if i < first_free_coast:
+            if user is not None:
+                u = user(t, r, v)
+                if u is not None:
+                    return np.asarray(u, dtype=float) / np.linalg.norm(u)
+            return horizontal(r, th_f * min(1.0, t / tt) if tt > 0.0 else th_f)
+        return horizontal(r, th_f)
+
+    # what each stage has left, and what its later burns need at least
+    left = {key: (st["load"] if st["load"] is not None else math.inf) for key, st in stages.items()}
+    keys = [_stage_key(phases[s.owner], s.owner) for s in segs]
+
+    def later_needs(i):
+        key = keys[i]
+        need = 0.0
+        for j in range(i + 1, len(segs)):
+            if keys[j] == key and segs[j].burn:
+                sj = segs[j]
+                need += sj.mass_flow_kg_s * (sj.lo if sj.free else float(sj.duration))
+        for k in stages.get(key, {"phases": []})["phases"]:
+            if k > segs[i].owner:
+                need += phases[k].ignition_propellant_kg
+        return need
+
+    s = np.concatenate([start.state, [start.mass_kg]])
+    ts, xs = [0.0], [s.copy()]
+    durs = np.zeros(len(segs))
+    t = 0.0
+    prev_owner = -1
+    for i, sg in enumerate(segs):
+        s[6] -= sg.mass_drop_kg
+        if sg.owner != prev_owner:
+            key = _stage_key(phases[sg.owner], sg.owner)
+            if key in left:
+                left[key] -= phases[sg.owner].ignition_propellant_kg
+            prev_owner = sg.owner
+        if not sg.free:
+            D_cap, event = float(sg.duration), None
+        elif sg.guess is not None:
+            D_cap, event = sg.guess, None
+        elif sg.burn:
+            D_cap = min(sg.hi, (left[keys[i]] - later_needs(i)) / sg.mass_flow_kg_s)
+            D_cap = max(D_cap, sg.lo)
+            event = "apoapsis" if any(x.free and not x.burn for x in segs[i + 1:]) else "energy"
+        else:
+            D_cap, event = None, "coast"
+        if event == "coast":
+            D = kepler.time_to_apoapsis(s[0:3], s[3:6], env.mu) if env.mu > 0.0 else sg.lo
+            D = min(max(D if math.isfinite(D) else sg.lo, sg.lo), sg.hi)
+        else:
+            D = D_cap
+        if not sg.burn and sg.kepler:
+            n = 48
+            for j in range(1, n + 1):
+                r1, v1 = kepler.propagate(s[0:3], s[3:6], D * j / n, env.mu, env.re)
+                ts.append(t + D * j / n)
+                xs.append(np.concatenate([r1, v1, [s[6]]]))
+            s = xs[-1].copy()
+            t += D
+            durs[i] = D
+            continue
+        n = max(1, int(math.ceil(D / step)))
+        hs = D / n
+        md = sg.mass_flow_kg_s
+        thr = sg.thrust_n
+
+        def f(tt_, y, m, i=i, thr=thr, sg=sg):
+            u = steer(i, tt_, y[0:3], y[3:6]) if sg.burn else None
+            return np.concatenate([y[3:6], acceleration_numpy(env, y[0:3], y[3:6], m, thr, sg.exit_area_m2, u)])
+        flown = 0.0
+        for _ in range(n):
+            y, m = s[:6], s[6]
+            k1 = f(t, y, m)
+            k2 = f(t + 0.5 * hs, y + 0.5 * hs * k1, m - 0.5 * hs * md)
+            k3 = f(t + 0.5 * hs, y + 0.5 * hs * k2, m - 0.5 * hs * md)
+            k4 = f(t + hs, y + hs * k3, m - hs * md)
+            s[:6] = y + hs / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            s[6] = m - hs * md
+            t += hs
+            flown += hs
+            ts.append(t)
+            xs.append(s.copy())
+            if event is not None and flown >= sg.lo:
+                ra, en = _osculating(s[0:3], s[3:6], env.mu)
+                if (event == "apoapsis" and ra >= r_apo) or (event == "energy" and en >= e_star):
+                    break
+        durs[i] = flown
+        if sg.burn and keys[i] in left:
+            left[keys[i]] -= md * flown
+    return durs, np.array(ts), np.array(xs), steer
+
+
+def _chi_guess(Z, g, env, D):
+    """The universal anomaly of every Kepler interval from the guessed nodes (canonical units)."""
+    du, tu, vu = kepler.units(env.mu, env.re)
+    out = []
+    for i in np.flatnonzero(g.kepler):
+        n = int(g.N[i])
+        for j in range(n):
+            c = int(g.node0[i]) + j
+            out.append(kepler.solve_chi(Z[0:3, c] / du, Z[3:6, c] / vu, D[i] / n / tu))
+    return np.array(out)
+
+
+def _initial_guess(phases, segs, env, start, target, g, T_refs, warm, opts, legacy):
+    """Node states (6, ntot + 1; unscaled) and node directions (per segment, 3 x (N + 1), None in
+    a coast)."""
     Z = np.zeros((6, g.ntot + 1))
     W = []
-    node0 = 0
     if warm is not None:
-        # the previous solution, phase by phase in normalised time
-        for k in range(len(phases)):
-            D = T_ref if phases[k].free else g.dur[k]
-            sel = warm.phase == k
+        # the previous solution, segment by segment in normalised time
+        wseg = warm.segment if getattr(warm, "segment", None) is not None and len(warm.segment) else warm.phase
+        if int(np.max(wseg)) + 1 != len(segs):
+            raise ValueError("warm: a result of the same phase list is needed (its segments differ)")
+        for k in range(len(segs)):
+            D = T_refs[k] if segs[k].free else g.dur[k]
+            sel = wseg == k
             tw = warm.t[sel]
-            s = (_node_times(g, k, D) - g.t0[k]) / D
+            s = (_node_times(g, k, D) - g.t0[k]) / D if D > 0.0 else np.linspace(0.0, 1.0, int(g.N[k]) + 1)
             sw = (tw - tw[0]) / max(tw[-1] - tw[0], 1e-12)
             X = np.column_stack([warm.position[sel], warm.velocity[sel]])
-            Z[:, node0:node0 + int(g.N[k]) + 1] = np.array([np.interp(s, sw, X[:, j]) for j in range(6)])
-            if phases[k].burn:
+            n0 = int(g.node0[k])
+            Z[:, n0:n0 + int(g.N[k]) + 1] = np.array([np.interp(s, sw, X[:, j]) for j in range(6)])
+            if segs[k].burn:
                 U = np.array([np.interp(s, sw, warm.direction[sel][:, j]) for j in range(3)])
                 W.append(U / np.linalg.norm(U, axis=0))
             else:
                 W.append(None)
-            node0 += int(g.N[k])
-    else:
-        steer, xs, ts = guess_flight(phases, env, start, target, T_ref, turn_time=opts.get("guess_turn_time"),
+    elif legacy:
+        steer, xs, ts = guess_flight(phases, env, start, target, T_refs[-1], turn_time=opts.get("guess_turn_time"),
                                      final_pitch=opts.get("guess_final_pitch"), step=opts.get("guess_step", 1.0))
-        for k in range(len(phases)):
+        for k in range(len(segs)):
             tn = _node_times(g, k, g.dur[k])
             X = np.array([np.interp(tn, ts, xs[:, j]) for j in range(6)])
-            Z[:, node0:node0 + int(g.N[k]) + 1] = X
-            if phases[k].burn:
+            n0 = int(g.node0[k])
+            Z[:, n0:n0 + int(g.N[k]) + 1] = X
+            if segs[k].burn:
                 W.append(np.array([steer(tn[j], X[0:3, j], X[3:6, j]) for j in range(tn.size)]).T)
             else:
                 W.append(None)
-            node0 += int(g.N[k])
+    else:
+        _, ts, xs, steer = guess_events(phases, env, start, target, opts, step=opts.get("guess_step", 1.0))
+        for k in range(len(segs)):
+            tn = _node_times(g, k, g.dur[k])
+            # inside the segment: the flight's rows after its start (a boundary's time appears twice)
+            lo_ = np.searchsorted(ts, g.t0[k], side="left")
+            hi_ = np.searchsorted(ts, g.t0[k] + g.dur[k], side="right")
+            tk, xk = ts[lo_:hi_], xs[lo_:hi_]
+            if tk.size < 2:
+                tk, xk = ts, xs
+            X = np.array([np.interp(tn, tk, xk[:, j]) for j in range(6)])
+            n0 = int(g.node0[k])
+            Z[:, n0:n0 + int(g.N[k]) + 1] = X
+            if segs[k].burn:
+                W.append(np.array([steer(k, tn[j], X[0:3, j], X[3:6, j]) for j in range(tn.size)]).T)
+            else:
+                W.append(None)
     Z[:, 0] = start.state
     return Z, W
 
@@ -983,38 +1503,85 @@ def _check(n_intervals, step, nph):
     return step
 
 
-def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, warm=None, options=None):
+def _constraints(constraints, phases):
+    """The path constraints checked: ``(floors, perigees)``, floors as ``(altitude_m, phase index)``,
+    perigees as ``(altitude_m, set of phase indices)``."""
+    names = [p.name for p in phases]
+    floors, perigees = [], []
+    for c in constraints or ():
+        if isinstance(c, AltitudeFloor):
+            hits = [k for k, n in enumerate(names) if n == c.from_phase]
+            if len(hits) != 1:
+                raise ValueError(f"altitude floor: from_phase {c.from_phase!r} must name exactly one phase "
+                                 f"({len(hits)} do; the phases: {names})")
+            floors.append((float(c.altitude_m), hits[0]))
+        elif isinstance(c, CoastPerigee):
+            if c.phases == "free":
+                sel = {k for k, p in enumerate(phases) if not p.burn and p.free}
+            elif c.phases == "all":
+                sel = {k for k, p in enumerate(phases) if not p.burn}
+            else:
+                sel = set()
+                for n in c.phases:
+                    hits = [k for k, x in enumerate(names) if x == n]
+                    if len(hits) != 1 or phases[hits[0]].burn:
+                        raise ValueError(f"coast perigee: {n!r} must name exactly one coast (the phases: {names})")
+                    sel.add(hits[0])
+            if not sel:
+                raise ValueError(f"coast perigee: no coast to apply it to ({c.phases!r})")
+            perigees.append((float(c.altitude_m), sel))
+        else:
+            raise TypeError(f"constraints: AltitudeFloor or CoastPerigee expected, got {type(c).__name__}")
+    return floors, perigees
+
+
+def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, warm=None, options=None,
+                 constraints=None):
     """Maximise the final mass over a phase list to an element target (see the module docstring).
 
     Parameters
     ----------
     phases : sequence of Phase (or mappings of its fields)
-        The flight in time order; only the last may be free (``free=True``), and it must burn.
+        The flight in time order: burns and coasts, fixed or free (:class:`Phase`: a free burn
+        before the last shares its stage with a later burn -- a restart; coasts of free length
+        between them), the last a burn.
     environment : Environment (or a mapping)
         Gravity, rotation, atmosphere, drag.
     start : Start (or a mapping)
-        State and mass at ``t = 0``, the altitude floor (:func:`pad_start` for a pad).
+        State and mass at ``t = 0``, the altitude floor over the whole flight (:func:`pad_start`
+        for a pad).
     target : ElementTarget or CircularTarget
-        The orbit, the true anomaly free.
+        The orbit, the true anomaly (the insertion point) free.
     n_intervals : int
-        Shooting intervals over the whole flight (in proportion to the phases' durations, at
-        least one each).  Default 60: about 15 s each on Delta III (the control is linear over
-        each; 60 intervals deliver 7529.7 kg within 0.01 kg of finer grids, docs/optimal-reference.md).
+        Shooting intervals over the burns and RK4 coasts (in proportion to their durations, the
+        free ones' by their references, at least one each); a Kepler coast adds
+        ``options["coast_intervals"]`` of its own.  Default 60: about 15 s each on Delta III
+        (the control is linear over each; 60 intervals deliver 7529.7 kg within 0.01 kg of finer
+        grids, docs/optimal-reference.md).
     step : float
         Longest RK4 step inside an interval, s (default 4).
     warm : AscentResult, optional
-        A previous solution to start from (its histories interpolated onto this grid, phase by
-        phase in normalised time; its last burn's duration the reference); default the forward
-        flight of :func:`guess_flight`.
+        A previous solution of the same phase list to start from (its histories interpolated onto
+        this grid, segment by segment in normalised time; its free durations the references);
+        default the guessed flight (:func:`guess_flight` when the last burn is the only free
+        phase, as before; else :func:`guess_events`).
     options : dict, optional
         ``tol`` (Ipopt's, default 1e-10), ``max_iter`` (500), ``print_level`` (0), ``replay``
         (True: run :func:`replay_ascent`), ``replay_rtol`` (1e-12), ``last_duration`` (the free
-        burn's reference and first guess, s; default 0.9 of its bound), ``guess_turn_time``,
-        ``guess_final_pitch`` (rad), ``guess_step`` (:func:`guess_flight`), ``altitude_floor``
-        (``"always"``, the default: the floor is in the NLP; ``"auto"``: solved without it first,
-        and again with it from that solution only if the solution goes below it -- the same
-        optimum, fewer iterations where it does not bind), and any ``"ipopt.*"`` option passed on
-        (``"ipopt.mu_strategy"`` is ``"adaptive"`` unless given).
+        last burn's reference and first guess, s, when it is the only free phase; default 0.9 of
+        its bound), ``guess_turn_time``, ``guess_final_pitch`` (rad), ``guess_step``
+        (:func:`guess_flight`, :func:`guess_events`), ``guess_steering`` (a callable ``(t, r, v)
+        -> direction`` or an :class:`AscentResult`: the guessed flight's steering up to the first
+        free coast, :func:`guess_events`), ``coast_intervals`` (shooting intervals per Kepler
+        coast, default 1: the conic is exact), ``coast_samples`` (points per Kepler interval where
+        a floor is imposed, default 16), ``altitude_floor`` (``"always"``, the default: the path
+        constraints are in the NLP; ``"auto"``: solved without them first, and again with them
+        from that solution only if it breaks one -- the same optimum, fewer iterations where they
+        do not bind), and any ``"ipopt.*"`` option passed on (``"ipopt.mu_strategy"`` is
+        ``"adaptive"`` unless given).
+    constraints : sequence of AltitudeFloor, CoastPerigee, optional
+        Path constraints (on top of the start's floor): a minimum altitude from a named phase on,
+        a minimum osculating perigee of coast arcs.
 
     Returns
     -------
@@ -1024,26 +1591,63 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
     Raises
     ------
     ValueError, TypeError
-        Bad arguments only (a phase list that is not a problem, ``n_intervals`` below the number
-        of phases, a non-positive step).
+        Bad arguments only (a phase list that is not a problem -- a free burn before the last that
+        no later burn of its stage follows, a stage whose fixed burns and ignitions exceed its load
+        --, a constraint naming no phase, ``n_intervals`` below the number of phases, a
+        non-positive step, a warm start of another phase list).
     """
     opts = dict(options or {})
     t_build = time.perf_counter()
     phases = _as_phases(phases)
     env = _as(environment, Environment)
     start = _as(start, Start)
-    step = _check(n_intervals, step, len(phases))
+    segs = _segments(phases, env)
+    step = _check(n_intervals, step, int(sum(not s.kepler for s in segs)))
+    floors, perigees = _constraints(constraints, phases)
     floor = str(opts.get("altitude_floor", "always"))
     if floor not in ("auto", "always"):
         raise ValueError(f"options: altitude_floor must be 'auto' or 'always', got {floor!r}")
-    last = phases[-1]
-    T_max = last.max_duration if last.free else float(last.duration_s)
-    T_ref = float(warm.last_duration) if warm is not None else float(opts.get("last_duration", 0.9 * T_max))
-    T_ref = min(T_ref, T_max)
-    g = _grid(phases, start.mass_kg, T_ref, n_intervals, step)
+    ci, cs = opts.get("coast_intervals", 1), opts.get("coast_samples", 16)
+    for k, v in (("coast_intervals", ci), ("coast_samples", cs)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"options: {k} must be an integer >= 1, got {v!r}")
+    if any(s.kepler for s in segs) and not env.mu > 0.0:
+        raise ValueError("a Kepler coast needs gravity (environment mu > 0)")
+    stages = _stages(phases)
+    shared = _stage_bounds(phases, segs, stages)
+    free = [i for i, s in enumerate(segs) if s.free]
+    legacy = warm is None and free == [len(segs) - 1] and not any(s.ignition for s in segs)
+    T_refs = np.array([0.0 if not s.free else math.nan for s in segs])
+    if warm is not None:
+        wd = getattr(warm, "segment_durations", None)
+        if wd is None or len(wd) != len(segs):
+            if len(free) == 1 and free[0] == len(segs) - 1:
+                wd = np.full(len(segs), float(warm.last_duration))
+            else:
+                raise ValueError("warm: a result of the same phase list is needed (its segments differ)")
+        for i in free:
+            T_refs[i] = min(float(wd[i]), segs[i].hi)
+    elif legacy:
+        T_max = segs[-1].hi
+        T_refs[-1] = min(float(opts.get("last_duration", 0.9 * T_max)), T_max)
+    else:
+        durs, _, _, _ = guess_events(phases, env, start, target, opts, step=opts.get("guess_step", 1.0))
+        T_refs[free] = durs[free]
+    tau0 = np.ones(len(free))
+    for j, i in enumerate(free):
+        if not T_refs[i] > 0.0:  # a guessed zero duration: a reference of 1 s (or the bound), tau 0
+            T_refs[i] = min(1.0, segs[i].hi) if segs[i].hi > 0.0 else 1.0
+            tau0[j] = 0.0
+    g = _grid(segs, start.mass_kg, T_refs, n_intervals, step, int(ci), int(cs))
     ca = _ca()
-    nlp = _transcribe(ca, phases, env, start, target, g, T_ref, T_max)
-    x0 = _guess_vector(phases, env, start, target, g, T_ref, warm, opts)
+    nlp = _transcribe(ca, phases, segs, env, start, target, g, T_refs, stages, shared, floors, perigees)
+    Zg, Wg = _initial_guess(phases, segs, env, start, target, g, T_refs, warm, opts, legacy)
+    sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
+    Dg = np.array([T_refs[i] * (tau0[free.index(i)] if segs[i].free else 1.0) if segs[i].free else g.dur[i]
+                   for i in range(len(segs))])
+    x0 = np.concatenate([(Zg / sc[:, None]).ravel(order="F")]
+                        + [Wg[k].ravel(order="F") for k in range(len(segs)) if segs[k].burn]
+                        + [tau0, _chi_guess(Zg, g, env, Dg)])
 
     ip = {"ipopt.print_level": int(opts.get("print_level", 0)), "print_time": False, "ipopt.sb": "yes",
           "ipopt.tol": float(opts.get("tol", 1e-10)), "ipopt.max_iter": int(opts.get("max_iter", 500)),
@@ -1062,17 +1666,23 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
         passes.append("with the altitude floor" if with_floor else "without the altitude floor")
         if with_floor or nlp["floor"] is None or not converged:
             break
-        # the floor was left out; impose it (from this solution) only if the solution breaks it
-        low = float(np.min(np.asarray(nlp["radii_fn"](xs)).ravel())) - nlp["r_floor"]
+        # the path constraints were left out; impose them (from this solution) only if it breaks one
+        low = float(np.min(np.asarray(nlp["path_fn"](xs)).ravel()))
         if low >= -1e-9:
             break
         with_floor = True
         x0 = xs
-    res = _result(phases, env, start, target, g, xs, T_ref, converged, status, iters, build_time, solve_time,
-                  step)
+    res = _result(phases, segs, env, start, target, g, xs, T_refs, nlp, stages, converged, status, iters,
+                  build_time, solve_time, step)
     res.passes = passes
+    res.problem["constraints"] = tuple(constraints or ())
     if nlp["floor"] is not None:
-        res.floor_margin = (float(np.min(np.asarray(nlp["radii_fn"](xs)).ravel())) - nlp["r_floor"]) * L_SCALE
+        pv = np.asarray(nlp["path_fn"](xs)).ravel() * L_SCALE
+        kind = nlp["path_kind"]
+        if np.any(kind == 0):
+            res.floor_margin = float(np.min(pv[kind == 0]))
+        if np.any(kind == 1):
+            res.perigee_margin = float(np.min(pv[kind == 1]))
     if opts.get("replay", True):
         t1 = time.perf_counter()
         res.replay = replay_ascent(res, rtol=float(opts.get("replay_rtol", 1e-12)))
@@ -1080,100 +1690,174 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
     return res
 
 
-def _transcribe(ca, phases, env, start, target, g, T_ref, T_max):
+def _transcribe(ca, phases, segs, env, start, target, g, T_refs, stages, shared, floors, perigees):
     """The NLP of :func:`solve_ascent`: variables, objective, constraints and bounds.
 
     Variables: the scaled node states ``Z`` (6 x (ntot + 1)), the node directions of every burn
-    ``W_k`` (3 x (N_k + 1)), and ``tau = D_last / T_ref`` if the last burn is free.  Equality
-    constraints: continuity of the state at every node (:func:`_interval_function`), ``|w|^2 = 1``
-    at every direction node, the five terminal conditions (scaled by ``sqrt(mu re)`` and 1).  The
-    altitude floor, kept apart (``floor``): ``|r| / L_SCALE - r_floor >= 0`` at the end of every RK4
-    step.  Objective ``-m(t_f) / m_last`` (``m_last``: the mass at the last phase's start).
+    segment ``W_s`` (3 x (N_s + 1)), ``tau_s = D_s / T_ref_s`` of every free segment, and the
+    universal anomaly ``chi`` (canonical units) of every Kepler coast interval.  Equality
+    constraints, segment by segment: ``|w|^2 = 1`` at every direction node and continuity of the
+    state at every node (RK4, :func:`_interval_function`, or the conic,
+    :func:`core.reference.kepler.coast_function`, whose time equation is a constraint too); then
+    the five terminal conditions (scaled by ``sqrt(mu re)`` and 1).  Inequalities: the shared load
+    of every stage with more than one free burn, ``(sum mdot D + ignition propellant - load) /
+    load <= 0``.  Path constraints, kept apart (``floor``): ``|r| / L_SCALE - r_floor >= 0`` at the
+    end of every RK4 step and at the samples of every Kepler interval where a floor applies (the
+    start's, and an :class:`AltitudeFloor`'s from its phase on, its phase's first node included),
+    and the osculating perigee of selected coasts at their nodes (``path_kind`` 0: floor, 1:
+    perigee).  Objective ``-m(t_f) / m_ref`` (``m_ref``: the mass at the last segment's start on
+    the reference durations).
     """
     hstar, Pst, Qst, estar = target.vectors(env.mu)
-    nph = len(phases)
-    last = phases[-1]
+    nseg = len(segs)
     Z = ca.MX.sym("Z", 6, g.ntot + 1)
-    U = [ca.MX.sym(f"W{k}", 3, int(g.N[k]) + 1) if phases[k].burn else None for k in range(nph)]
-    tau = ca.MX.sym("tau")
-    D_last = T_ref * tau if last.free else float(last.duration_s)
+    U = [ca.MX.sym(f"W{k}", 3, int(g.N[k]) + 1) if segs[k].burn else None for k in range(nseg)]
+    free = [i for i, s in enumerate(segs) if s.free]
+    tau = ca.MX.sym("tau", len(free))
+    nchi = int(sum(int(g.N[i]) for i in range(nseg) if g.kepler[i]))
+    chi = ca.MX.sym("chi", nchi)
+    D = [T_refs[i] * tau[free.index(i)] if segs[i].free else float(g.dur[i]) for i in range(nseg)]
+    du, tu, vu = kepler.units(env.mu, env.re) if env.mu > 0.0 else (1.0, 1.0, 1.0)
+    # the floor of each phase: the start's everywhere, an AltitudeFloor's from its phase on
+    nph = len(phases)
+    fl = [None if start.min_altitude_m is None else float(start.min_altitude_m)] * nph
+    for alt, k0 in floors:
+        for k in range(k0, nph):
+            fl[k] = alt if fl[k] is None else max(fl[k], alt)
+    first_floored = {k0 for _, k0 in floors}
+    coast_rp = {}
+    for alt, sel in perigees:
+        for k in sel:
+            coast_rp[k] = max(coast_rp.get(k, -math.inf), alt)
     cons = []
-    radii = []
+    path, pval, pkind = [], [], []
     cache = {}
-    node0 = 0
-    for k, p in enumerate(phases):
+    kep_fns = {}
+    m = float(start.mass_kg)
+    mdep = False  # the mass depends on a free duration
+    ichi = 0
+    seen = set()
+
+    def perigee(z):
+        r = L_SCALE * z[0:3]
+        v = V_SCALE * z[3:6]
+        h = ca.cross(r, v)
+        ev = ca.cross(v, h) / env.mu - r / ca.norm_2(r)
+        return ca.sumsqr(h) / env.mu / (1.0 + ca.sqrt(ca.sumsqr(ev) + 1e-12)) / L_SCALE
+
+    for k, sg in enumerate(segs):
         n_k = int(g.N[k])
-        Dk = D_last if k == nph - 1 else float(g.dur[k])
+        n0 = int(g.node0[k])
+        Dk = D[k]
         h_k = Dk / n_k
-        fn = _interval_function(env, int(g.nsub[k]), p.burn, float(p.exit_area_m2), cache).map(n_k)
-        j = np.arange(n_k).reshape(1, -1)
-        if k == nph - 1 and last.free:
-            m_iv = g.m_start[k] - p.mass_flow_kg_s * h_k * ca.DM(j)
-            h_row = ca.repmat(h_k, 1, n_k)
+        m = m - sg.mass_drop_kg
+        if sg.kepler:
+            ns = int(g.nsub[k])
+            if ns not in kep_fns:
+                kep_fns[ns] = kepler.coast_function(ns, f"kepler_{ns}")
+            fn = kep_fns[ns].map(n_k)
+            r0 = Z[0:3, n0:n0 + n_k] * (L_SCALE / du)
+            v0 = Z[3:6, n0:n0 + n_k] * (V_SCALE / vu)
+            r1, v1, tres, rad = fn(r0, v0, ca.reshape(chi[ichi:ichi + n_k], 1, n_k), ca.repmat(h_k / tu, 1, n_k))
+            ichi += n_k
+            cons.append(ca.vec(ca.vertcat(r1 * (du / L_SCALE), v1 * (vu / V_SCALE)) - Z[:, n0 + 1:n0 + n_k + 1]))
+            cons.append(ca.vec(tres))
+            rad = rad * (du / L_SCALE)
         else:
-            m_iv = ca.DM(g.m_start[k] - p.mass_flow_kg_s * float(h_k) * j)
-            h_row = ca.DM(np.full((1, n_k), float(h_k)))
-        if p.burn:
-            w0, w1 = U[k][:, 0:n_k], U[k][:, 1:n_k + 1]
-            cons.append(ca.vec(ca.sum1(U[k] ** 2) - 1.0))
-        else:
-            w0 = w1 = ca.DM.zeros(3, n_k)
-        Zend, rad = fn(Z[:, node0:node0 + n_k], m_iv, h_row, ca.DM(np.full((1, n_k), p.thrust_n)),
-                       ca.DM(np.full((1, n_k), p.mass_flow_kg_s)), w0, w1)
-        cons.append(ca.vec(Zend - Z[:, node0 + 1:node0 + n_k + 1]))
-        radii.append(ca.vec(rad))
-        node0 += n_k
+            fn = _interval_function(env, int(g.nsub[k]), sg.burn, float(sg.exit_area_m2), cache).map(n_k)
+            j = np.arange(n_k).reshape(1, -1)
+            if sg.free or mdep:
+                m_iv = m - sg.mass_flow_kg_s * h_k * ca.DM(j)
+                h_row = ca.repmat(h_k, 1, n_k)
+            else:
+                m_iv = ca.DM(m - sg.mass_flow_kg_s * float(h_k) * j)
+                h_row = ca.DM(np.full((1, n_k), float(h_k)))
+            if sg.burn:
+                w0, w1 = U[k][:, 0:n_k], U[k][:, 1:n_k + 1]
+                cons.append(ca.vec(ca.sum1(U[k] ** 2) - 1.0))
+            else:
+                w0 = w1 = ca.DM.zeros(3, n_k)
+            Zend, rad = fn(Z[:, n0:n0 + n_k], m_iv, h_row, ca.DM(np.full((1, n_k), sg.thrust_n)),
+                           ca.DM(np.full((1, n_k), sg.mass_flow_kg_s)), w0, w1)
+            cons.append(ca.vec(Zend - Z[:, n0 + 1:n0 + n_k + 1]))
+        f_k = fl[sg.owner]
+        if f_k is not None:
+            if sg.owner in first_floored and sg.owner not in seen:
+                path.append(ca.norm_2(Z[0:3, n0]))
+                pval.append([(env.re + f_k) / L_SCALE])
+                pkind.append([0])
+            path.append(ca.vec(rad))
+            pval.append(np.full(int(rad.numel()), (env.re + f_k) / L_SCALE))
+            pkind.append(np.zeros(int(rad.numel()), dtype=int))
+        if not sg.burn and not sg.ignition and sg.owner in coast_rp:
+            nodes = [n0] if sg.kepler else range(n0, n0 + n_k + 1)
+            for c in nodes:
+                path.append(perigee(Z[:, c]))
+                pval.append([(env.re + coast_rp[sg.owner]) / L_SCALE])
+                pkind.append([1])
+        seen.add(sg.owner)
+        if sg.burn:
+            m = m - sg.mass_flow_kg_s * Dk
+            if sg.free:
+                mdep = True
     rf = L_SCALE * Z[0:3, g.ntot]
     vf = V_SCALE * Z[3:6, g.ntot]
     hf = ca.cross(rf, vf)
     ef = ca.cross(vf, hf) / env.mu - rf / ca.norm_2(rf)
     cons.append(ca.vertcat((hf - ca.DM(hstar)) / math.sqrt(env.mu * env.re), ca.dot(ef, ca.DM(Pst)) - estar,
                            ca.dot(ef, ca.DM(Qst))))
-    m_f = g.m_start[-1] - last.mass_flow_kg_s * D_last
-    w = [ca.vec(Z)] + [ca.vec(U[k]) for k in range(nph) if phases[k].burn] + ([tau] if last.free else [])
+    # shared loads
+    ineq = []
+    for key in shared:
+        st = stages[key]
+        used = 0.0
+        for i, sg in enumerate(segs):
+            if sg.burn and sg.owner in st["phases"]:
+                used = used + sg.mass_flow_kg_s * D[i]
+        used = used + sum(phases[k].ignition_propellant_kg for k in st["phases"])
+        ineq.append((used - st["load"]) / st["load"])
+    w = [ca.vec(Z)] + [ca.vec(U[k]) for k in range(nseg) if segs[k].burn] + [tau, chi]
     wsym = ca.vertcat(*w)
-    radii = ca.vertcat(*radii)
     sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
     lbZ = np.full((6, g.ntot + 1), -np.inf)
     ubZ = np.full((6, g.ntot + 1), np.inf)
     lbZ[:, 0] = ubZ[:, 0] = start.state / sc
-    nw = [3 * (int(g.N[k]) + 1) for k in range(nph) if phases[k].burn]
+    nw = [3 * (int(g.N[k]) + 1) for k in range(nseg) if segs[k].burn]
     lbx = [lbZ.ravel(order="F")] + [np.full(n, -1.5) for n in nw]
     ubx = [ubZ.ravel(order="F")] + [np.full(n, 1.5) for n in nw]
-    if last.free:
-        lbx.append([1e-3 / T_ref])
-        ubx.append([T_max / T_ref])
-    floor = None if start.min_altitude_m is None else radii
-    return {"x": wsym, "f": -m_f / g.m_start[-1], "g": ca.vertcat(*cons), "floor": floor,
-            "r_floor": (env.re + float(start.min_altitude_m or 0.0)) / L_SCALE,
-            "radii_fn": ca.Function("radii", [wsym], [radii]),
-            "lbx": np.concatenate(lbx), "ubx": np.concatenate(ubx)}
-
-
-def _guess_vector(phases, env, start, target, g, T_ref, warm, opts):
-    """The initial guess in the NLP's variables' order (:func:`_initial_guess`, scaled)."""
-    Zg, Wg = _initial_guess(phases, env, start, target, g, T_ref, warm, opts)
-    sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
-    x0 = [(Zg / sc[:, None]).ravel(order="F")] + [Wg[k].ravel(order="F") for k in range(len(phases))
-                                                   if phases[k].burn]
-    if phases[-1].free:
-        x0.append([1.0])
-    return np.concatenate(x0)
+    lbx.append([segs[i].lo / T_refs[i] for i in free])
+    ubx.append([segs[i].hi / T_refs[i] for i in free])
+    lbx.append(np.zeros(nchi))
+    ubx.append(np.full(nchi, np.inf))
+    floor = ca.vertcat(*path) if path else None
+    r_floor = np.concatenate([np.asarray(v, dtype=float) for v in pval]) if path else np.zeros(0)
+    m_ref = float(g.m_start[-1])
+    return {"x": wsym, "f": -m / m_ref, "g": ca.vertcat(*cons),
+            "ineq": ca.vertcat(*ineq) if ineq else None, "floor": floor, "r_floor": r_floor,
+            "path_kind": np.concatenate([np.asarray(v, dtype=int) for v in pkind]) if path else np.zeros(0, int),
+            "path_fn": ca.Function("path", [wsym], [floor - ca.DM(r_floor)]) if path else None,
+            "lbx": np.concatenate([np.asarray(v, dtype=float).ravel() for v in lbx]),
+            "ubx": np.concatenate([np.asarray(v, dtype=float).ravel() for v in ubx]),
+            "nz": 6 * (g.ntot + 1), "nchi": nchi, "free": free}
 
 
 def _ipopt_solve(ca, nlp, with_floor, x0, ip):
-    """One Ipopt solve of the NLP (with or without the altitude floor): ``(x, converged, status,
+    """One Ipopt solve of the NLP (with or without the path constraints): ``(x, converged, status,
     iterations)``; an evaluation error is a non-converged result, not an exception."""
     gsym = nlp["g"]
-    lbg = np.zeros(gsym.numel())
-    ubg = np.zeros(gsym.numel())
+    lbg = [np.zeros(gsym.numel())]
+    ubg = [np.zeros(gsym.numel())]
+    if nlp["ineq"] is not None:
+        gsym = ca.vertcat(gsym, nlp["ineq"])
+        lbg.append(np.full(nlp["ineq"].numel(), -np.inf))
+        ubg.append(np.zeros(nlp["ineq"].numel()))
     if with_floor:
-        gsym = ca.vertcat(gsym, nlp["floor"] - nlp["r_floor"])
-        lbg = np.concatenate([lbg, np.zeros(nlp["floor"].numel())])
-        ubg = np.concatenate([ubg, np.full(nlp["floor"].numel(), np.inf)])
+        gsym = ca.vertcat(gsym, nlp["floor"] - ca.DM(nlp["r_floor"]))
+        lbg.append(np.zeros(nlp["floor"].numel()))
+        ubg.append(np.full(nlp["floor"].numel(), np.inf))
     solver = ca.nlpsol("ascent", "ipopt", {"x": nlp["x"], "f": nlp["f"], "g": gsym}, ip)
     try:
-        sol = solver(x0=x0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=lbg, ubg=ubg)
+        sol = solver(x0=x0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
         st = solver.stats()
         return (np.asarray(sol["x"]).ravel(), bool(st.get("success", False)), str(st.get("return_status", "")),
                 int(st.get("iter_count", -1)))
@@ -1181,55 +1865,68 @@ def _ipopt_solve(ca, nlp, with_floor, x0, ip):
         return np.asarray(x0, dtype=float), False, f"error: {exc}", -1
 
 
-def _result(phases, env, start, target, g, xs, T_ref, converged, status, iters, build_time, solve_time, step):
+def _result(phases, segs, env, start, target, g, xs, T_refs, nlp, stages, converged, status, iters, build_time,
+            solve_time, step):
     """The :class:`AscentResult` of the solution vector ``xs``."""
+    nseg = len(segs)
     nph = len(phases)
-    nz = 6 * (g.ntot + 1)
+    nz = nlp["nz"]
     sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
     X = xs[:nz].reshape((6, g.ntot + 1), order="F").T * sc
     off = nz
     Ws = []
-    for k in range(nph):
-        if phases[k].burn:
+    for k in range(nseg):
+        if segs[k].burn:
             n_u = 3 * (int(g.N[k]) + 1)
             Ws.append(xs[off:off + n_u].reshape((3, int(g.N[k]) + 1), order="F").T)
             off += n_u
         else:
             Ws.append(None)
-    last = phases[-1]
-    D_last = float(xs[off]) * T_ref if last.free else float(last.duration_s)
-    durs = np.array([D_last if k == nph - 1 else g.dur[k] for k in range(nph)])
-    rows = {k: [] for k in ("t", "position", "velocity", "mass", "direction", "phase")}
-    iv = {k: [] for k in ("t0", "h", "phase", "nsub", "w0", "w1")}
+    free = nlp["free"]
+    taus = xs[off:off + len(free)]
+    durs = np.array([T_refs[k] * taus[free.index(k)] if segs[k].free else float(g.dur[k]) for k in range(nseg)])
+    rows = {k: [] for k in ("t", "position", "velocity", "mass", "direction", "phase", "segment")}
+    iv = {k: [] for k in ("t0", "h", "phase", "segment", "nsub", "w0", "w1")}
     bm = np.zeros((nph, 3))
-    node0 = 0
+    pdur = np.zeros(nph)
     t_start = 0.0
     m = float(start.mass_kg)
-    for k, p in enumerate(phases):
+    burned = {}
+    prev = -1
+    for k, p in enumerate(segs):
         n_k = int(g.N[k])
+        n0 = int(g.node0[k])
         h_k = durs[k] / n_k
         j = np.arange(n_k + 1)
-        bm[k, 0] = m
+        if p.owner != prev:
+            bm[p.owner, 0] = m
         m -= p.mass_drop_kg
-        bm[k, 1] = m
+        if p.owner != prev:
+            bm[p.owner, 1] = m
+            prev = p.owner
         rows["t"].append(t_start + h_k * j)
-        rows["position"].append(X[node0:node0 + n_k + 1, 0:3])
-        rows["velocity"].append(X[node0:node0 + n_k + 1, 3:6])
+        rows["position"].append(X[n0:n0 + n_k + 1, 0:3])
+        rows["velocity"].append(X[n0:n0 + n_k + 1, 3:6])
         rows["mass"].append(m - p.mass_flow_kg_s * h_k * j)
         Wn = Ws[k] / np.linalg.norm(Ws[k], axis=1)[:, None] if p.burn else np.full((n_k + 1, 3), np.nan)
         rows["direction"].append(Wn)
-        rows["phase"].append(np.full(n_k + 1, k))
+        rows["phase"].append(np.full(n_k + 1, p.owner))
+        rows["segment"].append(np.full(n_k + 1, k))
         iv["t0"].append(t_start + h_k * j[:-1])
         iv["h"].append(np.full(n_k, h_k))
-        iv["phase"].append(np.full(n_k, k))
-        iv["nsub"].append(np.full(n_k, int(g.nsub[k])))
+        iv["phase"].append(np.full(n_k, p.owner))
+        iv["segment"].append(np.full(n_k, k))
+        iv["nsub"].append(np.full(n_k, int(g.nsub[k]) if not g.kepler[k] else 0))
         Wr = Ws[k] if p.burn else np.full((n_k + 1, 3), np.nan)
         iv["w0"].append(Wr[:-1])
         iv["w1"].append(Wr[1:])
+        if p.burn:
+            key = _stage_key(phases[p.owner], p.owner)
+            burned[key] = burned.get(key, 0.0) + p.mass_flow_kg_s * durs[k]
         m -= p.mass_flow_kg_s * durs[k]
-        bm[k, 2] = m
+        bm[p.owner, 2] = m
+        pdur[p.owner] += durs[k]
         t_start += durs[k]
-        node0 += n_k
     rows = {k: np.concatenate(v) for k, v in rows.items()}
     iv = {k: np.concatenate(v) for k, v in iv.items()}
     rF, vF = X[-1, 0:3], X[-1, 3:6]
@@ -1237,15 +1934,37 @@ def _result(phases, env, start, target, g, xs, T_ref, converged, status, iters, 
     hstar, Pst, Qst, estar = target.vectors(env.mu)
     hf, ef = orbit_vectors(rF, vF, env.mu)
     residuals = dict(zip(TERMINAL, [*(hf - hstar), float(ef @ Pst - estar), float(ef @ Qst)]))
-    resid_prop = (float(last.propellant_kg) - last.mass_flow_kg_s * D_last) if last.propellant_kg is not None \
-        else math.nan
+    st_out = {}
+    for key, st in stages.items():
+        ign = sum(phases[k].ignition_propellant_kg for k in st["phases"])
+        used = burned.get(key, 0.0) + ign
+        st_out[st["name"]] = {"load": st["load"] if st["load"] is not None else math.nan, "burned": used,
+                              "ignition_propellant": ign, "burns": len(st["phases"]),
+                              "residual": (st["load"] - used) if st["load"] is not None else math.nan}
+    last_key = _stage_key(phases[-1], nph - 1)
+    resid_prop = st_out[stages[last_key]["name"]]["residual"]
+    coasts = []
+    for k, p in enumerate(phases):
+        if p.burn:
+            continue
+        sel = rows["phase"] == k
+        r0, v0 = rows["position"][sel][0], rows["velocity"][sel][0]
+        e0 = rv_to_elements(r0, v0, env.mu) if env.mu > 0.0 else {"r_p": math.nan, "r_a": math.nan}
+        coasts.append({"phase": k, "name": p.name, "start": float(rows["t"][sel][0]), "duration": float(pdur[k]),
+                       "free": bool(p.free), "perigee_altitude": e0["r_p"] - env.re,
+                       "apogee_altitude": e0["r_a"] - env.re,
+                       "min_altitude": float(np.min(np.linalg.norm(rows["position"][sel], axis=1)) - env.re)})
     alt = np.linalg.norm(rows["position"], axis=1) - env.re
+    rk = ~g.kepler
     return AscentResult(
         converged=converged, status=status, iterations=iters, build_time=build_time, solve_time=solve_time,
-        final_mass=float(m), time_of_flight=float(t_start), last_duration=D_last, residual_propellant=resid_prop,
-        boundary_masses=bm, **rows, elements=el, element_errors=element_errors(el, target), residuals=residuals,
+        final_mass=float(m), time_of_flight=float(t_start), last_duration=float(durs[-1]),
+        residual_propellant=resid_prop, boundary_masses=bm, **rows, elements=el,
+        element_errors=element_errors(el, target), residuals=residuals,
         min_altitude=float(alt.min()), n_intervals=g.ntot,
-        step=float(np.max(durs / g.N / g.nsub)), intervals=iv,
+        step=float(np.max(durs[rk] / g.N[rk] / g.nsub[rk])) if np.any(rk) else 0.0, intervals=iv,
+        durations=pdur, segment_durations=durs, stages=st_out, coasts=coasts,
+        propellant_used=float(sum(v["burned"] for v in st_out.values())),
         problem={"phases": phases, "environment": env, "start": start, "target": target})
 
 
@@ -1254,9 +1973,10 @@ def replay_ascent(result, rtol=1e-12, method="DOP853"):
 
     Independent of the NLP's integrator and of CasADi (:func:`reflight`): the equations of the
     module docstring in numpy (:func:`acceleration_numpy`, exact ``|v_a|``), the mass a state
-    (``m' = -mdot``, the drops applied at each phase's start), integrated interval by interval (the
-    control is smooth inside one: the normalised linear direction of
-    :attr:`AscentResult.intervals`).
+    (``m' = -mdot``, the drops applied at each segment's start), integrated interval by interval
+    (the control is smooth inside one: the normalised linear direction of
+    :attr:`AscentResult.intervals`).  A Kepler coast of the NLP is flown here on the full model
+    (drag too, if the environment has any): the check that it was a vacuum coast.
 
     Parameters
     ----------
@@ -1272,13 +1992,16 @@ def replay_ascent(result, rtol=1e-12, method="DOP853"):
     """
     pr = result.problem
     env, target = pr["environment"], pr["target"]
-    s, hmin, nfev = reflight(pr["phases"], env, pr["start"], result.intervals, rtol=rtol, method=method)
+    out = _reflight(pr["phases"], env, pr["start"], result.intervals, rtol=rtol, method=method)
+    s = out["final"]
     el = rv_to_elements(s[0:3], s[3:6], env.mu)
     return AscentReplay(method=method, rtol=float(rtol), final=s,
                         position_diff=float(np.linalg.norm(s[0:3] - result.position[-1])),
                         velocity_diff=float(np.linalg.norm(s[3:6] - result.velocity[-1])),
                         mass_diff=float(s[6] - result.mass[-1]), elements=el,
-                        element_errors=element_errors(el, target), min_altitude=hmin, nfev=nfev)
+                        element_errors=element_errors(el, target), min_altitude=out["min_altitude"],
+                        nfev=out["nfev"], states=out["states"], min_altitude_by_phase=out["min_altitude_by_phase"],
+                        coast_perigee_altitude=out["coast_perigee_altitude"])
 
 
 def reflight(phases, environment, start, intervals, rtol=1e-12, method="DOP853"):
@@ -1291,7 +2014,9 @@ def reflight(phases, environment, start, intervals, rtol=1e-12, method="DOP853")
     intervals : dict
         ``t0``, ``h`` (s), ``phase`` (index), ``w0``, ``w1`` ((n, 3): the direction at each
         interval's ends, normalised linear in between; ignored in a coast), as
-        :attr:`AscentResult.intervals`; a phase's mass drop is applied at its first interval.
+        :attr:`AscentResult.intervals`, and optionally ``segment`` (the segment index, when a
+        burn's ignition time makes a phase two segments; default ``phase``); a segment's mass
+        drop (its phase's drop and ignition propellant) is applied at its first interval.
     rtol : float
         Relative tolerance (``atol``: 1e-9 of ``re``, of 1 km/s, of the start mass).
     method : str
@@ -1306,20 +2031,32 @@ def reflight(phases, environment, start, intervals, rtol=1e-12, method="DOP853")
     nfev : int
         Right-hand-side evaluations.
     """
+    out = _reflight(phases, environment, start, intervals, rtol=rtol, method=method)
+    return out["final"], out["min_altitude"], out["nfev"]
+
+
+def _reflight(phases, environment, start, intervals, rtol=1e-12, method="DOP853"):
+    """:func:`reflight` with the details: the state at every interval's end, the lowest altitude
+    per phase and the lowest osculating perigee altitude over each coast (nan for a burn)."""
     from scipy.integrate import solve_ivp
 
     phases = _as_phases(phases)
     env = _as(environment, Environment)
     start = _as(start, Start)
+    segs = _segments(phases, env)
     iv = intervals
+    seg_of = np.asarray(iv["segment"] if "segment" in iv else iv["phase"], dtype=int)
     s = np.concatenate([start.state, [start.mass_kg]])
     atol = 1e-9 * np.array([env.re] * 3 + [1e3] * 3 + [max(start.mass_kg, 1.0)])
     nfev = 0
     hmin = np.inf
+    by_phase = np.full(len(phases), np.inf)
+    rp_phase = np.full(len(phases), np.nan)
+    states = [s.copy()]
     kprev = -1
     for i in range(np.asarray(iv["t0"]).size):
-        k = int(iv["phase"][i])
-        p = phases[k]
+        k = int(seg_of[i])
+        p = segs[k]
         if k != kprev:
             s[6] -= p.mass_drop_kg
             kprev = k
@@ -1330,11 +2067,22 @@ def reflight(phases, environment, start, intervals, rtol=1e-12, method="DOP853")
             u = _direction(w0, w1, (t - t0) / h) if p.burn else None
             return np.concatenate([y[3:6], acceleration_numpy(env, y[0:3], y[3:6], y[6], p.thrust_n,
                                                               p.exit_area_m2, u), [-p.mass_flow_kg_s]])
-        sol = solve_ivp(f, (t0, t0 + h), s, method=method, rtol=rtol, atol=atol)
-        nfev += int(sol.nfev)
-        s = sol.y[:, -1].copy()
-        hmin = min(hmin, float(np.min(np.linalg.norm(sol.y[0:3], axis=0))) - env.re)
-    return s, hmin, nfev
+        if h > 0.0:
+            sol = solve_ivp(f, (t0, t0 + h), s, method=method, rtol=rtol, atol=atol)
+            nfev += int(sol.nfev)
+            ys = sol.y
+            s = ys[:, -1].copy()
+        else:
+            ys = s[:, None]
+        alt = np.linalg.norm(ys[0:3], axis=0) - env.re
+        hmin = min(hmin, float(np.min(alt)))
+        by_phase[p.owner] = min(by_phase[p.owner], float(np.min(alt)))
+        if not p.burn and not p.ignition and env.mu > 0.0:
+            rps = [rv_to_elements(ys[0:3, j], ys[3:6, j], env.mu)["r_p"] - env.re for j in range(ys.shape[1])]
+            rp_phase[p.owner] = np.nanmin([rp_phase[p.owner], min(rps)])
+        states.append(s.copy())
+    return {"final": s, "min_altitude": hmin, "nfev": nfev, "states": np.array(states),
+            "min_altitude_by_phase": by_phase, "coast_perigee_altitude": rp_phase}
 
 
 def fly_intervals(phases, environment, start, directions, durations=None, n_intervals=None, step=4.0):
@@ -1344,16 +2092,19 @@ def fly_intervals(phases, environment, start, directions, durations=None, n_inte
     Parameters
     ----------
     phases, environment, start
-        As :func:`solve_ascent` (a free last phase flies ``durations[-1]``).
+        As :func:`solve_ascent` (a free phase flies ``durations[k]``).
     directions : sequence
         Per phase: the node directions ``(N_k + 1, 3)`` (None for a coast), or one (3,) vector held
         over the phase.
     durations : sequence of float, optional
-        Per phase, s (default: the fixed durations; a free phase needs it).
+        Per phase, s: a burn's thrust time (its ignition time, if any, is flown first, unpowered,
+        in one interval) (default: the fixed durations; a free phase needs it).
     n_intervals : sequence of int, optional
         Intervals per phase (default: from ``directions``' node counts, else 1).
     step : float
-        Longest RK4 step, s.
+        Longest RK4 step, s.  A Kepler coast (:class:`Phase` ``propagator``) is the NLP's conic:
+        ``chi`` solved in numpy (:func:`core.reference.kepler.solve_chi`), the state from the
+        CasADi coast function.
 
     Returns
     -------
@@ -1363,28 +2114,44 @@ def fly_intervals(phases, environment, start, directions, durations=None, n_inte
     phases = _as_phases(phases)
     env = _as(environment, Environment)
     start = _as(start, Start)
+    segs = _segments(phases, env)
     sc = np.array([L_SCALE] * 3 + [V_SCALE] * 3)
     z = start.state / sc
     m = float(start.mass_kg)
     cache = {}
-    for k, p in enumerate(phases):
-        D = float(durations[k]) if durations is not None else float(p.duration_s)
-        W = None if directions[k] is None else np.atleast_2d(np.asarray(directions[k], dtype=float))
-        if n_intervals is not None:
-            n_k = int(n_intervals[k])
+    kep = None
+    for sg in segs:
+        k = sg.owner
+        p = phases[k]
+        m -= sg.mass_drop_kg
+        if sg.ignition:
+            D, n_k, W = float(sg.duration), 1, None
         else:
-            n_k = W.shape[0] - 1 if (W is not None and W.shape[0] > 1) else 1
-        if W is not None and W.shape[0] == 1:
-            W = np.repeat(W, n_k + 1, axis=0)
+            D = float(durations[k]) if durations is not None else float(p.duration_s)
+            W = None if directions[k] is None else np.atleast_2d(np.asarray(directions[k], dtype=float))
+            if n_intervals is not None:
+                n_k = int(n_intervals[k])
+            else:
+                n_k = W.shape[0] - 1 if (W is not None and W.shape[0] > 1) else 1
+            if W is not None and W.shape[0] == 1:
+                W = np.repeat(W, n_k + 1, axis=0)
         h = D / n_k
+        if sg.kepler:
+            du, tu, vu = kepler.units(env.mu, env.re)
+            kep = kep or kepler.coast_function(1)
+            for _ in range(n_k):
+                r0, v0 = z[0:3] * L_SCALE / du, z[3:6] * V_SCALE / vu
+                c = kepler.solve_chi(r0, v0, h / tu)
+                r1, v1, _, _ = kep(r0, v0, c, h / tu)
+                z = np.concatenate([np.asarray(r1).ravel() * du / L_SCALE, np.asarray(v1).ravel() * vu / V_SCALE])
+            continue
         nsub = max(1, int(math.ceil(h / step - 1e-9)))
-        fn = _interval_function(env, nsub, p.burn, float(p.exit_area_m2), cache)
-        m -= p.mass_drop_kg
+        fn = _interval_function(env, nsub, sg.burn, float(sg.exit_area_m2), cache)
         for j in range(n_k):
-            w0 = W[j] if p.burn else np.zeros(3)
-            w1 = W[j + 1] if p.burn else np.zeros(3)
-            z = np.asarray(fn(z, m, h, p.thrust_n, p.mass_flow_kg_s, w0, w1)[0]).ravel()
-            m -= p.mass_flow_kg_s * h
+            w0 = W[j] if sg.burn else np.zeros(3)
+            w1 = W[j + 1] if sg.burn else np.zeros(3)
+            z = np.asarray(fn(z, m, h, sg.thrust_n, sg.mass_flow_kg_s, w0, w1)[0]).ravel()
+            m -= sg.mass_flow_kg_s * h
     return np.concatenate([z * sc, [m]])
 
 
@@ -1392,7 +2159,7 @@ __all__ = ["AscentReplay", "AscentResult", "CircularTarget", "DELTA_III_PUBLISHE
            "Environment", "P0_SEA_LEVEL", "Phase", "Start", "TERMINAL", "acceleration_casadi",
            "acceleration_numpy", "air_casadi", "boundary_masses", "delta_iii_problem", "element_errors",
            "elements_to_rv", "fly_intervals", "guess_flight", "orbit_vectors", "pad_start", "reflight",
-           "replay_ascent", "rv_to_elements", "solve_ascent"]
+           "replay_ascent", "rv_to_elements", "solve_ascent", "AltitudeFloor", "CoastPerigee", "guess_events", "ascent_problem"]
 
 
 def ascent_problem(rec):
