@@ -212,6 +212,10 @@ class Phase:
             if self.burn and self.max_duration_s is None and self.propellant_kg is None and self.stage is None:
                 raise ValueError(f"phase {self.name!r}: a free burn needs max_duration_s, propellant_kg or a "
                                  f"stage (whose load another of its burns gives)")
+            if self.burn and self.propellant_kg is not None and self.ignition_propellant_kg > float(self.propellant_kg):
+                raise ValueError(f"phase {self.name!r}: its ignition takes {self.ignition_propellant_kg:g} kg, more "
+                                 f"than its stage's load of {float(self.propellant_kg):g} kg (no propellant left "
+                                 f"for the burn)")
             lo = self.min_duration
             hi = self.max_duration
             if not (math.isfinite(lo) and lo >= 0.0) or (self.max_duration_s is not None
@@ -633,6 +637,115 @@ def delta_iii_problem():
 
 #: the published Delta III optimum (Betts 2010 with SOCS, as quoted by the JuMP examples): kg, s
 DELTA_III_PUBLISHED = {"final_mass": 7529.712412, "time_of_flight": 924.139}
+
+
+#: the thesis's vehicle (Tables 2.1, 2.2, 4.1): lift-off mass, payload, stage-1 propellant, the
+#: stage-2 load of campaigns/thesis-comparison.toml (kg), mass flow (kg/s), Isp (s), g0 (m/s^2)
+THESIS_VEHICLE = {"m0": 6500.0, "payload": 50.0, "stage1_propellant": 4800.0, "stage2_propellant": 1550.0,
+                  "mdot": 30.0, "isp": 400.0, "g0": 9.80665}
+
+
+def thesis_problem(altitude_m=270_000.0, restarts=0, floor_m=100_000.0, stage2_propellant_kg=1550.0, drop_s=5.0,
+                   min_coast_s=0.0, max_coast_s=None, ignition_propellant_kg=0.0, ignition_time_s=0.0):
+    """The thesis's Table 4.1 case in vacuum, direct or with restarts of stage 2.
+
+    Vehicle (:data:`THESIS_VEHICLE`): 6 500 kg at release, two stages of ``F = mdot g0 Isp`` =
+    30 x 9.80665 x 400 = 117 679.8 N, stage 1 burning 160 s (4 800 kg), a 5 s coast, stage 2 with
+    ``stage2_propellant_kg`` (1 550 kg: 100 kg of structure and the 50 kg payload left) and nothing
+    jettisoned.  Release at 10 km, 300 m/s horizontal, on the ECI equator (position along x,
+    velocity along y; a non-rotating Earth of mu = 3.986004418e14 m^3/s^2, Re = 6 378 137 m, no
+    atmosphere); ``drop_s`` of free fall to stage-1 ignition.  Target: a circular equatorial orbit
+    ``altitude_m`` above Re.  Path constraints: the ground (``Start.min_altitude_m = 0``) and, with
+    ``floor_m`` not None, :class:`AltitudeFloor` ``floor_m`` from stage 2's first ignition on (the
+    atmosphere the vehicle would not survive skimming: the issue's independent figures use 100 km).
+
+    Parameters
+    ----------
+    altitude_m : float
+        Target altitude, m.
+    restarts : int
+        Stage-2 restarts (0: direct ascent, one free burn); each adds a free coast and a burn
+        (:func:`with_restarts`).
+    floor_m : float or None
+        Altitude floor from stage-2 ignition on, m.
+    stage2_propellant_kg : float or None
+        Stage 2's load, kg; None: 1 650 kg (all but the payload: how much an orbit beyond the load
+        needs, the "relaxed" bound of :mod:`core.reference.optimal`).
+    drop_s : float
+        Free fall from release to ignition, s (0: none).
+    min_coast_s, max_coast_s, ignition_propellant_kg, ignition_time_s : float
+        Passed to :func:`with_restarts`.
+
+    Returns
+    -------
+    dict
+        ``phases``, ``environment``, ``start``, ``target``, ``constraints``: the arguments of
+        :func:`solve_ascent`.
+    """
+    v = THESIS_VEHICLE
+    thrust = v["mdot"] * v["g0"] * v["isp"]
+    re, mu = 6_378_137.0, 3.986004418e14
+    load = (v["m0"] - v["stage1_propellant"] - v["payload"]) if stage2_propellant_kg is None \
+        else float(stage2_propellant_kg)
+    phases = [Phase(duration_s=float(drop_s), name="drop")] if drop_s > 0.0 else []
+    phases += [Phase(duration_s=v["stage1_propellant"] / v["mdot"], thrust_n=thrust, mass_flow_kg_s=v["mdot"],
+                     name="stage 1"),
+               Phase(duration_s=5.0, name="staging coast"),
+               Phase(free=True, thrust_n=thrust, mass_flow_kg_s=v["mdot"], propellant_kg=load, name="stage 2")]
+    if restarts:
+        phases = with_restarts(phases, restarts, min_coast_s=min_coast_s, max_coast_s=max_coast_s,
+                               ignition_propellant_kg=ignition_propellant_kg, ignition_time_s=ignition_time_s)
+    env = Environment(mu=mu, re=re)
+    start = Start((re + 10_000.0, 0.0, 0.0), (0.0, 300.0, 0.0), v["m0"], 0.0)
+    target = CircularTarget(re + float(altitude_m), 0.0, 0.0)
+    cons = () if floor_m is None else (AltitudeFloor(float(floor_m), phases[-1 - 2 * int(restarts)].name),)
+    return {"phases": phases, "environment": env, "start": start, "target": target, "constraints": cons}
+
+
+def with_restarts(phases, restarts=1, min_coast_s=0.0, max_coast_s=None, ignition_propellant_kg=0.0,
+                  ignition_time_s=0.0):
+    """A phase list whose last burn is restarted: split into ``restarts + 1`` free burns of its
+    stage (sharing its load) with a coast of free length before each restart.
+
+    Parameters
+    ----------
+    phases : sequence of Phase (or mappings)
+        The direct ascent: its last phase a burn (free or fixed) with ``propellant_kg`` or
+        ``max_duration_s`` (the load its burns share).
+    restarts : int
+        Restarts, >= 1.
+    min_coast_s, max_coast_s : float or None
+        Bounds of each coast's length, s (``max_coast_s`` None: unbounded).
+    ignition_propellant_kg, ignition_time_s : float
+        The cost of each restart (ullage and start): propellant taken from the stage and an
+        unpowered time before the thrust, per restart (:class:`Phase`).
+
+    Returns
+    -------
+    list of Phase
+        The phases before the last; then burn 1 (``"<name> burn 1"``), ``"coast 1"``, ``"<name>
+        burn 2"``, ...: every burn free, of stage ``<name>`` (or the last phase's ``stage``), its
+        load ``propellant_kg`` (else ``mdot max_duration_s``); every coast free in ``[min_coast_s,
+        max_coast_s]``.
+    """
+    out = _as_phases(phases)
+    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 1:
+        raise ValueError(f"with_restarts: restarts must be an integer >= 1, got {restarts!r}")
+    last = out[-1]
+    load = last.propellant_kg
+    if load is None:
+        d = last.max_duration_s if last.free else last.duration_s
+        load = last.mass_flow_kg_s * float(d)
+    stage = last.stage if last.stage is not None else (last.name or "last stage")
+    burn = dict(thrust_n=last.thrust_n, mass_flow_kg_s=last.mass_flow_kg_s, exit_area_m2=last.exit_area_m2,
+                stage=stage, free=True, propellant_kg=float(load))
+    new = [Phase(mass_drop_kg=last.mass_drop_kg, name=f"{last.name} burn 1", **burn)]
+    for j in range(1, int(restarts) + 1):
+        new.append(Phase(free=True, min_duration_s=float(min_coast_s), max_duration_s=max_coast_s,
+                         name=f"coast {j}"))
+        new.append(Phase(ignition_propellant_kg=float(ignition_propellant_kg), ignition_time_s=float(ignition_time_s),
+                         name=f"{last.name} burn {j + 1}", **burn))
+    return _as_phases(out[:-1] + new)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -2159,7 +2272,8 @@ __all__ = ["AscentReplay", "AscentResult", "CircularTarget", "DELTA_III_PUBLISHE
            "Environment", "P0_SEA_LEVEL", "Phase", "Start", "TERMINAL", "acceleration_casadi",
            "acceleration_numpy", "air_casadi", "boundary_masses", "delta_iii_problem", "element_errors",
            "elements_to_rv", "fly_intervals", "guess_flight", "orbit_vectors", "pad_start", "reflight",
-           "replay_ascent", "rv_to_elements", "solve_ascent", "AltitudeFloor", "CoastPerigee", "guess_events", "ascent_problem"]
+           "replay_ascent", "rv_to_elements", "solve_ascent", "AltitudeFloor", "CoastPerigee", "guess_events", "ascent_problem",
+           "THESIS_VEHICLE", "thesis_problem", "with_restarts"]
 
 
 def ascent_problem(rec):
