@@ -17,9 +17,8 @@ Checks:
 (e) the path constraints as flown by the independent replay (the floor, a coast's perigee), the
     phase list of :func:`with_restarts`, bad arguments.
 
-Each optimum is solved once per session (a fixture); the file takes 30-60 s on this shared
-2-core machine, most of it the two direct ascents (about 100-200 Ipopt iterations each from the
-guessed pitch programme; a restart problem takes 10-25).
+Each optimum is solved once per session (a fixture); the file takes 15-30 s on this shared
+2-core machine (each Table 4.1 problem 2-6 s, 10-60 Ipopt iterations).
 """
 import math
 
@@ -56,14 +55,14 @@ def km500():
     return _solve(altitude_m=500e3, restarts=0, stage2_propellant_kg=None), _solve(altitude_m=500e3, restarts=1)
 
 
-def _transfer(accel, n_intervals=20):
+def _transfer(accel, n_intervals=20, **restart_cost):
     """The two-burn transfer 200 -> 500 km circular of a 1 000 kg vehicle of 3 km/s exhaust speed
     and ``accel`` m/s^2 at its start; per burn the delta-v ``vex ln(m0/m1)``, and the coast."""
     r1 = RE + 200e3
     start = Start((r1, 0.0, 0.0), (0.0, math.sqrt(MU / r1), 0.0), 1000.0, 0.0)
     vex, thrust = 3000.0, accel * 1000.0
     phases = with_restarts([Phase(free=True, thrust_n=thrust, mass_flow_kg_s=thrust / vex, propellant_kg=300.0,
-                                  name="kick")], 1)
+                                  name="kick")], 1, **restart_cost)
     res = solve_ascent(phases, Environment(mu=MU, re=RE), start, CircularTarget(RE + 500e3, 0.0, 0.0),
                        n_intervals=n_intervals, step=1.0, constraints=[CoastPerigee(100e3)])
     bm = res.boundary_masses
@@ -92,6 +91,7 @@ def test_restart_optimum_at_or_below_direct_on_table_4_1(table_4_1):
         assert np.min(res.replay.min_altitude_by_phase[floor_from:]) > 100e3 - 1.0
         assert res.replay.position_diff < 1.0
         assert abs(res.replay.element_errors["a"]) < 5.0
+        assert res.step <= 1.25 * 2.0  # the grid on the optimum's own durations (regridded if need be)
 
 
 # ---- (b) 500 km ---------------------------------------------------------------------------------
@@ -124,6 +124,21 @@ def test_lower_thrust_never_costs_less(transfers):
     assert transfers[1.0][0].converged
     assert sum(lo) >= sum(hi) - 1e-6
     assert sum(hi) >= HOHMANN[0] + HOHMANN[1] - 0.01
+
+
+def test_restart_cost_in_propellant_and_time(transfers):
+    base = transfers[100.0][0]
+    # 2 kg for the restart: taken from the stage before burn 2, which is then lighter
+    fuel, _ = _transfer(100.0, ignition_propellant_kg=2.0)
+    assert fuel.converged
+    assert fuel.stages["kick"]["ignition_propellant"] == 2.0
+    assert 1.9 < fuel.propellant_used - base.propellant_used < 2.0
+    # and 5 s of ullage before its thrust: in vacuum the same propellant, the coast 5 s shorter
+    both, _ = _transfer(100.0, ignition_propellant_kg=2.0, ignition_time_s=5.0)
+    assert both.converged
+    assert both.propellant_used == pytest.approx(fuel.propellant_used, abs=1e-6)
+    assert both.segment_durations[2] == 5.0
+    assert both.durations[1] + 5.0 == pytest.approx(fuel.durations[1], abs=1e-3)
 
 
 # ---- (d) the Kepler coast -----------------------------------------------------------------------

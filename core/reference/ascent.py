@@ -13,8 +13,9 @@ Problem
 -------
 State ``x = (r, v)`` (ECI position, m, and velocity, m/s) and mass ``m`` (kg); from the start
 state at ``t = 0`` fly the phases in time order.  Phase ``k`` lasts ``D_k`` (fixed, or free in
-``(0, D_max]`` for the last one), burns with vacuum thrust ``F_k`` (N) and mass flow ``mdot_k``
-(kg/s) (both 0 in a coast) and drops ``mdrop_k`` (kg) at its start::
+``[D_min, D_max]``: the last burn, a coast of free length, a burn of a stage that burns again
+later -- a restart), burns with vacuum thrust ``F_k`` (N) and mass flow ``mdot_k`` (kg/s) (both 0
+in a coast) and drops ``mdrop_k`` (kg) at its start::
 
     r' = v
     v' = -mu r / |r|^3 + (F_k - p(h) A_k) / m u + D / m
@@ -28,6 +29,18 @@ h_min`` at the end of every RK4 step of the transcription.
 Objective: maximise ``m(t_f)``; with every mass flow constant this is ``min D_last`` (eq 3.7 of
 the thesis), the last burn bounded by ``max_duration_s`` and by the stage's propellant
 (``propellant_kg / mdot``): the residual, the propellant the last stage keeps, is reported.
+
+Coasts and restarts.  The burns of one ``stage`` share its load: ``sum_b mdot_b D_b + sum_b
+m_ign,b <= propellant_kg`` (an inequality when more than one of them is free); a burn's
+ignition cost (a restart's ullage and start) is ``m_ign`` (kg, dropped at its start) and
+``t_ign`` (s, unpowered, before its thrust).  The objective, ``m(t_f) = m_0 - sum mdrop -
+sum mdot_b D_b - sum m_ign``, is then the least total propellant.  Path constraints beyond the
+start's floor: :class:`AltitudeFloor` (``|r| >= Re + h_min`` from a named phase on) and
+:class:`CoastPerigee` (the osculating perigee radius ``r_p = |h|^2 / (mu (1 + |e|)) >= Re +
+h_p`` of coast arcs).  A coast in vacuum is the exact conic (:mod:`core.reference.kepler`: the
+universal anomaly ``chi`` of each coast interval a variable, Kepler's time equation a constraint,
+the Lagrange coefficients giving the end state, which conserves ``h`` and the energy for any
+``chi``); a floor on it is imposed at ``coast_samples`` points of its radius ``r(chi)``.
 
 Terminal conditions (the true anomaly free): the angular momentum ``h = r x v`` (3 conditions)
 and the two in-plane components of the eccentricity vector ``e = v x h / mu - r / |r|``::
@@ -679,8 +692,9 @@ def thesis_problem(altitude_m=270_000.0, restarts=0, floor_m=100_000.0, stage2_p
     Returns
     -------
     dict
-        ``phases``, ``environment``, ``start``, ``target``, ``constraints``: the arguments of
-        :func:`solve_ascent`.
+        ``phases``, ``environment``, ``start``, ``target``, ``constraints``, ``options``: the
+        arguments of :func:`solve_ascent` (``options``: the direct ascent's guess, ``{}`` with
+        restarts; add your own to it, ``{**prob["options"], ...}``).
     """
     v = THESIS_VEHICLE
     thrust = v["mdot"] * v["g0"] * v["isp"]
@@ -699,7 +713,11 @@ def thesis_problem(altitude_m=270_000.0, restarts=0, floor_m=100_000.0, stage2_p
     start = Start((re + 10_000.0, 0.0, 0.0), (0.0, 300.0, 0.0), v["m0"], 0.0)
     target = CircularTarget(re + float(altitude_m), 0.0, 0.0)
     cons = () if floor_m is None else (AltitudeFloor(float(floor_m), phases[-1 - 2 * int(restarts)].name),)
-    return {"phases": phases, "environment": env, "start": start, "target": target, "constraints": cons}
+    # the direct ascent's guess: the pitch programme's turn stretched over 300 s (39 deg above the
+    # horizontal at stage-1 burnout): 21 Ipopt iterations where the turn by burnout takes 171-267
+    opts = {} if restarts else {"guess_turn_time": 300.0}
+    return {"phases": phases, "environment": env, "start": start, "target": target, "constraints": cons,
+            "options": opts}
 
 
 def with_restarts(phases, restarts=1, min_coast_s=0.0, max_coast_s=None, ignition_propellant_kg=0.0,
@@ -1648,6 +1666,35 @@ def _constraints(constraints, phases):
     return floors, perigees
 
 
+def _references(phases, segs, env, start, target, free, legacy, warm, opts):
+    """The reference duration ``T_ref`` of every free segment (s; 0 for a fixed one) and the
+    initial ``tau = D / T_ref``: the warm start's durations, else (one free last burn, as before)
+    ``options["last_duration"]`` or 0.9 of its bound, else the events of :func:`guess_events`; a
+    guessed zero duration takes a reference of 1 s (or its bound) and ``tau = 0``."""
+    T_refs = np.array([0.0 if not s.free else math.nan for s in segs])
+    if warm is not None:
+        wd = getattr(warm, "segment_durations", None)
+        if wd is None or len(wd) != len(segs):
+            if len(free) == 1 and free[0] == len(segs) - 1:
+                wd = np.full(len(segs), float(warm.last_duration))
+            else:
+                raise ValueError("warm: a result of the same phase list is needed (its segments differ)")
+        for i in free:
+            T_refs[i] = min(float(wd[i]), segs[i].hi)
+    elif legacy:
+        T_max = segs[-1].hi
+        T_refs[-1] = min(float(opts.get("last_duration", 0.9 * T_max)), T_max)
+    else:
+        durs, _, _, _ = guess_events(phases, env, start, target, opts, step=opts.get("guess_step", 1.0))
+        T_refs[free] = durs[free]
+    tau0 = np.ones(len(free))
+    for j, i in enumerate(free):
+        if not T_refs[i] > 0.0:  # a guessed zero duration: a reference of 1 s (or the bound), tau 0
+            T_refs[i] = min(1.0, segs[i].hi) if segs[i].hi > 0.0 else 1.0
+            tau0[j] = 0.0
+    return T_refs, tau0
+
+
 def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, warm=None, options=None,
                  constraints=None):
     """Maximise the final mass over a phase list to an element target (see the module docstring).
@@ -1686,7 +1733,10 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
         (:func:`guess_flight`, :func:`guess_events`), ``guess_steering`` (a callable ``(t, r, v)
         -> direction`` or an :class:`AscentResult`: the guessed flight's steering up to the first
         free coast, :func:`guess_events`), ``coast_intervals`` (shooting intervals per Kepler
-        coast, default 1: the conic is exact), ``coast_samples`` (points per Kepler interval where
+        coast, default 1: the conic is exact), ``regrid`` (True: a problem with more than one free
+        phase is solved again from its optimum, up to twice, while a free burn's duration is
+        outside [0.5, 2] of the reference its intervals were allocated on or its RK4 steps exceed
+        1.25 ``step``), ``coast_samples`` (points per Kepler interval where
         a floor is imposed, default 16), ``altitude_floor`` (``"always"``, the default: the path
         constraints are in the NLP; ``"auto"``: solved without them first, and again with them
         from that solution only if it breaks one -- the same optimum, fewer iterations where they
@@ -1730,27 +1780,7 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
     shared = _stage_bounds(phases, segs, stages)
     free = [i for i, s in enumerate(segs) if s.free]
     legacy = warm is None and free == [len(segs) - 1] and not any(s.ignition for s in segs)
-    T_refs = np.array([0.0 if not s.free else math.nan for s in segs])
-    if warm is not None:
-        wd = getattr(warm, "segment_durations", None)
-        if wd is None or len(wd) != len(segs):
-            if len(free) == 1 and free[0] == len(segs) - 1:
-                wd = np.full(len(segs), float(warm.last_duration))
-            else:
-                raise ValueError("warm: a result of the same phase list is needed (its segments differ)")
-        for i in free:
-            T_refs[i] = min(float(wd[i]), segs[i].hi)
-    elif legacy:
-        T_max = segs[-1].hi
-        T_refs[-1] = min(float(opts.get("last_duration", 0.9 * T_max)), T_max)
-    else:
-        durs, _, _, _ = guess_events(phases, env, start, target, opts, step=opts.get("guess_step", 1.0))
-        T_refs[free] = durs[free]
-    tau0 = np.ones(len(free))
-    for j, i in enumerate(free):
-        if not T_refs[i] > 0.0:  # a guessed zero duration: a reference of 1 s (or the bound), tau 0
-            T_refs[i] = min(1.0, segs[i].hi) if segs[i].hi > 0.0 else 1.0
-            tau0[j] = 0.0
+    T_refs, tau0 = _references(phases, segs, env, start, target, free, legacy, warm, opts)
     g = _grid(segs, start.mass_kg, T_refs, n_intervals, step, int(ci), int(cs))
     ca = _ca()
     nlp = _transcribe(ca, phases, segs, env, start, target, g, T_refs, stages, shared, floors, perigees)
@@ -1796,11 +1826,35 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
             res.floor_margin = float(np.min(pv[kind == 0]))
         if np.any(kind == 1):
             res.perigee_margin = float(np.min(pv[kind == 1]))
+    depth = int(opts.get("_regrid", 0))
+    single = free == [len(segs) - 1] and not any(s.ignition for s in segs)
+    if converged and not single and opts.get("regrid", True) and depth < 2 and _coarse(segs, g, res, T_refs, step):
+        # the grid was laid on the guessed durations and the optimum's are far from them: again on its own
+        again = solve_ascent(phases, env, start, target, n_intervals, step, warm=res,
+                             options={**opts, "_regrid": depth + 1}, constraints=constraints)
+        again.passes = passes + ["regridded on the optimum's durations"] + again.passes
+        again.iterations += iters
+        again.build_time += build_time
+        again.solve_time += solve_time
+        return again
     if opts.get("replay", True):
         t1 = time.perf_counter()
         res.replay = replay_ascent(res, rtol=float(opts.get("replay_rtol", 1e-12)))
         res.replay_time = time.perf_counter() - t1
     return res
+
+
+def _coarse(segs, g, res, T_refs, step):
+    """The grid of a solution is off its durations: a free RK4 segment whose duration is outside
+    ``[0.5, 2]`` of its reference (its intervals were allocated on the reference) or whose RK4
+    steps grew beyond 1.25 ``step``."""
+    for i, sg in enumerate(segs):
+        if not sg.free or g.kepler[i] or not T_refs[i] > 0.0:
+            continue
+        d = float(res.segment_durations[i])
+        if not 0.5 <= d / T_refs[i] <= 2.0 or d / int(g.N[i]) / int(g.nsub[i]) > 1.25 * step:
+            return True
+    return False
 
 
 def _transcribe(ca, phases, segs, env, start, target, g, T_refs, stages, shared, floors, perigees):
