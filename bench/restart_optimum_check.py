@@ -35,6 +35,7 @@ import argparse
 import math
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -161,7 +162,8 @@ def _yapss_once(altitude_m, restarts, floor_m, load_kg, pitch):
     else:
         d2 = [min(0.95 * tb, 45.0 + (altitude_m - 270e3) / 25e3)]
     durs = [T_DROP, T_S1, T_STAGING] + d2
-    beta = lambda k, t: math.radians(pitch[0] + (pitch[1] - pitch[0]) * (t - T_DROP) / T_S1) if k == 1 else 0.0  # noqa: E731,E501
+    def beta(k, t):
+        return math.radians(pitch[0] + (pitch[1] - pitch[0]) * (t - T_DROP) / T_S1) if k == 1 else 0.0
     for p, (t, y, b) in enumerate(_flight(beta, durs, [k == "burn" for k in kinds])):
         g = ocp.guess.phase[p]
         g.time = t
@@ -184,7 +186,9 @@ def _yapss_once(altitude_m, restarts, floor_m, load_kg, pitch):
     ocp.ipopt_options.max_iter = 3000
     ocp.ipopt_options.tol = 1e-10
     t0 = time.perf_counter()
-    sol = ocp.solve()
+    with warnings.catch_warnings():  # a start that does not converge is reported as such, not warned about
+        warnings.simplefilter("ignore")
+        sol = ocp.solve()
     wall = time.perf_counter() - t0
     mf = float(sol.objective)
     d = [float(sol.phase[p].duration) for p in range(nph)]
@@ -232,8 +236,9 @@ def main(argv=None):
                       + (f"  (the starts: {r['optima']})" if "optima" in r else ""), flush=True)
         for name in ("yapss", "ascent"):
             d = [r for rs, n, r in rows if n == name]
-            print(f"{alt:6.0f} km  saving of {a.restarts} restart ({name}): {d[0]['propellant'] - d[1]['propellant']:.3f} kg "
-                  f"({100 * (d[0]['propellant'] - d[1]['propellant']) / d[0]['propellant']:.2f} %); "
+            save = d[0]["propellant"] - d[1]["propellant"]
+            print(f"{alt:6.0f} km  saving of {a.restarts} restart ({name}): {save:.3f} kg "
+                  f"({100 * save / d[0]['propellant']:.2f} %); "
                   f"{'within' if d[1]['propellant'] <= M0 - 150.0 + 1e-6 else 'beyond'} the load with it, "
                   f"{'within' if d[0]['propellant'] <= M0 - 150.0 + 1e-6 else 'beyond'} direct")
     return 0

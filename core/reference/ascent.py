@@ -2326,8 +2326,8 @@ __all__ = ["AscentReplay", "AscentResult", "CircularTarget", "DELTA_III_PUBLISHE
            "Environment", "P0_SEA_LEVEL", "Phase", "Start", "TERMINAL", "acceleration_casadi",
            "acceleration_numpy", "air_casadi", "boundary_masses", "delta_iii_problem", "element_errors",
            "elements_to_rv", "fly_intervals", "guess_flight", "orbit_vectors", "pad_start", "reflight",
-           "replay_ascent", "rv_to_elements", "solve_ascent", "AltitudeFloor", "CoastPerigee", "guess_events", "ascent_problem",
-           "THESIS_VEHICLE", "thesis_problem", "with_restarts"]
+           "replay_ascent", "rv_to_elements", "solve_ascent", "AltitudeFloor", "CoastPerigee", "guess_events",
+           "ascent_problem", "THESIS_VEHICLE", "thesis_problem", "with_restarts"]
 
 
 def ascent_problem(rec):
