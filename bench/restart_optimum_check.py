@@ -157,7 +157,7 @@ def _yapss_once(altitude_m, restarts, floor_m, load_kg, pitch):
     ocp.bounds.discrete.lower[:] = ocp.bounds.discrete.upper[:] = 0.0
 
     # the guess: a fixed steering flown forward, the burns' guessed lengths by rules of thumb
-    if restarts:
+    if restarts:  # the guesses are for low orbits (up to about 1 000 km)
         d2 = [15.0] + [270.0, 15.0] * restarts
     else:
         d2 = [min(0.95 * tb, 45.0 + (altitude_m - 270e3) / 25e3)]
@@ -236,6 +236,13 @@ def main(argv=None):
                       + (f"  (the starts: {r['optima']})" if "optima" in r else ""), flush=True)
         for name in ("yapss", "ascent"):
             d = [r for rs, n, r in rows if n == name]
+            if not d[1]["ok"]:
+                print(f"{alt:6.0f} km  {name}: the restart problem did not converge")
+                continue
+            if not d[0]["ok"]:
+                print(f"{alt:6.0f} km  {name}: {d[1]['propellant']:.3f} kg with {a.restarts} restart; the direct "
+                      f"ascent did not converge (beyond even all but the payload)")
+                continue
             save = d[0]["propellant"] - d[1]["propellant"]
             print(f"{alt:6.0f} km  saving of {a.restarts} restart ({name}): {save:.3f} kg "
                   f"({100 * save / d[0]['propellant']:.2f} %); "
