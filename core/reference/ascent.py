@@ -1412,8 +1412,9 @@ def guess_events(phases, environment, start, target, options=None, step=1.0):
 
     * a burn followed (later) by a free coast: until the osculating apoapsis reaches the target's
       apoapsis radius (burn 1 of a transfer);
-    * a coast: to the next apoapsis of its conic (the half-period of a Hohmann ellipse started at
-      its perigee), within its bounds;
+    * the first free coast: to the next apoapsis of its conic (the half-period of a Hohmann
+      ellipse started at its perigee), within its bounds; a later one 5 s, within its bounds (the
+      first coast did the climb: the later restarts start short);
     * any other free burn: until the orbit's energy reaches the target's (the circularisation);
 
     each burn within its phase's bound and what its stage has left (less the later burns' minimum
@@ -1505,7 +1506,9 @@ def guess_events(phases, environment, start, target, options=None, step=1.0):
             event = "apoapsis" if any(x.free and not x.burn for x in segs[i + 1:]) else "energy"
         else:
             D_cap, event = None, "coast"
-        if event == "coast":
+        if event == "coast" and i != first_free_coast:
+            D = min(max(5.0, sg.lo), sg.hi)  # a later restart: short (the first coast did the climb)
+        elif event == "coast":
             D = kepler.time_to_apoapsis(s[0:3], s[3:6], env.mu) if env.mu > 0.0 else sg.lo
             D = min(max(D if math.isfinite(D) else sg.lo, sg.lo), sg.hi)
         else:
@@ -1736,7 +1739,8 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
         coast, default 1: the conic is exact), ``regrid`` (True: a problem with more than one free
         phase is solved again from its optimum, up to twice, while a free burn's duration is
         outside [0.5, 2] of the reference its intervals were allocated on or its RK4 steps exceed
-        1.25 ``step``), ``coast_samples`` (points per Kepler interval where
+        1.25 ``step``; if that solve fails, the first solution is returned with ``converged``
+        False and both statuses), ``coast_samples`` (points per Kepler interval where
         a floor is imposed, default 16), ``altitude_floor`` (``"always"``, the default: the path
         constraints are in the NLP; ``"auto"``: solved without them first, and again with them
         from that solution only if it breaks one -- the same optimum, fewer iterations where they
@@ -1832,11 +1836,17 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
         # the grid was laid on the guessed durations and the optimum's are far from them: again on its own
         again = solve_ascent(phases, env, start, target, n_intervals, step, warm=res,
                              options={**opts, "_regrid": depth + 1}, constraints=constraints)
-        again.passes = passes + ["regridded on the optimum's durations"] + again.passes
-        again.iterations += iters
-        again.build_time += build_time
-        again.solve_time += solve_time
-        return again
+        if again.converged:
+            again.passes = passes + ["regridded on the optimum's durations"] + again.passes
+            again.iterations += iters
+            again.build_time += build_time
+            again.solve_time += solve_time
+            return again
+        # this solution's grid is off its durations and the regrid failed: kept, but not converged
+        passes.append(f"regridded on the optimum's durations: {again.status}")
+        res.iterations += again.iterations
+        res.converged = False
+        res.status = f"{status}, on a grid off its durations; regridded: {again.status}"
     if opts.get("replay", True):
         t1 = time.perf_counter()
         res.replay = replay_ascent(res, rtol=float(opts.get("replay_rtol", 1e-12)))
@@ -1845,13 +1855,15 @@ def solve_ascent(phases, environment, start, target, n_intervals=60, step=4.0, w
 
 
 def _coarse(segs, g, res, T_refs, step):
-    """The grid of a solution is off its durations: a free RK4 segment whose duration is outside
-    ``[0.5, 2]`` of its reference (its intervals were allocated on the reference) or whose RK4
-    steps grew beyond 1.25 ``step``."""
+    """The grid of a solution is off its durations: a free RK4 segment of at least ``step``
+    whose duration is outside ``[0.5, 2]`` of its reference (its intervals were allocated on the
+    reference) or whose RK4 steps grew beyond 1.25 ``step``."""
     for i, sg in enumerate(segs):
         if not sg.free or g.kepler[i] or not T_refs[i] > 0.0:
             continue
         d = float(res.segment_durations[i])
+        if d < step:  # a burn or coast (nearly) left out: its intervals do not matter
+            continue
         if not 0.5 <= d / T_refs[i] <= 2.0 or d / int(g.N[i]) / int(g.nsub[i]) > 1.25 * step:
             return True
     return False
