@@ -550,6 +550,66 @@ def load_trajectories(d, run_ids=None):
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=cols)
 
 
+def trajectory_ids(d):
+    """The run ids of dataset ``d`` that have a stored time history (sorted int64 array; empty if none).
+
+    Read from the directory names (``trajectories/run_id=N/part-0.parquet``), not the files.
+    """
+    base = Path(d) / TRAJ
+    if not base.is_dir():
+        return np.zeros(0, dtype=np.int64)
+    ids = []
+    with os.scandir(base) as it:
+        for e in it:
+            if e.name.startswith("run_id=") and e.is_dir():
+                try:
+                    ids.append(int(e.name[7:]))
+                except ValueError:
+                    continue
+    return np.array(sorted(ids), dtype=np.int64)
+
+
+def read_trajectory_columns(d, run_ids, columns=("t", "x", "y", "z", "vx", "vy", "vz", "altitude", "q")):
+    """Some columns of several stored time histories, read in one pass (for a trajectory bundle).
+
+    Parameters
+    ----------
+    d : path of the dataset directory
+    run_ids : sequence of int
+        Runs whose time history is stored (:func:`trajectory_ids`).
+    columns : sequence of str
+        Names of ``core.params.TRAJ_COLUMNS`` (SI units: s, m, m/s, kg, rad, Pa, N).
+
+    Returns
+    -------
+    dict
+        ``{run_id: float64 array (rows, len(columns))}``, each run's rows in time order.
+
+    Notes
+    -----
+    One ``pyarrow.dataset`` scan of the runs' files (a few hundred small files in about 0.2 s,
+    against about 2 ms a file read one by one); the run id is the directory's (hive partitioning).
+    """
+    import pyarrow as pa
+    import pyarrow.dataset as pads
+
+    ids = [int(i) for i in run_ids]
+    if not ids:
+        return {}
+    base = Path(d) / TRAJ
+    files = [str(trajectory_path(d, i)) for i in ids]
+    part = pads.partitioning(pa.schema([("run_id", pa.int64())]), flavor="hive")
+    t = pads.dataset(files, format="parquet", partitioning=part, partition_base_dir=str(base)).to_table(
+        columns=["run_id", *columns], use_threads=False)
+    rid = t.column(0).to_numpy()
+    data = np.column_stack([t.column(j + 1).to_numpy() for j in range(len(columns))]) if t.num_rows else \
+        np.zeros((0, len(columns)))
+    order = np.argsort(rid, kind="stable")  # each file's rows stay in their (time) order
+    rid, data = rid[order], data[order]
+    cut = np.flatnonzero(np.diff(rid)) + 1
+    return {int(g[0]): blk for g, blk in zip(np.split(rid, cut), np.split(data, cut)) if len(g)}
+
+
 def read_run(d, run_id, chunk_size):
     """The stored row of one run (dict), read from its part file only."""
     import pyarrow.parquet as pq

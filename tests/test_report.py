@@ -39,9 +39,10 @@ def test_report_is_self_contained_and_complete(full_report):
     assert len(imgs) == len(pngs) >= 10
     assert all(base64.b64decode(i)[:8] == b"\x89PNG\r\n\x1a\n" for i in imgs)
     assert {p.read_bytes() for p in pngs} == {base64.b64decode(i) for i in imgs}
-    # it leads with what a reviewer asks first
+    # it leads with what a reviewer asks first: the glance, the pictures (trajectory bundle, when stored; the
+    # insertion ellipses), then the verdicts
     order = sections(html)
-    assert order[:4] == ["glance", "requirements", "failures", "summary"]
+    assert order[:5] == ["glance", "insertion", "requirements", "failures", "summary"]
     assert order.index("correlations") < order.index("figures") < order.index("thesis") < order.index("compare")
     assert "are <b>excluded</b> from the output statistics" in html and "<b>counted as violations</b>" in html
 
@@ -108,7 +109,8 @@ def test_degenerate_dataset_gives_a_report_that_says_so(tmp_path, kind):
     html = path.read_text()
     assert "could not be computed" not in html, html[html.find("could not be computed"):][:2000]
     assert EXPECT[kind] in html
-    assert sections(html)[:3] == ["glance", "requirements", "failures"]
+    assert [k for k in sections(html) if k not in ("trajectories", "insertion")][:3] == ["glance", "requirements",
+                                                                                         "failures"]
     req = pd.read_csv(tmp_path / "out" / "tables" / "requirements.csv")
     assert len(req) == 3
     if kind in ("no successful run", "no runs", "one run", "one successful run"):
@@ -185,4 +187,5 @@ def test_default_sections_are_unique_and_anchor_safe():
     from mc.report import SECTIONS
     keys = [s.key for s in SECTIONS]
     assert len(keys) == len(set(keys)) and all(re.fullmatch("[a-z]+", k) for k in keys)
-    assert keys[:4] == ["glance", "requirements", "failures", "summary"] and keys[-2:] == ["files", "campaign"]
+    assert keys[:6] == ["glance", "trajectories", "insertion", "requirements", "failures", "summary"]
+    assert keys[-2:] == ["files", "campaign"]

@@ -956,6 +956,79 @@ def compare_datasets(a, b, outputs=None, rtol=1e-9):
             "paired_ids": paired_ids, "names": (A.name, B.name)}
 
 
+#: spreads of two datasets' output differing by more than this factor are not drawn on one linear scale
+SPREAD_RATIO = 10.0
+
+
+def _spread(x):
+    """Width of the central 95 % of ``x`` (its 2.5 % to 97.5 % sample percentiles); NaN if empty."""
+    return float(np.subtract(*np.percentile(x, [97.5, 2.5]))) if x.size else np.nan
+
+
+def compare_spreads(a, b, outputs=None, ratio=SPREAD_RATIO):
+    """How to set each output of two datasets side by side so that both distributions can be read.
+
+    The spread of an output is the width of the central 95 % of its successful runs (2.5 % to
+    97.5 % sample percentiles: robust to the few extreme runs that would set a standard
+    deviation).  Within ``ratio`` of each other, one linear scale shows both (``overlay``).
+    Beyond it, the narrower distribution would be a single bar on the wider one's scale, so:
+
+    * ``ecdf``: the empirical distribution functions of ``|value|`` on one logarithmic axis, when
+      the |values| of the two datasets together span at least a decade (errors about zero);
+    * ``separate``: one panel each, on its own linear scale, when they do not (an offset
+      quantity such as a time of flight, whose |values| a logarithmic axis would not spread).
+
+    Parameters
+    ----------
+    a, b : datasets (paths, :class:`Dataset` or runs tables)
+    outputs : list of str, optional
+        Default: the klm outputs present in both.
+    ratio : float
+        The factor between the spreads beyond which one linear scale is not used.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by output: ``n_a``, ``n_b`` (successful runs with a finite value), ``spread_a``,
+        ``spread_b`` (the output's unit), ``ratio`` (larger over smaller spread; inf if one is 0),
+        ``abs_p50_a``, ``abs_p99865_a``, ``abs_p50_b``, ``abs_p99865_b`` (sample percentiles of
+        ``|value|``), ``decades`` (log10 of the largest 97.5 % over the smallest positive 2.5 %
+        percentile of ``|value|``, pooled) and ``mode`` (``overlay``, ``ecdf``, ``separate``, or
+        ``empty`` when a dataset has no value).
+    """
+    A, B = _ds(a), _ds(b)
+    if outputs is None:
+        outputs = [c for c in KLM_OUTPUTS if c in A.outputs and c in B.outputs]
+    rows = []
+    for o in outputs:
+        xa = A.ok[o].to_numpy(float) if o in A.ok else np.zeros(0)
+        xb = B.ok[o].to_numpy(float) if o in B.ok else np.zeros(0)
+        xa, xb = xa[np.isfinite(xa)], xb[np.isfinite(xb)]
+        sa, sb = _spread(xa), _spread(xb)
+        row = {"output": o, "n_a": int(xa.size), "n_b": int(xb.size), "spread_a": sa, "spread_b": sb}
+        for k, x in (("a", xa), ("b", xb)):
+            ax_ = np.abs(x)
+            row[f"abs_p50_{k}"] = float(np.percentile(ax_, 50)) if x.size else np.nan
+            row[f"abs_p99865_{k}"] = float(np.percentile(ax_, 99.865)) if x.size else np.nan
+        if not xa.size or not xb.size:
+            row.update(ratio=np.nan, decades=np.nan, mode="empty")
+            rows.append(row)
+            continue
+        lo, hi = min(sa, sb), max(sa, sb)
+        r = hi / lo if lo > 0 else (np.inf if hi > 0 else 1.0)
+        lows = [float(np.percentile(np.abs(x), 2.5)) for x in (xa, xb)]
+        highs = [float(np.percentile(np.abs(x), 97.5)) for x in (xa, xb)]
+        pos = [v for v in lows if v > 0] or [float(np.min(np.abs(np.r_[xa, xb])[np.abs(np.r_[xa, xb]) > 0]))
+                                             if np.any(np.r_[xa, xb] != 0) else np.nan]
+        dec = math.log10(max(highs) / min(pos)) if np.isfinite(min(pos)) and max(highs) > 0 else np.nan
+        mode = "overlay" if r <= ratio else ("ecdf" if np.isfinite(dec) and dec >= 1.0 else "separate")
+        row.update(ratio=r, decades=dec, mode=mode)
+        rows.append(row)
+    cols = ["n_a", "n_b", "spread_a", "spread_b", "ratio", "abs_p50_a", "abs_p99865_a", "abs_p50_b", "abs_p99865_b",
+            "decades", "mode"]
+    return pd.DataFrame(rows, columns=["output"] + cols).set_index("output")
+
+
 # ----------------------------------------------------------------------------- sensitivity
 
 

@@ -26,11 +26,19 @@ def cmd_compare(args):
             print(msg, file=sys.stderr, flush=True)
 
     results = compare_methods(sc, methods=methods, e_constrain=args.e_constrain, n_intervals=args.intervals,
-                      progress=say)
-    _, text = write(results, args.out)
-    print(text)
-    print(f"written: {args.out}/comparison.csv, comparison.parquet, trajectories.parquet, "
-          "position.png, velocity.png, steering.png, thrust.png, comparison.txt")
+                              progress=say)
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no display needed
+    from functools import partial
+
+    from ..report.trajectory_plots import compare_figures
+
+    _, text, names = write(results, args.out, figures=partial(compare_figures, xyz=args.xyz, name=sc.name))
+    if not args.quiet:
+        print(text)
+        print(f"written: {args.out}/comparison.csv, comparison.parquet, trajectories.parquet, "
+              + ", ".join(names) + ", comparison.txt")
     return 0
 
 
@@ -46,5 +54,9 @@ def register(sub):
                    help="what the E-guidance design must respect besides eq 3.17: the stages' propellant loads "
                         "(default), nothing (the thesis's search), or also the engine's throttle range")
     s.add_argument("--intervals", type=int, default=105, help="multiple-shooting intervals of the optimum")
-    s.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    s.add_argument("--xyz", action="store_true",
+                   help="also the thesis-style figures: position.png, velocity.png (Figs 4.9, 4.10: x, y, z against "
+                        "time) and steering.png (thrust pitch and yaw in xyz)")
+    s.add_argument("--quiet", action="store_true", help="print nothing (no progress, no table): the files are the "
+                                                        "result; errors still on stderr")
     s.set_defaults(func=cmd_compare)

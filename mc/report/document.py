@@ -800,6 +800,8 @@ def _sec_campaign_text(r, ds):
 #: "files" lists every file written before it: keep it after every section that writes tables or figures.
 SECTIONS = [
     Section("glance", "At a glance", _sec_glance),
+    Section.from_module("trajectories", "Trajectory bundle", "mc.report.sections.trajectories"),
+    Section.from_module("insertion", "Insertion dispersion", "mc.report.sections.insertion"),
     Section("requirements", "Requirements", _sec_requirements),
     Section("failures", "Failures", _sec_failures),
     Section("summary", "Output statistics", _sec_summary),

@@ -26,7 +26,8 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from ..analysis import stats  # noqa: E402
+from ..analysis import insertion, stats  # noqa: E402
+from . import tables as T  # noqa: E402
 
 LABELS = {
     "time_of_flight": "time of flight",
@@ -311,33 +312,228 @@ def failures(data, max_inputs=9):
     return fig
 
 
-def overlaid_histograms(a, b, outputs=None, bins=30):
-    """Overlaid histograms of two datasets' successful runs."""
+def _fmt(v, unit):
+    """A value with its SI prefix and unit, as the tables write it (``177.3 m/s``, ``72.05 mm/s``)."""
+    q = T.quantity(float(v), unit)
+    return q if isinstance(q, str) else str(v)
+
+
+def header(fig, title, handles=(), labels=(), fontsize=8, top=0.12):
+    """A title and, under it, one legend laid out in inches from the top; returns the height used (in).
+
+    The legend's columns are as many as fit the figure's width (estimated from the labels), so the
+    title and the legend never overlap each other nor the panels placed below the returned height.
+    """
+    fw, fh = fig.get_size_inches()
+    fig.suptitle(title, fontsize=11, y=1 - top / fh, va="top")
+    used = top + 0.3
+    labels = list(labels)
+    if not labels:
+        return used + 0.1
+    widths = [_text_width_in([s], fontsize) + 0.55 for s in labels]
+    avail = fw - 0.3
+    ncol = len(labels)
+    while ncol > 1 and sum(sorted(widths, reverse=True)[:ncol]) > avail:
+        ncol -= 1
+    rows = math.ceil(len(labels) / ncol)
+    fig.legend(list(handles), labels, loc="upper center", bbox_to_anchor=(0.5, 1 - used / fh), ncol=ncol,
+               fontsize=fontsize, frameon=False, handlelength=2.2, columnspacing=1.2, borderaxespad=0.0)
+    return used + rows * fontsize / 72.0 * 1.75 + 0.12
+
+
+def panel_figure(spans, header_in, ncols=3, w=4.6, h=3.4, left=0.75, right=0.25, bottom=0.6, wgap=0.8, hgap=0.85,
+                 title_in=0.3):
+    """A figure of panels in rows of ``ncols`` cells, placed in inches (no layout pass).
+
+    ``spans``: the cells (1 or 2) each group of panels takes, consecutive, never split across a
+    row.  The figure is ``header_in`` inches taller than its panels (for :func:`header`), and
+    ``title_in`` inches are kept above each row for the panels' titles (``hgap`` holds the x
+    label below a row and the title of the next).  Linear axes have no offset text (``+2.2e2``):
+    the values are written whole.  Returns ``(fig, [[axes of group 0], [axes of group 1], ...])``.
+    """
+    header_in = header_in + title_in
+    place, row, col = [], 0, 0
+    for s in spans:
+        s = max(1, min(int(s), ncols))
+        if col + s > ncols:
+            row, col = row + 1, 0
+        place.append((row, col, s))
+        col += s
+    nrows = row + 1 if spans else 1
+    used = max((c + s for _, c, s in place), default=1) if nrows == 1 else ncols
+    fw = w * used
+    aw = (fw - left - right - wgap * (used - 1)) / used
+    ah = h - hgap if nrows > 1 else h - bottom - 0.25
+    fh = header_in + nrows * ah + (nrows - 1) * hgap + bottom
+    fig = plt.figure(figsize=(fw, fh))
+    groups = []
+    for r, c, s in place:
+        axes = []
+        for j in range(s):
+            x0 = left + (c + j) * (aw + wgap)
+            y0 = fh - header_in - (r + 1) * ah - r * hgap
+            ax = fig.add_axes([x0 / fw, y0 / fh, aw / fw, ah / fh])
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.get_major_formatter().set_useOffset(False)
+            ax.xaxis.set_major_locator(MaxNLocator(6))
+            ax.yaxis.set_major_locator(MaxNLocator(5))
+            ax.xaxis.set_label_coords(0.5, -0.3 / ah)
+            axes.append(ax)
+        groups.append(axes)
+    return fig, groups
+
+
+def _legend_text_width(labels, fontsize=8):
+    return max((_text_width_in([s], fontsize) for s in labels), default=0.0)
+
+
+def _limit_values(ds, c, absolute=False):
+    """``[(value, text)]`` of the requirement limits on output ``c`` (SI; ``|x|`` limits only, as +max, when
+    ``absolute``)."""
+    out = []
+    for lim in insertion.limits(ds.requirements, c):
+        if absolute and not lim["abs"]:
+            continue
+        op = "\u2264" if lim["kind"] == "max" else "\u2265"
+        text = f"{'|' + c + '|' if lim['abs'] else c} {op} {T.exact(lim['limit'], ds.unit(c))}"
+        for v in sorted({abs(v) for v in lim["values"]} if absolute else set(lim["values"])):
+            out.append((v, text))
+    return out
+
+
+def _view(lo, hi, log=False, margin=0.04):
+    """An axis range around [lo, hi] with a margin (in decades on a log axis)."""
+    if log:
+        a, b = math.log10(lo), math.log10(hi)
+        d = max(b - a, 0.5) * margin
+        return 10 ** (a - d), 10 ** (b + d)
+    d = (hi - lo) * margin or (abs(lo) * 1e-3 or 1.0)
+    return lo - d, hi + d
+
+
+def draw_limits(ax, limits, lo, hi, scale=1.0, log=False, vertical=True, reach=2.0, gid="requirement"):
+    """Draw the requirement limits near the data's range ``[lo, hi]`` (plotted units), widening the axis to
+    show them; set the axis's range; return the texts of the limits left beyond it.
+
+    A limit farther than ``reach`` times the data's width from it (``reach`` decades on a log axis) is
+    not drawn (the data would shrink to a line): its text is returned for a note instead.
+    """
+    far = []
+    a, b = lo, hi
+    for v, text in limits:
+        x = v * scale
+        if log:
+            near = x > 0 and lo > 0 and math.log10(lo) - reach <= math.log10(x) <= math.log10(hi) + reach
+        else:
+            w = (hi - lo) or abs(hi) or 1.0
+            near = lo - reach * w <= x <= hi + reach * w
+        if near:
+            a, b = min(a, x), max(b, x)
+            (ax.axvline if vertical else ax.axhline)(x, color=RED, lw=1.4, gid=gid)
+        elif text not in far:
+            far.append(text)
+    (ax.set_xlim if vertical else ax.set_ylim)(*_view(a, b, log))
+    return far
+
+
+def _far_note(ax, far, y=0.97):
+    if far:
+        ax.text(0.02, y, "beyond the axes: " + "; ".join(far), transform=ax.transAxes, ha="left", va="top",
+                fontsize=7, color=RED)
+
+
+def compare_distributions(a, b, outputs=None, bins=30, spreads=None):
+    """Both datasets' successful runs, each output on a scale where both distributions can be read.
+
+    Per output (:func:`mc.analysis.stats.compare_spreads`): overlaid histograms on common bins
+    when the spreads are within 10x of each other; else the empirical distribution functions of
+    ``|value|`` on one logarithmic axis (errors about zero), or one panel per dataset on its own
+    scale (an offset quantity such as a time of flight).  Requirement limits in red.
+
+    Parameters
+    ----------
+    a, b : datasets (paths, :class:`mc.analysis.stats.Dataset` or runs tables)
+    outputs : list of str, optional
+        Default: the klm outputs present in both.
+    bins : int
+        Histogram bins.
+    spreads : pandas.DataFrame, optional
+        :func:`mc.analysis.stats.compare_spreads` of the two, if already computed.
+    """
     A, B = stats._ds(a), stats._ds(b)
-    outputs = list(outputs) if outputs is not None else [c for c in stats.KLM_OUTPUTS if c in A.outputs and c in B.outputs]
+    sp = spreads if spreads is not None else stats.compare_spreads(A, B, outputs)
+    outputs = list(sp.index)
     if not outputs:
         return _message("no output in common")
     na, nb = (A.name, B.name) if A.name != B.name else ("A: " + A.path, "B: " + B.path)
-    fig, axes = _grid(len(outputs))
+    la = f"A: {na} ({len(A.ok)} ok, {len(A.failed)} failed)"
+    lb = f"B: {nb} ({len(B.ok)} ok, {len(B.failed)} failed)"
+    handles = [plt.Rectangle((0, 0), 1, 1, color=BLUE, alpha=0.55), plt.Rectangle((0, 0), 1, 1, color=ORANGE, alpha=0.55),
+               plt.Line2D([], [], color=RED, lw=1.4)]
+    labels = [la, lb, "requirement limit"]
+    spans = [2 if sp.loc[o, "mode"] == "separate" else 1 for o in outputs]
+    probe = plt.figure(figsize=(4.6 * min(3, max(sum(spans), 1)), 1))
+    top = header(probe, "", handles, labels)
+    plt.close(probe)
+    fig, groups = panel_figure(spans, top)
+    header(fig, "successful runs of both datasets: outputs whose spreads differ by more than "
+                f"{stats.SPREAD_RATIO:g}x as ECDFs of |value| (log axis) or in panels of their own"
+           if (sp["mode"] != "overlay").any() else "successful runs of both datasets", handles, labels)
     oka, okb = A.ok, B.ok
-    for ax, c in zip(axes, outputs):
-        xa, xb = _finite(oka[c]), _finite(okb[c])
-        both = pd.concat([xa, xb])
-        _title(ax, LABELS.get(c, c), 10)
-        if both.empty:
-            _empty(ax, "no successful run in either")
+    for axes, c in zip(groups, outputs):
+        mode = sp.loc[c, "mode"]
+        xa, xb = _finite(oka[c]).to_numpy(), _finite(okb[c]).to_numpy()
+        unit = A.unit(c) or B.unit(c)
+        if mode == "empty":
+            _title(axes[0], LABELS.get(c, c), 10)
+            _empty(axes[0], "no successful run in " + ("A" if not xa.size else "B"))
             continue
-        edges = _edges(both.to_numpy(), bins if both.nunique() > 1 else 1)
-        ha, _ = np.histogram(xa, edges)
-        hb, _ = np.histogram(xb, edges)
-        _steps(ax, ha, edges, BLUE, alpha=0.55, separators=False)
-        _steps(ax, hb, edges, ORANGE, alpha=0.55, separators=False)
-        ax.set_ylim(0, max(ha.max(), hb.max(), 1) * 1.08)
-        ax.set_xlabel(_label(A, c))
-    handles = [plt.Rectangle((0, 0), 1, 1, color=BLUE, alpha=0.55), plt.Rectangle((0, 0), 1, 1, color=ORANGE, alpha=0.55)]
-    fig.legend(handles, [f"{na} ({len(oka)} ok, {len(A.failed)} failed)", f"{nb} ({len(okb)} ok, {len(B.failed)} failed)"],
-               loc="upper right", fontsize=8, ncol=2, frameon=False)
-    fig.suptitle("comparison: successful runs of both datasets", fontsize=11)
+        if mode == "overlay":
+            ax = axes[0]
+            edges = _edges(np.r_[xa, xb], bins if np.unique(np.r_[xa, xb]).size > 1 else 1)
+            ha, _ = np.histogram(xa, edges)
+            hb, _ = np.histogram(xb, edges)
+            ax.stairs(ha, edges, fill=True, color=BLUE, alpha=0.55, lw=0, gid=f"hist:A:{c}")
+            ax.stairs(hb, edges, fill=True, color=ORANGE, alpha=0.55, lw=0, gid=f"hist:B:{c}")
+            ax.set_ylim(0, max(ha.max(), hb.max(), 1) * 1.08)
+            ax.set_xlabel(_label(A, c))
+            ax.set_ylabel("runs", fontsize=8)
+            _title(ax, LABELS.get(c, c), 10)
+            _far_note(ax, draw_limits(ax, _limit_values(A, c), edges[0], edges[-1]))
+        elif mode == "ecdf":
+            ax = axes[0]
+            pos = np.abs(np.r_[xa, xb])
+            pos = pos[pos > 0]
+            floor = float(pos.min()) if pos.size else 1.0
+            zeros = []
+            for x, col, k in ((xa, BLUE, "A"), (xb, ORANGE, "B")):
+                v = np.sort(np.abs(x))
+                zeros.append(int(np.count_nonzero(v == 0)))
+                v = np.maximum(v, floor)
+                y = np.arange(1, v.size + 1) / v.size
+                ax.step(np.r_[v[0], v], np.r_[0.0, y], where="post", color=col, lw=1.6, gid=f"ecdf:{k}:{c}")
+            ax.set_xscale("log")
+            ax.set_ylim(0, 1.02)
+            ax.set_ylabel("share of runs with |value| ≤ x", fontsize=8)
+            ax.set_xlabel(f"|{c}| [{unit}]" if unit and unit != "-" else f"|{c}|")
+            _title(ax, f"{LABELS.get(c, c)}: ECDF of |value|\n99.865 % of |value|: A "
+                       f"{_fmt(sp.loc[c, 'abs_p99865_a'], unit)}, B {_fmt(sp.loc[c, 'abs_p99865_b'], unit)}", 8.5)
+            top = max(float(np.max(np.abs(xa))), float(np.max(np.abs(xb))), floor)
+            _far_note(ax, draw_limits(ax, _limit_values(A, c, absolute=True), floor, top, log=True, reach=1.0),
+                      y=0.9)
+            if any(zeros):
+                ax.text(0.98, 0.04, f"exactly 0: A {zeros[0]}, B {zeros[1]} runs (at the left edge)",
+                        transform=ax.transAxes, ha="right", va="bottom", fontsize=7)
+        else:  # separate: one panel each, own linear scale
+            for ax, x, col, k in ((axes[0], xa, BLUE, "A"), (axes[1], xb, ORANGE, "B")):
+                edges = _edges(x, bins if np.unique(x).size > 1 else 1)
+                h, _ = np.histogram(x, edges)
+                ax.stairs(h, edges, fill=True, color=col, alpha=0.7, lw=0, gid=f"hist:{k}:{c}")
+                ax.set_ylim(0, max(h.max(), 1) * 1.08)
+                ax.set_xlabel(_label(A, c))
+                ax.set_ylabel("runs", fontsize=8)
+                _title(ax, f"{LABELS.get(c, c)}: {k} (own scale)", 9)
+                _far_note(ax, draw_limits(ax, _limit_values(A, c), edges[0], edges[-1]))
     return fig
 
 
@@ -363,4 +559,125 @@ def paired_differences(a, b, outputs=None, bins=30, result=None):
         _title(ax, f"{LABELS.get(c, c)}: B - A", 9)
         ax.set_xlabel(f"difference [{A.unit(c)}]")
     fig.suptitle(f"paired differences over {len(ids)} runs with the same inputs", fontsize=11)
+    return fig
+
+
+#: SI prefixes of the drawn units: (factor, prefix) from the largest
+_PREFIXES = ((1e-3, "k"), (1.0, ""), (1e3, "m"), (1e6, "\u00b5"))
+
+
+def display_scale(unit, values):
+    """``(factor, unit)`` values in ``unit`` are drawn in: m, m/s and Pa with the SI prefix that writes the
+    largest |value| with one to four digits before the point (``220.0 km``, ``60 mm/s``, ``19 kPa``); other
+    units as they are."""
+    v = np.asarray(values, dtype=float)
+    v = np.abs(v[np.isfinite(v)])
+    if unit not in ("m", "m/s", "Pa") or not v.size or not v.max() > 0:
+        return 1.0, unit
+    top = float(v.max())
+    if top >= 1e4:
+        return 1e-3, "k" + unit
+    if top >= 1.0 or unit == "Pa":
+        return 1.0, unit
+    if top >= 1e-3:
+        return 1e3, "m" + unit
+    return 1e6, "\u00b5" + unit
+
+
+def emptiest_corner(ax, x, y, w=0.5, h=0.16):
+    """``(x, y, ha, va)`` in axes fractions of the corner of ``ax`` holding the fewest of the points ``(x, y)``
+    (data units, after the axis ranges are set), for a note of about ``w`` x ``h`` of the axes."""
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    u = (np.asarray(x, dtype=float) - x0) / (x1 - x0)
+    v = (np.asarray(y, dtype=float) - y0) / (y1 - y0)
+    corners = [(0.02, 0.02, "left", "bottom", (u < w) & (v < h)), (0.98, 0.02, "right", "bottom", (u > 1 - w) & (v < h)),
+               (0.02, 0.98, "left", "top", (u < w) & (v > 1 - h)), (0.98, 0.98, "right", "top", (u > 1 - w) & (v > 1 - h))]
+    best = min(corners, key=lambda c: int(np.count_nonzero(c[4])))
+    return best[:4]
+
+
+INSERTION_LABELS = {"perigee_alt": "perigee altitude", "apogee_alt": "apogee altitude"}
+
+
+def insertion_dispersion(data, pairs=None, k=insertion.SIGMA):
+    """Insertion scatter of the successful runs, pair by pair, with the sample k-sigma ellipse and the limits.
+
+    Parameters
+    ----------
+    data : dataset (path, :class:`mc.analysis.stats.Dataset` or runs table)
+    pairs : list of (str, str), optional
+        ``(x output, y output)``; default :func:`mc.analysis.insertion.pairs`.
+    k : float
+        The ellipse's Mahalanobis radius (3).
+
+    Each panel: the successful runs (dots), the sample mean (+), the nominal run (x, when the
+    manifest has it), the ellipse ``(p - m)^T C^-1 (p - m) = k^2`` of the sample mean ``m`` and
+    covariance ``C`` (:func:`mc.analysis.insertion.ellipse`) and the requirement limits on
+    either output (red; a limit far beyond the data is named in a note instead).  Metres are
+    drawn as km from 10 km up.
+    """
+    ds = stats._ds(data)
+    pairs = list(pairs) if pairs is not None else insertion.pairs(ds.outputs, ds.requirements)
+    if not pairs:
+        return _message("no insertion outputs to pair (perigee/apogee altitude, klm errors)")
+    ok = ds.ok
+    n_fail = len(ds.failed)
+    handles = [plt.Line2D([], [], ls="", marker="o", ms=3.5, color=BLUE, alpha=0.6),
+               plt.Line2D([], [], color="k", lw=1.4), plt.Line2D([], [], ls="", marker="+", ms=9, color="k", mew=1.6),
+               plt.Line2D([], [], ls="", marker="x", ms=7, color=GREEN, mew=1.6), plt.Line2D([], [], color=RED, lw=1.4)]
+    labels = [f"successful run ({len(ok)}; {n_fail} failed runs not shown: not insertions)",
+              f"sample {k:g}\u03c3 ellipse ({insertion.gaussian_share(k) * 100:.2f} % of a Gaussian inside)",
+              "sample mean", "nominal run", "requirement limit"]
+    ncols = 2 if len(pairs) > 1 else 1
+    probe = plt.figure(figsize=(5.2 * ncols, 1))
+    top = header(probe, "", handles, labels)
+    plt.close(probe)
+    fig, groups = panel_figure([1] * len(pairs), top, ncols=ncols, w=5.2, h=4.4, left=0.85)
+    header(fig, f"{ds.name}: insertion dispersion of the successful runs", handles, labels)
+    n = len(ok)
+    size = 9 if n <= 2000 else (3 if n <= 30000 else 1)
+    for (axes, (cx, cy)) in zip(groups, pairs):
+        ax = axes[0]
+        x, y = ok[cx].to_numpy(float), ok[cy].to_numpy(float)
+        m = np.isfinite(x) & np.isfinite(y)
+        x, y = x[m], y[m]
+        _title(ax, f"{INSERTION_LABELS.get(cy, LABELS.get(cy, cy))} against "
+                   f"{INSERTION_LABELS.get(cx, LABELS.get(cx, cx))}", 9.5)
+        if len(x) == 0:
+            _empty(ax, "no successful run with both values")
+            continue
+        fx, ux = display_scale(ds.unit(cx), x)
+        fy, uy = display_scale(ds.unit(cy), y)
+        ax.scatter(x * fx, y * fy, s=size, color=BLUE, alpha=0.55, lw=0, rasterized=n > RASTER_POINTS,
+                   gid=f"runs:{cx}:{cy}")
+        e = insertion.ellipse(x, y, k)
+        xs, ys = [x * fx], [y * fy]
+        if e is not None:
+            ax.plot(e["x"] * fx, e["y"] * fy, color="k", lw=1.4, gid=f"ellipse:{cx}:{cy}")
+            ax.plot([e["mean"][0] * fx], [e["mean"][1] * fy], ls="", marker="+", ms=9, color="k", mew=1.6,
+                    gid=f"mean:{cx}:{cy}")
+            xs.append(e["x"] * fx)
+            ys.append(e["y"] * fy)
+            note = (f"{e['n']} runs, {e['outside']} ({e['outside'] / e['n'] * 100:.1f} %) outside the "
+                    f"{k:g}\u03c3 ellipse")
+        else:
+            note = f"{len(x)} runs: no ellipse (fewer than 3, or a singular covariance)"
+        nom = [ds.nominal.get(cx), ds.nominal.get(cy)]
+        if all(isinstance(v, (int, float)) and v is not None and math.isfinite(v) for v in nom):
+            ax.plot([nom[0] * fx], [nom[1] * fy], ls="", marker="x", ms=7, color=GREEN, mew=1.6,
+                    gid=f"nominal:{cx}:{cy}")
+            xs.append(np.array([nom[0] * fx]))
+            ys.append(np.array([nom[1] * fy]))
+        xa, ya = np.concatenate(xs), np.concatenate(ys)
+        far = draw_limits(ax, _limit_values(ds, cx), float(xa.min()), float(xa.max()), scale=fx,
+                          gid=f"requirement:{cx}")
+        far += draw_limits(ax, _limit_values(ds, cy), float(ya.min()), float(ya.max()), scale=fy, vertical=False,
+                           gid=f"requirement:{cy}")
+        ax.set_xlabel(f"{INSERTION_LABELS.get(cx, LABELS.get(cx, cx))} [{ux}]")
+        ax.set_ylabel(f"{INSERTION_LABELS.get(cy, LABELS.get(cy, cy))} [{uy}]")
+        text = note + ("\nbeyond the axes: " + "; ".join(far) if far else "")
+        cx_, cy_, ha, va = emptiest_corner(ax, x * fx, y * fy)
+        ax.text(cx_, cy_, text, transform=ax.transAxes, ha=ha, va=va, fontsize=7.5, color="0.2",
+                bbox=dict(boxstyle="round,pad=0.25", fc="white", ec="0.8", alpha=0.9))
     return fig

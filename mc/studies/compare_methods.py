@@ -32,10 +32,13 @@ and writes into ``DIR``:
     position, velocity, mass, altitude, Mach, dynamic pressure, thrust, stage, and
     the thrust direction in xyz (``pitch_xyz``, ``yaw_xyz``, from the motion itself
     by :func:`mc.studies.optimal_reference.steering_angles_xyz`, the same estimate for every method).
-``position.png``, ``velocity.png``
-    The Figs 4.9 / 4.10 overlays of the x, y, z components.
-``steering.png``, ``thrust.png``
-    Thrust pitch and yaw in xyz, and thrust over time (E guidance throttles).
+``altitude_downrange.png``, ``time_histories.png``, ``thrust.png``
+    The figures a planner reads, every method on one set of axes with its end point marked:
+    altitude against downrange; altitude, speed, flight-path angle and the thrust's elevation
+    above the local horizontal against time; thrust and mass (E guidance throttles).  With
+    ``--xyz`` also ``position.png``, ``velocity.png``, ``steering.png``: the thesis's Figs 4.9 /
+    4.10 (x, y, z against time) and the thrust pitch and yaw in xyz.  Drawn by
+    :mod:`mc.report.trajectory_plots` (the command line hands it to :func:`write`).
 ``comparison.txt``
     The table as printed.
 
@@ -291,46 +294,25 @@ def format_table(df):
     return "\n".join(lines)
 
 
-def plots(tdf, outdir):
-    """Figs 4.9 / 4.10-style overlays, steering and thrust; PNG files in ``outdir``."""
-    import matplotlib.pyplot as plt
+def write(results, out, figures=None):
+    """Write the comparison into directory ``out`` atomically (temporary directory, then rename).
 
-    files = []
-    styles = ["-", "--", ":", "-."]
-    methods = list(dict.fromkeys(tdf["method"]))
+    Parameters
+    ----------
+    results : list of :class:`MethodResult`
+    out : path
+        The directory (must not exist, or be empty: :func:`check_out`).
+    figures : callable, optional
+        ``figures(trajectories, directory) -> file names``: draws the figures from the time histories
+        (:func:`trajectories`, SI units) into the directory.  The command line passes
+        :func:`mc.report.trajectory_plots.compare_figures` (drawing is the report's; a study draws
+        nothing itself).  ``None``: tables only.
 
-    def overlay(cols, ylabels, title, name, scale=1.0):
-        fig, axes = plt.subplots(len(cols), 1, figsize=(8, 2.6 * len(cols)), sharex=True)
-        for ax, c, yl in zip(np.atleast_1d(axes), cols, ylabels):
-            for k, m in enumerate(methods):
-                d = tdf[tdf["method"] == m]
-                ax.plot(d["t"], d[c] * scale, styles[k % len(styles)], lw=1.3, label=m)
-            ax.set_ylabel(yl)
-            ax.grid(alpha=0.3)
-        np.atleast_1d(axes)[0].set_title(title)
-        np.atleast_1d(axes)[0].legend(fontsize=8)
-        np.atleast_1d(axes)[-1].set_xlabel("time from ignition [s]")
-        fig.tight_layout()
-        p = outdir / name
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        files.append(p)
-
-    overlay(["x", "y", "z"], ["x [km]", "y [km]", "z [km]"], "position (xyz; thesis Fig 4.9)", "position.png", 1e-3)
-    overlay(["vx", "vy", "vz"], ["vx [m/s]", "vy [m/s]", "vz [m/s]"], "velocity (xyz; thesis Fig 4.10)",
-            "velocity.png")
-    overlay(["pitch_xyz", "yaw_xyz"], ["pitch [deg]", "yaw [deg]"],
-            "thrust direction in xyz (pitch from x toward y; yaw out of the xy plane)", "steering.png",
-            180.0 / math.pi)
-    overlay(["thrust", "mass"], ["thrust [kN]", "mass [kg]"], "thrust and mass", "thrust.png")
-    return files
-
-
-def write(results, out):
-    """Write the comparison into directory ``out`` atomically (temporary directory, then rename)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    Returns
+    -------
+    (DataFrame, str, list of str)
+        The table, its text and the figure files written.
+    """
     out = Path(out)
     parent = out.parent if str(out.parent) else Path(".")
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
@@ -340,9 +322,7 @@ def write(results, out):
         df.to_parquet(tmp / "comparison.parquet", index=False)
         tdf = trajectories(results)
         tdf.to_parquet(tmp / "trajectories.parquet", index=False)
-        plot_df = tdf.copy()
-        plot_df["thrust"] = plot_df["thrust"] / 1e3
-        plots(plot_df, tmp)
+        names = list(figures(tdf, tmp)) if figures is not None else []
         text = format_table(df)
         (tmp / "comparison.txt").write_text(text + "\n")
         if out.exists():
@@ -351,7 +331,7 @@ def write(results, out):
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return df, text
+    return df, text, names
 
 
 def check_out(out):

@@ -104,6 +104,24 @@ def _show_paired(pd_, a):
     return t
 
 
+def _show_spreads(sp, a):
+    shown = {"overlay": "histograms, common bins", "ecdf": "ECDFs of |value|, log axis",
+             "separate": "own panels", "empty": "no value in one dataset"}
+    g = "width of the central 95 %"
+    cols = [T.Col("output", align="l"), T.Col("unit", align="l"), T.Col("A", group=g), T.Col("B", group=g),
+            T.Col("ratio", lambda v: T.fixed(float(v), 1) if np.isfinite(v) else "∞"),
+            T.Col("99.865 % of |A|"), T.Col("99.865 % of |B|"), T.Col("drawn as", align="l")]
+    t = T.Table(cols)
+    for o, q in sp.iterrows():
+        sc = T.row_scale([q["spread_a"], q["spread_b"], q["abs_p99865_a"], q["abs_p99865_b"]], a.unit(o))
+        miss = T.Missing(f"{o}: no successful run in one of the datasets")
+        val = [miss if T.is_missing(q[k]) else sc(q[k]) for k in ("spread_a", "spread_b", "abs_p99865_a",
+                                                                  "abs_p99865_b")]
+        t.add(o, T.unit_cell(sc.unit or T.pretty_unit(a.unit(o))), val[0], val[1],
+              miss if T.is_missing(q["ratio"]) else q["ratio"], val[2], val[3], shown.get(q["mode"], q["mode"]))
+    return t
+
+
 def build(r, ds):
     other = r.other
     res = stats.compare_datasets(ds, other)
@@ -130,4 +148,12 @@ def build(r, ds):
         r.figure(partial(plots.paired_differences, ds, other, result=res), "compare_paired", weight=6)
     else:
         r.p("No pairs: the datasets share no run id with the same sampled inputs, successful in both.")
-    r.figure(partial(plots.overlaid_histograms, ds, other), "compare_histograms", weight=6)
+    sp = stats.compare_spreads(ds, other)
+    r.figure(partial(plots.compare_distributions, ds, other, spreads=sp), "compare_histograms", weight=6,
+             caption="The successful runs of A and B, output by output, on a scale where both can be read: where the "
+                     "two spreads (widths of the central 95 %) are within "
+                     f"{stats.SPREAD_RATIO:g}x of each other, histograms on common bins; where they differ by more, "
+                     "the empirical distribution functions of |value| on one logarithmic axis (each curve: the share "
+                     "of runs below a value), or, for a quantity whose |values| span less than a decade (an offset "
+                     "such as a time of flight), one panel each on its own scale. Red: requirement limits.")
+    r.table(sp, "compare_spreads", show=_show_spreads(sp, ds))
