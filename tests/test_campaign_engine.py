@@ -301,7 +301,7 @@ def test_resume_of_a_complete_dataset_starts_no_workers_and_keeps_stderr_clean(t
     mc.run_campaign(camp, d, jobs=2)
     before = part_bytes(d)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    cmd = [sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--jobs", "2", "--quiet"]
+    cmd = [sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--jobs", "2"]  # its summary line read
     p = subprocess.run(cmd + ["--resume"], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert p.returncode == 0 and p.stderr == "", p.stderr
     assert "resumed: 2 chunks kept, 0 run" in p.stdout

@@ -19,15 +19,15 @@ def _run(*args):
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory):
     out = tmp_path_factory.mktemp("cmp") / "thesis-comparison"
-    p = _run("compare", CASE, "--out", out, "--intervals", 42, "--quiet")
+    p = _run("compare", CASE, "--out", out, "--intervals", 42, "--xyz")  # the table printed; every figure
     assert p.returncode == 0, p.stderr
     return out, p.stdout
 
 
 def test_files_and_table(compared):
     out, stdout = compared
-    for f in ("comparison.csv", "comparison.parquet", "trajectories.parquet", "position.png", "velocity.png",
-              "steering.png", "thrust.png", "comparison.txt"):
+    for f in ("comparison.csv", "comparison.parquet", "trajectories.parquet", "altitude_downrange.png",
+              "time_histories.png", "thrust.png", "position.png", "velocity.png", "steering.png", "comparison.txt"):
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     df = pd.read_csv(out / "comparison.csv")
     assert list(df.columns[:2]) == ["method", "status"]

@@ -80,7 +80,7 @@ runs = [3, 33]
     ref = tmp_path / "local"
     mc.run_campaign(camp, ref, jobs=1)
     d = tmp_path / "dask"
-    assert main(["run", str(camp), "--out", str(d), "--backend", "dask", "--jobs", "2", "--quiet"]) == 0
+    assert main(["run", str(camp), "--out", str(d), "--backend", "dask", "--jobs", "2"]) == 0  # its summary read
     line = capsys.readouterr().out.strip()
     assert line.startswith("c: 40 runs, ") and line.endswith(f"-> {d}/runs (pandas.read_parquet)"), line
     assert_same_dataset(d, ref)
@@ -196,7 +196,7 @@ def test_worker_killed_mid_campaign_its_parts_rerun_dataset_complete_and_identic
         assert len(pids) == 2
         victim_addr, victim = sorted(pids.items())[0]
         p = subprocess.Popen([sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--backend", "dask",
-                              "--scheduler", address, "--quiet"], cwd=tmp_path, env=ENV,
+                              "--scheduler", address], cwd=tmp_path, env=ENV,  # its summary line read
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         t0 = time.time()
         while len(list((d / "runs").glob("part-*.parquet"))) < 3 and time.time() - t0 < 60:

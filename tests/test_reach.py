@@ -62,7 +62,7 @@ def test_reach_dataset_against_the_guidance_and_resume(tmp_path, capsys):
     f = tmp_path / "reach.toml"
     f.write_text(GRID)
     d = tmp_path / "opt"
-    assert main(["reach", str(f), "--out", str(d), "--jobs", "2", "--quiet"]) == 0
+    assert main(["reach", str(f), "--out", str(d), "--jobs", "2"]) == 0
     assert "the optimum at 2 grid points, 2 within reach" in capsys.readouterr().out
     opt = mc.load_dataset(d)
     assert list(opt["status"]) == ["ok", "ok"] and list(opt["release.x_m"]) == [0.0, 100.0]

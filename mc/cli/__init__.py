@@ -8,6 +8,10 @@ report when its command runs, not when the parser is built.
 
 Bad input prints one line ``error: FILE: KEY: problem`` and exits with status 2,
 writing nothing.
+
+``--quiet``, on every sub-command, means quiet: nothing on stdout and no progress on stderr;
+errors and warnings still go to stderr and the exit status is the same.  What ``--json`` asks
+for (``simulate``, ``rerun``) is still printed: it is the command's output, not its chatter.
 """
 from __future__ import annotations
 

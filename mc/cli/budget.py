@@ -4,7 +4,8 @@ budget CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] 
                      [--backend local|dask] [--scheduler ADDRESS]
     Fly the campaign all together into DIR and each error-budget group alone
     into DIR/budget/GROUP (same run ids and seeds; see :mod:`mc.studies.budget`), then
-    write the budget table DIR/budget/table.csv (and .parquet) and print it.
+    write the budget table DIR/budget/table.csv (and .parquet) and print it (``--quiet``:
+    nothing is printed, the table is in the file).
     ``mc report DIR`` shows it with a stacked figure.  Exit status as ``mc run``:
     0 complete, 2 bad input (nothing created), 130 interrupted, 1 a worker died
     (``--resume`` completes the family).
@@ -12,6 +13,8 @@ budget CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] 
 from __future__ import annotations
 
 import sys
+
+from .options import add_quiet
 
 
 def register(sub):
@@ -25,7 +28,7 @@ def register(sub):
                         "local cluster")
     r.add_argument("--seed", type=int, metavar="S", help="campaign seed (overrides the file)")
     r.add_argument("--resume", action="store_true", help="finish an interrupted family in DIR")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(r)
     r.add_argument("--backend", default="local", metavar="{local,dask}", help="as for mc run")
     r.add_argument("--scheduler", metavar="ADDRESS", help="with --backend dask: the scheduler (as for mc run)")
     r.set_defaults(func=cmd_budget)
@@ -41,12 +44,13 @@ def cmd_budget(args):
         with one_line_warnings():  # as mc run
             res = run_budget(args.campaign, args.out, runs=args.runs, seed=args.seed, jobs=args.jobs,
                              resume=args.resume, quiet=args.quiet, backend=args.backend,
-                             scheduler=args.scheduler, echo=print)
+                             scheduler=args.scheduler, echo=None if args.quiet else print)
     except CampaignInterrupted as e:
         return interrupted_status(e)
     if not res.complete:
         print("error: the family is incomplete; run the same command with --resume", file=sys.stderr)
         return 1
-    print(format_table(res.table))
-    print(f"budget table -> {res.out}/budget/table.csv (mc report {res.out})")
+    if not args.quiet:
+        print(format_table(res.table))
+        print(f"budget table -> {res.out}/budget/table.csv (mc report {res.out})")
     return 0

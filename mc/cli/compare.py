@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from ..errors import InputError
+from .options import add_quiet
 
 
 def cmd_compare(args):
@@ -57,6 +58,5 @@ def register(sub):
     s.add_argument("--xyz", action="store_true",
                    help="also the thesis-style figures: position.png, velocity.png (Figs 4.9, 4.10: x, y, z against "
                         "time) and steering.png (thrust pitch and yaw in xyz)")
-    s.add_argument("--quiet", action="store_true", help="print nothing (no progress, no table): the files are the "
-                                                        "result; errors still on stderr")
+    add_quiet(s)
     s.set_defaults(func=cmd_compare)

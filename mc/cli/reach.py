@@ -1,7 +1,8 @@
 """Sub-command ``reach`` of ``python -m mc``: the free optimum at every point of a grid campaign.
 
 reach CAMPAIGN.toml --out DIR [--jobs N] [--resume] [--intervals N] [--max-iter N] [--quiet]
-    :func:`mc.studies.reach.run_reach`; prints one line of the points within reach.
+    :func:`mc.studies.reach.run_reach`; prints one line of the points within reach (``--quiet``:
+    nothing, and no progress line).
 """
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import time
 from pathlib import Path
 
 from ..studies.reach import MAX_ITER, N_INTERVALS, run_reach
+from .options import add_quiet
 
 
 def cmd_reach(args):
@@ -22,8 +24,9 @@ def cmd_reach(args):
 
     counts = run_reach(args.campaign, args.out, jobs=args.jobs, resume=args.resume, n_intervals=args.intervals,
                        max_iter=args.max_iter, progress=progress)
-    if not args.quiet:
-        print(file=sys.stderr)
+    if args.quiet:
+        return 0
+    print(file=sys.stderr)
     n = sum(counts.values())
     print(f"{Path(args.out).name}: the optimum at {n} grid points, {counts.get('ok', 0)} within reach"
           + "".join(f", {v} {k}" for k, v in counts.items() if k != "ok" and v)
@@ -42,5 +45,5 @@ def register(subparsers):
                    help=f"multiple-shooting intervals per solve (default {N_INTERVALS})")
     s.add_argument("--max-iter", type=int, default=MAX_ITER, metavar="N",
                    help=f"Ipopt's iteration limit per point (default {MAX_ITER})")
-    s.add_argument("--quiet", action="store_true", help="no progress line")
+    add_quiet(s)
     s.set_defaults(func=cmd_reach)

@@ -1,9 +1,11 @@
-"""``python -m mc report DATASET [--out DIR] [--compare OTHER_DATASET]``: the statistical review as HTML."""
+"""``python -m mc report DATASET [--out DIR] [--compare OTHER_DATASET] [--quiet]``: the statistical review as HTML
+(``--quiet``: the "wrote" line is not printed)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from ..errors import InputError
+from .options import add_quiet
 
 
 def _fraction(text):
@@ -56,7 +58,8 @@ def cmd_report(args):
     outputs = [o.strip() for o in args.outputs.split(",") if o.strip()] if args.outputs else None
     path = write_report(ds, out, other=other, outputs=outputs, coverage=coverage, confidence=confidence,
                         workers=workers)
-    print(f"wrote {path}")
+    if not args.quiet:
+        print(f"wrote {path}")
     return 0
 
 
@@ -70,4 +73,5 @@ def register(subparsers):
     s.add_argument("--confidence", default="0.95", help="confidence of the tolerance bounds (default 0.95)")
     s.add_argument("--jobs", default="auto", metavar="N",
                    help="processes drawing the figures: 1, 2, or auto (default: 2 where two cores are free)")
+    add_quiet(s)
     s.set_defaults(func=cmd_report)

@@ -3,7 +3,8 @@
 run CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] [--quiet]
                   [--backend local|dask] [--scheduler ADDRESS]
     Run a campaign into a dataset directory (see :mod:`mc.dataset`).  Prints a
-    summary line: runs, failures by status, where the dataset is.  Exit status
+    summary line: runs, failures by status, where the dataset is (``--quiet``: nothing,
+    and no progress bar).  Exit status
     0 when the dataset is complete (failed runs are data, not errors), 2 for bad
     input (nothing created), 130 when interrupted and 1 when a worker died (the
     finished chunks are kept: ``--resume`` completes the dataset).
@@ -12,15 +13,18 @@ run CAMPAIGN.toml --out DIR [--runs N] [--jobs N|auto] [--seed S] [--resume] [--
     ``--jobs`` single-threaded worker processes (see :mod:`mc.engine.dask`;
     DIR must then be on a filesystem every worker sees at the same path).
 
-rerun DATASET --run ID [--json] [--trajectory OUT.parquet]
+rerun DATASET --run ID [--json] [--trajectory OUT.parquet] [--quiet]
     Re-simulate one run from the inputs stored in the dataset and check that it
-    reproduces the stored outputs exactly (exit status 1 if not).
+    reproduces the stored outputs exactly (exit status 1 if not; ``--quiet``: only that
+    status and, if it did not, the error line).
 """
 from __future__ import annotations
 
 import contextlib
 import json
 import sys
+
+from .options import add_quiet
 
 
 def register(sub):
@@ -35,7 +39,7 @@ def register(sub):
                         "per core)")
     r.add_argument("--seed", type=int, metavar="S", help="campaign seed (overrides the file)")
     r.add_argument("--resume", action="store_true", help="finish an interrupted dataset in DIR")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(r)
     r.add_argument("--backend", default="local", metavar="{local,dask}",
                    help="where the chunks run: local (joblib processes, the default) or dask (a dask.distributed "
                         "cluster; needs the 'dask' extra)")
@@ -49,6 +53,7 @@ def register(sub):
     q.add_argument("--run", type=int, required=True, metavar="ID", help="run id")
     q.add_argument("--json", action="store_true", help="print the run's outputs as one JSON object")
     q.add_argument("--trajectory", metavar="OUT.parquet", help="write the run's full time history")
+    add_quiet(q)
     q.set_defaults(func=cmd_rerun)
 
 
@@ -86,7 +91,8 @@ def cmd_run(args):
                                scheduler=args.scheduler)
     except CampaignInterrupted as e:
         return interrupted_status(e)
-    print(res.summary())
+    if not args.quiet:
+        print(res.summary())
     return 0 if res.complete else 1
 
 
@@ -105,7 +111,7 @@ def cmd_rerun(args):
         d["reason"] = reason
     if args.json:
         print(json.dumps({"run_id": args.run, **d, "reproduced": not mism}))
-    else:
+    elif not args.quiet:
         print(f"run {args.run}: {d['status']}" + (f" ({d['reason']})" if d["reason"] else ""))
         for k in ("time_of_flight", "eps_rl", "eps_vk", "eps_vl", "perigee_alt", "apogee_alt", "final_mass"):
             v = d[k]
@@ -116,6 +122,6 @@ def cmd_rerun(args):
     if mism:
         print(f"error: run {args.run} did not reproduce its stored outputs: {', '.join(mism)}", file=sys.stderr)
         return 1
-    if not args.json:
+    if not args.json and not args.quiet:
         print("  reproduces the stored row exactly (status and every output, bit for bit)")
     return 0

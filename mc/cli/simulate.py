@@ -1,8 +1,9 @@
 """Sub-command ``simulate`` of ``python -m mc``.
 
-simulate FILE [--json] [--trajectory OUT.parquet]
+simulate FILE [--json] [--trajectory OUT.parquet] [--quiet]
     Fly one scenario and print its outputs: a readable summary, or (``--json``) one JSON object of
     the outputs in SI units; ``--trajectory`` writes its time history to a Parquet file.
+    ``--quiet``: no summary (the JSON of ``--json`` is still printed).
 """
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import json
 import math
 
 from ..errors import InputError
+from .options import add_quiet
 
 
 def _fmt_outputs(name, row):
@@ -104,7 +106,7 @@ def cmd_simulate(args):
         write_trajectory(traj, args.trajectory, run_id=0)
     if args.json:
         print(json.dumps(outputs_dict(row)))
-    else:
+    elif not args.quiet:
         print(_fmt_outputs(sc.name, outputs_dict(row)))
     return 0
 
@@ -127,4 +129,5 @@ def register(sub):
     s.add_argument("file", help="scenario TOML file")
     s.add_argument("--json", action="store_true", help="print one JSON object of the outputs (SI units)")
     s.add_argument("--trajectory", metavar="OUT.parquet", help="write the time history to a Parquet file")
+    add_quiet(s)
     s.set_defaults(func=cmd_simulate)

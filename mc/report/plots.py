@@ -318,15 +318,26 @@ def _fmt(v, unit):
     return q if isinstance(q, str) else str(v)
 
 
+def _wrap(text, width_in, fontsize):
+    """``text`` broken into lines no wider than ``width_in`` inches (at about 0.6 em a character)."""
+    import textwrap
+
+    n = max(20, int(width_in / (0.6 * fontsize / 72.0)))
+    return textwrap.wrap(text, n) or [""]
+
+
 def header(fig, title, handles=(), labels=(), fontsize=8, top=0.12):
     """A title and, under it, one legend laid out in inches from the top; returns the height used (in).
 
-    The legend's columns are as many as fit the figure's width (estimated from the labels), so the
-    title and the legend never overlap each other nor the panels placed below the returned height.
+    The title is wrapped to the figure's width and the legend has as many columns as fit it
+    (estimated from the labels), so the title and the legend never overlap each other, nor leave
+    the figure, nor reach the panels placed below the returned height.
     """
     fw, fh = fig.get_size_inches()
-    fig.suptitle(title, fontsize=11, y=1 - top / fh, va="top")
-    used = top + 0.3
+    lines = _wrap(title, fw - 0.4, 11) if title else []
+    if lines:
+        fig.suptitle("\n".join(lines), fontsize=11, y=1 - top / fh, va="top")
+    used = top + 0.22 * max(len(lines), 1) + 0.08
     labels = list(labels)
     if not labels:
         return used + 0.1
@@ -339,6 +350,37 @@ def header(fig, title, handles=(), labels=(), fontsize=8, top=0.12):
     fig.legend(list(handles), labels, loc="upper center", bbox_to_anchor=(0.5, 1 - used / fh), ncol=ncol,
                fontsize=fontsize, frameon=False, handlelength=2.2, columnspacing=1.2, borderaxespad=0.0)
     return used + rows * fontsize / 72.0 * 1.75 + 0.12
+
+
+def header_height(width_in, title, handles=(), labels=(), fontsize=8):
+    """The height :func:`header` takes in a figure ``width_in`` inches wide (in)."""
+    probe = plt.figure(figsize=(width_in, 4.0))
+    h = header(probe, title, handles, labels, fontsize)
+    plt.close(probe)
+    return h
+
+
+def fit_ticks(fig, fontsize=10.0, pad_in=0.18):
+    """Fewer ticks on every linear x axis of ``fig`` whose tick labels would not fit side by side (labels
+    written whole, without an offset, are long on a narrow range: ``200.9925``).  No layout pass: the
+    labels' widths are estimated from their characters."""
+    from matplotlib.ticker import MaxNLocator as Loc
+
+    fw = fig.get_size_inches()[0]
+    for ax in fig.axes:
+        if not ax.get_visible() or ax.get_xscale() != "linear":
+            continue
+        width = ax.get_position().width * fw
+        lo, hi = ax.get_xlim()
+        fmt = ax.xaxis.get_major_formatter()
+        for n in (6, 5, 4, 3, 2):
+            loc = Loc(n)
+            ticks = [t for t in loc.tick_values(lo, hi) if min(lo, hi) <= t <= max(lo, hi)]
+            labels = fmt.format_ticks(ticks) if hasattr(fmt, "format_ticks") else [str(t) for t in ticks]
+            need = sum(0.6 * fontsize / 72.0 * len(str(s)) + pad_in for s in labels)
+            if need <= width:
+                break
+        ax.xaxis.set_major_locator(loc)
 
 
 def panel_figure(spans, header_in, ncols=3, w=4.6, h=3.4, left=0.75, right=0.25, bottom=0.6, wgap=0.8, hgap=0.85,
@@ -472,13 +514,12 @@ def compare_distributions(a, b, outputs=None, bins=30, spreads=None):
                plt.Line2D([], [], color=RED, lw=1.4)]
     labels = [la, lb, "requirement limit"]
     spans = [2 if sp.loc[o, "mode"] == "separate" else 1 for o in outputs]
-    probe = plt.figure(figsize=(4.6 * min(3, max(sum(spans), 1)), 1))
-    top = header(probe, "", handles, labels)
-    plt.close(probe)
-    fig, groups = panel_figure(spans, top)
-    header(fig, "successful runs of both datasets: outputs whose spreads differ by more than "
-                f"{stats.SPREAD_RATIO:g}x as ECDFs of |value| (log axis) or in panels of their own"
-           if (sp["mode"] != "overlay").any() else "successful runs of both datasets", handles, labels)
+    title = ("the successful runs of both datasets; spreads more than "
+             f"{stats.SPREAD_RATIO:g}x apart: ECDFs of |value| on a log axis, or panels of their own"
+             if (sp["mode"] != "overlay").any() else "the successful runs of both datasets")
+    fig_w = 4.6 * (min(3, max(sum(spans), 1)) if len(spans) == 1 or sum(spans) < 3 else 3)
+    fig, groups = panel_figure(spans, header_height(fig_w, title, handles, labels))
+    header(fig, title, handles, labels)
     oka, okb = A.ok, B.ok
     for axes, c in zip(groups, outputs):
         mode = sp.loc[c, "mode"]
@@ -534,6 +575,7 @@ def compare_distributions(a, b, outputs=None, bins=30, spreads=None):
                 ax.set_ylabel("runs", fontsize=8)
                 _title(ax, f"{LABELS.get(c, c)}: {k} (own scale)", 9)
                 _far_note(ax, draw_limits(ax, _limit_values(A, c), edges[0], edges[-1]))
+    fit_ticks(fig)
     return fig
 
 
@@ -630,11 +672,10 @@ def insertion_dispersion(data, pairs=None, k=insertion.SIGMA):
               f"sample {k:g}\u03c3 ellipse ({insertion.gaussian_share(k) * 100:.2f} % of a Gaussian inside)",
               "sample mean", "nominal run", "requirement limit"]
     ncols = 2 if len(pairs) > 1 else 1
-    probe = plt.figure(figsize=(5.2 * ncols, 1))
-    top = header(probe, "", handles, labels)
-    plt.close(probe)
-    fig, groups = panel_figure([1] * len(pairs), top, ncols=ncols, w=5.2, h=4.4, left=0.85)
-    header(fig, f"{ds.name}: insertion dispersion of the successful runs", handles, labels)
+    title = f"{ds.name}: insertion dispersion of the successful runs"
+    fig, groups = panel_figure([1] * len(pairs), header_height(5.2 * ncols, title, handles, labels), ncols=ncols,
+                               w=5.2, h=4.4, left=0.85)
+    header(fig, title, handles, labels)
     n = len(ok)
     size = 9 if n <= 2000 else (3 if n <= 30000 else 1)
     for (axes, (cx, cy)) in zip(groups, pairs):
@@ -680,4 +721,5 @@ def insertion_dispersion(data, pairs=None, k=insertion.SIGMA):
         cx_, cy_, ha, va = emptiest_corner(ax, x * fx, y * fy)
         ax.text(cx_, cy_, text, transform=ax.transAxes, ha=ha, va=va, fontsize=7.5, color="0.2",
                 bbox=dict(boxstyle="round,pad=0.25", fc="white", ec="0.8", alpha=0.9))
+    fit_ticks(fig)
     return fig

@@ -25,7 +25,7 @@ import numpy as np
 from matplotlib.collections import LineCollection
 
 from ..analysis import trajectories as TR
-from .plots import BLUE, _message, _title, header, panel_figure
+from .plots import BLUE, _message, _title, fit_ticks, header, header_height, panel_figure
 
 #: colour of each run status in the bundle (failed runs); an unknown status gets :data:`OTHER_STATUS`
 STATUS_COLORS = {
@@ -101,12 +101,11 @@ def bundle(b, name=""):
         n_all = b.failed_stored.get(st, len(curves))
         labels.append(f"{st} ({n_all} run{'s' if n_all != 1 else ''}"
                       + (f", {len(curves)} drawn" if len(curves) < n_all else "") + "; x: its end)")
-    probe = plt.figure(figsize=(11.0, 1))
-    top = header(probe, "", handles, labels)
-    plt.close(probe)
-    fig, groups = panel_figure([1, 1, 1, 1], top, ncols=2, w=5.5, h=3.9, left=0.8)
     cap = f"{n_ok} of {b.n_ok_stored} successful runs read" if n_ok < b.n_ok_stored else f"{n_ok} successful runs"
-    header(fig, f"{name}: trajectory bundle ({cap}, {sum(b.failed_stored.values())} failed runs)", handles, labels)
+    title = f"{name}: trajectory bundle ({cap}, {sum(b.failed_stored.values())} failed runs)"
+    fig, groups = panel_figure([1, 1, 1, 1], header_height(11.0, title, handles, labels), ncols=2, w=5.5, h=3.9,
+                               left=0.8)
+    header(fig, title, handles, labels)
     for (axes, (key, xk, yk, fx, fy, xl, yl, title)) in zip(groups, _BUNDLE_PANELS):
         ax = axes[0]
         _title(ax, title, 10)
@@ -133,6 +132,7 @@ def bundle(b, name=""):
             ax.plot(b.ok_ends[xk] * fx, b.ok_ends[yk] * fy, ls="", marker="o", ms=2.2, color="k", alpha=0.55,
                     zorder=5, gid=f"ok_end:{key}")
         ax.autoscale_view()
+    fit_ticks(fig)
     return fig
 
 
@@ -208,11 +208,10 @@ def _draw_methods(ax, curves, xk, yk, fx, fy, panel):
 def _methods_figure(curves, panels, title, ncols=2, w=5.6, h=3.8):
     methods = list(curves)
     handles, labels = _method_handles(methods)
-    probe = plt.figure(figsize=(w * min(ncols, len(panels)), 1))
-    top = header(probe, "", handles, labels, fontsize=8.5)
-    plt.close(probe)
+    title = title + " (markers: each method's end)"
+    top = header_height(w * min(ncols, len(panels)), title, handles, labels, fontsize=8.5)
     fig, groups = panel_figure([1] * len(panels), top, ncols=ncols, w=w, h=h, left=0.85)
-    header(fig, title + " (markers: each method's end)", handles, labels, fontsize=8.5)
+    header(fig, title, handles, labels, fontsize=8.5)
     for axes, (key, xk, yk, fx, fy, xl, yl, t) in zip(groups, panels):
         ax = axes[0]
         if len(panels) > 1:  # one panel: the figure's title says it
@@ -220,6 +219,7 @@ def _methods_figure(curves, panels, title, ncols=2, w=5.6, h=3.8):
         _draw_methods(ax, curves, xk, yk, fx, fy, key)
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
+    fit_ticks(fig)
     return fig
 
 

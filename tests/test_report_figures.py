@@ -1,0 +1,294 @@
+"""The report's new figures are drawn from the data: the trajectory bundle, the insertion ellipses and the
+comparison of two datasets on readable scales -- values read back from the figures' artists and checked
+against the datasets (recomputed here independently), and no text of any figure overlapping another.
+
+Datasets: the shipped thesis campaign (which records decimated trajectories) and the flight-IGM campaign on
+the same sampled inputs, both at 100 runs (about 38 successful thesis runs and 62 ``missed_orbit``).
+"""
+import re
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import pytest  # noqa: E402
+
+import figure_text as F  # noqa: E402
+import mc  # noqa: E402
+import synth_dataset as S  # noqa: E402
+from conftest import CAMPAIGNS  # noqa: E402
+from mc.analysis import insertion, stats  # noqa: E402
+from mc.analysis import trajectories as TR  # noqa: E402
+from mc.report import plots, write_report  # noqa: E402
+from mc.report import trajectory_plots as TP  # noqa: E402
+
+RUNS = 100
+
+
+@pytest.fixture(scope="module")
+def datasets(tmp_path_factory):
+    d = tmp_path_factory.mktemp("figs")
+    mc.run_campaign(CAMPAIGNS / "thesis-monte-carlo.toml", d / "thesis", runs=RUNS, jobs=1)
+    mc.run_campaign(CAMPAIGNS / "flight-igm-monte-carlo.toml", d / "flight", runs=RUNS, jobs=1)
+    return stats.load(d / "thesis"), stats.load(d / "flight")
+
+
+@pytest.fixture(autouse=True)
+def _close():
+    yield
+    plt.close("all")
+
+
+def _curves(ds, ids):
+    """{run id: stored time history} through the dataset's own one-file-at-a-time reader."""
+    t = mc.dataset.load_trajectories(ds.path, ids)
+    return {i: g for i, g in t.groupby("run_id")}
+
+
+# ---- the trajectory bundle -------------------------------------------------------------------------------------
+
+def test_the_campaign_records_every_run_and_the_bundle_reads_them_all(datasets):
+    ds, _ = datasets
+    assert ds.manifest["output"] == {"trajectories": "decimated", "every": 10, "runs": []}
+    ids = mc.dataset.trajectory_ids(ds.path)
+    assert ids.tolist() == list(range(RUNS))
+    got = mc.dataset.read_trajectory_columns(ds.path, [3, 0, 57], ("t", "altitude"))
+    ref = _curves(ds, [0, 3, 57])
+    assert sorted(got) == [0, 3, 57]
+    for i in (0, 3, 57):
+        assert np.array_equal(got[i], ref[i][["t", "altitude"]].to_numpy())
+
+
+def test_bands_are_the_percentiles_of_the_successful_runs_still_flying(datasets):
+    ds, _ = datasets
+    b = TR.bundle(ds.path, ds.runs)
+    ok_ids = ds.ok["run_id"].tolist()
+    assert b.ok_ids.tolist() == sorted(ok_ids) and b.has_bands and len(ok_ids) >= TR.MIN_RUNS_FOR_BANDS
+    assert b.failed_stored == {"missed_orbit": len(ds.failed)}
+    assert sum(len(v) for v in b.failed.values()) == len(ds.failed)
+    ref = _curves(ds, ok_ids)
+    # the time grid: 1 s steps from the release; checked at some points against np.percentile of np.interp
+    assert b.time[0] == pytest.approx(0.0) and np.allclose(np.diff(b.time)[:-1], TR.TIME_STEP_S)
+    for j in (0, 40, 150, len(b.time) - 1):
+        g = b.time[j]
+        vals = [np.interp(g, c["t"], c["altitude"]) for c in ref.values() if c["t"].iloc[0] <= g <= c["t"].iloc[-1]]
+        assert len(vals) == b.flying["time"][j] >= TR.MIN_RUNS_FOR_BANDS
+        assert np.allclose(b.bands["altitude"][:, j], np.percentile(vals, TR.BAND_PERCENTILES))
+        speed = [np.interp(g, c["t"], np.sqrt(c["vx"] ** 2 + c["vy"] ** 2 + c["vz"] ** 2)) for c in ref.values()
+                 if c["t"].iloc[0] <= g <= c["t"].iloc[-1]]
+        assert np.allclose(b.bands["speed"][:, j], np.percentile(speed, TR.BAND_PERCENTILES))
+    # the last grid time still has MIN_RUNS_FOR_BANDS runs flying, and all of them up to the first cut-off
+    ends = np.sort([c["t"].iloc[-1] for c in ref.values()])
+    assert b.time[-1] == ends[-TR.MIN_RUNS_FOR_BANDS]
+    assert (b.flying["time"][b.time <= ends[0]] == len(ok_ids)).all()
+    # every successful run's end is its cut-off: the runs table's time of flight, altitude and speed
+    ok = ds.ok.sort_values("run_id")
+    assert np.allclose(b.ok_ends["t"], ok["time_of_flight"], rtol=1e-12)
+    assert np.allclose(b.ok_ends["altitude"], ok["altitude"], rtol=0, atol=1e-6)
+    assert np.allclose(b.ok_ends["speed"], np.sqrt(ok["vx"] ** 2 + ok["vy"] ** 2 + ok["vz"] ** 2), atol=1e-9)
+
+
+def test_downrange_is_the_surface_arc_in_the_xy_plane():
+    re_, h = 6.378e6, 2.0e5
+    ang = np.radians([0.0, 1.0, 2.5])
+    r = re_ + h
+    g = TR.ascent_geometry(r * np.sin(ang + 0.01), r * np.cos(ang + 0.01), np.zeros(3), [1.0, 0, -1.0], [0, 1.0, 1.0],
+                           [0, 0, 0], [h] * 3)
+    assert np.allclose(g["downrange"], re_ * ang)
+    # velocity (1, 0) at theta = 0.01 rad downrange: the local horizontal has turned down by 0.01 rad, so it
+    # climbs at 0.01 rad; (0, 1) is up and leaning back uprange; (-1, 1) back up
+    assert g["flight_path_angle"][0] == pytest.approx(0.01, abs=1e-12)
+    th = np.degrees(ang + 0.01)
+    assert np.degrees(g["flight_path_angle"][1:]) == pytest.approx([90.0 + th[1], 135.0 + th[2]])
+    pitch, out = TR.thrust_angles([np.pi / 2, 0.0], [0.0, 0.3], [0.0, 0.0], [r, r], [0.0, 0.0])
+    assert np.allclose(np.degrees(pitch), [90.0, 0.0]) and np.allclose(out, [0.0, 0.3])
+
+
+def test_the_bundle_figure_draws_the_bands_the_failed_runs_and_the_ends(datasets):
+    ds, _ = datasets
+    b = TR.bundle(ds.path, ds.runs)
+    fig = TP.bundle(b, ds.name)
+    assert F.overlapping_texts(fig) == []
+    med = F.one(fig, "median:altitude")
+    assert F.allclose(med.get_xdata(), b.time) and F.allclose(med.get_ydata(), b.bands["altitude"][2] / 1e3)
+    for key, (lo, hi) in (("band_outer", (0, 4)), ("band_inner", (1, 3))):
+        x, low, up = F.fill_between_bounds(F.one(fig, f"{key}:speed"))
+        assert F.allclose(x, b.time) and F.allclose(low, b.bands["speed"][lo] / 1e3)
+        assert F.allclose(up, b.bands["speed"][hi] / 1e3)
+    x, low, up = F.fill_between_bounds(F.one(fig, "band_outer:altitude_downrange"))
+    assert F.allclose(x, b.downrange / 1e3) and F.allclose(up, b.bands["altitude_downrange"][4] / 1e3)
+    # every failed run, whole, in its status colour: its stored altitude and dynamic pressure against time
+    failed = sorted(ds.failed["run_id"])
+    ref = _curves(ds, failed)
+    for key, col, f in (("altitude", "altitude", 1e-3), ("q", "q", 1e-3)):
+        lc = F.one(fig, f"failed:missed_orbit:{key}")
+        segs = lc.get_segments()
+        assert len(segs) == len(failed)
+        assert all(F.allclose(s, np.c_[ref[i]["t"], ref[i][col] * f]) for s, i in zip(segs, failed))
+        assert matplotlib.colors.same_color(lc.get_colors()[0][:3], TP.STATUS_COLORS["missed_orbit"])
+    ends = F.one(fig, "ok_end:altitude")
+    assert F.allclose(ends.get_xdata(), ds.ok.sort_values("run_id")["time_of_flight"])
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert f"missed_orbit ({len(failed)} runs; x: its end)" in legend
+    assert f"median of the {len(ds.ok)} successful runs" in legend
+
+
+def test_few_successful_runs_are_drawn_one_by_one(datasets):
+    ds, _ = datasets
+    runs = ds.runs.copy()
+    keep = runs.index[runs["status"] == "ok"][:5]
+    runs.loc[~runs.index.isin(keep), "status"] = "ground_impact"  # pretend: 5 ok, the rest failed
+    b = TR.bundle(ds.path, runs)
+    assert not b.has_bands and len(b.ok_curves) == 5
+    fig = TP.bundle(b, "five")
+    segs = F.one(fig, "ok_runs:altitude").get_segments()
+    ref = _curves(ds, sorted(runs.loc[keep, "run_id"]))
+    assert all(F.allclose(s, np.c_[c["t"], c["altitude"] / 1e3]) for s, c in zip(segs, ref.values()))
+    assert len(F.one(fig, "failed:ground_impact:q").get_segments()) == RUNS - 5
+    assert F.overlapping_texts(fig) == []
+
+
+# ---- insertion dispersion ----------------------------------------------------------------------------------------
+
+def test_insertion_pairs_follow_the_requirements():
+    outs = list(stats.KLM_OUTPUTS) + ["perigee_alt", "apogee_alt"]
+    assert insertion.pairs(outs, [{"output": "eps_vk"}, {"output": "perigee_alt"}]) == [
+        ("perigee_alt", "apogee_alt"), ("eps_vk", "eps_vl")]
+    assert insertion.pairs(outs, []) == [("perigee_alt", "apogee_alt"), ("eps_vl", "eps_vm")]
+    assert insertion.pairs(outs, [{"output": "eps_rl"}, {"output": "eps_vl"}]) == [
+        ("perigee_alt", "apogee_alt"), ("eps_vk", "eps_vl"), ("eps_vl", "eps_vm"), ("eps_rl", "eps_rm")]
+
+
+def test_the_ellipse_is_the_sample_3_sigma_contour():
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=4000)
+    y = 0.6 * x + 0.3 * rng.normal(size=4000) + 2.0
+    e = insertion.ellipse(x, y)
+    c = np.cov(np.vstack([x, y]))
+    d = np.vstack([e["x"] - x.mean(), e["y"] - y.mean()])
+    assert np.allclose(np.einsum("ij,ij->j", d, np.linalg.solve(c, d)), 9.0)
+    md2 = np.einsum("ij,ij->j", np.vstack([x - x.mean(), y - y.mean()]),
+                    np.linalg.solve(c, np.vstack([x - x.mean(), y - y.mean()])))
+    assert e["outside"] == int((md2 > 9).sum())
+    assert e["outside"] / 4000 == pytest.approx(1 - insertion.gaussian_share(3.0), abs=0.005)  # 1.1 %
+    assert insertion.ellipse(x, 2 * x) is None and insertion.ellipse(x[:2], y[:2]) is None
+
+
+def test_the_insertion_figure_draws_the_runs_the_ellipse_and_the_limits(datasets):
+    ds, _ = datasets
+    fig = plots.insertion_dispersion(ds)
+    assert F.overlapping_texts(fig) == []
+    ok = ds.ok
+    pts = F.one(fig, "runs:perigee_alt:apogee_alt").get_offsets()
+    assert F.allclose(pts, np.c_[ok["perigee_alt"], ok["apogee_alt"]] / 1e3)  # drawn in km
+    ell = F.one(fig, "ellipse:perigee_alt:apogee_alt")
+    p = np.c_[ell.get_xdata(), ell.get_ydata()] * 1e3
+    xy = ok[["perigee_alt", "apogee_alt"]].to_numpy()
+    c, m = np.cov(xy.T), xy.mean(axis=0)
+    d = (p - m).T
+    assert np.allclose(np.einsum("ij,ij->j", d, np.linalg.solve(c, d)), 9.0)
+    assert F.allclose(F.one(fig, "mean:perigee_alt:apogee_alt").get_xydata(), [m / 1e3])
+    # the perigee requirement (>= 200 km) as a vertical line at 200 km; |eps_vk|, |eps_vl| <= 5 m/s as a box
+    lim = F.one(fig, "requirement:perigee_alt")
+    assert F.allclose(lim.get_xdata(), [200.0, 200.0])
+    box = F.by_gid(fig, "requirement:eps_vk")
+    assert sorted(a.get_xdata()[0] for a in box) == [-5.0, 5.0]
+    # the count of runs outside the ellipse, as the panel writes it
+    dd = (xy - m).T
+    out = int((np.einsum("ij,ij->j", dd, np.linalg.solve(c, dd)) > 9).sum())
+    notes = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert any(t.startswith(f"{len(ok)} runs, {out} (") for t in notes), notes
+
+
+def test_a_limit_far_beyond_the_runs_is_named_not_drawn(datasets):
+    _, fl = datasets  # flight IGM: |eps_vk| of a few cm/s against a 5 m/s limit
+    fig = plots.insertion_dispersion(fl, [("eps_vk", "eps_vl")])
+    assert F.by_gid(fig, "requirement:eps_vk") == [] and F.by_gid(fig, "requirement:eps_vl") == []
+    note = " ".join(t.get_text() for ax in fig.axes for t in ax.texts)
+    assert "beyond the axes: |eps_vk| \u2264 5 m/s; |eps_vl| \u2264 5 m/s" in note
+    assert fig.axes[0].get_xlabel() == "eps_vk (downrange velocity) [mm/s]"  # a prefix, not 0.01 m/s ticks
+    pts = F.one(fig, "runs:eps_vk:eps_vl").get_offsets()
+    assert F.allclose(pts, fl.ok[["eps_vk", "eps_vl"]].to_numpy() * 1e3)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_insertion_figure_text_never_overlaps(datasets, n):
+    ds, _ = datasets
+    pairs = [("perigee_alt", "apogee_alt"), ("eps_vk", "eps_vl"), ("eps_vl", "eps_vm"), ("eps_rl", "eps_rm")][:n]
+    assert F.overlapping_texts(plots.insertion_dispersion(ds, pairs)) == []
+
+
+# ---- two datasets on readable scales --------------------------------------------------------------------------
+
+def test_spreads_ten_times_apart_are_drawn_as_ecdfs_of_abs_value(datasets):
+    a, b = datasets
+    sp = stats.compare_spreads(a, b)
+    assert sp.loc["time_of_flight", "mode"] == "overlay"
+    assert (sp.loc[["eps_rl", "eps_vk", "eps_vl", "eps_vm"], "mode"] == "ecdf").all()
+    assert (sp.loc["eps_vk", "ratio"] > 100)
+    wa = np.subtract(*np.percentile(a.ok["eps_vk"], [97.5, 2.5]))
+    assert sp.loc["eps_vk", "spread_a"] == pytest.approx(wa)
+    fig = plots.compare_distributions(a, b, spreads=sp)
+    assert F.overlapping_texts(fig) == []
+    for k, d in (("A", a), ("B", b)):
+        line = F.one(fig, f"ecdf:{k}:eps_vk")
+        v = np.sort(np.abs(d.ok["eps_vk"].to_numpy()))
+        assert F.allclose(line.get_xdata()[1:], v)
+        assert F.allclose(line.get_ydata()[1:], np.arange(1, v.size + 1) / v.size)
+        assert line.axes.get_xscale() == "log"
+        st = F.one(fig, f"hist:{k}:time_of_flight")
+        edges = st.get_data().edges
+        assert np.array_equal(st.get_data().values, np.histogram(d.ok["time_of_flight"], edges)[0])
+    # the requirement |eps_vk| <= 5 m/s on the ECDF's axis, between the two
+    assert [ln.get_xdata()[0] for ln in F.by_gid(fig, "requirement")
+            if ln.axes is F.one(fig, "ecdf:A:eps_vk").axes] == [5.0]
+
+
+def test_an_offset_quantity_gets_panels_of_its_own():
+    ra = S.make_runs(300, seed=3)
+    rb = S.make_runs(300, seed=4)
+    rb["time_of_flight"] = 201.0 + 0.002 * (rb["time_of_flight"] - 201.0)  # 500 times narrower, about 201 s
+    a, b = stats.from_frame(ra, {"campaign_name": "wide"}), stats.from_frame(rb, {"campaign_name": "narrow"})
+    sp = stats.compare_spreads(a, b, ["time_of_flight", "eps_vk"])
+    assert sp.loc["time_of_flight", "mode"] == "separate"
+    fig = plots.compare_distributions(a, b, spreads=sp)
+    ha, hb = F.one(fig, "hist:A:time_of_flight"), F.one(fig, "hist:B:time_of_flight")
+    assert ha.axes is not hb.axes
+    lo, hi = hb.axes.get_xlim()
+    assert hi - lo < 0.05 * (b.ok["time_of_flight"].max() - b.ok["time_of_flight"].min()) * 1000  # its own scale
+    assert F.overlapping_texts(fig) == []
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 7, 9, 12])
+def test_comparison_text_never_overlaps_at_any_number_of_outputs(datasets, n):
+    a, b = datasets
+    outs = (list(stats.KLM_OUTPUTS) + ["perigee_alt", "apogee_alt", "propellant_used", "final_mass", "max_q",
+                                       "inc_target"])[:n]
+    fig = plots.compare_distributions(a, b, outs)
+    assert F.overlapping_texts(fig) == []
+    assert fig.get_size_inches()[0] <= 14.0  # three panels a row at most
+
+
+# ---- the report --------------------------------------------------------------------------------------------------
+
+def test_the_report_opens_with_the_bundle_and_the_ellipse_and_compares_readably(datasets, tmp_path):
+    a, b = datasets
+    path = write_report(a.path, tmp_path / "rep", other=b.path, workers=1)
+    html = path.read_text()
+    assert "could not be computed" not in html and "could not be drawn" not in html
+    keys = re.findall(r'<h2 id="([a-z]+)"', html)
+    assert keys[:4] == ["glance", "trajectories", "insertion", "requirements"]
+    figs = tmp_path / "rep" / "figures"
+    for f in ("trajectory_bundle.png", "insertion_dispersion.png", "compare_histograms.png", "compare_paired.png"):
+        assert (figs / f).stat().st_size > 10_000, f
+    assert f"Time histories stored for {RUNS} of {RUNS} runs (decimated, every 10th integrator step)" in html
+    assert "over the successful runs still flying there" in html
+    t = pd.read_csv(tmp_path / "rep" / "tables" / "insertion_ellipses.csv")
+    assert list(t["x"]) == ["perigee_alt", "eps_vk", "eps_vl", "eps_rl"] and (t["runs"] == len(a.ok)).all()
+    sp = pd.read_csv(tmp_path / "rep" / "tables" / "compare_spreads.csv").set_index("output")
+    assert sp.loc["eps_vk", "mode"] == "ecdf" and "ECDFs of |value|, log axis" in html
+    # a dataset without time histories has no bundle section, and the report says nothing about one
+    flight = write_report(b.path, tmp_path / "rep2", workers=1).read_text()
+    assert 'id="trajectories"' not in flight and 'id="insertion"' in flight
