@@ -570,7 +570,7 @@ def trajectory_ids(d):
 
 
 def read_trajectory_columns(d, run_ids, columns=("t", "x", "y", "z", "vx", "vy", "vz", "altitude", "q")):
-    """Some columns of several stored time histories, read in one pass (for a trajectory bundle).
+    """Some columns of several stored time histories, as numpy arrays (for a trajectory bundle).
 
     Parameters
     ----------
@@ -583,31 +583,24 @@ def read_trajectory_columns(d, run_ids, columns=("t", "x", "y", "z", "vx", "vy",
     Returns
     -------
     dict
-        ``{run_id: float64 array (rows, len(columns))}``, each run's rows in time order.
+        ``{run_id: float64 array (rows, len(columns))}``, each run's rows in time order, in the
+        order of ``run_ids``.
 
     Notes
     -----
-    One ``pyarrow.dataset`` scan of the runs' files (a few hundred small files in about 0.2 s,
-    against about 2 ms a file read one by one); the run id is the directory's (hive partitioning).
+    Each file is read by ``pyarrow.parquet.ParquetFile(...).read`` on this thread: about 0.4 ms a
+    file of the thesis campaign (``every = 10``), half what ``read_table`` or a
+    ``pyarrow.dataset`` scan of the same files costs, and no thread pool in a forked process.
     """
-    import pyarrow as pa
-    import pyarrow.dataset as pads
+    import pyarrow.parquet as pq
 
-    ids = [int(i) for i in run_ids]
-    if not ids:
-        return {}
-    base = Path(d) / TRAJ
-    files = [str(trajectory_path(d, i)) for i in ids]
-    part = pads.partitioning(pa.schema([("run_id", pa.int64())]), flavor="hive")
-    t = pads.dataset(files, format="parquet", partitioning=part, partition_base_dir=str(base)).to_table(
-        columns=["run_id", *columns], use_threads=False)
-    rid = t.column(0).to_numpy()
-    data = np.column_stack([t.column(j + 1).to_numpy() for j in range(len(columns))]) if t.num_rows else \
-        np.zeros((0, len(columns)))
-    order = np.argsort(rid, kind="stable")  # each file's rows stay in their (time) order
-    rid, data = rid[order], data[order]
-    cut = np.flatnonzero(np.diff(rid)) + 1
-    return {int(g[0]): blk for g, blk in zip(np.split(rid, cut), np.split(data, cut)) if len(g)}
+    cols = list(columns)
+    out = {}
+    for i in run_ids:
+        t = pq.ParquetFile(trajectory_path(d, i)).read(columns=cols, use_threads=False)
+        out[int(i)] = (np.column_stack([t.column(j).to_numpy() for j in range(len(cols))]) if t.num_rows
+                       else np.zeros((0, len(cols))))
+    return out
 
 
 def read_run(d, run_id, chunk_size):

@@ -261,6 +261,19 @@ def test_an_offset_quantity_gets_panels_of_its_own():
     assert F.overlapping_texts(fig) == []
 
 
+def test_the_paired_differences_stay_b_minus_a_run_by_run(datasets):
+    a, b = datasets
+    fig = plots.paired_differences(a, b)
+    assert F.overlapping_texts(fig) == []
+    ra, rb = a.runs.set_index("run_id"), b.runs.set_index("run_id")
+    ids = ra.index[(ra["status"] == "ok") & (rb["status"] == "ok")]  # same seed and inputs run by run
+    for c in ("time_of_flight", "eps_vk"):
+        st = F.one(fig, f"paired:{c}")
+        d = (rb.loc[ids, c] - ra.loc[ids, c]).to_numpy()
+        assert np.array_equal(st.get_data().values, np.histogram(d, st.get_data().edges)[0])
+    assert f"over the {len(ids)} runs with the same inputs" in fig.texts[0].get_text()
+
+
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 7, 9, 12])
 def test_comparison_text_never_overlaps_at_any_number_of_outputs(datasets, n):
     a, b = datasets

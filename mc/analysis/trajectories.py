@@ -222,12 +222,25 @@ def _grid_values(curves, key, xkey, grid):
 
 
 def _percentiles(values, percentiles, min_runs):
-    """Percentiles over the runs with a value at each grid point (NaN where fewer than ``min_runs``)."""
+    """Percentiles over the runs with a value at each grid point (NaN where fewer than ``min_runs``).
+
+    ``numpy.percentile``'s default (linear interpolation between order statistics, at rank
+    ``p (n - 1)``), column by column over each column's finite values, vectorised (``nanpercentile``
+    along an axis loops in Python over the columns).
+    """
     n = np.count_nonzero(np.isfinite(values), axis=0)
-    keep = n >= min_runs
+    s = np.sort(values, axis=0)  # NaN last
+    keep = n >= max(min_runs, 1)
     out = np.full((len(percentiles), values.shape[1]), np.nan)
     if keep.any():
-        out[:, keep] = np.nanpercentile(values[:, keep], percentiles, axis=0)
+        s, m = s[:, keep], n[keep]
+        pos = np.asarray(percentiles, dtype=float)[:, None] / 100.0 * (m[None, :] - 1)
+        lo = np.floor(pos).astype(np.int64)
+        hi = np.minimum(lo + 1, m[None, :] - 1)
+        f = pos - lo
+        cols = np.arange(s.shape[1])[None, :]
+        a, b = s[lo, cols], s[hi, cols]
+        out[:, keep] = np.where(f >= 0.5, b - (b - a) * (1 - f), a + (b - a) * f)
     return out, n
 
 

@@ -591,16 +591,22 @@ def paired_differences(a, b, outputs=None, bins=30, result=None):
     if not outputs:
         return _message("no paired runs (run ids with the same inputs, successful in both)", w=6)
     ra, rb = A.runs.set_index("run_id"), B.runs.set_index("run_id")
-    fig, axes = _grid(len(outputs))
-    for ax, c in zip(axes, outputs):
+    title = (f"paired differences B - A over the {len(ids)} runs with the same inputs, successful in both "
+             f"(A: {A.name}, B: {B.name})")
+    ncols = min(3, len(outputs))
+    fig, groups = panel_figure([1] * len(outputs), header_height(4.6 * ncols, title), ncols=ncols)
+    header(fig, title)
+    for (ax,), c in zip(groups, outputs):
         d = (rb.loc[ids, c].astype(float) - ra.loc[ids, c].astype(float)).to_numpy()
         edges = _edges(d, bins if np.unique(d).size > 1 else 1)
         h, _ = np.histogram(d, edges)
         _steps(ax, h, edges, PURPLE)
+        ax.stairs(h, edges, lw=0, gid=f"paired:{c}")  # the counts, for reading back (invisible: no fill, no edge)
         ax.axvline(0, color="k", lw=1)
         _title(ax, f"{LABELS.get(c, c)}: B - A", 9)
         ax.set_xlabel(f"difference [{A.unit(c)}]")
-    fig.suptitle(f"paired differences over {len(ids)} runs with the same inputs", fontsize=11)
+        ax.set_ylabel("runs", fontsize=8)
+    fit_ticks(fig)
     return fig
 
 

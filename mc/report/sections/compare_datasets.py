@@ -49,8 +49,14 @@ def _show_compare_side(side, a, b):
     t = T.Table(cols)
     for o in side.index:
         vals = [side.loc[o, (nm, s)] for nm in names for s in stat[1:]]
-        sc = T.row_scale(vals, a.unit(o) or b.unit(o))
+        unit = a.unit(o) or b.unit(o)
+        shared = T.row_scale(vals, unit)
+        stds = [side.loc[o, (nm, "std")] for nm in names]
+        apart = all(np.isfinite(v) and v > 0 for v in stds) and max(stds) > stats.SPREAD_RATIO * min(stds)
         for k, nm in enumerate(names):
+            # one scale for both rows, unless their spreads are more than SPREAD_RATIO apart: then each its own
+            # (one scale would write the narrower dataset's numbers as 0.0)
+            sc = T.row_scale([side.loc[o, (nm, s)] for s in stat[1:]], unit) if apart else shared
             n = side.loc[o, (nm, "n")]
             cells = []
             for s in stat[1:]:
@@ -58,7 +64,7 @@ def _show_compare_side(side, a, b):
                 if T.is_missing(v):
                     v = T.Missing(f"{nm}: {o}: " + ("no successful run" if not n else "one value: no spread"))
                 cells.append(sc(v) if not T.is_missing(v) else v)
-            t.add(o if k == 0 else "", nm, T.unit_cell(sc.unit or T.pretty_unit(a.unit(o))), n, *cells)
+            t.add(o if k == 0 else "", nm, T.unit_cell(sc.unit or T.pretty_unit(unit)), n, *cells)
     return t
 
 
