@@ -1,13 +1,15 @@
 """A screenshot of a report page as a reviewer's browser shows it (headless Chromium), from its top or a section.
 
-    python bench/report_screenshot.py REPORT.html --out PNG [--section KEY] [--height 1600] [--width 1280]
+    python bench/report_screenshot.py REPORT.html --out PNG [--section KEY | --figure NAME] [--height 1600]
+                                      [--width 1280]
 
 Chromium (Debian's ``chromium``) renders the page in a window ``--width`` pixels wide:
 ``chromium --headless --no-sandbox --disable-gpu --disable-background-networking --screenshot=...``.
 With ``--section KEY`` (a report section's anchor: ``compare``, ``trajectories``, ...) the image
 starts at that section's heading: the page is rendered once cut just before the heading (the
 height of what is above it: its last non-white row) and once whole, in a window tall enough, and
-the whole page's image is cropped there.  The page itself is not changed.
+the whole page's image is cropped there; ``--figure NAME`` starts at a figure instead
+(``compare_histograms``: its ``<figure>`` element).  The page itself is not changed.
 """
 from __future__ import annotations
 
@@ -43,16 +45,18 @@ def main(argv=None):
     ap.add_argument("report")
     ap.add_argument("--out", required=True)
     ap.add_argument("--section", help="start at this section's heading (its anchor)")
+    ap.add_argument("--figure", help="start at this figure (its file name without .png)")
     ap.add_argument("--height", type=int, default=1600, help="pixels of the image (default 1600)")
     ap.add_argument("--width", type=int, default=1280, help="window width (default 1280)")
     a = ap.parse_args(argv)
     text = Path(a.report).read_text(encoding="utf-8")
     with tempfile.TemporaryDirectory() as tmp:
         top = 0
-        if a.section:
-            mark = f'<h2 id="{a.section}">'
+        if a.section or a.figure:
+            mark = f'<h2 id="{a.section}">' if a.section else f'<figure><img alt="{a.figure}"'
             if mark not in text:
-                raise SystemExit(f"error: {a.report}: no section {a.section!r}")
+                raise SystemExit(f"error: {a.report}: no {'section' if a.section else 'figure'} "
+                                 f"{a.section or a.figure!r}")
             cut = Path(tmp) / "above.html"
             cut.write_text(text[:text.index(mark)] + "</body></html>", encoding="utf-8")
             top = content_height(shot(cut, Path(tmp) / "above.png", a.width, 16000)) + 8

@@ -208,7 +208,7 @@ def _draw_methods(ax, curves, xk, yk, fx, fy, panel):
 def _methods_figure(curves, panels, title, ncols=2, w=5.6, h=3.8):
     methods = list(curves)
     handles, labels = _method_handles(methods)
-    title = title + " (markers: each method's end)"
+    title = title + "; markers: the ends"
     top = header_height(w * min(ncols, len(panels)), title, handles, labels, fontsize=8.5)
     fig, groups = panel_figure([1] * len(panels), top, ncols=ncols, w=w, h=h, left=0.85)
     header(fig, title, handles, labels, fontsize=8.5)
@@ -243,7 +243,7 @@ def methods_altitude_downrange(tdf, name=""):
     if carries_information(curves, "crossrange"):
         panels.append(("crossrange_downrange", "downrange", "crossrange", 1e-3, 1e-3, "downrange [km]",
                        "crossrange [km]", "crossrange against downrange"))
-    title = f"{name}: every method's ascent, altitude against downrange" if name else "every method's ascent"
+    title = (f"{name}: " if name else "") + "altitude against downrange, every method"
     return _methods_figure(curves, panels, title, ncols=len(panels), w=9.0 if len(panels) == 1 else 6.0, h=5.2)
 
 
@@ -268,7 +268,7 @@ def methods_time_histories(tdf, name=""):
     if carries_information(curves, "out_of_plane"):
         panels.append(("out_of_plane", "t", "out_of_plane", 1.0, DEG, "time from ignition [s]",
                        "thrust out of the xy plane [deg]", "thrust direction (out of plane)"))
-    return _methods_figure(curves, panels, (f"{name}: " if name else "") + "every method against time from ignition")
+    return _methods_figure(curves, panels, (f"{name}: " if name else "") + "every method against time")
 
 
 def methods_thrust(tdf, name=""):
@@ -278,7 +278,7 @@ def methods_thrust(tdf, name=""):
         return _message("no time history to draw")
     panels = [("thrust", "t", "thrust", 1.0, 1e-3, "time from ignition [s]", "thrust [kN]", "thrust"),
               ("mass", "t", "mass", 1.0, 1.0, "time from ignition [s]", "mass [kg]", "mass")]
-    return _methods_figure(curves, panels, (f"{name}: " if name else "") + "every method's thrust and mass")
+    return _methods_figure(curves, panels, (f"{name}: " if name else "") + "thrust and mass, every method")
 
 
 def methods_xyz(tdf, which="position", name=""):

@@ -111,20 +111,21 @@ def _show_paired(pd_, a):
 
 
 def _show_spreads(sp, a):
+    """How each output is drawn, and why: each value with its own prefix and unit (the two datasets' spreads
+    are what differs here, by up to thousands of times: one scale per row would write the narrower as 0)."""
     shown = {"overlay": "histograms, common bins", "ecdf": "ECDFs of |value|, log axis",
              "separate": "own panels", "empty": "no value in one dataset"}
     g = "width of the central 95 %"
-    cols = [T.Col("output", align="l"), T.Col("unit", align="l"), T.Col("A", group=g), T.Col("B", group=g),
-            T.Col("ratio", lambda v: T.fixed(float(v), 1) if np.isfinite(v) else "∞"),
+    cols = [T.Col("output", align="l"), T.Col("A", group=g), T.Col("B", group=g),
+            T.Col("ratio", lambda v: T.fixed(float(v), 1) if np.isfinite(v) else "\u221e"),
             T.Col("99.865 % of |A|"), T.Col("99.865 % of |B|"), T.Col("drawn as", align="l")]
     t = T.Table(cols)
     for o, q in sp.iterrows():
-        sc = T.row_scale([q["spread_a"], q["spread_b"], q["abs_p99865_a"], q["abs_p99865_b"]], a.unit(o))
         miss = T.Missing(f"{o}: no successful run in one of the datasets")
-        val = [miss if T.is_missing(q[k]) else sc(q[k]) for k in ("spread_a", "spread_b", "abs_p99865_a",
-                                                                  "abs_p99865_b")]
-        t.add(o, T.unit_cell(sc.unit or T.pretty_unit(a.unit(o))), val[0], val[1],
-              miss if T.is_missing(q["ratio"]) else q["ratio"], val[2], val[3], shown.get(q["mode"], q["mode"]))
+        val = [miss if T.is_missing(q[k]) else T.quantity(q[k], a.unit(o))
+               for k in ("spread_a", "spread_b", "abs_p99865_a", "abs_p99865_b")]
+        t.add(o, val[0], val[1], miss if T.is_missing(q["ratio"]) else q["ratio"], val[2], val[3],
+              shown.get(q["mode"], q["mode"]))
     return t
 
 
