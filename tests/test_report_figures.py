@@ -305,3 +305,46 @@ def test_the_report_opens_with_the_bundle_and_the_ellipse_and_compares_readably(
     # a dataset without time histories has no bundle section, and the report says nothing about one
     flight = write_report(b.path, tmp_path / "rep2", workers=1).read_text()
     assert 'id="trajectories"' not in flight and 'id="insertion"' in flight
+
+
+# ---- the bundle drawn early, in a child of its own -------------------------------------------------------------
+
+def _line_fig(k):
+    fig, ax = plt.subplots(figsize=(2, 1.5))
+    ax.plot([0, 1, 2], [0, k, 2 * k])
+    return fig
+
+
+def test_an_early_figure_gives_the_bytes_of_one_drawn_here():
+    from mc.report import render
+
+    here = render.draw(lambda: _line_fig(3))
+    early = render.Early(lambda: _line_fig(3), workers=2)
+    assert early.proc is not None or not hasattr(__import__("os"), "fork")
+    assert early.result() == here and here[1] is None
+    assert render.Early(lambda: _line_fig(3), workers=1).result() == here  # no child: drawn when asked
+
+
+def test_an_early_child_that_dies_leaves_its_figure_to_this_process():
+    import os
+
+    from mc.report import render
+
+    pid = os.getpid()
+
+    def job():
+        if os.getpid() != pid:
+            os._exit(3)
+        return _line_fig(5)
+    got = render.Early(job, workers=2).result()
+    assert got == render.draw(lambda: _line_fig(5))
+
+
+def test_the_report_is_the_same_with_the_bundle_drawn_early_or_not(datasets, tmp_path):
+    a, _ = datasets
+    one = write_report(a.path, tmp_path / "one", workers=1)
+    two = write_report(a.path, tmp_path / "two", workers=2)
+    for f in sorted((tmp_path / "one" / "figures").glob("*.png")):
+        assert f.read_bytes() == (tmp_path / "two" / "figures" / f.name).read_bytes(), f.name
+    strip = lambda h: re.sub(r"report written</b> [^ <]+", "", h)  # noqa: E731
+    assert strip(one.read_text()) == strip(two.read_text())

@@ -379,8 +379,9 @@ class Report:
     """
 
     def __init__(self, out_dir, ds=None, other=None, outputs=None, coverage=stats.COVERAGE,
-                 confidence=stats.CONFIDENCE):
+                 confidence=stats.CONFIDENCE, workers=None):
         self.out = Path(out_dir)
+        self.workers = workers
         (self.out / "figures").mkdir(parents=True, exist_ok=True)
         (self.out / "tables").mkdir(parents=True, exist_ok=True)
         self.parts = []
@@ -435,17 +436,22 @@ class Report:
             show = T.generic(df, index=index, missing=missing)
         self.add(T.render(show))
 
-    def figure(self, fig, name, caption="", weight=1.0):
+    def figure(self, fig, name, caption="", weight=1.0, early=False):
         """Save a figure as ``figures/NAME.png`` and embed it.
 
         ``fig`` is a :class:`matplotlib.figure.Figure` (drawn now and closed)
         or a callable returning one: that is drawn when the report is
         finished, with the report's other figures, in two processes where two
         cores are free (:mod:`mc.report.render`); ``weight`` (its number of panels,
-        say) helps balance them.  The figure keeps its place on the page.
+        say) helps balance them.  ``early=True`` starts a callable at once in a child
+        process of its own (:class:`mc.report.render.Early`), while the other sections are
+        computed: for a costly figure that depends on nothing else of the report (the
+        trajectory bundle).  The figure keeps its place on the page.
         """
         self.files.append(f"figures/{name}.png")
         if callable(fig) and not hasattr(fig, "savefig"):
+            if early:
+                fig = render.Early(fig, self.workers)
             self._pending.append((fig, name, caption, float(weight)))
             self.parts.append(_PendingFigure(len(self._pending) - 1))
             return
@@ -464,7 +470,15 @@ class Report:
         """Draw the pending figures (see :meth:`figure`) into their places."""
         if not self._pending:
             return
-        out = render.render([j for j, _, _, _ in self._pending], [w for _, _, _, w in self._pending], workers)
+        workers = self.workers if workers is None else workers
+        late = [k for k, (j, _, _, _) in enumerate(self._pending) if not isinstance(j, render.Early)]
+        drawn = render.render([self._pending[k][0] for k in late], [self._pending[k][3] for k in late], workers)
+        out = [None] * len(self._pending)
+        for k, res in zip(late, drawn):
+            out[k] = res
+        for k, (j, _, _, _) in enumerate(self._pending):
+            if isinstance(j, render.Early):
+                out[k] = j.result()
         for k, part in enumerate(self.parts):
             if isinstance(part, _PendingFigure):
                 _, name, caption, _ = self._pending[part.index]
@@ -869,7 +883,7 @@ def write_report(dataset, out_dir=None, other=None, outputs=None, coverage=stats
     out_dir = Path(out_dir) if out_dir is not None else Path(ds.path) / "report"
     if other is not None and not isinstance(other, stats.Dataset):
         other = stats.load(other)
-    r = Report(out_dir, ds, other=other, outputs=outputs, coverage=coverage, confidence=confidence)
+    r = Report(out_dir, ds, other=other, outputs=outputs, coverage=coverage, confidence=confidence, workers=workers)
     m = ds.manifest
     r.add(f"<h1>Statistical review: {html.escape(str(ds.name))}</h1>")
     meta = [("dataset", ds.path), ("campaign file", m.get("campaign_file")), ("scenario", m.get("scenario_file")),

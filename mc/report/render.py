@@ -21,6 +21,11 @@ only where the OS provides it (Linux, macOS); elsewhere the figures are drawn
 serially.
 
 ``MC_REPORT_JOBS=1`` in the environment (or ``workers=1``) draws serially.
+
+A job known early and independent of the rest of the report (the trajectory bundle, which reads a
+few hundred files) can start at once in a child of its own, :class:`Early`, while this process
+goes on computing the report's statistics (one core is otherwise idle then); its bytes are
+collected when the figures are drawn, the same bytes as if it were drawn here.
 """
 from __future__ import annotations
 
@@ -150,3 +155,64 @@ def _render_two(jobs, order):
         proc.terminate()
         proc.join()
     return [results[i] if i in results else draw(jobs[i]) for i in range(len(jobs))]
+
+
+class Early:
+    """A figure job started now in a forked child (where two processes may draw), its result collected later.
+
+    Parameters
+    ----------
+    job : callable returning a Figure
+    workers : int, optional
+        1: nothing is forked, :meth:`result` draws the job here; default :func:`default_workers`.
+
+    :meth:`result` gives ``(png_bytes or None, error text or None)`` as :func:`draw` does; a child
+    that dies or stops answering (:data:`CHILD_TIMEOUT_S`) leaves the job to this process.
+    """
+
+    def __init__(self, job, workers=None):
+        self.job = job
+        self.proc = self.recv = None
+        workers = default_workers() if workers is None else max(1, int(workers))
+        if workers < 2 or not hasattr(os, "fork"):
+            return
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        recv, send = ctx.Pipe(duplex=False)
+
+        def child():
+            try:
+                send.send(draw(job))
+            finally:
+                send.close()
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # as in _render_two
+            proc = ctx.Process(target=child, daemon=True)
+            try:
+                proc.start()
+            except OSError:  # no fork: drawn here when asked
+                recv.close()
+                send.close()
+                return
+        send.close()
+        self.proc, self.recv = proc, recv
+
+    def result(self):
+        """The job's ``(png_bytes, error)``: the child's, or drawn here if there is no child or it failed."""
+        if self.proc is None:
+            return draw(self.job)
+        out = None
+        try:
+            if self.recv.poll(CHILD_TIMEOUT_S):
+                out = self.recv.recv()
+        except (EOFError, OSError):  # the child died before sending
+            out = None
+        self.recv.close()
+        self.proc.join(5)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join()
+        self.proc = None
+        return out if out is not None else draw(self.job)

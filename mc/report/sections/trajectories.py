@@ -1,10 +1,11 @@
 """The report's "Trajectory bundle" section: the dataset's stored time histories as one figure.
 
 It applies when the dataset holds time histories (a campaign's ``[output] trajectories =
-"decimated"`` or ``"selected"``).  The figure (:func:`mc.report.trajectory_plots.bundle`) is drawn
-with the report's other figures, in the figure processes: the time histories are read and
-summarised there (:func:`mc.analysis.trajectories.bundle`), so that reading a few hundred files
-overlaps the drawing of the other figures.
+"decimated"`` or ``"selected"``).  The figure (:func:`mc.report.trajectory_plots.bundle`) is
+started at once in a child process of its own (``r.figure(..., early=True)``): the time histories
+are read and summarised there (:func:`mc.analysis.trajectories.bundle`) while this process
+computes the other sections, so that reading a few hundred files costs the report no wall time on
+two cores.
 """
 from __future__ import annotations
 
@@ -55,6 +56,7 @@ def build(r, ds):
         bands = (f"Only {n_ok} successful runs stored (fewer than {TR.MIN_RUNS_FOR_BANDS}): each is drawn as a line, "
                  "with no percentile band. ")
     r.figure(partial(trajectory_plots.bundle_from_dataset, ds.path, runs, ds.name), "trajectory_bundle", weight=14,
+             early=True,
              caption=bands + "Failed runs: one thin line each, in its status colour, a cross at its end (the state "
                      "where it failed or cut off). Downrange is along the Earth's surface in the plane of the "
                      "release (the xy plane), from the release point; speed is inertial." + cap_ok)
