@@ -2,7 +2,8 @@
 
 :mod:`~mc.report.document` writes it (:func:`write_report`: ``report.html``, ``figures/*.png``,
 ``tables/*.csv`` and ``.parquet``) from the sections every report has; :mod:`~mc.report.plots`
-draws a dataset's figures, :mod:`~mc.report.tables` formats numbers and HTML tables,
+draws a dataset's figures, :mod:`~mc.report.trajectory_plots` its trajectory bundle and ``mc
+compare``'s figures, :mod:`~mc.report.tables` formats numbers and HTML tables,
 :mod:`~mc.report.render` draws the figures in two processes, and :mod:`mc.report.sections` holds
 one module per optional section.  The report reads datasets through :mod:`mc.analysis`; it flies
 nothing (it imports neither :mod:`mc.engine` nor :mod:`mc.studies`).
@@ -27,7 +28,8 @@ What a section may read from ``r``: ``r.other`` (the ``--compare`` dataset or ``
 shown in its place and the rest of the report is still written.
 
 **An optional section is a module** that defines ``applies`` and ``build`` (the built-in ones:
-:mod:`mc.report.sections.envelope`, :mod:`~mc.report.sections.sensitivity`,
+:mod:`mc.report.sections.trajectories`, :mod:`~mc.report.sections.insertion`,
+:mod:`~mc.report.sections.envelope`, :mod:`~mc.report.sections.sensitivity`,
 :mod:`~mc.report.sections.budget`, :mod:`~mc.report.sections.compare_datasets`), plugged in by one
 line of :data:`SECTIONS` where it belongs::
 

@@ -205,10 +205,10 @@ def _draw_methods(ax, curves, xk, yk, fx, fy, panel):
     ax.grid(alpha=0.25, lw=0.6)
 
 
-def _methods_figure(curves, panels, title, ncols=2, w=5.6, h=3.8):
+def _methods_figure(curves, panels, title, ncols=2, w=5.6, h=3.8, note=""):
     methods = list(curves)
     handles, labels = _method_handles(methods)
-    title = title + "; markers: the ends"
+    title = title + "; markers: the ends" + (f"; {note}" if note else "")
     top = header_height(w * min(ncols, len(panels)), title, handles, labels, fontsize=8.5)
     fig, groups = panel_figure([1] * len(panels), top, ncols=ncols, w=w, h=h, left=0.85)
     header(fig, title, handles, labels, fontsize=8.5)
@@ -300,8 +300,9 @@ def methods_xyz(tdf, which="position", name=""):
         return _message(f"{which}: every component is constant")
     panels = [(k, "t", k, 1.0, f, "time from ignition [s]", lab, lab.split(" [")[0]) for k, f, lab in comps]
     dropped = [lab.split(" [")[0] for k, _, lab in spec[0] if k not in {c[0] for c in comps}]
-    title = (f"{name}: " if name else "") + spec[1] + (f"; not drawn (constant): {', '.join(dropped)}" if dropped else "")
-    return _methods_figure(curves, panels, title, ncols=1, w=8.5, h=2.9)
+    title = (f"{name}: " if name else "") + spec[1]
+    note = f"not drawn (constant): {', '.join(dropped)}" if dropped else ""
+    return _methods_figure(curves, panels, title, ncols=1, w=8.5, h=2.9, note=note)
 
 
 #: the figures :func:`compare_figures` writes: file -> (function, what it shows)
