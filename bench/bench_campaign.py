@@ -4,7 +4,9 @@
 
 Each measurement is a fresh ``python -m mc run ... --quiet`` process: interpreter
 start, imports, numba kernels loaded from the cache, sampling, fan-out, Parquet
-parts and manifest written.  One warm-up run first fills numba's cache.  The
+parts and manifest written.  A campaign that records time histories (the thesis campaign's, for
+the report) is flown from a copy that records none (``bench_suite.without_trajectories``): what
+is measured is the engine; ``bench/bench_trajectories.py`` measures what the histories add.  One warm-up run first fills numba's cache.  The
 best and the median of ``--repeat`` runs are reported (the machine may be shared;
 jobs 1 and 2 are interleaved so a burst of load from elsewhere hits both).
 
@@ -34,6 +36,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_suite import without_trajectories  # noqa: E402
 
 
 def one(campaign, jobs, tmp, runs=None):
@@ -65,6 +69,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
+        a.campaign = str(without_trajectories(a.campaign, tmp))  # the engine's work (bench_trajectories.py: theirs)
         one(a.campaign, 1, tmp, a.runs)  # fills numba's cache if needed
         res = {1: [], 2: []}
         for _ in range(a.repeat):  # interleaved: a burst of load from elsewhere hits both

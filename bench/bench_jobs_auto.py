@@ -10,7 +10,9 @@ of load from elsewhere on the machine hits all three; the median of ``--repeat``
 is compared.  Target: auto's median within 10 % of the faster of the other two.
 Also printed: what auto chose in each repeat and the estimate it chose from
 (the manifest's ``timing["jobs_auto"]``: measured per-run kernel cost, worker
-start, predicted in-process and on-workers seconds).
+start, predicted in-process and on-workers seconds).  A campaign that records time histories
+(the thesis campaign's, for the report) is flown from a copy that records none
+(``bench_suite.without_trajectories``): what is measured is the engine.
 """
 from __future__ import annotations
 
@@ -25,6 +27,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_suite import without_trajectories  # noqa: E402
 
 
 def one(campaign, jobs, runs, tmp):
@@ -67,6 +71,7 @@ def main(argv=None):
     print(f"campaign  {a.campaign}; {os.cpu_count()} logical cores; load average {load():.2f} at start")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        a.campaign = str(without_trajectories(a.campaign, tmp))
         one(a.campaign, "1", 50, tmp)  # numba's cache filled, files in the page cache
         for n in sizes:
             walls = {s: [] for s in settings}

@@ -44,6 +44,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_suite import without_trajectories  # noqa: E402
 THESIS = ROOT / "campaigns" / "thesis-monte-carlo.toml"
 DATASETS = {500: ROOT / "runs" / "thesis-mc", 100_000: ROOT / "runs" / "thesis-mc-100k"}
 TARGET_S = {500: 5.0, 100_000: 15.0}
@@ -59,27 +61,12 @@ def busy_cpu_s():
     return (sum(v[:8]) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
 
 
-def _no_trajectories_campaign():
-    """A copy of the thesis campaign that records no time history (its scenario by absolute path)."""
-    import re
-
-    text = THESIS.read_text()
-    text = re.sub(r'(?m)^trajectories\s*=\s*"[a-z]+"', 'trajectories = "none"', text)
-    text = re.sub(r"(?m)^every\s*=\s*\d+\s*$", "", text)
-    scen = re.search(r'(?m)^scenario\s*=\s*"([^"]*)"', text).group(1)
-    text = re.sub(r'(?m)^scenario\s*=\s*"[^"]*"', f'scenario = "{(THESIS.parent / scen).resolve()}"', text)
-    path = ROOT / "runs" / ".thesis-monte-carlo-no-trajectories.toml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
-    return path
-
-
 def dataset(n):
     """The thesis campaign's dataset with ``n`` runs (flown once if missing)."""
     path = DATASETS.get(n, ROOT / "runs" / f"thesis-mc-{n}")
     if (path / "manifest.json").is_file() and (path / "runs").is_dir():
         return path
-    camp = THESIS if n == 500 else _no_trajectories_campaign()
+    camp = THESIS if n == 500 else without_trajectories(THESIS, ROOT / "runs" / ".campaigns")
     cmd = [sys.executable, "-m", "mc", "run", str(camp), "--out", str(path), "--quiet"]
     if n != 500:
         cmd += ["--runs", str(n), "--jobs", "2"]

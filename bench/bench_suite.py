@@ -8,7 +8,9 @@ load average), then one table:
 * **flight core**: ms per run of the kernel and its speed ratio against the numpy +
   ``solve_ivp`` baseline at equal or better accuracy -- from ``bench/bench_core.py``, run as it
   is (its own measurement; this suite only reads the two figures from its output);
-* **campaigns**: the thesis campaign (``campaigns/thesis-monte-carlo.toml``) at each ``--sizes``
+* **campaigns**: the thesis campaign (``campaigns/thesis-monte-carlo.toml``, as the engine flies it
+  without the time histories it records for the report: :func:`without_trajectories`;
+  ``bench/bench_trajectories.py`` measures what they add) at each ``--sizes``
   run count with ``--jobs 1`` and ``--jobs 2``, each a fresh ``python -m mc run ... --quiet``
   process (interpreter, imports, kernels from numba's cache, sampling, fan-out, Parquet):
   wall seconds; engine overhead per run (jobs 1: fan-out wall minus the kernel's own time, plus
@@ -52,6 +54,29 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = ROOT / "campaigns" / "thesis-monte-carlo.toml"
 POLL_S = 0.05
+
+
+def without_trajectories(campaign, directory):
+    """A copy of a campaign file that records no time history, in ``directory``; the file itself if it records none.
+
+    The engine's benchmarks and the streaming tests fly the thesis campaign at up to 100,000 runs:
+    its ``[output] trajectories = "decimated"`` (the report's trajectory bundle, 500 files at 500
+    runs) would write one file per run.  The copy has ``trajectories = "none"`` and its scenario by
+    absolute path; its runs (the rows of the runs table) are the same.
+    """
+    campaign = Path(campaign)
+    text = campaign.read_text()
+    new = re.sub(r'(?m)^(\s*trajectories\s*=\s*)"(decimated|selected)"', r'\1"none"', text)
+    new = re.sub(r"(?m)^\s*runs\s*=\s*\[[^\]]*\]\s*$", "", new) if new != text else new  # selected's run ids
+    if new == text:
+        return campaign
+    m = re.search(r'(?m)^scenario\s*=\s*"([^"]*)"', new)
+    if m:
+        new = new[:m.start()] + f'scenario = "{(campaign.parent / m.group(1)).resolve()}"' + new[m.end():]
+    out = Path(directory) / f"{campaign.stem}-no-trajectories.toml"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(new)
+    return out
 
 
 # ---- measuring a process tree ---------------------------------------------------------------
@@ -119,8 +144,8 @@ def run_measured(cmd, cwd=ROOT, env=None):
 def campaign(n, jobs, tmp, backend="local"):
     """One ``python -m mc run`` of the thesis campaign with ``n`` runs; its figures and manifest timing."""
     out = Path(tmp) / f"ds-{n}-{jobs}-{backend}-{time.monotonic_ns()}"
-    cmd = [sys.executable, "-m", "mc", "run", str(THESIS), "--out", str(out), "--runs", str(n), "--jobs", str(jobs),
-           "--quiet"]
+    cmd = [sys.executable, "-m", "mc", "run", str(without_trajectories(THESIS, tmp)), "--out", str(out), "--runs",
+           str(n), "--jobs", str(jobs), "--quiet"]
     if backend != "local":
         cmd += ["--backend", backend]
     code, wall, peak, largest, procs, so, se, others = run_measured(cmd)

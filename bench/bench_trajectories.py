@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import shutil
 import subprocess
 import sys
@@ -27,18 +26,9 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_suite import without_trajectories  # noqa: E402
 THESIS = ROOT / "campaigns" / "thesis-monte-carlo.toml"
-
-
-def _without(tmp):
-    text = THESIS.read_text()
-    text = re.sub(r'(?m)^trajectories\s*=\s*"[a-z]+"', 'trajectories = "none"', text)
-    text = re.sub(r"(?m)^every\s*=\s*\d+\s*$", "", text)
-    scen = re.search(r'(?m)^scenario\s*=\s*"([^"]*)"', text).group(1)
-    text = re.sub(r'(?m)^scenario\s*=\s*"[^"]*"', f'scenario = "{(THESIS.parent / scen).resolve()}"', text)
-    p = Path(tmp) / "no-trajectories.toml"
-    p.write_text(text)
-    return p
 
 
 def one(campaign, out, jobs):
@@ -71,7 +61,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
-        camps = {"with trajectories": THESIS, "without": _without(tmp)}
+        camps = {"with trajectories": THESIS, "without": without_trajectories(THESIS, tmp)}
         for name, c in camps.items():  # warm-up
             one(c, Path(tmp) / name.replace(" ", "-"), a.jobs)
         res = {k: [] for k in camps}

@@ -118,7 +118,7 @@ def test_bad_campaign_one_line_exit_2_nothing_created(tmp_path, capsys, case):
 def test_good_campaign_of_these_tests_runs(tmp_path, capsys):
     f = tmp_path / "good.toml"
     f.write_text(GOOD)
-    assert main(["run", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    assert main(["run", str(f), "--out", str(tmp_path / "out")]) == 0  # its summary line read
     assert "10 runs" in capsys.readouterr().out
 
 

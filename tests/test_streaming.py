@@ -21,9 +21,11 @@ import pytest
 
 import mc
 import mc.engine.run as eng
-from bench.bench_suite import process_tree, rss_bytes
+from bench.bench_suite import process_tree, rss_bytes, without_trajectories
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the thesis campaign without the time histories it records for the report (one file a run: these tests
+#: measure the engine's streaming at up to 20,000 runs)
 THESIS = ROOT / "campaigns" / "thesis-monte-carlo.toml"
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="reads /proc (Linux)")
@@ -32,8 +34,9 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="r
 def test_process_tree_memory_is_flat_while_20000_runs_are_flown(tmp_path):
     out = tmp_path / "big"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.Popen([sys.executable, "-m", "mc", "run", str(THESIS), "--runs", "20000", "--jobs", "2",
-                          "--out", str(out), "--quiet"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+    camp = without_trajectories(THESIS, tmp_path)
+    p = subprocess.Popen([sys.executable, "-m", "mc", "run", str(camp), "--runs", "20000", "--jobs", "2",
+                          "--out", str(out)], cwd=tmp_path, env=env, stdout=subprocess.PIPE,  # its summary read
                          stderr=subprocess.PIPE, text=True)
     samples = []  # (parts written, resident bytes of the process tree)
     while p.poll() is None:
@@ -74,7 +77,7 @@ def _fanout_peak(tmp_path, runs, monkeypatch):
     eng.warm_kernels()
     tracemalloc.start()
     try:
-        res = mc.run_campaign(THESIS, tmp_path / f"n{runs}", runs=runs, jobs=1)
+        res = mc.run_campaign(without_trajectories(THESIS, tmp_path), tmp_path / f"n{runs}", runs=runs, jobs=1)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()

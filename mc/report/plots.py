@@ -327,11 +327,27 @@ def _wrap(text, width_in, fontsize):
 
 
 def header(fig, title, handles=(), labels=(), fontsize=8, top=0.12):
-    """A title and, under it, one legend laid out in inches from the top; returns the height used (in).
+    """A title and, under it, one legend laid out in inches from the top.
 
     The title is wrapped to the figure's width and the legend has as many columns as fit it
     (estimated from the labels), so the title and the legend never overlap each other, nor leave
     the figure, nor reach the panels placed below the returned height.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    title : str
+    handles, labels : sequences
+        The legend's entries (none: no legend).
+    fontsize : float
+        The legend's, pt (the title is 11 pt).
+    top : float
+        Inches above the title.
+
+    Returns
+    -------
+    float
+        The height the title and legend take from the top, inches.
     """
     fw, fh = fig.get_size_inches()
     lines = _wrap(title, fw - 0.4, 11) if title else []
@@ -425,10 +441,6 @@ def panel_figure(spans, header_in, ncols=3, w=4.6, h=3.4, left=0.75, right=0.25,
     return fig, groups
 
 
-def _legend_text_width(labels, fontsize=8):
-    return max((_text_width_in([s], fontsize) for s in labels), default=0.0)
-
-
 def _limit_values(ds, c, absolute=False):
     """``[(value, text)]`` of the requirement limits on output ``c`` (SI; ``|x|`` limits only, as +max, when
     ``absolute``)."""
@@ -454,11 +466,33 @@ def _view(lo, hi, log=False, margin=0.04):
 
 
 def draw_limits(ax, limits, lo, hi, scale=1.0, log=False, vertical=True, reach=2.0, gid="requirement"):
-    """Draw the requirement limits near the data's range ``[lo, hi]`` (plotted units), widening the axis to
-    show them; set the axis's range; return the texts of the limits left beyond it.
+    """Draw the requirement limits near the data's range, widening the axis to show them; set the axis's range.
 
     A limit farther than ``reach`` times the data's width from it (``reach`` decades on a log axis) is
     not drawn (the data would shrink to a line): its text is returned for a note instead.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    limits : list of (float, str)
+        Each limit in the output's SI unit and its text (:func:`_limit_values`).
+    lo, hi : float
+        The data's range on the axis, in the drawn unit.
+    scale : float
+        Drawn unit per SI unit (1e-3 for km from m).
+    log : bool
+        A logarithmic axis.
+    vertical : bool
+        Limits on the x axis (vertical lines), else on the y axis.
+    reach : float
+        How far from the data a limit is still drawn (data widths, or decades).
+    gid : str
+        The lines' gid.
+
+    Returns
+    -------
+    list of str
+        The texts of the limits not drawn.
     """
     far = []
     a, b = lo, hi
