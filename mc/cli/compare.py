@@ -35,7 +35,8 @@ def cmd_compare(args):
 
     from ..report.trajectory_plots import compare_figures
 
-    _, text, names = write(results, args.out, figures=partial(compare_figures, xyz=args.xyz, name=sc.name))
+    _, text, names = write(results, args.out, figures=partial(compare_figures, xyz=args.xyz, name=sc.name),
+                         delivered=sc.data["schema_version"] == 2)
     if not args.quiet:
         print(text)
         print(f"written: {args.out}/comparison.csv, comparison.parquet, trajectories.parquet, "
