@@ -161,6 +161,81 @@ def test_insertion_pairs_follow_the_requirements():
         ("perigee_alt", "apogee_alt"), ("eps_vk", "eps_vl"), ("eps_vl", "eps_vm"), ("eps_rl", "eps_rm")]
 
 
+def test_element_errors_the_requirements_name_are_paired_two_by_two():
+    outs = list(stats.KLM_OUTPUTS) + ["perigee_alt", "apogee_alt"] + list(insertion.ELEMENT_ERRORS)
+    req = [{"output": o} for o in ("sma_error", "ecc_error", "inc_error", "argp_error", "final_mass")]
+    # the Delta III campaign's requirements: the shape pair and the plane/argument pair, no klm default
+    assert insertion.pairs(outs, req) == [("perigee_alt", "apogee_alt"), ("sma_error", "ecc_error"),
+                                          ("inc_error", "argp_error")]
+    # one named element alone is drawn against its partner; a named klm output keeps its pair
+    assert insertion.pairs(outs, [{"output": "inc_error"}, {"output": "eps_vk"}]) == [
+        ("perigee_alt", "apogee_alt"), ("inc_error", "node_error"), ("eps_vk", "eps_vl")]
+    # an element error without a finite value (argp of a free argument) takes no part
+    ok = pd.DataFrame({"sma_error": [1.0, 2.0], "argp_error": [np.nan, np.nan], "ecc_error": [0.1, 0.2]})
+    assert insertion.drawable(ok, ["sma_error", "argp_error", "ecc_error", "absent"]) == ["sma_error", "ecc_error"]
+    assert insertion.pairs(["sma_error"], [{"output": "sma_error"}]) == []
+
+
+def _gto_dataset(n=400, seed=3):
+    """A launcher's insertions into GTO, shaped as the Delta III campaign's: perigee 180 km, apogee 35,786 km
+    within a km, a semi-major axis error of 100 m nearly proportional to an eccentricity error of 1e-6, plane
+    and argument errors of nrad and urad; requirements on the elements far beyond the runs but one."""
+    rng = np.random.default_rng(seed)
+    da = rng.normal(50.0, 120.0, n)
+    df = pd.DataFrame({
+        "run_id": np.arange(n), "status": "ok",
+        "perigee_alt": 179_873.0 + rng.normal(0.0, 8.0, n), "apogee_alt": 35_786_200.0 + 2.0 * da,
+        "sma_error": da, "ecc_error": 1.2e-8 * da + rng.normal(0.0, 2e-8, n),
+        "inc_error": rng.normal(-2.5e-8, 6e-8, n), "argp_error": rng.normal(-2e-6, 1.5e-5, n),
+        "final_mass": rng.normal(7300.0, 20.0, n)})
+    req = [{"name": "semi-major axis", "output": "sma_error", "abs": True, "max": 20000.0},
+           {"name": "eccentricity", "output": "ecc_error", "abs": True, "max": 0.002},
+           {"name": "inclination", "output": "inc_error", "abs": True, "max": 2e-7},
+           {"name": "argument of perigee", "output": "argp_error", "abs": True, "max": 0.00349066}]
+    return stats.from_frame(df, {"name": "gto", "requirements": req})
+
+
+def test_the_insertion_figure_of_a_gto_campaign_pairs_its_elements_on_readable_scales():
+    ds = _gto_dataset()
+    pairs = insertion.pairs(insertion.drawable(ds.ok, ds.outputs), ds.requirements)
+    assert pairs == [("perigee_alt", "apogee_alt"), ("sma_error", "ecc_error"), ("inc_error", "argp_error")]
+    fig = plots.insertion_dispersion(ds, pairs)
+    assert F.overlapping_texts(fig) == []  # the apogee's 7-digit tick labels and its label inside the figure
+    ok = ds.ok
+    # eccentricity drawn in units of 1e-6, the angles with SI prefixes (nrad, urad)
+    pts = F.one(fig, "runs:sma_error:ecc_error").get_offsets()
+    assert F.allclose(pts, np.c_[ok["sma_error"], ok["ecc_error"] * 1e6])
+    pts = F.one(fig, "runs:inc_error:argp_error").get_offsets()
+    assert F.allclose(pts, np.c_[ok["inc_error"] * 1e9, ok["argp_error"] * 1e6])
+    labels = {ax.get_title(): (ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes}
+    assert labels["eccentricity error against semi-major axis error"] == (
+        "semi-major axis error [m]", "eccentricity error [\u00d710\u207b\u2076]")
+    assert labels["argument of perigee error against inclination error"] == (
+        "inclination error [nrad]", "argument of perigee error [\u00b5rad]")
+    # a strongly correlated pair in units 1e10 apart still has its ellipse (judged on the correlation)
+    ell = F.one(fig, "ellipse:sma_error:ecc_error")
+    p = np.c_[ell.get_xdata(), ell.get_ydata() / 1e6]
+    xy = ok[["sma_error", "ecc_error"]].to_numpy()
+    c, m = np.cov(xy.T), xy.mean(axis=0)
+    d = ((p - m) / xy.std(axis=0, ddof=1)).T
+    cs = c / np.outer(xy.std(axis=0, ddof=1), xy.std(axis=0, ddof=1))
+    assert np.allclose(np.einsum("ij,ij->j", d, np.linalg.solve(cs, d)), 9.0)
+    # |inc_error| <= 200 nrad drawn (near the runs), the others named in the notes
+    assert sorted(a.get_xdata()[0] for a in F.by_gid(fig, "requirement:inc_error")) == pytest.approx([-200.0, 200.0])
+    assert F.by_gid(fig, "requirement:sma_error") == [] and F.by_gid(fig, "requirement:argp_error") == []
+    note = " ".join(t.get_text() for ax in fig.axes for t in ax.texts)
+    assert "|sma_error| \u2264 20 km" in note and "|argp_error| \u2264" in note
+
+
+def test_the_legend_names_requirement_limits_only_where_there_are_some():
+    ds = _gto_dataset()
+    ds.manifest["requirements"] = []
+    fig = plots.insertion_dispersion(ds, [("perigee_alt", "apogee_alt")])
+    texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert "sample mean" in texts and "requirement limit" not in texts
+    assert F.overlapping_texts(fig) == []
+
+
 def test_the_ellipse_is_the_sample_3_sigma_contour():
     rng = np.random.default_rng(5)
     x = rng.normal(size=4000)

@@ -649,21 +649,33 @@ _PREFIXES = ((1e-3, "k"), (1.0, ""), (1e3, "m"), (1e6, "\u00b5"))
 
 
 def display_scale(unit, values):
-    """``(factor, unit)`` values in ``unit`` are drawn in: m, m/s and Pa with the SI prefix that writes the
-    largest |value| with one to four digits before the point (``220.0 km``, ``60 mm/s``, ``19 kPa``); other
-    units as they are."""
+    """``(factor, unit)`` values in ``unit`` are drawn in: m, m/s, Pa and rad with the SI prefix that writes the
+    largest |value| with one to four digits before the point (``220.0 km``, ``60 mm/s``, ``19 kPa``,
+    ``3 \u00b5rad``; no prefix above the unit for rad); a dimensionless value (``-``) below 0.01 as a
+    multiple of a power of a thousand (``[\u00d710\u207b\u2076]``); other units as they are."""
     v = np.asarray(values, dtype=float)
     v = np.abs(v[np.isfinite(v)])
-    if unit not in ("m", "m/s", "Pa") or not v.size or not v.max() > 0:
+    if not v.size or not v.max() > 0:
         return 1.0, unit
     top = float(v.max())
-    if top >= 1e4:
+    if unit in ("-", "") and top < 1e-2:
+        k = int(math.floor(math.log10(top) / 3.0))
+        exp = str(3 * k).replace("-", "\u207b").translate(str.maketrans("0123456789", _SUPERSCRIPT))
+        return 10.0 ** (-3 * k), f"\u00d710{exp}"
+    if unit not in ("m", "m/s", "Pa", "rad"):
+        return 1.0, unit
+    if top >= 1e4 and unit != "rad":
         return 1e-3, "k" + unit
     if top >= 1.0 or unit == "Pa":
         return 1.0, unit
     if top >= 1e-3:
         return 1e3, "m" + unit
-    return 1e6, "\u00b5" + unit
+    if top >= 1e-6 or unit != "rad":
+        return 1e6, "\u00b5" + unit
+    return 1e9, "n" + unit
+
+
+_SUPERSCRIPT = "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079"
 
 
 def emptiest_corner(ax, x, y, w=0.5, h=0.16):
@@ -679,7 +691,30 @@ def emptiest_corner(ax, x, y, w=0.5, h=0.16):
     return best[:4]
 
 
-INSERTION_LABELS = {"perigee_alt": "perigee altitude", "apogee_alt": "apogee altitude"}
+def _ytick_margin(y, unit, k=insertion.SIGMA, fontsize=10.0):
+    """Inches left of an axes that its y tick labels and y label need, for the values ``y`` (SI, drawn as
+    :func:`display_scale` says) and their sample ``k``-sigma range: the widest tick label of a
+    5-tick axis written whole (no offset), estimated from its characters, the label's height and pads."""
+    from matplotlib.ticker import MaxNLocator as Loc
+
+    y = np.asarray(y, dtype=float)
+    y = y[np.isfinite(y)]
+    if not y.size:
+        return 0.0
+    f, _ = display_scale(unit, y)
+    m, sd = float(y.mean()), float(y.std())
+    lo, hi = min(float(y.min()), m - k * sd) * f, max(float(y.max()), m + k * sd) * f
+    ticks = Loc(5).tick_values(lo, hi)
+    step = float(np.diff(ticks).min()) if len(ticks) > 1 else 1.0
+    digits = max(0, -int(math.floor(math.log10(step)))) if step > 0 else 0
+    chars = max(len(f"{t:.{digits}f}") for t in ticks if lo <= t <= hi) if any(lo <= t <= hi for t in ticks) else 4
+    return 0.6 * fontsize / 72.0 * chars + 0.42
+
+
+INSERTION_LABELS = {"perigee_alt": "perigee altitude", "apogee_alt": "apogee altitude",
+                    "sma_error": "semi-major axis error", "ecc_error": "eccentricity error",
+                    "inc_error": "inclination error", "node_error": "node (RAAN) error",
+                    "argp_error": "argument of perigee error"}
 
 
 def insertion_dispersion(data, pairs=None, k=insertion.SIGMA):
@@ -707,14 +742,18 @@ def insertion_dispersion(data, pairs=None, k=insertion.SIGMA):
     n_fail = len(ds.failed)
     handles = [plt.Line2D([], [], ls="", marker="o", ms=3.5, color=BLUE, alpha=0.6),
                plt.Line2D([], [], color="k", lw=1.4), plt.Line2D([], [], ls="", marker="+", ms=9, color="k", mew=1.6),
-               plt.Line2D([], [], ls="", marker="x", ms=7, color=GREEN, mew=1.6), plt.Line2D([], [], color=RED, lw=1.4)]
+               plt.Line2D([], [], ls="", marker="x", ms=7, color=GREEN, mew=1.6)]
     labels = [f"successful run ({len(ok)}; {n_fail} failed runs not shown: not insertions)",
               f"sample {k:g}\u03c3 ellipse ({insertion.gaussian_share(k) * 100:.2f} % of a Gaussian inside)",
-              "sample mean", "nominal run", "requirement limit"]
+              "sample mean", "nominal run"]
+    if any(_limit_values(ds, c) for pair in pairs for c in pair):
+        handles.append(plt.Line2D([], [], color=RED, lw=1.4))
+        labels.append("requirement limit")
     ncols = 2 if len(pairs) > 1 else 1
     title = f"{ds.name}: insertion dispersion of the successful runs"
+    margin = max([0.85] + [_ytick_margin(ok[cy].to_numpy(float), ds.unit(cy), k) for _, cy in pairs])
     fig, groups = panel_figure([1] * len(pairs), header_height(5.2 * ncols, title, handles, labels), ncols=ncols,
-                               w=5.2, h=4.4, left=0.85)
+                               w=5.2 + max(0.0, margin - 0.85), h=4.4, left=margin, wgap=max(0.8, margin))
     header(fig, title, handles, labels)
     n = len(ok)
     size = 9 if n <= 2000 else (3 if n <= 30000 else 1)

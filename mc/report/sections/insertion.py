@@ -1,6 +1,6 @@
 """The report's "Insertion dispersion" section: pairs of insertion outputs with their 3-sigma ellipse.
 
-Perigee against apogee altitude and the klm pairs the requirements name
+Perigee against apogee altitude and the element-error or klm pairs the requirements name
 (:func:`mc.analysis.insertion.pairs`), the successful runs with the sample 3-sigma ellipse and
 the requirement limits (:func:`mc.report.plots.insertion_dispersion`), and the ellipses' numbers
 as a table (``tables/insertion_ellipses``).
@@ -19,7 +19,7 @@ from .. import tables as T
 
 def applies(r, ds):
     """When at least 3 successful runs have a pair of insertion outputs to draw."""
-    return len(ds.ok) >= 3 and bool(insertion.pairs(ds.outputs, ds.requirements))
+    return len(ds.ok) >= 3 and bool(insertion.pairs(insertion.drawable(ds.ok, ds.outputs), ds.requirements))
 
 
 def _ellipses(ds, pairs, k):
@@ -59,7 +59,7 @@ def _show(df, ds, k):
 
 def build(r, ds):
     k = insertion.SIGMA
-    pairs = insertion.pairs(ds.outputs, ds.requirements)
+    pairs = insertion.pairs(insertion.drawable(ds.ok, ds.outputs), ds.requirements)
     r.figure(partial(plots.insertion_dispersion, ds, pairs, k), "insertion_dispersion", weight=5,
              caption=f"The {len(ds.ok):,} successful runs (failed runs are not insertions). Black: the sample "
                      f"{k:g}\u03c3 ellipse, (p - m)\u1d40 C\u207b\u00b9 (p - m) = {k:g}\u00b2 with the sample mean m (+) "
