@@ -140,3 +140,35 @@ def test_xyz_figures_on_request(compared, tmp_path):
         d = tdf[tdf["method"] == m]
         assert F.allclose(F.one(th, f"method:{m}:thrust").get_ydata(), d["thrust"] / 1e3)
     assert F.overlapping_texts(th) == []
+
+
+@pytest.fixture(scope="module")
+def launcher(tmp_path_factory):
+    """``mc compare`` of a launcher (Delta III, vehicle description 2): its PEG flight beside the multi-phase
+    optimum."""
+    out = tmp_path_factory.mktemp("cmpd3") / "out"
+    p = subprocess.run([sys.executable, "-m", "mc", "compare", str(CAMPAIGNS / "delta-iii.toml"), "--out", str(out),
+                        "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stderr
+    return out, pd.read_parquet(out / "trajectories.parquet")
+
+
+def test_a_launchers_optimum_brings_its_own_thrust_and_direction(launcher):
+    out, tdf = launcher
+    assert list(dict.fromkeys(tdf["method"])) == ["PEG", "optimal"]
+    opt = tdf[tdf["method"] == "optimal"]
+    burn = opt["thrust"] > 0
+    assert burn.mean() > 0.9 and np.isfinite(opt.loc[burn, "pitch_xyz"]).all()
+    assert opt["thrust"].max() == pytest.approx(tdf.loc[tdf["method"] == "PEG", "thrust"].max(), rel=0.05)
+    fig = TP.methods_time_histories(tdf, name="delta-iii")
+    assert F.overlapping_texts(fig) == []
+    y = F.one(fig, "method:optimal:thrust_pitch").get_ydata()
+    assert np.isfinite(y).sum() > 0.9 * len(y) and np.nanmax(y) > 20.0  # deg above the local horizontal
+    # the pad's six-digit kilograms as tonnes, the labels clear of each other
+    fig = TP.methods_thrust(tdf, name="delta-iii")
+    assert F.overlapping_texts(fig) == []
+    m = F.one(fig, "method:PEG:mass")
+    assert F.allclose(m.get_ydata(), tdf.loc[tdf["method"] == "PEG", "mass"] / 1e3)
+    assert "mass [t]" in [ax.get_ylabel() for ax in fig.axes]
+    for f in ("altitude_downrange.png", "time_histories.png", "thrust.png"):
+        assert (out / f).stat().st_size > 10_000, f

@@ -276,8 +276,11 @@ def methods_thrust(tdf, name=""):
     curves = method_curves(tdf)
     if not curves:
         return _message("no time history to draw")
+    top = max((float(np.nanmax(c["mass"])) for c in curves.values() if np.isfinite(c["mass"]).any()), default=0.0)
+    # six-digit kilograms (a launcher on the pad) as tonnes: their tick labels would run into the axis label
+    fm, um = (1e-3, "t") if top >= 1e4 else (1.0, "kg")
     panels = [("thrust", "t", "thrust", 1.0, 1e-3, "time from ignition [s]", "thrust [kN]", "thrust"),
-              ("mass", "t", "mass", 1.0, 1.0, "time from ignition [s]", "mass [kg]", "mass")]
+              ("mass", "t", "mass", 1.0, fm, "time from ignition [s]", f"mass [{um}]", "mass")]
     return _methods_figure(curves, panels, (f"{name}: " if name else "") + "thrust and mass, every method")
 
 

@@ -86,6 +86,7 @@ class MethodResult:
     rec: object = field(default=None, repr=False)  # the run record flown (for the steering estimate)
     out: object = field(default=None, repr=False)  # the kernel's output rows (guidance laws)
     scenario: object = field(default=None, repr=False)  # the scenario flown (guidance laws)
+    direction: np.ndarray | None = field(default=None, repr=False)  # unit thrust direction in xyz (n, 3), if known
 
 
 def _rated_thrust(rec):
@@ -280,7 +281,10 @@ def run_ascent_optimum(scenario, n_intervals=60):
         traj[:, cols.index("v" + c)] = vel[:, j]
     traj[:, cols.index("mass")] = res.mass
     traj[:, cols.index("altitude")] = np.linalg.norm(pos, axis=1) - float(r0["re"])
-    return MethodResult("optimal", row, traj, r0)
+    # the thrust of each node's phase, and the solution's own thrust direction (not an estimate from the motion)
+    thrust = np.array([ph.thrust_n for ph in ascent_problem(rec)["phases"]], dtype=float)
+    traj[:, cols.index("thrust")] = thrust[np.asarray(res.phase, dtype=int)]
+    return MethodResult("optimal", row, traj, r0, direction=np.asarray(res.direction, dtype=float) @ ax.T)
 
 
 def compare_methods(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, progress=None):
@@ -346,10 +350,15 @@ def trajectories(results):
             continue
         tr = np.asarray(r.traj)
         df = pd.DataFrame(tr[:, [0, 1, 2, 3, 4, 5, 6, 7, 10, 11, 12, 13, 14]], columns=TRAJ_OUT)
-        tm, pitch, yaw, _ = steering_angles_xyz(r.rec, tr)
-        # the estimate is at step midpoints: interpolate onto the rows inside the burns
-        df["pitch_xyz"] = np.interp(df["t"], tm, pitch, left=np.nan, right=np.nan) if len(tm) else np.nan
-        df["yaw_xyz"] = np.interp(df["t"], tm, yaw, left=np.nan, right=np.nan) if len(tm) else np.nan
+        if r.direction is not None:  # the method's own thrust direction (the multi-phase optimum's)
+            u = r.direction
+            df["pitch_xyz"] = np.arctan2(u[:, 1], u[:, 0])
+            df["yaw_xyz"] = np.arcsin(np.clip(u[:, 2], -1.0, 1.0))
+        else:
+            tm, pitch, yaw, _ = steering_angles_xyz(r.rec, tr)
+            # the estimate is at step midpoints: interpolate onto the rows inside the burns
+            df["pitch_xyz"] = np.interp(df["t"], tm, pitch, left=np.nan, right=np.nan) if len(tm) else np.nan
+            df["yaw_xyz"] = np.interp(df["t"], tm, yaw, left=np.nan, right=np.nan) if len(tm) else np.nan
         df.loc[df["thrust"] <= 0.0, ["pitch_xyz", "yaw_xyz"]] = np.nan
         df.insert(0, "method", r.method)
         frames.append(df)
