@@ -135,6 +135,24 @@ def test_the_bundle_figure_draws_the_bands_the_failed_runs_and_the_ends(datasets
     assert f"median of the {len(ds.ok)} successful runs" in legend
 
 
+def test_the_dynamic_pressure_panel_ends_where_q_has_fallen_for_good(datasets):
+    ds, _ = datasets
+    b = TR.bundle(ds.path, ds.runs)
+    t0, cut = TP.q_extent(b)
+    # recomputed here: the last time any drawn curve's q is above 1 % of the highest, 15 % on, rounded up to 10 s
+    curves = [(b.time, b.bands["q"][4])] + [(c["t"], c["q"]) for cs in b.failed.values() for c in cs]
+    peak = max(np.nanmax(q) for _, q in curves)
+    last = max(t[np.flatnonzero(q > 0.01 * peak)[-1]] for t, q in curves if np.any(q > 0.01 * peak))
+    assert t0 == pytest.approx(b.time[0]) and cut == pytest.approx(np.ceil((t0 + (last - t0) * 1.15) / 10) * 10)
+    assert cut < 0.7 * b.time[-1]  # the thesis's q is nil after ~110 s of a 200 s flight
+    fig = TP.bundle(b, ds.name)
+    ax = next(a for a in fig.axes if a.get_title().startswith("dynamic pressure"))
+    assert ax.get_xlim()[1] == pytest.approx(cut) and f"to {cut:.0f} s" in ax.get_title()
+    med = F.one(fig, "median:q")  # the data stay whole: only the view ends
+    assert F.allclose(med.get_xdata(), b.time) and F.allclose(med.get_ydata(), b.bands["q"][2] / 1e3)
+    assert F.overlapping_texts(fig) == []
+
+
 def test_few_successful_runs_are_drawn_one_by_one(datasets):
     ds, _ = datasets
     runs = ds.runs.copy()

@@ -132,8 +132,48 @@ def bundle(b, name=""):
             ax.plot(b.ok_ends[xk] * fx, b.ok_ends[yk] * fy, ls="", marker="o", ms=2.2, color="k", alpha=0.55,
                     zorder=5, gid=f"ok_end:{key}")
         ax.autoscale_view()
+        if key == "q":
+            cut = q_extent(b)
+            if cut is not None:
+                t0, cut = cut
+                ax.set_xlim(t0 - 0.04 * (cut - t0), cut)
+                _title(ax, f"dynamic pressure (to {cut:.0f} s; below {Q_SHOWN * 100:g} % of its peak after)", 10)
     fit_ticks(fig)
     return fig
+
+
+#: the bundle's dynamic-pressure panel ends where q has stayed below this share of its peak (if that is early)
+Q_SHOWN = 0.01
+
+
+def q_extent(b, share=Q_SHOWN, margin=1.15, shorter=0.7):
+    """``(first sample, end)`` of the bundle's dynamic-pressure panel, s, or ``None`` (the whole flight).
+
+    The last time any drawn curve (the upper band, each successful run without bands, each failed
+    run) has ``q`` above ``share`` of the highest drawn ``q``, times ``margin`` (from the first
+    sample), rounded up to 10 s; ``None`` unless that
+    is before ``shorter`` of the flight's drawn duration: a launcher's upper stage burns for minutes in
+    vacuum (Delta III: q is nil from 200 s of 930), which would leave the panel a line at zero.
+    """
+    curves = []
+    if b.has_bands:
+        curves.append((b.time, b.bands["q"][4]))
+    curves += [(c["t"], c["q"]) for c in b.ok_curves]
+    curves += [(c["t"], c["q"]) for cs in b.failed.values() for c in cs]
+    curves = [(np.asarray(t, float), np.asarray(q, float)) for t, q in curves if len(t)]
+    if not curves:
+        return None
+    peak = max(float(np.nanmax(q)) if np.isfinite(q).any() else 0.0 for _, q in curves)
+    if not peak > 0:
+        return None
+    t_end = max(float(np.nanmax(t)) for t, _ in curves)
+    if len(b.ok_ends.get("t", [])):
+        t_end = max(t_end, float(np.nanmax(b.ok_ends["t"])))
+    above = [float(t[np.flatnonzero(q > share * peak)[-1]]) for t, q in curves if np.any(q > share * peak)]
+    t0 = min(float(np.nanmin(t)) for t, _ in curves)
+    cut = t0 + (max(above) - t0) * margin
+    cut = math.ceil(cut / 10.0) * 10.0  # a round end: the axis's last tick at its edge
+    return (t0, cut) if cut < t0 + shorter * (t_end - t0) else None
 
 
 # ----------------------------------------------------------------------------- mc compare

@@ -59,4 +59,6 @@ def build(r, ds):
              early=True,
              caption=bands + "Failed runs: one thin line each, in its status colour, a cross at its end (the state "
                      "where it failed or cut off). Downrange is along the Earth's surface in the plane of the "
-                     "release (the xy plane), from the release point; speed is inertial." + cap_ok)
+                     "release (the xy plane), from the release point; speed is inertial. The dynamic-pressure panel "
+                     f"stops where q has fallen below {trajectory_plots.Q_SHOWN * 100:g} % of its peak for good "
+                     "(its title says when), if that is well before the end of the flight." + cap_ok)
