@@ -245,12 +245,20 @@ def test_the_insertion_figure_of_a_gto_campaign_pairs_its_elements_on_readable_s
     assert "|sma_error| \u2264 20 km" in note and "|argp_error| \u2264" in note
 
 
-def test_the_legend_names_requirement_limits_only_where_there_are_some():
+def _legend(fig):
+    return [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+
+
+def test_the_legend_names_requirement_limits_only_where_some_are_drawn():
     ds = _gto_dataset()
+    pairs = [("sma_error", "ecc_error"), ("inc_error", "argp_error")]
+    assert "requirement limit" in _legend(plots.insertion_dispersion(ds, pairs))  # |inc_error| <= 200 nrad drawn
+    fig = plots.insertion_dispersion(ds, pairs[:1])  # 20 km and 0.002: beyond the axes, named in the note
+    assert "sample mean" in _legend(fig) and "requirement limit" not in _legend(fig)
+    assert F.by_gid(fig, "requirement:sma_error") == [] and F.overlapping_texts(fig) == []
     ds.manifest["requirements"] = []
     fig = plots.insertion_dispersion(ds, [("perigee_alt", "apogee_alt")])
-    texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
-    assert "sample mean" in texts and "requirement limit" not in texts
+    assert "sample mean" in _legend(fig) and "requirement limit" not in _legend(fig)
     assert F.overlapping_texts(fig) == []
 
 

@@ -678,17 +678,25 @@ def display_scale(unit, values):
 _SUPERSCRIPT = "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079"
 
 
-def emptiest_corner(ax, x, y, w=0.5, h=0.16):
+def emptiest_corner(ax, x, y, w=0.5, h=0.16, lines=()):
     """``(x, y, ha, va)`` in axes fractions of the corner of ``ax`` holding the fewest of the points ``(x, y)``
-    (data units, after the axis ranges are set), for a note of about ``w`` x ``h`` of the axes."""
+    (data units, after the axis ranges are set), for a note of about ``w`` x ``h`` of the axes; among corners
+    as empty, the one the fewest vertices of ``lines`` (``[(x, y), ...]``: an ellipse's outline) cross."""
     x0, x1 = ax.get_xlim()
     y0, y1 = ax.get_ylim()
-    u = (np.asarray(x, dtype=float) - x0) / (x1 - x0)
-    v = (np.asarray(y, dtype=float) - y0) / (y1 - y0)
-    corners = [(0.02, 0.02, "left", "bottom", (u < w) & (v < h)), (0.98, 0.02, "right", "bottom", (u > 1 - w) & (v < h)),
-               (0.02, 0.98, "left", "top", (u < w) & (v > 1 - h)), (0.98, 0.98, "right", "top", (u > 1 - w) & (v > 1 - h))]
-    best = min(corners, key=lambda c: int(np.count_nonzero(c[4])))
-    return best[:4]
+
+    def inside(px, py):
+        u = (np.asarray(px, dtype=float) - x0) / (x1 - x0)
+        v = (np.asarray(py, dtype=float) - y0) / (y1 - y0)
+        return [(u < w) & (v < h), (u > 1 - w) & (v < h), (u < w) & (v > 1 - h), (u > 1 - w) & (v > 1 - h)]
+
+    runs = [int(np.count_nonzero(m)) for m in inside(x, y)]
+    crossed = [0, 0, 0, 0]
+    for lx, ly in lines:
+        crossed = [c + int(np.count_nonzero(m)) for c, m in zip(crossed, inside(lx, ly))]
+    corners = [(0.02, 0.02, "left", "bottom"), (0.98, 0.02, "right", "bottom"), (0.02, 0.98, "left", "top"),
+               (0.98, 0.98, "right", "top")]
+    return corners[min(range(4), key=lambda k: (runs[k], crossed[k]))]
 
 
 def _ytick_margin(y, unit, k=insertion.SIGMA, fontsize=10.0):
@@ -754,9 +762,9 @@ def insertion_dispersion(data, pairs=None, k=insertion.SIGMA):
     margin = max([0.85] + [_ytick_margin(ok[cy].to_numpy(float), ds.unit(cy), k) for _, cy in pairs])
     fig, groups = panel_figure([1] * len(pairs), header_height(5.2 * ncols, title, handles, labels), ncols=ncols,
                                w=5.2 + max(0.0, margin - 0.85), h=4.4, left=margin, wgap=max(0.8, margin))
-    header(fig, title, handles, labels)
     n = len(ok)
     size = 9 if n <= 2000 else (3 if n <= 30000 else 1)
+    drawn = 0
     for (axes, (cx, cy)) in zip(groups, pairs):
         ax = axes[0]
         x, y = ok[cx].to_numpy(float), ok[cy].to_numpy(float)
@@ -790,15 +798,22 @@ def insertion_dispersion(data, pairs=None, k=insertion.SIGMA):
             xs.append(np.array([nom[0] * fx]))
             ys.append(np.array([nom[1] * fy]))
         xa, ya = np.concatenate(xs), np.concatenate(ys)
+        lines = len(ax.lines)
         far = draw_limits(ax, _limit_values(ds, cx), float(xa.min()), float(xa.max()), scale=fx,
                           gid=f"requirement:{cx}")
         far += draw_limits(ax, _limit_values(ds, cy), float(ya.min()), float(ya.max()), scale=fy, vertical=False,
                            gid=f"requirement:{cy}")
+        drawn += len(ax.lines) - lines
         ax.set_xlabel(f"{INSERTION_LABELS.get(cx, LABELS.get(cx, cx))} [{ux}]")
         ax.set_ylabel(f"{INSERTION_LABELS.get(cy, LABELS.get(cy, cy))} [{uy}]")
         text = note + ("\nbeyond the axes: " + "; ".join(far) if far else "")
-        cx_, cy_, ha, va = emptiest_corner(ax, x * fx, y * fy)
+        cx_, cy_, ha, va = emptiest_corner(ax, x * fx, y * fy,
+                                           lines=[(e["x"] * fx, e["y"] * fy)] if e is not None else [])
         ax.text(cx_, cy_, text, transform=ax.transAxes, ha=ha, va=va, fontsize=7.5, color="0.2",
                 bbox=dict(boxstyle="round,pad=0.25", fc="white", ec="0.8", alpha=0.9))
+    if not drawn and "requirement limit" in labels:  # every limit far beyond the runs: named in the notes only
+        k_ = labels.index("requirement limit")
+        del handles[k_], labels[k_]
+    header(fig, title, handles, labels)
     fit_ticks(fig)
     return fig
