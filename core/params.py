@@ -198,6 +198,17 @@ RUN_DTYPE = np.dtype(
         ("tgt_p", "f8", (3,)),  # unit vector to the periapsis, xyz (argp fixed; any in-plane unit if e = 0)
         ("tgt_argp_free", "i8"),  # 1: the periapsis is where the insertion puts it (insertion at true anomaly tgt_nu)
         ("tgt_nu", "f8"),  # insertion true anomaly when tgt_argp_free, rad
+        # --- a guided coast and restart of the upper engine set (vehicle description 2; core.flight.restart) ---
+        ("rs_on", "i8"),  # 1: the last set's burn 1 ends on the transfer orbit (rs_a, rs_e), coasts, restarts
+        ("rs_group", "i8"),  # the engine set restarted
+        ("rs_min", "f8"),  # shortest coast, s (from burn 1's cut-off to burn 2's full thrust)
+        ("rs_max", "f8"),  # longest coast, s
+        ("rs_time", "f8"),  # the restart's ullage and start, s (the end of the coast: rs_min >= rs_time)
+        ("rs_prop", "f8"),  # propellant the restart burns without thrust (ullage, start), kg
+        ("g_rs_prop", "f8"),  # the guidance's knowledge of rs_prop, kg
+        ("rs_a", "f8"),  # burn 1's target: the transfer orbit's semi-major axis, m
+        ("rs_e", "f8"),  # ... and eccentricity (perigee at rs_floor, apoapsis at the target's apoapsis radius)
+        ("rs_floor", "f8"),  # the coast arc's minimum perigee altitude, m: the transfer orbit's perigee
     ]
 )
 
@@ -299,6 +310,11 @@ OUTPUTS = [
     ("ecc_error", "-", "eccentricity minus the target's"),
     ("argp_error", "rad", "argument of periapsis minus the target's, in (-pi, pi] (nan when the target's is "
                           "free or undefined, e = 0)"),
+    ("cutoff1_time", "s", "a restart's burn 1: time of its cut-off on the transfer orbit (nan: no restart)"),
+    ("coast_time", "s", "a restart's coast: from burn 1's cut-off to burn 2's full thrust (nan: no coast flown)"),
+    ("propellant_burn1", "kg", "propellant burned from ignition to burn 1's cut-off (nan: no restart)"),
+    ("transfer_perigee_alt", "m", "perigee altitude of the orbit at burn 1's cut-off (nan: no restart)"),
+    ("transfer_apogee_alt", "m", "apogee altitude of the orbit at burn 1's cut-off (nan: no restart)"),
 ]
 
 OUT_DTYPE = np.dtype(

@@ -36,10 +36,19 @@ def velocity_error(rec, s):
 
 
 @jit_noalloc
-def _ev2(rec, s):
+def _ev2(rec, s, leg):
     """``|eps_v|^2`` (m^2/s^2): against the circular target (:func:`velocity_error`) or, for a target
     by its elements, against its velocity on the radius of ``s``
-    (:func:`core.models.frames.target_state`)."""
+    (:func:`core.models.frames.target_state`); in burn 1 of a restart (``leg != 0``) against the
+    transfer orbit's velocity at its perigee (``rs_a``, ``rs_e`` in the target's plane, insertion
+    at true anomaly 0: :mod:`core.flight.restart`)."""
+    if leg != 0:
+        ts = target_state(rec.rs_a, rec.rs_e, rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2], rec.tgt_p[0],
+                          rec.tgt_p[1], rec.tgt_p[2], True, 0.0, rec.mu, s[0], s[1], s[2])
+        a = s[3] - ts[3]
+        b = s[4] - ts[4]
+        c = s[5] - ts[5]
+        return a * a + b * b + c * c
     if rec.tgt_kind == TGT_ELEMENTS:
         ts = target_state(rec.tgt_a, rec.tgt_e, rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2], rec.tgt_p[0],
                           rec.tgt_p[1], rec.tgt_p[2], rec.tgt_argp_free != 0, rec.tgt_nu, rec.mu, s[0], s[1], s[2])
@@ -52,15 +61,15 @@ def _ev2(rec, s):
 
 
 @jit_noalloc
-def _ev2o(rec, s, o):
+def _ev2o(rec, s, o, leg):
     """:func:`_ev2` of the state held from ``s[o]`` (``o = 0``: the truth; ``NS``: the INS's view)."""
     if o == 0:
-        return _ev2(rec, s)
-    return _ev2(rec, s[o:])
+        return _ev2(rec, s, leg)
+    return _ev2(rec, s[o:], leg)
 
 
 @jit
-def brent_cutoff(rec, t0, s0, hmax, thr, law, out, ins, W, t_ign):
+def brent_cutoff(rec, t0, s0, hmax, thr, law, out, ins, W, t_ign, leg):
     """Minimise ``|eps_v|^2`` over a single RK4 step of length ``h`` in ``[0, hmax]``.
 
     Brent's method (golden section with parabolic steps; Press et al.,
@@ -68,7 +77,7 @@ def brent_cutoff(rec, t0, s0, hmax, thr, law, out, ins, W, t_ign):
     With an INS (``ins[I_ON]`` set; states of :data:`core.dynamics.NSI` entries) the
     step is the truth's and the INS's together and the velocity error is the
     one the guidance sees, the INS's (its noise included).  The step is the
-    held-thrust one (:func:`core.dynamics.step`).
+    held-thrust one (:func:`core.dynamics.step`).  ``leg``: the target (:func:`_ev2`).
 
     Returns
     -------
@@ -85,7 +94,7 @@ def brent_cutoff(rec, t0, s0, hmax, thr, law, out, ins, W, t_ign):
     w = xx
     v = xx
     step(rec, rec.law, t0, s0, xx, thr, law, out, atmo, ins, W, t_ign)
-    fx = _ev2o(rec, out, o)
+    fx = _ev2o(rec, out, o, leg)
     fw = fx
     fv = fx
     d = 0.0
@@ -123,7 +132,7 @@ def brent_cutoff(rec, t0, s0, hmax, thr, law, out, ins, W, t_ign):
         else:
             u = xx + (tol1 if d >= 0.0 else -tol1)
         step(rec, rec.law, t0, s0, u, thr, law, out, atmo, ins, W, t_ign)
-        fu = _ev2o(rec, out, o)
+        fu = _ev2o(rec, out, o, leg)
         if fu <= fx:
             if u >= xx:
                 a = xx

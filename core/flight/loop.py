@@ -34,7 +34,7 @@ from .._jit import jit, jit_noalloc
 from ..dynamics import I_CNT, I_IMP, NS, NSI, advance, aero_force, rhs_cmd, sensed_accel, step
 from ..guidance import (
     NLAW, NWORK, commands_thrust, cutoff_mode, failure_status, final_time, init_law,
-    law_outputs, resolves_at_ignition, senses_tau, solve, time_to_go,
+    law_outputs, resolves_at_ignition, restart_law, senses_tau, solve, time_to_go,
 )
 from ..guidance.igm import guidance_mass
 from ..models.propulsion import NPH, PH_F, PH_MASK, PH_MDOT, PH_MODEL, PH_STAGE, PH_T0, PH_T1, PH_VEX
@@ -47,6 +47,7 @@ from .cutoff import _ev2o, brent_cutoff, guidance_phase, predict_cutoff
 from .kinks import Z_ATMO_TOP, kink_bounds, resolve_kinks
 from .outputs import finish, limits, out_of_range, thrust_outputs_commanded, thrust_outputs_held, thrust_outputs_sets
 from .phases import NPHASES, flight_phases, guidance_phases
+from .restart import coast_start
 from .sequence import NPHASES_V2, condition_events, guidance_start, sequence_phases
 from .record import record
 
@@ -156,6 +157,16 @@ LOOP = np.dtype([
     ("cfired", "i8", (MAX_EVENTS,)),  # 1: fired
     ("carmed", "i8", (MAX_EVENTS,)),  # 1: a dynamic-pressure event armed (q reached its value)
     ("pending", "i8"),  # the event located in the step just taken, to fire at its end (-1: none)
+    # a guided coast and restart (core.flight.restart)
+    ("leg", "i8"),  # 1: burn 1 of a restart, to the transfer orbit; 0: to the target
+    ("rs_row", "i8"),  # the coast's row of the phase table (its end: the restart; -1: none)
+    ("fresh", "b1"),  # solve at the next cycle whatever the time to go (the restart's first solution)
+    ("t_cut1", "f8"),  # burn 1's cut-off, s
+    ("coast", "f8"),  # the coast's length, s
+    ("m_cut1", "f8"),  # propellant burned to burn 1's cut-off, kg
+    ("tp_alt", "f8"),  # perigee altitude of the orbit at burn 1's cut-off, m
+    ("ta_alt", "f8"),  # its apogee altitude, m
+    ("nph", "i8"),  # the truth's phases once the coast and burn 2 are laid in
 ])
 
 
@@ -169,6 +180,9 @@ def _phase_ends(rec, lid, ph, jett, nph, t, s, o, L):
             s[6] -= jett[k]
             s[o + 6] = s[6]
             L.jettisoned += jett[k]
+        if k == L.rs_row:  # the coast's end: the restart burns its propellant (ullage, start)
+            s[6] -= rec.rs_prop
+            s[o + 6] = s[6]
         if k == 0:  # the end of the drop: ignition of the first stage
             t = 0.0
             L.m_ign = s[6]
@@ -209,8 +223,9 @@ def _guidance_cycle(rec, lid, cmd, t, s, o, gph, gnph, gjett, law, law_try, work
     L.t_cyc = t
     for j in range(3):
         L.c_cyc[j] = s[o + I_CNT + j]
-    if L.nupd == 0 or tgo_est >= rec.hold:
-        ok, nit = solve(rec, lid, t, s[o:], gph, gnph, gjett, tau_now, L.nupd, law, law_try, work)
+    if L.nupd == 0 or L.fresh or tgo_est >= rec.hold:
+        L.fresh = False
+        ok, nit = solve(rec, lid, t, s[o:], gph, gnph, gjett, tau_now, L.nupd, law, law_try, work, L.leg)
         L.nupd += 1
         L.itlast = nit
         L.itmax = max(L.itmax, nit)
@@ -247,8 +262,8 @@ def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, thr, law, ins, W, L, t_ig
     cut-off's time, or nan while it still decreases."""
     L.armed += 1
     if L.armed == 1:
-        L.fb = _ev2o(rec, s, o)
-    fc = _ev2o(rec, s_new, o)
+        L.fb = _ev2o(rec, s, o, L.leg)
+    fc = _ev2o(rec, s_new, o, L.leg)
     if L.armed >= 2 and fc > L.fb:
         if L.armed >= 3:
             t0 = L.ta
@@ -258,7 +273,7 @@ def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, thr, law, ins, W, L, t_ig
             t0 = t
             for j in range(s_b.shape[0]):
                 s_b[j] = s[j]
-        hc, cit = brent_cutoff(rec, t0, s_b, tn - t0, thr, law, s_new, ins, W, t_ign)
+        hc, cit = brent_cutoff(rec, t0, s_b, tn - t0, thr, law, s_new, ins, W, t_ign, L.leg)
         L.cut_it = cit
         return t0 + hc
     # still decreasing: this step's start becomes the bracket's first point
@@ -406,7 +421,14 @@ def _setup(rec, cmd):
     L.acc[2] = math.inf
     L.acc[3] = -math.inf
     L.pending = -1
+    L.rs_row = -1
+    L.t_cut1 = math.nan
+    L.coast = math.nan
+    L.m_cut1 = math.nan
+    L.tp_alt = math.nan
+    L.ta_alt = math.nan
     if rec.v2 != 0:
+        L.leg = rec.rs_on
         L.next_guid = guidance_start(rec) if rec.law != LAW_OPEN_LOOP else math.inf
         L.ncond = condition_events(rec, L.cond)
     return ph, jett, nph, gph, gjett, gnph, work, law, law_try, ins, W, s, Ls, t_ign
@@ -425,8 +447,15 @@ def _finish_run(rec, out, i, cmd, t, s, ph, nph, law, L, maxq, maxa, impulse, ns
     gam, tgo, tau = law_outputs(rec.law, law)
     finish(rec, out, i, L.status, t, s, L.m_ign, L.jettisoned, impulse + s[I_IMP], maxq, maxa, L.nupd, L.itmax,
            L.itlast, gam, tgo, tau, L.cut_it, nsteps, L.tof, L.tau_true)
+    out[i].cutoff1_time = L.t_cut1
+    out[i].coast_time = L.coast
+    out[i].propellant_burn1 = L.m_cut1
+    out[i].transfer_perigee_alt = L.tp_alt
+    out[i].transfer_apogee_alt = L.ta_alt
     if rec.v2 != 0:
-        thrust_outputs_sets(rec, out, i, s, ph, nph, L.dvt, t_ign)
+        idle = L.coast if L.rs_row >= 0 else 0.0
+        spent = rec.rs_prop if L.rs_row >= 0 and L.kph > L.rs_row else 0.0
+        thrust_outputs_sets(rec, out, i, s, ph, nph, L.dvt, t_ign, idle, spent)
     elif cmd:
         thrust_outputs_commanded(rec, out, i, s, ph, nph, L.kph, L.m_stage0, L.acc)
     else:
@@ -454,7 +483,8 @@ def fly(recs, i, out, traj, do_rec):
     L = Ls[0]
     t, maxq, maxa, impulse, nsteps = _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try,
                                            ins, W, s, s_new, s_a, s_b, s_x, s_y, s_end, L, t_ign)
-    _finish_run(rec, out, i, cmd, t, s_end, ph, nph, law, L, maxq, maxa, impulse, nsteps, t_ign)
+    _finish_run(rec, out, i, cmd, t, s_end, ph, nph if L.rs_row < 0 else L.nph, law, L, maxq, maxa, impulse, nsteps,
+                t_ign)
     return L.nrec
 
 
@@ -579,7 +609,14 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
                     maxa = maxa_prev
                 maxa = _at_minimum(rec, lid, traj, do_rec, tcut, s, s_new, law, F, ph[kph, PH_STAGE], L, maxa)
                 t = tcut
-                break
+                if L.leg == 0:
+                    break
+                # burn 1 of a restart is over: the coast and burn 2 (core.flight.restart)
+                nph, gnph = coast_start(rec, t, s, o, ph, jett, nph, gph, gjett, gnph, L)
+                if L.status != STATUS_OK:
+                    break
+                restart_law(lid, law)
+                continue
         else:
             L.armed = 0
         if cmode == CUT_PREDICTED and thrusting and h > EPS_T and math.isinf(L.t_cut):

@@ -341,7 +341,7 @@ def thrust_outputs_commanded(rec, out, i, s, ph, nph, kph, m_stage0, acc):
 
 
 @jit
-def thrust_outputs_sets(rec, out, i, s, ph, nph, dvt, t_ign):
+def thrust_outputs_sets(rec, out, i, s, ph, nph, dvt, t_ign, idle, spent):
     """Thrust outputs of a run of a vehicle of description 2 (engine sets and events).
 
     The thrust extrema are those of the phases begun before the run's end (the sets' vacuum
@@ -350,7 +350,8 @@ def thrust_outputs_sets(rec, out, i, s, ph, nph, dvt, t_ign):
     and the engine-model steps' RK4 integral; the target errors in xyz are those of a circular
     target (nan for a target by its elements: the klm errors say it); the margin is the
     propellant left in the main set burning at the end (its constant mass flow since its
-    ignition; nan with a thrust table or outside a burn).
+    ignition, less ``idle`` s of a coast and ``spent`` kg of a restart since then; nan with a
+    thrust table or outside a burn).
     """
     t_end = out[i].t_event
     fcmin = math.inf
@@ -373,7 +374,8 @@ def thrust_outputs_sets(rec, out, i, s, ph, nph, dvt, t_ign):
         if ph[k, PH_MDOT] > 0.0 and ph[k, PH_T0] <= t_end <= ph[k, PH_T1] + 1e-9:
             g = int(ph[k, PH_STAGE])
             if g >= 0 and rec.gr_ntab[g] == 0:
-                left = rec.gr_prop[g] - rec.gr_n[g] * rec.gr_mdot[g] * (min(t_end, ph[k, PH_T1]) - t_ign[g])
+                left = (rec.gr_prop[g] - rec.gr_n[g] * rec.gr_mdot[g] * (min(t_end, ph[k, PH_T1]) - t_ign[g] - idle)
+                        - spent)
                 vex = rec.gr_tvac[g] / rec.gr_mdot[g]
             break
     margin_fields(out, i, left, vex)

@@ -13,10 +13,13 @@ entries whose layout the law defines; ``work`` a ``(2 MAX_STAGES + 1, NWORK)``
 work array)::
 
     init_law(rec, lid, law, law_try)                state before the first solution
-    solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work)
+    solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work, leg)
         -> (converged, iterations)                  one guidance cycle: law_try from the
                                                     state s the guidance knows (r = s[0:3],
-                                                    v = s[3:6]), warm-started from law
+                                                    v = s[3:6]), warm-started from law;
+                                                    leg != 0: burn 1 of a restart (PEG only)
+    restart_law(lid, law)                           the law state at a restart: the next
+                                                    solution starts afresh (PEG only)
     time_to_go(lid, t, law) -> float                time to go at t (s): arms the cut-off
                                                     and stops re-solving (hold)
     law_outputs(lid, law) -> (gamma, tgo, tau)      what the run's output record reports
@@ -68,6 +71,7 @@ from .eguidance import time_to_go as eg_time_to_go
 from .peg import NPEG
 from .peg import init_law as peg_init_law
 from .peg import law_outputs as peg_law_outputs
+from .peg import restart_law as peg_restart_law
 from .peg import solve as peg_solve_cycle
 from .peg import step_directions as peg_step_directions
 from .peg import thrust_direction as peg_thrust_direction
@@ -152,13 +156,22 @@ def init_law(rec, lid, law, law_try):
 
 
 @jit(inline="always")
-def solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work):
-    """One guidance cycle of law ``lid`` into ``law_try``; returns ``(converged, iterations)``."""
+def solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work, leg):
+    """One guidance cycle of law ``lid`` into ``law_try``; returns ``(converged, iterations)``.
+    ``leg != 0``: burn 1 of a restart (:mod:`core.flight.restart`; PEG only, validated)."""
     if lid == LAW_E_GUIDANCE:
         return eg_solve_cycle(rec, t, s, gph, gnph, law, law_try)
     if lid == LAW_PEG:
-        return peg_solve_cycle(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work)
+        return peg_solve_cycle(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work, leg)
     return igm_solve_cycle(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work)
+
+
+@jit(inline="always")
+def restart_law(lid, law):
+    """The law state at a restart (:mod:`core.flight.restart`): the next solution starts afresh for
+    burn 2's target (PEG, the only law that flies a restart: validated)."""
+    if lid == LAW_PEG:
+        peg_restart_law(law)
 
 
 @jit(inline="always")

@@ -147,6 +147,13 @@ def init_law(law):
 
 
 @jit
+def restart_law(law):
+    """Law state at a restart: no solution stored (the next one starts cold, :func:`_cold_iterate`,
+    for burn 2's target), the last direction kept for the time history until it."""
+    law[PL_OK] = 0.0
+
+
+@jit
 def _direction(law, t):
     """Unit thrust vector (xyz) of the stored solution at ``t`` (s from ignition)."""
     tt = t - law[PL_TLAM]
@@ -664,11 +671,18 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
 
 
 @jit(inline="always")
-def solve(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work):
+def solve(rec, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work, leg):
     """One guidance cycle: :func:`peg_solve` from the state ``s`` the guidance knows, warm-started
-    from the previous solution ``law`` after the first cycle (``nupd > 0``)."""
-    tgt = (float(rec.tgt_kind), rec.tgt_a, rec.tgt_e, rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2],
-           rec.tgt_p[0], rec.tgt_p[1], rec.tgt_p[2], float(rec.tgt_argp_free), rec.tgt_nu)
+    from the previous solution ``law`` after the first cycle (``nupd > 0``) unless the law state
+    was reset (a restart, :func:`restart_law`).  ``leg != 0``: burn 1 of a restart, whose target is
+    the transfer orbit (``rs_a``, ``rs_e`` in the target's plane, insertion at its perigee: true
+    anomaly 0, argp free)."""
+    if leg != 0:
+        tgt = (float(TGT_ELEMENTS), rec.rs_a, rec.rs_e, rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2],
+               rec.tgt_p[0], rec.tgt_p[1], rec.tgt_p[2], 1.0, 0.0)
+    else:
+        tgt = (float(rec.tgt_kind), rec.tgt_a, rec.tgt_e, rec.tgt_h[0], rec.tgt_h[1], rec.tgt_h[2],
+               rec.tgt_p[0], rec.tgt_p[1], rec.tgt_p[2], float(rec.tgt_argp_free), rec.tgt_nu)
     return peg_solve(t, s[0:3], s[3:6], rec.g_m0, gph, gnph, gjett, rec.mu, rec.tgt_r, rec.tgt_v,
                      rec.tgt_fpa, rec.maxit, rec.tol, work, law, law_try, tau_now, nupd > 0,
                      rec.peg_downrange == PEG_DOWNRANGE_SHUTTLE, tgt)

@@ -11,7 +11,10 @@ A version-2 scenario describes the vehicle as *engine sets* and an *event sequen
                              (or a thrust table over burn time with the Isp), propellant and dry
                              mass per engine, nozzle exit area
     [[sequence]]       event = ignite | jettison | drop | guidance, at = liftoff | {time_s} |
-                       {after, delay_s} | {burnout, delay_s} | {altitude_m} | {dynamic_pressure_below_pa}
+                       {after, delay_s} | {burnout, delay_s} | {altitude_m} | {dynamic_pressure_below_pa};
+                       event = restart (of the last set, with ignitions >= 2 and its restart cost
+                       restart_propellant_kg, restart_time_s): min_coast_s, max_coast_s,
+                       min_perigee_altitude_m of the coast arc; the guidance chooses when (no at)
     [launch]           a pad: latitude (geocentric or geodetic), longitude, altitude, azimuth or the
                        target's (north or south), vertical rise, pitch-over
     (or [release])     a carrier's: altitude, speed, flight-path angle, drop, latitude, longitude, heading
@@ -25,7 +28,8 @@ Validation (:func:`validate`) fills in the defaults and refuses, in one line ``e
 problem``, an event naming a missing set or event, a chain of events that loops, a set ignited
 twice or jettisoned before it ignites, an event met in flight that would change the thrust, an
 empty or negative thrust table or one whose impulse is not its propellant's, an inclination the
-site cannot reach, a law whose assumptions the target breaks.  :class:`LauncherScenario` answers a
+site cannot reach, a law whose assumptions the target breaks, a restart with no propellant left or
+a coast shorter than its minimum (or its restart).  :class:`LauncherScenario` answers a
 campaign's questions about its parameters and builds its run records
 (:data:`core.params.RUN_DTYPE` with ``v2 = 1``, :mod:`core.flight.sequence`).  It is registered as
 the scenario of schema version 2 (:func:`mc.inputs.scenario.register_schema`).
@@ -88,13 +92,19 @@ SECTIONS = {
         "dry_mass_kg": (_NUM, False, 0.0, NONNEG),
         "exit_area_m2": (_NUM, False, 0.0, NONNEG),
         "thrust_table": (dict, False, None, None),
+        "ignitions": (int, False, 1, AT_LEAST_ONE),
+        "restart_propellant_kg": (_NUM, False, 0.0, NONNEG),
+        "restart_time_s": (_NUM, False, 0.0, NONNEG),
     },
     "event": {
         "event": (str, True, None, lambda v: None if v in EVENT_KINDS else f"must be one of {sorted(EVENT_KINDS)}"),
         "name": (str, False, None, lambda v: None if v else "must not be empty"),
         "set": (str, False, None, None),
         "mass_kg": (_NUM, False, None, POSITIVE),
-        "at": ((str, dict), True, None, None),
+        "at": ((str, dict), False, None, None),
+        "min_coast_s": (_NUM, False, None, NONNEG),
+        "max_coast_s": (_NUM, False, None, POSITIVE),
+        "min_perigee_altitude_m": (_NUM, False, None, ANY),
     },
     "launch": {
         "latitude_deg": (_NUM, True, None, LATITUDE),
@@ -151,7 +161,9 @@ SECTIONS = {
         "record_every": (int, False, 1, AT_LEAST_ONE),
     },
 }
-EVENT_KINDS = {"ignite": EV_IGNITE, "jettison": EV_JETTISON, "drop": EV_DROP, "guidance": EV_GUIDE}
+EVENT_KINDS = {"ignite": EV_IGNITE, "jettison": EV_JETTISON, "drop": EV_DROP, "guidance": EV_GUIDE, "restart": None}
+#: the keys only a restart event has
+RESTART_KEYS = ("min_coast_s", "max_coast_s", "min_perigee_altitude_m")
 TOP = {"schema_version", "name", "description", "environment", "vehicle", "sequence", "launch", "release",
        "target", "guidance", "simulation", "navigation"}
 #: a set's dispersible fields (truth), and those the guidance knows
@@ -267,10 +279,19 @@ def _sequence(file, seq, sets):
     if len(set(names)) != len(names):
         raise InputError(file, "sequence", "event names must be unique")
     out = []
+    restarts = []
     for k, e in enumerate(seq, start=1):
         key = f"sequence[{k}]"
         ev = _check_section(file, key, e, SECTIONS["event"])
         kind = ev["event"]
+        if kind == "restart":
+            restarts.append(_restart_event(file, key, ev, sets, k))
+            continue
+        for extra in RESTART_KEYS:
+            if ev[extra] is not None:
+                raise InputError(file, f"{key}.{extra}", f"only a 'restart' event has a coast (this one is {kind!r})")
+        if ev["at"] is None:
+            raise InputError(file, f"{key}.at", "missing required key")
         if kind in ("ignite", "jettison"):
             if ev["set"] not in sets:
                 raise InputError(file, f"{key}.set", f"{ev['set']!r} is not an engine set of this scenario "
@@ -282,6 +303,9 @@ def _sequence(file, seq, sets):
             raise InputError(file, f"{key}.mass_kg", "missing required key (the mass dropped)")
         if kind != "drop" and ev["mass_kg"] is not None:
             raise InputError(file, f"{key}.mass_kg", f"only a 'drop' event drops a mass (this one is {kind!r})")
+        if isinstance(ev["at"], dict) and ev["at"].get("after") in {
+                x.get("name") for x in seq if isinstance(x, dict) and x.get("event") == "restart"} - {None}:
+            raise InputError(file, f"{key}.at.after", "a restart's time is the guidance's: no event follows it")
         trig, ref, val = _trigger(file, f"{key}.at", ev["at"], sets, names)
         ev.update(kind=kind, trig=trig, ref=ref, value=val)
         out.append(ev)
@@ -296,9 +320,78 @@ def _sequence(file, seq, sets):
             raise InputError(file, "sequence", f"engine set {s!r} is never ignited")
     if sum(ev["kind"] == "guidance" for ev in out) > 1:
         raise InputError(file, "sequence", "closed-loop guidance starts once: one 'guidance' event at most")
+    if len(restarts) > 1:
+        raise InputError(file, f"sequence[{restarts[1]['index']}]", "one restart is flown (two burns): more are "
+                                                                     "not supported yet")
     # resolve the times that follow from the data (a loop leaves some unresolved)
     by_name = {ev["name"]: k for k, ev in enumerate(out) if ev["name"]}
-    return out, by_name
+    return out, by_name, restarts
+
+
+def _restart_event(file, key, ev, sets, k):
+    """A ``restart`` event: the set it restarts, its coast's bounds (s) and floor (m); the guidance
+    chooses when (no ``at``)."""
+    if ev["set"] not in sets:
+        raise InputError(file, f"{key}.set", f"{ev['set']!r} is not an engine set of this scenario "
+                                             f"(known: {', '.join(sets)})" if ev["set"] else
+                         "missing required key (the engine set it restarts)")
+    if ev["at"] is not None:
+        raise InputError(file, f"{key}.at", "a restart's time is the guidance's (burn 1's cut-off on the transfer "
+                                            "orbit, then the coast it chooses): give min_coast_s, max_coast_s")
+    if ev["mass_kg"] is not None:
+        raise InputError(file, f"{key}.mass_kg", "only a 'drop' event drops a mass (this one is 'restart')")
+    if ev["max_coast_s"] is None:
+        raise InputError(file, f"{key}.max_coast_s", "missing required key (the longest coast, s)")
+    return {"index": k, "key": key, "name": ev["name"], "set": ev["set"], "min_coast_s": ev["min_coast_s"],
+            "max_coast_s": float(ev["max_coast_s"]), "min_perigee_altitude_m": ev["min_perigee_altitude_m"]}
+
+
+def _check_restart(file, out, restarts, sets_data, t_ign, t_bo):
+    """The restart (one at most): of the set that burns last, with ignitions to spare, propellant
+    left after its restart's, a coast no shorter than its restart and its minimum, PEG to cut off
+    burn 1 and a floor below the target's apoapsis.  Returns its validated dict, or None."""
+    if not restarts:
+        return None
+    r = restarts[0]
+    key = r["key"]
+    name = r["set"]
+    s = sets_data[name]
+    if s["ignitions"] < 2:
+        raise InputError(file, f"{key}.set", f"{name!r} has ignitions = {s['ignitions']}: a restart needs "
+                                             "vehicle.engine_set.ignitions >= 2")
+    if any(t_bo[o] > t_ign[name] + 1e-9 for o in t_bo if o != name) or s["thrust_table"] is not None:
+        raise InputError(file, f"{key}.set", f"{name!r} must be the last set to burn, alone and at constant thrust "
+                                             "(the upper stage): only it can coast and restart")
+    if any(ev["kind"] == "jettison" and ev["set"] == name for ev in out["sequence"]):
+        raise InputError(file, f"{key}.set", f"{name!r} is restarted: it cannot be jettisoned")
+    k = next(j for j, x in enumerate(out["vehicle"]["engine_set"], start=1) if x["name"] == name)
+    if s["restart_propellant_kg"] >= s["propellant_kg"]:
+        raise InputError(file, f"vehicle.engine_set[{k}].restart_propellant_kg",
+                         f"{s['restart_propellant_kg']:g} kg, but the set holds {s['propellant_kg']:g} kg: a restart "
+                         "with no propellant left")
+    if r["min_coast_s"] is None:
+        r["min_coast_s"] = s["restart_time_s"]
+    if r["min_coast_s"] < s["restart_time_s"]:
+        raise InputError(file, f"{key}.min_coast_s", f"{r['min_coast_s']:g} s is shorter than the restart itself "
+                                                     f"(restart_time_s = {s['restart_time_s']:g} s)")
+    if r["max_coast_s"] < r["min_coast_s"]:
+        raise InputError(file, f"{key}.max_coast_s", f"{r['max_coast_s']:g} s is shorter than the coast's minimum "
+                                                     f"(min_coast_s = {r['min_coast_s']:g} s)")
+    g = out["guidance"]
+    if g["law"] != "peg" or g["cutoff"] != "minimum":
+        raise InputError(file, "guidance.law", "a restart is flown by PEG (law = \"peg\", cutoff = \"minimum\"): "
+                                               "two burns with a coast between")
+    tgt = out["target"]
+    if r["min_perigee_altitude_m"] is None:
+        r["min_perigee_altitude_m"] = tgt["min_perigee_altitude_m"]
+    re_ = out["environment"]["earth_radius_m"]
+    ra = tgt["a"] * (1.0 + tgt["e"])
+    if re_ + r["min_perigee_altitude_m"] >= ra:
+        raise InputError(file, f"{key}.min_perigee_altitude_m",
+                         f"{r['min_perigee_altitude_m']:g} m is not below the target's apoapsis "
+                         f"({ra - re_:g} m): the transfer orbit needs its perigee below it")
+    r["set_index"] = k - 1
+    return r
 
 
 def _event_times(file, events, by_name, sets_data):
@@ -452,9 +545,9 @@ def validate(data, file="<scenario>"):
     names = [s["name"] for s in veh["engine_set"]]
     if len(set(names)) != len(names):
         raise InputError(file, "vehicle.engine_set", "engine set names must be unique")
-    events, by_name = _sequence(file, data.get("sequence"), names)
+    events, by_name, restarts = _sequence(file, data.get("sequence"), names)
     sets_data = {s["name"]: s for s in veh["engine_set"]}
-    _event_times(file, events, by_name, sets_data)
+    _, t_ign, t_bo = _event_times(file, events, by_name, sets_data)
     out["sequence"] = events
     if ("launch" in data) == ("release" in data):
         raise InputError(file, "launch", "give [launch] (a pad) or [release] (a carrier), one of them")
@@ -466,6 +559,7 @@ def validate(data, file="<scenario>"):
     out["site"] = _site(file, where, out[where], tgt)
     g = out["guidance"]
     g["peg"] = _check_section(file, "guidance.peg", g["peg"] or {}, SECTIONS["peg"])
+    out["restart"] = _check_restart(file, out, restarts, sets_data, t_ign, t_bo)
     if g["law"].startswith("igm") and (e != 0.0 or tgt["raan_deg"] is not None):
         raise InputError(file, "guidance.law", f"{g['law']} flies a circular target in the launch plane (no raan_deg, "
                                                "an altitude_m): use \"peg\" for this target")
@@ -708,6 +802,17 @@ class LauncherScenario:
         R["tgt_r"] = t["a"] * (1.0 - t["e"])  # the perigee's radius and speed (the IGM laws' circular target)
         R["tgt_v"] = math.sqrt(mu * (2.0 / (t["a"] * (1.0 - t["e"])) - 1.0 / t["a"]))
         R["min_perigee"] = t["min_perigee_altitude_m"]
+        rs = d.get("restart")
+        if rs is not None:  # a guided coast and restart of the last set (core.flight.restart)
+            s = sets[rs["set_index"]]
+            rp, ra = re_ + rs["min_perigee_altitude_m"], t["a"] * (1.0 + t["e"])
+            R["rs_on"] = 1
+            R["rs_group"] = rs["set_index"]
+            R["rs_min"], R["rs_max"] = rs["min_coast_s"], rs["max_coast_s"]
+            R["rs_time"] = s["restart_time_s"]
+            R["rs_prop"] = R["g_rs_prop"] = s["engines"] * s["restart_propellant_kg"]
+            R["rs_a"], R["rs_e"] = 0.5 * (rp + ra), (ra - rp) / (ra + rp)
+            R["rs_floor"] = rs["min_perigee_altitude_m"]
         if g["law"].startswith("igm"):
             R["tgt_kind"] = 0  # a circular target in the launch plane (validated)
         R["law"] = LAWS_V2[g["law"]]
