@@ -257,15 +257,17 @@ def _sample_thrust(acc, h, F, fmin, fmax, f1, f2, f3, f4):
 @jit_noalloc
 def _minimum_cutoff(rec, t, tn, s, s_new, s_a, s_b, o, thr, law, ins, W, L, t_ign):
     """The cut-off at the minimum of ``|eps_v|`` (thesis eq 4.4), once armed: a step end where it
-    grew brackets the minimum by the last three step ends (or ``[t, tn]`` on the first armed pair),
-    located inside the step (:func:`core.flight.cutoff.brent_cutoff`) into ``s_new``.  Returns the
-    cut-off's time, or nan while it still decreases."""
+    grew brackets the minimum by the last three step ends (or ``[t, tn]`` on the first armed pair;
+    ``[t_a, tn]`` after a restart, whose burn 2 may be shorter than a step: its minimum may lie in
+    the first), located inside the step
+    (:func:`core.flight.cutoff.brent_cutoff`) into ``s_new``.  Returns the cut-off's time, or nan while
+    it still decreases."""
     L.armed += 1
     if L.armed == 1:
         L.fb = _ev2o(rec, s, o, L.leg)
     fc = _ev2o(rec, s_new, o, L.leg)
     if L.armed >= 2 and fc > L.fb:
-        if L.armed >= 3:
+        if L.armed >= 3 or L.rs_row >= 0:
             t0 = L.ta
             for j in range(s_b.shape[0]):
                 s_b[j] = s_a[j]
