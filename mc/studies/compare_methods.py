@@ -263,6 +263,8 @@ def run_ascent_optimum(scenario, n_intervals=60):
     row["note"] = (f"CasADi/Ipopt, {res.n_intervals} intervals, RK4 steps <= {res.step:g} s; "
                    f"{res.residual_propellant:.1f} kg left in the last stage; element errors a "
                    f"{e.get('a', float('nan')):.3g} m, e {e.get('e', float('nan')):.2g}")
+    if scenario.data.get("restart") is not None:  # core.reference.ascent has no coast phase yet (issue 28, item 4)
+        row["note"] += "; direct: without the scenario's restart (the optimum has no coast of free length yet)"
     # the history on the scenario's xyz axes, for the figures
     ax = axes_eci(float(r0["lat"]), float(r0["lon"]), float(r0["azimuth"]))
     pos = res.position @ ax.T
