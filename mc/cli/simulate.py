@@ -33,6 +33,12 @@ def _fmt_outputs(name, row, elements=False):
         lines.append(f"time of flight    {_num(d['time_of_flight'], '.3f')} s (from ignition)")
     else:
         lines.append(f"time of flight    - (no cut-off; the run ended at t = {_num(d.get('t_event'), '.3f')} s)")
+    if d.get("cutoff1_time") is not None:  # a restart (core.flight.restart)
+        lines += [f"burn 1            cut off at {_num(d['cutoff1_time'], '.3f')} s, "
+                  f"{_num(d.get('propellant_burn1'), '.2f')} kg, onto a "
+                  f"{_num(_scaled(d.get('transfer_perigee_alt'), 1e-3), '.3f')} x "
+                  f"{_num(_scaled(d.get('transfer_apogee_alt'), 1e-3), '.3f')} km transfer orbit",
+                  f"coast             {_num(d.get('coast_time'), '.3f')} s, then burn 2"]
     lines += [
         f"propellant used   {_num(d.get('propellant_used'), '.2f')} kg",
         f"total impulse     {_num(_scaled(d.get('total_impulse'), 1e-6), '.4f')} MN s",
