@@ -217,3 +217,18 @@ def test_bad_restart_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, 
         assert len(err) == 1 and err[0].startswith(f"error: {f}: {key}: "), err
         assert words in err[0], err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_dispersed_thrust_still_reaches_the_orbit():
+    """Stage 2's thrust 0.5 % off what the guidance knows: burn 1 misses the transfer orbit's apoapsis
+    by up to a km, and burn 2 (half a second) cannot move the position: it is steered along its
+    velocity to go (core.guidance.peg.restart_law), so every run reaches a near-circular orbit."""
+    sc = LauncherScenario.from_data(tomllib.loads(THESIS.read_text()), str(THESIS))
+    thrust = 117679.8 * (1.0 + 0.005 * np.array([-2.0, -1.0, -0.5, 0.5, 1.0, 2.0]))
+    recs = sc.records(len(thrust), truth={"vehicle.engine_set[2].thrust_vac_n": thrust})
+    from core.flight import simulate_batch
+
+    out = simulate_batch(recs)
+    assert all(STATUS[int(s)] == "ok" for s in out["status"]), out["status"]
+    assert np.all(np.abs(out["perigee_alt"] - 500e3) < 5e3) and np.all(np.abs(out["apogee_alt"] - 500e3) < 5e3)
+    assert np.all(np.abs(out["transfer_perigee_alt"] - 150e3) < 1e3)

@@ -617,7 +617,7 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
                 nph, gnph = coast_start(rec, t, s, o, ph, jett, nph, gph, gjett, gnph, L)
                 if L.status != STATUS_OK:
                     break
-                restart_law(lid, law)
+                restart_law(rec, lid, law)
                 continue
         else:
             L.armed = 0

@@ -18,7 +18,7 @@ work array)::
                                                     state s the guidance knows (r = s[0:3],
                                                     v = s[3:6]), warm-started from law;
                                                     leg != 0: burn 1 of a restart (PEG only)
-    restart_law(lid, law)                           the law state at a restart: the next
+    restart_law(rec, lid, law)                      the law state at a restart: the next
                                                     solution starts afresh (PEG only)
     time_to_go(lid, t, law) -> float                time to go at t (s): arms the cut-off
                                                     and stops re-solving (hold)
@@ -167,11 +167,11 @@ def solve(rec, lid, t, s, gph, gnph, gjett, tau_now, nupd, law, law_try, work, l
 
 
 @jit(inline="always")
-def restart_law(lid, law):
+def restart_law(rec, lid, law):
     """The law state at a restart (:mod:`core.flight.restart`): the next solution starts afresh for
     burn 2's target (PEG, the only law that flies a restart: validated)."""
     if lid == LAW_PEG:
-        peg_restart_law(law)
+        peg_restart_law(law, rec.hold)
 
 
 @jit(inline="always")

@@ -129,7 +129,8 @@ PL_CG = 29  # cos Gamma
 PL_SG = 30  # sin Gamma
 PL_TGRAV = 31  # time to go r_grav was computed for, s
 PL_OK = 32  # 1 once a solution has been stored
-NPEG = 33
+PL_RHOLD = 33  # after a restart: below this time to go (s) burn 2 is steered along v_go, lambda_dot 0 (0: none)
+NPEG = 34
 
 RATE_HOLD_S = 2.0  # below this time to go a solution keeps the previous lambda_dot, s
 
@@ -147,10 +148,19 @@ def init_law(law):
 
 
 @jit
-def restart_law(law):
+def restart_law(law, hold):
     """Law state at a restart: no solution stored (the next one starts cold, :func:`_cold_iterate`,
-    for burn 2's target), the last direction kept for the time history until it."""
+    for burn 2's target), the last direction kept for the time history until it.
+
+    A burn 2 shorter than ``max(RATE_HOLD_S, hold)`` (``hold``: the run's ``hold_time_to_go_s``, s)
+    is flown on one solution and cannot move the position it starts from: it is steered along its
+    velocity to go with no rate (``lambda_dot = 0``, the range to go not imposed), an impulse's
+    direction, from its first (cold) solution on."""
     law[PL_OK] = 0.0
+    law[PL_LDOT] = 0.0
+    law[PL_LDOT + 1] = 0.0
+    law[PL_LDOT + 2] = 0.0
+    law[PL_RHOLD] = max(RATE_HOLD_S, hold)
 
 
 @jit
@@ -591,7 +601,9 @@ def peg_solve(t, r, v, m0, ph, nph, jett_at_end, mu, tgt_r, tgt_v, tgt_fpa, maxi
          tgrav, T) = _cold_iterate(rx, ry, rz, vx, vy, vz, gx, gy, gz, tgt, mu, tgt_r, tgt_v, tgt_fpa, seg, nseg)
         if not (T > 0.0 and math.isfinite(T)):
             return False, 0
-    keep_rate = warm and T < RATE_HOLD_S
+    # below RATE_HOLD_S the previous lambda_dot is kept; after a restart (PL_RHOLD set) below it the
+    # zero rate restart_law left
+    keep_rate = (warm and T < RATE_HOLD_S) or (law[PL_RHOLD] > 0.0 and T < law[PL_RHOLD])
     ldx = law[PL_LDOT]
     ldy = law[PL_LDOT + 1]
     ldz = law[PL_LDOT + 2]
