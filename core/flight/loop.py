@@ -34,7 +34,7 @@ from .._jit import jit, jit_noalloc
 from ..dynamics import I_CNT, I_IMP, NS, NSI, advance, aero_force, rhs_cmd, sensed_accel, step
 from ..guidance import (
     NLAW, NWORK, commands_thrust, cutoff_mode, failure_status, final_time, init_law,
-    law_outputs, resolves_at_ignition, restart_law, senses_tau, solve, time_to_go,
+    law_outputs, resolves_at_ignition, senses_tau, solve, time_to_go,
 )
 from ..guidance.igm import guidance_mass
 from ..models.propulsion import NPH, PH_F, PH_MASK, PH_MDOT, PH_MODEL, PH_STAGE, PH_T0, PH_T1, PH_VEX
@@ -611,13 +611,11 @@ def _loop(rec, traj, do_rec, ph, jett, nph, gph, gjett, gnph, work, law, law_try
                     maxa = maxa_prev
                 maxa = _at_minimum(rec, lid, traj, do_rec, tcut, s, s_new, law, F, ph[kph, PH_STAGE], L, maxa)
                 t = tcut
-                if L.leg == 0:
+                if L.leg == 0:  # else burn 1 of a restart is over: the coast and burn 2 (core.flight.restart)
                     break
-                # burn 1 of a restart is over: the coast and burn 2 (core.flight.restart)
-                nph, gnph = coast_start(rec, t, s, o, ph, jett, nph, gph, gjett, gnph, L)
+                nph, gnph = coast_start(rec, lid, t, s, o, ph, jett, nph, gph, gjett, gnph, law, L)
                 if L.status != STATUS_OK:
                     break
-                restart_law(rec, lid, law)
                 continue
         else:
             L.armed = 0

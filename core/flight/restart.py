@@ -30,6 +30,7 @@ Nothing here raises: a restart with no propellant left to burn (the truth's) end
 import math
 
 from .._jit import jit_noalloc
+from ..guidance import restart_law
 from ..guidance.igm import guidance_mass
 from ..models.frames import rv2coe
 from ..models.propulsion import NPH, PH_DEPLETE, PH_F, PH_MASK, PH_MDOT, PH_MODEL, PH_AE, PH_T0, PH_T1, PH_VEX
@@ -120,11 +121,12 @@ def _lay_rows(tab, jt, k, tc, tr, t_end, jett_coast):
 
 
 @jit_noalloc
-def coast_start(rec, t, s, o, ph, jett, nph, gph, gjett, gnph, L):
+def coast_start(rec, lid, t, s, o, ph, jett, nph, gph, gjett, gnph, law, L):
     """Burn 1 cut off at ``t`` (state ``s``): the coast's length chosen, the coast and burn 2 laid
     into the truth's phase table ``ph`` (row ``L.kph``) and the guidance's ``gph``, the loop state
-    set for the coast (``L.leg = 0``, the next guidance cycle at the restart, a fresh solution).
-    Returns the new ``(nph, gnph)``; a restart with no propellant left sets ``L.status``."""
+    set for the coast (``L.leg = 0``, the next guidance cycle at the restart, a fresh solution of
+    law ``lid`` from its state ``law`` reset: :func:`core.guidance.restart_law`).  Returns the new
+    ``(nph, gnph)``; a restart with no propellant left sets ``L.status``."""
     k = L.kph
     L.t_cut1 = t
     L.tof = math.nan
@@ -153,4 +155,5 @@ def coast_start(rec, t, s, o, ph, jett, nph, gph, gjett, gnph, L):
     L.fresh = True
     L.next_guid = tr
     L.nph = k + 3
+    restart_law(rec, lid, law)
     return k + 3, gk + 3
