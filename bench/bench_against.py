@@ -1,10 +1,11 @@
 """Kernel time per run of this checkout against another, side by side (perfect navigation, one thread).
 
-    python bench/bench_against.py OTHER_CHECKOUT [--runs 2000] [--repeats 5] [--rounds 2] [--cpu]
+    python bench/bench_against.py OTHER_CHECKOUT [--runs 2000] [--repeats 5] [--rounds 2] [--cpu] [--scenarios A,B]
 
 Each checkout is timed in its own interpreter (its own compiled kernels), in turn, ``--rounds``
 times: ``core.flight.simulate_batch`` of the thesis's nominal records (three scenarios), best of
-``--repeats`` per round.  Prints the best per checkout and the ratio.  Used to check that a change
+``--repeats`` per round (``--scenarios``: other files of ``campaigns/``, e.g.
+``thesis-comparison-peg,delta-iii``).  Prints the best per checkout and the ratio.  Used to check that a change
 of the run loop (the law seam, the INS) leaves the perfect-navigation kernel's speed unchanged.
 """
 import argparse
@@ -18,7 +19,7 @@ from mc import load_scenario
 from core.sim import simulate_batch
 n, reps = int(sys.argv[1]), int(sys.argv[2])
 clock = time.thread_time if sys.argv[3] == "cpu" else time.perf_counter
-for name in ("thesis-mc-nominal", "thesis-comparison", "thesis-mc-nominal-flight"):
+for name in sys.argv[4].split(","):
     recs = load_scenario(f"campaigns/{name}.toml").records(n)
     simulate_batch(recs[:2])
     best = 1e9
@@ -34,6 +35,8 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--scenarios", default="thesis-mc-nominal,thesis-comparison,thesis-mc-nominal-flight",
+                    help="comma-separated scenario files of campaigns/ (without .toml)")
     ap.add_argument("--cpu", action="store_true",
                     help="time the thread's CPU time instead of the wall clock (a loaded machine)")
     a = ap.parse_args(argv)
@@ -42,7 +45,8 @@ def main(argv=None):
     res = {}
     for _ in range(a.rounds):
         for label, d in dirs.items():
-            out = subprocess.run([sys.executable, "-c", CODE, str(a.runs), str(a.repeats), "cpu" if a.cpu else "wall"], cwd=d,
+            out = subprocess.run([sys.executable, "-c", CODE, str(a.runs), str(a.repeats), "cpu" if a.cpu else "wall",
+                                  a.scenarios], cwd=d,
                                  capture_output=True, text=True, check=True).stdout
             for line in out.splitlines():
                 name, v = line.split()
