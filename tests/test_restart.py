@@ -232,3 +232,13 @@ def test_a_dispersed_thrust_still_reaches_the_orbit():
     assert all(STATUS[int(s)] == "ok" for s in out["status"]), out["status"]
     assert np.all(np.abs(out["perigee_alt"] - 500e3) < 5e3) and np.all(np.abs(out["apogee_alt"] - 500e3) < 5e3)
     assert np.all(np.abs(out["transfer_perigee_alt"] - 150e3) < 1e3)
+
+
+def test_the_shipped_restart_files_fly_from_the_command_line(capsys):
+    import json
+
+    for f, alt in ((THESIS, 500e3), (ROOT / "campaigns" / "thesis-comparison-restart.toml", 270e3)):
+        assert main(["simulate", str(f), "--json"]) == 0
+        d = json.loads(capsys.readouterr().out)
+        assert d["status"] == "ok" and abs(d["perigee_alt"] - alt) < 100.0 and abs(d["apogee_alt"] - alt) < 100.0
+        assert d["coast_time"] > 2000.0 and d["propellant_used"] < 5900.0
