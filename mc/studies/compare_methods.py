@@ -278,6 +278,8 @@ def run_ascent_optimum(scenario, n_intervals=60):
         row["note"] += (f"; its control re-flown by the simulator's RK4 at 1/8 of its steps: "
                         f"{rp['position_diff']:.3g} m, {rp['velocity_diff'] * 1e3:.3g} mm/s from the NLP's end state, "
                         f"a {q['a']:.3g} m, e {q['e']:.2g}, i {math.degrees(q['i']):.2g} deg off the target")
+    if scenario.data.get("restart") is not None:  # core.reference.ascent has no coast phase yet (issue 28, item 4)
+        row["note"] += "; direct: without the scenario's restart (the optimum has no coast of free length yet)"
     # the history on the scenario's xyz axes, for the figures
     ax = axes_eci(float(r0["lat"]), float(r0["lon"]), float(r0["azimuth"]))
     pos = res.position @ ax.T
