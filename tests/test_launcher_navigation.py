@@ -29,11 +29,14 @@ ZERO_INS = '[navigation]\nmodel = "ins"'
 
 @pytest.mark.parametrize("src", ["delta-iii.toml", "smallsat-airlaunch.toml"])
 def test_an_ins_with_every_error_zero_flies_the_perfect_runs_bits(tmp_path, src):
-    """The Delta III (open loop from the pad, PEG on held thrust) and the air launch (a pitch program
-    on an engine with an exit area, PEG on the upper stage): an INS whose errors are all zero gives
+    """The Delta III (open loop from the pad, PEG on held thrust) and the air launch with 420 kg (a
+    pitch program on an engine with an exit area, PEG on the upper stage): an INS whose errors are all zero gives
     every output of perfect navigation bit for bit."""
-    a = simulate_batch(load_scenario(CAMPAIGNS / src).records(1))[0]
-    b = simulate_batch(load_scenario(_with_nav(tmp_path, CAMPAIGNS / src, ZERO_INS)).records(1))[0]
+    text = (CAMPAIGNS / src).read_text()
+    # the air launch with the margin PEG needs (the file's 500 kg is the optimum's limit)
+    text = text.replace("payload_mass_kg = 500.0 ", "payload_mass_kg = 420.0 ")
+    a = simulate_batch(load_scenario(_with_nav(tmp_path, text, "", "p")).records(1))[0]
+    b = simulate_batch(load_scenario(_with_nav(tmp_path, text, ZERO_INS)).records(1))[0]
     assert STATUS[int(a["status"])] == "ok"
     for f in OUT_DTYPE.names:
         if f.startswith("nav_err"):

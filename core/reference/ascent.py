@@ -2360,7 +2360,11 @@ def ascent_problem(rec):
     Returns
     -------
     dict
-        ``phases``, ``environment``, ``start``, ``target``.
+        ``phases``, ``environment``, ``start``, ``target``; with a restart (``rs_on``) the last burn
+        split by a free coast (:func:`with_restarts`: the run's coast bounds less the restart's
+        time, its propellant and time as the ignition's cost) and ``constraints``, the coast arc's
+        perigee at least the run's ``rs_floor`` (:class:`CoastPerigee`), the floor the two-burn PEG
+        targets.
 
     Raises
     ------
@@ -2425,4 +2429,11 @@ def ascent_problem(rec):
     else:
         argp = math.atan2(float(np.dot(np.cross(node, p), h)), float(np.dot(node, p))) % (2.0 * math.pi)
         target = ElementTarget(float(r["tgt_a"]), float(r["tgt_e"]), i, raan, argp)
-    return {"phases": phases, "environment": env, "start": start, "target": target}
+    out = {"phases": phases, "environment": env, "start": start, "target": target}
+    if int(r["rs_on"]):  # a restart: the last burn split by a coast of free length, its perigee floored
+        rt = float(r["rs_time"])
+        out["phases"] = with_restarts(phases, 1, min_coast_s=max(0.0, float(r["rs_min"]) - rt),
+                                      max_coast_s=float(r["rs_max"]) - rt,
+                                      ignition_propellant_kg=float(r["rs_prop"]), ignition_time_s=rt)
+        out["constraints"] = [CoastPerigee(float(r["rs_floor"]))]
+    return out

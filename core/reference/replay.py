@@ -266,6 +266,8 @@ def replay_ascent_record(rec, result, refine=1):
     from .ascent import element_errors, rv_to_elements
 
     r = _one(rec)
+    if int(r["rs_on"]):
+        raise ValueError("replay_ascent_record: a restart's split burn is not mapped to the run's phase rows")
     if refine < 1 or int(refine) != refine:
         raise ValueError(f"refine must be an integer >= 1, got {refine!r}")
     ph = np.zeros((NPHASES_V2, NPH))

@@ -252,7 +252,8 @@ def run_ascent_optimum(scenario, n_intervals=60):
     rec = scenario.records(1)
     res = solve_ascent(**ascent_problem(rec), n_intervals=n_intervals)
     wall = time.perf_counter() - t0
-    rp = replay_ascent_record(rec, res, refine=8) if res.converged else None
+    # the re-flight by the simulator's RK4 maps phases to the run's phase rows: not a restart's split burn
+    rp = replay_ascent_record(rec, res, refine=8) if res.converged and not int(rec[0]["rs_on"]) else None
     r0 = rec[0]
     row = {"method": "optimal"}
     for c, _ in COLUMNS:
@@ -278,8 +279,11 @@ def run_ascent_optimum(scenario, n_intervals=60):
         row["note"] += (f"; its control re-flown by the simulator's RK4 at 1/8 of its steps: "
                         f"{rp['position_diff']:.3g} m, {rp['velocity_diff'] * 1e3:.3g} mm/s from the NLP's end state, "
                         f"a {q['a']:.3g} m, e {q['e']:.2g}, i {math.degrees(q['i']):.2g} deg off the target")
-    if scenario.data.get("restart") is not None:  # core.reference.ascent has no coast phase yet (issue 28, item 4)
-        row["note"] += "; direct: without the scenario's restart (the optimum has no coast of free length yet)"
+    if int(r0["rs_on"]) and res.converged:  # the restart: burn 1, the free coast, burn 2 (ascent_problem)
+        d = res.durations
+        row["note"] += (f"; one restart: burn 1 {d[-3]:.2f} s, coast {d[-2] + float(r0['rs_time']):.1f} s "
+                        f"(to burn 2's full thrust), burn 2 {d[-1]:.2f} s; every coast's perigee >= "
+                        f"{float(r0['rs_floor']) / 1e3:g} km")
     # the history on the scenario's xyz axes, for the figures
     ax = axes_eci(float(r0["lat"]), float(r0["lon"]), float(r0["azimuth"]))
     pos = res.position @ ax.T
