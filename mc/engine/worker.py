@@ -91,11 +91,41 @@ def compiled_here():
     return False
 
 
+#: work one compiled call may be given, in steps (a guidance cycle counts :data:`CYCLE_STEPS`): about a
+#: second of kernel at the dearest measured cost (0.5 us a step, 9 us a PEG cycle) if every run flew to its
+#: time limit, 0.2 s as runs end (at ~21 % of it).  Between calls the main thread sees a Ctrl-C; a call
+#: holds 222 runs of the shipped scenarios, more than a part (50-125 runs): their parts are one call still
+KERNEL_CALL_STEPS = 2_000_000
+CYCLE_STEPS = 20
+
+
+def call_runs(recs):
+    """Runs per compiled call for ``recs`` (at least 1): :data:`KERNEL_CALL_STEPS` over the dearest run's
+    budget of steps and guidance cycles (its time limit and drop over its step and cycle)."""
+    if len(recs) <= 1:
+        return 1
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        work = (recs["tmax"] + recs["drop"]) / recs["dt"] + CYCLE_STEPS * recs["tmax"] / recs["upd"]
+    worst = float(np.max(work))
+    if not worst > 0:
+        return len(recs)
+    return max(1, int(KERNEL_CALL_STEPS // worst)) if np.isfinite(worst) else 1
+
+
+def _bounded(recs):
+    """The kernel on ``recs`` in calls of at most :func:`call_runs` runs (the outputs are per run: the
+    same rows as one call)."""
+    per = call_runs(recs)
+    if per >= len(recs):
+        return _kernel(recs)
+    return np.concatenate([_kernel(recs[a:a + per]) for a in range(0, len(recs), per)])
+
+
 def _fly(recs):
     """The kernel on some records: ``(out, {row: traceback})`` (a run that raises is isolated and retried alone)."""
     errors = {}
     try:
-        out = _kernel(recs)
+        out = _bounded(recs)
     except Exception:
         # isolate the failing run(s): retry one by one, keep the others' results
         out = ds.failed_rows(len(recs))

@@ -123,6 +123,7 @@ import numpy as np
 
 from ..dataset import OUTPUT_COLUMNS
 from ..errors import InputError
+from . import limits
 from .distributions import make_distribution
 from .sampling import GRID_ORDER, METHODS, design_seeds, gaussian_copula, unit_cube
 from .scenario import (Scenario, apply_overrides, campaign_scenario, check_overrides, column_of,  # noqa: F401
@@ -282,6 +283,9 @@ class RecordBuilder:
         self.scenario = scenario.for_flight()
         self.inputs = [{"column": i["column"], "path": i["path"], "target": i.get("target")} for i in inputs]
         self.sample_check = self.scenario.sample_check(self.inputs)
+        # a sampled drop lengthens the flight: its step budget (mc.inputs.limits.MAX_STEPS_PER_RUN) is checked per run
+        self.drop_col = next((j for j, i in enumerate(self.inputs) if i["path"] == "release.drop_s"
+                              and target_of(i) == "truth"), None)
 
     def __call__(self, X, seeds):
         values = {inp["column"]: X[:, j] for j, inp in enumerate(self.inputs)}
@@ -293,7 +297,18 @@ class RecordBuilder:
         Those runs are not flown: they are ``invalid_input`` rows
         (:meth:`mc.inputs.scenario.Scenario.sample_check`, the loader's own rules).
         """
-        return self.sample_check.check(X)
+        bad = self.sample_check.check(X)
+        if getattr(self, "drop_col", None) is not None:
+            sim = self.scenario.data["simulation"]
+            drop = np.asarray(X, dtype=np.float64)[:, self.drop_col]
+            with np.errstate(invalid="ignore", over="ignore"):
+                over = ~(limits.run_steps(sim["max_time_s"], drop, sim["step_s"]) <= limits.MAX_STEPS_PER_RUN)
+            for i in np.flatnonzero(over):
+                if int(i) not in bad:
+                    bad[int(i)] = (f"invalid input, not flown: release.drop_s = {float(drop[i])!r} gives more than "
+                                   f"{limits.MAX_STEPS_PER_RUN:,} steps of {sim['step_s']:g} s (the step budget of a run)")
+            bad = dict(sorted(bad.items()))
+        return bad
 
 
 def sampled_records(scenario, inputs, values, seeds):
@@ -345,16 +360,9 @@ def _load_scenario(file, data, overrides=None):
         p = Path(sc)
         if not p.is_absolute():
             p = Path(file).parent / p
-        if not p.is_file():
+        if not p.exists():
             raise InputError(file, "scenario", f"scenario file {str(p)!r} not found")
-        try:
-            text = p.read_text()
-        except (OSError, UnicodeDecodeError) as e:
-            raise InputError(p, "", f"cannot read file ({getattr(e, 'strerror', None) or e})") from None
-        try:
-            raw = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as e:
-            raise InputError(p, "", f"not valid TOML ({e})") from None
+        text, raw = limits.read_toml(p)  # a regular UTF-8 file, bounded in size and nesting
         return campaign_scenario(raw, str(p), text, overrides, file), str(p), text, False
     if isinstance(sc, dict):
         try:
@@ -387,6 +395,7 @@ def _levels(file, key, d, params):
             raise InputError(file, where, f"must be an array of numbers, got {type(lv).__name__} {lv!r}")
         if not lv:
             raise InputError(file, where, "is empty: a grid dimension needs at least one level")
+        limits.check_levels(file, where, len(lv))
         for v in lv:
             if not _number(v) or not math.isfinite(v):
                 raise InputError(file, where, f"must be finite numbers, got {v!r}")
@@ -407,6 +416,7 @@ def _levels(file, key, d, params):
                 raise InputError(file, f"{key}.{k}", f"must be a finite number, got {v!r}")
         if not isinstance(num, int) or isinstance(num, bool) or num < 1:
             raise InputError(file, f"{key}.num", f"must be an integer >= 1, got {num!r}")
+        limits.check_levels(file, f"{key}.num", num)  # before they are laid out
         if num == 1 and start != stop:
             raise InputError(file, f"{key}.num", f"num = 1 gives one level: start ({start!r}) must equal stop "
                                                  f"({stop!r})")
@@ -724,10 +734,7 @@ def _requirements(file, data):
 
 def parse_campaign(text, file="<campaign>", runs=None, seed=None):
     """Validate a campaign's TOML text; ``runs``/``seed`` override the file (command line)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(file, "", f"not valid TOML ({e})") from None
+    data = limits.parse_toml(text, file)  # bounded in size and nesting
     for k in data:
         if k not in TOP:
             raise InputError(file, k, f"unknown key (allowed: {', '.join(sorted(TOP))})")
@@ -788,6 +795,7 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
                 raise InputError(file, "runs", f"is {r}, but sampling = {sampling!r} with these options and "
                                                f"{len(names)} dispersions has {n} runs (omit runs: it follows "
                                                f"from [{method.table}])")
+    _check_size(file, data, runs, method, opts, disp, n)
     cn, cm = _correlation(file, data, disp)
     if cn and method.refuses_correlation:
         raise InputError(file, "correlation", f"cannot be used with sampling = {sampling!r}: "
@@ -800,13 +808,27 @@ def parse_campaign(text, file="<campaign>", runs=None, seed=None):
                     chunk, disp, cn, cm, reqs, output, overrides, opts, budget)
 
 
+def _check_size(file, data, runs, method, opts, disp, n):
+    """The run count against int64 and memory (:func:`mc.inputs.limits.check_runs`), blamed on the key
+    that sets it: ``--runs``, ``runs``, the design's ``[sensitivity]`` size or the grid's levels."""
+    cols = sum(len(d.columns()) for d in disp)
+    how = ""
+    if method.gives == "levels":
+        key, how = "dispersion", " x ".join(f"{len(d.levels):,}" for d in disp) + " levels"
+    elif method.design:
+        key = next((f"{method.table}.{k}" for k in ("base_samples", "trajectories") if k in (opts or {})),
+                   method.table or "runs")
+    elif runs is not None:
+        file, key = "command line", "--runs"
+    else:
+        key = "runs"
+    limits.check_runs(file, key, n, len(disp), cols, how)
+
+
 def load_campaign(path, runs=None, seed=None):
     """Read and validate a campaign file; return a :class:`Campaign`."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(path, "", f"cannot read file ({getattr(e, 'strerror', None) or e})") from None
+    text = limits.read_text(path)  # a regular UTF-8 file, bounded in size
     return parse_campaign(text, str(path), runs=runs, seed=seed)
 
 

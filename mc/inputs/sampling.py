@@ -233,7 +233,9 @@ def _grid(seed, names, n, options):
 
 
 def _grid_runs(options, names):
-    return int(np.prod([len(x) for x in options["levels"]], dtype=np.int64))
+    import math
+
+    return math.prod(len(x) for x in options["levels"])  # exact: a product beyond int64 is refused, not wrapped
 
 
 # ---- sensitivity designs (SALib): options in the campaign file's [sensitivity] table ---------
@@ -336,6 +338,11 @@ def morris_options(file, table, names):
         raise InputError(file, "sensitivity.trajectories", "missing required key (r, the number of trajectories)")
     r = _key_int(file, "sensitivity.trajectories", table["trajectories"], 2)
     p = _key_int(file, "sensitivity.levels", table.get("levels", 4), 2)
+    from .limits import MAX_MORRIS_LEVELS
+
+    if p > MAX_MORRIS_LEVELS:
+        raise InputError(file, "sensitivity.levels", f"{p:,} levels: at most {MAX_MORRIS_LEVELS:,} (screening takes 4 to "
+                                                     "10, and SALib lays out p / 2 levels for every trajectory)")
     if p % 2:
         raise InputError(file, "sensitivity.levels", f"must be even (Morris' step is p / (2 (p - 1)) of the "
                                                      f"grid, symmetric only for even p), got {p}")

@@ -70,7 +70,6 @@ import copy
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -78,7 +77,7 @@ import numpy as np
 
 from core.params import CUTOFFS, LAWS, MAX_CD, MAX_STAGES, PEG_DOWNRANGES, RUN_DTYPE, STEERINGS
 
-from . import navigation
+from . import limits, navigation
 from ..errors import InputError
 
 SCHEMA_VERSION = 1
@@ -592,6 +591,7 @@ def validate(data, file="<scenario>"):
     for rule in cross_rules(len(veh["stage"])):
         if rule.broken(P):
             raise InputError(file, rule.key, rule.text(P))
+    limits.check_flight(file, out)  # the step and the guidance cycle against the flight (mc.inputs.limits)
     return out
 
 
@@ -699,14 +699,7 @@ def load_scenario(path, overrides=None):
     campaign's ``[overrides]`` table (:func:`apply_overrides`); an error names the file.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise InputError(path, "", f"cannot read file ({e.strerror or e})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(path, "", f"not valid TOML ({e})") from None
+    text, data = limits.read_toml(path)  # a regular UTF-8 file, bounded in size and nesting
     return Scenario.from_data(data, str(path), text, overrides, str(path))
 
 
