@@ -323,6 +323,24 @@ def atomic_write(path, write):
             tmp.unlink()
 
 
+def atomic_write_all(writes):
+    """Write several files as one: ``writes`` is ``[(path, write)]``; every ``write(temporary path)`` is done
+    beside its file first, then all are renamed into place with Ctrl-C held (:class:`deferred_interrupts`),
+    so an error or Ctrl-C leaves all the previous files or all the new ones."""
+    tmps = []
+    try:
+        for path, write in writes:
+            tmps.append((_tmp(Path(path)), Path(path)))
+            write(tmps[-1][0])
+        with deferred_interrupts():
+            for tmp, path in tmps:
+                os.replace(tmp, path)
+    finally:
+        for tmp, _ in tmps:
+            if tmp.exists():
+                tmp.unlink()
+
+
 #: Parquet options of every file: statistics only where they help filtering; no dictionaries
 #: (floats, a few short strings)
 PARQUET_OPTIONS = dict(compression="snappy", use_dictionary=False, write_statistics=["run_id", "status_code"])
@@ -422,8 +440,147 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+class DatasetError(InputError):
+    """A damaged dataset (a file hand-edited, truncated or overwritten): one line naming the file, what is
+    wrong and whether ``--resume`` can repair it (``mc`` exits with status 2)."""
+
+
+#: what the message of a damaged manifest says: resume compares the campaign with it, so it cannot
+NO_REPAIR = ("--resume cannot repair it (the manifest is the dataset's identity): restore it, or fly the "
+             "campaign again into a new directory")
+
+
+def _kind(v):
+    return {dict: "object", list: "array", str: "string", bool: "boolean", int: "number", float: "number",
+            type(None): "null"}.get(type(v), type(v).__name__)
+
+
 def read_manifest(d):
-    return json.loads((Path(d) / MANIFEST).read_text())
+    """``DIR/manifest.json`` as a dict; a file that is unreadable, not JSON or not an object is a
+    :class:`DatasetError` (one line, saying that ``--resume`` cannot repair it)."""
+    p = Path(d) / MANIFEST
+    try:
+        raw = p.read_bytes()
+    except IsADirectoryError:
+        raise DatasetError(p, "", f"is a directory, not the dataset's manifest; {NO_REPAIR}") from None
+    except OSError as e:
+        raise DatasetError(p, "", f"cannot be read ({e.strerror or e})") from None
+    try:
+        man = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as e:
+        raise DatasetError(p, "", f"is not valid JSON ({e}); {NO_REPAIR}") from None
+    if not isinstance(man, dict):
+        raise DatasetError(p, "", f"holds a JSON {_kind(man)}, not the manifest's object; {NO_REPAIR}")
+    return man
+
+
+def _count(low):
+    return lambda v: None if isinstance(v, int) and not isinstance(v, bool) and v >= low else \
+        f"must be an integer >= {low}, got {_kind(v)} {str(v)[:40]}"
+
+
+def _inputs_ok(v):
+    if not isinstance(v, list):
+        return f"must be an array of the sampled inputs, got {_kind(v)}"
+    for i, x in enumerate(v):
+        if not (isinstance(x, dict) and isinstance(x.get("column"), str) and isinstance(x.get("path"), str)):
+            return f"entry {i} is not an input (an object with \"column\" and \"path\")"
+    return None
+
+
+def _text_ok(v):
+    return None if isinstance(v, str) else f"must be a string, got {_kind(v)}"
+
+
+#: what a dataset's manifest holds for its readers: key -> check (an error text or None)
+MANIFEST_CHECKS = {"n_runs": _count(0), "chunk_size": _count(1), "inputs": _inputs_ok, "seed": _count(0),
+                   "campaign_file": _text_ok, "campaign_text": _text_ok, "scenario_file": _text_ok,
+                   "scenario_text": _text_ok}
+#: what every reader needs (the report, rerun, resume)
+MANIFEST_KEYS = ("n_runs", "chunk_size", "inputs")
+
+
+def check_manifest(d, man, keys=MANIFEST_KEYS):
+    """Check that a manifest (:func:`read_manifest`) holds ``keys`` with their types; return it.
+
+    A missing or mistyped key is a :class:`DatasetError` naming ``DIR/manifest.json`` and the key.
+    """
+    p = Path(d) / MANIFEST
+    for k in keys:
+        if k not in man:
+            raise DatasetError(p, k, f"missing (every dataset's manifest has it); {NO_REPAIR}")
+        why = MANIFEST_CHECKS[k](man[k])
+        if why:
+            raise DatasetError(p, k, f"{why}; {NO_REPAIR}")
+    return man
+
+
+def resume_command(d, man):
+    """The command that finishes (or repairs the parts of) dataset ``d``, from its manifest."""
+    camp = man.get("campaign_file") if isinstance(man.get("campaign_file"), str) else "CAMPAIGN.toml"
+    if man.get("kind") == "optimal-reach":
+        return f"mc reach {camp} --out {d} --resume"
+    if man.get("budget_group") is not None:
+        return f"mc budget {camp} --out DIR --resume (DIR holding {d})"
+    return f"mc run {camp} --out {d} --resume"
+
+
+def _first_line(e):
+    return next((ln.strip() for ln in str(e).splitlines() if ln.strip()), type(e).__name__)
+
+
+def part_problem(f, rows=None, names=None):
+    """Why the file ``f`` is not a readable part (footer, row count, columns), or None: cheap (its footer)."""
+    import pyarrow.parquet as pq
+
+    try:
+        md = pq.read_metadata(f)
+    except Exception as e:  # pyarrow.ArrowInvalid (not Parquet, truncated), OSError
+        return f"is not a readable Parquet file ({_first_line(e)})"
+    if rows is not None and md.num_rows != rows:
+        return f"holds {md.num_rows} rows, its part has {rows} runs"
+    if names is not None and list(md.schema.to_arrow_schema().names) != list(names):
+        return "does not have the dataset's columns"
+    return None
+
+
+def damaged_parts(d, n_chunks, rows_of, names):
+    """``{k: problem}`` of the part files of ``d`` (chunks ``< n_chunks``) that are not readable parts with
+    ``rows_of(k)`` rows and the columns ``names`` (hand-damaged: the engine writes parts whole)."""
+    bad = {}
+    for k in sorted(done_chunks(d)):
+        if k < n_chunks:
+            why = part_problem(part_path(d, k), rows_of(k), names)
+            if why:
+                bad[k] = why
+    return bad
+
+
+def _damaged_part(d, files, e):
+    """The :class:`DatasetError` of the first part among ``files`` that cannot be read (else ``e`` re-raised)."""
+    import pyarrow.parquet as pq
+
+    man = {}
+    try:
+        man = read_manifest(d) if (Path(d) / MANIFEST).is_file() else {}
+    except DatasetError:
+        pass
+    for f in files:
+        why = part_problem(f)
+        if why is None:
+            try:
+                pq.read_table(f)
+            except Exception as ex:
+                why = f"cannot be read ({_first_line(ex)})"
+        if why:
+            fix = (f"`{resume_command(d, man)}` flies its runs again" if man
+                   else "the dataset has no manifest.json, so --resume cannot repair it: remove the file")
+            return DatasetError(f, "", f"{why}; {fix}")
+    return None
+
+
+class DamagedPartWarning(UserWarning):
+    """A resume found a damaged part file: it is flown again."""
 
 
 def trajectory_path(d, run_id):
@@ -513,7 +670,7 @@ def load_dataset(d, columns=None):
         raise FileNotFoundError(f"dataset directory {str(d)!r} does not exist")
     parts = part_files(d)
     if not parts:
-        man = read_manifest(d) if (d / MANIFEST).is_file() else None
+        man = check_manifest(d, read_manifest(d), ("n_runs",)) if (d / MANIFEST).is_file() else None
         if man is None:
             raise InputError(str(d), "", f"holds no campaign dataset (no {MANIFEST}, no {RUNS}/part-*.parquet)")
         if man.get("n_runs") != 0:
@@ -522,7 +679,13 @@ def load_dataset(d, columns=None):
                                          "the same command with --resume finishes it)")
         t = runs_schema(man.get("inputs") or []).empty_table()
         return (t.select(columns) if columns else t).to_pandas()
-    df = pq.ParquetDataset(parts).read(columns=columns, use_pandas_metadata=True).to_pandas()
+    try:
+        df = pq.ParquetDataset(parts).read(columns=columns, use_pandas_metadata=True).to_pandas()
+    except Exception as e:  # a damaged part: say which one, and how to repair it
+        err = _damaged_part(d, parts, e)
+        if err is None:
+            raise
+        raise err from None
     if "run_id" in df:
         df = df.sort_values("run_id", kind="stable").reset_index(drop=True)
     return df
@@ -557,9 +720,294 @@ def read_run(d, run_id, chunk_size):
     f = part_path(d, int(run_id) // int(chunk_size))
     if not f.exists():
         return None
-    t = pq.read_table(f)
+    try:
+        t = pq.read_table(f)
+    except Exception as e:
+        raise _damaged_part(d, [f], e) or e from None
     ids = t.column("run_id").to_numpy()
     i = np.nonzero(ids == int(run_id))[0]
     if not len(i):
         return None
     return {k: v[0] for k, v in t.slice(int(i[0]), 1).to_pydict().items()}
+
+
+# ---- output locations: checked up front, written whole ----------------------------------------------
+def _nearest_existing(p):
+    p = Path(os.path.abspath(p))
+    while not _exists(p):
+        p = p.parent
+    return p
+
+
+def _name_max(p):
+    try:
+        return os.pathconf(p, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        return 255
+
+
+def check_names(path, key="--out"):
+    """Refuse (:class:`InputError`) a path with a name longer than its filesystem allows (``NAME_MAX``,
+    255 bytes on Linux) or longer than ``PATH_MAX`` in all: checked first, as such a path cannot even be
+    looked at (``stat`` fails with ENAMETOOLONG)."""
+    full = os.path.abspath(path)
+    if len(os.fsencode(full)) >= 4096:
+        raise InputError("command line", key, f"{str(path)[:60]!r}... is {len(os.fsencode(full))} bytes long: "
+                                              "longer than a path may be (4096)")
+    p = Path(full)
+    lim = 255
+    for part in p.parts:
+        if len(os.fsencode(part)) > 255:  # before anything looks at the path (stat would fail)
+            break
+    else:
+        lim = _name_max(_nearest_existing(p))
+    for part in p.parts:
+        n = len(os.fsencode(part))
+        if n > lim:
+            raise InputError("command line", key, f"{str(path)[:40]!r}...: a name of {n} bytes ({part[:16]}...) is "
+                                                  f"longer than the {lim} the filesystem allows")
+
+
+def _exists(p):
+    """``Path.exists`` that says False for a path the OS cannot look at (a name too long, ...)."""
+    try:
+        return os.path.lexists(p)
+    except (OSError, ValueError):
+        return False
+
+
+def check_creatable(path, key="--out", what="directory"):
+    """Refuse (:class:`InputError`, before anything is written) an output ``path`` that cannot be created.
+
+    Every name in it must fit the filesystem (``NAME_MAX``, 255 on Linux), its nearest existing
+    ancestor must be a writable directory, and that directory must accept a new entry: a
+    directory made and removed at once there (``/proc`` and ``/sys`` pass the permission test but
+    refuse it).  ``what`` (``"directory"`` or ``"file"``) words the message.
+    """
+    path = Path(path)
+    check_names(path, key)
+    anc = _nearest_existing(path)
+    if not anc.is_dir():
+        raise InputError("command line", key, f"cannot create {str(path)!r}: {str(anc)!r} is not a directory")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise InputError("command line", key, f"cannot create {str(path)!r}: {str(anc)!r} is not writable")
+    probe = anc / f".mc-can-create-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    try:
+        os.mkdir(probe)
+    except OSError as e:
+        raise InputError("command line", key, f"cannot create {str(path)!r}: {str(anc)!r} accepts no new "
+                                              f"{what} ({e.strerror or e})") from None
+    os.rmdir(probe)
+    return anc
+
+
+def check_writable_file(path, key):
+    """Refuse (:class:`InputError`) an output file that cannot be written: an existing directory, a
+    missing or unwritable directory, a name too long, a filesystem that accepts no new file."""
+    p = Path(path)
+    check_names(p, key)
+    if p.is_dir():
+        raise InputError("command line", key, f"{str(p)!r} is a directory; give a file name (e.g. {str(p / 'x.parquet')!r})")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError("command line", key, f"{str(parent)!r} is not a directory" if parent.exists()
+                         else f"directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise InputError("command line", key, f"directory {str(parent)!r} is not writable")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError("command line", key, f"{str(p)!r} exists and is not writable")
+    check_creatable(p, key, "file")
+
+
+class deferred_interrupts:
+    """Hold Ctrl-C (SIGINT) for the ``with`` block (a rename that must not stop half-way), then raise it.
+
+    Only in the main thread (where Python runs signal handlers); a SIGINT already ignored stays ignored.
+    ``self.hit`` is True if one arrived.
+    """
+
+    def __init__(self):
+        self.hit = False
+        self._old = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            old = signal.getsignal(signal.SIGINT)
+            if old not in (signal.SIG_IGN, None):
+                self._old = old
+                signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.hit = True
+
+    def __exit__(self, et, ev, tb):
+        import signal
+
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+        if self.hit and et is None:
+            raise KeyboardInterrupt
+        return False
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C while an output directory was built (:func:`atomic_directory`); ``committed``: whether the new
+    output was already in place (it arrived during the rename)."""
+
+    def __init__(self, out, committed):
+        super().__init__(str(out))
+        self.out = out
+        self.committed = committed
+
+
+class _InterruptGuard:
+    """Ctrl-C while an output is built: raised at once as usual, and remembered (code that swallows a
+    KeyboardInterrupt cannot make the build look complete); while ``holding``, only remembered."""
+
+    def __init__(self):
+        self.hit = False  # a Ctrl-C while building
+        self.held = False  # a Ctrl-C while holding (the rename)
+        self.holding = False
+        self._old = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            old = signal.getsignal(signal.SIGINT)
+            if old not in (signal.SIG_IGN, None):
+                self._old = old
+                signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        if self.holding:
+            self.held = True
+            return
+        self.hit = True
+        raise KeyboardInterrupt
+
+    def restore(self):
+        import signal
+
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
+
+
+def _rename_exchange(a, b):
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False where it is not available."""
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    at_fdcwd, exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (22, 38, 95):  # EINVAL, ENOSYS, EOPNOTSUPP: this filesystem cannot; fall back to two renames
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+_TMP_DIR_RE = re.compile(r"^\.(?P<name>.*)\.(?:tmp|old)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+
+
+def _remove_stale(base, name):
+    """Temporary directories of ``name`` left in ``base`` by a process that no longer runs (killed)."""
+    import shutil
+
+    for f in base.glob(f".{name[:40]}.*-*"):
+        m = _TMP_DIR_RE.match(f.name)
+        if m and f.is_dir() and int(m.group("pid")) != os.getpid():
+            try:
+                os.kill(int(m.group("pid")), 0)
+            except ProcessLookupError:
+                shutil.rmtree(f, ignore_errors=True)
+            except OSError:
+                pass
+
+
+class atomic_directory:
+    """Build an output directory whole: ``with atomic_directory(out) as tmp:`` writes into ``tmp``, a
+    temporary directory beside ``out``, which replaces ``out`` in one rename when the block ends.
+
+    An exception or Ctrl-C in the block leaves ``out`` as it was (a previous output, or nothing) and
+    removes ``tmp``; a Ctrl-C that some code swallowed still counts (the rename does not happen).  An
+    existing ``out`` is exchanged with the new one (``renameat2(RENAME_EXCHANGE)``, else two renames)
+    and removed.  Ctrl-C during the rename is held until it is done.  Missing parents of ``out`` are
+    created only then.  An interruption raises :class:`Interrupted` (a KeyboardInterrupt) saying
+    whether the new output was already in place.
+    """
+
+    def __init__(self, out):
+        self.out = Path(out)
+        self.tmp = None
+
+    def __enter__(self):
+        import tempfile
+
+        base = _nearest_existing(self.out.parent)
+        _remove_stale(base, self.out.name)
+        self.guard = _InterruptGuard().__enter__()
+        try:
+            self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out.name[:40]}.tmp-{os.getpid()}-", dir=base))
+        except BaseException:
+            self.guard.restore()
+            raise
+        return self.tmp
+
+    def __exit__(self, et, ev, tb):
+        import shutil
+
+        g = self.guard
+        g.holding = True  # from here on a Ctrl-C is only remembered
+        committed = False
+        try:
+            if et is None and not g.hit:
+                self.out.parent.mkdir(parents=True, exist_ok=True)
+                old = self._swap()
+                committed = True
+                if old is not None:
+                    shutil.rmtree(old, ignore_errors=True)
+        finally:
+            if not committed:
+                shutil.rmtree(self.tmp, ignore_errors=True)
+            g.restore()
+        if et is not None and not issubclass(et, KeyboardInterrupt):
+            return False  # the exception goes on
+        if et is not None or g.hit or g.held:
+            if isinstance(ev, Interrupted):
+                return False
+            raise Interrupted(self.out, committed) from None
+        return False
+
+    def _swap(self):
+        """Put ``tmp`` at ``out``; return the path now holding the previous ``out`` (to remove), or None."""
+        out, tmp = self.out, self.tmp
+        if not os.path.lexists(out):
+            try:
+                os.rename(tmp, out)
+                return None
+            except OSError:
+                if not os.path.lexists(out):
+                    raise
+        if out.is_dir() and not out.is_symlink():
+            if not any(out.iterdir()):
+                os.rename(tmp, out)  # replaces an empty directory
+                return None
+            if _rename_exchange(tmp, out):
+                return tmp
+        old = tmp.with_name(tmp.name.replace(".tmp-", ".old-", 1))
+        os.rename(out, old)
+        os.rename(tmp, out)
+        return old
