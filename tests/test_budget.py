@@ -146,7 +146,8 @@ def test_member_runs_rerun_and_resume_bit_identically(family, tmp_path, capsys):
     (out2 / "budget" / "table.csv").unlink()
     (out2 / "budget" / "table.parquet").unlink()
     assert main(["budget", str(camp), "--out", str(out2), "--quiet"]) == 2  # not without --resume
-    assert "already holds a complete dataset" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interrupted error budget" in err[0] and "--resume" in err[0], err
     assert main(["budget", str(camp), "--out", str(out2), "--quiet", "--resume"]) == 0
     for m in ("propulsion", "vx0"):
         assert _runs(out2 / "budget" / m).equals(_runs(out / "budget" / m))

@@ -94,10 +94,11 @@ def budget_table(out):
 
 
 def write_table(df, out):
-    """Write the table as ``DIR/budget/table.csv`` and ``.parquet`` (atomically)."""
+    """Write the table as ``DIR/budget/table.csv`` and ``.parquet``, the two as one (both written beside
+    their place, then renamed with Ctrl-C held: the old pair or the new pair, never one of each)."""
     base = Path(out) / SUBDIR / TABLE
-    ds.atomic_write(base.with_suffix(".csv"), lambda p: df.to_csv(p, index=False))
-    ds.atomic_write(base.with_suffix(".parquet"), lambda p: df.to_parquet(p, index=False))
+    ds.atomic_write_all([(base.with_suffix(".csv"), lambda p: df.to_csv(p, index=False)),
+                         (base.with_suffix(".parquet"), lambda p: df.to_parquet(p, index=False))])
 
 
 def read_table(dataset):

@@ -52,7 +52,7 @@ import numpy as np
 import pandas as pd
 from scipy import special as _sp
 
-from ..dataset import MANIFEST, load_dataset, manifest_outputs, read_manifest
+from ..dataset import MANIFEST, check_manifest, load_dataset, manifest_outputs, read_manifest
 
 # scipy.special, not scipy.stats: the same functions (binomial CDF, inverse regularized incomplete beta,
 # Student t quantile) without scipy.stats' import, which every report would pay (docs/performance.md).
@@ -191,7 +191,7 @@ def load(path):
     """
     path = Path(path)
     df = load_dataset(path)
-    manifest = read_manifest(path) if (path / MANIFEST).is_file() else {}
+    manifest = check_manifest(path, read_manifest(path)) if (path / MANIFEST).exists() else {}
     if "status" not in df.columns:
         df["status"] = OK
     df["status"] = df["status"].astype(str)

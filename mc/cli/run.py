@@ -62,10 +62,12 @@ def one_line_warnings():
     (no source line), for the commands that fly a campaign (``mc run``, ``mc budget``)."""
     import warnings
 
+    from ..dataset import DamagedPartWarning
     from ..inputs.campaign import DomainWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("always", DomainWarning)
+        warnings.simplefilter("always", DamagedPartWarning)  # a resume repairing a hand-damaged part
         warnings.showwarning = _print_warning
         yield
 

@@ -93,6 +93,7 @@ def check_out_dir(out, camp, resume):
     """
     out = Path(out)
     key = "--out"
+    ds.check_names(out, key)  # a name too long cannot even be looked at
     if out.exists():
         if not out.is_dir():
             raise InputError("command line", key, f"{str(out)!r} exists and is not a directory")
@@ -104,10 +105,8 @@ def check_out_dir(out, camp, resume):
         if not mf.is_file():
             raise InputError("command line", key, f"{str(out)!r} is not empty and holds no campaign dataset; "
                                                   "choose a new or empty directory")
-        try:
-            man = ds.read_manifest(out)
-        except (OSError, ValueError) as e:
-            raise InputError("command line", key, f"{str(mf)!r} is unreadable ({e})") from None
+        # a damaged manifest is one line saying so (mc.dataset.DatasetError): resume cannot repair it
+        man = ds.check_manifest(out, ds.read_manifest(out), ("n_runs", "chunk_size", "inputs", "seed"))
         diffs = _same_campaign(man, camp)
         if diffs:
             raise InputError("command line", key, f"{str(out)!r} holds the dataset of another campaign: "
@@ -120,14 +119,8 @@ def check_out_dir(out, camp, resume):
             raise InputError("command line", key, f"{str(out)!r} already holds {what} dataset of this "
                                                   f"campaign; {hint}")
         return "resume"
-    # a new directory: the nearest existing ancestor must be a writable directory
-    p = out.absolute().parent
-    while not p.exists():
-        p = p.parent
-    if not p.is_dir():
-        raise InputError("command line", key, f"cannot create {str(out)!r}: {str(p)!r} is not a directory")
-    if not os.access(p, os.W_OK | os.X_OK):
-        raise InputError("command line", key, f"cannot create {str(out)!r}: {str(p)!r} is not writable")
+    # a new directory: names that fit, the nearest existing ancestor a writable directory that accepts one
+    ds.check_creatable(out, key)
     return "new"
 
 

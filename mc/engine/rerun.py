@@ -26,15 +26,28 @@ def rerun(dataset, run_id, trajectory=False):
     d = Path(dataset)
     if not (d / ds.MANIFEST).is_file():
         raise InputError("command line", "DATASET", f"{str(d)!r} holds no campaign dataset (no manifest.json)")
-    man = ds.read_manifest(d)
+    man = ds.check_manifest(d, ds.read_manifest(d), ("n_runs", "chunk_size", "inputs", "campaign_file",
+                                                     "campaign_text"))
     n = man["n_runs"]
     if not 0 <= run_id < n:
         raise InputError("command line", "--run", f"run id {run_id} is not in [0, {n})")
     row = ds.read_run(d, run_id, man["chunk_size"])
     if row is None:
         raise InputError("command line", "--run", f"run {run_id} is not in the dataset yet (incomplete: --resume)")
-    sc = scenario_from_manifest(man)
+    try:
+        sc = scenario_from_manifest(man)
+    except InputError:
+        raise
+    except Exception as e:  # the stored scenario text or its keys damaged
+        key = "campaign_text" if man.get("scenario_inline") else "scenario_text"
+        raise ds.DatasetError(d / ds.MANIFEST, key, f"cannot be read back as the campaign's scenario "
+                              f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}); {ds.NO_REPAIR}") from None
     inputs = man["inputs"]
+    missing = [i["column"] for i in inputs if i["column"] not in row] + ([] if "seed" in row else ["seed"])
+    if missing:
+        raise ds.DatasetError(ds.part_path(d, run_id // man["chunk_size"]), "",
+                              f"has no column {', '.join(map(repr, missing))} of the manifest's inputs; "
+                              f"`{ds.resume_command(d, man)}` flies its runs again once the file is removed")
     X = np.array([[row[i["column"]] for i in inputs]], dtype=np.float64).reshape(1, len(inputs))
     build = RecordBuilder(sc, inputs)
     rec = build(X, np.array([row["seed"]], dtype=np.int64))

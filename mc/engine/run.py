@@ -303,8 +303,9 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
                  auto=None, t_pool=None, per_run=None):
     # --- everything drawn up front ------------------------------------------------------------
     t0 = time.perf_counter()
-    if mode == "resume" and (out / ds.SAMPLES).is_file():
-        values, seeds = ds.read_samples(out, camp.inputs())
+    got = _stored_samples(out, camp) if mode == "resume" and (out / ds.SAMPLES).is_file() else None
+    if got is not None:
+        values, seeds = got
         fresh = False
     else:
         values, seeds = camp.sample()
@@ -325,24 +326,30 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
         session = plan.session()
         t_cluster = time.perf_counter() - t0
     created = not out.exists()
-    (out / ds.RUNS).mkdir(parents=True, exist_ok=True)
-    if mode == "resume":
-        man = ds.read_manifest(out)
-        man.setdefault("resumed", []).append(ds.now())
-        man["finished"] = None
-        man["complete"] = False
-        ds.remove_temporaries(out)
-    else:
-        man = {"dataset_version": ds.DATASET_VERSION, **camp.manifest_fields(), **ds.manifest_outputs(),
-               "nominal": nominal, "versions": versions(), "started": ds.now(), "finished": None,
-               "resumed": [], "status_counts": {}, "complete": False, "timing": {}}
-    ds.write_manifest(out, man)
-    if fresh:
-        ds.write_table(ds.samples_table(camp.inputs(), values, seeds), out / ds.SAMPLES)
-    # the inputs are held once, as one (runs, columns) matrix; the per-column arrays are released
-    cols = [i["column"] for i in inputs]
-    X = np.column_stack([values[c] for c in cols]) if cols else np.zeros((camp.runs, 0))
-    del values
+    try:
+        (out / ds.RUNS).mkdir(parents=True, exist_ok=True)
+        if mode == "resume":
+            man = ds.read_manifest(out)
+            man.setdefault("resumed", []).append(ds.now())
+            man["finished"] = None
+            man["complete"] = False
+            ds.remove_temporaries(out)
+            _remove_damaged_parts(out, camp, inputs)  # flown again
+        else:
+            man = {"dataset_version": ds.DATASET_VERSION, **camp.manifest_fields(), **ds.manifest_outputs(),
+                   "nominal": nominal, "versions": versions(), "started": ds.now(), "finished": None,
+                   "resumed": [], "status_counts": {}, "complete": False, "timing": {}}
+        ds.write_manifest(out, man)
+        if fresh:
+            ds.write_table(ds.samples_table(camp.inputs(), values, seeds), out / ds.SAMPLES)
+        # the inputs are held once, as one (runs, columns) matrix; the per-column arrays are released
+        cols = [i["column"] for i in inputs]
+        X = np.column_stack([values[c] for c in cols]) if cols else np.zeros((camp.runs, 0))
+        del values
+    except BaseException:
+        if mode == "new":  # stopped before any run flew (a full disk, Ctrl-C, no memory): nothing is left
+            _remove_created(out, created)
+        raise
     if session is not None:
         # every worker must see this directory (a shared filesystem): checked before any task
         session.check_out_dir(out, remove_on_failure=created if mode == "new" else None)
@@ -437,8 +444,56 @@ def _run_started(camp, out, jobs, resume, quiet, t_begin, t_warm, par, warm, tas
     man["complete"] = complete
     man["finished"] = ds.now() if complete else None
     man["timing"] = timing
-    ds.write_manifest(out, man)
+    try:
+        ds.write_manifest(out, man)
+    except OSError as e:  # the directory became read-only, the disk full: every finished part is kept
+        why = f"stopped: cannot write {str(out / ds.MANIFEST)!r} ({e.strerror or e})"
+        raise CampaignInterrupted(_stopped(out, camp, why, set(counts))
+                                  .replace("to finish", "to finish once it can be written")) from None
     return CampaignResult(out, camp.name, camp.runs, total, complete, len(todo), reused, timing)
+
+
+def _stored_samples(out, camp):
+    """The stored sample table of a resumed dataset, or None (and a warning) if it is damaged: then the
+    inputs are drawn again (the same campaign draws the same values) and the file rewritten."""
+    import warnings
+
+    try:
+        values, seeds = ds.read_samples(out, camp.inputs())
+        if len(seeds) == camp.runs and all(len(v) == camp.runs for v in values.values()):
+            return values, seeds
+        why = f"holds {len(seeds)} runs, the campaign {camp.runs}"
+    except Exception as e:  # not Parquet, truncated, a column missing
+        why = f"cannot be read ({next((x for x in str(e).splitlines() if x.strip()), type(e).__name__)})"
+    warnings.warn(ds.DamagedPartWarning(f"{str(out / ds.SAMPLES)!r} {why}: the inputs are drawn again"),
+                  stacklevel=2)
+    return None
+
+
+def _remove_damaged_parts(out, camp, inputs):
+    """Resume: part files that are not readable parts of this campaign (hand-damaged: the engine writes
+    parts whole) are removed, each with a warning line, and their runs flown again."""
+    import warnings
+
+    names = ds.runs_schema(inputs).names
+    for k, why in ds.damaged_parts(out, camp.n_chunks, lambda k: len(camp.chunk_ids(k)), names).items():
+        p = ds.part_path(out, k)
+        warnings.warn(ds.DamagedPartWarning(f"{str(p)!r} {why}: its {len(camp.chunk_ids(k))} runs are flown again"),
+                      stacklevel=2)
+        p.unlink(missing_ok=True)
+
+
+def _remove_created(out, created):
+    """Undo the start of a new dataset (the directory if this run created it, else what it put in it)."""
+    import shutil
+
+    if created:
+        shutil.rmtree(out, ignore_errors=True)
+        return
+    for name in (ds.MANIFEST, ds.SAMPLES):
+        (out / name).unlink(missing_ok=True)
+    ds.remove_temporaries(out)
+    shutil.rmtree(out / ds.RUNS, ignore_errors=True)
 
 
 def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, seeds, traj_rows, traj_every, bar,

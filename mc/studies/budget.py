@@ -162,6 +162,7 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
     from ..inputs.sampling import METHODS
 
     out = Path(out)
+    ds.check_names(out, "--out")  # a name too long cannot even be looked at
     auto = is_auto(jobs)
     resolve_backend(backend, scheduler, None if auto else jobs)
     if not auto:
@@ -177,15 +178,17 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
     outputs = outputs_of(camp)
     fam_path = out / SUBDIR / FAMILY
     # every member's directory checked before anything is created
-    if fam_path.is_file():
-        fam = json.loads(fam_path.read_text())
+    fam = _read_family(fam_path, resume) if fam_path.is_file() else None
+    if fam is not None:
         if fam.get("campaign_sha256") != camp.sha256 or fam.get("seed") != camp.seed or fam.get("n_runs") != camp.runs:
             raise InputError("command line", "--out", f"{str(out)!r} holds the error budget of another campaign "
                                                       f"({fam.get('campaign_name')!r}, seed {fam.get('seed')}, "
                                                       f"{fam.get('n_runs')} runs); choose another directory")
-    elif (out / SUBDIR).exists():
+    elif (out / SUBDIR).exists() and not fam_path.is_file():
         raise InputError("command line", "--out", f"{str(out / SUBDIR)!r} exists and holds no error budget; "
                                                   "choose a new or empty directory")
+    if not resume:
+        _refuse_existing(out, mem, fam_path)
     for name, d, c in mem:
         check_out_dir(out / d, c, resume)
     session = None
@@ -207,7 +210,7 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
             res = run_campaign(c, out / d, jobs=jobs, resume=resume or name != "all", quiet=quiet,
                                task_runs=task_runs, backend=backend, scheduler=scheduler)
             results.append((name, res))
-            if name == "all" and not fam_path.is_file():
+            if name == "all" and fam is None:  # (a damaged one is rewritten)
                 (out / SUBDIR).mkdir(exist_ok=True)
                 text = json.dumps(_family(camp, mem, outputs), indent=1)
                 ds.atomic_write(fam_path, lambda p: Path(p).write_text(text))
@@ -219,5 +222,64 @@ def run_budget(campaign, out, runs=None, seed=None, jobs="auto", resume=False, q
     table = None
     if all(r.complete for _, r in results):
         table = budget_table(out)
-        write_table(table, out)
+        try:
+            write_table(table, out)
+        except OSError as e:
+            from ..engine.run import CampaignInterrupted
+
+            raise CampaignInterrupted(f"stopped: cannot write the budget table in {str(out / SUBDIR)!r} "
+                                      f"({e.strerror or e}): every member is complete; run the same command with "
+                                      "--resume once it can be written") from None
     return BudgetResult(out, results, table)
+
+
+def _read_family(path, resume):
+    """``budget/family.json``, or None when it is damaged and ``resume`` rewrites it (the members' own
+    manifests carry their identity, each checked against the campaign); damaged without ``resume``:
+    :class:`mc.dataset.DatasetError` saying that ``--resume`` repairs it."""
+    from .. import dataset as ds
+
+    try:
+        fam = json.loads(path.read_text(encoding="utf-8"))
+        why = None if isinstance(fam, dict) and isinstance(fam.get("members"), list) else \
+            "is not a budget family (a JSON object with its members)"
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        fam, why = None, f"is not valid JSON ({e})"
+    if why is None:
+        return fam
+    if resume:
+        import warnings
+
+        warnings.warn(ds.DamagedPartWarning(f"{str(path)!r} {why}: it is written again from the campaign"),
+                      stacklevel=3)
+        return None
+    raise ds.DatasetError(path, "", f"{why}; the same command with --resume writes it again (every member's "
+                                    "manifest is checked against the campaign)")
+
+
+def _refuse_existing(out, mem, fam_path):
+    """Without ``--resume``: a directory holding this campaign's family (or its start) is refused with what
+    to do -- ``--resume`` for an interrupted family, another directory for a complete one."""
+    from .. import dataset as ds
+    from ..analysis.budget import TABLE
+    from ..engine.planning import check_out_dir
+
+    state = []
+    for name, d, c in mem:
+        p = out / d
+        if p.is_dir() and (p / ds.MANIFEST).is_file():
+            check_out_dir(p, c, True)  # another campaign's (or member's) directory is refused by it
+            state.append((name, bool(ds.read_manifest(p).get("complete"))))
+    if not state:
+        return
+    table = (out / SUBDIR / f"{TABLE}.parquet").is_file() and (out / SUBDIR / f"{TABLE}.csv").is_file()
+    missing = [n for n, _, _ in mem if n not in dict(state)]
+    unfinished = [n for n, ok in state if not ok]
+    if not missing and not unfinished and table and fam_path.is_file():
+        raise InputError("command line", "--out", f"{str(out)!r} already holds the complete error budget of this "
+                                                  "campaign; choose another directory")
+    what = "; ".join(x for x in (f"unfinished: {', '.join(unfinished)}" if unfinished else "",
+                                 f"not started: {', '.join(missing)}" if missing else "",
+                                 "no budget table yet" if not table else "") if x)
+    raise InputError("command line", "--out", f"{str(out)!r} holds an interrupted error budget of this campaign "
+                                              f"({what}); run the same command with --resume to finish it")

@@ -131,11 +131,12 @@ def _task(k, build, x, seed, n_intervals, max_iter):
 
 def _check_out(out, camp, resume):
     out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+    ds.check_names(out, "--out")
+    if out.exists() and out.is_dir() and any(out.iterdir()):
         if not (out / ds.MANIFEST).is_file():
             raise InputError("command line", "--out", f"{str(out)!r} is not empty and holds no reach dataset; "
                                                       "choose a new or empty directory")
-        man = ds.read_manifest(out)
+        man = ds.check_manifest(out, ds.read_manifest(out), ("n_runs",))
         if man.get("kind") != KIND or man.get("campaign_sha256") != camp.sha256:
             raise InputError("command line", "--out", f"{str(out)!r} holds another dataset ("
                                                       f"{man.get('kind', 'a campaign')} of "
@@ -145,6 +146,12 @@ def _check_out(out, camp, resume):
                                                       + ("choose another directory" if man.get("complete")
                                                          else "pass --resume to finish it"))
         return "resume"
+    if out.exists() and not out.is_dir():
+        raise InputError("command line", "--out", f"{str(out)!r} exists and is not a directory")
+    if not out.exists():
+        ds.check_creatable(out, "--out")  # below a file, under /proc, a name too long: refused before any solve
+    elif not os.access(out, os.W_OK | os.X_OK):
+        raise InputError("command line", "--out", f"directory {str(out)!r} is not writable")
     return "new"
 
 
@@ -193,6 +200,12 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
         man.setdefault("resumed", []).append(ds.now())
         man["complete"], man["finished"] = False, None
         ds.remove_temporaries(out)
+        import warnings
+
+        for k, why in ds.damaged_parts(out, camp.runs, lambda k: 1, ds.runs_schema(inputs).names).items():
+            warnings.warn(ds.DamagedPartWarning(f"{str(ds.part_path(out, k))!r} {why}: the point is solved again"),
+                          stacklevel=2)
+            ds.part_path(out, k).unlink(missing_ok=True)
     else:
         man = {"dataset_version": ds.DATASET_VERSION, **camp.manifest_fields(), "kind": KIND,
                "guidance_law": "optimum", "chunk_size": 1,
@@ -247,5 +260,5 @@ def _combine_info(out):
 
     files = sorted((Path(out) / "optimal").glob("point-*.parquet"))
     if files:
-        pd.concat([pd.read_parquet(f) for f in files], ignore_index=True).to_parquet(
-            Path(out) / "optimal.parquet", index=False)
+        df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+        ds.atomic_write(Path(out) / "optimal.parquet", lambda p: df.to_parquet(p, index=False))  # whole or not at all
