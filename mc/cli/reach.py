@@ -5,6 +5,7 @@ reach CAMPAIGN.toml --out DIR [--jobs N] [--resume] [--intervals N] [--max-iter 
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -12,16 +13,22 @@ from ..studies.reach import MAX_ITER, N_INTERVALS, run_reach
 
 
 def cmd_reach(args):
-    import sys
-
     t0 = time.perf_counter()
 
     def progress(done, total):
         if not args.quiet:
             print(f"\r{done}/{total} points ({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
 
-    counts = run_reach(args.campaign, args.out, jobs=args.jobs, resume=args.resume, n_intervals=args.intervals,
-                       max_iter=args.max_iter, progress=progress)
+    try:
+        counts = run_reach(args.campaign, args.out, jobs=args.jobs, resume=args.resume, n_intervals=args.intervals,
+                           max_iter=args.max_iter, progress=progress)
+    except KeyboardInterrupt:
+        from .. import dataset as ds
+
+        n = len(ds.done_chunks(args.out)) if Path(args.out).is_dir() else 0
+        print(("\n" if not args.quiet else "") + f"error: mc reach: interrupted: {n} points are written in "
+              f"{args.out!r}; run the same command with --resume to finish", file=sys.stderr)
+        return 130
     if not args.quiet:
         print(file=sys.stderr)
     n = sum(counts.values())

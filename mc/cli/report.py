@@ -1,6 +1,7 @@
 """``python -m mc report DATASET [--out DIR] [--compare OTHER_DATASET]``: the statistical review as HTML."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..errors import InputError
@@ -39,21 +40,56 @@ def _check_dataset(path, key):
     return p
 
 
+def _outputs(text, dataset):
+    """The ``--outputs`` names, each an output or a sampled input of the dataset (else InputError)."""
+    from .. import dataset as dsm
+
+    names = [o.strip() for o in text.split(",") if o.strip()]
+    outputs = [n for n, _, _ in dsm.OUTPUT_COLUMNS]
+    inputs = []
+    if (Path(dataset) / dsm.MANIFEST).exists():
+        man = dsm.read_manifest(dataset)
+        inputs = [i["column"] for i in man.get("inputs") or [] if isinstance(i, dict) and "column" in i]
+    bad = [n for n in names if n not in outputs and n not in inputs]
+    if bad:
+        raise InputError("command line", "--outputs", f"unknown output{'s' if len(bad) > 1 else ''} "
+                         f"{', '.join(map(repr, bad))} (known: the outputs {', '.join(outputs)}"
+                         + (f"; the dataset's inputs {', '.join(inputs)}" if inputs else "") + ")")
+    return names
+
+
 def cmd_report(args):
+    """``mc report``: a Ctrl-C at any moment leaves the previous report (or none) or the new one, in one line."""
+    out = Path(args.out) if args.out else Path(args.dataset) / "report"
+    try:
+        return _report(args)
+    except KeyboardInterrupt as e:  # mc.dataset.Interrupted once the report is being written
+        if getattr(e, "committed", False):
+            print(f"error: mc report: interrupted after the new report was renamed into place: {str(out)!r} is "
+                  "complete", file=sys.stderr)
+        else:
+            print(f"error: mc report: interrupted: {str(out)!r} is untouched (the previous report, or none); "
+                  "no partial report is left", file=sys.stderr)
+        return 130
+
+
+def _report(args):
     import matplotlib
 
     matplotlib.use("Agg")  # files only, no display needed
+    from ..dataset import check_creatable, check_names
     from ..report import write_report
+    from ..report.document import check_report_dir
 
     ds = _check_dataset(args.dataset, "DATASET")
     other = _check_dataset(args.compare, "--compare") if args.compare else None
     coverage, confidence, workers = _fraction(args.coverage), _fraction(args.confidence), _jobs(args.jobs)
     out = Path(args.out) if args.out else ds / "report"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise InputError("command line", "--out", f"cannot create {str(out)!r} ({e.strerror or e})") from None
-    outputs = [o.strip() for o in args.outputs.split(",") if o.strip()] if args.outputs else None
+    check_names(out, "--out")
+    check_report_dir(out)  # a previous report (replaced whole), an empty directory or a new one
+    if not out.exists():
+        check_creatable(out, "--out")
+    outputs = _outputs(args.outputs, ds) if args.outputs else None
     path = write_report(ds, out, other=other, outputs=outputs, coverage=coverage, confidence=confidence,
                         workers=workers)
     print(f"wrote {path}")

@@ -9,8 +9,6 @@ from __future__ import annotations
 import json
 import math
 
-from ..errors import InputError
-
 
 def _fmt_outputs(name, row):
     """Readable summary of one run's outputs (a dict of :func:`mc.dataset.outputs_dict`), for any status.
@@ -110,16 +108,11 @@ def cmd_simulate(args):
 
 
 def check_writable(path):
-    """Refuse (:class:`mc.errors.InputError`) a ``--trajectory`` file whose directory is missing or not writable."""
-    import os
-    from pathlib import Path
+    """Refuse (:class:`mc.errors.InputError`) a ``--trajectory`` file that cannot be written: a directory, a
+    missing or unwritable directory, a name too long, a filesystem that accepts no file (``/proc``)."""
+    from ..dataset import check_writable_file
 
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError("command line", "--trajectory", f"directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise InputError("command line", "--trajectory", f"directory {str(parent)!r} is not writable")
+    check_writable_file(path, "--trajectory")
 
 
 def register(sub):

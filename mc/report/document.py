@@ -37,6 +37,8 @@ import pandas as pd  # noqa: E402
 
 from . import plots, render  # noqa: E402
 from ..analysis import stats  # noqa: E402
+from ..dataset import atomic_directory  # noqa: E402
+from ..errors import InputError  # noqa: E402
 from . import tables as T  # noqa: E402
 from ..analysis.thesis_reference import THESIS_RUNS, match_inputs, table_4_11  # noqa: E402
 
@@ -867,6 +869,35 @@ def write_report(dataset, out_dir=None, other=None, outputs=None, coverage=stats
     out_dir = Path(out_dir) if out_dir is not None else Path(ds.path) / "report"
     if other is not None and not isinstance(other, stats.Dataset):
         other = stats.load(other)
+    check_report_dir(out_dir)
+    # written whole: built in a temporary directory beside out_dir and renamed into place at the end, so an
+    # error or Ctrl-C at any moment leaves the previous report (or none), never a mix (mc.dataset.atomic_directory)
+    with atomic_directory(out_dir) as tmp:
+        _write(tmp, ds, other, outputs, coverage, confidence, sections, workers)
+    return out_dir / "report.html"
+
+
+#: what a report directory holds (write_report replaces such a directory whole)
+REPORT_ENTRIES = ("report.html", "figures", "tables")
+
+
+def check_report_dir(out_dir, key="--out"):
+    """Refuse (:class:`mc.errors.InputError`) to write a report over a directory that holds anything but a
+    previous report (:data:`REPORT_ENTRIES`): the report replaces its directory whole."""
+    p = Path(out_dir)
+    if not p.exists() and not p.is_symlink():
+        return
+    if not p.is_dir():
+        raise InputError("command line", key, f"{str(p)!r} exists and is not a directory")
+    other = sorted(f.name for f in p.iterdir() if f.name not in REPORT_ENTRIES)
+    if other:
+        shown = ", ".join(other[:5]) + (f" and {len(other) - 5} more" if len(other) > 5 else "")
+        raise InputError("command line", key, f"{str(p)!r} holds files that are not a report's ({shown}); the "
+                                              "report replaces its directory whole: choose a new or empty directory, "
+                                              "or a previous report's")
+
+
+def _write(out_dir, ds, other, outputs, coverage, confidence, sections, workers):
     r = Report(out_dir, ds, other=other, outputs=outputs, coverage=coverage, confidence=confidence)
     m = ds.manifest
     r.add(f"<h1>Statistical review: {html.escape(str(ds.name))}</h1>")
@@ -883,6 +914,4 @@ def write_report(dataset, out_dir=None, other=None, outputs=None, coverage=stats
     doc = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\">"
            f"<title>{html.escape(str(ds.name))}: statistical review</title><style>{CSS}</style></head><body>"
            + "\n".join(r.parts) + "</body></html>")
-    path = out_dir / "report.html"
-    path.write_text(doc, encoding="utf-8")
-    return path
+    (out_dir / "report.html").write_text(doc, encoding="utf-8")

@@ -46,8 +46,6 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,6 +53,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .. import dataset as ds
 from ..errors import InputError
 
 METHODS = ("igm", "peg", "e-guidance", "optimal")
@@ -332,9 +331,7 @@ def write(results, out):
 
     matplotlib.use("Agg")
     out = Path(out)
-    parent = out.parent if str(out.parent) else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
-    try:
+    with ds.atomic_directory(out) as tmp:  # an error or Ctrl-C leaves no partial directory
         df = table(results)
         df.to_csv(tmp / "comparison.csv", index=False)
         df.to_parquet(tmp / "comparison.parquet", index=False)
@@ -345,22 +342,20 @@ def write(results, out):
         plots(plot_df, tmp)
         text = format_table(df)
         (tmp / "comparison.txt").write_text(text + "\n")
-        if out.exists():
-            out.rmdir()  # checked empty before the work started
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return df, text
 
 
 def check_out(out):
     """The output directory must not exist, or be empty; its parent must exist and be writable."""
     p = Path(out)
+    ds.check_names(p, "--out")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
-        raise InputError("command line", "--out", f"directory {str(parent)!r} does not exist")
+        raise InputError("command line", "--out", f"{str(parent)!r} is not a directory" if parent.exists()
+                         else f"directory {str(parent)!r} does not exist")
     if not os.access(parent, os.W_OK):
         raise InputError("command line", "--out", f"directory {str(parent)!r} is not writable")
     if p.exists() and (not p.is_dir() or any(p.iterdir())):
         raise InputError("command line", "--out", f"{str(p)!r} exists and is not an empty directory")
+    if not p.exists():
+        ds.check_creatable(p, "--out")  # under /proc or /sys, a name too long: refused before anything flies
