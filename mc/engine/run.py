@@ -239,7 +239,7 @@ def run_campaign(campaign, out, runs=None, jobs="auto", seed=None, resume=False,
             stack.enter_context(parallel_config(backend="loky", inner_max_num_threads=1))
             par = stack.enter_context(Parallel(n_jobs=jobs, return_as="generator_unordered",
                                                max_nbytes=None, batch_size=1, pre_dispatch="2*n_jobs"))
-            warm = par(delayed(warm_kernels)(True, nominal) for _ in range(jobs))
+            warm = par(delayed(warm_kernels)(True, nominal, os.getpid()) for _ in range(jobs))
         try:
             return _run(camp, out, None, jobs, None, resume, quiet, t_begin, t_warm, par, warm, task_runs,
                         auto=choice, t_pool=t_pool, per_run=per_run)
@@ -512,9 +512,10 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
 
     def task_args(t):
         k, lo, hi = t
-        return (k, lo, build, X[lo:hi], seeds[lo:hi], traj_rows(np.arange(lo, hi)), traj_every)
+        return (k, lo, build, X[lo:hi], seeds[lo:hi], traj_rows(np.arange(lo, hi)), traj_every, parent)
 
     pieces = {}  # part k -> [(lo, out, errors, trajs)] while its tasks come back
+    parent = os.getpid()  # the workers end with this process (mc.engine.worker.die_with_parent)
 
     # One helper thread writes the Parquet parts (and, with one job, builds the next block of
     # records) while the kernel flies (it releases the GIL): that work overlaps the kernel instead of
@@ -598,14 +599,14 @@ def _fly_local(camp, out, jobs, par, warm, task_runs, todo, inputs, build, X, se
 
     worker_pids = []
     t0 = time.perf_counter()
-    if par is not None:
-        got = list(warm)  # the workers have loaded the kernels
-        worker_pids = sorted({pid for pid, _ in got})
-        stats["workers_fresh"] = all(fresh for _, fresh in got)
-    t_wait = time.perf_counter() - t0
-    balance.t0 = t_fan0 = time.perf_counter()  # the fan-out starts once the workers are ready
     flights = None  # joblib's result generator, with workers
     try:
+        if par is not None:
+            got = list(warm)  # the workers have loaded the kernels (a Ctrl-C here stops the campaign as below)
+            worker_pids = sorted({pid for pid, _ in got})
+            stats["workers_fresh"] = all(fresh for _, fresh in got)
+        t_wait = time.perf_counter() - t0
+        balance.t0 = t_fan0 = time.perf_counter()  # the fan-out starts once the workers are ready
         if todo and par is not None:
             pending.append(helper.submit(open_ahead, todo[0]))
         if par is None:

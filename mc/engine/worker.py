@@ -42,7 +42,7 @@ def _kernel(recs):
     return simulate_batch(recs)
 
 
-def warm_kernels(in_worker=False, nominal=None):
+def warm_kernels(in_worker=False, nominal=None, parent=None):
     """Load the kernels a campaign uses from numba's cache (or compile them), before its first task.
 
     ``nominal``: the campaign's nominal run record (shape (1,)); flying it loads
@@ -51,13 +51,16 @@ def warm_kernels(in_worker=False, nominal=None):
     it, zero IGM runs are "flown" (types only: the IGM kernels).  Also imports
     what a worker needs to build records (:mod:`mc.inputs.scenario`, and the
     kernel it calls: :func:`mc.inputs.scenario.load_record_kernels`), so the first
-    task of a worker pays no import.
+    task of a worker pays no import.  In a worker it starts the watch that ends the worker with its
+    ``parent`` (:func:`die_with_parent`).
     """
     from core.params import RUN_DTYPE
 
     from ..inputs import scenario
     from .single import simulate_batch
 
+    if in_worker:
+        die_with_parent(parent)
     simulate_batch(np.zeros(0, dtype=RUN_DTYPE) if nominal is None else nominal)
     scenario.load_record_kernels()
     fresh = not _WARMED
@@ -77,6 +80,40 @@ def warm_kernels(in_worker=False, nominal=None):
 
 
 _WARMED = []  # this process has loaded its kernels once
+_WATCHED = []  # the parent pid this worker watches (die_with_parent)
+#: how often a worker checks that its parent is alive (s)
+WATCH_PERIOD_S = 0.2
+
+
+def die_with_parent(parent=None):
+    """End this worker process when its parent dies (a SIGKILL leaves no orphan): a daemon thread that
+    checks every :data:`WATCH_PERIOD_S` whether the process was re-parented, and exits it at once.
+    The worker ignores SIGINT from then on: the parent handles Ctrl-C and stops the pool.
+
+    A thread, not Linux's ``PR_SET_PDEATHSIG``: that signal follows the parent's *thread* that started
+    the worker, and loky may start workers from a helper thread.  The kernel releases the GIL, so the
+    thread runs while a chunk flies.  Idempotent; ``parent`` defaults to the current parent.
+    """
+    if _WATCHED:
+        return
+    import signal
+    import threading
+
+    # Ctrl-C is the parent's to handle (a terminal sends it to the whole process group): it stops the
+    # fan-out and the pool; a worker taking it too would die mid-task and leave loky's locks behind
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid() if parent is None else int(parent)
+    _WATCHED.append(parent)
+    if os.getppid() != parent:  # already orphaned
+        os._exit(1)
+
+    def watch():
+        while True:
+            time.sleep(WATCH_PERIOD_S)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="mc-parent-watch", daemon=True).start()
 
 
 def compiled_here():
@@ -177,15 +214,18 @@ def simulate_chunk(k, recs, traj_rows=(), traj_every=1, invalid=None):
     return k, out, errors, kt, trajs
 
 
-def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1):
+def simulate_task(k, lo, build, X, seeds, traj_rows=(), traj_every=1, parent=None):
     """Build the records of some runs of part ``k`` from their sampled values and fly them (in a worker).
 
     ``X`` is the ``(n, n_columns)`` float64 matrix of the runs' sampled inputs
     and ``seeds`` their noise seeds; ``build`` a :class:`mc.inputs.campaign.RecordBuilder`.
     Returns ``(k, lo, out, errors, kernel_seconds, trajectories, (pid, start, end))``
-    (``time.perf_counter`` stamps: one clock for every process on Linux).
+    (``time.perf_counter`` stamps: one clock for every process on Linux).  ``parent``: the pid of the
+    process that sent the task, which this worker ends with (:func:`die_with_parent`).
     """
     t0 = time.perf_counter()
+    if parent is not None:  # a worker of that process: it ends with it (started by the warm-up, if it had one)
+        die_with_parent(parent)
     try:
         recs = build(X, seeds)
     except Exception:

@@ -38,6 +38,7 @@ DPI = 100
 RC = {"text.hinting": "no_hinting"}
 #: how long the parent waits for the child's next figure before drawing the rest itself (s)
 CHILD_TIMEOUT_S = 300.0
+_PARENT = [0]  # the pid that forks the child (it dies with it)
 
 
 def default_workers():
@@ -103,6 +104,7 @@ def _render_two(jobs, order):
     import multiprocessing as mp
 
     ctx = mp.get_context("fork")
+    _PARENT[0] = os.getpid()
     counter = ctx.Value("i", 0)
     recv, send = ctx.Pipe(duplex=False)
 
@@ -113,6 +115,7 @@ def _render_two(jobs, order):
         return order[k] if k < len(order) else None
 
     def child():
+        _child_setup()  # Ctrl-C is the parent's to handle; the child dies with it
         try:
             while (i := take()) is not None:
                 send.send((i,) + draw(jobs[i]))
@@ -127,26 +130,57 @@ def _render_two(jobs, order):
         # it stops answering (CHILD_TIMEOUT_S).
         warnings.simplefilter("ignore", DeprecationWarning)
         proc = ctx.Process(target=child, daemon=True)
+        import signal
+
+        # SIGINT blocked over the fork: the child ignores it before it can arrive (a terminal's Ctrl-C
+        # goes to the whole process group, and the child must not print a KeyboardInterrupt of its own)
+        blocked = hasattr(signal, "pthread_sigmask")
+        if blocked:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             proc.start()
         except OSError:  # no fork (memory, limits): draw here
+            if blocked:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
             return [draw(j) for j in jobs]
-    send.close()
-    while (i := take()) is not None:
-        results[i] = draw(jobs[i])
     try:
-        while True:
-            if not recv.poll(CHILD_TIMEOUT_S):
-                break
-            msg = recv.recv()
-            if msg is None:
-                break
-            results[msg[0]] = (msg[1], msg[2])
-    except (EOFError, OSError):  # the child died: what it did not send is drawn below
-        pass
-    recv.close()
-    proc.join(5)
-    if proc.is_alive():
-        proc.terminate()
-        proc.join()
+        if blocked:  # a Ctrl-C held over the fork is raised here, and the child is stopped below
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        send.close()
+        while (i := take()) is not None:
+            results[i] = draw(jobs[i])
+        try:
+            while True:
+                if not recv.poll(CHILD_TIMEOUT_S):
+                    break
+                msg = recv.recv()
+                if msg is None:
+                    break
+                results[msg[0]] = (msg[1], msg[2])
+        except (EOFError, OSError):  # the child died: what it did not send is drawn below
+            pass
+        recv.close()
+        proc.join(5)
+    finally:  # also on Ctrl-C: the child goes with this process
+        if proc.is_alive():
+            proc.terminate()
+            proc.join()
     return [results[i] if i in results else draw(jobs[i]) for i in range(len(jobs))]
+
+
+def _child_setup():
+    """In the forked child: ignore SIGINT (then unblock it), and die with the parent (Linux)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+        if os.getppid() != _PARENT[0]:  # the parent died before the prctl
+            os._exit(1)

@@ -123,7 +123,11 @@ def solve_point(rec, n_intervals=N_INTERVALS, max_iter=MAX_ITER):
     return out, reason, info
 
 
-def _task(k, build, x, seed, n_intervals, max_iter):
+def _task(k, build, x, seed, n_intervals, max_iter, parent=None):
+    if parent is not None and parent != os.getpid():  # a worker: it ends with the process that sent it
+        from ..engine.worker import die_with_parent
+
+        die_with_parent(parent)
     rec = build(x.reshape(1, -1), np.array([seed]))
     out, reason, info = solve_point(rec[0], n_intervals, max_iter)
     return k, out, reason, info
@@ -243,7 +247,9 @@ def run_reach(campaign, out, jobs=1, resume=False, n_intervals=N_INTERVALS, max_
         from joblib import Parallel, delayed
 
         par = Parallel(n_jobs=jobs, return_as="generator_unordered", batch_size=1, pre_dispatch="n_jobs")
-        for k, row, reason, info in par(delayed(_task)(k, build, X[k], seeds[k], n_intervals, max_iter) for k in todo):
+        me = os.getpid()
+        for k, row, reason, info in par(delayed(_task)(k, build, X[k], seeds[k], n_intervals, max_iter, me)
+                                        for k in todo):
             write(k, row, reason, info)
             done += 1
             if progress:
