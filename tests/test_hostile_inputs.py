@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CAMPAIGNS = ROOT / "campaigns"
 NOMINAL = CAMPAIGNS / "thesis-mc-nominal.toml"
 COMPARISON = CAMPAIGNS / "thesis-comparison.toml"
+DELTA = CAMPAIGNS / "delta-iii.toml"  # a scenario of schema version 2 (mc.inputs.launcher)
 LONG = "n" * 300  # a name longer than NAME_MAX (255)
 
 SMALL = f"""schema_version = 1
@@ -87,6 +88,30 @@ def _scenario(**subs):
         text, n = re.subn(rf"(?m)^{k} = [^\n#]*", f"{k} = {v}", text, count=1)
         assert n == 1, k
     return text
+
+
+def _v2(**subs):
+    """The Delta III scenario (schema version 2) with ``key = value`` lines replaced."""
+    import re
+
+    text = DELTA.read_text()
+    for k, v in subs.items():
+        text, n = re.subn(rf"(?m)^{k} = [^\n#]*", f"{k} = {v}", text, count=1)
+        assert n == 1, k
+    return text
+
+
+V2_CAMPAIGN = """schema_version = 1
+scenario = "{scenario}"
+runs = 4
+seed = 1
+sampling = "random"
+{extra}
+[[dispersion]]
+name = "payload"
+path = "vehicle.payload_mass_kg"
+distribution = {{ dist = "normal", sigma = 10.0 }}
+"""
 
 
 def run_cli(argv):
@@ -167,6 +192,14 @@ def _latin1(t):
                  .encode("latin-1")})
 
 
+def _v2_latin1(t):
+    _files(t, **{"s.toml": DELTA.read_text().replace('name = "delta-iii"', 'name = "Übung"').encode("latin-1")})
+
+
+def _v2_deep(t):
+    _files(t, **{"s.toml": _v2() + "\n[navigation]\nx = " + "[" * 40 + "]" * 40 + "\n"})
+
+
 def _latin1_campaign(t):
     _latin1(t)
     _files(t, **{"c.toml": SMALL.replace(str(NOMINAL), str(t / "s.toml"))})
@@ -223,11 +256,15 @@ CASES = [
     ("5-deep-arrays", _deep_array, ["simulate", "{t}/s.toml"], 2, ["s.toml:", "too deeply to parse"], "."),
     ("5-deep-campaign", _deep_campaign, ["run", "{t}/c.toml", "--out", "{t}/o", "--quiet"], 2,
      ["c.toml:", "too deeply to parse"], "."),
+    ("5-v2-deep-arrays", _v2_deep, ["simulate", "{t}/s.toml"], 2,
+     ["s.toml: navigation.x", "nests tables or arrays more than 32 deep"], "."),
     # 6. a scenario that is not UTF-8
     ("6-simulate-latin1", _latin1, ["simulate", "{t}/s.toml"], 2,
      ["s.toml: is not UTF-8 text (byte 0xdc at offset", "save it as UTF-8"], "."),
     ("6-campaign-scenario-latin1", _latin1_campaign, ["run", "{t}/c.toml", "--out", "{t}/o", "--quiet"], 2,
      ["s.toml: is not UTF-8 text"], "."),
+    ("6-v2-simulate-latin1", _v2_latin1, ["simulate", "{t}/s.toml"], 2,
+     ["s.toml: is not UTF-8 text (byte 0xdc at offset", "save it as UTF-8"], "."),
     # 7. not a regular file (a device, a directory) or too large
     ("7-run-dev-zero", None, ["run", "/dev/zero", "--out", "{t}/o", "--quiet"], 2,
      ["/dev/zero: is a character device, not a TOML file"], "."),
@@ -270,6 +307,18 @@ CASES = [
                                                                         '[overrides]\n"simulation.step_s" = 1e-300')}),
      ["run", "{t}/c.toml", "--out", "{t}/o", "--quiet"], 2,
      ['c.toml: overrides."simulation.step_s": 1e-300 s gives'], "."),
+    ("9-v2-step-1e-300", lambda t: _files(t, **{"s.toml": _v2(step_s="1e-300")}), ["simulate", "{t}/s.toml"], 2,
+     ["s.toml: simulation.step_s: 1e-300 s gives 1e+303 steps", "over the flight (simulation.max_time_s 1000 s): at most",
+      "step_s >= 0.001 s"], "."),
+    ("9-v2-update-period-1e-300", lambda t: _files(t, **{"s.toml": _v2(update_period_s="1e-300")}),
+     ["simulate", "{t}/s.toml"], 2, ["s.toml: guidance.update_period_s: 1e-300 s gives", "at most 100,000"], "."),
+    ("9-v2-step-override", lambda t: _files(t, **{"c.toml": V2_CAMPAIGN.format(
+        scenario=DELTA, extra='\n[overrides]\n"simulation.step_s" = 1e-300\n')}),
+     ["run", "{t}/c.toml", "--out", "{t}/o", "--quiet"], 2, ['c.toml: overrides."simulation.step_s": 1e-300 s gives'],
+     "."),
+    ("6-v2-campaign-latin1", lambda t: (_v2_latin1(t), _files(t, **{"c.toml": V2_CAMPAIGN.format(
+        scenario=t / "s.toml", extra="")})),
+     ["run", "{t}/c.toml", "--out", "{t}/o", "--quiet"], 2, ["s.toml: is not UTF-8 text"], "."),
     # 10. option values: one line, not argparse's usage block
     ("10-run-runs-abc", None, ["run", "{b}/small.toml", "--out", "{t}/o", "--runs", "abc"], 2,
      ["command line: --runs: must be an integer, got 'abc'"], "."),
@@ -367,7 +416,8 @@ def test_the_shipped_files_are_within_every_limit():
         else:
             sc = load_scenario(f)
             sim = sc.data["simulation"]
-            assert limits.run_steps(sim["max_time_s"], sc.data["release"]["drop_s"], sim["step_s"]) \
+            drop = (sc.data.get("release") or {}).get("drop_s", 0.0)  # none for a pad launch (version 2)
+            assert limits.run_steps(sim["max_time_s"], drop, sim["step_s"]) \
                 <= limits.MAX_STEPS_PER_RUN / 100
 
 

@@ -44,6 +44,7 @@ from core.params import (
 )
 
 from ..errors import InputError
+from . import limits
 from .scenario import (ANY, AT_LEAST_ONE, EARTH_OMEGA, LATITUDE, NONNEG, POSITIVE, Domain, Parameter, SampleCheck,
                        _check_section, _NUM, column_of, register_schema, unit_of)
 
@@ -499,6 +500,7 @@ def validate(data, file="<scenario>"):
     if where == "launch" and g["law"] != "open-loop" and not any(ev["kind"] == "guidance" for ev in events):
         raise InputError(file, "sequence", "a pad launch needs a 'guidance' event: when closed-loop guidance "
                                            "takes over from the open-loop steering (or guidance.law = \"open-loop\")")
+    limits.check_flight(file, out)  # the step and the guidance cycle against the flight, as for version 1
     return out
 
 

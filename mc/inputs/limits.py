@@ -7,10 +7,11 @@ Bad input is refused at load, in one line naming the file, the key and what is w
   must be a regular file (not a directory, a device such as ``/dev/zero`` or a pipe) of at most
   :data:`MAX_FILE_BYTES`, UTF-8 text, and TOML nested at most :data:`MAX_TOML_DEPTH` tables or arrays
   deep (the deepest shipped file nests 4);
-* **the flight** (:func:`check_flight`, called by :func:`mc.inputs.scenario.validate`): the RK4 step
+* **the flight** (:func:`check_flight`, called by the validation of every schema version,
+  :func:`mc.inputs.scenario.validate` and :func:`mc.inputs.launcher.validate`): the RK4 step
   ``simulation.step_s`` between a floor and a ceiling relative to the flight it integrates -- at most
-  :data:`MAX_STEPS_PER_RUN` steps over ``simulation.max_time_s`` plus ``release.drop_s`` (one run's
-  kernel time stays below about half a second: a run of 1e-300 s steps would never end, and a
+  :data:`MAX_STEPS_PER_RUN` steps over ``simulation.max_time_s`` plus ``release.drop_s`` (none for a pad
+  launch; one run's kernel time stays below about half a second: a run of 1e-300 s steps would never end, and a
   compiled kernel cannot be interrupted), and at least :data:`MIN_STEPS_PER_RUN` steps over
   ``simulation.max_time_s`` (a longer step does not resolve the flight); the guidance cycle
   (``guidance.update_period_s``, and E guidance's own) at most :data:`MAX_GUIDANCE_CYCLES_PER_RUN`
@@ -156,12 +157,13 @@ def check_flight(file, sc):
     """The step and the guidance cycle against the flight (a validated scenario dict ``sc``); see the module."""
     sim = sc["simulation"]
     step, tmax = sim["step_s"], sim["max_time_s"]
-    drop = sc["release"]["drop_s"]
+    drop = (sc.get("release") or {}).get("drop_s", 0.0)  # a pad launch (schema version 2) has no drop
     span = tmax + drop
     steps = span / step
     if not steps <= MAX_STEPS_PER_RUN:
+        over = f"simulation.max_time_s {tmax:g} s" + (f" + release.drop_s {drop:g} s" if "release" in sc else "")
         raise InputError(file, "simulation.step_s", f"{step:g} s gives {steps:.3g} steps over the flight "
-                         f"(simulation.max_time_s {tmax:g} s + release.drop_s {drop:g} s): at most "
+                         f"({over}): at most "
                          f"{MAX_STEPS_PER_RUN:,} per run (a run must end in about half a second of kernel time), "
                          f"so step_s >= {span / MAX_STEPS_PER_RUN:.3g} s here")
     if not tmax / step >= MIN_STEPS_PER_RUN:
@@ -170,7 +172,7 @@ def check_flight(file, sc):
                          f"{tmax / MIN_STEPS_PER_RUN:.3g} s here")
     g = sc["guidance"]
     periods = [("guidance.update_period_s", g["update_period_s"])]
-    if g["law"] == "e-guidance":
+    if g["law"] == "e-guidance" and "e_guidance" in g:
         periods.append(("guidance.e_guidance.update_period_s", g["e_guidance"]["update_period_s"]))
     for key, upd in periods:
         cycles = tmax / upd
