@@ -9,36 +9,12 @@ records through :mod:`mc.inputs.scenario` and hands them to the flight core
 This module is the facade: :func:`load_scenario`, :func:`run_campaign`, :func:`load_dataset`,
 :class:`InputError` (and ``__version__``).
 """
-import sys as _sys
+from . import _start
 
-from ._version import __version__  # noqa: F401
+_start.hold()  # Ctrl-C while `python -m mc` imports its modules: held until the command line is read
 
-#: a Ctrl-C held while ``python -m mc`` (or ``airlaunch-mc``) imports its modules: the imports are not
-#: interrupted half-way (numpy turns a KeyboardInterrupt inside its C extension into an ImportError with a
-#: page of advice; some extensions leave Python to kill itself with SIGINT at exit); :func:`mc.cli.main`
-#: ends the hold and exits 130 with one line if one came.  An import of the package by other code is as usual.
-_HELD_AT_START = []
-_HOLDING_AT_START = False
-if _sys.argv[:1] == ["-m"] or _sys.argv[0].endswith("airlaunch-mc"):
-    import signal as _signal
-
-    if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
-        _signal.signal(_signal.SIGINT, lambda signum, frame: _HELD_AT_START.append(signum))
-        _HOLDING_AT_START = True
-
+from ._version import __version__  # noqa: F401,E402
 from .errors import InputError  # noqa: F401,E402
 from .inputs.scenario import load_scenario  # noqa: F401,E402
 from .engine.run import run_campaign  # noqa: F401,E402
 from .dataset import load_dataset  # noqa: F401,E402
-
-
-def _end_start_hold():
-    """End the hold of Ctrl-C over the start (Python's handler again); True if a Ctrl-C came meanwhile."""
-    global _HOLDING_AT_START
-    if not _HOLDING_AT_START:
-        return False
-    import signal
-
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    _HOLDING_AT_START = False
-    return bool(_HELD_AT_START)

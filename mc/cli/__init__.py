@@ -80,7 +80,7 @@ def _main(argv=None):
     environment failure once the command had started (an unwritable or full disk, no memory: one
     ``error:`` line); a sub-command may return others (``run``: 1 when a worker died).
     """
-    from .. import _end_start_hold
+    from .._start import end as _end_start_hold
 
     started = "mc: interrupted while starting; nothing was written"
     try:
