@@ -659,3 +659,29 @@ def test_kernel_calls_are_bounded_and_give_the_same_rows(monkeypatch):
     r["dt"] = 1e-3
     r["tmax"] = 1000.0
     assert worker.call_runs(r) == 1  # a run at the step budget is a call of its own
+
+
+def test_the_budget_table_pair_is_replaced_as_one(tmp_path, monkeypatch):
+    """mc budget's table.csv and table.parquet: a failure (or Ctrl-C) while writing the second leaves both old."""
+    import pandas as pd
+
+    from mc.analysis import budget
+
+    (tmp_path / "budget").mkdir()
+    old = pd.DataFrame({"output": ["eps_rl"], "row": ["all"], "sigma": [1.0]})
+    budget.write_table(old, tmp_path)
+    before = snapshot(tmp_path)
+    new = old.assign(sigma=[2.0])
+
+    def broken(self, p, **kw):
+        Path(p).write_bytes(b"half")
+        raise _Boom("disk trouble")
+
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", broken)
+    with pytest.raises(_Boom):
+        budget.write_table(new, tmp_path)
+    assert snapshot(tmp_path) == before  # the old CSV too, and no temporary left
+    monkeypatch.undo()
+    budget.write_table(new, tmp_path)
+    assert pd.read_csv(tmp_path / "budget" / "table.csv")["sigma"].tolist() == [2.0]
+    assert pd.read_parquet(tmp_path / "budget" / "table.parquet")["sigma"].tolist() == [2.0]
