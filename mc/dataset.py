@@ -440,9 +440,10 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-class DatasetError(InputError):
+class DatasetError(InputError, ValueError):
     """A damaged dataset (a file hand-edited, truncated or overwritten): one line naming the file, what is
-    wrong and whether ``--resume`` can repair it (``mc`` exits with status 2)."""
+    wrong and whether ``--resume`` can repair it (``mc`` exits with status 2).  A ValueError too, as the
+    JSON error a damaged manifest used to raise (code that catches ``(OSError, ValueError)`` still does)."""
 
 
 #: what the message of a damaged manifest says: resume compares the campaign with it, so it cannot
@@ -457,10 +458,13 @@ def _kind(v):
 
 def read_manifest(d):
     """``DIR/manifest.json`` as a dict; a file that is unreadable, not JSON or not an object is a
-    :class:`DatasetError` (one line, saying that ``--resume`` cannot repair it)."""
+    :class:`DatasetError` (one line, saying that ``--resume`` cannot repair it).  A missing one raises
+    FileNotFoundError, as it always did (whether a directory holds a dataset is the caller's question)."""
     p = Path(d) / MANIFEST
     try:
         raw = p.read_bytes()
+    except FileNotFoundError:
+        raise
     except IsADirectoryError:
         raise DatasetError(p, "", f"is a directory, not the dataset's manifest; {NO_REPAIR}") from None
     except OSError as e:
