@@ -717,6 +717,59 @@ def load_trajectories(d, run_ids=None):
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=cols)
 
 
+def trajectory_ids(d):
+    """The run ids of dataset ``d`` that have a stored time history (sorted int64 array; empty if none).
+
+    Read from the directory names (``trajectories/run_id=N/part-0.parquet``), not the files.
+    """
+    base = Path(d) / TRAJ
+    if not base.is_dir():
+        return np.zeros(0, dtype=np.int64)
+    ids = []
+    with os.scandir(base) as it:
+        for e in it:
+            if e.name.startswith("run_id=") and e.is_dir():
+                try:
+                    ids.append(int(e.name[7:]))
+                except ValueError:
+                    continue
+    return np.array(sorted(ids), dtype=np.int64)
+
+
+def read_trajectory_columns(d, run_ids, columns=("t", "x", "y", "z", "vx", "vy", "vz", "altitude", "q")):
+    """Some columns of several stored time histories, as numpy arrays (for a trajectory bundle).
+
+    Parameters
+    ----------
+    d : path of the dataset directory
+    run_ids : sequence of int
+        Runs whose time history is stored (:func:`trajectory_ids`).
+    columns : sequence of str
+        Names of ``core.params.TRAJ_COLUMNS`` (SI units: s, m, m/s, kg, rad, Pa, N).
+
+    Returns
+    -------
+    dict
+        ``{run_id: float64 array (rows, len(columns))}``, each run's rows in time order, in the
+        order of ``run_ids``.
+
+    Notes
+    -----
+    Each file is read by ``pyarrow.parquet.ParquetFile(...).read`` on this thread: about 0.4 ms a
+    file of the thesis campaign (``every = 10``), half what ``read_table`` or a
+    ``pyarrow.dataset`` scan of the same files costs, and no thread pool in a forked process.
+    """
+    import pyarrow.parquet as pq
+
+    cols = list(columns)
+    out = {}
+    for i in run_ids:
+        t = pq.ParquetFile(trajectory_path(d, i)).read(columns=cols, use_threads=False)
+        out[int(i)] = (np.column_stack([t.column(j).to_numpy() for j in range(len(cols))]) if t.num_rows
+                       else np.zeros((0, len(cols))))
+    return out
+
+
 def read_run(d, run_id, chunk_size):
     """The stored row of one run (dict), read from its part file only."""
     import pyarrow.parquet as pq

@@ -1,10 +1,12 @@
-"""``python -m mc report DATASET [--out DIR] [--compare OTHER_DATASET]``: the statistical review as HTML."""
+"""``python -m mc report DATASET [--out DIR] [--compare OTHER_DATASET] [--quiet]``: the statistical review as HTML
+(``--quiet``: the "wrote" line is not printed)."""
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
 from ..errors import InputError
+from .options import add_quiet
 
 
 def _fraction(text):
@@ -92,7 +94,8 @@ def _report(args):
     outputs = _outputs(args.outputs, ds) if args.outputs else None
     path = write_report(ds, out, other=other, outputs=outputs, coverage=coverage, confidence=confidence,
                         workers=workers)
-    print(f"wrote {path}")
+    if not args.quiet:
+        print(f"wrote {path}")
     return 0
 
 
@@ -106,4 +109,5 @@ def register(subparsers):
     s.add_argument("--confidence", default="0.95", help="confidence of the tolerance bounds (default 0.95)")
     s.add_argument("--jobs", default="auto", metavar="N",
                    help="processes drawing the figures: 1, 2, or auto (default: 2 where two cores are free)")
+    add_quiet(s)
     s.set_defaults(func=cmd_report)

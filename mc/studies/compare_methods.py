@@ -32,10 +32,13 @@ and writes into ``DIR``:
     position, velocity, mass, altitude, Mach, dynamic pressure, thrust, stage, and
     the thrust direction in xyz (``pitch_xyz``, ``yaw_xyz``, from the motion itself
     by :func:`mc.studies.optimal_reference.steering_angles_xyz`, the same estimate for every method).
-``position.png``, ``velocity.png``
-    The Figs 4.9 / 4.10 overlays of the x, y, z components.
-``steering.png``, ``thrust.png``
-    Thrust pitch and yaw in xyz, and thrust over time (E guidance throttles).
+``altitude_downrange.png``, ``time_histories.png``, ``thrust.png``
+    The figures a planner reads, every method on one set of axes with its end point marked:
+    altitude against downrange; altitude, speed, flight-path angle and the thrust's elevation
+    above the local horizontal against time; thrust and mass (E guidance throttles).  With
+    ``--xyz`` also ``position.png``, ``velocity.png``, ``steering.png``: the thesis's Figs 4.9 /
+    4.10 (x, y, z against time) and the thrust pitch and yaw in xyz.  Drawn by
+    :mod:`mc.report.trajectory_plots` (the command line hands it to :func:`write`).
 ``comparison.txt``
     The table as printed.
 
@@ -82,6 +85,7 @@ class MethodResult:
     rec: object = field(default=None, repr=False)  # the run record flown (for the steering estimate)
     out: object = field(default=None, repr=False)  # the kernel's output rows (guidance laws)
     scenario: object = field(default=None, repr=False)  # the scenario flown (guidance laws)
+    direction: np.ndarray | None = field(default=None, repr=False)  # unit thrust direction in xyz (n, 3), if known
 
 
 def _rated_thrust(rec):
@@ -287,7 +291,10 @@ def run_ascent_optimum(scenario, n_intervals=60):
         traj[:, cols.index("v" + c)] = vel[:, j]
     traj[:, cols.index("mass")] = res.mass
     traj[:, cols.index("altitude")] = np.linalg.norm(pos, axis=1) - float(r0["re"])
-    return MethodResult("optimal", row, traj, r0)
+    # the thrust of each node's phase, and the solution's own thrust direction (not an estimate from the motion)
+    thrust = np.array([ph.thrust_n for ph in ascent_problem(rec)["phases"]], dtype=float)
+    traj[:, cols.index("thrust")] = thrust[np.asarray(res.phase, dtype=int)]
+    return MethodResult("optimal", row, traj, r0, direction=np.asarray(res.direction, dtype=float) @ ax.T)
 
 
 def compare_methods(scenario, methods=METHODS, e_constrain="loads", n_intervals=105, progress=None):
@@ -353,10 +360,15 @@ def trajectories(results):
             continue
         tr = np.asarray(r.traj)
         df = pd.DataFrame(tr[:, [0, 1, 2, 3, 4, 5, 6, 7, 10, 11, 12, 13, 14]], columns=TRAJ_OUT)
-        tm, pitch, yaw, _ = steering_angles_xyz(r.rec, tr)
-        # the estimate is at step midpoints: interpolate onto the rows inside the burns
-        df["pitch_xyz"] = np.interp(df["t"], tm, pitch, left=np.nan, right=np.nan) if len(tm) else np.nan
-        df["yaw_xyz"] = np.interp(df["t"], tm, yaw, left=np.nan, right=np.nan) if len(tm) else np.nan
+        if r.direction is not None:  # the method's own thrust direction (the multi-phase optimum's)
+            u = r.direction
+            df["pitch_xyz"] = np.arctan2(u[:, 1], u[:, 0])
+            df["yaw_xyz"] = np.arcsin(np.clip(u[:, 2], -1.0, 1.0))
+        else:
+            tm, pitch, yaw, _ = steering_angles_xyz(r.rec, tr)
+            # the estimate is at step midpoints: interpolate onto the rows inside the burns
+            df["pitch_xyz"] = np.interp(df["t"], tm, pitch, left=np.nan, right=np.nan) if len(tm) else np.nan
+            df["yaw_xyz"] = np.interp(df["t"], tm, yaw, left=np.nan, right=np.nan) if len(tm) else np.nan
         df.loc[df["thrust"] <= 0.0, ["pitch_xyz", "yaw_xyz"]] = np.nan
         df.insert(0, "method", r.method)
         frames.append(df)
@@ -398,47 +410,27 @@ def format_table(df, delivered=False):
     return "\n".join(lines)
 
 
-def plots(tdf, outdir):
-    """Figs 4.9 / 4.10-style overlays, steering and thrust; PNG files in ``outdir``."""
-    import matplotlib.pyplot as plt
+def write(results, out, figures=None, delivered=False):
+    """Write the comparison into directory ``out`` atomically (temporary directory, then rename).
 
-    files = []
-    styles = ["-", "--", ":", "-."]
-    methods = list(dict.fromkeys(tdf["method"]))
+    Parameters
+    ----------
+    results : list of :class:`MethodResult`
+    out : path
+        The directory (must not exist, or be empty: :func:`check_out`).
+    figures : callable, optional
+        ``figures(trajectories, directory) -> file names``: draws the figures from the time histories
+        (:func:`trajectories`, SI units) into the directory.  The command line passes
+        :func:`mc.report.trajectory_plots.compare_figures` (drawing is the report's; a study draws
+        nothing itself).  ``None``: tables only.
+    delivered : bool
+        The table of a launcher's comparison (schema version 2: :func:`format_table`).
 
-    def overlay(cols, ylabels, title, name, scale=1.0):
-        fig, axes = plt.subplots(len(cols), 1, figsize=(8, 2.6 * len(cols)), sharex=True)
-        for ax, c, yl in zip(np.atleast_1d(axes), cols, ylabels):
-            for k, m in enumerate(methods):
-                d = tdf[tdf["method"] == m]
-                ax.plot(d["t"], d[c] * scale, styles[k % len(styles)], lw=1.3, label=m)
-            ax.set_ylabel(yl)
-            ax.grid(alpha=0.3)
-        np.atleast_1d(axes)[0].set_title(title)
-        np.atleast_1d(axes)[0].legend(fontsize=8)
-        np.atleast_1d(axes)[-1].set_xlabel("time from ignition [s]")
-        fig.tight_layout()
-        p = outdir / name
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        files.append(p)
-
-    overlay(["x", "y", "z"], ["x [km]", "y [km]", "z [km]"], "position (xyz; thesis Fig 4.9)", "position.png", 1e-3)
-    overlay(["vx", "vy", "vz"], ["vx [m/s]", "vy [m/s]", "vz [m/s]"], "velocity (xyz; thesis Fig 4.10)",
-            "velocity.png")
-    overlay(["pitch_xyz", "yaw_xyz"], ["pitch [deg]", "yaw [deg]"],
-            "thrust direction in xyz (pitch from x toward y; yaw out of the xy plane)", "steering.png",
-            180.0 / math.pi)
-    overlay(["thrust", "mass"], ["thrust [kN]", "mass [kg]"], "thrust and mass", "thrust.png")
-    return files
-
-
-def write(results, out, delivered=False):
-    """Write the comparison into directory ``out`` atomically (temporary directory, then rename);
-    ``delivered``: the table of a launcher's comparison (:func:`format_table`)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    Returns
+    -------
+    (DataFrame, str, list of str)
+        The table, its text and the figure files written.
+    """
     out = Path(out)
     with ds.atomic_directory(out) as tmp:  # an error or Ctrl-C leaves no partial directory
         df = table(results)
@@ -446,12 +438,10 @@ def write(results, out, delivered=False):
         df.to_parquet(tmp / "comparison.parquet", index=False)
         tdf = trajectories(results)
         tdf.to_parquet(tmp / "trajectories.parquet", index=False)
-        plot_df = tdf.copy()
-        plot_df["thrust"] = plot_df["thrust"] / 1e3
-        plots(plot_df, tmp)
+        names = list(figures(tdf, tmp)) if figures is not None else []
         text = format_table(df, delivered)
         (tmp / "comparison.txt").write_text(text + "\n")
-    return df, text
+    return df, text, names
 
 
 def check_out(out):

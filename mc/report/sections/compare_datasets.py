@@ -49,8 +49,14 @@ def _show_compare_side(side, a, b):
     t = T.Table(cols)
     for o in side.index:
         vals = [side.loc[o, (nm, s)] for nm in names for s in stat[1:]]
-        sc = T.row_scale(vals, a.unit(o) or b.unit(o))
+        unit = a.unit(o) or b.unit(o)
+        shared = T.row_scale(vals, unit)
+        stds = [side.loc[o, (nm, "std")] for nm in names]
+        apart = all(np.isfinite(v) and v > 0 for v in stds) and max(stds) > stats.SPREAD_RATIO * min(stds)
         for k, nm in enumerate(names):
+            # one scale for both rows, unless their spreads are more than SPREAD_RATIO apart: then each its own
+            # (one scale would write the narrower dataset's numbers as 0.0)
+            sc = T.row_scale([side.loc[o, (nm, s)] for s in stat[1:]], unit) if apart else shared
             n = side.loc[o, (nm, "n")]
             cells = []
             for s in stat[1:]:
@@ -58,7 +64,7 @@ def _show_compare_side(side, a, b):
                 if T.is_missing(v):
                     v = T.Missing(f"{nm}: {o}: " + ("no successful run" if not n else "one value: no spread"))
                 cells.append(sc(v) if not T.is_missing(v) else v)
-            t.add(o if k == 0 else "", nm, T.unit_cell(sc.unit or T.pretty_unit(a.unit(o))), n, *cells)
+            t.add(o if k == 0 else "", nm, T.unit_cell(sc.unit or T.pretty_unit(unit)), n, *cells)
     return t
 
 
@@ -104,6 +110,25 @@ def _show_paired(pd_, a):
     return t
 
 
+def _show_spreads(sp, a):
+    """How each output is drawn, and why: each value with its own prefix and unit (the two datasets' spreads
+    are what differs here, by up to thousands of times: one scale per row would write the narrower as 0)."""
+    shown = {"overlay": "histograms, common bins", "ecdf": "ECDFs of |value|, log axis",
+             "separate": "own panels", "empty": "no value in one dataset"}
+    g = "width of the central 95 %"
+    cols = [T.Col("output", align="l"), T.Col("A", group=g), T.Col("B", group=g),
+            T.Col("ratio", lambda v: T.fixed(float(v), 1) if np.isfinite(v) else "\u221e"),
+            T.Col("99.865 % of |A|"), T.Col("99.865 % of |B|"), T.Col("drawn as", align="l")]
+    t = T.Table(cols)
+    for o, q in sp.iterrows():
+        miss = T.Missing(f"{o}: no successful run in one of the datasets")
+        val = [miss if T.is_missing(q[k]) else T.quantity(q[k], a.unit(o))
+               for k in ("spread_a", "spread_b", "abs_p99865_a", "abs_p99865_b")]
+        t.add(o, val[0], val[1], miss if T.is_missing(q["ratio"]) else q["ratio"], val[2], val[3],
+              shown.get(q["mode"], q["mode"]))
+    return t
+
+
 def build(r, ds):
     other = r.other
     res = stats.compare_datasets(ds, other)
@@ -130,4 +155,12 @@ def build(r, ds):
         r.figure(partial(plots.paired_differences, ds, other, result=res), "compare_paired", weight=6)
     else:
         r.p("No pairs: the datasets share no run id with the same sampled inputs, successful in both.")
-    r.figure(partial(plots.overlaid_histograms, ds, other), "compare_histograms", weight=6)
+    sp = stats.compare_spreads(ds, other)
+    r.figure(partial(plots.compare_distributions, ds, other, spreads=sp), "compare_histograms", weight=6,
+             caption="The successful runs of A and B, output by output, on a scale where both can be read: where the "
+                     "two spreads (widths of the central 95 %) are within "
+                     f"{stats.SPREAD_RATIO:g}x of each other, histograms on common bins; where they differ by more, "
+                     "the empirical distribution functions of |value| on one logarithmic axis (each curve: the share "
+                     "of runs below a value), or, for a quantity whose |values| span less than a decade (an offset "
+                     "such as a time of flight), one panel each on its own scale. Red: requirement limits.")
+    r.table(sp, "compare_spreads", show=_show_spreads(sp, ds))
