@@ -9,9 +9,12 @@ records through :mod:`mc.inputs.scenario` and hands them to the flight core
 This module is the facade: :func:`load_scenario`, :func:`run_campaign`, :func:`load_dataset`,
 :class:`InputError` (and ``__version__``).
 """
-from ._version import __version__  # noqa: F401
+from . import _start
 
-from .errors import InputError  # noqa: F401
-from .inputs.scenario import load_scenario  # noqa: F401
-from .engine.run import run_campaign  # noqa: F401
-from .dataset import load_dataset  # noqa: F401
+_start.hold()  # Ctrl-C while `python -m mc` imports its modules: held until the command line is read
+
+from ._version import __version__  # noqa: F401,E402
+from .errors import InputError  # noqa: F401,E402
+from .inputs.scenario import load_scenario  # noqa: F401,E402
+from .engine.run import run_campaign  # noqa: F401,E402
+from .dataset import load_dataset  # noqa: F401,E402
