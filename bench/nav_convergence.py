@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from core.nav.ins import ins as nav  # noqa: E402
+from core.nav import ins as nav  # noqa: E402
 from core.models.frames import to_klm  # noqa: E402
 from core.flight import simulate_one  # noqa: E402
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from core.nav.ins import ins as nav
+from core.nav import ins as nav
 from core.models import rng
 from core.params import RUN_DTYPE
 

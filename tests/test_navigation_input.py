@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.nav.ins import ins as nav
+from core.nav import ins as nav
 from mc.cli import main
 from mc.inputs.scenario import load_scenario
 

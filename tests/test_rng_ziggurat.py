@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from core.nav.ins import ins as nav
+from core.nav import ins as nav
 from core.models import rng
 from core._jit import jit
 
