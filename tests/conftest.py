@@ -1,4 +1,6 @@
-"""Shared helpers of the core tests: scenario records and one batch of nominal runs."""
+"""Shared helpers of the tests: scenario records, one batch of nominal runs, the engine tests' small
+campaign; the fixtures by domain in ``tests/fixtures/`` (the session's one compile of the kernels and
+the order of the tests, the command line, the optimum, the reports)."""
 import sys
 from pathlib import Path
 
@@ -8,6 +10,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+pytest_plugins = ["fixtures.session", "fixtures.optimum", "fixtures.reports"]
 
 CAMPAIGNS = ROOT / "campaigns"
 THESIS_CASES = ("thesis-comparison", "thesis-scenario-1", "thesis-scenario-2", "thesis-mc-nominal")

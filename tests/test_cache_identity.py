@@ -6,69 +6,93 @@ value-changing fast-math flags (``contract``: fused multiply-add, ``arcp``: reci
 optimises the two copies differently, and a PEG flight differed by 3 ulp between a process that
 compiled the kernels and one that loaded them from the cache (an optimum solved in one process and
 resumed in another differed in its last bits).  ``core/_jit.py`` therefore compiles with strict
-IEEE arithmetic.  This test flies every law, with perfect navigation and with the INS, in a process
-that compiles every kernel into an empty cache, then in one that loads them, after first calling a
-few sub-kernels on their own (so their stand-alone libraries are loaded before the flight's), and
-compares every output bit for bit.
+IEEE arithmetic.  This test flies every law, with perfect navigation and with the INS
+(``tests/fixtures/kernel_flights.py``), in a process that compiled every kernel into an empty cache
+and in one that loads them, after first calling a few sub-kernels on their own (so their stand-alone
+libraries are loaded before the flight's), and compares every output bit for bit.
+
+The kernels are compiled once per session (``tests/fixtures/session.py``): the session's warm-up flies
+the same cases on numba's default cache before the tests that need the kernels run.  The compile
+compared against the load is
+
+* a cold cache (a fresh clone, CI): the warm-up itself, which compiled every kernel into the default
+  cache; the load is a process on that cache;
+* a warm cache: the fresh compile an earlier session made of exactly these sources, with this numba,
+  llvmlite, numpy, Python and CPU (kept in pytest's cache under their fingerprint); the loads are the
+  warm-up's flight and a process on the default cache, sub-kernels first;
+* a warm cache without such a record (sources changed since, ``-p no:cacheprovider``, a cache filled
+  outside the tests): a compile into an empty cache of its own, here, then a load from it (and the
+  default cache's load is checked against that compile too: numba does not see that a callee in
+  another file changed, so a stale default cache flies other bits and fails here).
 """
+import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+from fixtures import kernel_flights
+from fixtures.session import flight_state, lock_path, store_fresh_compile
+
 ROOT = Path(__file__).resolve().parents[1]
 
-SCRIPT = r'''
-import sys
-from pathlib import Path
-root = Path(sys.argv[1]); sys.path.insert(0, str(root))
-import numpy as np
-if sys.argv[2] == "sub-kernels-first":
-    from core.models import gravity
-    from core.guidance import peg
-    gravity.gravity(7.0e6, 1.0e5, 0.0, 3.986004418e14)
-    peg._stumpff(0.06)
-    peg._conic(3.986004418e14, 7.0e6, 0.0, 0.0, 0.0, 7.6e3, 10.0, 100.0)
-from core.params import LAWS
-from core.flight import simulate_batch
-from mc.inputs.scenario import load_scenario
-camp = root / "campaigns"
-cases = []
-for law in sorted(LAWS):
-    path = camp / ("thesis-comparison-e-guidance.toml" if law == "e-guidance" else "thesis-mc-nominal.toml")
-    for nav in ("perfect", "ins"):
-        ov = {"navigation.model": nav}
-        if law != "e-guidance":
-            ov["guidance.law"] = law
-        if nav == "ins":   # about tactical grade, every error source on
-            ov.update({"navigation.alignment_tilt_mrad": 0.3, "navigation.alignment_heading_mrad": 2.0,
-                       "navigation.gyro_bias_deg_h": 1.0, "navigation.angle_random_walk_deg_rt_h": 0.1,
-                       "navigation.accel_bias_micro_g": 100.0, "navigation.accel_scale_factor_ppm": 100.0,
-                       "navigation.accel_misalignment_mrad": 0.1, "navigation.velocity_random_walk_m_s_rt_h": 0.05,
-                       "navigation.handover_position_m": 2.0, "navigation.handover_velocity_m_s": 0.075})
-        cases.append((law, nav, load_scenario(path, ov).records(2, seeds=np.arange(1, 3))))
-for law, nav, recs in cases:
-    out = simulate_batch(recs)
-    for name in out.dtype.names:
-        print(law, nav, name, " ".join(float(x).hex() for x in np.asarray(out[name], dtype=float)))
-'''
+pytestmark = pytest.mark.slow
 
 
-def _fly(cache, mode):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    r = subprocess.run([sys.executable, "-c", SCRIPT, str(ROOT), mode], env=env, capture_output=True,
-                       text=True, timeout=1800)
+def _fly(tmp_path, mode, cache=None):
+    """Fly the cases in a new process (``cache``: numba's cache directory; None: the default one)."""
+    env = dict(os.environ)
+    if cache is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache)
+    out = tmp_path / f"{mode}-{'own' if cache else 'default'}.json"
+    r = subprocess.run([sys.executable, kernel_flights.__file__, str(ROOT), mode, str(out), lock_path() or ""],
+                       env=env, capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, r.stderr[-3000:]
-    return r.stdout.splitlines()
+    return json.loads(out.read_text())
 
 
-def test_fresh_compile_and_cache_load_fly_the_same_bits(tmp_path):
-    cache = tmp_path / "numba-cache"
-    fresh = _fly(cache, "flight-only")          # compiles every kernel into the empty cache
-    assert any(cache.rglob("*.nbc")), "nothing was cached"
-    loaded = _fly(cache, "sub-kernels-first")    # loads them, sub-kernels before the flight's
+def _loads_the_flight(rec):
+    """The process loaded the batch kernel from the cache (and did not compile it)."""
+    assert rec["batch"]["hits"] >= 1 and rec["batch"]["misses"] == 0, rec["batch"]
+
+
+def _same_bits(fresh, loaded, what):
     assert len(fresh) == len(loaded) > 0
     laws = {line.split()[0] for line in fresh}
     assert laws == {"e-guidance", "igm-flight", "igm-thesis", "peg"}
     differ = [a.split()[:3] for a, b in zip(fresh, loaded) if a != b]
-    assert not differ, f"{len(differ)} outputs differ between a fresh compile and the cache: {differ[:8]}"
+    assert not differ, f"{len(differ)} outputs differ between {what}: {differ[:8]}"
+
+
+def test_fresh_compile_and_cache_load_fly_the_same_bits(tmp_path, kernel_warm_up, request):
+    w = kernel_warm_up
+    stored = w.get("stored") or {}
+    if w["state"] == "compiled":
+        # this session compiled every kernel into the default cache: load them from it
+        loaded = _fly(tmp_path, "sub-kernels-first")
+        _loads_the_flight(loaded)
+        _same_bits(w["lines"], loaded["lines"], "the session's fresh compile and a cache load")
+    elif w["state"] == "loaded" and stored.get("fingerprint") == w["fingerprint"]:
+        # the default cache was warm: an earlier session's fresh compile of these very sources
+        loaded = _fly(tmp_path, "sub-kernels-first")
+        _loads_the_flight(loaded)
+        _same_bits(stored["lines"], w["lines"], "a fresh compile of these sources and the session's cache load")
+        _same_bits(stored["lines"], loaded["lines"], "a fresh compile of these sources and a cache load "
+                                                     "(sub-kernels first)")
+    else:
+        # no record of a fresh compile of these sources: compile into an empty cache here
+        cache = tmp_path / "numba-cache"
+        fresh = _fly(tmp_path, "flight-only", cache)  # compiles every kernel into the empty cache
+        assert flight_state(fresh) == "compiled", fresh["core"]
+        assert any(cache.rglob("*.nbc")), "nothing was cached"
+        loaded = _fly(tmp_path, "sub-kernels-first", cache)  # loads them, sub-kernels before the flight's
+        _loads_the_flight(loaded)
+        _same_bits(fresh["lines"], loaded["lines"], "a fresh compile and the cache load")
+        if w["state"] in ("loaded", "mixed"):
+            _same_bits(fresh["lines"], w["lines"], "a fresh compile and numba's default cache (stale? numba does "
+                                                   "not see a callee change in another file: delete the "
+                                                   "__pycache__ directories under core/)")
+        if w["state"] != "absent" and getattr(request.config, "cache", None) is not None:
+            store_fresh_compile(request.config, fresh["lines"])
