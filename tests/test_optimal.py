@@ -33,6 +33,9 @@ from core.flight.cutoff import velocity_error  # noqa: E402
 
 GRID = dict(n_intervals=42, step=0.5)
 
+#: one worker for this module and tests/test_peg.py: they share scenario 1's optimum (fixtures.optimum)
+pytestmark = pytest.mark.xdist_group("optimum")
+
 
 @pytest.fixture(scope="module")
 def case():
@@ -306,11 +309,14 @@ def test_optimum_uses_no_more_propellant_than_igm(case):
 
 
 # ---- API: the scenario-level entry point, flags and bad input --------------------------------
-def test_solve_optimal_reference_from_a_file_and_yaw():
-    """A scenario with a release heading (yaw steering) solved from its file."""
-    from mc.studies.optimal_reference import solve_optimal_reference
+def test_solve_optimal_reference_from_a_file_and_yaw(thesis_optimum):
+    """A scenario with a release heading (yaw steering) solved from its file
+    (``solve_optimal_reference(CAMPAIGNS / "thesis-scenario-1.toml", **GRID)``: ``fixtures.optimum``,
+    the optimum tests/test_peg.py also reads)."""
+    from fixtures.optimum import GRID as SHARED_GRID
 
-    res = solve_optimal_reference(CAMPAIGNS / "thesis-scenario-1.toml", **GRID)
+    assert SHARED_GRID == GRID
+    res = thesis_optimum("thesis-scenario-1")
     assert res.converged
     assert max(abs(x) for x in res.residuals.values()) < 1e-4
     assert np.nanmax(np.abs(res.yaw)) > 1e-3  # the plane change is steered out

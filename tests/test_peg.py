@@ -22,6 +22,10 @@ from scipy.integrate import solve_ivp
 from conftest import CAMPAIGNS, ROOT, scenario_records
 from core.params import LAWS, MAX_STAGES, PEG_DOWNRANGES, STATUS
 from core.flight import simulate_batch, simulate_one
+from fixtures.cli import mc_in_process
+
+#: one worker for this module and tests/test_optimal.py: they share the thesis cases' optimum
+pytestmark = pytest.mark.xdist_group("optimum")
 
 PEG = LAWS["peg"]
 THESIS3 = ("thesis-comparison", "thesis-scenario-1", "thesis-scenario-2")
@@ -46,13 +50,11 @@ def with_target(rec, alt_m, drop_s):
 
 # ---- the thesis's cases ----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def optima():
-    pytest.importorskip("casadi")
-    from core.reference.optimal import solve_optimal
-
+def optima(thesis_optimum):
+    """The free optimum's propellant of the three cases (``fixtures.optimum``: 42 intervals, 0.5 s steps)."""
     res = {}
     for name in THESIS3:
-        r = solve_optimal(scenario_records(name)[0], n_intervals=42, step=0.5)
+        r = thesis_optimum(name)
         assert r.converged
         res[name] = r.propellant_used
     return res
@@ -333,9 +335,7 @@ def test_shuttle_downrange_form():
 
 # ---- scenario keys, campaigns, rerun ------------------------------------------------------------------
 def test_shipped_peg_scenario_simulates(tmp_path):
-    from test_core_cli import run_cli
-
-    p = run_cli("simulate", CAMPAIGNS / "thesis-comparison-peg.toml", "--json")
+    p = mc_in_process("simulate", CAMPAIGNS / "thesis-comparison-peg.toml", "--json")
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     assert d["status"] == "ok" and abs(d["eps_rl"]) < 1.0
@@ -349,8 +349,6 @@ def test_shipped_peg_scenario_simulates(tmp_path):
     ("hold = 2.0", "guidance.peg.hold: unknown key"),
 ])
 def test_bad_peg_keys_are_one_line_exit_2_nothing_written(tmp_path, line, message):
-    from test_core_cli import run_cli
-
     text = (CAMPAIGNS / "thesis-comparison-peg.toml").read_text()
     assert 'downrange = "transversality"' in text
     key = line.split(" ")[0]
@@ -359,7 +357,7 @@ def test_bad_peg_keys_are_one_line_exit_2_nothing_written(tmp_path, line, messag
     bad = tmp_path / "bad.toml"
     bad.write_text(text)
     traj = tmp_path / "traj.parquet"
-    p = run_cli("simulate", bad, "--trajectory", traj)
+    p = mc_in_process("simulate", bad, "--trajectory", traj)
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and str(bad) in lines[0] and message in lines[0], p.stderr

@@ -10,23 +10,19 @@ from mc.analysis import stats
 from mc.cli import main
 from mc.report import write_report
 
+#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
+pytestmark = pytest.mark.kernel_free
+
 
 def sections(html):
     return re.findall(r'<h2 id="([a-z]+)"', html)
 
 
 @pytest.fixture(scope="module")
-def full_report(tmp_path_factory):
-    d = tmp_path_factory.mktemp("rep")
-    a = S.make_runs(240, fail_every=12)
-    b = a.copy()
-    b["eps_vk"] *= 0.5
-    b["status"] = "ok"
-    S.write_dataset(d / "a", a, requirements=S.REQUIREMENTS)
-    S.write_dataset(d / "b", b, name="other-law", guidance_law="igm-flight")
-    assert main(["report", str(d / "a"), "--out", str(d / "out"), "--compare", str(d / "b"),
-                 "--outputs", "perigee_alt"]) == 0
-    return d, a, (d / "out" / "report.html").read_text()
+def full_report(report_240):
+    """``mc report A --compare B --outputs perigee_alt`` on 240 synthetic runs, 20 failed
+    (``fixtures.reports``: the report tests/test_report_tables.py reads too)."""
+    return report_240.dir, report_240.runs, report_240.html
 
 
 def test_report_is_self_contained_and_complete(full_report):

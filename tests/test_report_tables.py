@@ -7,10 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import synth_dataset as S
-from mc.analysis import stats
 from mc.report import tables as T
-from mc.report import write_report
+
+pytestmark = pytest.mark.kernel_free
 
 TABLE = re.compile(r"<table.*?</table>", re.S)
 CELL = re.compile(r"<t[dh][^>]*>(.*?)</t[dh]>", re.S)
@@ -29,16 +28,10 @@ def table_after(html, marker):
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    d = tmp_path_factory.mktemp("tables")
-    df = S.make_runs(240, fail_every=12)
-    df["inc_target"] = 3e-5 * (1 + np.abs(np.random.default_rng(3).standard_normal(len(df))))  # tiny: µrad
-    S.write_dataset(d / "a", df, requirements=S.REQUIREMENTS)
-    b = df.copy()
-    b["eps_vk"] *= 0.5
-    S.write_dataset(d / "b", b, name="other")
-    path = write_report(d / "a", d / "out", other=d / "b")
-    return d, df, path.read_text()
+def report(report_240):
+    """The report of 240 synthetic runs, 20 failed, a tiny ``inc_target`` (µrad), compared with the same
+    runs at half the ``eps_vk`` (``fixtures.reports``: the report tests/test_report.py reads too)."""
+    return report_240.dir, report_240.runs, report_240.html
 
 
 def test_no_sentinels_or_raw_e_notation_in_any_table(report):
