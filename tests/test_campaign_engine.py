@@ -1,4 +1,8 @@
-"""Campaign engine end to end: datasets, bit-identity across jobs, rerun, failures, resume after SIGKILL."""
+"""Campaign engine end to end: datasets, bit-identity across jobs, rerun, failures, resume after SIGKILL.
+
+The tests that start worker processes (``jobs=2``) or kill a real ``python -m mc`` are in the xdist group
+``processes``; the other commands run in this process (``fixtures.cli``).
+"""
 import json
 import os
 import signal
@@ -17,6 +21,8 @@ from mc.cli import main
 from mc.errors import InputError
 
 from conftest import write_campaign
+from fixtures.cli import mc_in_process
+from fixtures.session import PROCESSES
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
@@ -76,6 +82,7 @@ def test_dataset_layout_schema_and_manifest(tmp_path):
     assert mc.load_dataset(d).equals(df)
 
 
+@pytest.mark.kernel_free
 def test_inputs_independent_of_runs_chunking_and_other_dispersions(tmp_path):
     a = write_campaign(tmp_path, "a", runs=24, chunk=8)
     b = write_campaign(tmp_path, "b", runs=40, chunk=5, extra="""
@@ -94,6 +101,7 @@ distribution = { dist = "uniform", half_width = 200.0 }
     assert not np.array_equal(vc["vehicle.liftoff_mass_kg"], va["vehicle.liftoff_mass_kg"])
 
 
+@pytest.mark.xdist_group(PROCESSES)
 def test_bit_identical_with_one_and_two_jobs(tmp_path):
     camp = write_campaign(tmp_path, runs=40, chunk=5)
     mc.run_campaign(camp, tmp_path / "j1", jobs=1)
@@ -201,6 +209,8 @@ def test_refuses_directory_of_another_campaign(tmp_path):
     assert r.chunks_run == 0 and r.complete and part_bytes(d) == before
 
 
+@pytest.mark.xdist_group(PROCESSES)
+@pytest.mark.slow
 def test_resume_after_sigkill_equals_uninterrupted(tmp_path):
     # a slow inline scenario (10 ms steps) so the process can be killed mid-campaign
     import re
@@ -276,6 +286,7 @@ def test_correlated_lhs_knowledge_example_campaign(tmp_path):
     assert rho > 0.4
 
 
+@pytest.mark.xdist_group(PROCESSES)
 def test_task_split_never_changes_the_dataset(tmp_path):
     # parts flown as several tasks (any size, one or two jobs) are byte-identical to one task per part
     from mc.inputs.campaign import load_campaign
@@ -293,6 +304,7 @@ def test_task_split_never_changes_the_dataset(tmp_path):
     assert part_bytes(tmp_path / "split1") == ref and part_bytes(tmp_path / "split2") == ref
 
 
+@pytest.mark.xdist_group(PROCESSES)
 def test_resume_of_a_complete_dataset_starts_no_workers_and_keeps_stderr_clean(tmp_path):
     # nothing to run: no worker pool, no task started then cancelled (joblib's "tasks ... have been
     # cancelled" UserWarning), the same summary; a refused directory prints its one error line only
@@ -300,13 +312,13 @@ def test_resume_of_a_complete_dataset_starts_no_workers_and_keeps_stderr_clean(t
     d = tmp_path / "out"
     mc.run_campaign(camp, d, jobs=2)
     before = part_bytes(d)
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    cmd = [sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--jobs", "2", "--quiet"]
-    p = subprocess.run(cmd + ["--resume"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    # in this process: its stderr holds every Python warning shown (a fresh interpreter's filters)
+    cmd = ["run", str(camp), "--out", str(d), "--jobs", "2", "--quiet"]
+    p = mc_in_process(*cmd, "--resume", cwd=tmp_path)
     assert p.returncode == 0 and p.stderr == "", p.stderr
     assert "resumed: 2 chunks kept, 0 run" in p.stdout
     assert part_bytes(d) == before
-    p = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True)
+    p = mc_in_process(*cmd, cwd=tmp_path)
     assert p.returncode == 2 and p.stderr.strip().splitlines() == [p.stderr.strip()], p.stderr
     assert "already holds a complete dataset" in p.stderr and "Warning" not in p.stderr
     r = mc.run_campaign(camp, d, resume=True, jobs=2)
@@ -326,9 +338,7 @@ def test_resume_refuses_a_dataset_with_other_outputs(tmp_path):
     man["outputs"] = [o for o in man["outputs"] if o["name"] != "thrust_dv"]  # as an older version wrote it
     (d / "manifest.json").write_text(json.dumps(man))
     before = part_bytes(d)
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.run([sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--resume", "--quiet"],
-                       cwd=tmp_path, env=env, capture_output=True, text=True)
+    p = mc_in_process("run", camp, "--out", d, "--resume", "--quiet", cwd=tmp_path)
     assert p.returncode == 2, p.stderr
     assert "another version of the code" in p.stderr and "thrust_dv" in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1

@@ -1,19 +1,24 @@
-"""``python -m mc compare``: IGM, E guidance and the optimal reference on the thesis's Table 4.1 case."""
+"""``python -m mc compare``: IGM, E guidance and the optimal reference on the thesis's Table 4.1 case.
+
+The command runs in this process (``fixtures.cli``: exit status, stdout and stderr as ``python -m mc``
+has them); the module's tests run on one xdist worker, which solves the comparison once.
+"""
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
+from fixtures.cli import mc_in_process
+
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "campaigns" / "thesis-comparison.toml"
 
+pytestmark = pytest.mark.xdist_group("compare")
+
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "mc", *map(str, args)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=900)
+    return mc_in_process(*args, cwd=ROOT)
 
 
 @pytest.fixture(scope="module")
@@ -24,6 +29,7 @@ def compared(tmp_path_factory):
     return out, p.stdout
 
 
+@pytest.mark.slow
 def test_files_and_table(compared):
     out, stdout = compared
     for f in ("comparison.csv", "comparison.parquet", "trajectories.parquet", "position.png", "velocity.png",
@@ -39,6 +45,7 @@ def test_files_and_table(compared):
     assert "IGM" in stdout and "optimal (insertion free)" in stdout
 
 
+@pytest.mark.slow
 def test_expected_shape(compared):
     """The optimum is no worse than IGM; E guidance saves propellant only by throttling (thesis 4.1)."""
     out, _ = compared
@@ -75,6 +82,7 @@ def test_expected_shape(compared):
         assert r["wall_time"] > 0.0
 
 
+@pytest.mark.slow
 def test_trajectories(compared):
     out, _ = compared
     t = pd.read_parquet(out / "trajectories.parquet")
@@ -106,6 +114,7 @@ def test_bad_input_writes_nothing(tmp_path):
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".")]
 
 
+@pytest.mark.slow
 def test_400_km_with_the_drop_no_igm_row_flies(tmp_path):
     """From the Table 4.1 release to 400 km: the angle form crashes, the tangent form runs out of
     propellant (the independent code: 3.8 kg short), E guidance has no IGM flight to take; the

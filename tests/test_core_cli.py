@@ -1,29 +1,26 @@
-"""``python -m mc simulate``: JSON output, Parquet time history, and bad input handling."""
+"""``python -m mc simulate``: JSON output, Parquet time history, and bad input handling.
+
+The JSON output and the time history are checked on a real ``python -m mc`` process (exit status 0: one
+JSON line and nothing else on stdout); the text output and the bad files with ``mc.cli.main`` in this
+process (``fixtures.cli``: exit status, stdout and stderr as the process has them).
+"""
 import json
 import math
-import os
 import re
-import subprocess
-import sys
 
 import pytest
 
-from conftest import CAMPAIGNS, ROOT
+from conftest import CAMPAIGNS
+from fixtures.cli import mc_in_process, mc_process
 
 STABLE_KEYS = ("status", "reason", "time_of_flight", "propellant_used", "total_impulse", "final_mass",
                "eps_rl", "eps_rm", "eps_vk", "eps_vl", "eps_vm", "sma", "ecc", "inc",
                "perigee_alt", "apogee_alt", "max_q", "max_accel", "n_updates")
 
 
-def run_cli(*args, cwd=None):
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "mc", *map(str, args)], capture_output=True, text=True,
-                          env=env, cwd=cwd or ROOT, timeout=300)
-
-
 def test_simulate_json_and_trajectory(tmp_path):
     out_file = tmp_path / "traj.parquet"
-    p = run_cli("simulate", CAMPAIGNS / "thesis-comparison.toml", "--json", "--trajectory", out_file)
+    p = mc_process("simulate", CAMPAIGNS / "thesis-comparison.toml", "--json", "--trajectory", out_file)
     assert p.returncode == 0, p.stderr
     lines = [ln for ln in p.stdout.splitlines() if ln.strip()]
     assert len(lines) == 1, "--json prints exactly one JSON object"
@@ -56,7 +53,7 @@ def test_simulate_json_and_trajectory(tmp_path):
 
 
 def test_simulate_text_output():
-    p = run_cli("simulate", CAMPAIGNS / "thesis-scenario-1.toml")
+    p = mc_in_process("simulate", CAMPAIGNS / "thesis-scenario-1.toml")
     assert p.returncode == 0, p.stderr
     assert "thesis-scenario-1" in p.stdout and "status            ok" in p.stdout
 
@@ -86,6 +83,7 @@ BAD = {
 }
 
 
+@pytest.mark.kernel_free
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_scenario_files(case, tmp_path):
     make, key = BAD[case]
@@ -93,7 +91,7 @@ def test_bad_scenario_files(case, tmp_path):
     if make is not None:
         f.write_text(make())
     traj = tmp_path / "never.parquet"
-    p = run_cli("simulate", f, "--json", "--trajectory", traj)
+    p = mc_in_process("simulate", f, "--json", "--trajectory", traj)
     assert p.returncode == 2, (p.returncode, p.stderr)
     err = p.stderr.strip().splitlines()
     assert len(err) == 1, f"stderr must be one line, got: {p.stderr!r}"

@@ -12,8 +12,11 @@ import numpy as np
 import pytest
 
 from conftest import CAMPAIGNS, ROOT, write_campaign
+from fixtures.cli import mc_in_process
+from fixtures.session import PROCESSES
 
 
+@pytest.mark.kernel_free
 @pytest.mark.parametrize("n,c,s,j", [(500, 0.17e-3, 1.0, 2), (20000, 0.17e-3, 1.0, 2), (100000, 0.16e-3, 0.9, 2),
                                      (8000, 0.17e-3, 0.5, 4), (10 ** 6, 0.2e-3, 1.0, 1), (0, 0.2e-3, 1.0, 8)])
 def test_choice_follows_the_model(n, c, s, j):
@@ -28,8 +31,8 @@ def test_choice_follows_the_model(n, c, s, j):
 def test_thesis_campaign_default_is_auto_and_in_process_at_500_runs(tmp_path):
     # 500 runs of ~0.2 ms are 0.1 s of kernel: far below a worker's start (an interpreter, numba, the cache)
     out = tmp_path / "o"
-    r = subprocess.run([sys.executable, "-m", "mc", "run", str(CAMPAIGNS / "thesis-monte-carlo.toml"), "--out",
-                        str(out), "--runs", "500", "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    r = mc_in_process("run", CAMPAIGNS / "thesis-monte-carlo.toml", "--out", out, "--runs", "500", "--quiet",
+                      cwd=ROOT)
     assert r.returncode == 0, r.stderr
     t = json.loads((out / "manifest.json").read_text())["timing"]
     a = t["jobs_auto"]
@@ -39,6 +42,7 @@ def test_thesis_campaign_default_is_auto_and_in_process_at_500_runs(tmp_path):
     assert a["in_process_s"] < a["on_workers_s"]
 
 
+@pytest.mark.xdist_group(PROCESSES)
 def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, monkeypatch):
     import mc
     import mc.engine.jobs as jobs_mod
@@ -59,6 +63,7 @@ def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, 
     assert ref.timing["jobs"] == 1 and "jobs_auto" not in ref.timing
 
 
+@pytest.mark.kernel_free
 def test_worker_starts_are_recorded_per_host(tmp_path, monkeypatch):
     import mc.engine.jobs as jobs_mod
 
