@@ -9,7 +9,12 @@ import pytest
 
 from mc.cli import main
 
+from fixtures.session import PROCESSES
+
 ROOT = Path(__file__).resolve().parents[1]
+
+#: one worker: the module's budget family is flown once, and one test starts a Dask cluster
+pytestmark = pytest.mark.xdist_group(PROCESSES)
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
 
 CAMPAIGN = f"""schema_version = 1

@@ -11,6 +11,8 @@ import pytest
 import mc
 from mc.inputs.campaign import parse_campaign
 from mc.cli import main
+
+from fixtures.session import PROCESSES
 from mc.inputs.sampling import GRID_ORDER, grid_points
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,6 +55,7 @@ def part_bytes(d):
 
 
 # ---- the order and the levels ------------------------------------------------------------------
+@pytest.mark.kernel_free
 def test_grid_points_is_the_product_in_file_order_first_dimension_slowest():
     lv = [[1.0, 2.0, 3.0], [10.0, 20.0], [-1.0, 0.0, 5.0, 7.0]]
     ref = np.array(list(itertools.product(*lv)))  # nested loops in file order: the last runs fastest
@@ -66,6 +69,7 @@ def test_grid_points_is_the_product_in_file_order_first_dimension_slowest():
     assert np.array_equal(grid_points([[4.0]]), [[4.0]])
 
 
+@pytest.mark.kernel_free
 def test_levels_parsed_run_count_and_values_in_the_documented_order():
     c = parse_campaign(GRID, "g.toml")
     assert c.sampling == "grid" and c.grid_shape == (3, 5, 2) and c.runs == 30
@@ -142,6 +146,7 @@ BAD = [
 ]
 
 
+@pytest.mark.kernel_free
 @pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
 def test_bad_grid_one_line_exit_2_nothing_created(tmp_path, capsys, case):
     _, change, key, text = case
@@ -167,6 +172,7 @@ def test_runs_on_the_command_line_that_disagree_with_the_grid(tmp_path, capsys):
 
 
 # ---- the engine: jobs, resume, rerun, Dask ---------------------------------------------------------
+@pytest.mark.xdist_group(PROCESSES)
 def test_grid_dataset_jobs_resume_and_rerun_bit_identical(tmp_path, capsys):
     f = write(tmp_path)
     a, b = tmp_path / "j1", tmp_path / "j2"
@@ -198,6 +204,7 @@ def test_grid_dataset_jobs_resume_and_rerun_bit_identical(tmp_path, capsys):
         assert got["reproduced"] is True and got["status"] == df.loc[rid, "status"]
 
 
+@pytest.mark.xdist_group(PROCESSES)
 def test_grid_on_a_local_dask_cluster_is_bit_identical(tmp_path):
     pytest.importorskip("distributed")
     f = write(tmp_path)

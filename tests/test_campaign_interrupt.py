@@ -1,7 +1,8 @@
 """Interrupted campaigns (issue 3): a worker killed with SIGKILL, and Ctrl-C (SIGINT), then --resume.
 
 The campaign runs in a subprocess with --jobs 2 on a slow scenario (10 ms steps, small parts) so it
-can be hit mid-campaign.  Each case checks: the command exits non-zero with one line saying to
+can be hit mid-campaign (exit status 1, a worker died; 130, interrupted: the real process of each kind
+of exit).  Each case checks: the command exits non-zero with one line saying to
 --resume, every completed part is intact (byte-equal to an uninterrupted run), nothing partial or
 temporary is visible to pandas, and --resume completes a dataset equal to the uninterrupted one.
 """
@@ -17,8 +18,13 @@ import pandas as pd
 import pytest
 
 import mc
+from fixtures.cli import default_sigint
+from fixtures.session import PROCESSES
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: real processes killed and interrupted mid-campaign, each with two workers: one at a time
+pytestmark = [pytest.mark.xdist_group(PROCESSES), pytest.mark.slow]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
 RUNS, CHUNK = 400, 8
 
@@ -81,7 +87,7 @@ def _start(camp, out):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen([sys.executable, "-m", "mc", "run", str(camp), "--out", str(out), "--jobs", "2",
                              "--quiet"], cwd=camp.parent, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=default_sigint)
 
 
 def _wait_parts(out, n, p, timeout=60):

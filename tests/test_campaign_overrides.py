@@ -4,11 +4,14 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import mc
 from mc import dataset as ds
 from mc.inputs.campaign import load_campaign, scenario_from_manifest
 from mc.cli import main
+
+from fixtures.session import PROCESSES
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
@@ -80,6 +83,7 @@ def test_overrides_reach_the_records_and_the_physics(tmp_path):
     assert scenario_from_manifest(man).data == camp.scenario.data
 
 
+@pytest.mark.xdist_group(PROCESSES)
 def test_rerun_applies_the_stored_overrides(tmp_path, capsys):
     camp = _campaign(tmp_path, "ovr", OVERRIDES)
     d = tmp_path / "o"

@@ -9,6 +9,9 @@ from mc.inputs.distributions import make_distribution
 from mc.errors import InputError
 from mc.inputs.sampling import gaussian_copula, run_seeds, uniforms, unit_cube
 
+#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
+pytestmark = pytest.mark.kernel_free
+
 
 def test_uniforms_depend_only_on_seed_name_and_run_id():
     ids = np.arange(1000, dtype=np.uint64)

@@ -89,6 +89,7 @@ def _rk4_coast(rec, r0, v0, h, t_end):
     return s
 
 
+@pytest.mark.kernel_free
 def test_kepler_propagation_reference_is_consistent():
     """Sanity of the test's own reference: one period returns to the start; energy is conserved."""
     r0, v0 = _elliptic_state()

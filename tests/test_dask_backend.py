@@ -28,10 +28,15 @@ from mc.cli import main  # noqa: E402
 from mc.engine.dask import group_parts, kernel_loads, task_key  # noqa: E402
 
 from conftest import write_campaign as _write_campaign  # noqa: E402
+from fixtures.cli import default_sigint  # noqa: E402
+from fixtures.session import PROCESSES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+
+#: clusters of worker processes: one test at a time, on one xdist worker (with the module's cluster)
+pytestmark = pytest.mark.xdist_group(PROCESSES)
 
 def write_campaign(d, name="c", runs=40, chunk=8, scenario=NOMINAL, extra=""):
     """The engine tests' small campaign (conftest), seed 29, without its requirement."""
@@ -45,6 +50,25 @@ def slow_campaign(d, runs, chunk):
     assert n == 1
     (Path(d) / "slow.toml").write_text(text)
     return write_campaign(d, "slow-campaign", runs=runs, chunk=chunk, scenario="slow.toml")
+
+
+@pytest.fixture(scope="module")
+def slow_reference(tmp_path_factory):
+    """The slow campaign of 320 runs in parts of 8 and its dataset flown by the local backend (jobs=1): the
+    reference of the two cluster tests that interrupt it (each wrote and flew this same campaign)."""
+    d = tmp_path_factory.mktemp("slow-reference")
+    camp = slow_campaign(d, runs=320, chunk=8)
+    mc.run_campaign(camp, d / "local", jobs=1)
+    return camp, d / "local"
+
+
+def _slow_campaign_beside(tmp_path, slow_reference):
+    """The slow campaign written in ``tmp_path`` (the same text as the reference's) and the reference."""
+    camp, ref = slow_reference
+    mine = slow_campaign(tmp_path, runs=320, chunk=8)
+    assert mine.read_text() == camp.read_text() and (tmp_path / "slow.toml").read_text() == \
+        (camp.parent / "slow.toml").read_text()
+    return mine, ref
 
 
 def parts(d):
@@ -66,6 +90,7 @@ def assert_same_dataset(d, ref):
 
 
 # ---- a LocalCluster started by the engine ------------------------------------------------------
+@pytest.mark.slow
 def test_local_cluster_dataset_is_bit_identical_to_the_local_backend(tmp_path, capsys):
     camp = write_campaign(tmp_path, runs=40, chunk=8, extra="""
 [[dispersion]]
@@ -129,13 +154,14 @@ def cluster(tmp_path_factory):
                 p.wait()
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_a_terminal_stops_a_local_cluster_campaign_with_one_line(tmp_path):
     # a terminal sends SIGINT to the whole process group: the command and its cluster's worker processes
     camp = slow_campaign(tmp_path, runs=320, chunk=8)
     d = tmp_path / "dask"
     p = subprocess.Popen([sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--backend", "dask",
                           "--jobs", "2", "--quiet"], cwd=tmp_path, env=ENV, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+                         stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=default_sigint)
     t0 = time.time()
     while len(list((d / "runs").glob("part-*.parquet"))) < 3 and time.time() - t0 < 60:
         assert p.poll() is None, p.communicate()
@@ -164,6 +190,7 @@ def _pgid(proc_dir):
         return None
 
 
+@pytest.mark.slow
 def test_python_api_on_a_running_cluster_and_kernels_loaded_once_per_worker(cluster, tmp_path):
     from distributed import Client
 
@@ -183,13 +210,13 @@ def test_python_api_on_a_running_cluster_and_kernels_loaded_once_per_worker(clus
     assert len(rec) == 2 and all(r[1] == 1 and r[2] > 0 for r in rec.values()), rec
 
 
-def test_worker_killed_mid_campaign_its_parts_rerun_dataset_complete_and_identical(cluster, tmp_path):
+@pytest.mark.slow
+def test_worker_killed_mid_campaign_its_parts_rerun_dataset_complete_and_identical(cluster, slow_reference,
+                                                                                     tmp_path):
     from distributed import Client
 
     sf, address = cluster
-    camp = slow_campaign(tmp_path, runs=320, chunk=8)  # 40 parts of ~30 ms each
-    ref = tmp_path / "local"
-    mc.run_campaign(camp, ref, jobs=1)
+    camp, ref = _slow_campaign_beside(tmp_path, slow_reference)  # 40 parts of ~30 ms each
     d = tmp_path / "dask"
     with Client(address) as client:
         pids = client.run(os.getpid)  # worker address -> pid of its worker process
@@ -227,15 +254,14 @@ def test_worker_killed_mid_campaign_its_parts_rerun_dataset_complete_and_identic
     assert sum(w["tasks"] for w in workers.values()) == 40
 
 
-def test_ctrl_c_on_the_cluster_then_resume_with_the_local_backend(cluster, tmp_path):
+@pytest.mark.slow
+def test_ctrl_c_on_the_cluster_then_resume_with_the_local_backend(cluster, slow_reference, tmp_path):
     sf, address = cluster
-    camp = slow_campaign(tmp_path, runs=320, chunk=8)
-    ref = tmp_path / "local"
-    mc.run_campaign(camp, ref, jobs=1)
+    camp, ref = _slow_campaign_beside(tmp_path, slow_reference)
     d = tmp_path / "dask"
     p = subprocess.Popen([sys.executable, "-m", "mc", "run", str(camp), "--out", str(d), "--backend", "dask",
                           "--scheduler", sf, "--quiet"], cwd=tmp_path, env=ENV,  # a scheduler file works too
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     t0 = time.time()
     while len(list((d / "runs").glob("part-*.parquet"))) < 3 and time.time() - t0 < 60:
         assert p.poll() is None, p.communicate()
@@ -300,6 +326,7 @@ def test_dask_not_installed_is_one_clear_line(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_workers_of_another_version_are_refused_before_anything_is_written(tmp_path, capsys):
     import shutil
 
@@ -342,6 +369,7 @@ def _can_unshare():
 
 
 @pytest.mark.skipif(not _can_unshare(), reason="needs unshare -m (a private mount namespace) for the worker")
+@pytest.mark.slow
 def test_a_worker_that_cannot_see_the_dataset_directory_is_refused_and_nothing_is_left(tmp_path, capsys):
     # the worker runs in its own mount namespace, where an empty tmpfs hides the client's directory:
     # the same path, another filesystem (as a node that does not mount the shared filesystem)

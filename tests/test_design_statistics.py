@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 import mc  # noqa: E402
 from mc.analysis import stats  # noqa: E402
@@ -90,6 +91,7 @@ def test_design_withholds_probability_statements_and_random_gives_them(tmp_path)
     assert "Not a Monte Carlo sample" not in page and (rep / "tables" / "tolerance_bounds.csv").is_file()
 
 
+@pytest.mark.kernel_free
 def test_every_design_method_is_flagged_and_no_random_one():
     from mc.inputs.sampling import METHODS
 

@@ -11,6 +11,9 @@ from urllib.parse import unquote
 
 import pytest
 
+#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
+pytestmark = pytest.mark.kernel_free
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
 

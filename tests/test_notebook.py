@@ -32,6 +32,7 @@ def _text(nb):
     return "\n".join(parts)
 
 
+@pytest.mark.slow
 def test_notebook_executes_against_a_small_campaign(small_campaign, monkeypatch, tmp_path):
     from mc.analysis import stats
     from mc.cli import main

@@ -80,6 +80,7 @@ def test_an_orbit_beyond_the_load_is_an_answer():
     assert row["within_propellant"] is False and row["propellant_margin"] == res.propellant_margin
 
 
+@pytest.mark.slow
 def test_continuation_from_a_lower_target_finds_the_same_optimum(monkeypatch):
     """With every law made to fail at the record's own target, the warm start continues from a lower
     one; the optimum it reaches is the one solved from the IGM flight directly."""

@@ -12,6 +12,8 @@ from mc import dataset as ds
 from mc.cli import main
 from mc.studies.reach import _output_row
 
+from fixtures.session import PROCESSES
+
 ROOT = Path(__file__).resolve().parents[1]
 COMPARISON = ROOT / "campaigns" / "thesis-comparison.toml"
 
@@ -58,6 +60,8 @@ def test_status_and_margins_of_an_optimal_solution():
         assert out["status"][0] == 1 and "did not converge (Ipopt: Infeasible_Problem_Detected" in reason
 
 
+@pytest.mark.xdist_group(PROCESSES)
+@pytest.mark.slow
 def test_reach_dataset_against_the_guidance_and_resume(tmp_path, capsys):
     f = tmp_path / "reach.toml"
     f.write_text(GRID)

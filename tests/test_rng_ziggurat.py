@@ -70,6 +70,7 @@ def _six_k(seed, counter0, n, out, ks):
             ks[j, c] = q
 
 
+@pytest.mark.kernel_free
 def test_tables_are_the_published_ziggurat():
     # Marsaglia & Tsang (2000), the 256-layer normal ziggurat: r = 3.6541528853610088, v = 0.00492867323399
     assert rng.ZIG_R == pytest.approx(3.6541528853610088, rel=1e-15)

@@ -10,6 +10,9 @@ from scipy import stats as sst
 import synth_dataset as S
 from mc.analysis import stats
 
+#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
+pytestmark = pytest.mark.kernel_free
+
 
 def exact_pmf(i, n, p):
     return Fraction(math.comb(n, i)) * p ** i * (1 - p) ** (n - i)

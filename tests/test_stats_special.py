@@ -6,6 +6,9 @@ from scipy import optimize, stats as sst
 
 from mc.analysis import stats
 
+#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
+pytestmark = pytest.mark.kernel_free
+
 
 @pytest.mark.parametrize("n", [1, 2, 7, 59, 500, 1109, 100_000])
 def test_clopper_pearson_matches_scipy_binomtest(n):

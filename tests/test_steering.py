@@ -182,6 +182,7 @@ def flat_earth():
     return runs, res
 
 
+@pytest.mark.xdist_group("flat-earth")  # one worker solves the module's flat-Earth optimum once
 def test_flat_earth_optimum_is_linear_tangent(flat_earth):
     """The optimum's tan(pitch) and tan(yaw in the km plane) = u_z / u_x are linear in time; the
     spherical yaw's tangent (sin gy = u_z) is not -- the form core.igm flies is the optimum's."""
@@ -199,6 +200,7 @@ def test_flat_earth_optimum_is_linear_tangent(flat_earth):
     assert nonlinearity(np.tan(gy)) > 0.1
 
 
+@pytest.mark.xdist_group("flat-earth")  # one worker solves the module's flat-Earth optimum once
 def test_flat_earth_igm_tangent_lands_near_the_optimum(flat_earth):
     runs, res = flat_earth
     o_a = runs[0][0][0]
@@ -230,6 +232,7 @@ def test_flat_earth_igm_tangent_lands_near_the_optimum(flat_earth):
     assert np.max(dev[0]) > math.radians(35.0)
 
 
+@pytest.mark.xdist_group("flat-earth")  # one worker solves the module's flat-Earth optimum once
 def test_flat_earth_optimum_flown_as_one_linear_tangent_law(flat_earth):
     """The optimum (60 intervals of piecewise-linear angles) fitted by ONE linear-tangent law (four
     coefficients) and flown open-loop by the simulator's RK4 with that law reaches the optimum's
@@ -351,6 +354,7 @@ def test_scenario_steering_key(tmp_path, capsys):
         assert what in lines[0] and cap.out == ""
 
 
+@pytest.mark.kernel_free
 def test_every_shipped_file_states_its_steering():
     """Every shipped scenario states guidance.steering; every campaign sets it in [overrides] or
     names a scenario that states it, or says so in a comment (the thesis campaigns)."""

@@ -26,9 +26,13 @@ from bench.bench_suite import process_tree, rss_bytes
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = ROOT / "campaigns" / "thesis-monte-carlo.toml"
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="reads /proc (Linux)")
+from fixtures.session import PROCESSES
+
+pytestmark = [pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="reads /proc (Linux)"),
+              pytest.mark.xdist_group(PROCESSES)]  # a process tree measured: nothing else of ours beside it
 
 
+@pytest.mark.slow
 def test_process_tree_memory_is_flat_while_20000_runs_are_flown(tmp_path):
     out = tmp_path / "big"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
