@@ -100,7 +100,7 @@ CASES = [
 ]
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 def test_bad_campaign_one_line_exit_2_nothing_created(tmp_path, capsys, case):
     _, change, key, text = case
@@ -128,7 +128,7 @@ def test_good_campaign_of_these_tests_runs(tmp_path, capsys):
     (["--seed", "-1"], "--seed", "must be >= 0"),
     (["--jobs", "0"], "--jobs", "positive integer"),
 ])
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_bad_options(tmp_path, capsys, argv, key, text):
     f = tmp_path / "good.toml"
     f.write_text(GOOD)
@@ -138,7 +138,7 @@ def test_bad_options(tmp_path, capsys, argv, key, text):
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_unwritable_out_dir_and_unreadable_files(tmp_path, capsys):
     f = tmp_path / "good.toml"
     f.write_text(GOOD)
@@ -166,7 +166,7 @@ def test_unwritable_out_dir_and_unreadable_files(tmp_path, capsys):
         assert "not writable" in capsys.readouterr().err
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_real_process_exit_status_and_no_traceback(tmp_path):
     f = tmp_path / "bad.toml"
     f.write_text(GOOD.replace("sigma = 5.0", "sigma = 0"))

@@ -82,7 +82,7 @@ def test_dataset_layout_schema_and_manifest(tmp_path):
     assert mc.load_dataset(d).equals(df)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_inputs_independent_of_runs_chunking_and_other_dispersions(tmp_path):
     a = write_campaign(tmp_path, "a", runs=24, chunk=8)
     b = write_campaign(tmp_path, "b", runs=40, chunk=5, extra="""

@@ -55,7 +55,7 @@ def part_bytes(d):
 
 
 # ---- the order and the levels ------------------------------------------------------------------
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_grid_points_is_the_product_in_file_order_first_dimension_slowest():
     lv = [[1.0, 2.0, 3.0], [10.0, 20.0], [-1.0, 0.0, 5.0, 7.0]]
     ref = np.array(list(itertools.product(*lv)))  # nested loops in file order: the last runs fastest
@@ -69,7 +69,7 @@ def test_grid_points_is_the_product_in_file_order_first_dimension_slowest():
     assert np.array_equal(grid_points([[4.0]]), [[4.0]])
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_levels_parsed_run_count_and_values_in_the_documented_order():
     c = parse_campaign(GRID, "g.toml")
     assert c.sampling == "grid" and c.grid_shape == (3, 5, 2) and c.runs == 30
@@ -146,7 +146,7 @@ BAD = [
 ]
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 @pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
 def test_bad_grid_one_line_exit_2_nothing_created(tmp_path, capsys, case):
     _, change, key, text = case

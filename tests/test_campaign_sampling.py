@@ -9,8 +9,8 @@ from mc.inputs.distributions import make_distribution
 from mc.errors import InputError
 from mc.inputs.sampling import gaussian_copula, run_seeds, uniforms, unit_cube
 
-#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
-pytestmark = pytest.mark.kernel_free
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
 
 
 def test_uniforms_depend_only_on_seed_name_and_run_id():

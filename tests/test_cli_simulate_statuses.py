@@ -99,7 +99,7 @@ def test_failure_figures_against_analytic_values(tmp_path, capsys):
     assert d["altitude"] < 0.0 and math.isfinite(d["t_event"]) and d["time_of_flight"] is None
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 @pytest.mark.parametrize("status", ["exception", "invalid_input"])
 def test_summary_of_a_run_that_was_not_flown(status):
     # the rows the engine writes without a flight (invalid_input, exception) have no outputs at all

@@ -14,6 +14,10 @@ import pytest
 
 from core.models.atmosphere import atmosphere, geopotential, speed_of_sound
 
+#: flies nothing and starts no process that does (its own small kernels only): runs while the session
+#: compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 # Z (km): (T K, p Pa, rho kg/m^3) -- NOAA-S/T 76-1562 Table I
 TABLE_I = {
     0: (288.150, 1.01325e5, 1.2250e0),

@@ -83,7 +83,7 @@ BAD = {
 }
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_scenario_files(case, tmp_path):
     make, key = BAD[case]

@@ -89,7 +89,7 @@ def _rk4_coast(rec, r0, v0, h, t_end):
     return s
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_kepler_propagation_reference_is_consistent():
     """Sanity of the test's own reference: one period returns to the start; energy is conserved."""
     r0, v0 = _elliptic_state()
@@ -102,6 +102,7 @@ def test_kepler_propagation_reference_is_consistent():
     assert 0.5 * v @ v - MU / np.linalg.norm(r) == pytest.approx(0.5 * v0 @ v0 - MU / np.linalg.norm(r0), rel=1e-12)
 
 
+@pytest.mark.flight_free  # the RK4 step's kernel on its own
 def test_rk4_fourth_order_on_kepler_orbit():
     rec = _vacuum_record()[0]
     r0, v0 = _elliptic_state()
@@ -120,6 +121,7 @@ def test_rk4_fourth_order_on_kepler_orbit():
     assert errs[-1] < 0.05
 
 
+@pytest.mark.flight_free  # the RK4 step's kernel on its own
 def test_rk4_drag_free_mass_flow_is_exact():
     """With thrust on and dm/dt = -mdot constant, RK4 integrates the mass exactly."""
     rec = _vacuum_record()[0]

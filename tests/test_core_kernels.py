@@ -13,6 +13,10 @@ from core.guidance.igm import SEG_COLS, _burn_profile, _integrals, _tgo_from_dv,
 from core.models.propulsion import (NPH, PH_DEPLETE, PH_MDOT, PH_STAGE, PH_T0, PH_T1, PH_VEX,
                              stage_phases, thrust_integrals)
 
+#: flies nothing and starts no process that does (its own small kernels only): runs while the session
+#: compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 MU = 3.986004418e14
 RE = 6378137.0
 G0 = 9.80665

@@ -91,7 +91,7 @@ def test_design_withholds_probability_statements_and_random_gives_them(tmp_path)
     assert "Not a Monte Carlo sample" not in page and (rep / "tables" / "tolerance_bounds.csv").is_file()
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_every_design_method_is_flagged_and_no_random_one():
     from mc.inputs.sampling import METHODS
 

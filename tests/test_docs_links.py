@@ -11,8 +11,8 @@ from urllib.parse import unquote
 
 import pytest
 
-#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
-pytestmark = pytest.mark.kernel_free
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))

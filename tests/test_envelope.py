@@ -27,13 +27,13 @@ def seg_set(segs):
 
 
 # ---- the boundary on hand-made grids -----------------------------------------------------------
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_cell_edges_half_way_between_levels():
     assert np.array_equal(env.cell_edges([0.0, 1.0, 3.0]), [-0.5, 0.5, 2.0, 4.0])
     assert np.array_equal(env.cell_edges([10.0, 20.0]), [5.0, 15.0, 25.0])
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_boundary_segments_of_a_hand_made_status_grid():
     # x levels 0, 1, 2 (edges -0.5, 0.5, 1.5, 2.5); y levels 0, 10, 20 (edges -5, 5, 15, 25)
     st = np.array([["ok", "ok", "ground_impact"],          # x = 0: y = 0, 10 reached
@@ -49,7 +49,7 @@ def test_boundary_segments_of_a_hand_made_status_grid():
     assert got == want
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_boundary_closes_around_an_island_and_is_empty_when_uniform():
     ok = np.zeros((3, 3), dtype=np.int8)
     ok[1, 1] = 1
@@ -61,7 +61,7 @@ def test_boundary_closes_around_an_island_and_is_empty_when_uniform():
     assert env.boundary_points([0, 1, 1, 0, -1], [-10.0, 0.0, 10.0, 30.0, 40.0]) == [-5.0, 20.0]
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_gridding_reach_table_from_hand_made_runs():
     man = {"sampling": "grid", "grid": {"dispersions": ["v", "h", "c"], "levels": [[200.0, 300.0],
                                                                                  [1.0, 2.0, 3.0], [7.0]]},
@@ -96,7 +96,7 @@ def test_gridding_reach_table_from_hand_made_runs():
     assert not env_section.applies(None, stats.from_frame(df, {"sampling": "random", "inputs": man["inputs"]}))
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_status_colours_fixed_and_distinct():
     c = env_section.colours_for(["missed_orbit", "ok", "something_new", "other_new"])
     assert c["ok"] == env_section.STATUS_COLOURS["ok"] and c["missed_orbit"] == env_section.STATUS_COLOURS["missed_orbit"]
@@ -182,7 +182,7 @@ def test_envelope_one_axis_line_plot_and_three_axes_panels(tmp_path):
     assert "envelope" in sections(page) and "This section could not be computed" not in page
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_shipped_envelope_campaigns_validate_and_the_optimum_grids_are_subgrids():
     from mc.inputs.campaign import load_campaign
 

@@ -41,12 +41,12 @@ def _mc(*args):
     return mc_in_process(*args, cwd=ROOT)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_status_is_new_and_last():
     assert STATUS[STATUS_INVALID] == "invalid_input" and STATUS_INVALID == max(STATUS)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_one_domain_table():
     # the loader's check of a key and the sampled-value check are the same object
     from mc.inputs.scenario import SECTIONS, Domain, parameter_domain
@@ -130,7 +130,7 @@ distribution = { dist = "normal", mean = 6400.0, sigma = 100.0 }
     assert df.loc[bad, "reason"].str.contains("must exceed the loaded propellant plus jettisoned masses").all()
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_warning_probability_of_a_correlated_set_is_the_marginal(tmp_path):
     body = MDOT.replace('{ dist = "uniform", nominal = 30.0, half_width = 40.0 }',
                         '{ dist = "normal", mean = 30.0, sigma = 20.0 }') + """
@@ -162,7 +162,7 @@ matrix = [[1.0, 0.8], [0.8, 1.0]]
     assert set(bad) == set(np.flatnonzero(values["vehicle.stage[1].mass_flow_kg_s"] <= 0))
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_all_probability_outside_is_refused(tmp_path):
     body = MDOT.replace("nominal = 30.0, half_width = 40.0", "low = -5.0, high = -1.0").replace(
         '{ dist = "uniform", low', '{ dist = "uniform", low')
@@ -176,7 +176,7 @@ def test_all_probability_outside_is_refused(tmp_path):
     assert not out.exists()
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_no_warning_for_the_shipped_campaigns():
     # the thesis's normal laws reach their domain's edge only 15 sigma or more away
     from mc.inputs.campaign import load_campaign
@@ -188,7 +188,7 @@ def test_no_warning_for_the_shipped_campaigns():
     assert not [x for x in w if "domain" in str(x.message)]
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_non_finite_draw_is_invalid():
     from mc.inputs.scenario import SampleCheck, load_scenario
 

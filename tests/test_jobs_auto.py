@@ -16,7 +16,7 @@ from fixtures.cli import mc_in_process
 from fixtures.session import PROCESSES
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 @pytest.mark.parametrize("n,c,s,j", [(500, 0.17e-3, 1.0, 2), (20000, 0.17e-3, 1.0, 2), (100000, 0.16e-3, 0.9, 2),
                                      (8000, 0.17e-3, 0.5, 4), (10 ** 6, 0.2e-3, 1.0, 1), (0, 0.2e-3, 1.0, 8)])
 def test_choice_follows_the_model(n, c, s, j):
@@ -63,7 +63,7 @@ def test_auto_goes_to_the_workers_when_the_work_outweighs_their_start(tmp_path, 
     assert ref.timing["jobs"] == 1 and "jobs_auto" not in ref.timing
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_worker_starts_are_recorded_per_host(tmp_path, monkeypatch):
     import mc.engine.jobs as jobs_mod
 

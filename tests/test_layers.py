@@ -19,8 +19,8 @@ import pytest
 
 from conftest import ROOT
 
-#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
-pytestmark = pytest.mark.kernel_free
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
 
 LINT = ("import sys; from importlinter.cli import lint_imports_command; "
         "sys.argv[0] = 'lint-imports'; sys.exit(lint_imports_command())")

@@ -9,6 +9,10 @@ from core.nav import ins as nav
 from core.models import rng
 from core.params import RUN_DTYPE
 
+#: flies nothing and starts no process that does (its own small kernels only): runs while the session
+#: compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 MASK = (1 << 64) - 1
 
 

@@ -107,7 +107,7 @@ def test_ins_records_in_si_from_the_grade_and_the_section(tmp_path):
     ('model = "ins"\ngroup = { gyro = "g" }\n', "navigation.group.gyro", "unknown key"),
     ('model = "ins"\ngroup = { gyro_bias_deg_h = "" }\n', "navigation.group.gyro_bias_deg_h", "must be a group name"),
 ])
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_bad_navigation_section(tmp_path, capsys, nav_text, key, text):
     p = _scenario(tmp_path, nav_text)
     assert main(["simulate", str(p)]) == 2
@@ -117,7 +117,7 @@ def test_bad_navigation_section(tmp_path, capsys, nav_text, key, text):
     assert cap.out == ""
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_the_old_accelerometer_model_is_refused_with_an_ins(tmp_path, capsys):
     p = _scenario(tmp_path, 'model = "ins"\n')
     p.write_text(p.read_text() + "\n[sensor]\nscale_factor = 1e-4\n")
@@ -150,7 +150,7 @@ CASES = [
 ]
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 @pytest.mark.parametrize("command", ["run", "budget"])
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 def test_bad_campaign_one_line_exit_2_nothing_created(tmp_path, capsys, case, command):
@@ -167,7 +167,7 @@ def test_bad_campaign_one_line_exit_2_nothing_created(tmp_path, capsys, case, co
     assert not out.exists() and cap.out == ""
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_groups_of_a_campaign():
     from mc.inputs.campaign import budget_groups, parse_campaign
 
@@ -194,7 +194,7 @@ def test_groups_of_a_campaign():
     assert "group" not in parse_campaign(GOOD.replace('group = "propulsion"', ""), "g.toml").inputs()[0]
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_units_of_navigation_paths():
     from mc.inputs.campaign import unit_of
 

@@ -10,8 +10,8 @@ from mc.analysis import stats
 from mc.cli import main
 from mc.report import write_report
 
-#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
-pytestmark = pytest.mark.kernel_free
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
 
 
 def sections(html):

@@ -13,8 +13,8 @@ import synth_dataset as S  # noqa: E402
 from mc.report import render  # noqa: E402
 from mc.report import SECTIONS, Section, register, write_report  # noqa: E402
 
-#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
-pytestmark = pytest.mark.kernel_free
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
 
 
 def _line(k):

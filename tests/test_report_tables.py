@@ -9,7 +9,7 @@ import pytest
 
 from mc.report import tables as T
 
-pytestmark = pytest.mark.kernel_free
+pytestmark = pytest.mark.flight_free
 
 TABLE = re.compile(r"<table.*?</table>", re.S)
 CELL = re.compile(r"<t[dh][^>]*>(.*?)</t[dh]>", re.S)

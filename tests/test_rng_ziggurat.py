@@ -10,6 +10,10 @@ from core.nav import ins as nav
 from core.models import rng
 from core._jit import jit
 
+#: flies nothing and starts no process that does (its own small kernels only): runs while the session
+#: compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 MASK = (1 << 64) - 1
 GOLDEN = 0x9E3779B97F4A7C15
 
@@ -70,7 +74,7 @@ def _six_k(seed, counter0, n, out, ks):
             ks[j, c] = q
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_tables_are_the_published_ziggurat():
     # Marsaglia & Tsang (2000), the 256-layer normal ziggurat: r = 3.6541528853610088, v = 0.00492867323399
     assert rng.ZIG_R == pytest.approx(3.6541528853610088, rel=1e-15)

@@ -109,7 +109,7 @@ def ishigami_ds(tmp_path_factory):
     return stats.load(write_design_dataset(tmp_path_factory.mktemp("ish") / "ds", camp, _ish_outputs()))
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_ishigami_indices_through_the_dataset(ishigami_ds):
     res = stats.sensitivity(ishigami_ds)
     t = res.table("time_of_flight")
@@ -154,13 +154,13 @@ def _restricted_ishigami(c):
     return (V1 / V, V2 / V, V3 / V), ((V1 + V13) / V, V2 / V, (V3 + V13) / V)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_restricted_ishigami_reference_reduces_to_the_known_indices():
     s1, st = _restricted_ishigami(math.pi)
     assert np.allclose(s1, ISHIGAMI_S1, atol=1e-4) and np.allclose(st, ISHIGAMI_ST, atol=1e-4)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_failed_runs_in_a_product_region_give_the_indices_conditional_on_success(tmp_path):
     c = 1.0  # runs with x1 > 1 "fail": the success region is a product set (an interval of x1)
     camp = parse_campaign(campaign_text(), "ishigami.toml")
@@ -188,7 +188,7 @@ def test_failed_runs_in_a_product_region_give_the_indices_conditional_on_success
     assert (f.loc[["x2", "x3"], ["S1", "ST"]].to_numpy() == 0).all()
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_failures_driven_by_a_combination_of_inputs_are_flagged(tmp_path):
     camp = parse_campaign(campaign_text(table="base_samples = 256"), "ishigami.toml")
     ds = stats.load(write_design_dataset(tmp_path / "ds", camp,
@@ -197,7 +197,7 @@ def test_failures_driven_by_a_combination_of_inputs_are_flagged(tmp_path):
     assert o.cross_failures > 0 and "approximate" in o.treatment
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_every_run_failed_computes_nothing_for_continuous_outputs(tmp_path):
     camp = parse_campaign(campaign_text(table="base_samples = 64"), "ishigami.toml")
     ds = stats.load(write_design_dataset(tmp_path / "ds", camp, _ish_outputs(lambda X: X[:, 0] > -10)))
@@ -207,7 +207,7 @@ def test_every_run_failed_computes_nothing_for_continuous_outputs(tmp_path):
     assert "every run failed" in o.loc["failed", "note"]
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_second_order_indices_of_ishigami(tmp_path):
     # S2(x1, x3) = V13 / V = 0.2437 - 0 (ST3 - S13); the other pairs have no interaction
     camp = parse_campaign(campaign_text(table="base_samples = 4096\nsecond_order = true"), "ishigami.toml")
@@ -244,7 +244,7 @@ def _morris_exact(f, d, p, j):
     return np.abs(ee).mean(), ee.mean()
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_morris_mu_star_of_ishigami(tmp_path):
     camp = parse_campaign(campaign_text("morris", "trajectories = 1000\nlevels = 4"), "ishigami.toml")
     assert camp.runs == 1000 * 4
@@ -267,7 +267,7 @@ def test_morris_mu_star_of_ishigami(tmp_path):
         assert lin.loc[name].sigma == pytest.approx(0.0, abs=1e-9)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_morris_levels_are_quantile_midpoints():
     camp = parse_campaign(campaign_text("morris", "trajectories = 10\nlevels = 6"), "ishigami.toml")
     values, _ = camp.sample()
@@ -275,7 +275,7 @@ def test_morris_levels_are_quantile_midpoints():
     assert np.allclose(got, -math.pi + 2 * math.pi * (np.arange(6) + 0.5) / 6, rtol=0, atol=1e-12)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_noise_seeds_follow_the_design_blocks():
     camp = parse_campaign(campaign_text(table="base_samples = 8"), "ishigami.toml")
     _, seeds = camp.sample()
@@ -287,7 +287,7 @@ def test_noise_seeds_follow_the_design_blocks():
     assert (ms.reshape(6, 4) == ms.reshape(6, 4)[:, :1]).all() and len(np.unique(ms)) == 6
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_not_a_sensitivity_dataset_is_refused(tmp_path):
     from synth_dataset import make_runs, write_dataset
 
@@ -296,7 +296,7 @@ def test_not_a_sensitivity_dataset_is_refused(tmp_path):
         stats.sensitivity(p)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_incomplete_or_tampered_dataset_is_refused(tmp_path):
     camp = parse_campaign(campaign_text(table="base_samples = 64"), "ishigami.toml")
     p = write_design_dataset(tmp_path / "ds", camp, _ish_outputs())
@@ -325,7 +325,7 @@ def test_incomplete_or_tampered_dataset_is_refused(tmp_path):
      '[correlation]\nnames = ["x1", "x2"]\nmatrix = [[1.0, 0.5], [0.5, 1.0]]', "correlation", "independent"),
     ("sobl-indices", "base_samples = 64", "", "sampling", "must be one of"),
 ])
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_bad_sensitivity_campaigns(tmp_path, sampling, table, extra, key, msg):
     text = campaign_text(sampling, table)
     if extra.startswith("runs"):
@@ -337,20 +337,20 @@ def test_bad_sensitivity_campaigns(tmp_path, sampling, table, extra, key, msg):
     assert e.value.key == key and msg in e.value.message, e.value.line()
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_sensitivity_table_without_a_sensitivity_method_is_refused():
     text = campaign_text("random", "base_samples = 64").replace("seed = 11", "seed = 11\nruns = 10")
     with pytest.raises(InputError, match=r"only used with sampling = 'sobol-indices' or 'morris'"):
         parse_campaign(text, "c.toml")
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_runs_given_and_consistent_is_accepted():
     text = campaign_text(table="base_samples = 64").replace("seed = 11", "seed = 11\nruns = 320")
     assert parse_campaign(text, "c.toml").runs == 320
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_cli_bad_input_exit_2_and_nothing_written(tmp_path):
     bad = tmp_path / "c.toml"
     bad.write_text(campaign_text(table="base_samples = 1000"))
@@ -426,7 +426,7 @@ def test_morris_campaign_flies_and_screens(tmp_path):
     assert res.method == "morris" and len(res.indices) == 3 * len(res.outputs)
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_weighted_bootstrap_agrees_with_salib_analyze():
     """Point estimates equal SALib's analyze exactly; the intervals agree to the bootstrap's noise.
 
@@ -497,7 +497,7 @@ def test_report_has_a_sensitivity_section_only_for_sensitivity_campaigns(tmp_pat
     assert '<h2 id="sensitivity">' not in plain and not list((tmp_path / "rp" / "figures").glob("sensitivity_*"))
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_morris_with_failed_runs_uses_complete_trajectories(tmp_path):
     camp = parse_campaign(campaign_text("morris", "trajectories = 200\nlevels = 4"), "ishigami.toml")
     ds = stats.load(write_design_dataset(tmp_path / "m", camp, _ish_outputs(lambda X: X[:, 2] > 2.0)))

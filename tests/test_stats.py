@@ -10,8 +10,8 @@ from scipy import stats as sst
 import synth_dataset as S
 from mc.analysis import stats
 
-#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
-pytestmark = pytest.mark.kernel_free
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
 
 
 def exact_pmf(i, n, p):

@@ -6,8 +6,8 @@ from scipy import optimize, stats as sst
 
 from mc.analysis import stats
 
-#: no kernel is called and no process that flies is started: runs while the session compiles the kernels
-pytestmark = pytest.mark.kernel_free
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 59, 500, 1109, 100_000])

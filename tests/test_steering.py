@@ -354,7 +354,7 @@ def test_scenario_steering_key(tmp_path, capsys):
         assert what in lines[0] and cap.out == ""
 
 
-@pytest.mark.kernel_free
+@pytest.mark.flight_free
 def test_every_shipped_file_states_its_steering():
     """Every shipped scenario states guidance.steering; every campaign sets it in [overrides] or
     names a scenario that states it, or says so in a comment (the thesis campaigns)."""
