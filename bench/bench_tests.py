@@ -8,10 +8,10 @@ COMMIT``, then the README's test command, ``python3 -m venv .venv && .venv/bin/p
 holds no numba cache (``NUMBA_CACHE_DIR`` is removed from the environment, so the cache is the clone's
 own ``__pycache__``), so the time includes compiling the kernels, and no ``.pytest_cache``.  The two
 commits' test runs go one after the other (with ``--rounds N``: N rounds, the order alternating), and it
-prints each run's wall time, the CPU time of its process tree (user + system), the machine's load
-average over the run (sampled every 2 s from ``/proc/loadavg``: the tests' own processes count in it)
-and the other processes' share of the two cores (load minus the run's own CPU per second), then the
-ratio of the wall times.
+prints each run's wall time, the CPU time of its process tree (user + system; over the wall time: the
+cores it used on average), the machine's load average over the run (sampled every 2 s from
+``/proc/loadavg``: the runnable processes, the run's own among them; the load less the run's own cores
+is about what the other processes asked for), then the ratio of the wall times.
 
 The reference's tests run exactly as its pyproject.toml says.  Both runs start with SIGINT's default
 disposition (as a terminal's foreground job), whatever this script was started with: tests that send
@@ -58,7 +58,8 @@ def prepare(commit, work):
     sh(["git", "clone", "-q", "--no-local", str(ROOT), str(d)])
     sh(["git", "checkout", "-q", commit], cwd=d)
     t0 = time.perf_counter()
-    sh(["bash", "-c", INSTALL], cwd=d, env=clean_env())
+    with open(work / f"install-{rev(commit)}.log", "w") as log:
+        sh(["bash", "-c", INSTALL], cwd=d, env=clean_env(), stdout=log, stderr=subprocess.STDOUT)
     print(f"  {rev(commit)}: cloned and installed in {time.perf_counter() - t0:.0f} s (not timed)", flush=True)
     return d
 
@@ -134,9 +135,10 @@ def main(argv=None):
                 print(f"  round {r + 1}: {name} ({rev(getattr(a, name))}) ...", flush=True)
                 res = run_tests(clones[name], work / f"{name}-{r + 1}.log")
                 results[name].append(res)
-                other = max(0.0, res["load"] - res["cpu"] / res["wall"])
-                print(f"    {res['wall']:7.1f} s wall, {res['cpu']:7.1f} s CPU, load {res['load']:.2f} "
-                      f"(other processes ~{other:.2f} of {cores} cores): {res['summary']}", flush=True)
+                own = res["cpu"] / res["wall"]
+                print(f"    {res['wall']:7.1f} s wall, {res['cpu']:7.1f} s CPU ({own:.2f} cores on average), "
+                      f"load average {res['load']:.2f} (about {max(0.0, res['load'] - own):.1f} of it other "
+                      f"processes): {res['summary']}", flush=True)
         print()
         print(f"{'':10s} {'commit':8s} {'wall s':>8s} {'CPU s':>8s} {'load':>5s}  result")
         for name in ("reference", "candidate"):
