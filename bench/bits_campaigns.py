@@ -9,14 +9,15 @@ checkout, with its own interpreter and kernels:
   output and every row of the time history;
 * runs every campaign file of ``campaigns/`` and ``campaigns/envelope/`` (``mc run FILE --runs N
   --jobs 1``; a grid campaign, whose size is its grid's, at its own size; a Saltelli or Morris
-  design at 16 base samples or 4 trajectories): every Parquet file of the dataset (the runs, the
+  design at 32 base samples or 4 trajectories): every Parquet file of the dataset (the runs, the
   samples, the recorded trajectories), row by row and column by column;
 * with ``--compare``, ``mc compare`` on the thesis's Table 4.1 case (IGM, PEG, E guidance and the
   optimum): its tables.
 
 The optimum's envelope studies (``optimum-*``: ``mc reach``, minutes of Ipopt) are left out;
 ``--compare`` checks the optimum itself.  Prints one line per file (the fields that differ, with
-the largest difference of the float ones) and exits 1 if any differs.  NaN equals NaN.
+the largest difference of the float ones) and exits 1 if any differs.  NaN equals NaN; columns
+only this checkout writes (new outputs) are named and not compared.
 """
 import argparse
 import json
@@ -42,9 +43,9 @@ def _kind(path):
 
 def _reduced(checkout, rel, out):
     """A copy of a design campaign (Saltelli, Morris: ``--runs`` does not apply) at a small size:
-    ``base_samples`` 16, ``trajectories`` 4, its scenario by absolute path; None if not one."""
+    ``base_samples`` 32, ``trajectories`` 4, its scenario by absolute path; None if not one."""
     text = (checkout / rel).read_text()
-    new = re.sub(r"(?m)^base_samples\s*=\s*\d+", "base_samples = 16", text)
+    new = re.sub(r"(?m)^base_samples\s*=\s*\d+", "base_samples = 32", text)
     new = re.sub(r"(?m)^trajectories\s*=\s*\d+", "trajectories = 4", new)
     if new == text:
         return None
@@ -116,11 +117,14 @@ def _compare(a_root, b_root):
             lines.append(f"{name}: only in {'this' if name in ta else 'other'}")
             continue
         a, b = ta[name], tb[name]
-        if list(a.columns) != list(b.columns) or len(a) != len(b):
+        if len(a) != len(b) or not set(b.columns) <= set(a.columns):
             lines.append(f"{name}: columns or rows differ ({a.shape} vs {b.shape})")
             continue
+        new = [c for c in a.columns if c not in b.columns]
+        if new:
+            print(f"      {name}: columns only in this: {', '.join(new)} (not compared)")
         bad = []
-        for c in a.columns:
+        for c in b.columns:
             if c in TIMINGS:
                 continue
             eq, d = _equal(a[c], b[c])

@@ -43,9 +43,10 @@ from .guidance import thrust_xyz as law_xyz
 from .guidance.igm import _angle_direction, _tangent_xyz
 from .guidance.eguidance import thrust_accel
 from .models.aero import cd_lookup
-from .models.atmosphere import density_isound
+from .models.atmosphere import density_isound, pressure
+from .models.propulsion import set_thrust
 from .nav.ins import I_ON, error_step, node_at, node_matrices, point, point_step, step_bias, vrw_step
-from .params import LAW_IGM_THESIS
+from .params import ATMO_EXPONENTIAL, ATMO_US1976, LAW_IGM_THESIS, MAX_GROUPS, P0_EXPONENTIAL
 
 H_ATMO_TOP = 86000.0  # m geometric: density is zero above
 #: state layout (entries of a state array)
@@ -78,12 +79,22 @@ def _air_velocity(rec, x, y, z, vx, vy, vz):
 
 @jit
 def _aero(rec, r, x, y, z, vx, vy, vz):
-    """:func:`aero_force` with the radius ``|r|`` (m) already known."""
+    """:func:`aero_force` with the radius ``|r|`` (m) already known.
+
+    The 1976 atmosphere (``atmo_on`` 1; no drag at and above 86 km) or the exponential one
+    (``atmo_on`` 2: ``rho0 exp(-h / h_scale)`` at every altitude; isothermal, its pressure
+    ``p0 rho / rho0`` and its speed of sound ``sqrt(1.4 p0 / rho0)``, ``p0`` = 101 325 Pa).
+    """
     h = r - rec.re
-    if rec.atmo_on == 0 or h >= H_ATMO_TOP:
+    if rec.atmo_on == ATMO_EXPONENTIAL:
+        vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
+        rho = rec.rho0 * math.exp(-h / rec.h_scale)
+        isnd = math.sqrt(rec.rho0 / (1.4 * P0_EXPONENTIAL))  # isothermal: a^2 = 1.4 p0 / rho0
+    elif rec.atmo_on == 0 or h >= H_ATMO_TOP:
         return 0.0, 0.0, 0.0, 0.0, 0.0
-    vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
-    rho, isnd = density_isound(h)
+    else:
+        vax, vay, vaz = _air_velocity(rec, x, y, z, vx, vy, vz)
+        rho, isnd = density_isound(h)
     rho *= rec.rho_scale
     V = math.sqrt(vax * vax + vay * vay + vaz * vaz)
     mach = V * isnd
@@ -105,13 +116,13 @@ def _rhs(rec, x, y, z, vx, vy, vz, m, F, ux, uy, uz, thrusting, atmo):
         pressure and Mach number (0 outside the atmosphere).  The mass rate
         is ``-mdot`` while thrusting (held by the caller).
         ``atmo`` False leaves drag out (the caller's flag, for the part of a
-        split step beyond the top of the atmosphere: see :func:`_resolve_kinks`).
+        split step beyond the top of the atmosphere: see :func:`core.flight.kinks.resolve_kinks`).
     """
     r2 = x * x + y * y + z * z
     r = math.sqrt(r2)
     kg = -rec.mu / (r2 * r)  # inverse-square gravity (eq 2.37), inlined to share |r|
     im = 1.0 / m
-    if atmo and r - rec.re < H_ATMO_TOP:
+    if atmo and (r - rec.re < H_ATMO_TOP or rec.atmo_on == ATMO_EXPONENTIAL):
         dx, dy, dz, q, mach = _aero(rec, r, x, y, z, vx, vy, vz)
         ax = dx * im
         ay = dy * im
@@ -134,8 +145,8 @@ def rk4_step(rec, t, s, h, F, mdot, law, thrusting, out, lid=LAW_IGM_THESIS):
     mass, the accelerometer's velocity counter (3, the integral of the sensed
     acceleration) and the integral of the dynamic pressure (unused).  The mass
     is integrated exactly (constant mass flow).  The thrust direction is
-    evaluated once per distinct stage time (:func:`step_directions`).  Written
-    with scalars only: array views per stage cost about three times as much.
+    evaluated once per distinct stage time (:func:`core.guidance.step_directions`).
+    Written with scalars only (no array views per stage).
 
     Returns
     -------
@@ -205,9 +216,8 @@ def _rk4(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid):
 
     Returns :func:`rk4_step`'s values and the Mach number of the fourth stage
     (the predicted end state; 0 outside the atmosphere), which flags a step
-    that may have crossed a Cd breakpoint (:func:`_resolve_kinks`).  Compiled without numba's
-    reference counting (:func:`core._jit.jit_noalloc`): with it, the run loop's call of every step
-    cost six atomic operations on its three arrays, 6-7 % of a perfect-navigation run.
+    that may have crossed a Cd breakpoint (:func:`core.flight.kinks.resolve_kinks`).  Compiled without numba's
+    reference counting (:func:`core._jit.jit_noalloc`): a call costs no atomic operations on its arrays.
     """
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
@@ -223,9 +233,9 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
 
     The steering law commands ``u_cmd`` in the navigated frame; the thrust lies
     along ``u_true = R(phi) u_cmd``, with the pointing error of the step's midpoint held over
-    the step (:func:`core.nav.point_step`).  The INS senses
+    the step (:func:`core.nav.ins.point_step`).  The INS senses
     the truth's specific force, ``f_nav = R^T A f_true + b_a``
-    (:func:`core.nav.sense`), and integrates ``dr_nav/dt = v_nav``,
+    (:func:`core.nav.ins.sense`), and integrates ``dr_nav/dt = v_nav``,
     ``dv_nav/dt = f_nav + g_ins(r_nav)`` and its sensed-velocity counter.
 
     The INS's state is carried as its difference from the truth,
@@ -239,13 +249,13 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     over the ascent).  This is RK4 on that equation with the truth's four stage
     forces ``f_1 .. f_4``, summed by linearity: ``D`` is one matrix over the step
     (those of the noise-node interval of the step's midpoint: the attitude at the interval's
-    midpoint, held over the interval, :func:`core.nav.node_matrices`), so::
+    midpoint, held over the interval, :func:`core.nav.ins.node_matrices`), so::
 
         w(t + h) = w + h/6 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h Gam(q + w h/2)
         q(t + h) = q + h w + h^2/12 [D (f_1 + 2 f_2 + 2 f_3 + f_4) + 6 b_a] + h^2/2 Gam(q + w h/2)
 
     with ``Gam`` linear in the error state, taken at its midpoint with the gravity and its gradient at
-    the truth's midpoint (:func:`core.nav.error_step`: second order over the flight; with the gradient
+    the truth's midpoint (:func:`core.nav.ins.error_step`: second order over the flight; with the gradient
     at the start, a first-order term was left: 3.5e-5 m/s at a 0.2 s step in
     ``bench/nav_convergence.py``'s case).
     One matrix product a step instead of four stages of the INS's equations:
@@ -254,24 +264,20 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     truth, bit for bit.
 
     The velocity random walk is in the step: inside a node interval a constant force
-    added to ``b_a`` (:func:`core.nav.vrw_slope`), across a node its increments in closed
-    form (:func:`core.nav.vrw_step`).  ``s`` and ``out`` have :data:`NSI` entries (the INS's
+    added to ``b_a`` (:func:`core.nav.ins.vrw_slope`), across a node its increments in closed
+    form (:func:`core.nav.ins.vrw_step`).  ``s`` and ``out`` have :data:`NSI` entries (the INS's
     view from index :data:`NS`).
 
-    Compiled once, without numba's reference counting (:func:`core._jit.jit_noalloc`: it allocates nothing),
-    and called by the run loops directly (:func:`core.sim._run`'s drop and powered loops) or
-    through :func:`step`.  Inlined at numba's IR level instead (as it was), its five array
-    arguments were bound to new variables whose reference counts numba could not prune across
-    the step's branches: ten atomic increments and decrements a step, half of what the INS cost
-    (``bench/bench_nav.py``).
+    Compiled once, without numba's reference counting (:func:`core._jit.jit_noalloc`: it
+    allocates nothing), and called by the run loop through :func:`advance` or :func:`step`.
     """
     h2 = 0.5 * h
-    kn, _xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.nav.node_matrices)
+    kn, _xn = node_at(ins, W, t + h2)  # the attitude at the step's midpoint (core.nav.ins.node_matrices)
     R, D = node_matrices(W, kn)
     ux0 = uy0 = uz0 = ux1 = uy1 = uz1 = ux2 = uy2 = uz2 = 0.0
     if thrusting:
         cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2 = step_directions(lid, t, h, law)
-        # the pointing error at the midpoint, R u1 - u1, held over the step (core.nav.point_step)
+        # the pointing error at the midpoint, R u1 - u1, held over the step (core.nav.ins.point_step)
         ux0, uy0, uz0, ux1, uy1, uz1, ux2, uy2, uz2 = point_step(R, cx0, cy0, cz0, cx1, cy1, cz1, cx2, cy2, cz2)
     # the truth: _rk4's arithmetic (the same text, _truth)
     g1, i1, j1, q1, _m4, xm, ym, zm, gmx, gmy, gmz, Fwx, Fwy, Fwz = _truth(
@@ -282,7 +288,7 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
     vx = s[3]
     vy = s[4]
     vz = s[5]
-    # the INS's error state over the step (core.nav.error_step), its sensed-velocity counter here
+    # the INS's error state over the step (core.nav.ins.error_step), its sensed-velocity counter here
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
     o = NS
     DWx, DWy, DWz = error_step(ins, D, bx, by, bz, xm, ym, zm, s[o] - x, s[o + 1] - y, s[o + 2] - z,
@@ -298,12 +304,12 @@ def _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W):
 
 
 @jit(inline="always")
-def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fmin, fmax, clip, pointed, R):
+def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fmin, fmax, clip, pointed, R, atmo):
     """Derivatives of the state with the E-guidance thrust commanded from the position ``p``.
 
     ``p`` is where the guidance believes the vehicle is (the truth ``e0..e2`` with perfect
     navigation, the navigated position with an INS).  With ``pointed`` the command ``c``
-    (in the navigated frame) is flown along ``R c`` (:func:`core.nav.point`: the rotation keeps
+    (in the navigated frame) is flown along ``R c`` (:func:`core.nav.ins.point`: the rotation keeps
     its length, so the commanded thrust ``|c| m`` is unchanged).
 
     Returns
@@ -316,7 +322,10 @@ def _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, p0, p1, p2, burning, vex, fm
     r2 = e0 * e0 + e1 * e1 + e2 * e2
     r = math.sqrt(r2)
     kg = -rec.mu / (r2 * r)
-    dx, dy, dz, q, mach = aero_force(rec, e0, e1, e2, e3, e4, e5)
+    if atmo:
+        dx, dy, dz, q, mach = aero_force(rec, e0, e1, e2, e3, e4, e5)
+    else:
+        dx = dy = dz = q = mach = 0.0
     im = 1.0 / m
     sx = dx * im
     sy = dy * im
@@ -353,12 +362,13 @@ _NO_R = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 @jit
 def rhs_cmd(rec, law, t, e0, e1, e2, e3, e4, e5, m, burning, vex, fmin, fmax, clip):
-    """:func:`_rhs_at` with the command from the true position (perfect navigation)."""
-    return _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, e0, e1, e2, burning, vex, fmin, fmax, clip, False, _NO_R)
+    """:func:`_rhs_at` with the command from the position given (the navigated one with an INS)."""
+    return _rhs_at(rec, law, t, e0, e1, e2, e3, e4, e5, m, e0, e1, e2, burning, vex, fmin, fmax, clip, False, _NO_R,
+                   rec.atmo_on != 0)
 
 
 @jit(inline="always")
-def _stage(rec, law, tc, e, c, k, burning, vex, fmin, fmax, clip, pointed, R, qx, qy, qz, wx, wy, wz):
+def _stage(rec, law, tc, e, c, k, burning, vex, fmin, fmax, clip, pointed, R, qx, qy, qz, wx, wy, wz, atmo):
     """One later RK4 stage of :func:`_rk4_cmd` / :func:`_rk4_cmd_ins`: :func:`_rhs_at` at time ``tc``
     and the state ``e + c k`` (``k`` the previous stage's derivatives, ``c`` = h/2 or h), the
     command from the navigated position ``e + c k + (q + c w)`` with an INS (``pointed``) or from
@@ -375,7 +385,7 @@ def _stage(rec, law, tc, e, c, k, burning, vex, fmin, fmax, clip, pointed, R, qx
         n1 = a1
         n2 = a2
     return _rhs_at(rec, law, tc, a0, a1, a2, e[3] + c * k[3], e[4] + c * k[4], e[5] + c * k[5], e[6] + c * k[6],
-                   n0, n1, n2, burning, vex, fmin, fmax, clip, pointed, R)
+                   n0, n1, n2, burning, vex, fmin, fmax, clip, pointed, R, atmo)
 
 
 @jit(inline="always")
@@ -396,7 +406,7 @@ def _combine(e, h, k1, k2, k3, k4, out):
 
 
 @jit_noalloc
-def _rk4_cmd(rec, law, t, e, h, vex, fmin, fmax, clip, out):
+def _rk4_cmd(rec, law, t, e, h, vex, fmin, fmax, clip, out, atmo):
     """Classical RK4 step of a burn under commanded thrust, ``e`` -> ``out`` (thrust re-evaluated at each stage).
 
     Returns
@@ -409,20 +419,24 @@ def _rk4_cmd(rec, law, t, e, h, vex, fmin, fmax, clip, out):
         Commanded thrust (N) at the four evaluations.
     """
     h2 = 0.5 * h
-    # the stages inlined (numba's IR): out-of-line calls of the right-hand side are slower
+    # the stages inlined (numba's IR)
     a0 = e[0]
     a1 = e[1]
     a2 = e[2]
-    k1 = _rhs_at(rec, law, t, a0, a1, a2, e[3], e[4], e[5], e[6], a0, a1, a2, True, vex, fmin, fmax, clip, False, _NO_R)
-    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    k1 = _rhs_at(rec, law, t, a0, a1, a2, e[3], e[4], e[5], e[6], a0, a1, a2, True, vex, fmin, fmax, clip, False, _NO_R,
+                 atmo)
+    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                atmo)
+    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                atmo)
+    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, False, _NO_R, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                atmo)
     _combine(e, h, k1, k2, k3, k4, out)
     return k1[10], k1[11], k1[12], k1[13], k4[14], k1[9], k2[9], k3[9], k4[9]
 
 
 @jit_noalloc
-def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, ins, W):
+def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, atmo, ins, W):
     """:func:`_rk4_cmd` with the INS beside the truth (its view from ``e[NS]``).
 
     The INS is integrated in the error form of :func:`_rk4_ins` (its difference from
@@ -449,10 +463,10 @@ def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, ins, W):
     wy = e[o + 4] - e[4]
     wz = e[o + 5] - e[5]
     k1 = _rhs_at(rec, law, t, x, y, z, e[3], e[4], e[5], e[6], x + qx, y + qy, z + qz,
-                 True, vex, fmin, fmax, clip, True, R)
-    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
-    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
-    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz)
+                 True, vex, fmin, fmax, clip, True, R, atmo)
+    k2 = _stage(rec, law, t + h2, e, h2, k1, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz, atmo)
+    k3 = _stage(rec, law, t + h2, e, h2, k2, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz, atmo)
+    k4 = _stage(rec, law, t + h, e, h, k3, True, vex, fmin, fmax, clip, True, R, qx, qy, qz, wx, wy, wz, atmo)
     Fwx, Fwy, Fwz = _combine(e, h, k1, k2, k3, k4, out)
     # the INS in the error form (core.nav.ins.error_step, as _rk4_ins)
     bx, by, bz, inside = step_bias(ins, W, t, h, kn)
@@ -470,14 +484,20 @@ def _rk4_cmd_ins(rec, law, t, e, h, vex, fmin, fmax, clip, out, ins, W):
 
 
 @jit(inline="always")
-def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo, nav_on, ins, W):
+def advance(rec, lid, t, s, h, thr, law, out, atmo, nav_on, ins, W, t_ign):
     """One RK4 step of the phase's thrust model from ``(t, s)`` into ``out``: every step of a run.
 
-    ``cmd`` (commanded thrust, E guidance) while an engine burns: :func:`_rk4_cmd` (with an INS,
-    ``nav_on``: :func:`_rk4_cmd_ins`); otherwise the held-thrust step :func:`_rk4`
-    (:func:`_rk4_ins`), a coast when not ``thrusting``.  Inlined (numba's IR) into the run loop,
-    which is compiled without reference counting (:func:`core.flight.loop._loop`): the branch
-    costs nothing beside the step it takes.  The loop's rare paths take it through :func:`step`.
+    ``thr = (F, mdot, vex, fmin, fmax, thrusting, cmd, clip, gen, open_loop, mask)``: the phase's
+    held thrust (N) and mass flow (kg/s), exhaust velocity (m/s) and engine range (N) of a
+    commanded thrust, whether an engine burns, whether the law commands the thrust (E guidance),
+    clips it, whether the thrust comes from the engine model (``gen``: an exit area or a thrust
+    table of the engine sets ``mask``, ignited at ``t_ign``) or the direction from the open-loop
+    steering.  While an engine burns: ``cmd``, :func:`_rk4_cmd` (with an INS, ``nav_on``:
+    :func:`_rk4_cmd_ins`); ``gen`` or ``open_loop``, :func:`_rk4_gen`; otherwise the held-thrust
+    step :func:`_rk4` (:func:`_rk4_ins`), a coast when no engine burns.  Inlined (numba's IR) into
+    the run loop, which is compiled without reference counting (:func:`core.flight.loop._loop`): the
+    branches cost nothing beside the step they take.  The loop's rare paths take it through
+    :func:`step`.
 
     Returns
     -------
@@ -486,12 +506,16 @@ def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, l
     mach : float
         Mach number of the fourth stage (the kink test, :mod:`core.flight.kinks`).
     f1, f2, f3, f4 : float
-        Thrust commanded at the four stages (N; held thrust: ``F``).
+        Thrust at the four stages (N; held thrust: ``F``).
     """
-    if cmd and thrusting:
-        if nav_on:
-            return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, ins, W)
-        return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out)
+    F, mdot, vex, fmin, fmax, thrusting, cmd, clip, gen, open_loop, mask = thr
+    if thrusting:
+        if cmd:
+            if nav_on:
+                return _rk4_cmd_ins(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo, ins, W)
+            return _rk4_cmd(rec, law, t, s, h, vex, fmin, fmax, clip, out, atmo)
+        if gen or open_loop:
+            return _rk4_gen(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo)
     if nav_on:
         ax, ay, az, q, m4 = _rk4_ins(rec, t, s, h, F, mdot, law, thrusting, out, atmo, lid, ins, W)
     else:
@@ -500,11 +524,10 @@ def advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, l
 
 
 @jit_noalloc
-def step(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo, ins, W):
+def step(rec, lid, t, s, h, thr, law, out, atmo, ins, W, t_ign):
     """:func:`advance` out of line, the INS on when ``ins[I_ON]`` is set: the step of the loop's
-    rare paths (a step split at a kink, the cut-off's search, a depletion's bisection)."""
-    return advance(rec, lid, t, s, h, F, mdot, thrusting, cmd, vex, fmin, fmax, clip, law, out, atmo,
-                   ins[I_ON] != 0.0, ins, W)
+    rare paths (a step split at a kink, the cut-off's search, an event located in a step)."""
+    return advance(rec, lid, t, s, h, thr, law, out, atmo, ins[I_ON] != 0.0, ins, W, t_ign)
 
 
 @jit_noalloc
@@ -554,3 +577,149 @@ def _sensed_accel_law(rec, t, s, F, law):
     ay = dy / m + fm * uy
     az = dz / m + fm * uz
     return math.sqrt(ax * ax + ay * ay + az * az), q
+
+
+# ---- the engine model and the open-loop steering (vehicle description 2) ---------------------
+@jit
+def ambient_pressure(rec, h):
+    """Ambient pressure (Pa) at altitude ``h`` (m): the 1976 atmosphere's, the exponential one's
+    ``p0 rho / rho0`` (isothermal, ``p0`` = 101 325 Pa), none in vacuum."""
+    if rec.atmo_on == ATMO_US1976:
+        return pressure(h)
+    if rec.atmo_on == ATMO_EXPONENTIAL:
+        return P0_EXPONENTIAL * math.exp(-h / rec.h_scale)
+    return 0.0
+
+
+@jit_noalloc
+def engine_thrust(rec, mask, t, t_ign, h):
+    """Thrust (N) and mass flow (kg/s) of the engine sets of ``mask`` (a bit each) at ``t`` (s from
+    lift-off) and altitude ``h`` (m): :func:`core.models.propulsion.set_thrust` summed, at the
+    ambient pressure there (:func:`ambient_pressure`)."""
+    p = ambient_pressure(rec, h)
+    F = 0.0
+    md = 0.0
+    for g in range(MAX_GROUPS):
+        if (mask >> g) & 1:
+            f, m = set_thrust(rec, g, t - t_ign[g], p)
+            F += f
+            md += m
+    return F, md
+
+
+@jit_noalloc
+def open_loop_direction(rec, t, x, y, z, vx, vy, vz):
+    """Unit thrust direction (xyz) of the open-loop steering before closed-loop guidance starts.
+
+    A vertical rise (along the radius) for ``ol_rise`` s from lift-off, then a pitch-over: the
+    direction tilts from the vertical towards the downrange horizontal (the ``x`` axis's azimuth,
+    projected on the local horizontal) at a constant rate to ``ol_kick`` in ``ol_kick_time`` s;
+    then it holds that tilt until the air-relative velocity is tilted as much, and follows the
+    air-relative velocity from there (a gravity turn: zero angle of attack).  With ``ol_rise < 0``
+    (a carrier's release) it follows the air-relative velocity from the start.
+    """
+    r = math.sqrt(x * x + y * y + z * z)
+    ux = x / r
+    uy = y / r
+    uz = z / r
+    if rec.ol_rise < 0.0:  # a carrier's release: along the air-relative velocity from the start
+        ax, ay, az = _air_velocity(rec, x, y, z, vx, vy, vz)
+        va = math.sqrt(ax * ax + ay * ay + az * az)
+        if va > 0.0:
+            return ax / va, ay / va, az / va
+        return ux, uy, uz
+    tk = t - rec.ol_rise
+    if tk <= 0.0 or rec.ol_kick == 0.0:
+        return ux, uy, uz
+    # the downrange horizontal: x minus its radial part
+    dx = 1.0 - ux * ux
+    dy = -ux * uy
+    dz = -ux * uz
+    dn = math.sqrt(dx * dx + dy * dy + dz * dz)
+    dx /= dn
+    dy /= dn
+    dz /= dn
+    th = rec.ol_kick * (min(1.0, tk / rec.ol_kick_time) if rec.ol_kick_time > 0.0 else 1.0)
+    if tk >= rec.ol_kick_time:
+        ax, ay, az = _air_velocity(rec, x, y, z, vx, vy, vz)
+        va = math.sqrt(ax * ax + ay * ay + az * az)
+        if va > 0.0:
+            vr = (ax * ux + ay * uy + az * uz) / va  # cos of the velocity's tilt from the vertical
+            if vr <= math.cos(rec.ol_kick):
+                return ax / va, ay / va, az / va
+    c = math.cos(th)
+    sn = math.sin(th)
+    return c * ux + sn * dx, c * uy + sn * dy, c * uz + sn * dz
+
+
+@jit(inline="always")
+def _gen_stage(rec, lid, law, mask, t_ign, open_loop, tc, x, y, z, vx, vy, vz, m, dirs, j, atmo):
+    """One RK4 stage of :func:`_rk4_gen`: the derivatives at ``(tc, x..vz, m)`` with the engine
+    model's thrust along the open-loop direction or the law's (``dirs``, its ``j``-th)."""
+    r2 = x * x + y * y + z * z
+    r = math.sqrt(r2)
+    kg = -rec.mu / (r2 * r)
+    im = 1.0 / m
+    if atmo and (r - rec.re < H_ATMO_TOP or rec.atmo_on == ATMO_EXPONENTIAL):
+        dx, dy, dz, q, mach = _aero(rec, r, x, y, z, vx, vy, vz)
+    else:
+        dx = dy = dz = q = mach = 0.0
+    F, md = engine_thrust(rec, mask, tc, t_ign, r - rec.re)
+    if open_loop:
+        ux, uy, uz = open_loop_direction(rec, tc, x, y, z, vx, vy, vz)
+    else:
+        ux = dirs[3 * j]
+        uy = dirs[3 * j + 1]
+        uz = dirs[3 * j + 2]
+    f = F * im
+    ax = dx * im + f * ux
+    ay = dy * im + f * uy
+    az = dz * im + f * uz
+    return vx, vy, vz, ax + kg * x, ay + kg * y, az + kg * z, -md, ax, ay, az, q, mach, F, f
+
+
+@jit_noalloc
+def _rk4_gen(rec, lid, t, s, h, law, mask, t_ign, open_loop, out, atmo):
+    """Classical RK4 step of a burn whose thrust comes from the engine model at each stage (an exit
+    area, a thrust table: :func:`engine_thrust`) or whose direction from the state (the open-loop
+    steering, :func:`open_loop_direction`); the mass and the thrust integrals ``int F dt``,
+    ``int F/m dt`` integrated by RK4.  Perfect navigation.
+
+    Returns
+    -------
+    ax, ay, az, q : float
+        Sensed acceleration (m/s^2) and dynamic pressure (Pa) at the step start.
+    mach : float
+        Mach number at the fourth stage.
+    f1, f2, f3, f4 : float
+        Thrust (N) at the four stages.
+    """
+    h2 = 0.5 * h
+    if open_loop:
+        d0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    else:
+        d0 = step_directions(lid, t, h, law)
+    # the law's directions at t, t + h/2 (stages 2 and 3), t + h
+    dirs = (d0[0], d0[1], d0[2], d0[3], d0[4], d0[5], d0[3], d0[4], d0[5], d0[6], d0[7], d0[8])
+    x = s[0]
+    y = s[1]
+    z = s[2]
+    vx = s[3]
+    vy = s[4]
+    vz = s[5]
+    m = s[6]
+    k1 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t, x, y, z, vx, vy, vz, m, dirs, 0, atmo)
+    k2 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t + h2, x + h2 * k1[0], y + h2 * k1[1], z + h2 * k1[2],
+                    vx + h2 * k1[3], vy + h2 * k1[4], vz + h2 * k1[5], m + h2 * k1[6], dirs, 1, atmo)
+    k3 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t + h2, x + h2 * k2[0], y + h2 * k2[1], z + h2 * k2[2],
+                    vx + h2 * k2[3], vy + h2 * k2[4], vz + h2 * k2[5], m + h2 * k2[6], dirs, 2, atmo)
+    k4 = _gen_stage(rec, lid, law, mask, t_ign, open_loop, t + h, x + h * k3[0], y + h * k3[1], z + h * k3[2],
+                    vx + h * k3[3], vy + h * k3[4], vz + h * k3[5], m + h * k3[6], dirs, 3, atmo)
+    w = h / 6.0
+    for j in range(7):
+        out[j] = s[j] + w * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    for j in range(3):
+        out[7 + j] = s[7 + j] + w * (k1[7 + j] + 2.0 * k2[7 + j] + 2.0 * k3[7 + j] + k4[7 + j])
+    out[I_IMP] = s[I_IMP] + w * (k1[12] + 2.0 * k2[12] + 2.0 * k3[12] + k4[12])
+    out[I_DVT] = s[I_DVT] + w * (k1[13] + 2.0 * k2[13] + 2.0 * k3[13] + k4[13])
+    return k1[7], k1[8], k1[9], k1[10], k4[11], k1[12], k2[12], k3[12], k4[12]
