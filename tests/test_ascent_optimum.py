@@ -27,6 +27,11 @@ import pytest
 
 ca = pytest.importorskip("casadi")
 
+#: flies nothing (CasADi and Ipopt, scipy's replay, the atmosphere's and rv2coe's small kernels): runs
+#: while the session compiles the flight's kernels; one group, so one worker solves the Delta III
+#: optimum (the session fixture ``delta_iii``, five tests) once
+pytestmark = [pytest.mark.flight_free, pytest.mark.xdist_group("ascent-optimum")]
+
 from core.reference.ascent import (DELTA_III_PUBLISHED, TERMINAL, CircularTarget, ElementTarget,  # noqa: E402
                                    Environment, Phase, Start, acceleration_casadi, acceleration_numpy,
                                    boundary_masses, delta_iii_problem, elements_to_rv, fly_intervals,
@@ -44,6 +49,7 @@ def delta_iii():
 
 
 # ---- (a) the optimum --------------------------------------------------------------------------------
+@pytest.mark.slow  # an Ipopt solve (the first of the five on the fixture: the Delta III optimum)
 def test_delta_iii_optimum_matches_the_published_one(delta_iii):
     _, res = delta_iii
     assert res.converged, res.status
@@ -57,6 +63,7 @@ def test_delta_iii_optimum_matches_the_published_one(delta_iii):
     assert res.mass[-1] == pytest.approx(res.final_mass, abs=1e-9)
 
 
+@pytest.mark.slow  # on the Delta III optimum
 def test_delta_iii_terminal_conditions_and_elements(delta_iii):
     prob, res = delta_iii
     env = prob["environment"]
@@ -76,6 +83,7 @@ def test_delta_iii_terminal_conditions_and_elements(delta_iii):
     assert res.elements["nu"] < math.radians(20.0) or res.elements["nu"] > math.radians(340.0)
 
 
+@pytest.mark.slow  # on the Delta III optimum
 def test_delta_iii_replay_reaches_the_orbit(delta_iii):
     """The control history re-flown by DOP853 (rtol 1e-12) on the numpy equations: a within 1 km,
     e within 1e-4, angles within 0.01 deg (it does far better: about 1 m, 1e-8, 1e-7 deg)."""
@@ -93,6 +101,7 @@ def test_delta_iii_replay_reaches_the_orbit(delta_iii):
     assert rp.min_altitude > -1e-6
 
 
+@pytest.mark.slow  # on the Delta III optimum
 def test_delta_iii_warm_start_returns_the_same_optimum(delta_iii):
     prob, res = delta_iii
     again = solve_ascent(**prob, warm=res, options={"replay": False})
@@ -104,6 +113,7 @@ def test_delta_iii_warm_start_returns_the_same_optimum(delta_iii):
 
 
 # ---- (b) phase-boundary masses ----------------------------------------------------------------------
+@pytest.mark.slow  # on the Delta III optimum
 def test_phase_boundary_masses_are_the_benchmarks(delta_iii):
     prob, res = delta_iii
     for bm in (boundary_masses(prob["phases"], prob["start"].mass_kg), res.boundary_masses):
@@ -241,6 +251,7 @@ def _floor_case(min_altitude):
     return ph, env, st, CircularTarget(env.re + 150e3, 0.0, 0.0)
 
 
+@pytest.mark.slow  # an Ipopt solve
 def test_altitude_floor_holds_where_it_binds():
     free = solve_ascent(*_floor_case(None), n_intervals=30, step=6.0, options={"replay": False})
     assert free.converged and free.min_altitude < -1000.0
@@ -257,6 +268,7 @@ def test_altitude_floor_holds_where_it_binds():
     assert abs(always.element_errors["a"]) < 1e-3 and always.element_errors["e"] < 1e-9
 
 
+@pytest.mark.slow  # an Ipopt solve
 def test_no_exception_when_ipopt_stops_early():
     prob = delta_iii_problem()
     res = solve_ascent(**prob, n_intervals=20, step=8.0, options={"max_iter": 2})

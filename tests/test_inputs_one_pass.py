@@ -24,6 +24,9 @@ INPUTS = ROOT / "mc" / "inputs"
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
 INS = {"navigation.model": "ins", "navigation.alignment_tilt_mrad": 0.3}
 
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 
 def _imports(path):
     """``[(module imported, inside a function or class)]`` of every import statement of a module of mc/inputs."""

@@ -34,6 +34,7 @@ def test_the_delta_iii_file_builds_the_benchmarks_record():
     assert o["final_mass"] > 7529.71 * 0.985
 
 
+@pytest.mark.flight_free  # the phases' small kernel only
 def test_the_optimums_problem_is_the_benchmarks_statement():
     from core.reference.ascent import ascent_problem, delta_iii_problem
 
@@ -90,6 +91,7 @@ BAD = [
 ]
 
 
+@pytest.mark.flight_free  # refused before any flight (exit status 2)
 @pytest.mark.parametrize("case, edit, key, words", BAD, ids=[c[0] for c in BAD])
 def test_bad_input_is_one_line_naming_the_key(tmp_path, capsys, case, edit, key, words):
     text = DELTA.read_text()

@@ -88,6 +88,7 @@ def _phases(rec):
     return ph[:n], jett[:n]
 
 
+@pytest.mark.flight_free  # the phases' small kernel only
 def test_delta_iii_phases_and_their_boundary_masses_are_the_benchmarks():
     ph, jett = _phases(delta_iii())
     burns = ph[ph[:, PH_MDOT] > 0]
@@ -147,6 +148,7 @@ def test_a_vacuum_burn_meets_the_rocket_equation():
     assert out["thrust_dv"] == pytest.approx(vex * math.log(23464.0 / 6644.0), rel=1e-9)
 
 
+@pytest.mark.flight_free  # the thrust's and the ambient pressure's small kernels only
 def test_thrust_falls_with_ambient_pressure():
     """T = T_vac - A_e p (the notes' check 3): 1000 kN, A_e = 1 m^2, sea level (101 325 Pa of the
     1976 atmosphere) gives 898.675 kN; the mass flow does not change."""
@@ -198,6 +200,7 @@ def test_a_fairing_dropped_at_an_altitude_is_dropped_there():
     assert out["propellant_used"] == pytest.approx(base["propellant_used"], rel=0.05)  # it flies as before
 
 
+@pytest.mark.flight_free  # the frames' small kernels only
 def test_elements_round_trip_and_the_benchmarks_vectors():
     """Elements -> (r, v) -> elements at several true anomalies, RAAN in every quadrant and argp on
     both sides of 180 deg; the Delta III target's h and e vectors are the notes'."""
