@@ -6,8 +6,8 @@ value-changing fast-math flags (``contract``: fused multiply-add, ``arcp``: reci
 optimises the two copies differently, and a PEG flight differed by 3 ulp between a process that
 compiled the kernels and one that loaded them from the cache (an optimum solved in one process and
 resumed in another differed in its last bits).  ``core/_jit.py`` therefore compiles with strict
-IEEE arithmetic.  This test flies every law, with perfect navigation and with the INS
-(``tests/fixtures/kernel_flights.py``), in a process that compiled every kernel into an empty cache
+IEEE arithmetic.  This test flies every law, with perfect navigation and with the INS, and Delta III
+(vehicle description 2) with PEG and with its open-loop steering (``tests/fixtures/kernel_flights.py``), in a process that compiled every kernel into an empty cache
 and in one that loads them, after first calling a few sub-kernels on their own (so their stand-alone
 libraries are loaded before the flight's), and compares every output bit for bit.
 
@@ -61,7 +61,7 @@ def _loads_the_flight(rec):
 def _same_bits(fresh, loaded, what):
     assert len(fresh) == len(loaded) > 0
     laws = {line.split()[0] for line in fresh}
-    assert laws == {"e-guidance", "igm-flight", "igm-thesis", "peg"}
+    assert laws == {"e-guidance", "igm-flight", "igm-thesis", "peg", "delta-iii/peg", "delta-iii/open-loop"}
     differ = [a.split()[:3] for a, b in zip(fresh, loaded) if a != b]
     assert not differ, f"{len(differ)} outputs differ between {what}: {differ[:8]}"
 
