@@ -17,9 +17,9 @@ The reference's tests run exactly as its pyproject.toml says.  Both runs start w
 disposition (as a terminal's foreground job), whatever this script was started with: tests that send
 Ctrl-C to a campaign need it.
 
-Defaults: the reference is ``fb4e72d`` (main at a416508 with the import fix its tests need to be
-collected at all: tests/test_nav_kernels.py and three others imported ``core.nav.ins.ins``), the
-candidate this checkout's ``HEAD``.
+Defaults: the reference is ``90bf813`` (main as this branch last merged it: the same tests, run one
+process, compiling as each test needs), the candidate this checkout's ``HEAD``.  (Before that merge the
+reference was ``fb4e72d``: main at a416508 with the import fix its tests need to be collected at all.)
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = "python3 -m venv .venv && .venv/bin/pip install -q -e '.[test]'"
 TEST = [".venv/bin/python", "-m", "pytest", "-q"]
-REFERENCE = "fb4e72d"
+REFERENCE = "90bf813"
 
 
 def sh(cmd, cwd=None, **kw):
