@@ -85,7 +85,7 @@ def test_fresh_compile_and_cache_load_fly_the_same_bits(tmp_path, kernel_warm_up
         # no record of a fresh compile of these sources: compile into an empty cache here
         cache = tmp_path / "numba-cache"
         fresh = _fly(tmp_path, "flight-only", cache)  # compiles every kernel into the empty cache
-        assert flight_state(fresh) == "compiled", fresh["core"]
+        assert flight_state(fresh) == "compiled" and fresh["core"]["hits"] == 0, fresh["core"]  # every kernel
         assert any(cache.rglob("*.nbc")), "nothing was cached"
         loaded = _fly(tmp_path, "sub-kernels-first", cache)  # loads them, sub-kernels before the flight's
         _loads_the_flight(loaded)
