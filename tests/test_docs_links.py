@@ -11,6 +11,9 @@ from urllib.parse import unquote
 
 import pytest
 
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
 

@@ -14,6 +14,9 @@ from pathlib import Path
 
 import pytest
 
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md")) + sorted((ROOT / "notebooks").glob("*.ipynb"))
 #: old module paths kept as the same module for users' code, and the path the pages cite instead

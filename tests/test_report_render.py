@@ -13,6 +13,9 @@ import synth_dataset as S  # noqa: E402
 from mc.report import render  # noqa: E402
 from mc.report import SECTIONS, Section, register, write_report  # noqa: E402
 
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 
 def _line(k):
     fig, ax = plt.subplots(figsize=(2, 1.5))

@@ -10,6 +10,9 @@ from scipy import stats as sst
 import synth_dataset as S
 from mc.analysis import stats
 
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 
 def exact_pmf(i, n, p):
     return Fraction(math.comb(n, i)) * p ** i * (1 - p) ** (n - i)

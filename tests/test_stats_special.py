@@ -6,6 +6,9 @@ from scipy import optimize, stats as sst
 
 from mc.analysis import stats
 
+#: flies nothing and starts no process that does: runs while the session compiles the flight's kernels
+pytestmark = pytest.mark.flight_free
+
 
 @pytest.mark.parametrize("n", [1, 2, 7, 59, 500, 1109, 100_000])
 def test_clopper_pearson_matches_scipy_binomtest(n):
