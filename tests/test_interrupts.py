@@ -20,6 +20,9 @@ from pathlib import Path
 import pytest
 
 import mc
+from fixtures.session import PROCESSES
+
+pytestmark = pytest.mark.xdist_group(PROCESSES)  # real processes, signals and timings: one worker, in turn
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "campaigns" / "thesis-mc-nominal.toml"
