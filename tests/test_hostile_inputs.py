@@ -418,7 +418,7 @@ def test_the_shipped_files_are_within_every_limit():
             sim = sc.data["simulation"]
             drop = (sc.data.get("release") or {}).get("drop_s", 0.0)  # none for a pad launch (version 2)
             assert limits.run_steps(sim["max_time_s"], drop, sim["step_s"]) \
-                <= limits.MAX_STEPS_PER_RUN / 50, f  # far inside the budget (the longest: 10,020 steps)
+                <= limits.MAX_STEPS_PER_RUN / 40, f  # far inside the budget (the longest: 20,025 steps, a restart's coast)
 
 
 def test_a_grid_that_would_not_fit_in_memory_is_refused(base, tmp_path, monkeypatch):
