@@ -876,6 +876,22 @@ def check_writable_file(path, key):
     check_creatable(p, key, "file")
 
 
+def _take_sigint(handler):
+    """Install ``handler`` for SIGINT and return the handler it replaces, or None (and install
+    nothing) outside the main thread (where Python runs no signal handler) or where SIGINT is
+    ignored (it stays ignored)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    old = signal.getsignal(signal.SIGINT)
+    if old in (signal.SIG_IGN, None):
+        return None
+    signal.signal(signal.SIGINT, handler)
+    return old
+
+
 class deferred_interrupts:
     """Hold Ctrl-C (SIGINT) for the ``with`` block (a rename that must not stop half-way), then raise it.
 
@@ -888,14 +904,7 @@ class deferred_interrupts:
         self._old = None
 
     def __enter__(self):
-        import signal
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            old = signal.getsignal(signal.SIGINT)
-            if old not in (signal.SIG_IGN, None):
-                self._old = old
-                signal.signal(signal.SIGINT, self._handler)
+        self._old = _take_sigint(self._handler)
         return self
 
     def _handler(self, signum, frame):
@@ -932,14 +941,7 @@ class _InterruptGuard:
         self._old = None
 
     def __enter__(self):
-        import signal
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            old = signal.getsignal(signal.SIGINT)
-            if old not in (signal.SIG_IGN, None):
-                self._old = old
-                signal.signal(signal.SIGINT, self._handler)
+        self._old = _take_sigint(self._handler)
         return self
 
     def _handler(self, signum, frame):

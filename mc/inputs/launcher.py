@@ -51,7 +51,8 @@ from ..errors import InputError
 from . import limits
 from . import navigation
 from .scenario import (ANY, AT_LEAST_ONE, EARTH_OMEGA, LATITUDE, NONNEG, POSITIVE, Domain, Parameter, SampleCheck,
-                       _check_section, _NUM, column_of, parameter_domain, register_schema, unit_of)
+                       _check_section, _NUM, column_of, parameter_domain, parameter_problem, register_schema,
+                       unit_of)
 
 SCHEMA = 2
 WGS84_F = 1.0 / 298.257223563  # the ellipsoid's flattening, for a geodetic latitude
@@ -675,16 +676,7 @@ class LauncherScenario:
         return Parameter(path, target, table[path], dom, unit_of(path), column_of(path, target))
 
     def parameter_problem(self, path, applies_to):
-        if navigation.is_path(path) and self.navigation_model != "ins":
-            return (f"{path!r} is a parameter of the INS, and this scenario's navigation is "
-                    f"{self.navigation_model!r} (set navigation.model = \"ins\")")
-        if navigation.is_path(path) and applies_to != "truth":
-            return f"{path!r} is an error of the INS (truth): applies_to must be \"truth\""
-        if applies_to in ("truth", "both") and path not in (known := self.parameters()):
-            return f"unknown parameter path {path!r} for this scenario (known: {', '.join(known)})"
-        if applies_to in ("guidance", "both") and path not in (known := self.knowledge()):
-            return f"the guidance has no knowledge of {path!r} (it knows: {', '.join(known)})"
-        return None
+        return parameter_problem(self, path, applies_to)
 
     def rules(self):
         return []

@@ -451,6 +451,23 @@ def unit_of(path):
     return "-"
 
 
+def parameter_problem(scenario, path, applies_to):
+    """Why ``path`` cannot be dispersed for ``applies_to`` on ``scenario`` (either schema's), or None:
+    the INS's parameters need ``navigation.model = "ins"`` and apply to the truth only; an unknown
+    path lists the known ones."""
+    model = scenario.navigation_model
+    if navigation.is_path(path) and model != "ins":
+        return (f"{path!r} is a parameter of the INS, and this scenario's navigation is "
+                f"{model!r} (set navigation.model = \"ins\")")
+    if navigation.is_path(path) and applies_to != "truth":
+        return f"{path!r} is an error of the INS (truth): applies_to must be \"truth\""
+    if applies_to in ("truth", "both") and path not in (known := scenario.parameters()):
+        return f"unknown parameter path {path!r} for this scenario (known: {', '.join(known)})"
+    if applies_to in ("guidance", "both") and path not in (known := scenario.knowledge()):
+        return f"the guidance has no knowledge of {path!r} (it knows: {', '.join(known)})"
+    return None
+
+
 def parameter_domain(path, target="truth"):
     """The :class:`Domain` the scenario loader enforces on a dispersible parameter.
 
@@ -870,20 +887,10 @@ class Scenario:
             not dispersible with an INS; an unknown path lists the known ones), or
             None if every :meth:`parameter` that ``applies_to`` names exists.
         """
-        model = self.navigation_model
-        if navigation.is_path(path) and model != "ins":
-            return (f"{path!r} is a parameter of the INS, and this scenario's navigation is "
-                    f"{model!r} (set navigation.model = \"ins\")")
-        if path.startswith("sensor.") and model == "ins":
+        if path.startswith("sensor.") and self.navigation_model == "ins":
             return (f"{path!r}: with navigation.model = \"ins\" the accelerometer is the "
                     "INS's; disperse its navigation.* parameters instead")
-        if navigation.is_path(path) and applies_to != "truth":
-            return f"{path!r} is an error of the INS (truth): applies_to must be \"truth\""
-        if applies_to in ("truth", "both") and path not in (known := self.parameters()):
-            return f"unknown parameter path {path!r} for this scenario (known: {', '.join(known)})"
-        if applies_to in ("guidance", "both") and path not in (known := self.knowledge()):
-            return f"the guidance has no knowledge of {path!r} (it knows: {', '.join(known)})"
-        return None
+        return parameter_problem(self, path, applies_to)
 
     def rules(self):
         """The rules between this scenario's truth parameters (:func:`cross_rules`, the loader's order)."""
